@@ -1,0 +1,27 @@
+//! # brdf-core
+//!
+//! Everything about one tabulated isotropic BRDF, with no machine learning and no GUI:
+//!
+//! - [`merl`]: the MERL grid, colour scales and the cell ↔ angle mapping (the only place they live);
+//! - [`coords`]: Rusinkiewicz half/difference ↔ local-frame direction pairs;
+//! - [`table`]: [`BrdfTable`], a grid-generic 3-channel table with an invalid-cell mask, nearest and
+//!   trilinear lookup, and [`tabulate`] for any [`IsotropicBrdf`] source;
+//! - [`data`]: where the reference data lives (`SOFTPCA_DATA`, else `../shared/data`).
+//!
+//! ```
+//! use brdf_core::{BrdfTable, Grid};
+//! use glam::DVec3;
+//! // A Lambertian table with albedo 0.5 on a coarse grid, horizon-masked.
+//! let rho = 0.5f32;
+//! let t = BrdfTable::constant(Grid::COARSE, [rho / std::f32::consts::PI; 3], Some(0.0));
+//! let f = t.eval(DVec3::new(0.2, 0.1, 0.97), DVec3::new(-0.3, 0.2, 0.93));
+//! assert!((f[0] - rho / std::f32::consts::PI).abs() < 1e-7);
+//! ```
+
+pub mod coords;
+pub mod data;
+pub mod merl;
+pub mod table;
+
+pub use merl::{Cell, CellAngles, Grid};
+pub use table::{BrdfTable, Interpolation, IsotropicBrdf, TabulateOptions, tabulate};

@@ -1,0 +1,436 @@
+//! The tabulated isotropic BRDF: a [`Grid`], three channels of `f32` values in physical units
+//! (1/sr, after MERL's colour scales), invalid cells marked with [`INVALID_VALUE`].
+//!
+//! Storage is channel-major like a MERL file (all red, then all green, then all blue), each channel
+//! in MERL's flat cell order, so one channel of one material is one contiguous column — the layout
+//! the PCA pipeline works on.
+
+use crate::coords::{dirs_from_angles, half_diff_from_dirs};
+use crate::merl::{Cell, CellAngles, Grid, INVALID_VALUE};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// How [`BrdfTable::eval_with`] reads the table.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Interpolation {
+    /// The cell the reference MERL reader picks.
+    #[default]
+    Nearest,
+    /// Trilinear in (√θh, θd, φd) bin space between cell sample points (lower corners), φd wrapping
+    /// by reciprocity, invalid neighbours skipped and the weights renormalised.
+    Trilinear,
+}
+
+/// The result of looking up a direction pair, with the cell it landed in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lookup {
+    /// Rusinkiewicz angles of the pair.
+    pub angles: CellAngles,
+    /// The cell (reference reader semantics).
+    pub cell: Cell,
+    /// Flat index of the cell.
+    pub flat_index: usize,
+    /// RGB in 1/sr, or `None` when the cell is marked invalid.
+    pub rgb: Option<[f32; 3]>,
+}
+
+/// A tabulated isotropic BRDF on a Rusinkiewicz grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BrdfTable {
+    grid: Grid,
+    values: Vec<f32>,
+}
+
+/// Why a table could not be built from the given values.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum TableError {
+    /// The value vector does not hold 3 × cells entries.
+    #[error("table for grid {grid} needs {expected} values (3 channels), got {got}")]
+    WrongLength {
+        /// The grid.
+        grid: Grid,
+        /// 3 × cells.
+        expected: usize,
+        /// What was given.
+        got: usize,
+    },
+    /// A value is NaN or infinite.
+    #[error("value {index} (channel {channel}, cell {cell}) is not finite: {value}")]
+    NotFinite {
+        /// Flat index into the value vector.
+        index: usize,
+        /// Channel 0..3.
+        channel: usize,
+        /// Cell index.
+        cell: usize,
+        /// The value.
+        value: f32,
+    },
+}
+
+/// Anything that can be evaluated at Rusinkiewicz angles: reference nets, analytic models, tables.
+/// Values are RGB in 1/sr without the cosine factor.
+pub trait IsotropicBrdf: Sync {
+    /// BRDF at the isotropic half/difference angles.
+    fn eval_angles(&self, angles: CellAngles) -> [f32; 3];
+
+    /// Evaluate every cell of `grid` in the index range `cells` into `out` (channel-major slices of
+    /// the whole table are not given; `out[i]` is the RGB of cell `cells.start + i`). The default
+    /// calls [`IsotropicBrdf::eval_angles`] at lower-corner cell angles; fast sources override it.
+    fn eval_cells(&self, grid: Grid, cells: std::ops::Range<usize>, out: &mut [[f32; 3]]) {
+        for (o, flat) in out.iter_mut().zip(cells) {
+            *o = self.eval_angles(grid.cell_angles(grid.cell(flat)));
+        }
+    }
+}
+
+/// Options of [`tabulate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TabulateOptions {
+    /// A cell is invalid when `wi.z < −tolerance` or `wo.z < −tolerance` at its angles. 0 is strict.
+    pub horizon_tolerance: f64,
+}
+
+impl Default for TabulateOptions {
+    fn default() -> Self {
+        TabulateOptions {
+            horizon_tolerance: 0.0,
+        }
+    }
+}
+
+/// Whether a cell's lower-corner directions are both above the horizon (within `tolerance`).
+#[inline]
+pub fn cell_above_horizon(grid: Grid, flat: usize, tolerance: f64) -> bool {
+    let (wi, wo) = dirs_from_angles(grid.cell_angles(grid.cell(flat)));
+    wi.z >= -tolerance && wo.z >= -tolerance
+}
+
+/// The validity mask of a grid under the horizon rule (`true` = valid).
+pub fn horizon_mask(grid: Grid, tolerance: f64) -> Vec<bool> {
+    (0..grid.cell_count())
+        .into_par_iter()
+        .map(|flat| cell_above_horizon(grid, flat, tolerance))
+        .collect()
+}
+
+/// Tabulate `source` on `grid` (in parallel): each cell holds the source's value at the cell's
+/// lower-corner angles, or [`INVALID_VALUE`] when those directions fall below the horizon.
+/// Negative or non-finite source values are clamped to 0.
+pub fn tabulate(source: &dyn IsotropicBrdf, grid: Grid, options: TabulateOptions) -> BrdfTable {
+    const CHUNK: usize = 4096;
+    let n = grid.cell_count();
+    let mut rgb = vec![[0.0f32; 3]; n];
+    rgb.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, out)| {
+        let start = ci * CHUNK;
+        source.eval_cells(grid, start..start + out.len(), out);
+        for (i, o) in out.iter_mut().enumerate() {
+            if !cell_above_horizon(grid, start + i, options.horizon_tolerance) {
+                *o = [INVALID_VALUE; 3];
+            } else {
+                for v in o.iter_mut() {
+                    if !v.is_finite() || *v < 0.0 {
+                        *v = 0.0;
+                    }
+                }
+            }
+        }
+    });
+    BrdfTable::from_rgb_cells(grid, &rgb)
+}
+
+impl BrdfTable {
+    /// A table with every cell invalid.
+    pub fn invalid(grid: Grid) -> BrdfTable {
+        BrdfTable {
+            grid,
+            values: vec![INVALID_VALUE; 3 * grid.cell_count()],
+        }
+    }
+
+    /// A table with every cell set to `rgb` (a constant, i.e. Lambertian, BRDF), optionally masked
+    /// by the horizon rule.
+    pub fn constant(grid: Grid, rgb: [f32; 3], horizon_tolerance: Option<f64>) -> BrdfTable {
+        let n = grid.cell_count();
+        let mut values = Vec::with_capacity(3 * n);
+        let mask = horizon_tolerance.map(|t| horizon_mask(grid, t));
+        for (c, &v) in rgb.iter().enumerate() {
+            let _ = c;
+            values.extend((0..n).map(|i| match &mask {
+                Some(m) if !m[i] => INVALID_VALUE,
+                _ => v,
+            }));
+        }
+        BrdfTable { grid, values }
+    }
+
+    /// Build from channel-major values (R block, G block, B block). Negative values mean invalid
+    /// and are normalised to [`INVALID_VALUE`] in all three channels; NaN/Inf is an error.
+    pub fn from_channel_major(grid: Grid, mut values: Vec<f32>) -> Result<BrdfTable, TableError> {
+        let n = grid.cell_count();
+        if values.len() != 3 * n {
+            return Err(TableError::WrongLength {
+                grid,
+                expected: 3 * n,
+                got: values.len(),
+            });
+        }
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(TableError::NotFinite {
+                index,
+                channel: index / n,
+                cell: index % n,
+                value: values[index],
+            });
+        }
+        for i in 0..n {
+            if values[i] < 0.0 || values[n + i] < 0.0 || values[2 * n + i] < 0.0 {
+                values[i] = INVALID_VALUE;
+                values[n + i] = INVALID_VALUE;
+                values[2 * n + i] = INVALID_VALUE;
+            }
+        }
+        Ok(BrdfTable { grid, values })
+    }
+
+    /// Build from per-cell RGB triples (negative = invalid, as in [`BrdfTable::from_channel_major`];
+    /// non-finite values become invalid).
+    pub fn from_rgb_cells(grid: Grid, rgb: &[[f32; 3]]) -> BrdfTable {
+        let n = grid.cell_count();
+        assert_eq!(rgb.len(), n, "one RGB triple per cell");
+        let mut values = vec![0.0f32; 3 * n];
+        let (r, gb) = values.split_at_mut(n);
+        let (g, b) = gb.split_at_mut(n);
+        for (i, px) in rgb.iter().enumerate() {
+            let invalid = px.iter().any(|v| *v < 0.0 || !v.is_finite());
+            if invalid {
+                r[i] = INVALID_VALUE;
+                g[i] = INVALID_VALUE;
+                b[i] = INVALID_VALUE;
+            } else {
+                r[i] = px[0];
+                g[i] = px[1];
+                b[i] = px[2];
+            }
+        }
+        BrdfTable { grid, values }
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// Number of cells.
+    pub fn cell_count(&self) -> usize {
+        self.grid.cell_count()
+    }
+
+    /// All values, channel-major.
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+
+    /// Consume into channel-major values.
+    pub fn into_values(self) -> Vec<f32> {
+        self.values
+    }
+
+    /// One channel (0 = R, 1 = G, 2 = B) in flat cell order; invalid cells hold [`INVALID_VALUE`].
+    pub fn channel(&self, c: usize) -> &[f32] {
+        let n = self.cell_count();
+        &self.values[c * n..(c + 1) * n]
+    }
+
+    /// Whether a cell holds a valid sample.
+    #[inline]
+    pub fn is_valid(&self, flat: usize) -> bool {
+        self.values[flat] >= 0.0
+    }
+
+    /// Number of valid cells.
+    pub fn valid_count(&self) -> usize {
+        self.channel(0).iter().filter(|v| **v >= 0.0).count()
+    }
+
+    /// RGB of a cell, `None` if invalid.
+    #[inline]
+    pub fn cell_rgb(&self, flat: usize) -> Option<[f32; 3]> {
+        let n = self.cell_count();
+        let r = self.values[flat];
+        if r < 0.0 {
+            return None;
+        }
+        Some([r, self.values[n + flat], self.values[2 * n + flat]])
+    }
+
+    /// Set a cell's RGB (any negative or non-finite component marks the cell invalid).
+    pub fn set_cell(&mut self, flat: usize, rgb: Option<[f32; 3]>) {
+        let n = self.cell_count();
+        let v = match rgb {
+            Some(v) if v.iter().all(|x| x.is_finite() && *x >= 0.0) => v,
+            _ => [INVALID_VALUE; 3],
+        };
+        self.values[flat] = v[0];
+        self.values[n + flat] = v[1];
+        self.values[2 * n + flat] = v[2];
+    }
+
+    /// Look a local-frame direction pair up as the reference reader does.
+    /// Returns `None` for degenerate pairs (opposite or non-finite directions).
+    pub fn lookup(&self, wi_local: DVec3, wo_local: DVec3) -> Option<Lookup> {
+        let hd = half_diff_from_dirs(wi_local, wo_local)?;
+        let angles = hd.isotropic();
+        let cell = self.grid.cell_of(angles);
+        let flat_index = self.grid.flat_index(cell);
+        Some(Lookup {
+            angles,
+            cell,
+            flat_index,
+            rgb: self.cell_rgb(flat_index),
+        })
+    }
+
+    /// BRDF value (1/sr) of a local-frame direction pair with nearest-cell lookup. Directions below
+    /// the horizon, degenerate pairs and invalid cells give 0.
+    #[inline]
+    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
+        self.eval_with(wi_local, wo_local, Interpolation::Nearest)
+    }
+
+    /// BRDF value with the chosen interpolation (see [`BrdfTable::eval`]).
+    pub fn eval_with(&self, wi_local: DVec3, wo_local: DVec3, interp: Interpolation) -> [f32; 3] {
+        if wi_local.z <= 0.0 || wo_local.z <= 0.0 {
+            return [0.0; 3];
+        }
+        let Some(hd) = half_diff_from_dirs(wi_local, wo_local) else {
+            return [0.0; 3];
+        };
+        self.eval_angles_with(hd.isotropic(), interp)
+    }
+
+    /// Value at Rusinkiewicz angles with the chosen interpolation; invalid cells give 0.
+    pub fn eval_angles_with(&self, angles: CellAngles, interp: Interpolation) -> [f32; 3] {
+        match interp {
+            Interpolation::Nearest => {
+                let flat = self.grid.flat_index(self.grid.cell_of(angles));
+                self.cell_rgb(flat).unwrap_or([0.0; 3])
+            }
+            Interpolation::Trilinear => self.trilinear(angles),
+        }
+    }
+
+    fn trilinear(&self, angles: CellAngles) -> [f32; 3] {
+        let g = self.grid;
+        let x = g.continuous_coords(angles);
+        let axis = |v: f64, n: usize, wrap: bool| -> [(usize, f64); 2] {
+            let v = v.max(0.0);
+            let i0 = v.floor();
+            let t = v - i0;
+            let i0 = i0 as usize;
+            if wrap {
+                let a = i0 % n;
+                [(a, 1.0 - t), ((a + 1) % n, t)]
+            } else if i0 >= n - 1 {
+                [(n - 1, 1.0), (n - 1, 0.0)]
+            } else {
+                [(i0, 1.0 - t), (i0 + 1, t)]
+            }
+        };
+        let th = axis(x[0], g.theta_h_res, false);
+        let td = axis(x[1], g.theta_d_res, false);
+        let pd = axis(x[2], g.phi_d_res, true);
+        let mut acc = [0.0f64; 3];
+        let mut wsum = 0.0f64;
+        for &(i, wi) in &th {
+            for &(j, wj) in &td {
+                for &(k, wk) in &pd {
+                    let w = wi * wj * wk;
+                    if w <= 0.0 {
+                        continue;
+                    }
+                    let flat = g.flat_index(Cell {
+                        theta_h_idx: i,
+                        theta_d_idx: j,
+                        phi_d_idx: k,
+                    });
+                    if let Some(rgb) = self.cell_rgb(flat) {
+                        for c in 0..3 {
+                            acc[c] += w * rgb[c] as f64;
+                        }
+                        wsum += w;
+                    }
+                }
+            }
+        }
+        if wsum <= 0.0 {
+            return [0.0; 3];
+        }
+        [
+            (acc[0] / wsum) as f32,
+            (acc[1] / wsum) as f32,
+            (acc[2] / wsum) as f32,
+        ]
+    }
+}
+
+impl IsotropicBrdf for BrdfTable {
+    fn eval_angles(&self, angles: CellAngles) -> [f32; 3] {
+        self.eval_angles_with(angles, Interpolation::Nearest)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constant_table_evaluates_to_constant() {
+        let t = BrdfTable::constant(Grid::COARSE, [0.1, 0.2, 0.3], Some(0.0));
+        let wi = DVec3::new(0.3, 0.1, 0.9);
+        let wo = DVec3::new(-0.2, 0.4, 0.8);
+        assert_eq!(t.eval(wi, wo), [0.1, 0.2, 0.3]);
+        let tri = t.eval_with(wi, wo, Interpolation::Trilinear);
+        for c in 0..3 {
+            assert!((tri[c] - [0.1, 0.2, 0.3][c]).abs() < 1e-6);
+        }
+        assert_eq!(t.eval(wi, DVec3::new(0.0, 0.0, -1.0)), [0.0; 3]);
+    }
+
+    #[test]
+    fn horizon_mask_marks_below_horizon_cells() {
+        let g = Grid::COARSE;
+        let t = BrdfTable::constant(g, [1.0; 3], Some(0.0));
+        let valid = t.valid_count();
+        assert!(valid > g.cell_count() / 2 && valid < g.cell_count(), "{valid}");
+        // Cell 0 (specular, normal incidence) is valid; θh + θd > π/2 at φd = 0 is not.
+        assert!(t.is_valid(0));
+        let far = g.flat_index(Cell {
+            theta_h_idx: g.theta_h_res - 1,
+            theta_d_idx: g.theta_d_res - 1,
+            phi_d_idx: 0,
+        });
+        assert!(!t.is_valid(far));
+    }
+
+    #[test]
+    fn from_channel_major_checks() {
+        let g = Grid::new(2, 2, 2).expect("grid");
+        assert!(matches!(
+            BrdfTable::from_channel_major(g, vec![0.0; 5]),
+            Err(TableError::WrongLength { .. })
+        ));
+        let mut v = vec![0.5f32; 24];
+        v[9] = f32::NAN;
+        assert!(matches!(
+            BrdfTable::from_channel_major(g, v),
+            Err(TableError::NotFinite { channel: 1, cell: 1, .. })
+        ));
+        let mut v = vec![0.5f32; 24];
+        v[16 + 3] = -2.0; // blue of cell 3 negative → whole cell invalid
+        let t = BrdfTable::from_channel_major(g, v).expect("table");
+        assert!(!t.is_valid(3));
+        assert_eq!(t.cell_rgb(3), None);
+        assert_eq!(t.channel(0)[3], INVALID_VALUE);
+    }
+}
