@@ -172,7 +172,8 @@ mod tests {
         let wo = DVec3::new(-wi.x, -wi.y, wi.z);
         let hd = half_diff_from_dirs(wi, wo).expect("valid");
         assert!(hd.theta_h_rad.abs() < 1e-7);
-        assert!((hd.theta_d_rad - 0.7).abs() < 1e-9);
+        // θh ≈ 1e-8 from acos near 1 perturbs θd at the same order.
+        assert!((hd.theta_d_rad - 0.7).abs() < 1e-7);
         assert!(half_diff_from_dirs(DVec3::Z, -DVec3::Z).is_none());
     }
 }

@@ -20,6 +20,9 @@
 
 pub mod coords;
 pub mod data;
+pub mod grid_trig;
+pub mod io;
+pub mod nbrdf;
 pub mod merl;
 pub mod table;
 

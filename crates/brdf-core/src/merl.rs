@@ -162,13 +162,29 @@ impl Grid {
     }
 
     /// Lower-corner angles of a cell: `θh = (i/n)²·π/2`, `θd = j/n·π/2`, `φd = k/nφ·π`.
+    ///
+    /// The corners lie exactly on bin boundaries, where floating-point rounding could make the
+    /// reference index functions pick the bin below; each angle is therefore nudged up by the few
+    /// ulps needed so that `cell_of(cell_angles(c)) == c` holds exactly.
     #[inline]
     pub fn cell_angles(&self, cell: Cell) -> CellAngles {
         let u = cell.theta_h_idx as f64 / self.theta_h_res as f64;
+        let mut theta_h_rad = u * u * FRAC_PI_2;
+        while cell.theta_h_idx > 0 && self.theta_h_index(theta_h_rad) < cell.theta_h_idx {
+            theta_h_rad = theta_h_rad.next_up();
+        }
+        let mut theta_d_rad = cell.theta_d_idx as f64 / self.theta_d_res as f64 * FRAC_PI_2;
+        while self.theta_d_index(theta_d_rad) < cell.theta_d_idx {
+            theta_d_rad = theta_d_rad.next_up();
+        }
+        let mut phi_d_rad = cell.phi_d_idx as f64 / self.phi_d_res as f64 * PI;
+        while self.phi_d_index(phi_d_rad) < cell.phi_d_idx {
+            phi_d_rad = phi_d_rad.next_up();
+        }
         CellAngles {
-            theta_h_rad: u * u * FRAC_PI_2,
-            theta_d_rad: cell.theta_d_idx as f64 / self.theta_d_res as f64 * FRAC_PI_2,
-            phi_d_rad: cell.phi_d_idx as f64 / self.phi_d_res as f64 * PI,
+            theta_h_rad,
+            theta_d_rad,
+            phi_d_rad,
         }
     }
 

@@ -5,7 +5,8 @@
 //! in MERL's flat cell order, so one channel of one material is one contiguous column — the layout
 //! the PCA pipeline works on.
 
-use crate::coords::{dirs_from_angles, half_diff_from_dirs};
+use crate::coords::half_diff_from_dirs;
+use crate::grid_trig::grid_trig;
 use crate::merl::{Cell, CellAngles, Grid, INVALID_VALUE};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -82,6 +83,20 @@ pub trait IsotropicBrdf: Sync {
             *o = self.eval_angles(grid.cell_angles(grid.cell(flat)));
         }
     }
+
+    /// Like [`IsotropicBrdf::eval_cells`], but only cells with `valid[i] == true` need a value
+    /// (the others are overwritten by the caller). [`tabulate`] calls this; the default evaluates
+    /// every cell through [`IsotropicBrdf::eval_cells`]; fast sources skip the invalid ones.
+    fn eval_cells_masked(
+        &self,
+        grid: Grid,
+        cells: std::ops::Range<usize>,
+        valid: &[bool],
+        out: &mut [[f32; 3]],
+    ) {
+        let _ = valid;
+        self.eval_cells(grid, cells, out);
+    }
 }
 
 /// Options of [`tabulate`].
@@ -99,47 +114,82 @@ impl Default for TabulateOptions {
     }
 }
 
-/// Whether a cell's lower-corner directions are both above the horizon (within `tolerance`).
+/// Whether a cell's lower-corner directions (the canonical pair, φh = 0) are both above the
+/// horizon (within `tolerance`): `wi.z ≥ −tolerance` and `wo.z ≥ −tolerance`.
 #[inline]
 pub fn cell_above_horizon(grid: Grid, flat: usize, tolerance: f64) -> bool {
-    let (wi, wo) = dirs_from_angles(grid.cell_angles(grid.cell(flat)));
-    wi.z >= -tolerance && wo.z >= -tolerance
+    grid_trig(grid).above_horizon(grid.cell(flat), tolerance)
 }
 
 /// The validity mask of a grid under the horizon rule (`true` = valid).
 pub fn horizon_mask(grid: Grid, tolerance: f64) -> Vec<bool> {
+    let trig = grid_trig(grid);
     (0..grid.cell_count())
         .into_par_iter()
-        .map(|flat| cell_above_horizon(grid, flat, tolerance))
+        .with_min_len(4096)
+        .map(|flat| trig.above_horizon(grid.cell(flat), tolerance))
         .collect()
 }
+
+/// Cells per work item of [`tabulate`].
+const TABULATE_CHUNK: usize = 4096;
 
 /// Tabulate `source` on `grid` (in parallel): each cell holds the source's value at the cell's
 /// lower-corner angles, or [`INVALID_VALUE`] when those directions fall below the horizon.
 /// Negative or non-finite source values are clamped to 0.
 pub fn tabulate(source: &dyn IsotropicBrdf, grid: Grid, options: TabulateOptions) -> BrdfTable {
-    const CHUNK: usize = 4096;
     let n = grid.cell_count();
-    let mut rgb = vec![[0.0f32; 3]; n];
-    rgb.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, out)| {
-        let start = ci * CHUNK;
-        source.eval_cells(grid, start..start + out.len(), out);
-        for (i, o) in out.iter_mut().enumerate() {
-            if !cell_above_horizon(grid, start + i, options.horizon_tolerance) {
-                *o = [INVALID_VALUE; 3];
-            } else {
-                for v in o.iter_mut() {
-                    if !v.is_finite() || *v < 0.0 {
-                        *v = 0.0;
-                    }
-                }
+    let trig = grid_trig(grid);
+    let mut values = vec![0.0f32; 3 * n];
+    let (r, gb) = values.split_at_mut(n);
+    let (g, b) = gb.split_at_mut(n);
+    r.par_chunks_mut(TABULATE_CHUNK)
+        .zip(g.par_chunks_mut(TABULATE_CHUNK))
+        .zip(b.par_chunks_mut(TABULATE_CHUNK))
+        .enumerate()
+        .for_each(|(ci, ((rc, gc), bc))| {
+            let start = ci * TABULATE_CHUNK;
+            let len = rc.len();
+            let mut valid = [false; TABULATE_CHUNK];
+            let valid = &mut valid[..len];
+            let mut any_valid = false;
+            for (i, v) in valid.iter_mut().enumerate() {
+                *v = trig.above_horizon(grid.cell(start + i), options.horizon_tolerance);
+                any_valid |= *v;
             }
-        }
-    });
-    BrdfTable::from_rgb_cells(grid, &rgb)
+            let mut rgb = [[0.0f32; 3]; TABULATE_CHUNK];
+            let rgb = &mut rgb[..len];
+            if any_valid {
+                source.eval_cells_masked(grid, start..start + len, valid, rgb);
+            }
+            for i in 0..len {
+                let o = if valid[i] {
+                    let mut o = rgb[i];
+                    for v in o.iter_mut() {
+                        if !v.is_finite() || *v < 0.0 {
+                            *v = 0.0;
+                        }
+                    }
+                    o
+                } else {
+                    [INVALID_VALUE; 3]
+                };
+                rc[i] = o[0];
+                gc[i] = o[1];
+                bc[i] = o[2];
+            }
+        });
+    BrdfTable { grid, values }
 }
 
 impl BrdfTable {
+    /// Build from channel-major values already normalised (finite; invalid cells −1 in all
+    /// channels). Crate-internal: used by the file reader, which checks while converting.
+    pub(crate) fn from_normalized_unchecked(grid: Grid, values: Vec<f32>) -> BrdfTable {
+        debug_assert_eq!(values.len(), 3 * grid.cell_count());
+        BrdfTable { grid, values }
+    }
+
     /// A table with every cell invalid.
     pub fn invalid(grid: Grid) -> BrdfTable {
         BrdfTable {

@@ -1,1 +1,46 @@
-fn main() {}
+//! `softpca-editor`: the native editor. Options:
+//! `--demo-backend` (FAKE editing backend, to try the UI without trained models),
+//! `--coarse` (tabulate on the 30×30×60 grid), `--material NAME` (reference material to open),
+//! `--open PATH` (MERL file to open), `--fresh` (ignore the saved UI state).
+
+use anyhow::bail;
+use softpca_editor::{AppOptions, run_native, state::MaterialSource};
+
+fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,softpca_editor=info")),
+        )
+        .init();
+    let mut options = AppOptions::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--demo-backend" => options.demo_backend = true,
+            "--coarse" => options.grid = Some(brdf_core::Grid::COARSE),
+            "--fresh" => options.restore_state = false,
+            "--material" => match args.next() {
+                Some(n) => options.start_material = Some(MaterialSource::Reference(n)),
+                None => bail!("--material needs a reference material name"),
+            },
+            "--analytic" => match args.next() {
+                Some(n) => options.start_material = Some(MaterialSource::Analytic(n)),
+                None => bail!("--analytic needs a name"),
+            },
+            "--open" => match args.next() {
+                Some(p) => options.start_material = Some(MaterialSource::File(p.into())),
+                None => bail!("--open needs a path"),
+            },
+            "-h" | "--help" => {
+                println!(
+                    "softpca-editor [--demo-backend] [--coarse] [--fresh] \
+                     [--material NAME | --analytic NAME | --open PATH]"
+                );
+                return Ok(());
+            }
+            other => bail!("unknown argument {other:?} (see --help)"),
+        }
+    }
+    run_native(options)
+}

@@ -1,0 +1,143 @@
+//! Per-grid trigonometric tables of the lower-corner cell angles, cached per [`Grid`].
+//!
+//! Tabulation evaluates a source at every cell of a grid; computing `sin`/`cos` of the three cell
+//! angles per cell would dominate the cost, so the per-axis values are computed once per grid (from
+//! exactly the angles [`Grid::cell_angles`] returns) and shared. The canonical direction pair of a
+//! cell (φh = 0) then has a closed form, used by the horizon test and the analytic sources:
+//!
+//! - `d  = (sinθd·cosφd, sinθd·sinφd, cosθd)` (difference vector),
+//! - `wi = R_y(θh)·d = (sinθd·cosφd·cosθh + cosθd·sinθh, sinθd·sinφd, cosθd·cosθh − sinθd·cosφd·sinθh)`,
+//! - `h  = (sinθh, 0, cosθh)`, `wo = 2·cosθd·h − wi`,
+//!
+//! which is what [`crate::coords::dirs_from_angles`] computes with rotations.
+
+use crate::merl::{Cell, Grid};
+use glam::DVec3;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// Sines and cosines of the lower-corner angles of every bin of a grid (f64 and f32 copies).
+#[derive(Debug)]
+pub struct GridTrig {
+    /// The grid.
+    pub grid: Grid,
+    /// `(sin θh, cos θh)` per θh bin.
+    pub theta_h: Vec<(f64, f64)>,
+    /// `(sin θd, cos θd)` per θd bin.
+    pub theta_d: Vec<(f64, f64)>,
+    /// `(sin φd, cos φd)` per φd bin.
+    pub phi_d: Vec<(f64, f64)>,
+}
+
+impl GridTrig {
+    fn new(grid: Grid) -> GridTrig {
+        let th = (0..grid.theta_h_res)
+            .map(|i| {
+                grid.cell_angles(Cell {
+                    theta_h_idx: i,
+                    theta_d_idx: 0,
+                    phi_d_idx: 0,
+                })
+                .theta_h_rad
+                .sin_cos()
+            })
+            .collect();
+        let td = (0..grid.theta_d_res)
+            .map(|j| {
+                grid.cell_angles(Cell {
+                    theta_h_idx: 0,
+                    theta_d_idx: j,
+                    phi_d_idx: 0,
+                })
+                .theta_d_rad
+                .sin_cos()
+            })
+            .collect();
+        let pd = (0..grid.phi_d_res)
+            .map(|k| {
+                grid.cell_angles(Cell {
+                    theta_h_idx: 0,
+                    theta_d_idx: 0,
+                    phi_d_idx: k,
+                })
+                .phi_d_rad
+                .sin_cos()
+            })
+            .collect();
+        GridTrig {
+            grid,
+            theta_h: th,
+            theta_d: td,
+            phi_d: pd,
+        }
+    }
+
+    /// `(wi.z, wo.z)` of the canonical pair of a cell.
+    #[inline]
+    pub fn horizon_z(&self, cell: Cell) -> (f64, f64) {
+        let (sh, ch) = self.theta_h[cell.theta_h_idx];
+        let (sd, cd) = self.theta_d[cell.theta_d_idx];
+        let (_, cp) = self.phi_d[cell.phi_d_idx];
+        let a = cd * ch;
+        let b = sd * cp * sh;
+        (a - b, a + b)
+    }
+
+    /// Whether both canonical directions of a cell are above the horizon within `tolerance`.
+    #[inline]
+    pub fn above_horizon(&self, cell: Cell, tolerance: f64) -> bool {
+        let (zi, zo) = self.horizon_z(cell);
+        zi >= -tolerance && zo >= -tolerance
+    }
+
+    /// The canonical local-frame pair `(wi_local, wo_local)` of a cell (φh = 0).
+    #[inline]
+    pub fn canonical_dirs(&self, cell: Cell) -> (DVec3, DVec3) {
+        let (sh, ch) = self.theta_h[cell.theta_h_idx];
+        let (sd, cd) = self.theta_d[cell.theta_d_idx];
+        let (sp, cp) = self.phi_d[cell.phi_d_idx];
+        let dx = sd * cp;
+        let wi = DVec3::new(dx * ch + cd * sh, sd * sp, cd * ch - dx * sh);
+        let h = DVec3::new(sh, 0.0, ch);
+        let wo = 2.0 * cd * h - wi;
+        (wi, wo)
+    }
+}
+
+/// The (cached) trigonometric tables of `grid`.
+pub fn grid_trig(grid: Grid) -> Arc<GridTrig> {
+    static CACHE: OnceLock<Mutex<HashMap<Grid, Arc<GridTrig>>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    let mut map = match cache.lock() {
+        Ok(m) => m,
+        Err(poisoned) => poisoned.into_inner(),
+    };
+    if map.len() > 16 {
+        map.clear();
+    }
+    map.entry(grid)
+        .or_insert_with(|| Arc::new(GridTrig::new(grid)))
+        .clone()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coords::dirs_from_angles;
+
+    #[test]
+    fn closed_form_matches_rotations() {
+        for g in [Grid::COARSE, Grid::MERL] {
+            let t = grid_trig(g);
+            for flat in (0..g.cell_count()).step_by(13) {
+                let c = g.cell(flat);
+                let (wi, wo) = t.canonical_dirs(c);
+                let (wi2, wo2) = dirs_from_angles(g.cell_angles(c));
+                assert!((wi - wi2).length() < 1e-12, "{c:?} {wi} {wi2}");
+                assert!((wo - wo2).length() < 1e-12, "{c:?} {wo} {wo2}");
+                let (zi, zo) = t.horizon_z(c);
+                assert!((zi - wi.z).abs() < 1e-12 && (zo - wo.z).abs() < 1e-12);
+            }
+        }
+    }
+}

@@ -1,0 +1,543 @@
+//! MERL `.binary` files: read and write, exactly as the reference reader (`BRDFRead.cpp`) lays
+//! them out, for any grid size.
+//!
+//! # Format
+//! - Header: three little-endian `i32` dims `(nθh, nθd, nφd)` — `(90, 90, 180)` for MERL.
+//! - Then `3·n` little-endian `f64` (n = product of the dims), channel-major (all R, all G, all B),
+//!   each channel in the flat cell order of [`Grid::flat_index`].
+//! - Stored value × [`CHANNEL_SCALE`] = BRDF in 1/sr. Negative stored values mark invalid
+//!   (below-horizon) samples; any negative channel makes the whole cell invalid. On writing, invalid
+//!   cells are stored as −1.0 in all three channels.
+//!
+//! The reader checks the header and the exact file size (`12 + 24·n` bytes) *before* allocating
+//! anything for the data, refuses dims above [`MAX_CELLS`], and reports NaN/Inf with the index of
+//! the offending value. Writing goes to a temporary file in the target directory that is renamed
+//! over the target only once complete.
+//!
+//! ```
+//! use brdf_core::{io, BrdfTable, Grid};
+//! let dir = tempfile::tempdir().unwrap();
+//! let path = dir.path().join("lambert.binary");
+//! let t = BrdfTable::constant(Grid::new(4, 4, 8).unwrap(), [0.1, 0.2, 0.3], Some(0.0));
+//! io::write_merl(&path, &t).unwrap();
+//! assert_eq!(io::read_merl(&path).unwrap(), t);
+//! ```
+
+use crate::merl::{CHANNEL_SCALE, Grid, INVALID_VALUE};
+use crate::table::BrdfTable;
+use rayon::prelude::*;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+/// Size of the header (three `i32`).
+pub const HEADER_BYTES: u64 = 12;
+/// The largest table the reader accepts, in cells (2^27 ≈ 134 M cells, a 3.2 GB file; MERL has
+/// 1.458 M). Larger dims are refused before any allocation.
+pub const MAX_CELLS: u64 = 1 << 27;
+
+/// Why a MERL file could not be read or written. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum MerlError {
+    /// An operating-system error (missing file, permissions, disk full…).
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The path is a directory.
+    #[error("{path}: is a directory, not a MERL .binary file")]
+    IsADirectory {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The path exists but is not a regular file (socket, device…).
+    #[error("{path}: not a regular file")]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The file is empty.
+    #[error("{path}: empty file (a MERL file starts with a 12-byte header)")]
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file is shorter than its header announces.
+    #[error("{path}: truncated: dims {dims:?} need {expected} bytes, the file has {got}")]
+    Truncated {
+        /// The file.
+        path: PathBuf,
+        /// The dims read from the header (zeros when the header itself is incomplete).
+        dims: [i32; 3],
+        /// Bytes needed.
+        expected: u64,
+        /// Bytes present.
+        got: u64,
+    },
+    /// The file is longer than its header announces.
+    #[error("{path}: size mismatch: dims {dims:?} need {expected} bytes, the file has {got}")]
+    TrailingBytes {
+        /// The file.
+        path: PathBuf,
+        /// The dims read from the header.
+        dims: [i32; 3],
+        /// Bytes needed.
+        expected: u64,
+        /// Bytes present.
+        got: u64,
+    },
+    /// A dimension is zero or negative.
+    #[error("{path}: bad header: dims {dims:?} must all be positive (MERL: [90, 90, 180])")]
+    BadDims {
+        /// The file.
+        path: PathBuf,
+        /// The dims read.
+        dims: [i32; 3],
+    },
+    /// The dims describe a table larger than [`MAX_CELLS`] (or their product overflows).
+    #[error(
+        "{path}: bad header: dims {dims:?} describe {cells} cells, more than the {max} this reader accepts"
+    )]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The dims read.
+        dims: [i32; 3],
+        /// Product of the dims (saturated).
+        cells: u64,
+        /// [`MAX_CELLS`].
+        max: u64,
+    },
+    /// A stored value is NaN or infinite.
+    #[error(
+        "{path}: value {index} (channel {channel}, cell {cell}) is not finite ({value}); \
+         MERL files hold finite numbers, negative for invalid samples"
+    )]
+    NotFinite {
+        /// The file.
+        path: PathBuf,
+        /// Index of the value among the `3·n` stored doubles.
+        index: usize,
+        /// Channel 0 = R, 1 = G, 2 = B.
+        channel: usize,
+        /// Flat cell index.
+        cell: usize,
+        /// The value.
+        value: f64,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> MerlError + '_ {
+    move |source| MerlError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Expected file size for a grid: `12 + 24·cells`.
+pub fn expected_file_size(grid: Grid) -> u64 {
+    HEADER_BYTES + 24 * grid.cell_count() as u64
+}
+
+/// Validate a header's dims: the grid and the exact file size they imply.
+pub fn grid_from_dims(path: &Path, dims: [i32; 3]) -> Result<(Grid, u64), MerlError> {
+    if dims.iter().any(|d| *d <= 0) {
+        return Err(MerlError::BadDims {
+            path: path.to_path_buf(),
+            dims,
+        });
+    }
+    let cells = (dims[0] as u64)
+        .checked_mul(dims[1] as u64)
+        .and_then(|v| v.checked_mul(dims[2] as u64))
+        .unwrap_or(u64::MAX);
+    if cells > MAX_CELLS {
+        return Err(MerlError::TooLarge {
+            path: path.to_path_buf(),
+            dims,
+            cells,
+            max: MAX_CELLS,
+        });
+    }
+    let grid = Grid::new(dims[0] as usize, dims[1] as usize, dims[2] as usize).ok_or(
+        MerlError::TooLarge {
+            path: path.to_path_buf(),
+            dims,
+            cells,
+            max: MAX_CELLS,
+        },
+    )?;
+    Ok((grid, HEADER_BYTES + 24 * cells))
+}
+
+/// Read a MERL `.binary` file (any grid size) into a table in physical units.
+pub fn read_merl(path: impl AsRef<Path>) -> Result<BrdfTable, MerlError> {
+    let path = path.as_ref();
+    let meta = std::fs::metadata(path).map_err(io_err(path))?;
+    if meta.is_dir() {
+        return Err(MerlError::IsADirectory {
+            path: path.to_path_buf(),
+        });
+    }
+    if !meta.is_file() {
+        return Err(MerlError::NotAFile {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut file = std::fs::File::open(path).map_err(io_err(path))?;
+    let size = file.metadata().map_err(io_err(path))?.len();
+    if size == 0 {
+        return Err(MerlError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut header = [0u8; HEADER_BYTES as usize];
+    if size < HEADER_BYTES {
+        return Err(MerlError::Truncated {
+            path: path.to_path_buf(),
+            dims: [0; 3],
+            expected: HEADER_BYTES,
+            got: size,
+        });
+    }
+    file.read_exact(&mut header).map_err(io_err(path))?;
+    let dims = [0usize, 1, 2].map(|i| {
+        i32::from_le_bytes([
+            header[4 * i],
+            header[4 * i + 1],
+            header[4 * i + 2],
+            header[4 * i + 3],
+        ])
+    });
+    let (grid, expected) = grid_from_dims(path, dims)?;
+    if size < expected {
+        return Err(MerlError::Truncated {
+            path: path.to_path_buf(),
+            dims,
+            expected,
+            got: size,
+        });
+    }
+    if size > expected {
+        return Err(MerlError::TrailingBytes {
+            path: path.to_path_buf(),
+            dims,
+            expected,
+            got: size,
+        });
+    }
+    let data_len = (expected - HEADER_BYTES) as usize;
+    let mut bytes = vec![0u8; data_len];
+    file.read_exact(&mut bytes).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::UnexpectedEof {
+            // The file shrank between the size check and the read.
+            MerlError::Truncated {
+                path: path.to_path_buf(),
+                dims,
+                expected,
+                got: size,
+            }
+        } else {
+            io_err(path)(e)
+        }
+    })?;
+    decode(path, grid, &bytes)
+}
+
+/// Decode the data part (after the header) of a MERL file.
+fn decode(path: &Path, grid: Grid, bytes: &[u8]) -> Result<BrdfTable, MerlError> {
+    const CHUNK: usize = 1 << 14;
+    let n = grid.cell_count();
+    debug_assert_eq!(bytes.len(), 24 * n);
+    let mut values = vec![0.0f32; 3 * n];
+    // Convert (stored × scale), finding the first non-finite value.
+    let first_bad = values
+        .par_chunks_mut(CHUNK)
+        .zip(bytes.par_chunks(8 * CHUNK))
+        .enumerate()
+        .filter_map(|(ci, (out, inp))| {
+            let base = ci * CHUNK;
+            let mut bad = None;
+            for (i, (o, b)) in out.iter_mut().zip(inp.chunks_exact(8)).enumerate() {
+                let raw = f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
+                let idx = base + i;
+                if !raw.is_finite() {
+                    if bad.is_none() {
+                        bad = Some((idx, raw));
+                    }
+                    *o = INVALID_VALUE;
+                    continue;
+                }
+                *o = if raw < 0.0 {
+                    INVALID_VALUE
+                } else {
+                    (raw * CHANNEL_SCALE[idx / n]) as f32
+                };
+            }
+            bad
+        })
+        .min_by_key(|(idx, _)| *idx);
+    if let Some((index, value)) = first_bad {
+        return Err(MerlError::NotFinite {
+            path: path.to_path_buf(),
+            index,
+            channel: index / n,
+            cell: index % n,
+            value,
+        });
+    }
+    // A cell is invalid when any channel is.
+    let (r, gb) = values.split_at_mut(n);
+    let (g, b) = gb.split_at_mut(n);
+    r.par_chunks_mut(CHUNK)
+        .zip(g.par_chunks_mut(CHUNK))
+        .zip(b.par_chunks_mut(CHUNK))
+        .for_each(|((r, g), b)| {
+            for ((r, g), b) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()) {
+                if *r < 0.0 || *g < 0.0 || *b < 0.0 {
+                    *r = INVALID_VALUE;
+                    *g = INVALID_VALUE;
+                    *b = INVALID_VALUE;
+                }
+            }
+        });
+    Ok(BrdfTable::from_normalized_unchecked(grid, values))
+}
+
+/// Encode a table as the bytes of a MERL file (header + data).
+pub fn encode_merl(table: &BrdfTable) -> Vec<u8> {
+    const CHUNK: usize = 1 << 14;
+    let grid = table.grid();
+    let n = grid.cell_count();
+    let mut bytes = vec![0u8; HEADER_BYTES as usize + 24 * n];
+    let (header, data) = bytes.split_at_mut(HEADER_BYTES as usize);
+    for (i, d) in [grid.theta_h_res, grid.theta_d_res, grid.phi_d_res]
+        .iter()
+        .enumerate()
+    {
+        header[4 * i..4 * i + 4].copy_from_slice(&(*d as i32).to_le_bytes());
+    }
+    let values = table.values();
+    data.par_chunks_mut(8 * CHUNK)
+        .zip(values.par_chunks(CHUNK))
+        .enumerate()
+        .for_each(|(ci, (out, inp))| {
+            let base = ci * CHUNK;
+            for (i, (o, v)) in out.chunks_exact_mut(8).zip(inp).enumerate() {
+                let raw = if *v < 0.0 {
+                    -1.0f64
+                } else {
+                    f64::from(*v) / CHANNEL_SCALE[(base + i) / n]
+                };
+                o.copy_from_slice(&raw.to_le_bytes());
+            }
+        });
+    bytes
+}
+
+/// Write `bytes` to `path` atomically: a temporary file in the same directory, flushed, then
+/// renamed over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MerlError> {
+    if path.is_dir() {
+        return Err(MerlError::IsADirectory {
+            path: path.to_path_buf(),
+        });
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".softpca-")
+        .suffix(".tmp")
+        .tempfile_in(&dir)
+        .map_err(io_err(path))?;
+    tmp.write_all(bytes).map_err(io_err(path))?;
+    tmp.as_file().sync_data().map_err(io_err(path))?;
+    tmp.persist(path).map_err(|e| io_err(path)(e.error))?;
+    Ok(())
+}
+
+/// Write a table as a MERL `.binary` file (atomically; invalid cells stored as −1).
+pub fn write_merl(path: impl AsRef<Path>, table: &BrdfTable) -> Result<(), MerlError> {
+    let path = path.as_ref();
+    let bytes = encode_merl(table);
+    write_atomic(path, &bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::merl::Cell;
+
+    fn lcg(s: &mut u64) -> f32 {
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*s >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn random_table(grid: Grid, seed: u64) -> BrdfTable {
+        let mut s = seed;
+        let mut t = BrdfTable::constant(grid, [0.0; 3], Some(0.0));
+        for flat in 0..grid.cell_count() {
+            if t.is_valid(flat) {
+                let v = lcg(&mut s) * 10.0;
+                t.set_cell(flat, Some([v, v * 0.5 + 1e-6, lcg(&mut s) * 1e-3]));
+            }
+        }
+        t
+    }
+
+    fn write_raw(path: &Path, dims: [i32; 3], values: &[f64]) {
+        let mut b = Vec::new();
+        for d in dims {
+            b.extend_from_slice(&d.to_le_bytes());
+        }
+        for v in values {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        std::fs::write(path, b).unwrap();
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        for (i, g) in [Grid::COARSE, Grid::new(3, 5, 7).unwrap()].iter().enumerate() {
+            let t = random_table(*g, 42 + i as u64);
+            let p = dir.path().join(format!("t{i}.binary"));
+            write_merl(&p, &t).unwrap();
+            assert_eq!(
+                std::fs::metadata(&p).unwrap().len(),
+                12 + 24 * g.cell_count() as u64
+            );
+            let back = read_merl(&p).unwrap();
+            assert_eq!(back.grid(), *g);
+            assert_eq!(back.values(), t.values(), "bit-exact round trip");
+            // And the bytes written again are identical.
+            assert_eq!(encode_merl(&back), std::fs::read(&p).unwrap());
+        }
+    }
+
+    #[test]
+    fn layout_matches_the_format() {
+        let g = Grid::new(2, 3, 4).unwrap();
+        let mut t = BrdfTable::constant(g, [0.0; 3], None);
+        let c = Cell {
+            theta_h_idx: 1,
+            theta_d_idx: 2,
+            phi_d_idx: 3,
+        };
+        let flat = g.flat_index(c);
+        assert_eq!(flat, 3 + 2 * 4 + 12);
+        t.set_cell(flat, Some([1.0, 2.0, 3.0]));
+        t.set_cell(0, None);
+        let b = encode_merl(&t);
+        assert_eq!(&b[0..12], &[2, 0, 0, 0, 3, 0, 0, 0, 4, 0, 0, 0]);
+        let at = |i: usize| f64::from_le_bytes(b[12 + 8 * i..20 + 8 * i].try_into().unwrap());
+        let n = 24;
+        assert_eq!(at(flat), 1500.0);
+        assert!((at(n + flat) - 2.0 * 1500.0 / 1.15).abs() < 1e-9);
+        assert!((at(2 * n + flat) - 3.0 * 1500.0 / 1.66).abs() < 1e-9);
+        for ch in 0..3 {
+            assert_eq!(at(ch * n), -1.0, "invalid stored as -1");
+        }
+    }
+
+    #[test]
+    fn negative_in_one_channel_invalidates_the_cell() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("neg.binary");
+        let mut v = vec![1.0f64; 3 * 8];
+        v[8 + 5] = -0.5;
+        write_raw(&p, [2, 2, 2], &v);
+        let t = read_merl(&p).unwrap();
+        assert_eq!(t.cell_rgb(5), None);
+        assert_eq!(t.channel(2)[5], INVALID_VALUE);
+        assert_eq!(t.valid_count(), 7);
+    }
+
+    #[test]
+    fn bad_inputs_give_typed_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let missing = d.join("missing.binary");
+        assert!(matches!(read_merl(&missing), Err(MerlError::Io { .. })));
+        assert!(matches!(read_merl(d), Err(MerlError::IsADirectory { .. })));
+        let empty = d.join("empty.binary");
+        std::fs::write(&empty, b"").unwrap();
+        assert!(matches!(read_merl(&empty), Err(MerlError::Empty { .. })));
+        let short = d.join("short.binary");
+        std::fs::write(&short, [90u8, 0, 0]).unwrap();
+        assert!(matches!(read_merl(&short), Err(MerlError::Truncated { .. })));
+        let trunc = d.join("trunc.binary");
+        write_raw(&trunc, [90, 90, 180], &[0.0; 100]);
+        match read_merl(&trunc) {
+            Err(MerlError::Truncated { expected, got, .. }) => {
+                assert_eq!(expected, 34_992_012);
+                assert_eq!(got, 12 + 800);
+            }
+            other => panic!("{other:?}"),
+        }
+        let long = d.join("long.binary");
+        write_raw(&long, [1, 1, 2], &[0.0; 7]);
+        assert!(matches!(read_merl(&long), Err(MerlError::TrailingBytes { .. })));
+        let neg = d.join("negdims.binary");
+        write_raw(&neg, [90, -90, 180], &[0.0; 3]);
+        assert!(matches!(read_merl(&neg), Err(MerlError::BadDims { .. })));
+        let zero = d.join("zerodims.binary");
+        write_raw(&zero, [0, 90, 180], &[]);
+        assert!(matches!(read_merl(&zero), Err(MerlError::BadDims { .. })));
+        let huge = d.join("huge.binary");
+        write_raw(&huge, [100_000, 100_000, 100_000], &[0.0; 3]);
+        assert!(matches!(read_merl(&huge), Err(MerlError::TooLarge { .. })));
+        let huge2 = d.join("huge2.binary");
+        write_raw(&huge2, [i32::MAX, i32::MAX, i32::MAX], &[]);
+        assert!(matches!(read_merl(&huge2), Err(MerlError::TooLarge { .. })));
+        let nan = d.join("nan.binary");
+        let mut v = vec![1.0f64; 24];
+        v[17] = f64::NAN;
+        v[20] = f64::INFINITY;
+        write_raw(&nan, [2, 2, 2], &v);
+        match read_merl(&nan) {
+            Err(MerlError::NotFinite {
+                index,
+                channel,
+                cell,
+                ..
+            }) => assert_eq!((index, channel, cell), (17, 2, 1)),
+            other => panic!("{other:?}"),
+        }
+        // Every message names the file.
+        for p in [&missing, &empty, &trunc, &huge, &nan] {
+            let msg = read_merl(p).unwrap_err().to_string();
+            assert!(msg.contains(&*p.to_string_lossy()), "{msg}");
+        }
+    }
+
+    #[test]
+    fn write_is_atomic_and_refuses_directories() {
+        let dir = tempfile::tempdir().unwrap();
+        let t = BrdfTable::constant(Grid::new(2, 2, 2).unwrap(), [0.5; 3], None);
+        assert!(matches!(
+            write_merl(dir.path(), &t),
+            Err(MerlError::IsADirectory { .. })
+        ));
+        let p = dir.path().join("x.binary");
+        write_merl(&p, &t).unwrap();
+        write_merl(&p, &t).unwrap();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 1, "no temp files left: {names:?}");
+        let missing_dir = dir.path().join("no/such/dir/x.binary");
+        assert!(matches!(
+            write_merl(&missing_dir, &t),
+            Err(MerlError::Io { .. })
+        ));
+    }
+}

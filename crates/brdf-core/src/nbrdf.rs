@@ -1,0 +1,586 @@
+//! Neural BRDFs (Sztrajman et al. 2021): the 100 MERL materials as 6→21→21→3 MLPs, from
+//! `merl-nbrdf/merl_nbrdf.json` of the reference data.
+//!
+//! Forward pass (f32, as the data README states):
+//! `x = [sinθh, 0, cosθh, sinθd·cosφd, sinθd·sinφd, cosθd]`, `a1 = relu(x·W1 + b1)`,
+//! `a2 = relu(a1·W2 + b2)`, `rgb = max(exp(a2·W3 + b3) − 1, 0)` — the BRDF in 1/sr (MERL's
+//! physical units), without the cosine. Weights are stored `[in][out]`.
+//!
+//! [`Nbrdf::eval_angles`] is the plain scalar pass (with the standard library's `exp`);
+//! tabulation ([`IsotropicBrdf::eval_cells_masked`]) runs a batched kernel: 16 cells per block as
+//! SIMD lanes, AVX2 + FMA when the CPU has them (runtime detection), a fast polynomial `exp`
+//! (within 2 ulp of the correctly rounded value), and no work on below-horizon cells.
+//!
+//! ```no_run
+//! use brdf_core::{nbrdf::NbrdfSet, tabulate, Grid, TabulateOptions};
+//! let set = NbrdfSet::load_default().unwrap();
+//! let net = set.get("blue-acrylic").unwrap();
+//! let table = tabulate(net, Grid::MERL, TabulateOptions::default());
+//! assert_eq!(table.cell_count(), 1_458_000);
+//! ```
+
+use crate::grid_trig::grid_trig;
+use crate::merl::{CellAngles, Grid};
+use crate::table::IsotropicBrdf;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Hidden layer width.
+pub const HIDDEN: usize = 21;
+/// Input width.
+pub const INPUTS: usize = 6;
+
+/// Why the NBRDF weights could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum NbrdfError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not the expected JSON.
+    #[error("{path}: not a valid NBRDF weights file: {source}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A weight matrix has the wrong shape or holds a non-finite number.
+    #[error("{path}: material {material}: {problem}")]
+    BadWeights {
+        /// The file.
+        path: PathBuf,
+        /// The material.
+        material: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The reference data folder was not found.
+    #[error(transparent)]
+    DataDir(#[from] crate::data::DataDirError),
+}
+
+#[derive(Deserialize)]
+struct RawFile {
+    materials: BTreeMap<String, RawNet>,
+}
+
+#[derive(Deserialize)]
+#[allow(non_snake_case)]
+struct RawNet {
+    W1: Vec<Vec<f64>>,
+    b1: Vec<f64>,
+    W2: Vec<Vec<f64>>,
+    b2: Vec<f64>,
+    W3: Vec<Vec<f64>>,
+    b3: Vec<f64>,
+}
+
+/// One material's network, weights in f32, `[in][out]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Nbrdf {
+    name: String,
+    w1: [[f32; HIDDEN]; INPUTS],
+    b1: [f32; HIDDEN],
+    w2: [[f32; HIDDEN]; HIDDEN],
+    b2: [f32; HIDDEN],
+    w3: [[f32; 3]; HIDDEN],
+    b3: [f32; 3],
+}
+
+/// All materials of a weights file, by name (sorted).
+#[derive(Clone, Debug)]
+pub struct NbrdfSet {
+    nets: BTreeMap<String, Nbrdf>,
+}
+
+fn matrix<const R: usize, const C: usize>(
+    m: &[Vec<f64>],
+    what: &str,
+) -> Result<[[f32; C]; R], String> {
+    if m.len() != R || m.iter().any(|r| r.len() != C) {
+        return Err(format!(
+            "{what} must be {R}×{C}, got {}×{}",
+            m.len(),
+            m.first().map_or(0, |r| r.len())
+        ));
+    }
+    let mut out = [[0.0f32; C]; R];
+    for (o, r) in out.iter_mut().zip(m) {
+        for (o, v) in o.iter_mut().zip(r) {
+            if !v.is_finite() {
+                return Err(format!("{what} holds a non-finite value"));
+            }
+            *o = *v as f32;
+        }
+    }
+    Ok(out)
+}
+
+fn vector<const N: usize>(v: &[f64], what: &str) -> Result<[f32; N], String> {
+    let m = matrix::<1, N>(&[v.to_vec()], what)?;
+    Ok(m[0])
+}
+
+impl NbrdfSet {
+    /// Load `merl_nbrdf.json`.
+    pub fn load(path: impl AsRef<Path>) -> Result<NbrdfSet, NbrdfError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| NbrdfError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let raw: RawFile = serde_json::from_str(&text).map_err(|source| NbrdfError::Json {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut nets = BTreeMap::new();
+        for (name, r) in raw.materials {
+            let bad = |problem: String| NbrdfError::BadWeights {
+                path: path.to_path_buf(),
+                material: name.clone(),
+                problem,
+            };
+            let net = Nbrdf {
+                name: name.clone(),
+                w1: matrix::<INPUTS, HIDDEN>(&r.W1, "W1").map_err(bad)?,
+                b1: vector::<HIDDEN>(&r.b1, "b1").map_err(bad)?,
+                w2: matrix::<HIDDEN, HIDDEN>(&r.W2, "W2").map_err(bad)?,
+                b2: vector::<HIDDEN>(&r.b2, "b2").map_err(bad)?,
+                w3: matrix::<HIDDEN, 3>(&r.W3, "W3").map_err(bad)?,
+                b3: vector::<3>(&r.b3, "b3").map_err(bad)?,
+            };
+            nets.insert(name, net);
+        }
+        Ok(NbrdfSet { nets })
+    }
+
+    /// Load from the reference data folder ([`crate::data::data_dir`]).
+    pub fn load_default() -> Result<NbrdfSet, NbrdfError> {
+        let dir = crate::data::data_dir()?;
+        NbrdfSet::load(dir.join(crate::data::NBRDF_JSON))
+    }
+
+    /// Material names, sorted.
+    pub fn names(&self) -> Vec<&str> {
+        self.nets.keys().map(String::as_str).collect()
+    }
+
+    /// Number of materials.
+    pub fn len(&self) -> usize {
+        self.nets.len()
+    }
+
+    /// Whether the set is empty.
+    pub fn is_empty(&self) -> bool {
+        self.nets.is_empty()
+    }
+
+    /// One material's network.
+    pub fn get(&self, name: &str) -> Option<&Nbrdf> {
+        self.nets.get(name)
+    }
+
+    /// All networks, sorted by name.
+    pub fn iter(&self) -> impl Iterator<Item = &Nbrdf> {
+        self.nets.values()
+    }
+}
+
+impl Nbrdf {
+    /// The material name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The network input of the given angles.
+    #[inline]
+    pub fn input(angles: CellAngles) -> [f32; INPUTS] {
+        let (sh, ch) = angles.theta_h_rad.sin_cos();
+        let (sd, cd) = angles.theta_d_rad.sin_cos();
+        let (sp, cp) = angles.phi_d_rad.sin_cos();
+        [
+            sh as f32,
+            0.0,
+            ch as f32,
+            (sd * cp) as f32,
+            (sd * sp) as f32,
+            cd as f32,
+        ]
+    }
+
+    /// The plain scalar forward pass of an input vector, f32 throughout.
+    pub fn forward(&self, x: [f32; INPUTS]) -> [f32; 3] {
+        let mut a1 = [0.0f32; HIDDEN];
+        for (j, a) in a1.iter_mut().enumerate() {
+            let mut acc = 0.0f32;
+            for (i, xi) in x.iter().enumerate() {
+                acc += xi * self.w1[i][j];
+            }
+            *a = (acc + self.b1[j]).max(0.0);
+        }
+        let mut a2 = [0.0f32; HIDDEN];
+        for (j, a) in a2.iter_mut().enumerate() {
+            let mut acc = 0.0f32;
+            for (i, ai) in a1.iter().enumerate() {
+                acc += ai * self.w2[i][j];
+            }
+            *a = (acc + self.b2[j]).max(0.0);
+        }
+        let mut out = [0.0f32; 3];
+        for (c, o) in out.iter_mut().enumerate() {
+            let mut acc = 0.0f32;
+            for (i, ai) in a2.iter().enumerate() {
+                acc += ai * self.w3[i][c];
+            }
+            *o = ((acc + self.b3[c]).exp() - 1.0).max(0.0);
+        }
+        out
+    }
+}
+
+impl Nbrdf {
+    /// Evaluate many angle triples with the batched SIMD kernel (the tabulation path).
+    pub fn eval_batch(&self, angles: &[CellAngles], out: &mut [[f32; 3]]) {
+        let mut x = [[0.0f32; LANES]; 5];
+        let mut rgb = [[0.0f32; LANES]; 3];
+        for (a, o) in angles.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            for lane in 0..LANES {
+                let v = Nbrdf::input(a[lane.min(a.len() - 1)]);
+                x[0][lane] = v[0];
+                x[1][lane] = v[2];
+                x[2][lane] = v[3];
+                x[3][lane] = v[4];
+                x[4][lane] = v[5];
+            }
+            kernel(self, &x, &mut rgb);
+            for (lane, o) in o.iter_mut().enumerate().take(a.len()) {
+                *o = [rgb[0][lane], rgb[1][lane], rgb[2][lane]];
+            }
+        }
+    }
+}
+
+impl IsotropicBrdf for Nbrdf {
+    fn eval_angles(&self, angles: CellAngles) -> [f32; 3] {
+        self.forward(Nbrdf::input(angles))
+    }
+
+    fn eval_cells(&self, grid: Grid, cells: std::ops::Range<usize>, out: &mut [[f32; 3]]) {
+        let valid = vec![true; out.len()];
+        self.eval_cells_masked(grid, cells, &valid, out);
+    }
+
+    fn eval_cells_masked(
+        &self,
+        grid: Grid,
+        cells: std::ops::Range<usize>,
+        valid: &[bool],
+        out: &mut [[f32; 3]],
+    ) {
+        let trig = grid_trig(grid);
+        let start = cells.start;
+        let len = out.len().min(valid.len()).min(cells.len());
+        let mut idx = [0usize; LANES];
+        let mut x = [[0.0f32; LANES]; 5];
+        let mut rgb = [[0.0f32; LANES]; 3];
+        let mut filled = 0usize;
+        let flush = |idx: &[usize; LANES],
+                     x: &mut [[f32; LANES]; 5],
+                     rgb: &mut [[f32; LANES]; 3],
+                     filled: usize,
+                     out: &mut [[f32; 3]]| {
+            // Pad the block with copies of lane 0.
+            for lane in filled..LANES {
+                for row in x.iter_mut() {
+                    row[lane] = row[0];
+                }
+            }
+            kernel(self, x, rgb);
+            for lane in 0..filled {
+                out[idx[lane]] = [rgb[0][lane], rgb[1][lane], rgb[2][lane]];
+            }
+        };
+        for i in 0..len {
+            if !valid[i] {
+                continue;
+            }
+            let c = grid.cell(start + i);
+            let (sh, ch) = trig.theta_h[c.theta_h_idx];
+            let (sd, cd) = trig.theta_d[c.theta_d_idx];
+            let (sp, cp) = trig.phi_d[c.phi_d_idx];
+            x[0][filled] = sh as f32;
+            x[1][filled] = ch as f32;
+            x[2][filled] = (sd * cp) as f32;
+            x[3][filled] = (sd * sp) as f32;
+            x[4][filled] = cd as f32;
+            idx[filled] = i;
+            filled += 1;
+            if filled == LANES {
+                flush(&idx, &mut x, &mut rgb, filled, out);
+                filled = 0;
+            }
+        }
+        if filled > 0 {
+            flush(&idx, &mut x, &mut rgb, filled, out);
+        }
+    }
+}
+
+/// Cells per SIMD block.
+const LANES: usize = 16;
+
+/// Evaluate one block: `x` holds the 5 non-zero inputs `[sinθh, cosθh, x3, x4, cosθd]` per lane.
+fn kernel(net: &Nbrdf, x: &[[f32; LANES]; 5], rgb: &mut [[f32; LANES]; 3]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            unsafe { kernel_avx2(net, x, rgb) };
+            return;
+        }
+    }
+    kernel_generic::<false>(net, x, rgb);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn kernel_avx2(net: &Nbrdf, x: &[[f32; LANES]; 5], rgb: &mut [[f32; LANES]; 3]) {
+    kernel_generic::<true>(net, x, rgb);
+}
+
+#[inline(always)]
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA { a.mul_add(b, c) } else { a * b + c }
+}
+
+#[inline(always)]
+fn kernel_generic<const FMA: bool>(
+    net: &Nbrdf,
+    x: &[[f32; LANES]; 5],
+    rgb: &mut [[f32; LANES]; 3],
+) {
+    // Rows of W1 for the non-zero inputs 0, 2, 3, 4, 5.
+    const ROWS: [usize; 5] = [0, 2, 3, 4, 5];
+    let mut a1 = [[0.0f32; LANES]; HIDDEN];
+    for (j, a) in a1.iter_mut().enumerate() {
+        let w0 = net.w1[ROWS[0]][j];
+        let mut acc = [0.0f32; LANES];
+        for l in 0..LANES {
+            acc[l] = x[0][l] * w0;
+        }
+        for (k, xr) in x.iter().enumerate().skip(1) {
+            let w = net.w1[ROWS[k]][j];
+            for l in 0..LANES {
+                acc[l] = madd::<FMA>(xr[l], w, acc[l]);
+            }
+        }
+        let b = net.b1[j];
+        for l in 0..LANES {
+            a[l] = (acc[l] + b).max(0.0);
+        }
+    }
+    let mut a2 = [[0.0f32; LANES]; HIDDEN];
+    // Three outputs at a time: 21 = 7 × 3.
+    for jb in 0..HIDDEN / 3 {
+        let j0 = 3 * jb;
+        let mut acc = [[0.0f32; LANES]; 3];
+        for (i, ai) in a1.iter().enumerate() {
+            let w = &net.w2[i];
+            for (t, accr) in acc.iter_mut().enumerate() {
+                let wt = w[j0 + t];
+                for l in 0..LANES {
+                    accr[l] = madd::<FMA>(ai[l], wt, accr[l]);
+                }
+            }
+        }
+        for (t, accr) in acc.iter().enumerate() {
+            let b = net.b2[j0 + t];
+            for l in 0..LANES {
+                a2[j0 + t][l] = (accr[l] + b).max(0.0);
+            }
+        }
+    }
+    let mut acc = [[0.0f32; LANES]; 3];
+    for (i, ai) in a2.iter().enumerate() {
+        let w = &net.w3[i];
+        for (c, accr) in acc.iter_mut().enumerate() {
+            let wc = w[c];
+            for l in 0..LANES {
+                accr[l] = madd::<FMA>(ai[l], wc, accr[l]);
+            }
+        }
+    }
+    for c in 0..3 {
+        let b = net.b3[c];
+        for l in 0..LANES {
+            rgb[c][l] = (exp_fast::<FMA>(acc[c][l] + b) - 1.0).max(0.0);
+        }
+    }
+}
+
+/// `exp(x)` for f32, branch-free and vectorisable (Cephes-style range reduction and degree-6
+/// polynomial); within 2 ulp of the correctly rounded value on [−87, 88], clamped outside.
+#[inline(always)]
+fn exp_fast<const FMA: bool>(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * LOG2E).round_ties_even();
+    let r = madd::<FMA>(n, -LN2_LO, madd::<FMA>(n, -LN2_HI, x));
+    let mut p = 1.987_569_1e-4f32;
+    p = madd::<FMA>(p, r, 1.398_199_9e-3);
+    p = madd::<FMA>(p, r, 8.333_452e-3);
+    p = madd::<FMA>(p, r, 4.166_579_6e-2);
+    p = madd::<FMA>(p, r, 0.166_666_65);
+    p = madd::<FMA>(p, r, 0.5);
+    let y = madd::<FMA>(p, r * r, r) + 1.0;
+    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    y * scale
+}
+
+/// The fast `exp` used by the tabulation kernel (portable variant), exposed for tests.
+#[doc(hidden)]
+pub fn exp_fast_portable(x: f32) -> f32 {
+    exp_fast::<false>(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::merl::Cell;
+    use crate::{TabulateOptions, tabulate};
+
+    fn set() -> Option<NbrdfSet> {
+        match crate::data::data_dir() {
+            Ok(d) => Some(NbrdfSet::load(d.join(crate::data::NBRDF_JSON)).unwrap()),
+            Err(e) => {
+                if std::env::var_os("CI").is_some() {
+                    panic!("reference data missing under CI: {e}");
+                }
+                eprintln!("skipping: {e}");
+                None
+            }
+        }
+    }
+
+    #[test]
+    fn fast_exp_is_accurate() {
+        let mut worst = 0.0f64;
+        let mut x = -20.0f32;
+        while x < 20.0 {
+            let e = exp_fast_portable(x) as f64;
+            let r = (x as f64).exp();
+            worst = worst.max(((e - r) / r).abs());
+            x += 0.000_731;
+        }
+        assert!(worst < 2.5e-7, "max rel err {worst}");
+        assert_eq!(exp_fast_portable(0.0), 1.0);
+        assert!(exp_fast_portable(-1000.0) >= 0.0 && exp_fast_portable(-1000.0) < 1e-37);
+        assert!(exp_fast_portable(1000.0).is_finite());
+    }
+
+    #[derive(serde::Deserialize)]
+    struct RefFile {
+        cases: Vec<RefCase>,
+    }
+    #[derive(serde::Deserialize)]
+    struct RefCase {
+        material: String,
+        theta_h: f64,
+        theta_d: f64,
+        phi_d: f64,
+        rgb: [f32; 3],
+    }
+
+    /// Relative error of `exp(z) = value + 1`, the quantity the float32 reference resolves (its
+    /// values are `fl32(exp(z)) − 1`, quantised to 2⁻²³ below 1), and the plain relative error.
+    fn errors(got: f32, want: f32) -> (f64, f64) {
+        let (g, w) = (got as f64, want as f64);
+        let rel1 = ((g + 1.0) - (w + 1.0)).abs() / (w + 1.0);
+        let plain = if w > 0.0 { (g - w).abs() / w } else { g.abs() };
+        (rel1, plain)
+    }
+
+    #[test]
+    fn reference_values_match() {
+        let Some(s) = set() else { return };
+        let dir = crate::data::data_dir().unwrap();
+        let text = std::fs::read_to_string(dir.join(crate::data::NBRDF_REFERENCE_JSON)).unwrap();
+        let r: RefFile = serde_json::from_str(&text).unwrap();
+        assert_eq!(r.cases.len(), 48);
+        let mut worst = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for case in &r.cases {
+            let net = s.get(&case.material).unwrap();
+            let angles = CellAngles {
+                theta_h_rad: case.theta_h,
+                theta_d_rad: case.theta_d,
+                phi_d_rad: case.phi_d,
+            };
+            let scalar = net.eval_angles(angles);
+            let mut batch = [[0.0f32; 3]; 1];
+            net.eval_batch(&[angles], &mut batch);
+            for c in 0..3 {
+                let (a, b) = errors(scalar[c], case.rgb[c]);
+                let (cc, d) = errors(batch[0][c], case.rgb[c]);
+                worst.0 = worst.0.max(a);
+                worst.2 = worst.2.max(cc);
+                if case.rgb[c] > 0.01 {
+                    worst.1 = worst.1.max(b);
+                    worst.3 = worst.3.max(d);
+                }
+                assert!(a <= 1e-5 && cc <= 1e-5, "{} c{c}: scalar {} batch {} ref {}",
+                    case.material, scalar[c], batch[0][c], case.rgb[c]);
+            }
+        }
+        eprintln!(
+            "NBRDF reference: max rel err of exp(z): scalar {:.3e}, kernel {:.3e}; \
+             plain rel err for values > 0.01: scalar {:.3e}, kernel {:.3e}",
+            worst.0, worst.2, worst.1, worst.3
+        );
+        assert!(worst.1 <= 1e-5 && worst.3 <= 1e-5, "{worst:?}");
+    }
+
+    #[test]
+    fn loads_100_materials() {
+        let Some(s) = set() else { return };
+        assert_eq!(s.len(), 100);
+        assert!(s.get("blue-acrylic").is_some());
+        assert!(s.get("nope").is_none());
+        assert_eq!(s.names()[0], "alum-bronze");
+    }
+
+    #[test]
+    fn kernel_matches_scalar_pass() {
+        let Some(s) = set() else { return };
+        let g = Grid::COARSE;
+        for name in ["blue-acrylic", "chrome", "white-fabric"] {
+            let net = s.get(name).unwrap();
+            let t = tabulate(net, g, TabulateOptions::default());
+            for flat in (0..g.cell_count()).step_by(7) {
+                let Some(v) = t.cell_rgb(flat) else { continue };
+                let r = net.eval_angles(g.cell_angles(g.cell(flat)));
+                for c in 0..3 {
+                    // Compare exp(z) = value + 1 (f32 resolution near 1 dominates small values).
+                    let rel = ((v[c] + 1.0) - (r[c] + 1.0)).abs() / (r[c] + 1.0);
+                    assert!(rel < 3e-6, "{name} cell {flat} ch {c}: {} vs {}", v[c], r[c]);
+                }
+            }
+            // Invalid cells are masked.
+            let far = g.flat_index(Cell {
+                theta_h_idx: g.theta_h_res - 1,
+                theta_d_idx: g.theta_d_res - 1,
+                phi_d_idx: 0,
+            });
+            assert_eq!(t.cell_rgb(far), None);
+        }
+    }
+}

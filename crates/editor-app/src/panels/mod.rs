@@ -1,0 +1,42 @@
+//! The editor's panels. Each draws from read-only inputs and returns [`Action`]s; the app applies
+//! them to the session, so panels stay independent of each other and of the GPU.
+
+pub mod browser;
+pub mod gauge;
+pub mod polar;
+pub mod sliders;
+pub mod slices;
+
+use crate::backend::{Attribute, BasisKind, Point};
+use crate::state::MaterialSource;
+
+/// Something the user asked for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    /// Load a material.
+    Load(MaterialSource),
+    /// Move an attribute to a value (live while dragging).
+    Edit {
+        /// Which.
+        attribute: Attribute,
+        /// Target in [0, 1].
+        target: f64,
+    },
+    /// A slider drag began (edits until [`Action::EndGesture`] form one undo step).
+    BeginGesture,
+    /// The slider drag ended.
+    EndGesture,
+    /// Reset an attribute to the loaded material's value (ctrl-click).
+    Reset(Attribute),
+    /// Undo one step.
+    Undo,
+    /// Redo one step.
+    Redo,
+    /// Jump to a point picked in a slice view.
+    JumpTo {
+        /// The space.
+        basis: BasisKind,
+        /// The point.
+        point: Point,
+    },
+}

@@ -1,0 +1,323 @@
+//! PCA slice views (the paper's Figures 8–9): the selected attribute's prediction as a colour map
+//! over the 2-D slice through the current point spanned by two chosen axes, the convex hull's
+//! outline, the edit path, the basis switches and the current point. Clicking picks a point. The
+//! inactive basis is dimmed.
+
+use super::Action;
+use crate::backend::{Attribute, BasisKind, DIMS, EditBackend, Point};
+use egui::{Color32, Pos2, Rect, Stroke, pos2, vec2};
+
+/// Cells per side of a slice image.
+pub const SLICE_RES: usize = 64;
+
+/// A computed slice: predictions and hull membership on a `SLICE_RES²` grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Slice {
+    /// Basis.
+    pub basis: BasisKind,
+    /// Attribute.
+    pub attribute: Attribute,
+    /// Horizontal and vertical axes.
+    pub axes: [usize; 2],
+    /// The point the slice passes through.
+    pub through: Point,
+    /// Extent of the horizontal axis.
+    pub x_range: (f64, f64),
+    /// Extent of the vertical axis.
+    pub y_range: (f64, f64),
+    /// Row-major predictions, row 0 at the top (largest y).
+    pub values: Vec<f64>,
+    /// Row-major hull membership.
+    pub inside: Vec<bool>,
+}
+
+impl Slice {
+    /// Evaluate the slice.
+    pub fn compute(
+        backend: &dyn EditBackend,
+        basis: BasisKind,
+        attribute: Attribute,
+        axes: [usize; 2],
+    ) -> Slice {
+        let through = backend.point(basis);
+        let x_range = backend.axis_range(basis, axes[0]);
+        let y_range = backend.axis_range(basis, axes[1]);
+        let mut values = Vec::with_capacity(SLICE_RES * SLICE_RES);
+        let mut inside = Vec::with_capacity(SLICE_RES * SLICE_RES);
+        for row in 0..SLICE_RES {
+            for col in 0..SLICE_RES {
+                let mut p = through;
+                let (x, y) = cell_center(col, row, x_range, y_range);
+                p[axes[0]] = x;
+                p[axes[1]] = y;
+                values.push(backend.predict(basis, attribute, &p));
+                inside.push(backend.in_hull(basis, &p));
+            }
+        }
+        Slice {
+            basis,
+            attribute,
+            axes,
+            through,
+            x_range,
+            y_range,
+            values,
+            inside,
+        }
+    }
+
+    /// Whether this slice shows what `(basis, attribute, axes, through)` asks for.
+    pub fn matches(&self, basis: BasisKind, attribute: Attribute, axes: [usize; 2], through: &Point) -> bool {
+        self.basis == basis && self.attribute == attribute && self.axes == axes && &self.through == through
+    }
+
+    /// The slice's RGBA image: colour map, hull outline in white, outside the hull darkened.
+    pub fn image(&self, dimmed: bool) -> egui::ColorImage {
+        let mut px = Vec::with_capacity(SLICE_RES * SLICE_RES);
+        for row in 0..SLICE_RES {
+            for col in 0..SLICE_RES {
+                let i = row * SLICE_RES + col;
+                let inside = self.inside[i];
+                let edge = [(0i32, 1i32), (1, 0), (0, -1), (-1, 0)].iter().any(|&(dc, dr)| {
+                    let c = col as i32 + dc;
+                    let r = row as i32 + dr;
+                    c >= 0
+                        && r >= 0
+                        && (c as usize) < SLICE_RES
+                        && (r as usize) < SLICE_RES
+                        && self.inside[r as usize * SLICE_RES + c as usize] != inside
+                });
+                let mut c = if edge && inside {
+                    Color32::WHITE
+                } else {
+                    let c = colormap(self.values[i]);
+                    if inside { c } else { c.gamma_multiply(0.45) }
+                };
+                if dimmed {
+                    c = Color32::from_rgb(
+                        (c.r() as u16 / 3 + 40) as u8,
+                        (c.g() as u16 / 3 + 40) as u8,
+                        (c.b() as u16 / 3 + 40) as u8,
+                    );
+                }
+                px.push(c);
+            }
+        }
+        egui::ColorImage::new([SLICE_RES, SLICE_RES], px)
+    }
+}
+
+fn cell_center(col: usize, row: usize, x: (f64, f64), y: (f64, f64)) -> (f64, f64) {
+    let u = (col as f64 + 0.5) / SLICE_RES as f64;
+    let v = (row as f64 + 0.5) / SLICE_RES as f64;
+    (x.0 + (x.1 - x.0) * u, y.1 - (y.1 - y.0) * v)
+}
+
+/// Screen position of slice coordinates.
+pub fn to_screen(rect: Rect, x_range: (f64, f64), y_range: (f64, f64), x: f64, y: f64) -> Pos2 {
+    let u = ((x - x_range.0) / (x_range.1 - x_range.0)) as f32;
+    let v = ((y_range.1 - y) / (y_range.1 - y_range.0)) as f32;
+    pos2(rect.left() + u * rect.width(), rect.top() + v * rect.height())
+}
+
+/// Slice coordinates of a screen position.
+pub fn from_screen(rect: Rect, x_range: (f64, f64), y_range: (f64, f64), pos: Pos2) -> (f64, f64) {
+    let u = f64::from((pos.x - rect.left()) / rect.width());
+    let v = f64::from((pos.y - rect.top()) / rect.height());
+    (x_range.0 + u * (x_range.1 - x_range.0), y_range.1 - v * (y_range.1 - y_range.0))
+}
+
+/// A blue → cyan → green → yellow → red map of [0, 1] (warmer = larger, as in Figure 8).
+pub fn colormap(v: f64) -> Color32 {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.10, 0.15, 0.60],
+        [0.10, 0.65, 0.85],
+        [0.30, 0.80, 0.30],
+        [0.95, 0.85, 0.20],
+        [0.85, 0.15, 0.10],
+    ];
+    let t = if v.is_finite() { v.clamp(0.0, 1.0) as f32 } else { 0.0 } * 4.0;
+    let i = (t.floor() as usize).min(3);
+    let f = t - i as f32;
+    let a = STOPS[i];
+    let b = STOPS[i + 1];
+    let c = |k: usize| ((a[k] + (b[k] - a[k]) * f) * 255.0) as u8;
+    Color32::from_rgb(c(0), c(1), c(2))
+}
+
+/// Keeps the textures and the last computed slices of both views.
+#[derive(Default)]
+pub struct SliceViews {
+    slices: [Option<Slice>; 2],
+    textures: [Option<egui::TextureHandle>; 2],
+    dimmed: [bool; 2],
+}
+
+impl SliceViews {
+    /// The last computed slice of a basis (tests inspect it).
+    pub fn slice(&self, basis: BasisKind) -> Option<&Slice> {
+        self.slices[basis_index(basis)].as_ref()
+    }
+
+    /// Draw one view of `side` points; returns a pick action on click.
+    pub fn view(
+        &mut self,
+        ui: &mut egui::Ui,
+        backend: &dyn EditBackend,
+        basis: BasisKind,
+        attribute: Attribute,
+        axes: [usize; 2],
+        side: f32,
+    ) -> Option<Action> {
+        let k = basis_index(basis);
+        let through = backend.point(basis);
+        let dimmed = backend.active_basis() != basis;
+        let stale = !self.slices[k]
+            .as_ref()
+            .is_some_and(|s| s.matches(basis, attribute, axes, &through));
+        if stale {
+            self.slices[k] = Some(Slice::compute(backend, basis, attribute, axes));
+        }
+        let slice = self.slices[k].as_ref()?;
+        if stale || self.dimmed[k] != dimmed || self.textures[k].is_none() {
+            let img = slice.image(dimmed);
+            match &mut self.textures[k] {
+                Some(t) => t.set(img, egui::TextureOptions::NEAREST),
+                None => {
+                    self.textures[k] = Some(ui.ctx().load_texture(
+                        format!("slice-{}", basis.label()),
+                        img,
+                        egui::TextureOptions::NEAREST,
+                    ))
+                }
+            }
+            self.dimmed[k] = dimmed;
+        }
+        let (rect, response) = ui.allocate_exact_size(vec2(side, side), egui::Sense::click());
+        let painter = ui.painter_at(rect);
+        if let Some(t) = &self.textures[k] {
+            painter.image(
+                t.id(),
+                rect,
+                Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        let (xr, yr) = (slice.x_range, slice.y_range);
+        let path = backend.path(basis);
+        if path.len() >= 2 {
+            let pts: Vec<Pos2> = path
+                .iter()
+                .map(|p| to_screen(rect, xr, yr, p[axes[0]], p[axes[1]]))
+                .collect();
+            painter.add(egui::Shape::line(pts, Stroke::new(2.0, Color32::from_rgb(30, 60, 255))));
+        }
+        for ev in backend.switch_events() {
+            let p = if ev.from == basis { ev.at_from } else if ev.to == basis { ev.at_to } else { continue };
+            let s = to_screen(rect, xr, yr, p[axes[0]], p[axes[1]]);
+            painter.rect_stroke(
+                Rect::from_center_size(s, vec2(8.0, 8.0)),
+                0.0,
+                Stroke::new(2.0, Color32::from_rgb(255, 0, 255)),
+                egui::StrokeKind::Middle,
+            );
+        }
+        let cur = to_screen(rect, xr, yr, through[axes[0]], through[axes[1]]);
+        painter.circle(cur, 5.0, Color32::WHITE, Stroke::new(2.0, Color32::BLACK));
+        let title = format!(
+            "{}{}  ·  PC{} × PC{}",
+            basis.label(),
+            if dimmed { " (inactive)" } else { "" },
+            axes[0] + 1,
+            axes[1] + 1
+        );
+        painter.text(
+            rect.left_top() + vec2(4.0, 2.0),
+            egui::Align2::LEFT_TOP,
+            title,
+            egui::FontId::proportional(11.0),
+            Color32::WHITE,
+        );
+        let response = response.on_hover_text(format!(
+            "{} in the {} space; click to move the material there",
+            attribute.label(),
+            basis.label()
+        ));
+        if response.clicked()
+            && let Some(pos) = response.interact_pointer_pos()
+        {
+            let (x, y) = from_screen(rect, xr, yr, pos);
+            let mut p = through;
+            p[axes[0]] = x;
+            p[axes[1]] = y;
+            return Some(Action::JumpTo { basis, point: p });
+        }
+        None
+    }
+}
+
+fn basis_index(b: BasisKind) -> usize {
+    match b {
+        BasisKind::Full => 0,
+        BasisKind::Soft => 1,
+    }
+}
+
+/// Axis pickers for the slice views.
+pub fn axis_pickers(ui: &mut egui::Ui, axes: &mut [usize; 2]) {
+    ui.horizontal(|ui| {
+        for (k, name) in [(0usize, "x"), (1, "y")] {
+            egui::ComboBox::from_id_salt(("slice_axis", k))
+                .selected_text(format!("{name}: PC{}", axes[k] + 1))
+                .show_ui(ui, |ui| {
+                    for d in 0..DIMS {
+                        ui.selectable_value(&mut axes[k], d, format!("PC{}", d + 1));
+                    }
+                });
+        }
+        if axes[0] == axes[1] {
+            axes[1] = (axes[0] + 1) % DIMS;
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::fake::FakeBackend;
+    use brdf_core::{BrdfTable, Grid};
+    use std::sync::Arc;
+
+    #[test]
+    fn screen_mapping_round_trips() {
+        let rect = Rect::from_min_size(pos2(10.0, 20.0), vec2(200.0, 200.0));
+        let (x, y) = from_screen(rect, (-1.0, 2.0), (0.0, 4.0), to_screen(rect, (-1.0, 2.0), (0.0, 4.0), 0.5, 3.0));
+        assert!((x - 0.5).abs() < 1e-5 && (y - 3.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn slice_matches_backend_predictions_and_hull() {
+        let t = Arc::new(BrdfTable::constant(Grid::new(4, 4, 8).expect("grid"), [0.1; 3], None));
+        let b = FakeBackend::new(t);
+        let s = Slice::compute(&b, BasisKind::Full, Attribute::Glossy, [0, 2]);
+        assert_eq!(s.values.len(), SLICE_RES * SLICE_RES);
+        let (row, col) = (10, 50);
+        let (x, y) = cell_center(col, row, s.x_range, s.y_range);
+        let mut p = b.point(BasisKind::Full);
+        p[0] = x;
+        p[2] = y;
+        assert_eq!(s.values[row * SLICE_RES + col], b.predict(BasisKind::Full, Attribute::Glossy, &p));
+        // The fake's hull is the unit ball: the slice centre is inside, the corners outside.
+        assert!(s.inside[(SLICE_RES / 2) * SLICE_RES + SLICE_RES / 2]);
+        assert!(!s.inside[0]);
+        let img = s.image(false);
+        assert!(img.pixels.contains(&Color32::WHITE), "hull outline drawn");
+    }
+
+    #[test]
+    fn colormap_is_cold_to_warm() {
+        let lo = colormap(0.0);
+        let hi = colormap(1.0);
+        assert!(lo.b() > lo.r() && hi.r() > hi.b());
+    }
+}

@@ -1,0 +1,69 @@
+//! The 14 attribute sliders (Table 1 order) showing the current predicted values. Dragging one
+//! edits live; ctrl-click resets it to the loaded material's value (BRDF Explorer's convention);
+//! a marker shows the original value.
+
+use super::Action;
+use crate::backend::{ATTRIBUTE_COUNT, Attribute};
+
+/// Draw the sliders. `values` are the current predictions, `original` the loaded material's.
+/// `enabled` is false while no editing backend is ready.
+pub fn sliders(
+    ui: &mut egui::Ui,
+    values: &[f64; ATTRIBUTE_COUNT],
+    original: &[f64; ATTRIBUTE_COUNT],
+    enabled: bool,
+    selected: &mut usize,
+) -> Vec<Action> {
+    let mut actions = Vec::new();
+    let ctrl = ui.input(|i| i.modifiers.ctrl || i.modifiers.command);
+    egui::Grid::new("attribute_sliders")
+        .num_columns(2)
+        .spacing([6.0, 3.0])
+        .show(ui, |ui| {
+            for attr in Attribute::ALL {
+                let i = attr.index();
+                let is_sel = *selected == i;
+                if ui
+                    .selectable_label(is_sel, attr.label())
+                    .on_hover_text("show this attribute in the slice views")
+                    .clicked()
+                {
+                    *selected = i;
+                }
+                let mut v = values[i];
+                let resp = ui.add_enabled(
+                    enabled,
+                    egui::Slider::new(&mut v, 0.0..=1.0)
+                        .fixed_decimals(2)
+                        .text(attr.label()),
+                );
+                // The loaded material's value, as a tick on the slider's rail.
+                let rail = resp.rect;
+                let handle_w = ui.spacing().slider_width;
+                let x = rail.left() + handle_w * original[i].clamp(0.0, 1.0) as f32;
+                if x <= rail.right() {
+                    ui.painter().line_segment(
+                        [egui::pos2(x, rail.bottom() - 3.0), egui::pos2(x, rail.bottom())],
+                        egui::Stroke::new(2.0, egui::Color32::from_gray(200)),
+                    );
+                }
+                if ctrl && (resp.clicked() || resp.drag_started()) {
+                    actions.push(Action::Reset(attr));
+                    *selected = i;
+                } else if !ctrl {
+                    if resp.drag_started() {
+                        actions.push(Action::BeginGesture);
+                        *selected = i;
+                    }
+                    if resp.changed() {
+                        actions.push(Action::Edit { attribute: attr, target: v });
+                    }
+                    if resp.drag_stopped() {
+                        actions.push(Action::EndGesture);
+                    }
+                }
+                ui.end_row();
+            }
+        });
+    actions
+}

@@ -1,0 +1,202 @@
+// Lit-sphere preview of a tabulated isotropic BRDF (MERL layout).
+//
+// Conventions (shared with `sphere.rs` and brdf-core's CPU renderer):
+// - Orthographic view of the unit sphere filling the viewport; view space has x right, y up,
+//   the viewer on +z looking down −z, so every pixel's outgoing direction is wo_view = (0, 0, 1).
+// - Lights are directional: `dir` points from the surface towards the light (view space, unit),
+//   `rgb` is the irradiance it delivers to a surface facing it. Outgoing radiance is
+//   Σ f(wi, wo) · cos θi · E.
+// - The table is MERL's channel-major f32 array (all R, all G, all B) in 1/sr; negative = invalid.
+//   Cells are found exactly as the reference MERL reader does (θh through a square root, θd and φd
+//   linearly, φd folded into [0, π) by reciprocity, each clamped).
+
+const PI: f32 = 3.14159265358979;
+const HALF_PI: f32 = 1.57079632679490;
+const MAX_LIGHTS: u32 = 32u;
+
+struct Light {
+    // xyz: unit direction towards the light (view space); w unused.
+    dir: vec4<f32>,
+    // rgb: irradiance at normal incidence (linear); w unused.
+    rgb: vec4<f32>,
+}
+
+struct Uniforms {
+    // theta_h_res, theta_d_res, phi_d_res, cell_count of the bound table.
+    grid: vec4<u32>,
+    // x: number of lights, y: 1 = encode sRGB in the shader (non-sRGB target), z: 1 = environment
+    // background, w: 1 = a table is bound (0 draws the sphere black).
+    flags: vec4<u32>,
+    // x: exposure multiplier, y: sphere radius in NDC units, z: environment intensity, w: unused.
+    params: vec4<f32>,
+    // rgb: linear background colour (when no environment background); a unused.
+    background: vec4<f32>,
+    lights: array<Light, MAX_LIGHTS>,
+}
+
+@group(0) @binding(0) var<uniform> u: Uniforms;
+@group(0) @binding(1) var<storage, read> brdf_table: array<f32>;
+@group(0) @binding(2) var env_tex: texture_2d<f32>;
+
+struct VsOut {
+    @builtin(position) position: vec4<f32>,
+    @location(0) ndc: vec2<f32>,
+}
+
+@vertex
+fn vs_main(@builtin(vertex_index) vertex_index: u32) -> VsOut {
+    // One triangle covering the viewport: (−1,−1), (3,−1), (−1,3).
+    let x = f32((vertex_index << 1u) & 2u) * 2.0 - 1.0;
+    let y = f32(vertex_index & 2u) * 2.0 - 1.0;
+    var out: VsOut;
+    out.position = vec4<f32>(x, y, 0.0, 1.0);
+    out.ndc = vec2<f32>(x, y);
+    return out;
+}
+
+// Rodrigues rotation of v about a unit axis, as the reference reader does.
+fn rotate_vector(v: vec3<f32>, axis: vec3<f32>, angle_rad: f32) -> vec3<f32> {
+    let s = sin(angle_rad);
+    let c = cos(angle_rad);
+    return v * c + axis * (dot(v, axis) * (1.0 - c)) + cross(axis, v) * s;
+}
+
+// Rusinkiewicz (θh, θd, φd) of a local-frame direction pair. Elevations use atan2 of the
+// tangential length instead of acos(z): identical mathematically, far more precise in f32 near
+// the specular peak where the square-root θh indexing is finest.
+fn half_diff(wi_local: vec3<f32>, wo_local: vec3<f32>) -> vec3<f32> {
+    let h = normalize(wi_local + wo_local);
+    let theta_h = atan2(length(h.xy), h.z);
+    let phi_h = atan2(h.y, h.x);
+    let tmp = rotate_vector(wi_local, vec3<f32>(0.0, 0.0, 1.0), -phi_h);
+    let d = rotate_vector(tmp, vec3<f32>(0.0, 1.0, 0.0), -theta_h);
+    let theta_d = atan2(length(d.xy), d.z);
+    let phi_d = atan2(d.y, d.x);
+    return vec3<f32>(theta_h, theta_d, phi_d);
+}
+
+fn clamp_index(x: f32, n: u32) -> u32 {
+    if !(x > 0.0) {
+        return 0u;
+    }
+    let i = floor(x);
+    if i >= f32(n - 1u) {
+        return n - 1u;
+    }
+    return u32(i);
+}
+
+// Flat MERL cell index of Rusinkiewicz angles: φd_idx + θd_idx·nφ + θh_idx·nφ·nθd.
+fn merl_flat_index(angles: vec3<f32>) -> u32 {
+    let n_th = u.grid.x;
+    let n_td = u.grid.y;
+    let n_pd = u.grid.z;
+    var th_idx = 0u;
+    if angles.x > 0.0 {
+        th_idx = clamp_index(sqrt(angles.x / HALF_PI) * f32(n_th), n_th);
+    }
+    let td_idx = clamp_index(angles.y / HALF_PI * f32(n_td), n_td);
+    var phi_d = angles.z;
+    if phi_d < 0.0 {
+        phi_d = phi_d + PI;
+    }
+    let pd_idx = clamp_index(phi_d / PI * f32(n_pd), n_pd);
+    return pd_idx + td_idx * n_pd + th_idx * n_pd * n_td;
+}
+
+// BRDF (1/sr, RGB) of a local-frame pair; 0 below the horizon, for degenerate pairs and invalid cells.
+fn eval_brdf(wi_local: vec3<f32>, wo_local: vec3<f32>) -> vec3<f32> {
+    if wi_local.z <= 0.0 || wo_local.z <= 0.0 {
+        return vec3<f32>(0.0);
+    }
+    if dot(wi_local + wo_local, wi_local + wo_local) < 1e-12 {
+        return vec3<f32>(0.0);
+    }
+    let flat = merl_flat_index(half_diff(wi_local, wo_local));
+    let n = u.grid.w;
+    let r = brdf_table[flat];
+    if r < 0.0 {
+        return vec3<f32>(0.0);
+    }
+    return max(vec3<f32>(r, brdf_table[n + flat], brdf_table[2u * n + flat]), vec3<f32>(0.0));
+}
+
+// Lat-long environment lookup (bilinear through textureLoad; the texture is Rgba32Float).
+// Direction convention: y up; u = atan2(x, −z)/(2π) + 1/2, v = acos(y)/π.
+fn env_radiance(dir: vec3<f32>) -> vec3<f32> {
+    let dims = textureDimensions(env_tex);
+    let w = f32(dims.x);
+    let hgt = f32(dims.y);
+    let uu = atan2(dir.x, -dir.z) / (2.0 * PI) + 0.5;
+    let vv = acos(clamp(dir.y, -1.0, 1.0)) / PI;
+    let x = uu * w - 0.5;
+    let y = clamp(vv * hgt - 0.5, 0.0, hgt - 1.0);
+    let x0 = floor(x);
+    let y0 = floor(y);
+    let fx = x - x0;
+    let fy = y - y0;
+    let ix0 = u32((i32(x0) % i32(dims.x) + i32(dims.x)) % i32(dims.x));
+    let ix1 = (ix0 + 1u) % dims.x;
+    let iy0 = u32(y0);
+    let iy1 = min(iy0 + 1u, dims.y - 1u);
+    let a = textureLoad(env_tex, vec2<u32>(ix0, iy0), 0).rgb;
+    let b = textureLoad(env_tex, vec2<u32>(ix1, iy0), 0).rgb;
+    let c = textureLoad(env_tex, vec2<u32>(ix0, iy1), 0).rgb;
+    let d = textureLoad(env_tex, vec2<u32>(ix1, iy1), 0).rgb;
+    return mix(mix(a, b, fx), mix(c, d, fx), fy);
+}
+
+// sRGB opto-electronic transfer function of one linear value in [0, 1].
+fn srgb_encode(x: f32) -> f32 {
+    if x <= 0.0031308 {
+        return 12.92 * x;
+    }
+    return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
+}
+
+// Shaded linear radiance (before exposure) of the sphere point at NDC position p (|p| ≤ 1).
+fn shade_sphere(p: vec2<f32>) -> vec3<f32> {
+    let n = vec3<f32>(p.x, p.y, sqrt(max(1.0 - dot(p, p), 0.0)));
+    // Any tangent frame works for an isotropic BRDF; this one is continuous over the visible half.
+    var up = vec3<f32>(0.0, 1.0, 0.0);
+    if abs(n.y) > 0.999 {
+        up = vec3<f32>(1.0, 0.0, 0.0);
+    }
+    let t = normalize(cross(up, n));
+    let b = cross(n, t);
+    let wo_view = vec3<f32>(0.0, 0.0, 1.0);
+    let wo_local = vec3<f32>(dot(wo_view, t), dot(wo_view, b), dot(wo_view, n));
+    var rgb = vec3<f32>(0.0);
+    let count = min(u.flags.x, MAX_LIGHTS);
+    for (var i = 0u; i < count; i = i + 1u) {
+        let l = u.lights[i];
+        let wi_local = vec3<f32>(dot(l.dir.xyz, t), dot(l.dir.xyz, b), dot(l.dir.xyz, n));
+        if wi_local.z > 0.0 {
+            rgb = rgb + eval_brdf(wi_local, wo_local) * wi_local.z * l.rgb.rgb;
+        }
+    }
+    return rgb;
+}
+
+@fragment
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let p = in.ndc / u.params.y;
+    var rgb = vec3<f32>(0.0);
+    if dot(p, p) > 1.0 {
+        if u.flags.z == 1u {
+            // A narrow perspective look into the environment behind the sphere.
+            let dir = normalize(vec3<f32>(in.ndc.x * 0.5, in.ndc.y * 0.5, -1.0));
+            rgb = max(env_radiance(dir) * u.params.z * u.params.x, vec3<f32>(0.0));
+        } else {
+            // The flat background is a display colour: not exposed.
+            rgb = u.background.rgb;
+        }
+    } else if u.flags.w == 1u {
+        rgb = max(shade_sphere(p) * u.params.x, vec3<f32>(0.0));
+    }
+    if u.flags.y == 1u {
+        let c = clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0));
+        rgb = vec3<f32>(srgb_encode(c.r), srgb_encode(c.g), srgb_encode(c.b));
+    }
+    return vec4<f32>(rgb, 1.0);
+}

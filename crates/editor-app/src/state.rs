@@ -1,0 +1,141 @@
+//! The persisted UI state (window layout choices, view settings, paths): serde, stored by eframe.
+//! It holds no material data and no GPU handles: those live in the editing session and in the
+//! renderer's callback resources.
+
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// How original and edited are shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CompareMode {
+    /// Both spheres next to each other.
+    SideBySide,
+    /// One sphere; a toggle switches between A (original) and B (edited).
+    AB,
+}
+
+/// Where a material comes from.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum MaterialSource {
+    /// One of the 100 MERL reference materials (tabulated from its neural BRDF).
+    Reference(String),
+    /// A MERL `.binary` file.
+    File(PathBuf),
+    /// A built-in analytic material (see [`crate::material::AnalyticMaterial`]).
+    Analytic(String),
+}
+
+impl MaterialSource {
+    /// A short display name.
+    pub fn display_name(&self) -> String {
+        match self {
+            MaterialSource::Reference(n) => n.clone(),
+            MaterialSource::File(p) => p
+                .file_name()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| p.display().to_string()),
+            MaterialSource::Analytic(n) => format!("{n} (analytic)"),
+        }
+    }
+}
+
+/// Everything about the UI that survives a restart.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct UiState {
+    /// Key light direction, view space (towards the light), unit.
+    pub light_dir: [f32; 3],
+    /// Key light irradiance (white).
+    pub light_intensity: f32,
+    /// Exposure in stops.
+    pub exposure_ev: f32,
+    /// A dim fill light from the opposite side.
+    pub fill_light: bool,
+    /// Light with the environment map (median-cut lights) and show it behind the sphere.
+    pub env_enabled: bool,
+    /// An EXR lat-long map to use instead of the built-in sky.
+    pub env_path: Option<PathBuf>,
+    /// Environment light multiplier.
+    pub env_intensity: f32,
+    /// Side by side or A/B.
+    pub compare: CompareMode,
+    /// In A/B mode: show the edited material (B).
+    pub show_edited: bool,
+    /// Preview sphere size in points.
+    pub preview_size: f32,
+    /// Polar plot on a log scale.
+    pub polar_log: bool,
+    /// Incidence angle of the polar plot, degrees.
+    pub polar_theta_in_deg: f32,
+    /// "Hold other attributes" toggle.
+    pub hold_others: bool,
+    /// Weight of the hold.
+    pub hold_weight: f32,
+    /// Attribute shown in the slice views (index in Table 1 order).
+    pub slice_attribute: usize,
+    /// The two axes of the slice views (PC indices 0..5).
+    pub slice_axes: [usize; 2],
+    /// Text of the "Open…" path field.
+    pub open_path: String,
+    /// Text of the "Save as MERL" path field.
+    pub save_path: String,
+    /// Text of the export path field (without extension).
+    pub export_path: String,
+    /// The material shown last.
+    pub last_material: Option<MaterialSource>,
+    /// Browser search text.
+    pub browser_filter: String,
+}
+
+impl Default for UiState {
+    fn default() -> Self {
+        let l = glam::Vec3::new(-0.45, 0.55, 0.7).normalize();
+        UiState {
+            light_dir: [l.x, l.y, l.z],
+            light_intensity: std::f32::consts::PI,
+            exposure_ev: 0.0,
+            fill_light: false,
+            env_enabled: false,
+            env_path: None,
+            env_intensity: 1.0,
+            compare: CompareMode::SideBySide,
+            show_edited: true,
+            preview_size: 256.0,
+            polar_log: false,
+            polar_theta_in_deg: 30.0,
+            hold_others: true,
+            hold_weight: 0.1,
+            slice_attribute: 8,
+            slice_axes: [0, 1],
+            open_path: String::new(),
+            save_path: String::new(),
+            export_path: String::new(),
+            last_material: None,
+            browser_filter: String::new(),
+        }
+    }
+}
+
+/// Key under which eframe stores [`UiState`].
+pub const STORAGE_KEY: &str = "softpca-editor-ui-state";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ui_state_round_trips_and_tolerates_missing_fields() {
+        let mut s = UiState {
+            exposure_ev: 1.5,
+            compare: CompareMode::AB,
+            ..UiState::default()
+        };
+        s.last_material = Some(MaterialSource::Reference("gold-metallic-paint".into()));
+        let json = serde_json::to_string(&s).expect("ser");
+        let back: UiState = serde_json::from_str(&json).expect("de");
+        assert_eq!(back, s);
+        let partial: UiState = serde_json::from_str(r#"{"exposure_ev": 2.0}"#).expect("partial");
+        assert_eq!(partial.exposure_ev, 2.0);
+        assert_eq!(partial.compare, CompareMode::SideBySide);
+    }
+}

@@ -1,0 +1,197 @@
+//! Integration tests of the editor: the WGSL validates with naga and matches the Rust uniform
+//! mirrors, the GPU sphere agrees with a CPU render of the same table, and egui_kittest drives the
+//! app (slider, undo/redo, material switch, light drag) and takes snapshots rendered by wgpu on the
+//! software rasterizer. GPU tests skip with a message when no adapter exists (unless `CI` is set).
+//! Nothing here opens a window.
+
+use brdf_core::{BrdfTable, Grid};
+use glam::DVec3;
+use softpca_editor::material::{AnalyticMaterial, analytic_materials, tabulate_analytic};
+use softpca_editor::preview::sphere::{
+    DirectionalLight, MAX_LIGHTS, SPHERE_WGSL, ShadeParams, Slot, SphereRenderer, SphereUniforms,
+    headless_device,
+};
+
+fn private_runtime_dir() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let dir = std::env::temp_dir().join(format!("softpca-xdg-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        // SAFETY-free: tests set this before any thread reads it (set_var is unsafe in 2024).
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}
+
+/// A device, or `None` after printing why the test is skipped (panics under `CI`).
+fn device_or_skip(test: &str) -> Option<(wgpu::Adapter, wgpu::Device, wgpu::Queue)> {
+    private_runtime_dir();
+    match headless_device() {
+        Ok(d) => Some(d),
+        Err(e) if std::env::var_os("CI").is_some() => panic!("{test}: {e} (CI is set)"),
+        Err(e) => {
+            println!("SKIP {test}: {e}");
+            None
+        }
+    }
+}
+
+mod shader {
+    use super::*;
+
+    fn module() -> naga::Module {
+        naga::front::wgsl::parse_str(SPHERE_WGSL).unwrap_or_else(|e| panic!("{}", e.emit_to_string(SPHERE_WGSL)))
+    }
+
+    #[test]
+    fn wgsl_parses_and_validates() {
+        let m = module();
+        let mut v = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty());
+        let info = v.validate(&m);
+        assert!(info.is_ok(), "{:?}", info.err());
+        let entries: Vec<_> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
+        assert!(entries.contains(&"vs_main") && entries.contains(&"fs_main"), "{entries:?}");
+    }
+
+    #[test]
+    fn rust_mirrors_match_the_wgsl_layout() {
+        let m = module();
+        let find = |name: &str| {
+            m.types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some(name))
+                .map(|(_, t)| t.inner.clone())
+                .unwrap_or_else(|| panic!("struct {name} not in WGSL"))
+        };
+        match find("Uniforms") {
+            naga::TypeInner::Struct { members, span } => {
+                assert_eq!(span as usize, std::mem::size_of::<SphereUniforms>());
+                let names: Vec<_> = members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect();
+                let expect = [
+                    ("grid", std::mem::offset_of!(SphereUniforms, grid)),
+                    ("flags", std::mem::offset_of!(SphereUniforms, flags)),
+                    ("params", std::mem::offset_of!(SphereUniforms, params)),
+                    ("background", std::mem::offset_of!(SphereUniforms, background)),
+                    ("lights", std::mem::offset_of!(SphereUniforms, lights)),
+                ];
+                for ((n, off), (en, eoff)) in names.iter().zip(expect) {
+                    assert_eq!((n.as_str(), *off as usize), (en, eoff));
+                }
+            }
+            other => panic!("Uniforms is {other:?}"),
+        }
+        match find("Light") {
+            naga::TypeInner::Struct { span, .. } => {
+                assert_eq!(span as usize, std::mem::size_of::<softpca_editor::preview::sphere::GpuLight>())
+            }
+            other => panic!("Light is {other:?}"),
+        }
+        // MAX_LIGHTS agrees.
+        let needle = format!("const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;");
+        assert!(SPHERE_WGSL.contains(&needle), "WGSL MAX_LIGHTS differs from Rust {MAX_LIGHTS}");
+    }
+}
+
+/// CPU reference of the preview: the same orthographic camera, light and tangent-frame-free
+/// shading, with brdf-core's f64 reference lookup ([`BrdfTable::eval`]).
+fn cpu_render(table: &BrdfTable, params: &ShadeParams, size: usize) -> Vec<[f32; 3]> {
+    let mut out = vec![[0.0f32; 3]; size * size];
+    for row in 0..size {
+        for col in 0..size {
+            let x = ((col as f64 + 0.5) / size as f64 * 2.0 - 1.0) / params.radius as f64;
+            let y = (1.0 - (row as f64 + 0.5) / size as f64 * 2.0) / params.radius as f64;
+            let r2 = x * x + y * y;
+            if r2 > 1.0 {
+                out[row * size + col] = params.background_rgb;
+                continue;
+            }
+            let n = DVec3::new(x, y, (1.0 - r2).max(0.0).sqrt());
+            let up = if n.y.abs() > 0.999 { DVec3::X } else { DVec3::Y };
+            let t = up.cross(n).normalize();
+            let b = n.cross(t);
+            let to_local = |v: DVec3| DVec3::new(v.dot(t), v.dot(b), v.dot(n));
+            let wo = to_local(DVec3::Z);
+            let mut rgb = [0.0f64; 3];
+            for l in &params.lights {
+                let wi = to_local(DVec3::from(l.dir_view.map(f64::from)).normalize());
+                if wi.z <= 0.0 {
+                    continue;
+                }
+                let f = table.eval(wi, wo);
+                for c in 0..3 {
+                    rgb[c] += f[c] as f64 * wi.z * l.irradiance_rgb[c] as f64;
+                }
+            }
+            out[row * size + col] = rgb.map(|v| (v * params.exposure as f64).max(0.0) as f32);
+        }
+    }
+    out
+}
+
+mod gpu_vs_cpu {
+    use super::*;
+
+    /// Bound on the mean absolute difference (linear radiance, relative to the CPU image's mean
+    /// over the sphere): the two differ only where f32 and f64 index math land on neighbouring
+    /// cells at bin edges.
+    const MEAN_ABS_REL_BOUND: f64 = 0.01;
+
+    fn compare(table: &BrdfTable, params: &ShadeParams, name: &str) -> Option<f64> {
+        let (_, device, queue) = device_or_skip(name)?;
+        let mut r = SphereRenderer::new(&device, &queue, wgpu::TextureFormat::Rgba8Unorm);
+        r.upload_table(&device, &queue, Slot::Edited, Some(table)).expect("upload");
+        let size = 128usize;
+        let gpu = r.render_offscreen(&device, &queue, Slot::Edited, params, size as u32).expect("render");
+        let cpu = cpu_render(table, params, size);
+        let mut sum_abs = 0.0f64;
+        let mut sum_ref = 0.0f64;
+        let mut n = 0usize;
+        for (g, c) in gpu.iter().zip(&cpu) {
+            for k in 0..3 {
+                sum_abs += (g[k] as f64 - c[k] as f64).abs();
+                sum_ref += c[k] as f64;
+            }
+            n += 3;
+        }
+        let mean_abs = sum_abs / n as f64;
+        let mean_ref = sum_ref / n as f64;
+        let rel = mean_abs / mean_ref.max(1e-12);
+        println!("{name}: GPU vs CPU mean |Δ| = {mean_abs:.3e} (CPU mean {mean_ref:.3e}, relative {rel:.2e})");
+        assert!(mean_ref > 1e-3, "{name}: reference image is black");
+        assert!(rel < MEAN_ABS_REL_BOUND, "{name}: relative mean abs difference {rel:.3e}");
+        Some(rel)
+    }
+
+    #[test]
+    fn analytic_materials_on_the_merl_grid() {
+        for (name, m) in analytic_materials() {
+            let t = tabulate_analytic(&m, Grid::MERL);
+            let params = ShadeParams {
+                lights: vec![
+                    DirectionalLight { dir_view: [-0.4, 0.5, 0.77], irradiance_rgb: [3.0; 3] },
+                    DirectionalLight { dir_view: [0.6, -0.2, 0.5], irradiance_rgb: [0.5; 3] },
+                ],
+                exposure: 1.0,
+                radius: 0.96,
+                ..ShadeParams::default()
+            };
+            if compare(&t, &params, name).is_none() {
+                return;
+            }
+        }
+    }
+
+    #[test]
+    fn sharp_highlight_on_a_coarse_grid() {
+        let m = AnalyticMaterial { kd: [0.05, 0.05, 0.05], ks: 0.9, exponent: 2000.0 };
+        let t = tabulate_analytic(&m, Grid::COARSE);
+        let params = ShadeParams {
+            lights: vec![DirectionalLight { dir_view: [0.3, 0.3, 0.9], irradiance_rgb: [1.0; 3] }],
+            ..ShadeParams::default()
+        };
+        compare(&t, &params, "sharp coarse");
+    }
+}

@@ -1,0 +1,260 @@
+//! The 14 perceptual attributes of Serrano et al. (paper Table 1) and the per-basis attribute
+//! networks that predict them from 5-D coordinates.
+//!
+//! Coordinates everywhere in this module (and in [`crate::rbf`], [`crate::frontier`], [`crate::hull`],
+//! [`crate::navigation`]) are **pcL/100**: the 5 L* values of a material's PC coefficients divided by
+//! 100, the input scale of Serrano's networks.
+
+use crate::rbf::{RbfError, RbfNetwork};
+use serde::{Deserialize, Serialize};
+
+/// Number of perceptual attributes.
+pub const ATTRIBUTE_COUNT: usize = 14;
+
+/// One of the 14 perceptual attributes, in the paper's Table 1 order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Attribute {
+    /// plastic
+    Plastic,
+    /// rubber
+    Rubber,
+    /// metallic
+    Metallic,
+    /// fabric
+    Fabric,
+    /// ceramic
+    Ceramic,
+    /// soft
+    Soft,
+    /// hard
+    Hard,
+    /// matte
+    Matte,
+    /// glossy
+    Glossy,
+    /// bright
+    Bright,
+    /// rough
+    Rough,
+    /// strength of reflections (`refstrng`)
+    #[serde(rename = "refstrng")]
+    ReflectionStrength,
+    /// sharpness of reflections (`refsharp`)
+    #[serde(rename = "refsharp")]
+    ReflectionSharpness,
+    /// tint of reflections (`reftint`)
+    #[serde(rename = "reftint")]
+    ReflectionTint,
+}
+
+impl Attribute {
+    /// All 14, in Table 1 order (the order of every `[f64; 14]` in this crate).
+    pub const ALL: [Attribute; ATTRIBUTE_COUNT] = [
+        Attribute::Plastic,
+        Attribute::Rubber,
+        Attribute::Metallic,
+        Attribute::Fabric,
+        Attribute::Ceramic,
+        Attribute::Soft,
+        Attribute::Hard,
+        Attribute::Matte,
+        Attribute::Glossy,
+        Attribute::Bright,
+        Attribute::Rough,
+        Attribute::ReflectionStrength,
+        Attribute::ReflectionSharpness,
+        Attribute::ReflectionTint,
+    ];
+
+    /// Position in [`Attribute::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Serrano's key (`plastic`, …, `refstrng`, `refsharp`, `reftint`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Attribute::Plastic => "plastic",
+            Attribute::Rubber => "rubber",
+            Attribute::Metallic => "metallic",
+            Attribute::Fabric => "fabric",
+            Attribute::Ceramic => "ceramic",
+            Attribute::Soft => "soft",
+            Attribute::Hard => "hard",
+            Attribute::Matte => "matte",
+            Attribute::Glossy => "glossy",
+            Attribute::Bright => "bright",
+            Attribute::Rough => "rough",
+            Attribute::ReflectionStrength => "refstrng",
+            Attribute::ReflectionSharpness => "refsharp",
+            Attribute::ReflectionTint => "reftint",
+        }
+    }
+
+    /// The paper's wording (Table 1).
+    pub fn label(self) -> &'static str {
+        match self {
+            Attribute::ReflectionStrength => "strength of reflections",
+            Attribute::ReflectionSharpness => "sharpness of reflections",
+            Attribute::ReflectionTint => "tint of reflections",
+            other => other.key(),
+        }
+    }
+
+    /// Accepted spellings besides [`Attribute::key`] (compared case-insensitively, with `-`, `_`
+    /// and spaces ignored).
+    pub fn aliases(self) -> &'static [&'static str] {
+        match self {
+            Attribute::Plastic => &["plasticity"],
+            Attribute::Rubber => &["rubbery", "rubberlike"],
+            Attribute::Metallic => &["metal", "metalness"],
+            Attribute::Fabric => &["cloth", "fabriclike"],
+            Attribute::Ceramic => &["porcelain"],
+            Attribute::Soft => &["softness"],
+            Attribute::Hard => &["hardness"],
+            Attribute::Matte => &["mat", "matt", "matteness"],
+            Attribute::Glossy => &["gloss", "glossiness"],
+            Attribute::Bright => &["brightness", "light"],
+            Attribute::Rough => &["roughness"],
+            Attribute::ReflectionStrength => &[
+                "strengthofreflections",
+                "reflectionstrength",
+                "strength",
+                "refstrength",
+            ],
+            Attribute::ReflectionSharpness => &[
+                "sharpnessofreflections",
+                "reflectionsharpness",
+                "sharpness",
+                "sharp",
+                "refsharpness",
+            ],
+            Attribute::ReflectionTint => &["tintofreflections", "reflectiontint", "tint"],
+        }
+    }
+
+    /// Parses a key, the paper's label or an alias (case-insensitive; `-`, `_` and spaces ignored).
+    pub fn from_name(name: &str) -> Option<Attribute> {
+        let key: String = name
+            .chars()
+            .filter(|c| !matches!(c, '-' | '_' | ' '))
+            .flat_map(char::to_lowercase)
+            .collect();
+        Attribute::ALL.into_iter().find(|a| {
+            a.key() == key
+                || a.label().replace(' ', "") == key
+                || a.aliases().iter().any(|al| *al == key)
+        })
+    }
+}
+
+impl std::fmt::Display for Attribute {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
+impl std::str::FromStr for Attribute {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Attribute::from_name(s).ok_or_else(|| {
+            let keys: Vec<&str> = Attribute::ALL.iter().map(|a| a.key()).collect();
+            format!("unknown attribute `{s}` (known: {})", keys.join(", "))
+        })
+    }
+}
+
+/// The 14 attribute networks of one basis: `nets[a.index()]` predicts attribute `a` from pcL/100.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AttributeNetworks {
+    /// One single-output network per attribute, [`Attribute::ALL`] order.
+    pub nets: [RbfNetwork; ATTRIBUTE_COUNT],
+}
+
+impl AttributeNetworks {
+    /// Wraps 14 networks, checking that each is 5-D → 1.
+    pub fn new(nets: [RbfNetwork; ATTRIBUTE_COUNT]) -> Result<Self, RbfError> {
+        for n in &nets {
+            if n.input_dim() != 5 || n.output_dim() != 1 {
+                return Err(RbfError::Shape(format!(
+                    "attribute networks must be 5 → 1, got {} → {}",
+                    n.input_dim(),
+                    n.output_dim()
+                )));
+            }
+        }
+        Ok(AttributeNetworks { nets })
+    }
+
+    /// Serrano's released networks (see [`crate::serrano::load_rbf_models`]).
+    pub fn serrano(path: &std::path::Path) -> Result<Self, crate::serrano::SerranoError> {
+        let nets = crate::serrano::load_rbf_models(path)?;
+        AttributeNetworks::new(nets).map_err(|e| crate::serrano::SerranoError::Invalid {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+
+    /// The network of one attribute.
+    pub fn net(&self, a: Attribute) -> &RbfNetwork {
+        &self.nets[a.index()]
+    }
+
+    /// One attribute at `x` (pcL/100). Not clamped: a network may leave [0,1] outside its data.
+    pub fn predict_one(&self, a: Attribute, x: &[f64; 5]) -> f64 {
+        self.nets[a.index()].predict_scalar(x)
+    }
+
+    /// All 14 attributes at `x` (pcL/100), [`Attribute::ALL`] order. Not clamped.
+    pub fn predict(&self, x: &[f64; 5]) -> [f64; ATTRIBUTE_COUNT] {
+        let mut out = [0.0; ATTRIBUTE_COUNT];
+        for (o, n) in out.iter_mut().zip(&self.nets) {
+            *o = n.predict_scalar(x);
+        }
+        out
+    }
+
+    /// Gradient of one attribute with respect to `x` (for the editor's optimiser).
+    pub fn gradient(&self, a: Attribute, x: &[f64; 5]) -> [f64; 5] {
+        let mut g = [0.0; 5];
+        self.nets[a.index()].gradient_scalar(x, &mut g);
+        g
+    }
+}
+
+/// The attribute networks of both bases.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AttributeModels {
+    /// Networks on full-basis coordinates.
+    pub full: AttributeNetworks,
+    /// Networks on soft-basis coordinates.
+    pub soft: AttributeNetworks,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_and_aliases_round_trip() {
+        for (i, a) in Attribute::ALL.iter().enumerate() {
+            assert_eq!(a.index(), i);
+            assert_eq!(Attribute::from_name(a.key()), Some(*a));
+            assert_eq!(Attribute::from_name(a.label()), Some(*a));
+            assert_eq!(Attribute::from_name(&a.key().to_uppercase()), Some(*a));
+            for al in a.aliases() {
+                assert_eq!(Attribute::from_name(al), Some(*a), "{al}");
+            }
+            let json = serde_json::to_string(a).unwrap();
+            assert_eq!(json, format!("\"{}\"", a.key()));
+        }
+        assert_eq!(
+            Attribute::from_name("Strength of reflections"),
+            Some(Attribute::ReflectionStrength)
+        );
+        assert_eq!(Attribute::from_name("tint"), Some(Attribute::ReflectionTint));
+        assert!(Attribute::from_name("shiny").is_none());
+        assert!("wobbly".parse::<Attribute>().is_err());
+    }
+}

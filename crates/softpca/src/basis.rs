@@ -1,0 +1,1807 @@
+//! A PCA basis of log-mapped BRDF tables (data README steps 1–5; paper §3.1).
+//!
+//! Parameters → checked → fit → model with `project`/`reconstruct`, as linfa does:
+//!
+//! 1. common valid mask of the training tables;
+//! 2. cosine map `c = clip(cos θi·cos θo, 0.01, 1)` multiplied into the data;
+//! 3. per-direction median over all training columns (one column per material and channel) and the
+//!    log-relative mapping `ln((x·c + ε)/(median + ε))`;
+//! 4. per-direction mean subtracted; SVD through the `n_col × n_col` Gram matrix (accumulated in
+//!    `f64`, eigen-decomposed with nalgebra); the *scaled* principal components `Q = U·diag(s) = X·V`
+//!    are kept for the first `K` components;
+//! 5. a table is projected channel by channel with Tikhonov regularisation η:
+//!    `α_k = Q_kᵀ·b / (s_k² + η)` (= `diag(s/(s²+η))·Uᵀ·b`), giving a 5 × 3 matrix of
+//!    [`Coefficients`]; reconstruction is `x = (exp(offset + Σ α_k Q_k) − ε)/c`, clamped at 0, with
+//!    `offset = mean + ln(median + ε)`.
+//!
+//! # Layout
+//! Only the common valid cells ("rows") are stored, as runs of consecutive MERL cells. Every per-row
+//! quantity is an `f32` array of its own (structure of arrays: `Q_0 … Q_{K−1}`, offset, 1/c), so the
+//! reconstruction of a run is one element-wise loop over contiguous memory that the compiler
+//! vectorises (AVX2+FMA is selected at run time), spread over cores with rayon.
+
+use crate::lab;
+use crate::mapping::{self, CellAngleRule, LOG_EPS, fast_exp, fast_ln};
+use crate::specularity::MostSignificantDirection;
+use brdf_core::merl::INVALID_VALUE;
+use brdf_core::{BrdfTable, Grid};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Number of coordinates a material is described by (Serrano et al.: the first 5 PCs).
+pub const NUM_COORDS: usize = 5;
+/// Tikhonov regularisation of the projection.
+pub const DEFAULT_ETA: f64 = 40.0;
+/// Components kept by default (≥ 5, enough to show how the error falls with K).
+pub const DEFAULT_COMPONENTS: usize = 10;
+
+const EPS32: f32 = LOG_EPS as f32;
+
+/// Which of the two bases of the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum BasisKind {
+    /// Trained on all materials (Serrano et al.'s basis).
+    Full,
+    /// Trained on the diffuse materials only (Malpica et al.'s soft basis).
+    Soft,
+}
+
+impl std::fmt::Display for BasisKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            BasisKind::Full => "full",
+            BasisKind::Soft => "soft",
+        })
+    }
+}
+
+impl std::str::FromStr for BasisKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "full" => Ok(BasisKind::Full),
+            "soft" => Ok(BasisKind::Soft),
+            other => Err(format!("unknown basis '{other}' (expected full or soft)")),
+        }
+    }
+}
+
+/// The per-direction median of an even number of columns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum MedianRule {
+    /// Mean of the two middle values (numpy's `median`).
+    #[default]
+    Midpoint,
+    /// The lower middle value.
+    Lower,
+    /// The upper middle value.
+    Upper,
+}
+
+/// Arithmetic of the Gram matrix `XᵀX`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum GramPrecision {
+    /// `f32` products over blocks of rows (sgemm), block sums accumulated in `f64`.
+    #[default]
+    F32Blocks,
+    /// Everything in `f64` (dgemm); about twice as slow.
+    F64,
+}
+
+/// Why a basis could not be trained, or a table not projected.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum BasisError {
+    /// Fewer than [`NUM_COORDS`] components requested.
+    #[error("a basis needs at least {NUM_COORDS} components, {0} requested")]
+    TooFewComponents(usize),
+    /// η is negative or not finite.
+    #[error("the Tikhonov η must be finite and ≥ 0, got {0}")]
+    BadEta(f64),
+    /// Not enough training columns for the requested components.
+    #[error(
+        "{components} components need at least {needed} training columns (materials × 3), got {got}"
+    )]
+    TooFewMaterials {
+        /// Components requested.
+        components: usize,
+        /// Columns needed.
+        needed: usize,
+        /// Columns given.
+        got: usize,
+    },
+    /// Two tables (or a table and the basis) live on different grids.
+    #[error("table '{name}' is on grid {got}, expected {expected}")]
+    GridMismatch {
+        /// Name of the table.
+        name: String,
+        /// The grid expected.
+        expected: Grid,
+        /// The table's grid.
+        got: Grid,
+    },
+    /// The training tables share too few valid cells.
+    #[error("the training tables share only {0} valid cells")]
+    NoCommonValidCells(usize),
+    /// The grid is too large for 32-bit cell indices.
+    #[error("grid {0} has too many cells")]
+    GridTooLarge(Grid),
+    /// The table has no valid cell in common with the basis.
+    #[error("the table has no valid cell in common with the basis")]
+    NothingToProject,
+    /// A coefficient list of the wrong length.
+    #[error("expected at most {max} coefficient rows, got {got}")]
+    WrongCoefficientCount {
+        /// Components of the basis.
+        max: usize,
+        /// Rows given.
+        got: usize,
+    },
+    /// A residual made by another basis.
+    #[error("the residual belongs to another basis ({0})")]
+    ResidualMismatch(String),
+}
+
+/// Parameters of a basis (see [`BasisParams::check`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BasisParams {
+    /// Full or soft.
+    pub kind: BasisKind,
+    /// Components kept (K ≥ 5).
+    pub components: usize,
+    /// Tikhonov η of the projection.
+    pub eta: f64,
+    /// Median definition.
+    pub median: MedianRule,
+    /// Angles the cosine map is evaluated at.
+    pub cos_angles: CellAngleRule,
+    /// Gram matrix arithmetic.
+    pub gram: GramPrecision,
+}
+
+impl Default for BasisParams {
+    fn default() -> Self {
+        BasisParams {
+            kind: BasisKind::Full,
+            components: DEFAULT_COMPONENTS,
+            eta: DEFAULT_ETA,
+            median: MedianRule::default(),
+            cos_angles: CellAngleRule::default(),
+            gram: GramPrecision::default(),
+        }
+    }
+}
+
+/// Parameters that passed [`BasisParams::check`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckedBasisParams(BasisParams);
+
+impl BasisParams {
+    /// Default parameters for a basis of the given kind.
+    pub fn new(kind: BasisKind) -> Self {
+        BasisParams {
+            kind,
+            ..Default::default()
+        }
+    }
+
+    /// Set K.
+    pub fn components(mut self, k: usize) -> Self {
+        self.components = k;
+        self
+    }
+
+    /// Validate.
+    pub fn check(self) -> Result<CheckedBasisParams, BasisError> {
+        if self.components < NUM_COORDS {
+            return Err(BasisError::TooFewComponents(self.components));
+        }
+        if !self.eta.is_finite() || self.eta < 0.0 {
+            return Err(BasisError::BadEta(self.eta));
+        }
+        Ok(CheckedBasisParams(self))
+    }
+}
+
+/// A stage of [`CheckedBasisParams::fit_with_progress`], with its fraction done.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FitStage {
+    /// Mask, cosine map, medians and log mapping.
+    Mapping,
+    /// Accumulating the Gram matrix (fraction of rows done).
+    Gram(f32),
+    /// Eigen-decomposition.
+    Eigen,
+    /// Computing the scaled PCs.
+    Components,
+}
+
+/// How PC signs were fixed (SVD signs are arbitrary).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SignReference {
+    /// Each PC's entry of largest magnitude is positive.
+    LargestEntryPositive,
+    /// Aligned in coefficient (Y) space with Serrano et al.'s published pcL.
+    SerranoPcl {
+        /// Materials used.
+        materials: usize,
+        /// Per-PC correlation of our Y with Serrano's Y *before* flipping.
+        y_correlation: Vec<f64>,
+    },
+}
+
+/// Everything about a basis except its big arrays (serialized as the JSON header of a model file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BasisMeta {
+    /// Full or soft.
+    pub kind: BasisKind,
+    /// Grid of the training tables.
+    pub grid: Grid,
+    /// Components kept.
+    pub components: usize,
+    /// Tikhonov η.
+    pub eta: f64,
+    /// ε of the log mapping.
+    pub log_eps: f64,
+    /// Lower clip of the cosine map.
+    pub cos_clip_min: f64,
+    /// Median definition used.
+    pub median_rule: MedianRule,
+    /// Cosine-map angles used.
+    pub cos_angles: CellAngleRule,
+    /// Gram arithmetic used.
+    pub gram: GramPrecision,
+    /// Training materials, in column order (3 columns each: R, G, B).
+    pub materials: Vec<String>,
+    /// All eigenvalues of the centred Gram matrix (= squared singular values), descending.
+    pub eigenvalues: Vec<f64>,
+    /// Sign applied to each kept PC relative to the raw eigenvector (±1).
+    pub sign_flips: Vec<i8>,
+    /// How the signs were chosen.
+    pub sign_reference: SignReference,
+    /// The most significant direction (computed on the full basis; copied into the soft one).
+    pub most_significant: Option<MostSignificantDirection>,
+    /// Specularity threshold (diffuse below).
+    pub specularity_threshold: f64,
+    /// Number of stored cells.
+    pub row_count: usize,
+}
+
+/// The 5 × 3 coordinates of a material in a basis (PC × RGB), with the CIE L*a*b* form of each
+/// PC's RGB triple (pcL = the five L* values, what the attribute networks see).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Coefficients {
+    rgb: [[f64; 3]; NUM_COORDS],
+    lab: [[f64; 3]; NUM_COORDS],
+}
+
+impl Coefficients {
+    /// From RGB coefficient triples (one per PC).
+    pub fn from_rgb(rgb: [[f64; 3]; NUM_COORDS]) -> Self {
+        let lab = rgb.map(lab::rgb_to_lab);
+        Coefficients { rgb, lab }
+    }
+
+    /// From (L*, a*, b*) triples (one per PC).
+    pub fn from_lab(lab: [[f64; 3]; NUM_COORDS]) -> Self {
+        Coefficients {
+            rgb: lab.map(lab::lab_to_rgb),
+            lab,
+        }
+    }
+
+    /// From pcL and each PC's (a*, b*).
+    pub fn from_pcl_ab(pcl: [f64; NUM_COORDS], ab: [[f64; 2]; NUM_COORDS]) -> Self {
+        let mut lab = [[0.0; 3]; NUM_COORDS];
+        for k in 0..NUM_COORDS {
+            lab[k] = [pcl[k], ab[k][0], ab[k][1]];
+        }
+        Self::from_lab(lab)
+    }
+
+    /// From pcL alone with neutral colour (a* = b* = 0, i.e. equal R, G, B).
+    pub fn from_pcl_grey(pcl: [f64; NUM_COORDS]) -> Self {
+        Self::from_pcl_ab(pcl, [[0.0; 2]; NUM_COORDS])
+    }
+
+    /// The same a*, b* with new L* values (Serrano's editor rule).
+    pub fn with_pcl(&self, pcl: [f64; NUM_COORDS]) -> Self {
+        Self::from_pcl_ab(pcl, self.ab())
+    }
+
+    /// RGB coefficients, `[pc][channel]`.
+    pub fn rgb(&self) -> &[[f64; 3]; NUM_COORDS] {
+        &self.rgb
+    }
+
+    /// (L*, a*, b*) per PC.
+    pub fn lab(&self) -> &[[f64; 3]; NUM_COORDS] {
+        &self.lab
+    }
+
+    /// pcL: the five L* values.
+    pub fn pcl(&self) -> [f64; NUM_COORDS] {
+        self.lab.map(|l| l[0])
+    }
+
+    /// (a*, b*) per PC.
+    pub fn ab(&self) -> [[f64; 2]; NUM_COORDS] {
+        self.lab.map(|l| [l[1], l[2]])
+    }
+
+    /// Luminance Y of each PC's RGB triple.
+    pub fn y(&self) -> [f64; NUM_COORDS] {
+        self.rgb.map(lab::y_of_rgb)
+    }
+
+    fn rgb_f32(&self) -> [[f32; 3]; NUM_COORDS] {
+        self.rgb.map(|c| c.map(|v| v as f32))
+    }
+}
+
+/// A run of consecutive valid cells.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Run {
+    flat: u32,
+    len: u32,
+    row: u32,
+}
+
+/// A slice of the grid processed by one task: cells `flat_start..flat_end`, runs `runs`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Part {
+    flat_start: usize,
+    flat_end: usize,
+    runs: std::ops::Range<usize>,
+}
+
+/// The stored arrays of a basis (all per-row arrays have `row_count` entries).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub(crate) struct BasisArrays {
+    /// (flat start, length) of each run of valid cells.
+    pub runs: Vec<[u32; 2]>,
+    /// Cosine map per row.
+    pub cos: Vec<f32>,
+    /// Mean of the log-mapped training columns per row.
+    pub mean: Vec<f32>,
+    /// Median of the cosine-weighted training columns per row.
+    pub median: Vec<f32>,
+    /// Scaled PCs, `K × rows` (PC-major).
+    pub pcs: Vec<f32>,
+    /// Coordinates of the training columns (`V`, `n_col × K`, row-major, f64).
+    pub train_coords: Vec<f64>,
+}
+
+/// A trained basis. Cheap to clone? No: it holds ~(K + 4)·rows floats. Share it by reference.
+#[derive(Clone, Debug)]
+pub struct Basis {
+    meta: BasisMeta,
+    arrays: BasisArrays,
+    runs: Vec<Run>,
+    parts: Vec<Part>,
+    offset: Vec<f32>,
+    inv_cos: Vec<f32>,
+}
+
+/// What the first 5 PCs of a basis do not capture of one table: the log-space residual
+/// `ln(x·c + ε) − offset − Σ α_k Q_k` per stored cell and channel, for adding back during edits
+/// (see [`Basis::reconstruct_with_residual`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LogResidual {
+    /// Basis it belongs to.
+    pub kind: BasisKind,
+    /// Grid of the basis.
+    pub grid: Grid,
+    /// Channel-major residual over the basis' rows (`3 × rows`); 0 where the table was invalid.
+    pub values: Vec<f32>,
+    /// Rows where the original table was invalid (restored as invalid).
+    pub invalid_rows: Vec<u32>,
+}
+
+impl LogResidual {
+    /// RMS of the residual over valid rows and channels.
+    pub fn rms(&self) -> f64 {
+        let n = self.values.len() as f64 - 3.0 * self.invalid_rows.len() as f64;
+        if n <= 0.0 {
+            return 0.0;
+        }
+        (self.values.iter().map(|v| (*v as f64).powi(2)).sum::<f64>() / n).sqrt()
+    }
+}
+
+impl Default for Basis {
+    /// An empty basis (no stored cells) on a 1×1×1 grid: what a deserialized [`crate::models::ModelSet`]
+    /// holds before its arrays are attached. Projecting with it fails; reconstructing gives an
+    /// all-invalid table.
+    fn default() -> Self {
+        let grid = Grid {
+            theta_h_res: 1,
+            theta_d_res: 1,
+            phi_d_res: 1,
+        };
+        Basis {
+            meta: BasisMeta {
+                kind: BasisKind::Full,
+                grid,
+                components: 0,
+                eta: DEFAULT_ETA,
+                log_eps: LOG_EPS,
+                cos_clip_min: mapping::COS_CLIP_MIN,
+                median_rule: MedianRule::default(),
+                cos_angles: CellAngleRule::default(),
+                gram: GramPrecision::default(),
+                materials: Vec::new(),
+                eigenvalues: Vec::new(),
+                sign_flips: Vec::new(),
+                sign_reference: SignReference::LargestEntryPositive,
+                most_significant: None,
+                specularity_threshold: crate::specularity::SPECULARITY_THRESHOLD,
+                row_count: 0,
+            },
+            arrays: BasisArrays::default(),
+            runs: Vec::new(),
+            parts: Vec::new(),
+            offset: Vec::new(),
+            inv_cos: Vec::new(),
+        }
+    }
+}
+
+fn runs_from_mask(mask: &[bool]) -> Vec<[u32; 2]> {
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < mask.len() {
+        if mask[i] {
+            let start = i;
+            while i < mask.len() && mask[i] {
+                i += 1;
+            }
+            runs.push([start as u32, (i - start) as u32]);
+        } else {
+            i += 1;
+        }
+    }
+    runs
+}
+
+impl CheckedBasisParams {
+    /// The parameters.
+    pub fn params(&self) -> &BasisParams {
+        &self.0
+    }
+
+    /// Train on named tables (all on one grid).
+    pub fn fit(&self, materials: &[(&str, &BrdfTable)]) -> Result<Basis, BasisError> {
+        self.fit_with_progress(materials, &mut |_| {})
+    }
+
+    /// Train, reporting the stages through `progress`.
+    pub fn fit_with_progress(
+        &self,
+        materials: &[(&str, &BrdfTable)],
+        progress: &mut dyn FnMut(FitStage),
+    ) -> Result<Basis, BasisError> {
+        let p = &self.0;
+        let k = p.components;
+        let ncols = 3 * materials.len();
+        if ncols < k + 1 {
+            return Err(BasisError::TooFewMaterials {
+                components: k,
+                needed: k + 1,
+                got: ncols,
+            });
+        }
+        let grid = materials[0].1.grid();
+        for (name, t) in materials {
+            if t.grid() != grid {
+                return Err(BasisError::GridMismatch {
+                    name: name.to_string(),
+                    expected: grid,
+                    got: t.grid(),
+                });
+            }
+        }
+        if grid.cell_count() >= u32::MAX as usize {
+            return Err(BasisError::GridTooLarge(grid));
+        }
+        progress(FitStage::Mapping);
+        let tables: Vec<&BrdfTable> = materials.iter().map(|m| m.1).collect();
+        let mask: Vec<bool> = (0..grid.cell_count())
+            .into_par_iter()
+            .map(|f| tables.iter().all(|t| t.is_valid(f)))
+            .collect();
+        let run_list = runs_from_mask(&mask);
+        drop(mask);
+        let valid_flat: Vec<u32> = run_list
+            .iter()
+            .flat_map(|&[s, l]| s..s + l)
+            .collect();
+        let rows = valid_flat.len();
+        if rows <= k {
+            return Err(BasisError::NoCommonValidCells(rows));
+        }
+        let cos: Vec<f32> = valid_flat
+            .par_iter()
+            .map(|&f| mapping::cosine_map(grid, f as usize, p.cos_angles) as f32)
+            .collect();
+
+        // Row-major log-mapped, centred data X (rows × ncols).
+        const BLOCK: usize = 2048;
+        let mut x = vec![0f32; rows * ncols];
+        let mut median = vec![0f32; rows];
+        let mut mean = vec![0f32; rows];
+        x.par_chunks_mut(BLOCK * ncols)
+            .zip(median.par_chunks_mut(BLOCK))
+            .zip(mean.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, ((xb, medb), meanb))| {
+                let r0 = b * BLOCK;
+                let nr = medb.len();
+                let flats = &valid_flat[r0..r0 + nr];
+                let cb = &cos[r0..r0 + nr];
+                for (j, t) in tables.iter().enumerate() {
+                    for ch in 0..3 {
+                        let src = t.channel(ch);
+                        let col = 3 * j + ch;
+                        for i in 0..nr {
+                            xb[i * ncols + col] = src[flats[i] as usize] * cb[i];
+                        }
+                    }
+                }
+                let mut scratch = vec![0u32; ncols];
+                for i in 0..nr {
+                    let row = &mut xb[i * ncols..(i + 1) * ncols];
+                    for (s, v) in scratch.iter_mut().zip(row.iter()) {
+                        // Non-negative floats order like their bit patterns.
+                        *s = v.max(0.0).to_bits();
+                    }
+                    let med = median_of_bits(&mut scratch, p.median);
+                    let lmed = ((med as f64) + LOG_EPS).ln() as f32;
+                    let mut sum = 0f64;
+                    for v in row.iter_mut() {
+                        *v = fast_ln(*v + EPS32) - lmed;
+                        sum += *v as f64;
+                    }
+                    let mu = (sum / ncols as f64) as f32;
+                    for v in row.iter_mut() {
+                        *v -= mu;
+                    }
+                    medb[i] = med;
+                    meanb[i] = mu;
+                }
+            });
+        drop(valid_flat);
+
+        let gram = gram_matrix(&x, rows, ncols, p.gram, progress);
+        progress(FitStage::Eigen);
+        let gm = nalgebra::DMatrix::from_row_slice(ncols, ncols, &gram);
+        let eig = nalgebra::SymmetricEigen::new(gm);
+        let mut order: Vec<usize> = (0..ncols).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+        let eigenvalues: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].max(0.0)).collect();
+        // V_K, ncols × K row-major.
+        let mut v = vec![0f64; ncols * k];
+        for (kk, &i) in order.iter().take(k).enumerate() {
+            for r in 0..ncols {
+                v[r * k + kk] = eig.eigenvectors[(r, i)];
+            }
+        }
+        progress(FitStage::Components);
+        let v32: Vec<f32> = v.iter().map(|&a| a as f32).collect();
+        let mut pcs = vec![0f32; k * rows];
+        // SAFETY: the pointers cover rows×ncols (x), ncols×k (v32) and k×rows (pcs) elements with
+        // the strides given; the buffers do not overlap.
+        unsafe {
+            matrixmultiply::sgemm(
+                rows,
+                ncols,
+                k,
+                1.0,
+                x.as_ptr(),
+                ncols as isize,
+                1,
+                v32.as_ptr(),
+                k as isize,
+                1,
+                0.0,
+                pcs.as_mut_ptr(),
+                1,
+                rows as isize,
+            );
+        }
+        drop(x);
+        let meta = BasisMeta {
+            kind: p.kind,
+            grid,
+            components: k,
+            eta: p.eta,
+            log_eps: LOG_EPS,
+            cos_clip_min: mapping::COS_CLIP_MIN,
+            median_rule: p.median,
+            cos_angles: p.cos_angles,
+            gram: p.gram,
+            materials: materials.iter().map(|m| m.0.to_string()).collect(),
+            eigenvalues,
+            sign_flips: vec![1; k],
+            sign_reference: SignReference::LargestEntryPositive,
+            most_significant: None,
+            specularity_threshold: crate::specularity::SPECULARITY_THRESHOLD,
+            row_count: rows,
+        };
+        let arrays = BasisArrays {
+            runs: run_list,
+            cos,
+            mean,
+            median,
+            pcs,
+            train_coords: v,
+        };
+        let mut basis = Basis::from_parts(meta, arrays).map_err(|_| BasisError::NoCommonValidCells(rows))?;
+        // Deterministic sign convention: each PC's largest entry positive.
+        let flips: Vec<bool> = (0..k)
+            .map(|kk| {
+                let q = basis.pc(kk);
+                let (mut best, mut val) = (0f32, 0f32);
+                for &a in q {
+                    if a.abs() > best {
+                        best = a.abs();
+                        val = a;
+                    }
+                }
+                val < 0.0
+            })
+            .collect();
+        for (kk, f) in flips.into_iter().enumerate() {
+            if f {
+                basis.flip_pc(kk);
+            }
+        }
+        Ok(basis)
+    }
+}
+
+fn median_of_bits(v: &mut [u32], rule: MedianRule) -> f32 {
+    let n = v.len();
+    let mid = n / 2;
+    let (left, upper, _) = v.select_nth_unstable(mid);
+    let upper = f32::from_bits(*upper);
+    if n % 2 == 1 {
+        return upper;
+    }
+    let lower = f32::from_bits(left.iter().copied().max().unwrap_or(0));
+    match rule {
+        MedianRule::Midpoint => ((lower as f64 + upper as f64) * 0.5) as f32,
+        MedianRule::Lower => lower,
+        MedianRule::Upper => upper,
+    }
+}
+
+/// `XᵀX` of a row-major `rows × ncols` matrix, as a row-major `f64` matrix.
+fn gram_matrix(
+    x: &[f32],
+    rows: usize,
+    ncols: usize,
+    precision: GramPrecision,
+    progress: &mut dyn FnMut(FitStage),
+) -> Vec<f64> {
+    const GBLOCK: usize = 8192;
+    let mut g = vec![0f64; ncols * ncols];
+    let nblocks = rows.div_ceil(GBLOCK);
+    match precision {
+        GramPrecision::F32Blocks => {
+            let mut tmp = vec![0f32; ncols * ncols];
+            for (bi, xb) in x.chunks(GBLOCK * ncols).enumerate() {
+                let nr = xb.len() / ncols;
+                // SAFETY: xb holds nr×ncols elements (row-major), tmp ncols×ncols.
+                unsafe {
+                    matrixmultiply::sgemm(
+                        ncols,
+                        nr,
+                        ncols,
+                        1.0,
+                        xb.as_ptr(),
+                        1,
+                        ncols as isize,
+                        xb.as_ptr(),
+                        ncols as isize,
+                        1,
+                        0.0,
+                        tmp.as_mut_ptr(),
+                        ncols as isize,
+                        1,
+                    );
+                }
+                for (a, b) in g.iter_mut().zip(&tmp) {
+                    *a += *b as f64;
+                }
+                if bi % 8 == 0 {
+                    progress(FitStage::Gram(bi as f32 / nblocks as f32));
+                }
+            }
+        }
+        GramPrecision::F64 => {
+            let mut xb64 = vec![0f64; GBLOCK * ncols];
+            for (bi, xb) in x.chunks(GBLOCK * ncols).enumerate() {
+                let nr = xb.len() / ncols;
+                for (d, s) in xb64.iter_mut().zip(xb) {
+                    *d = *s as f64;
+                }
+                // SAFETY: xb64 holds ≥ nr×ncols elements (row-major), g ncols×ncols.
+                unsafe {
+                    matrixmultiply::dgemm(
+                        ncols,
+                        nr,
+                        ncols,
+                        1.0,
+                        xb64.as_ptr(),
+                        1,
+                        ncols as isize,
+                        xb64.as_ptr(),
+                        ncols as isize,
+                        1,
+                        1.0,
+                        g.as_mut_ptr(),
+                        ncols as isize,
+                        1,
+                    );
+                }
+                if bi % 8 == 0 {
+                    progress(FitStage::Gram(bi as f32 / nblocks as f32));
+                }
+            }
+        }
+    }
+    // Symmetrise (the two triangles are computed by different kernels' rounding).
+    for i in 0..ncols {
+        for j in 0..i {
+            let m = 0.5 * (g[i * ncols + j] + g[j * ncols + i]);
+            g[i * ncols + j] = m;
+            g[j * ncols + i] = m;
+        }
+    }
+    g
+}
+
+/// Why stored arrays do not form a basis.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub(crate) enum LayoutError {
+    #[error("{0}")]
+    Inconsistent(String),
+}
+
+impl Basis {
+    /// Assemble from metadata and arrays, checking every length and index.
+    pub(crate) fn from_parts(meta: BasisMeta, arrays: BasisArrays) -> Result<Basis, LayoutError> {
+        let bad = |s: String| Err(LayoutError::Inconsistent(s));
+        let rows = meta.row_count;
+        let k = meta.components;
+        let n_cells = meta.grid.cell_count();
+        if k < NUM_COORDS {
+            return bad(format!("{k} components"));
+        }
+        for (name, len) in [
+            ("cos", arrays.cos.len()),
+            ("mean", arrays.mean.len()),
+            ("median", arrays.median.len()),
+        ] {
+            if len != rows {
+                return bad(format!("array {name} has {len} entries, expected {rows}"));
+            }
+        }
+        if arrays.pcs.len() != k * rows {
+            return bad(format!("pcs has {} entries, expected {}", arrays.pcs.len(), k * rows));
+        }
+        let ncols = 3 * meta.materials.len();
+        if arrays.train_coords.len() != ncols * k {
+            return bad(format!(
+                "train_coords has {} entries, expected {}",
+                arrays.train_coords.len(),
+                ncols * k
+            ));
+        }
+        if meta.sign_flips.len() != k {
+            return bad(format!("{} sign flips for {k} components", meta.sign_flips.len()));
+        }
+        if meta.eigenvalues.len() < k {
+            return bad(format!("{} eigenvalues for {k} components", meta.eigenvalues.len()));
+        }
+        let mut runs = Vec::with_capacity(arrays.runs.len());
+        let mut row = 0usize;
+        let mut prev_end = 0usize;
+        for &[flat, len] in &arrays.runs {
+            let (f, l) = (flat as usize, len as usize);
+            if l == 0 || f < prev_end || f + l > n_cells {
+                return bad(format!("run {f}+{l} out of order or outside the grid"));
+            }
+            runs.push(Run {
+                flat,
+                len,
+                row: row as u32,
+            });
+            row += l;
+            prev_end = f + l;
+        }
+        if row != rows {
+            return bad(format!("runs cover {row} cells, expected {rows}"));
+        }
+        if arrays.cos.iter().any(|c| !(c.is_finite() && *c > 0.0))
+            || arrays.median.iter().any(|m| !(m.is_finite() && *m >= 0.0))
+            || arrays.mean.iter().any(|m| !m.is_finite())
+            || arrays.pcs.iter().any(|m| !m.is_finite())
+        {
+            return bad("non-finite or out-of-range values".into());
+        }
+        // Parts: about 64k rows each, at least 2 per thread.
+        let target = (rows / (4 * rayon::current_num_threads().max(1))).clamp(1, 1 << 16);
+        let mut parts = Vec::new();
+        let mut start_run = 0;
+        let mut acc = 0usize;
+        for (i, r) in runs.iter().enumerate() {
+            acc += r.len as usize;
+            if acc >= target || i + 1 == runs.len() {
+                parts.push(Part {
+                    flat_start: 0,
+                    flat_end: 0,
+                    runs: start_run..i + 1,
+                });
+                start_run = i + 1;
+                acc = 0;
+            }
+        }
+        for i in 0..parts.len() {
+            parts[i].flat_start = if i == 0 {
+                0
+            } else {
+                runs[parts[i].runs.start].flat as usize
+            };
+        }
+        for i in 0..parts.len() {
+            parts[i].flat_end = if i + 1 < parts.len() {
+                parts[i + 1].flat_start
+            } else {
+                n_cells
+            };
+        }
+        let offset = arrays
+            .mean
+            .iter()
+            .zip(&arrays.median)
+            .map(|(&m, &med)| (m as f64 + (med as f64 + LOG_EPS).ln()) as f32)
+            .collect();
+        let inv_cos = arrays.cos.iter().map(|&c| 1.0 / c).collect();
+        Ok(Basis {
+            meta,
+            arrays,
+            runs,
+            parts,
+            offset,
+            inv_cos,
+        })
+    }
+
+    pub(crate) fn arrays(&self) -> &BasisArrays {
+        &self.arrays
+    }
+
+    pub(crate) fn meta_mut(&mut self) -> &mut BasisMeta {
+        &mut self.meta
+    }
+
+    /// Flip the sign of PC `k` (its scaled PC and training coordinates), recording it.
+    pub(crate) fn flip_pc(&mut self, k: usize) {
+        let rows = self.meta.row_count;
+        for v in &mut self.arrays.pcs[k * rows..(k + 1) * rows] {
+            *v = -*v;
+        }
+        let kk = self.meta.components;
+        for r in 0..self.arrays.train_coords.len() / kk {
+            self.arrays.train_coords[r * kk + k] *= -1.0;
+        }
+        self.meta.sign_flips[k] = -self.meta.sign_flips[k];
+    }
+
+    /// Metadata (kind, grid, K, η, materials, eigenvalues, signs, most significant direction).
+    pub fn meta(&self) -> &BasisMeta {
+        &self.meta
+    }
+
+    /// Full or soft.
+    pub fn kind(&self) -> BasisKind {
+        self.meta.kind
+    }
+
+    /// Grid of the basis.
+    pub fn grid(&self) -> Grid {
+        self.meta.grid
+    }
+
+    /// Components kept (K).
+    pub fn components(&self) -> usize {
+        self.meta.components
+    }
+
+    /// Training materials.
+    pub fn materials(&self) -> &[String] {
+        &self.meta.materials
+    }
+
+    /// Number of stored (common valid) cells.
+    pub fn row_count(&self) -> usize {
+        self.meta.row_count
+    }
+
+    /// Singular values `s_k` of the centred log-mapped data (all, descending).
+    pub fn singular_values(&self) -> Vec<f64> {
+        self.meta.eigenvalues.iter().map(|l| l.sqrt()).collect()
+    }
+
+    /// Fraction of the total variance explained by each component (all components; sums to 1).
+    pub fn explained_variance_ratio(&self) -> Vec<f64> {
+        let total: f64 = self.meta.eigenvalues.iter().sum();
+        self.meta
+            .eigenvalues
+            .iter()
+            .map(|l| if total > 0.0 { l / total } else { 0.0 })
+            .collect()
+    }
+
+    /// Scaled PC `k` over the stored rows.
+    pub fn pc(&self, k: usize) -> &[f32] {
+        let rows = self.meta.row_count;
+        &self.arrays.pcs[k * rows..(k + 1) * rows]
+    }
+
+    /// Flat cell index of every stored row, in row order.
+    pub fn row_cells(&self) -> impl Iterator<Item = usize> + '_ {
+        self.runs
+            .iter()
+            .flat_map(|r| r.flat as usize..(r.flat + r.len) as usize)
+    }
+
+    /// The validity mask of the basis over its grid.
+    pub fn valid_mask(&self) -> Vec<bool> {
+        let mut m = vec![false; self.meta.grid.cell_count()];
+        for f in self.row_cells() {
+            m[f] = true;
+        }
+        m
+    }
+
+    /// Row of a flat cell index, if the cell is stored.
+    pub fn row_of_cell(&self, flat: usize) -> Option<usize> {
+        let i = self.runs.partition_point(|r| (r.flat as usize) <= flat);
+        let r = self.runs.get(i.checked_sub(1)?)?;
+        let d = flat - r.flat as usize;
+        (d < r.len as usize).then_some(r.row as usize + d)
+    }
+
+    /// Cosine map, mean and median (per-direction quantities of the mapping) of a stored row.
+    pub fn row_mapping(&self, row: usize) -> (f32, f32, f32) {
+        (
+            self.arrays.cos[row],
+            self.arrays.mean[row],
+            self.arrays.median[row],
+        )
+    }
+
+    /// Coordinates `V` of training column `col` (material `col / 3`, channel `col % 3`) in the first
+    /// K components — the unregularised projection of that column.
+    pub fn training_coordinates(&self, col: usize) -> &[f64] {
+        let k = self.meta.components;
+        &self.arrays.train_coords[col * k..(col + 1) * k]
+    }
+
+    fn check_grid(&self, table: &BrdfTable) -> Result<(), BasisError> {
+        if table.grid() != self.meta.grid {
+            return Err(BasisError::GridMismatch {
+                name: "input".into(),
+                expected: self.meta.grid,
+                got: table.grid(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Project a table onto the first 5 PCs (Tikhonov η per channel) → [`Coefficients`].
+    ///
+    /// Cells the basis stores but the table marks invalid are left out of the least squares (a
+    /// masked, regularised 5 × 5 solve); a table with the basis' mask takes the fast path.
+    pub fn project(&self, table: &BrdfTable) -> Result<Coefficients, BasisError> {
+        self.check_grid(table)?;
+        if self.meta.row_count == 0 || self.meta.components < NUM_COORDS {
+            return Err(BasisError::NothingToProject);
+        }
+        let (sums, invalid) = self.project_sums(table);
+        let mut rgb = [[0.0; 3]; NUM_COORDS];
+        if invalid == 0 {
+            for k in 0..NUM_COORDS {
+                let d = self.meta.eigenvalues[k] + self.meta.eta;
+                for c in 0..3 {
+                    rgb[k][c] = sums[k][c] / d;
+                }
+            }
+            return Ok(Coefficients::from_rgb(rgb));
+        }
+        let a = self.project_k(table, NUM_COORDS)?;
+        for k in 0..NUM_COORDS {
+            rgb[k] = a[k];
+        }
+        Ok(Coefficients::from_rgb(rgb))
+    }
+
+    /// `Σ_rows Q_k · (ln(x·c+ε) − offset)` for k < 5 per channel, and the number of stored rows the
+    /// table marks invalid (those contribute 0).
+    fn project_sums(&self, table: &BrdfTable) -> ([[f64; 3]; NUM_COORDS], usize) {
+        let chans = [table.channel(0), table.channel(1), table.channel(2)];
+        let avx = has_avx2_fma();
+        self.parts
+            .par_iter()
+            .map(|part| {
+                let mut acc = [[0f64; 3]; NUM_COORDS];
+                let mut invalid = 0usize;
+                for run in &self.runs[part.runs.clone()] {
+                    let (f0, r0, n) = (run.flat as usize, run.row as usize, run.len as usize);
+                    let x = [
+                        &chans[0][f0..f0 + n],
+                        &chans[1][f0..f0 + n],
+                        &chans[2][f0..f0 + n],
+                    ];
+                    let q = std::array::from_fn(|k| &self.pc(k)[r0..r0 + n]);
+                    let c = &self.arrays.cos[r0..r0 + n];
+                    let off = &self.offset[r0..r0 + n];
+                    invalid += if avx {
+                        // SAFETY: the CPU supports AVX2 and FMA (checked at run time).
+                        unsafe { project_span_avx2(x, c, off, q, &mut acc) }
+                    } else {
+                        project_span(x, c, off, q, &mut acc)
+                    };
+                }
+                (acc, invalid)
+            })
+            .reduce(
+                || ([[0f64; 3]; NUM_COORDS], 0),
+                |(mut a, ia), (b, ib)| {
+                    for k in 0..NUM_COORDS {
+                        for c in 0..3 {
+                            a[k][c] += b[k][c];
+                        }
+                    }
+                    (a, ia + ib)
+                },
+            )
+    }
+
+    /// Project onto the first `k ≤ K` PCs (exact `f64` masked regularised least squares; slower
+    /// than [`Basis::project`], for analysis such as the error as a function of K). Returns
+    /// `[pc][channel]`.
+    pub fn project_k(&self, table: &BrdfTable, k: usize) -> Result<Vec<[f64; 3]>, BasisError> {
+        self.check_grid(table)?;
+        if k > self.meta.components {
+            return Err(BasisError::WrongCoefficientCount {
+                max: self.meta.components,
+                got: k,
+            });
+        }
+        let (ata, atb, nvalid, full) = self
+            .parts
+            .par_iter()
+            .map(|part| {
+                let mut ata = vec![0f64; k * k];
+                let mut atb = vec![[0f64; 3]; k];
+                let mut nvalid = 0usize;
+                let mut q = vec![0f64; k];
+                for run in &self.runs[part.runs.clone()] {
+                    for i in 0..run.len as usize {
+                        let f = run.flat as usize + i;
+                        let r = run.row as usize + i;
+                        let Some(rgb) = table.cell_rgb(f) else {
+                            continue;
+                        };
+                        nvalid += 1;
+                        let c = self.arrays.cos[r] as f64;
+                        let off = self.offset[r] as f64;
+                        for (kk, qk) in q.iter_mut().enumerate() {
+                            *qk = self.pc(kk)[r] as f64;
+                        }
+                        for a in 0..k {
+                            for b in 0..k {
+                                ata[a * k + b] += q[a] * q[b];
+                            }
+                        }
+                        for ch in 0..3 {
+                            let m = ((rgb[ch] as f64) * c + LOG_EPS).ln() - off;
+                            for kk in 0..k {
+                                atb[kk][ch] += q[kk] * m;
+                            }
+                        }
+                    }
+                }
+                (ata, atb, nvalid, 0usize)
+            })
+            .reduce(
+                || (vec![0f64; k * k], vec![[0f64; 3]; k], 0, 0),
+                |(mut a, mut b, n, _), (a2, b2, n2, _)| {
+                    for (x, y) in a.iter_mut().zip(&a2) {
+                        *x += y;
+                    }
+                    for (x, y) in b.iter_mut().zip(&b2) {
+                        for c in 0..3 {
+                            x[c] += y[c];
+                        }
+                    }
+                    (a, b, n + n2, 0)
+                },
+            );
+        let _ = full;
+        if nvalid == 0 {
+            return Err(BasisError::NothingToProject);
+        }
+        // (QᵀQ + ηI) α = Qᵀb over the valid rows.
+        let mut m = nalgebra::DMatrix::<f64>::zeros(k, k);
+        for a in 0..k {
+            for b in 0..k {
+                m[(a, b)] = ata[a * k + b] + if a == b { self.meta.eta } else { 0.0 };
+            }
+        }
+        let mut out = vec![[0f64; 3]; k];
+        let lu = m.lu();
+        for ch in 0..3 {
+            let rhs = nalgebra::DVector::from_iterator(k, atb.iter().map(|v| v[ch]));
+            let sol = lu.solve(&rhs).ok_or(BasisError::NothingToProject)?;
+            for kk in 0..k {
+                out[kk][ch] = sol[kk];
+            }
+        }
+        Ok(out)
+    }
+
+    /// Reconstruct a full table from 5 × 3 coefficients: cells the basis stores get
+    /// `max((exp(offset + Σ α Q) − ε)/c, 0)`, all other cells are invalid (−1). Never NaN.
+    pub fn reconstruct(&self, coeffs: &Coefficients) -> BrdfTable {
+        let a = coeffs.rgb_f32();
+        self.reconstruct_with(&a, None, 0.0)
+    }
+
+    /// Reconstruct from the first `k = coeffs.len() ≤ K` components (`[pc][channel]`).
+    pub fn reconstruct_k(&self, coeffs: &[[f64; 3]]) -> Result<BrdfTable, BasisError> {
+        let k = coeffs.len();
+        if k > self.meta.components {
+            return Err(BasisError::WrongCoefficientCount {
+                max: self.meta.components,
+                got: k,
+            });
+        }
+        let n = self.meta.grid.cell_count();
+        let mut values = vec![INVALID_VALUE; 3 * n];
+        for (r, f) in self.row_cells().enumerate() {
+            for ch in 0..3 {
+                let mut m = self.offset[r] as f64;
+                for (kk, c) in coeffs.iter().enumerate() {
+                    m += c[ch] * self.pc(kk)[r] as f64;
+                }
+                let v = ((m.min(80.0).exp() - LOG_EPS) * self.inv_cos[r] as f64).max(0.0);
+                values[ch * n + f] = v as f32;
+            }
+        }
+        Ok(self.table_from_values(values))
+    }
+
+    fn table_from_values(&self, values: Vec<f32>) -> BrdfTable {
+        match BrdfTable::from_channel_major(self.meta.grid, values) {
+            Ok(t) => t,
+            // Unreachable: the values are finite and of the right length by construction.
+            Err(_) => BrdfTable::invalid(self.meta.grid),
+        }
+    }
+
+    /// The log-space residual of `table` beyond its 5-PC approximation `coeffs` in this basis.
+    pub fn log_residual(
+        &self,
+        table: &BrdfTable,
+        coeffs: &Coefficients,
+    ) -> Result<LogResidual, BasisError> {
+        self.check_grid(table)?;
+        let rows = self.meta.row_count;
+        let mut values = vec![0f32; 3 * rows];
+        let mut invalid_rows = Vec::new();
+        let a = coeffs.rgb();
+        for (r, f) in self.row_cells().enumerate() {
+            let Some(rgb) = table.cell_rgb(f) else {
+                invalid_rows.push(r as u32);
+                continue;
+            };
+            let c = self.arrays.cos[r] as f64;
+            for ch in 0..3 {
+                let mut model = self.offset[r] as f64;
+                for (k, ak) in a.iter().enumerate() {
+                    model += ak[ch] * self.pc(k)[r] as f64;
+                }
+                let m = ((rgb[ch] as f64) * c + LOG_EPS).ln();
+                values[ch * rows + r] = (m - model) as f32;
+            }
+        }
+        Ok(LogResidual {
+            kind: self.meta.kind,
+            grid: self.meta.grid,
+            values,
+            invalid_rows,
+        })
+    }
+
+    /// Reconstruct with `weight × residual` added in log space: weight 1 and the coefficients the
+    /// residual was computed with give the original table back (to float precision); cells the
+    /// original marked invalid stay invalid.
+    pub fn reconstruct_with_residual(
+        &self,
+        coeffs: &Coefficients,
+        residual: &LogResidual,
+        weight: f32,
+    ) -> Result<BrdfTable, BasisError> {
+        if residual.kind != self.meta.kind
+            || residual.grid != self.meta.grid
+            || residual.values.len() != 3 * self.meta.row_count
+        {
+            return Err(BasisError::ResidualMismatch(format!(
+                "{} basis on {}",
+                residual.kind, residual.grid
+            )));
+        }
+        let a = coeffs.rgb_f32();
+        let rows = self.meta.row_count;
+        let res = [
+            &residual.values[..rows],
+            &residual.values[rows..2 * rows],
+            &residual.values[2 * rows..],
+        ];
+        let mut t = self.reconstruct_with(&a, Some(res), weight);
+        for &r in &residual.invalid_rows {
+            if let Some(f) = self.cell_of_row(r as usize) {
+                t.set_cell(f, None);
+            }
+        }
+        Ok(t)
+    }
+
+    fn cell_of_row(&self, row: usize) -> Option<usize> {
+        let i = self.runs.partition_point(|r| (r.row as usize) <= row);
+        let r = self.runs.get(i.checked_sub(1)?)?;
+        let d = row - r.row as usize;
+        (d < r.len as usize).then_some(r.flat as usize + d)
+    }
+
+    fn reconstruct_with(
+        &self,
+        a: &[[f32; 3]; NUM_COORDS],
+        residual: Option<[&[f32]; 3]>,
+        weight: f32,
+    ) -> BrdfTable {
+        let n = self.meta.grid.cell_count();
+        if self.parts.is_empty() || self.meta.components < NUM_COORDS {
+            return BrdfTable::invalid(self.meta.grid);
+        }
+        let mut values = vec![0f32; 3 * n];
+        {
+            let (r_all, gb) = values.split_at_mut(n);
+            let (g_all, b_all) = gb.split_at_mut(n);
+            let mut slices = Vec::with_capacity(self.parts.len());
+            let (mut r_rest, mut g_rest, mut b_rest) = (r_all, g_all, b_all);
+            for part in &self.parts {
+                let len = part.flat_end - part.flat_start;
+                let (r0, r1) = r_rest.split_at_mut(len);
+                let (g0, g1) = g_rest.split_at_mut(len);
+                let (b0, b1) = b_rest.split_at_mut(len);
+                slices.push((part, [r0, g0, b0]));
+                r_rest = r1;
+                g_rest = g1;
+                b_rest = b1;
+            }
+            let avx = has_avx2_fma();
+            slices.into_par_iter().for_each(|(part, mut out)| {
+                let mut pos = part.flat_start;
+                for run in &self.runs[part.runs.clone()] {
+                    let (f0, r0, len) = (run.flat as usize, run.row as usize, run.len as usize);
+                    for o in out.iter_mut() {
+                        o[pos - part.flat_start..f0 - part.flat_start].fill(INVALID_VALUE);
+                    }
+                    let lo = f0 - part.flat_start;
+                    let [or, og, ob] = &mut out;
+                    let outs = [
+                        &mut or[lo..lo + len],
+                        &mut og[lo..lo + len],
+                        &mut ob[lo..lo + len],
+                    ];
+                    let q = std::array::from_fn(|k| &self.pc(k)[r0..r0 + len]);
+                    let off = &self.offset[r0..r0 + len];
+                    let ic = &self.inv_cos[r0..r0 + len];
+                    match residual {
+                        None => {
+                            if avx {
+                                // SAFETY: AVX2 and FMA are available (checked at run time).
+                                unsafe { reconstruct_span_avx2(a, q, off, ic, outs) }
+                            } else {
+                                reconstruct_span(a, q, off, ic, outs)
+                            }
+                        }
+                        Some(res) => {
+                            let rs = [
+                                &res[0][r0..r0 + len],
+                                &res[1][r0..r0 + len],
+                                &res[2][r0..r0 + len],
+                            ];
+                            reconstruct_span_residual(a, q, off, ic, rs, weight, outs)
+                        }
+                    }
+                    pos = f0 + len;
+                }
+                for o in out.iter_mut() {
+                    o[pos - part.flat_start..].fill(INVALID_VALUE);
+                }
+            });
+        }
+        self.table_from_values(values)
+    }
+
+    /// Value (1/sr) of the 5-PC reconstruction at one cell, without building a table: five
+    /// multiply-adds and an exponential per channel. `None` if the basis does not store the cell.
+    pub fn value_at(&self, flat: usize, coeffs: &Coefficients) -> Option<[f64; 3]> {
+        let r = self.row_of_cell(flat)?;
+        Some(self.value_at_row(r, coeffs))
+    }
+
+    /// As [`Basis::value_at`], by stored row.
+    pub fn value_at_row(&self, r: usize, coeffs: &Coefficients) -> [f64; 3] {
+        let a = coeffs.rgb();
+        let mut out = [0.0; 3];
+        for (ch, o) in out.iter_mut().enumerate() {
+            let mut m = self.offset[r] as f64;
+            for (k, ak) in a.iter().enumerate() {
+                m += ak[ch] * self.pc(k)[r] as f64;
+            }
+            *o = ((m.min(80.0).exp() - LOG_EPS) * self.inv_cos[r] as f64).max(0.0);
+        }
+        out
+    }
+
+    /// Reconstruction error of `reconstructed` against `original`: the cosine-weighted RMS of the
+    /// difference of the log-mapped values `ln(x·c + ε)` over the cells both tables and the basis
+    /// hold valid, `sqrt(Σ c·Σ_ch Δ² / (3·Σ c))`. Dimensionless (a log ratio): 0.1 ≈ 10 %.
+    pub fn log_rms_error(
+        &self,
+        original: &BrdfTable,
+        reconstructed: &BrdfTable,
+    ) -> Result<f64, BasisError> {
+        self.check_grid(original)?;
+        self.check_grid(reconstructed)?;
+        let (num, den) = self
+            .parts
+            .par_iter()
+            .map(|part| {
+                let (mut num, mut den) = (0f64, 0f64);
+                for run in &self.runs[part.runs.clone()] {
+                    for i in 0..run.len as usize {
+                        let f = run.flat as usize + i;
+                        let r = run.row as usize + i;
+                        let (Some(a), Some(b)) = (original.cell_rgb(f), reconstructed.cell_rgb(f))
+                        else {
+                            continue;
+                        };
+                        let c = self.arrays.cos[r] as f64;
+                        let mut s = 0.0;
+                        for ch in 0..3 {
+                            let d = ((a[ch] as f64) * c + LOG_EPS).ln()
+                                - ((b[ch] as f64) * c + LOG_EPS).ln();
+                            s += d * d;
+                        }
+                        num += c * s;
+                        den += 3.0 * c;
+                    }
+                }
+                (num, den)
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        if den <= 0.0 {
+            return Err(BasisError::NothingToProject);
+        }
+        Ok((num / den).sqrt())
+    }
+
+    /// Project `table`, reconstruct it from 5 PCs and return the [`Basis::log_rms_error`].
+    pub fn reconstruction_error(&self, table: &BrdfTable) -> Result<f64, BasisError> {
+        let c = self.project(table)?;
+        self.log_rms_error(table, &self.reconstruct(&c))
+    }
+}
+
+#[inline]
+fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+const LANES: usize = 8;
+
+/// Accumulate `Σ q_k · (ln(x·c+ε) − off)` over one span; returns the number of invalid cells.
+#[inline(always)]
+fn project_span(
+    x: [&[f32]; 3],
+    c: &[f32],
+    off: &[f32],
+    q: [&[f32]; NUM_COORDS],
+    acc: &mut [[f64; 3]; NUM_COORDS],
+) -> usize {
+    let n = c.len();
+    let (cc, ct) = c.as_chunks::<LANES>();
+    let (oc, _) = off.as_chunks::<LANES>();
+    let xc: [&[[f32; LANES]]; 3] = std::array::from_fn(|ch| x[ch].as_chunks::<LANES>().0);
+    let qc: [&[[f32; LANES]]; NUM_COORDS] = std::array::from_fn(|k| q[k].as_chunks::<LANES>().0);
+    let mut a = [[[0f32; LANES]; 3]; NUM_COORDS];
+    let mut bad = [0u32; LANES];
+    for i in 0..cc.len() {
+        let ci = &cc[i];
+        let oi = &oc[i];
+        let mut m = [[0f32; LANES]; 3];
+        for ch in 0..3 {
+            let xi = &xc[ch][i];
+            for l in 0..LANES {
+                let v = xi[l];
+                let valid = v >= 0.0;
+                let mm = fast_ln(v.max(0.0) * ci[l] + EPS32) - oi[l];
+                m[ch][l] = if valid { mm } else { 0.0 };
+                if ch == 0 {
+                    bad[l] += (!valid) as u32;
+                }
+            }
+        }
+        for k in 0..NUM_COORDS {
+            let qi = &qc[k][i];
+            for ch in 0..3 {
+                for l in 0..LANES {
+                    a[k][ch][l] += qi[l] * m[ch][l];
+                }
+            }
+        }
+    }
+    for k in 0..NUM_COORDS {
+        for ch in 0..3 {
+            acc[k][ch] += a[k][ch].iter().map(|v| *v as f64).sum::<f64>();
+        }
+    }
+    let mut invalid = bad.iter().sum::<u32>() as usize;
+    for j in n - ct.len()..n {
+        if x[0][j] < 0.0 {
+            invalid += 1;
+            continue;
+        }
+        for ch in 0..3 {
+            let m = (fast_ln(x[ch][j] * c[j] + EPS32) - off[j]) as f64;
+            for k in 0..NUM_COORDS {
+                acc[k][ch] += q[k][j] as f64 * m;
+            }
+        }
+    }
+    invalid
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn project_span_avx2(
+    x: [&[f32]; 3],
+    c: &[f32],
+    off: &[f32],
+    q: [&[f32]; NUM_COORDS],
+    acc: &mut [[f64; 3]; NUM_COORDS],
+) -> usize {
+    project_span(x, c, off, q, acc)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn project_span_avx2(
+    x: [&[f32]; 3],
+    c: &[f32],
+    off: &[f32],
+    q: [&[f32]; NUM_COORDS],
+    acc: &mut [[f64; 3]; NUM_COORDS],
+) -> usize {
+    project_span(x, c, off, q, acc)
+}
+
+#[inline(always)]
+fn reconstruct_span(
+    a: &[[f32; 3]; NUM_COORDS],
+    q: [&[f32]; NUM_COORDS],
+    off: &[f32],
+    inv_c: &[f32],
+    out: [&mut [f32]; 3],
+) {
+    let n = off.len();
+    let [o0, o1, o2] = out;
+    let (o0, o1, o2) = (&mut o0[..n], &mut o1[..n], &mut o2[..n]);
+    let (q0, q1, q2, q3, q4) = (&q[0][..n], &q[1][..n], &q[2][..n], &q[3][..n], &q[4][..n]);
+    let inv_c = &inv_c[..n];
+    for i in 0..n {
+        let base = off[i];
+        let ic = inv_c[i];
+        let m = |ch: usize| {
+            base + a[0][ch] * q0[i]
+                + a[1][ch] * q1[i]
+                + a[2][ch] * q2[i]
+                + a[3][ch] * q3[i]
+                + a[4][ch] * q4[i]
+        };
+        o0[i] = ((fast_exp(m(0)) - EPS32) * ic).max(0.0);
+        o1[i] = ((fast_exp(m(1)) - EPS32) * ic).max(0.0);
+        o2[i] = ((fast_exp(m(2)) - EPS32) * ic).max(0.0);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn reconstruct_span_avx2(
+    a: &[[f32; 3]; NUM_COORDS],
+    q: [&[f32]; NUM_COORDS],
+    off: &[f32],
+    inv_c: &[f32],
+    out: [&mut [f32]; 3],
+) {
+    reconstruct_span(a, q, off, inv_c, out)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn reconstruct_span_avx2(
+    a: &[[f32; 3]; NUM_COORDS],
+    q: [&[f32]; NUM_COORDS],
+    off: &[f32],
+    inv_c: &[f32],
+    out: [&mut [f32]; 3],
+) {
+    reconstruct_span(a, q, off, inv_c, out)
+}
+
+fn reconstruct_span_residual(
+    a: &[[f32; 3]; NUM_COORDS],
+    q: [&[f32]; NUM_COORDS],
+    off: &[f32],
+    inv_c: &[f32],
+    res: [&[f32]; 3],
+    weight: f32,
+    out: [&mut [f32]; 3],
+) {
+    for (ch, o) in out.into_iter().enumerate() {
+        for i in 0..off.len() {
+            let mut m = off[i] + weight * res[ch][i];
+            for k in 0..NUM_COORDS {
+                m += a[k][ch] * q[k][i];
+            }
+            o[i] = ((fast_exp(m) - EPS32) * inv_c[i]).max(0.0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testutil::{Lcg, as_refs, random_lobe, synthetic_set};
+    use brdf_core::{TabulateOptions, tabulate};
+
+    fn fit(set: &[(String, BrdfTable)], k: usize) -> Basis {
+        BasisParams::new(BasisKind::Full)
+            .components(k)
+            .check()
+            .unwrap()
+            .fit(&as_refs(set))
+            .unwrap()
+    }
+
+    fn assert_valid_output(basis: &Basis, t: &BrdfTable) {
+        let mask = basis.valid_mask();
+        for (i, v) in t.values().iter().enumerate() {
+            assert!(v.is_finite(), "value {i} not finite");
+            let cell = i % t.cell_count();
+            if mask[cell] {
+                assert!(*v >= 0.0, "stored cell {cell} negative: {v}");
+            } else {
+                assert_eq!(*v, INVALID_VALUE, "cell {cell} outside the basis must be invalid");
+            }
+        }
+    }
+
+    #[test]
+    fn params_are_checked() {
+        assert_eq!(
+            BasisParams::new(BasisKind::Full).components(4).check(),
+            Err(BasisError::TooFewComponents(4))
+        );
+        let mut p = BasisParams::default();
+        p.eta = -1.0;
+        assert_eq!(p.check(), Err(BasisError::BadEta(-1.0)));
+        let set = synthetic_set(3, Grid::COARSE, 1);
+        let r = BasisParams::default().components(10).check().unwrap().fit(&as_refs(&set));
+        assert!(matches!(r, Err(BasisError::TooFewMaterials { .. })), "{r:?}");
+    }
+
+    #[test]
+    fn projection_of_training_column_equals_gram_coordinates() {
+        let set = synthetic_set(12, Grid::COARSE, 7);
+        let b = fit(&set, 6);
+        let eta = b.meta().eta;
+        for (j, (_, t)) in set.iter().enumerate() {
+            let c = b.project(t).unwrap();
+            for k in 0..NUM_COORDS {
+                let lam = b.meta().eigenvalues[k];
+                for ch in 0..3 {
+                    let want = lam / (lam + eta) * b.training_coordinates(3 * j + ch)[k];
+                    let got = c.rgb()[k][ch];
+                    assert!(
+                        (got - want).abs() < 2e-4 * (1.0 + want.abs()),
+                        "material {j} pc {k} ch {ch}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+        // Training coordinates are orthonormal columns of V.
+        for a in 0..6 {
+            for bb in 0..6 {
+                let d: f64 = (0..36).map(|r| b.training_coordinates(r)[a] * b.training_coordinates(r)[bb]).sum();
+                assert!((d - if a == bb { 1.0 } else { 0.0 }).abs() < 1e-9, "{a} {bb} {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn fast_projection_matches_exact_f64_projection() {
+        let set = synthetic_set(12, Grid::COARSE, 3);
+        let b = fit(&set, 8);
+        let mut rng = Lcg(99);
+        let t = tabulate(&random_lobe(&mut rng, true), Grid::COARSE, TabulateOptions { horizon_tolerance: 0.01 });
+        let fast = b.project(&t).unwrap();
+        let exact = b.project_k(&t, NUM_COORDS).unwrap();
+        for k in 0..NUM_COORDS {
+            for ch in 0..3 {
+                let (f, e) = (fast.rgb()[k][ch], exact[k][ch]);
+                assert!((f - e).abs() < 1e-4 * (1.0 + e.abs()), "pc {k} ch {ch}: {f} vs {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn error_decreases_with_k() {
+        let set = synthetic_set(24, Grid::COARSE, 11);
+        let b = fit(&set, 12);
+        let mut rng = Lcg(5);
+        for specular in [false, true] {
+            let t = tabulate(&random_lobe(&mut rng, specular), Grid::COARSE, TabulateOptions { horizon_tolerance: 0.01 });
+            let errs: Vec<f64> = (1..=12)
+                .map(|k| {
+                    let c = b.project_k(&t, k).unwrap();
+                    b.log_rms_error(&t, &b.reconstruct_k(&c).unwrap()).unwrap()
+                })
+                .collect();
+            // The weighted, clamped table error falls overall...
+            assert!(errs[11] < errs[4] && errs[4] < 0.5 * errs[0], "{errs:?}");
+            // ...and the least-squares objective (unweighted log-space residual) at every step.
+            let ls: Vec<f64> = (1..=12)
+                .map(|k| {
+                    let c = b.project_k(&t, k).unwrap();
+                    let mut s = 0.0;
+                    for (r, f) in b.row_cells().enumerate() {
+                        let (cos, _, _) = b.row_mapping(r);
+                        let rgb = t.cell_rgb(f).unwrap();
+                        for ch in 0..3 {
+                            let mut m = b.offset[r] as f64;
+                            for (kk, ck) in c.iter().enumerate() {
+                                m += ck[ch] * b.pc(kk)[r] as f64;
+                            }
+                            let d = ((rgb[ch] as f64) * cos as f64 + LOG_EPS).ln() - m;
+                            s += d * d;
+                        }
+                    }
+                    s
+                })
+                .collect();
+            for w in ls.windows(2) {
+                assert!(w[1] <= w[0] * (1.0 + 1e-6), "{ls:?}");
+            }
+            // The fast 5-PC path gives the same error as the exact one.
+            let e5 = b.reconstruction_error(&t).unwrap();
+            assert!((e5 - errs[4]).abs() < 1e-3 * (1.0 + errs[4]), "{e5} vs {}", errs[4]);
+        }
+    }
+
+    #[test]
+    fn reconstruction_is_always_valid() {
+        let set = synthetic_set(9, Grid::COARSE, 5);
+        let b = fit(&set, 5);
+        let c = b.project(&set[1].1).unwrap();
+        assert_valid_output(&b, &b.reconstruct(&c));
+        // Wild coefficients: exp overflow and underflow are clamped, never NaN or negative.
+        for scale in [-1e4, -30.0, 30.0, 1e4] {
+            let wild = Coefficients::from_rgb([[scale, -scale, scale * 0.5]; NUM_COORDS]);
+            assert_valid_output(&b, &b.reconstruct(&wild));
+        }
+    }
+
+    #[test]
+    fn reconstruction_matches_reference_formula() {
+        let set = synthetic_set(9, Grid::COARSE, 8);
+        let b = fit(&set, 5);
+        let c = b.project(&set[4].1).unwrap();
+        let t = b.reconstruct(&c);
+        for (r, f) in b.row_cells().enumerate().step_by(97) {
+            let (cos, mean, med) = b.row_mapping(r);
+            for ch in 0..3 {
+                let mut m = mean as f64;
+                for k in 0..NUM_COORDS {
+                    m += c.rgb()[k][ch] * b.pc(k)[r] as f64;
+                }
+                let want = mapping::inverse_log_relative(m, cos as f64, med as f64);
+                let got = t.channel(ch)[f] as f64;
+                assert!((got - want).abs() <= 2e-5 * (1.0 + want), "cell {f}: {got} vs {want}");
+                let v = b.value_at(f, &c).unwrap()[ch];
+                assert!((v - want).abs() <= 2e-5 * (1.0 + want));
+            }
+        }
+    }
+
+    #[test]
+    fn residual_restores_the_original() {
+        let set = synthetic_set(9, Grid::COARSE, 21);
+        let b = fit(&set, 5);
+        let mut t = set[2].1.clone();
+        // An extra invalid cell the basis stores: it must stay invalid.
+        let hole = b.row_cells().nth(500).unwrap();
+        t.set_cell(hole, None);
+        let c = b.project(&t).unwrap();
+        let res = b.log_residual(&t, &c).unwrap();
+        assert_eq!(res.invalid_rows.len(), 1);
+        let back = b.reconstruct_with_residual(&c, &res, 1.0).unwrap();
+        assert!(!back.is_valid(hole));
+        let err = b.log_rms_error(&t, &back).unwrap();
+        assert!(err < 1e-5, "{err}");
+        let half = b.reconstruct_with_residual(&c, &res, 0.0).unwrap();
+        let plain = b.log_rms_error(&t, &half).unwrap();
+        assert!(plain > 10.0 * err.max(1e-7));
+    }
+
+    #[test]
+    fn masked_projection_is_close_to_unmasked() {
+        let set = synthetic_set(12, Grid::COARSE, 4);
+        let b = fit(&set, 6);
+        let t = &set[5].1;
+        let full = b.project(t).unwrap();
+        let mut holes = t.clone();
+        for f in b.row_cells().step_by(50) {
+            holes.set_cell(f, None);
+        }
+        let masked = b.project(&holes).unwrap();
+        for k in 0..NUM_COORDS {
+            for ch in 0..3 {
+                let (a, m) = (full.rgb()[k][ch], masked.rgb()[k][ch]);
+                assert!((a - m).abs() < 0.05 * (0.1 + a.abs()), "pc {k} ch {ch}: {a} vs {m}");
+            }
+        }
+    }
+
+    #[test]
+    fn grid_mismatch_is_an_error() {
+        let set = synthetic_set(6, Grid::COARSE, 2);
+        let b = fit(&set, 5);
+        let other = BrdfTable::constant(Grid::new(10, 10, 20).unwrap(), [0.1; 3], Some(0.0));
+        assert!(matches!(b.project(&other), Err(BasisError::GridMismatch { .. })));
+    }
+
+    #[test]
+    fn explained_variance_sums_to_one_and_is_sorted() {
+        let set = synthetic_set(8, Grid::COARSE, 9);
+        let b = fit(&set, 5);
+        let ev = b.explained_variance_ratio();
+        assert!((ev.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+        assert!(ev.windows(2).all(|w| w[0] >= w[1]));
+        let s = b.singular_values();
+        assert!(s[0] > 0.0);
+    }
+}

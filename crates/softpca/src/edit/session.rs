@@ -1,0 +1,1500 @@
+//! The editing session: original table, active basis, current coefficients, attribute values,
+//! undo/redo history, and `edit(attribute, target)`.
+//!
+//! # Coordinates and the colour rule
+//! The optimiser works on `x = pcL/100` of the active basis (what the networks and hulls see). A
+//! change of `x_k` is applied to the RGB coefficients of PC `k` as the **same** change in all three
+//! channels: `α_k,ch ← α_k,ch + ΔY_k` (the Y row of the sRGB matrix sums to 1, so that is exactly the
+//! luminance change `ΔY_k = Y(100·x_k) − Y_k`). The log-mapped table changes by `Σ_k Q_k·ΔY_k` in
+//! every channel alike, so the ratio `(x_R·c + ε)/(x_G·c + ε)` — the chromaticity of every cell,
+//! up to the ε floor — is untouched by an edit (Serrano's rule keeps a*, b* of each PC instead,
+//! which explodes when a PC's L* passes near 0).
+//!
+//! # The residual beyond 5 PCs
+//! The session keeps, per basis, the log-space residual `r_B` of the original beyond its 5-PC
+//! projection `o_B`. The displayed table is `recon_B(α) + w·r_B` with
+//! `w = exp(−(d/σ)²)`, `d` the RMS log-space distance between the current 5-PC table and the
+//! original's 5-PC table in that basis (`d² = Σ_k s_k²/N·Σ_ch (α_k,ch − o_B,k,ch)²/3`, exact because
+//! the scaled PCs are orthogonal). No edit: `d = 0`, `w = 1`, the original comes back. Large edits:
+//! `w → 0`, the rings and halos the residual would draw around a moved highlight fade out.
+//!
+//! # Basis switching
+//! See [`super::switching`]: the trigger is the exact specularity of each accepted iterate of the
+//! displayed table (the single most significant cell, with the faded residual); a crossing is
+//! bisected, the point navigated to the other basis and the edit continues there. Navigation is
+//! reconstruct-and-reproject of the displayed table, computed in closed form (see [`LinearNav`]).
+
+use super::energy::{AlbedoQuadrature, EnergyFix, enforce_energy};
+use super::history::History;
+use super::nets::FastNets;
+use super::request::EditRequest;
+use super::solver::{
+    Control, DIM, Objective, Polytope, SolveReport, SolverError, SolverOptions, StopReason, Vec5,
+    minimise,
+};
+use super::switching::{Hysteresis, bisect};
+use crate::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeNetworks};
+use crate::basis::{Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS};
+use crate::lab;
+use crate::mapping::LOG_EPS;
+use crate::specularity;
+use brdf_core::BrdfTable;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Format version of a saved session.
+pub const SESSION_FORMAT_VERSION: u32 = 1;
+
+/// An SVM verdict function of a basis: `true` when the point is predicted specular (≥ 0.4).
+pub type FrontierFn = Arc<dyn Fn(&Vec5) -> bool + Send + Sync>;
+
+/// Errors of the editor.
+#[derive(Debug, thiserror::Error)]
+pub enum EditError {
+    /// A basis problem (grid mismatch, nothing to project…).
+    #[error(transparent)]
+    Basis(#[from] crate::basis::BasisError),
+    /// The optimiser failed.
+    #[error(transparent)]
+    Solver(#[from] SolverError),
+    /// The models lack something the editor needs.
+    #[error("models unusable for editing: {0}")]
+    Models(String),
+    /// A target outside [0, 1] or not finite.
+    #[error("target {value} for {attribute} is outside [0, 1]")]
+    BadTarget {
+        /// The attribute.
+        attribute: Attribute,
+        /// The value.
+        value: f64,
+    },
+    /// The same attribute twice in one edit.
+    #[error("attribute {0} requested twice")]
+    Duplicate(Attribute),
+    /// A saved session does not belong to this table or these models.
+    #[error("saved session does not match: {0}")]
+    Mismatch(String),
+}
+
+/// What the editor needs about one basis besides the basis itself.
+#[derive(Clone)]
+pub struct BasisExtras {
+    /// The 14 attribute networks on this basis' pcL/100.
+    pub networks: AttributeNetworks,
+    /// The convex hull of the training coordinates, `A·x ≤ b`.
+    pub hull: Polytope,
+    /// The SVM frontier, recorded beside the trigger (never used as one).
+    pub frontier: Option<FrontierFn>,
+}
+
+#[derive(Clone)]
+struct BasisData {
+    nets: FastNets,
+    hull: Polytope,
+    frontier: Option<FrontierFn>,
+    /// `s_k² / rows`: squared log-RMS change per unit coefficient change.
+    s2n: [f64; NUM_COORDS],
+    /// Most significant direction: stored row, offset, PCs, 1/c.
+    msd_row: usize,
+    msd_off: f64,
+    msd_q: [f64; NUM_COORDS],
+    msd_inv_c: f64,
+}
+
+/// The models an editing session runs on: both bases (shared), their networks, hulls and
+/// frontiers, precomputed for the optimiser.
+pub struct EditModels {
+    full: Arc<Basis>,
+    soft: Arc<Basis>,
+    data: [BasisData; 2],
+    quadrature: AlbedoQuadrature,
+}
+
+#[inline]
+fn bi(k: BasisKind) -> usize {
+    match k {
+        BasisKind::Full => 0,
+        BasisKind::Soft => 1,
+    }
+}
+
+#[inline]
+fn other(k: BasisKind) -> BasisKind {
+    match k {
+        BasisKind::Full => BasisKind::Soft,
+        BasisKind::Soft => BasisKind::Full,
+    }
+}
+
+const Y_ROW: [f64; 3] = lab::RGB_TO_XYZ[1];
+
+fn y_sum() -> f64 {
+    Y_ROW[0] + Y_ROW[1] + Y_ROW[2]
+}
+
+/// `dY/dL*` at L*.
+#[inline]
+fn dy_dl(l: f64) -> f64 {
+    if l > 903.3 * lab::LAB_T {
+        let f = (l + 16.0) / 116.0;
+        3.0 * f * f / 116.0
+    } else {
+        1.0 / 903.3
+    }
+}
+
+/// `dL*/dY` at Y.
+#[inline]
+fn dl_dy(y: f64) -> f64 {
+    if y > lab::LAB_T {
+        116.0 / 3.0 * y.cbrt().powi(-2)
+    } else {
+        903.3
+    }
+}
+
+fn basis_data(basis: &Basis, extras: &BasisExtras) -> Result<BasisData, EditError> {
+    if basis.components() < NUM_COORDS {
+        return Err(EditError::Models(format!(
+            "{} basis has {} components",
+            basis.kind(),
+            basis.components()
+        )));
+    }
+    let msd = basis.meta().most_significant.ok_or_else(|| {
+        EditError::Models(format!(
+            "{} basis has no most significant direction",
+            basis.kind()
+        ))
+    })?;
+    let row = basis.row_of_cell(msd.flat).ok_or_else(|| {
+        EditError::Models(format!(
+            "{} basis does not store the most significant cell",
+            basis.kind()
+        ))
+    })?;
+    let (cos, mean, median) = basis.row_mapping(row);
+    let rows = basis.row_count().max(1) as f64;
+    let ev = &basis.meta().eigenvalues;
+    let s2n = std::array::from_fn(|k| ev.get(k).copied().unwrap_or(0.0) / rows);
+    Ok(BasisData {
+        nets: FastNets::new(&extras.networks),
+        hull: extras.hull.clone(),
+        frontier: extras.frontier.clone(),
+        s2n,
+        msd_row: row,
+        msd_off: mean as f64 + (median as f64 + LOG_EPS).ln(),
+        msd_q: std::array::from_fn(|k| basis.pc(k)[row] as f64),
+        msd_inv_c: 1.0 / (cos as f64),
+    })
+}
+
+impl EditModels {
+    /// Assemble from both bases and their extras. Fails when a basis lacks the most significant
+    /// direction or the two bases live on different grids.
+    pub fn new(
+        full: Arc<Basis>,
+        soft: Arc<Basis>,
+        full_extras: &BasisExtras,
+        soft_extras: &BasisExtras,
+    ) -> Result<EditModels, EditError> {
+        if full.grid() != soft.grid() {
+            return Err(EditError::Models(format!(
+                "bases on different grids ({} and {})",
+                full.grid(),
+                soft.grid()
+            )));
+        }
+        let data = [
+            basis_data(&full, full_extras)?,
+            basis_data(&soft, soft_extras)?,
+        ];
+        let quadrature = AlbedoQuadrature::for_grid(full.grid());
+        Ok(EditModels {
+            full,
+            soft,
+            data,
+            quadrature,
+        })
+    }
+
+    /// The basis of a kind.
+    pub fn basis(&self, k: BasisKind) -> &Basis {
+        match k {
+            BasisKind::Full => &self.full,
+            BasisKind::Soft => &self.soft,
+        }
+    }
+
+    /// The hull of a basis.
+    pub fn hull(&self, k: BasisKind) -> &Polytope {
+        &self.data[bi(k)].hull
+    }
+
+    /// All 14 networks of a basis at `x` (raw, not blended).
+    pub fn predict(&self, k: BasisKind, x: &Vec5) -> [f64; ATTRIBUTE_COUNT] {
+        self.data[bi(k)].nets.predict(x)
+    }
+
+    /// The albedo quadrature used for the energy check.
+    pub fn quadrature(&self) -> &AlbedoQuadrature {
+        &self.quadrature
+    }
+}
+
+/// How the start basis is chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StartBasis {
+    /// The paper's rule: full iff the specularity of the table is ≥ the upper threshold (0.4).
+    #[default]
+    Auto,
+    /// The basis that reconstructs the table with the lower error.
+    Fit,
+    /// Always full.
+    Full,
+    /// Always soft.
+    Soft,
+}
+
+impl std::str::FromStr for StartBasis {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "auto" => Ok(StartBasis::Auto),
+            "fit" => Ok(StartBasis::Fit),
+            "full" => Ok(StartBasis::Full),
+            "soft" => Ok(StartBasis::Soft),
+            o => Err(format!("unknown start basis `{o}` (auto, fit, full, soft)")),
+        }
+    }
+}
+
+/// Options of a session.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EditOptions {
+    /// Weight of keeping the other attributes at their values before the edit (sum of squared
+    /// changes). 0 = Serrano's pure objective.
+    pub hold_others: f64,
+    /// Weight of the pull toward the start point, `λ‖x − x₀‖²` (pcL/100 units).
+    pub pull: f64,
+    /// Switching thresholds.
+    pub hysteresis: Hysteresis,
+    /// σ of the residual fade `w = exp(−(d/σ)²)` (log-RMS units).
+    pub residual_fade: f64,
+    /// Most basis switches in one edit.
+    pub max_switches: usize,
+    /// Optimiser settings.
+    pub solver: SolverOptions,
+    /// Largest allowed directional albedo of a produced table.
+    pub energy_limit: f64,
+    /// How the start basis is chosen.
+    pub start_basis: StartBasis,
+}
+
+impl Default for EditOptions {
+    fn default() -> Self {
+        EditOptions {
+            hold_others: 0.1,
+            pull: 0.01,
+            hysteresis: Hysteresis::default(),
+            residual_fade: 0.1,
+            max_switches: 3,
+            solver: SolverOptions::default(),
+            energy_limit: 1.0,
+            start_basis: StartBasis::Auto,
+        }
+    }
+}
+
+/// One point of the editing history.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EditState {
+    /// Active basis.
+    pub basis: BasisKind,
+    /// Coefficients in the active basis.
+    pub coefficients: Coefficients,
+    /// Displayed attribute values (blended across the frontier band), `Attribute::ALL` order.
+    pub attributes: [f64; ATTRIBUTE_COUNT],
+    /// Specularity of the displayed table.
+    pub specularity: f64,
+    /// What produced this state (`start`, `glossy=0.8`, …).
+    pub label: String,
+}
+
+impl EditState {
+    /// pcL/100 in the active basis.
+    pub fn x(&self) -> Vec5 {
+        self.coefficients.pcl().map(|l| l / 100.0)
+    }
+}
+
+/// One accepted iterate, in both spaces.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PathPoint {
+    /// Basis the iterate was made in.
+    pub basis: BasisKind,
+    /// pcL/100 in that basis.
+    pub x: Vec5,
+    /// pcL/100 of the same table in the other basis.
+    pub x_other: Vec5,
+    /// Specularity of the displayed table.
+    pub specularity: f64,
+    /// SVM verdict of the active basis (true = specular), when a frontier is loaded.
+    pub svm_specular: Option<bool>,
+}
+
+/// A basis switch during an edit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SwitchEvent {
+    /// From.
+    pub from: BasisKind,
+    /// To.
+    pub to: BasisKind,
+    /// Specularity at the crossing (bisected), in the old basis.
+    pub specularity: f64,
+    /// Specularity right after navigating, in the new basis.
+    pub specularity_after: f64,
+    /// pcL/100 in the old basis at the crossing.
+    pub x_from: Vec5,
+    /// pcL/100 in the new basis after navigation.
+    pub x_to: Vec5,
+    /// Displayed attributes just before and just after.
+    pub attributes_before: [f64; ATTRIBUTE_COUNT],
+    /// See `attributes_before`.
+    pub attributes_after: [f64; ATTRIBUTE_COUNT],
+    /// Largest |after − before| over the 14 displayed attributes.
+    pub max_jump: f64,
+    /// SVM verdicts (true = specular) of the old and the new basis at the crossing.
+    pub svm_from: Option<bool>,
+    /// See `svm_from`.
+    pub svm_to: Option<bool>,
+    /// Index into the outcome's path where the switch happened.
+    pub path_index: usize,
+}
+
+/// What one edit did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EditOutcome {
+    /// Resolved absolute targets.
+    pub targets: Vec<(Attribute, f64)>,
+    /// Displayed attributes before.
+    pub before: [f64; ATTRIBUTE_COUNT],
+    /// Displayed attributes after.
+    pub after: [f64; ATTRIBUTE_COUNT],
+    /// Largest |change| of an attribute that was not a target.
+    pub max_drift_others: f64,
+    /// Mean |change| of the attributes that were not targets.
+    pub mean_drift_others: f64,
+    /// Bases visited, in order.
+    pub basis_path: Vec<BasisKind>,
+    /// Accepted iterates (the first is the start).
+    pub path: Vec<PathPoint>,
+    /// Switch events.
+    pub switches: Vec<SwitchEvent>,
+    /// L-BFGS iterations over all legs.
+    pub iterations: u64,
+    /// Objective evaluations over all legs.
+    pub evaluations: usize,
+    /// Why the last leg stopped.
+    pub stop: StopReason,
+    /// Iterates where the SVM verdict disagreed with the exact specularity class.
+    pub svm_disagreements: usize,
+    /// Wall time of the optimisation (no table reconstruction), milliseconds.
+    pub elapsed_ms: f64,
+    /// The resulting state.
+    pub state: EditState,
+}
+
+/// Per-basis data of the original table.
+#[derive(Clone, Debug)]
+struct Anchor {
+    origin: Coefficients,
+    residual: LogResidual,
+    res_msd: [f64; 3],
+    error: f64,
+}
+
+/// Reconstruct-and-reproject from basis A to B in closed form. With the log mapping shared by both
+/// bases, `ln(x·c + ε)` of A's displayed table is `off_A + Σ Q_A α + w·r_A`, and B's projection is
+/// linear in it: `α_B = G⁻¹ Q_Bᵀ(off_A − off_B + Q_A α + w·r_A)` over the cells both bases store and
+/// the original holds valid, `G = Q_BᵀQ_B + ηI` (exactly `Basis::project`'s masked solve). The only
+/// thing left out is the clamp at 0 of cells A reconstructs below zero.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinearNav {
+    /// `G⁻¹ Q_BᵀQ_A`.
+    pub m: [[f64; NUM_COORDS]; NUM_COORDS],
+    /// `G⁻¹ Q_Bᵀ(off_A − off_B)`.
+    pub t: [f64; NUM_COORDS],
+    /// `G⁻¹ Q_Bᵀ r_A` per channel, `[k][ch]`.
+    pub rho: [[f64; 3]; NUM_COORDS],
+}
+
+impl LinearNav {
+    fn build(a: &Basis, b: &Basis, original: &BrdfTable, res_a: &LogResidual) -> LinearNav {
+        let n = a.grid().cell_count();
+        let mut row_a = vec![u32::MAX; n];
+        for (r, f) in a.row_cells().enumerate() {
+            row_a[f] = r as u32;
+        }
+        let cells_b: Vec<usize> = b.row_cells().collect();
+        let rows_a = a.row_count();
+        let off = |basis: &Basis, r: usize| {
+            let (_, mean, median) = basis.row_mapping(r);
+            mean as f64 + (median as f64 + LOG_EPS).ln()
+        };
+        type Acc = ([[f64; 5]; 5], [[f64; 5]; 5], [f64; 5], [[f64; 3]; 5]);
+        let zero: Acc = ([[0.0; 5]; 5], [[0.0; 5]; 5], [0.0; 5], [[0.0; 3]; 5]);
+        let (g, mq, tv, rv) = cells_b
+            .par_chunks(8192)
+            .enumerate()
+            .map(|(ci, chunk)| {
+                let mut acc = zero;
+                for (i, &f) in chunk.iter().enumerate() {
+                    let rb = ci * 8192 + i;
+                    let ra = row_a[f];
+                    if ra == u32::MAX || !original.is_valid(f) {
+                        continue;
+                    }
+                    let ra = ra as usize;
+                    let qb: [f64; 5] = std::array::from_fn(|k| b.pc(k)[rb] as f64);
+                    let qa: [f64; 5] = std::array::from_fn(|k| a.pc(k)[ra] as f64);
+                    let d_off = off(a, ra) - off(b, rb);
+                    let res: [f64; 3] = std::array::from_fn(|ch| res_a.values[ch * rows_a + ra] as f64);
+                    for k in 0..5 {
+                        for j in 0..5 {
+                            acc.0[k][j] += qb[k] * qb[j];
+                            acc.1[k][j] += qb[k] * qa[j];
+                        }
+                        acc.2[k] += qb[k] * d_off;
+                        for ch in 0..3 {
+                            acc.3[k][ch] += qb[k] * res[ch];
+                        }
+                    }
+                }
+                acc
+            })
+            .reduce(
+                || zero,
+                |mut x, y| {
+                    for k in 0..5 {
+                        for j in 0..5 {
+                            x.0[k][j] += y.0[k][j];
+                            x.1[k][j] += y.1[k][j];
+                        }
+                        x.2[k] += y.2[k];
+                        for ch in 0..3 {
+                            x.3[k][ch] += y.3[k][ch];
+                        }
+                    }
+                    x
+                },
+            );
+        let eta = b.meta().eta;
+        let mut gm = nalgebra::Matrix5::<f64>::zeros();
+        for k in 0..5 {
+            for j in 0..5 {
+                gm[(k, j)] = g[k][j] + if k == j { eta } else { 0.0 };
+            }
+        }
+        let ginv = gm
+            .try_inverse()
+            .unwrap_or_else(|| nalgebra::Matrix5::identity() * (1.0 / eta.max(1e-12)));
+        let mut m = [[0.0; 5]; 5];
+        let mut t = [0.0; 5];
+        let mut rho = [[0.0; 3]; 5];
+        for k in 0..5 {
+            for l in 0..5 {
+                let gi = ginv[(k, l)];
+                for j in 0..5 {
+                    m[k][j] += gi * mq[l][j];
+                }
+                t[k] += gi * tv[l];
+                for ch in 0..3 {
+                    rho[k][ch] += gi * rv[l][ch];
+                }
+            }
+        }
+        LinearNav { m, t, rho }
+    }
+
+    /// `α_B` for A's coefficients `alpha` and residual weight `w`.
+    pub fn apply(&self, alpha: &[[f64; 3]; NUM_COORDS], w: f64) -> [[f64; 3]; NUM_COORDS] {
+        let mut out = [[0.0; 3]; NUM_COORDS];
+        for k in 0..NUM_COORDS {
+            for ch in 0..3 {
+                let mut v = self.t[k] + w * self.rho[k][ch];
+                for j in 0..NUM_COORDS {
+                    v += self.m[k][j] * alpha[j][ch];
+                }
+                out[k][ch] = v;
+            }
+        }
+        out
+    }
+}
+
+/// How the start basis was chosen, with the numbers behind both rules.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StartInfo {
+    /// Rule used.
+    pub rule: StartBasis,
+    /// Basis chosen.
+    pub basis: BasisKind,
+    /// Specularity of the original table.
+    pub specularity: f64,
+    /// What the paper's rule picks.
+    pub paper_rule: BasisKind,
+    /// What the reconstruction-error rule picks.
+    pub fit_rule: BasisKind,
+    /// Reconstruction error (cosine-weighted log RMS) in full and soft.
+    pub error_full: f64,
+    /// See `error_full`.
+    pub error_soft: f64,
+}
+
+/// A saved session: everything but the table and the models, which are checked by digest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SavedSession {
+    /// [`SESSION_FORMAT_VERSION`].
+    pub version: u32,
+    /// Digest of the original table's values.
+    pub table_digest: u64,
+    /// Digest of the models (both bases' eigenvalues and materials).
+    pub models_digest: u64,
+    /// Options.
+    pub options: EditOptions,
+    /// The history with its cursor.
+    pub history: History<EditState>,
+}
+
+/// An editing session on one material.
+pub struct EditSession {
+    models: Arc<EditModels>,
+    original: Arc<BrdfTable>,
+    anchors: [Anchor; 2],
+    /// `nav[bi(from)]`: from → other.
+    nav: [LinearNav; 2],
+    options: EditOptions,
+    history: History<EditState>,
+    start: StartInfo,
+}
+
+/// Everything evaluated at one point of a leg.
+struct Point {
+    alpha: [[f64; 3]; NUM_COORDS],
+    /// ∂α_k,ch/∂x_k (same for all channels).
+    g: [f64; NUM_COORDS],
+    w: f64,
+    dw: Vec5,
+    spec: f64,
+    dspec: Vec5,
+}
+
+/// One leg of an edit: the optimisation in one basis.
+struct Leg<'a> {
+    s: &'a EditSession,
+    basis: BasisKind,
+    base: [[f64; 3]; NUM_COORDS],
+    base_y: [f64; NUM_COORDS],
+    targets: &'a [(usize, f64)],
+    hold: Option<&'a [f64; ATTRIBUTE_COUNT]>,
+    is_target: [bool; ATTRIBUTE_COUNT],
+    x0: Vec5,
+}
+
+impl Leg<'_> {
+    fn point(&self, x: &Vec5) -> Point {
+        let ys = y_sum();
+        let mut alpha = self.base;
+        let mut g = [0.0; NUM_COORDS];
+        for k in 0..NUM_COORDS {
+            let l = 100.0 * x[k];
+            let dy = (lab::y_from_l_star(l) - self.base_y[k]) / ys;
+            for ch in 0..3 {
+                alpha[k][ch] += dy;
+            }
+            g[k] = 100.0 * dy_dl(l) / ys;
+        }
+        let a = &self.s.anchors[bi(self.basis)];
+        let d = &self.s.models.data[bi(self.basis)];
+        let o = a.origin.rgb();
+        let sigma2 = self.s.options.residual_fade.max(1e-12).powi(2);
+        let mut d2 = 0.0;
+        let mut dd2 = [0.0; NUM_COORDS];
+        for k in 0..NUM_COORDS {
+            let mut sdiff = 0.0;
+            for ch in 0..3 {
+                let e = alpha[k][ch] - o[k][ch];
+                d2 += d.s2n[k] * e * e / 3.0;
+                sdiff += e;
+            }
+            dd2[k] = d.s2n[k] * 2.0 / 3.0 * sdiff * g[k];
+        }
+        let w = (-d2 / sigma2).exp();
+        let dw = dd2.map(|v| -w * v / sigma2);
+        let mut spec = 0.0;
+        let mut dspec = [0.0; NUM_COORDS];
+        for ch in 0..3 {
+            let mut m = d.msd_off + w * a.res_msd[ch];
+            for k in 0..NUM_COORDS {
+                m += d.msd_q[k] * alpha[k][ch];
+            }
+            let e = m.min(80.0).exp();
+            let v = (e - LOG_EPS) * d.msd_inv_c;
+            if v > 0.0 {
+                spec += v / 3.0;
+                for k in 0..NUM_COORDS {
+                    dspec[k] += e * d.msd_inv_c / 3.0 * (d.msd_q[k] * g[k] + a.res_msd[ch] * dw[k]);
+                }
+            }
+        }
+        Point {
+            alpha,
+            g,
+            w,
+            dw,
+            spec,
+            dspec,
+        }
+    }
+
+    /// pcL/100 in the other basis and its Jacobian `∂y/∂x`.
+    fn other(&self, p: &Point) -> (Vec5, [[f64; NUM_COORDS]; NUM_COORDS], [[f64; 3]; NUM_COORDS]) {
+        let nav = &self.s.nav[bi(self.basis)];
+        let ab = nav.apply(&p.alpha, p.w);
+        let mut y = [0.0; NUM_COORDS];
+        let mut jac = [[0.0; NUM_COORDS]; NUM_COORDS];
+        let ys = y_sum();
+        for k in 0..NUM_COORDS {
+            let yb = Y_ROW[0] * ab[k][0] + Y_ROW[1] * ab[k][1] + Y_ROW[2] * ab[k][2];
+            y[k] = lab::l_star_from_y(yb) / 100.0;
+            let s = dl_dy(yb) / 100.0;
+            let rho_y = Y_ROW[0] * nav.rho[k][0] + Y_ROW[1] * nav.rho[k][1] + Y_ROW[2] * nav.rho[k][2];
+            for j in 0..NUM_COORDS {
+                jac[k][j] = s * (nav.m[k][j] * p.g[j] * ys + rho_y * p.dw[j]);
+            }
+        }
+        (y, jac, ab)
+    }
+
+    /// Displayed attributes (and gradients) for the attributes in `want`.
+    fn displayed(
+        &self,
+        x: &Vec5,
+        p: &Point,
+        want: &[bool; ATTRIBUTE_COUNT],
+        grads: Option<&mut [Vec5; ATTRIBUTE_COUNT]>,
+    ) -> [f64; ATTRIBUTE_COUNT] {
+        let hyst = &self.s.options.hysteresis;
+        let (beta, dbeta) = hyst.full_weight(p.spec);
+        // Weight of the active basis' prediction.
+        let (w_act, dw_act) = match self.basis {
+            BasisKind::Full => (beta, dbeta),
+            BasisKind::Soft => (1.0 - beta, -dbeta),
+        };
+        let need_other = w_act < 1.0;
+        let act = &self.s.models.data[bi(self.basis)].nets;
+        let oth = &self.s.models.data[bi(other(self.basis))].nets;
+        let other_y = need_other.then(|| self.other(p));
+        let mut out = [0.0; ATTRIBUTE_COUNT];
+        let mut grads = grads;
+        for a in 0..ATTRIBUTE_COUNT {
+            if !want[a] {
+                continue;
+            }
+            let mut ga = [0.0; DIM];
+            let va = act.eval(a, x, grads.is_some().then_some(&mut ga));
+            let Some((y, jac, _)) = &other_y else {
+                out[a] = va;
+                if let Some(g) = grads.as_deref_mut() {
+                    g[a] = ga;
+                }
+                continue;
+            };
+            let mut gb = [0.0; DIM];
+            let vb = oth.eval(a, y, grads.is_some().then_some(&mut gb));
+            out[a] = w_act * va + (1.0 - w_act) * vb;
+            if let Some(g) = grads.as_deref_mut() {
+                let mut gx = [0.0; DIM];
+                for j in 0..DIM {
+                    let mut gbj = 0.0;
+                    for k in 0..DIM {
+                        gbj += gb[k] * jac[k][j];
+                    }
+                    gx[j] = w_act * ga[j] + (1.0 - w_act) * gbj + dw_act * p.dspec[j] * (va - vb);
+                }
+                g[a] = gx;
+            }
+        }
+        out
+    }
+
+    fn want(&self) -> [bool; ATTRIBUTE_COUNT] {
+        if self.hold.is_some() {
+            [true; ATTRIBUTE_COUNT]
+        } else {
+            self.is_target
+        }
+    }
+
+    fn coefficients(&self, x: &Vec5) -> Coefficients {
+        Coefficients::from_rgb(self.point(x).alpha)
+    }
+}
+
+impl Objective for Leg<'_> {
+    fn eval(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
+        let p = self.point(x);
+        let want = self.want();
+        let mut g = [[0.0; DIM]; ATTRIBUTE_COUNT];
+        let v = self.displayed(x, &p, &want, Some(&mut g));
+        *grad = [0.0; DIM];
+        let mut f = 0.0;
+        for &(a, t) in self.targets {
+            let e = v[a] - t;
+            f += e * e;
+            for j in 0..DIM {
+                grad[j] += 2.0 * e * g[a][j];
+            }
+        }
+        if let Some(h) = self.hold {
+            let wh = self.s.options.hold_others;
+            for a in 0..ATTRIBUTE_COUNT {
+                if self.is_target[a] {
+                    continue;
+                }
+                let e = v[a] - h[a];
+                f += wh * e * e;
+                for j in 0..DIM {
+                    grad[j] += 2.0 * wh * e * g[a][j];
+                }
+            }
+        }
+        let lam = self.s.options.pull;
+        for j in 0..DIM {
+            let e = x[j] - self.x0[j];
+            f += lam * e * e;
+            grad[j] += 2.0 * lam * e;
+        }
+        f
+    }
+}
+
+fn digest_f32(values: &[f32]) -> u64 {
+    // FNV-1a over the bits.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in values {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+impl EditSession {
+    /// Open a session on `original` with `options` (the start basis by `options.start_basis`).
+    pub fn new(
+        models: Arc<EditModels>,
+        original: Arc<BrdfTable>,
+        options: EditOptions,
+    ) -> Result<EditSession, EditError> {
+        let mut anchors = Vec::with_capacity(2);
+        for kind in [BasisKind::Full, BasisKind::Soft] {
+            let basis = models.basis(kind);
+            let origin = basis.project(&original)?;
+            let residual = basis.log_residual(&original, &origin)?;
+            let row = models.data[bi(kind)].msd_row;
+            let rows = basis.row_count();
+            let res_msd = std::array::from_fn(|ch| residual.values[ch * rows + row] as f64);
+            let error = basis.log_rms_error(&original, &basis.reconstruct(&origin))?;
+            anchors.push(Anchor {
+                origin,
+                residual,
+                res_msd,
+                error,
+            });
+        }
+        let anchors: [Anchor; 2] = match anchors.try_into() {
+            Ok(a) => a,
+            Err(_) => return Err(EditError::Models("internal: anchors".into())),
+        };
+        let nav = [
+            LinearNav::build(&models.full, &models.soft, &original, &anchors[0].residual),
+            LinearNav::build(&models.soft, &models.full, &original, &anchors[1].residual),
+        ];
+        let spec = models
+            .full
+            .meta()
+            .most_significant
+            .and_then(|m| specularity::specularity(&original, &m).ok())
+            .unwrap_or(0.0);
+        let paper_rule = options.hysteresis.start_basis(spec);
+        let fit_rule = if anchors[0].error <= anchors[1].error {
+            BasisKind::Full
+        } else {
+            BasisKind::Soft
+        };
+        let basis = match options.start_basis {
+            StartBasis::Auto => paper_rule,
+            StartBasis::Fit => fit_rule,
+            StartBasis::Full => BasisKind::Full,
+            StartBasis::Soft => BasisKind::Soft,
+        };
+        let start = StartInfo {
+            rule: options.start_basis,
+            basis,
+            specularity: spec,
+            paper_rule,
+            fit_rule,
+            error_full: anchors[0].error,
+            error_soft: anchors[1].error,
+        };
+        let mut s = EditSession {
+            models,
+            original,
+            anchors,
+            nav,
+            options,
+            history: History::new(EditState {
+                basis,
+                coefficients: Coefficients::from_rgb([[0.0; 3]; NUM_COORDS]),
+                attributes: [0.0; ATTRIBUTE_COUNT],
+                specularity: spec,
+                label: "start".into(),
+            }),
+            start,
+        };
+        let init = s.state_at(basis, *s.anchors[bi(basis)].origin.rgb(), "start");
+        s.history = History::new(init);
+        Ok(s)
+    }
+
+    /// The state for coefficients `alpha` in `basis` (attributes and specularity evaluated).
+    fn state_at(&self, basis: BasisKind, alpha: [[f64; 3]; NUM_COORDS], label: &str) -> EditState {
+        let c = Coefficients::from_rgb(alpha);
+        let leg = self.leg(basis, &c, &[], None);
+        let x = leg.x0;
+        let p = leg.point(&x);
+        let attributes = leg.displayed(&x, &p, &[true; ATTRIBUTE_COUNT], None);
+        EditState {
+            basis,
+            coefficients: c,
+            attributes,
+            specularity: p.spec,
+            label: label.to_string(),
+        }
+    }
+
+    fn leg<'a>(
+        &'a self,
+        basis: BasisKind,
+        c: &Coefficients,
+        targets: &'a [(usize, f64)],
+        hold: Option<&'a [f64; ATTRIBUTE_COUNT]>,
+    ) -> Leg<'a> {
+        let mut is_target = [false; ATTRIBUTE_COUNT];
+        for &(a, _) in targets {
+            is_target[a] = true;
+        }
+        Leg {
+            s: self,
+            basis,
+            base: *c.rgb(),
+            base_y: c.y(),
+            targets,
+            hold,
+            is_target,
+            x0: c.pcl().map(|l| l / 100.0),
+        }
+    }
+
+    /// The models.
+    pub fn models(&self) -> &Arc<EditModels> {
+        &self.models
+    }
+
+    /// The original table.
+    pub fn original(&self) -> &BrdfTable {
+        &self.original
+    }
+
+    /// Options.
+    pub fn options(&self) -> &EditOptions {
+        &self.options
+    }
+
+    /// Change options (hold weight, thresholds…); takes effect on the next edit.
+    pub fn set_options(&mut self, options: EditOptions) {
+        self.options = options;
+    }
+
+    /// How the start basis was chosen.
+    pub fn start_info(&self) -> &StartInfo {
+        &self.start
+    }
+
+    /// The current state.
+    pub fn current(&self) -> &EditState {
+        self.history.current()
+    }
+
+    /// The history.
+    pub fn history(&self) -> &History<EditState> {
+        &self.history
+    }
+
+    /// Displayed attribute values now.
+    pub fn attributes(&self) -> [f64; ATTRIBUTE_COUNT] {
+        self.current().attributes
+    }
+
+    /// Active basis now.
+    pub fn basis(&self) -> BasisKind {
+        self.current().basis
+    }
+
+    /// Undo; false at the start.
+    pub fn undo(&mut self) -> bool {
+        self.history.undo().is_some()
+    }
+
+    /// Redo; false at the newest state.
+    pub fn redo(&mut self) -> bool {
+        self.history.redo().is_some()
+    }
+
+    /// Set one attribute to `target` from the current state and record the result.
+    pub fn edit(&mut self, attribute: Attribute, target: f64) -> Result<EditOutcome, EditError> {
+        self.edit_many(&[(attribute, target)])
+    }
+
+    /// Parsed requests (`glossy=0.8`, `metallic=-0.2`) applied together from the current state.
+    pub fn edit_requests(&mut self, requests: &[EditRequest]) -> Result<EditOutcome, EditError> {
+        let cur = self.attributes();
+        let t: Vec<(Attribute, f64)> = requests.iter().map(|r| (r.attribute, r.resolve(&cur))).collect();
+        self.edit_many(&t)
+    }
+
+    /// Several attributes at once (one joint objective) from the current state; recorded.
+    pub fn edit_many(&mut self, targets: &[(Attribute, f64)]) -> Result<EditOutcome, EditError> {
+        let from = self.current().clone();
+        let out = self.preview_from(&from, targets)?;
+        self.apply(&out);
+        Ok(out)
+    }
+
+    /// Record an outcome computed by [`EditSession::preview_from`] as the new current state.
+    pub fn apply(&mut self, outcome: &EditOutcome) {
+        self.history.push(outcome.state.clone());
+    }
+
+    /// Compute an edit from any state without recording it (a slider drag previews from the state
+    /// at the start of the drag on every frame, then [`EditSession::apply`]s the last outcome).
+    pub fn preview_from(
+        &self,
+        from: &EditState,
+        targets: &[(Attribute, f64)],
+    ) -> Result<EditOutcome, EditError> {
+        let t0 = Instant::now();
+        let mut tg: Vec<(usize, f64)> = Vec::with_capacity(targets.len());
+        for &(a, v) in targets {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(EditError::BadTarget {
+                    attribute: a,
+                    value: v,
+                });
+            }
+            if tg.iter().any(|(i, _)| *i == a.index()) {
+                return Err(EditError::Duplicate(a));
+            }
+            tg.push((a.index(), v));
+        }
+        let before = from.attributes;
+        let hold = (self.options.hold_others > 0.0).then_some(&before);
+        let hyst = self.options.hysteresis;
+        let mut basis = from.basis;
+        let mut coeffs = from.coefficients;
+        let mut path: Vec<PathPoint> = Vec::new();
+        let mut switches: Vec<SwitchEvent> = Vec::new();
+        let mut basis_path = vec![basis];
+        let mut iterations = 0u64;
+        let mut evaluations = 0usize;
+        let mut svm_disagreements = 0usize;
+        let stop;
+        loop {
+            let leg = self.leg(basis, &coeffs, &tg, hold);
+            let x_start = leg.x0;
+            let hull = self.models.data[bi(basis)].hull.relaxed_to_contain(&x_start);
+            let can_switch = switches.len() < self.options.max_switches;
+            let mut monitor = |prev: &Vec5, cur: &Vec5| {
+                if !can_switch {
+                    return Control::Continue;
+                }
+                let sp = leg.point(prev).spec;
+                let sc = leg.point(cur).spec;
+                if hyst.crossing(basis, sp, sc).is_some() {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            };
+            let report: SolveReport =
+                minimise(&leg, &hull, x_start, &self.options.solver, &mut monitor)?;
+            iterations += report.iterations;
+            evaluations += report.evaluations;
+            let frontier = self.models.data[bi(basis)].frontier.as_ref();
+            let mut record = |x: &Vec5, path: &mut Vec<PathPoint>| {
+                let p = leg.point(x);
+                let (y, _, _) = leg.other(&p);
+                let svm = frontier.map(|f| f(x));
+                if let Some(v) = svm
+                    && v != (p.spec >= hyst.up)
+                {
+                    svm_disagreements += 1;
+                }
+                path.push(PathPoint {
+                    basis,
+                    x: *x,
+                    x_other: y,
+                    specularity: p.spec,
+                    svm_specular: svm,
+                });
+            };
+            let upto = match report.last_step {
+                Some(_) => report.path.len().saturating_sub(1),
+                None => report.path.len(),
+            };
+            for x in &report.path[..upto] {
+                record(x, &mut path);
+            }
+            match report.last_step {
+                Some((prev, cur)) if report.reason == StopReason::Monitor => {
+                    let level = hyst.threshold(basis);
+                    let lerp = |t: f64| -> Vec5 {
+                        std::array::from_fn(|i| prev[i] + t * (cur[i] - prev[i]))
+                    };
+                    let t = bisect(|t| leg.point(&lerp(t)).spec, level, 1e-9, 60);
+                    let xc = lerp(t);
+                    record(&xc, &mut path);
+                    let p = leg.point(&xc);
+                    let before_sw = leg.displayed(&xc, &p, &[true; ATTRIBUTE_COUNT], None);
+                    let (y, _, ab) = leg.other(&p);
+                    let to = other(basis);
+                    let after_state = self.state_at(to, ab, "");
+                    let after_sw = after_state.attributes;
+                    let max_jump = before_sw
+                        .iter()
+                        .zip(&after_sw)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max);
+                    switches.push(SwitchEvent {
+                        from: basis,
+                        to,
+                        specularity: p.spec,
+                        specularity_after: after_state.specularity,
+                        x_from: xc,
+                        x_to: y,
+                        attributes_before: before_sw,
+                        attributes_after: after_sw,
+                        max_jump,
+                        svm_from: frontier.map(|f| f(&xc)),
+                        svm_to: self.models.data[bi(to)].frontier.as_ref().map(|f| f(&y)),
+                        path_index: path.len() - 1,
+                    });
+                    basis = to;
+                    coeffs = after_state.coefficients;
+                    basis_path.push(basis);
+                }
+                _ => {
+                    coeffs = leg.coefficients(&report.x);
+                    stop = report.reason;
+                    break;
+                }
+            }
+        }
+        let label = targets
+            .iter()
+            .map(|(a, v)| format!("{}={v:.3}", a.key()))
+            .collect::<Vec<_>>()
+            .join(",");
+        let state = self.state_at(basis, *coeffs.rgb(), &label);
+        let after = state.attributes;
+        let (mut max_d, mut sum_d, mut n_d) = (0.0f64, 0.0, 0usize);
+        for a in 0..ATTRIBUTE_COUNT {
+            if tg.iter().any(|(i, _)| *i == a) {
+                continue;
+            }
+            let d = (after[a] - before[a]).abs();
+            max_d = max_d.max(d);
+            sum_d += d;
+            n_d += 1;
+        }
+        Ok(EditOutcome {
+            targets: targets.to_vec(),
+            before,
+            after,
+            max_drift_others: max_d,
+            mean_drift_others: if n_d > 0 { sum_d / n_d as f64 } else { 0.0 },
+            basis_path,
+            path,
+            switches,
+            iterations,
+            evaluations,
+            stop,
+            svm_disagreements,
+            elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
+            state,
+        })
+    }
+
+    /// Residual weight of a state (1 = full residual, i.e. no edit).
+    pub fn residual_weight(&self, state: &EditState) -> f64 {
+        let leg = self.leg(state.basis, &state.coefficients, &[], None);
+        leg.point(&leg.x0).w
+    }
+
+    /// Whether `state` is the session's starting point (no edit in effect).
+    pub fn is_original(&self, state: &EditState) -> bool {
+        let init = self.history.initial();
+        state.basis == init.basis && state.coefficients.rgb() == init.coefficients.rgb()
+    }
+
+    /// The table of the current state (see [`EditSession::table_of`]).
+    pub fn table(&self) -> (BrdfTable, EnergyFix) {
+        self.table_of(self.current())
+    }
+
+    /// The table of a state: the original itself when no edit is in effect; otherwise the active
+    /// basis' reconstruction plus the faded residual, scaled uniformly if its directional albedo
+    /// exceeds the limit. Never NaN, never negative except −1 on invalid cells.
+    pub fn table_of(&self, state: &EditState) -> (BrdfTable, EnergyFix) {
+        if self.is_original(state) {
+            return (
+                (*self.original).clone(),
+                EnergyFix {
+                    max_albedo_before: f64::NAN,
+                    scale: 1.0,
+                },
+            );
+        }
+        let w = self.residual_weight(state);
+        let basis = self.models.basis(state.basis);
+        let res = &self.anchors[bi(state.basis)].residual;
+        let mut t = match basis.reconstruct_with_residual(&state.coefficients, res, w as f32) {
+            Ok(t) => t,
+            Err(_) => basis.reconstruct(&state.coefficients),
+        };
+        let fix = enforce_energy(&mut t, &self.models.quadrature, self.options.energy_limit);
+        (t, fix)
+    }
+
+    /// Save the session (history and options; the table and models are referenced by digest).
+    pub fn save(&self) -> SavedSession {
+        SavedSession {
+            version: SESSION_FORMAT_VERSION,
+            table_digest: digest_f32(self.original.values()),
+            models_digest: self.models_digest(),
+            options: self.options,
+            history: self.history.clone(),
+        }
+    }
+
+    fn models_digest(&self) -> u64 {
+        let mut v: Vec<f32> = Vec::new();
+        for b in [&self.models.full, &self.models.soft] {
+            v.extend(b.meta().eigenvalues.iter().map(|e| *e as f32));
+            v.extend(b.meta().sign_flips.iter().map(|s| *s as f32));
+        }
+        digest_f32(&v)
+    }
+
+    /// Resume a saved session on the same table and models.
+    pub fn resume(
+        models: Arc<EditModels>,
+        original: Arc<BrdfTable>,
+        saved: SavedSession,
+    ) -> Result<EditSession, EditError> {
+        if saved.version != SESSION_FORMAT_VERSION {
+            return Err(EditError::Mismatch(format!(
+                "session format {} (this build reads {SESSION_FORMAT_VERSION})",
+                saved.version
+            )));
+        }
+        if !saved.history.is_consistent() {
+            return Err(EditError::Mismatch("history cursor out of range".into()));
+        }
+        if digest_f32(original.values()) != saved.table_digest {
+            return Err(EditError::Mismatch("the table is not the one the session was saved on".into()));
+        }
+        let mut s = EditSession::new(models, original, saved.options)?;
+        if s.models_digest() != saved.models_digest {
+            return Err(EditError::Mismatch("the models differ from the session's".into()));
+        }
+        s.history = saved.history;
+        Ok(s)
+    }
+
+    /// Navigate a state to the other basis (reconstruct-and-reproject of its displayed table).
+    pub fn navigate(&self, state: &EditState) -> EditState {
+        let leg = self.leg(state.basis, &state.coefficients, &[], None);
+        let p = leg.point(&leg.x0);
+        let (_, _, ab) = leg.other(&p);
+        self.state_at(other(state.basis), ab, &state.label)
+    }
+
+    /// The closed-form navigation from `from` to the other basis.
+    pub fn linear_nav(&self, from: BasisKind) -> &LinearNav {
+        &self.nav[bi(from)]
+    }
+
+    /// Coefficients of the original in a basis.
+    pub fn origin(&self, basis: BasisKind) -> &Coefficients {
+        &self.anchors[bi(basis)].origin
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::BasisParams;
+    use crate::edit::nets::tests::synthetic_networks;
+    use crate::specularity::most_significant_direction;
+    use crate::testutil::{as_refs, synthetic_set};
+    use brdf_core::Grid;
+
+    fn box_hull(points: &[Vec5], margin: f64) -> Polytope {
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        for i in 0..DIM {
+            let lo = points.iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
+            let hi = points.iter().map(|p| p[i]).fold(f64::NEG_INFINITY, f64::max);
+            let mut r = [0.0; DIM];
+            r[i] = 1.0;
+            a.push(r);
+            b.push(hi + margin);
+            r[i] = -1.0;
+            a.push(r);
+            b.push(-(lo - margin));
+        }
+        Polytope::new(&a, &b).unwrap()
+    }
+
+    pub(crate) fn synthetic_models() -> (Arc<EditModels>, Vec<(String, BrdfTable)>) {
+        let g = Grid::new(12, 10, 20).unwrap();
+        let set = synthetic_set(24, g, 11);
+        let refs = as_refs(&set);
+        let mut full = BasisParams::new(BasisKind::Full)
+            .components(6)
+            .check()
+            .unwrap()
+            .fit(&refs)
+            .unwrap();
+        let msd = most_significant_direction(&full, 5);
+        full.meta_mut().most_significant = Some(msd);
+        let soft_refs: Vec<(&str, &BrdfTable)> =
+            refs.iter().enumerate().filter(|(i, _)| i % 3 == 0 || i % 3 == 1).map(|(_, r)| *r).collect();
+        let mut soft = BasisParams::new(BasisKind::Soft)
+            .components(6)
+            .check()
+            .unwrap()
+            .fit(&soft_refs)
+            .unwrap();
+        soft.meta_mut().most_significant = Some(msd);
+        let coords = |b: &Basis| -> Vec<Vec5> {
+            set.iter()
+                .map(|(_, t)| b.project(t).unwrap().pcl().map(|l| l / 100.0))
+                .collect()
+        };
+        let fx = BasisExtras {
+            networks: synthetic_networks(5),
+            hull: box_hull(&coords(&full), 0.05),
+            frontier: None,
+        };
+        let sx = BasisExtras {
+            networks: synthetic_networks(9),
+            hull: box_hull(&coords(&soft), 0.05),
+            frontier: None,
+        };
+        let m = EditModels::new(Arc::new(full), Arc::new(soft), &fx, &sx).unwrap();
+        (Arc::new(m), set)
+    }
+
+    #[test]
+    fn no_op_returns_the_original_and_small_edits_stay_close() {
+        let (models, set) = synthetic_models();
+        let t = Arc::new(set[4].1.clone());
+        let mut s = EditSession::new(models, t.clone(), EditOptions::default()).unwrap();
+        let (out, _) = s.table();
+        assert_eq!(out.values(), t.values());
+        // Residual with weight 1 at the origin reproduces the original to float precision even
+        // through the reconstruction path.
+        let st = s.current().clone();
+        let basis = s.models().basis(st.basis);
+        let r = basis
+            .reconstruct_with_residual(&st.coefficients, &s.anchors[bi(st.basis)].residual, 1.0)
+            .unwrap();
+        for f in basis.row_cells() {
+            if let (Some(a), Some(b)) = (t.cell_rgb(f), r.cell_rgb(f)) {
+                for c in 0..3 {
+                    assert!((a[c] - b[c]).abs() <= 1e-4 * (1.0 + a[c]), "{a:?} {b:?}");
+                }
+            }
+        }
+        // An edit to the current value of an attribute changes (almost) nothing.
+        let a = Attribute::Glossy;
+        let v = s.attributes()[a.index()];
+        let o = s.edit(a, v).unwrap();
+        assert!((o.after[a.index()] - v).abs() < 1e-6);
+        assert!(s.residual_weight(s.current()) > 0.999);
+    }
+
+    #[test]
+    fn objective_gradient_matches_finite_differences_including_the_blend() {
+        let (models, set) = synthetic_models();
+        let mut opts = EditOptions::default();
+        for (i, (_, t)) in set.iter().enumerate().take(12) {
+            let s = EditSession::new(models.clone(), Arc::new(t.clone()), opts).unwrap();
+            // Put the hysteresis band around this material's specularity so the blend is active.
+            let sp = s.current().specularity;
+            opts.hysteresis = Hysteresis::new(sp * 0.8, sp * 1.3).unwrap();
+            let s = EditSession::new(models.clone(), Arc::new(t.clone()), opts).unwrap();
+            for basis in [BasisKind::Full, BasisKind::Soft] {
+                let c = *s.origin(basis);
+                let tg = [(Attribute::Glossy.index(), 0.7)];
+                let hold = s.attributes();
+                let leg = s.leg(basis, &c, &tg, Some(&hold));
+                let mut x = leg.x0;
+                x[0] += 0.01;
+                x[2] -= 0.005;
+                let mut g = [0.0; DIM];
+                let _ = leg.eval(&x, &mut g);
+                for j in 0..DIM {
+                    let h = 1e-6;
+                    let mut xp = x;
+                    let mut xm = x;
+                    xp[j] += h;
+                    xm[j] -= h;
+                    let mut tmp = [0.0; DIM];
+                    let fd = (leg.eval(&xp, &mut tmp) - leg.eval(&xm, &mut tmp)) / (2.0 * h);
+                    assert!(
+                        (fd - g[j]).abs() < 1e-4 * (1.0 + fd.abs()),
+                        "material {i} {basis} d{j}: fd {fd} vs {}",
+                        g[j]
+                    );
+                }
+                // Specularity gradient too.
+                let p = leg.point(&x);
+                for j in 0..DIM {
+                    let h = 1e-6;
+                    let mut xp = x;
+                    let mut xm = x;
+                    xp[j] += h;
+                    xm[j] -= h;
+                    let fd = (leg.point(&xp).spec - leg.point(&xm).spec) / (2.0 * h);
+                    assert!((fd - p.dspec[j]).abs() < 1e-4 * (1.0 + fd.abs()), "spec d{j}: {fd} vs {}", p.dspec[j]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn linear_navigation_equals_reconstruct_and_reproject() {
+        let (models, set) = synthetic_models();
+        for (_, t) in set.iter().take(8) {
+            let s = EditSession::new(models.clone(), Arc::new(t.clone()), EditOptions::default()).unwrap();
+            for from in [BasisKind::Full, BasisKind::Soft] {
+                let to = other(from);
+                // At the origin with the full residual, the displayed table is the original, so
+                // navigation must give the original's own projection in the other basis.
+                let ab = s.linear_nav(from).apply(s.origin(from).rgb(), 1.0);
+                let direct = s.origin(to).rgb();
+                // And for an edited point: compare against an explicit reconstruct → project.
+                let mut alpha = *s.origin(from).rgb();
+                alpha[0][0] += 0.002;
+                alpha[1][1] -= 0.001;
+                let c = Coefficients::from_rgb(alpha);
+                let tab = models
+                    .basis(from)
+                    .reconstruct_with_residual(&c, &s.anchors[bi(from)].residual, 0.5)
+                    .unwrap();
+                let proj = models.basis(to).project(&tab).unwrap();
+                let lin = s.linear_nav(from).apply(&alpha, 0.5);
+                for k in 0..NUM_COORDS {
+                    for ch in 0..3 {
+                        let scale = 1e-3 + direct[k][ch].abs();
+                        assert!((ab[k][ch] - direct[k][ch]).abs() < 2e-3 * scale.max(0.01), "{from}: {ab:?} vs {direct:?}");
+                        assert!((lin[k][ch] - proj.rgb()[k][ch]).abs() < 2e-3 * (1e-3 + proj.rgb()[k][ch].abs()).max(0.01));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn edit_reaches_reachable_targets_and_keeps_hue() {
+        let (models, set) = synthetic_models();
+        let t = Arc::new(set[7].1.clone());
+        let mut s = EditSession::new(models, t.clone(), EditOptions { hold_others: 0.0, ..Default::default() }).unwrap();
+        let a = Attribute::Metallic;
+        let v0 = s.attributes()[a.index()];
+        let target = (v0 + 0.08).min(1.0);
+        let o = s.edit(a, target).unwrap();
+        assert!((o.after[a.index()] - target).abs() < 0.02, "{} -> {} (target {target})", v0, o.after[a.index()]);
+        let (tab, _) = s.table();
+        // Chromaticity of (x·c + ε) is exactly kept by the equal-RGB rule in the same basis when
+        // the residual is not in play: compare channel ratios of the 5-PC parts.
+        let basis = s.models().basis(s.basis());
+        let before = basis.reconstruct(s.origin(s.basis()));
+        let after = basis.reconstruct(&s.current().coefficients);
+        let mut worst = 0.0f64;
+        for (r, f) in basis.row_cells().enumerate().step_by(7) {
+            let (c, _, _) = basis.row_mapping(r);
+            let (Some(b), Some(a2)) = (before.cell_rgb(f), after.cell_rgb(f)) else { continue };
+            let lb = |v: [f32; 3], i: usize| ((v[i] as f64) * c as f64 + LOG_EPS).ln();
+            let d = (lb(b, 0) - lb(b, 1)) - (lb(a2, 0) - lb(a2, 1));
+            if b.iter().chain(a2.iter()).all(|v| *v > 0.0) {
+                worst = worst.max(d.abs());
+            }
+        }
+        assert!(worst < 1e-3, "log chromaticity changed by {worst}");
+        assert!(tab.values().iter().all(|v| v.is_finite() && (*v >= 0.0 || *v == -1.0)));
+        // Undo brings the original back exactly.
+        assert!(s.undo());
+        assert_eq!(s.table().0.values(), t.values());
+        assert!(s.redo());
+    }
+
+    #[test]
+    fn session_save_resume_round_trip_and_mismatch() {
+        let (models, set) = synthetic_models();
+        let t = Arc::new(set[2].1.clone());
+        let mut s = EditSession::new(models.clone(), t.clone(), EditOptions::default()).unwrap();
+        s.edit(Attribute::Glossy, 0.3).unwrap();
+        s.edit(Attribute::Matte, 0.6).unwrap();
+        s.undo();
+        let saved = s.save();
+        let json = serde_json::to_string(&saved).unwrap();
+        let back: SavedSession = serde_json::from_str(&json).unwrap();
+        let r = EditSession::resume(models.clone(), t.clone(), back.clone()).unwrap();
+        assert_eq!(r.current(), s.current());
+        assert_eq!(r.history().len(), 3);
+        assert!(EditSession::resume(models, Arc::new(set[3].1.clone()), back).is_err());
+    }
+
+    #[test]
+    fn bad_targets_are_errors() {
+        let (models, set) = synthetic_models();
+        let mut s = EditSession::new(models, Arc::new(set[1].1.clone()), EditOptions::default()).unwrap();
+        assert!(matches!(s.edit(Attribute::Glossy, 1.5), Err(EditError::BadTarget { .. })));
+        assert!(matches!(s.edit(Attribute::Glossy, f64::NAN), Err(EditError::BadTarget { .. })));
+        assert!(matches!(
+            s.edit_many(&[(Attribute::Glossy, 0.5), (Attribute::Glossy, 0.6)]),
+            Err(EditError::Duplicate(_))
+        ));
+        assert_eq!(s.history().len(), 1);
+    }
+}

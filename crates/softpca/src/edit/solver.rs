@@ -1,0 +1,708 @@
+//! The optimiser core of the editor: minimise a smooth objective over 5-D coordinates inside a
+//! convex polytope `A·x ≤ b`, with argmin's L-BFGS.
+//!
+//! # Constraint handling: quadratic penalty + exact ratio-test back-off
+//!
+//! argmin has no constrained solver (no SQP like Serrano's `fmincon`), so the polytope is handled
+//! by an exterior **quadratic penalty** `ρ·Σ max(0, nᵢ·x − dᵢ)²` on unit-normal facets, followed by
+//! an exact **ratio test**: if the penalised minimiser still lies (slightly) outside, it is moved
+//! back along the segment from the feasible start to the largest feasible point. Why this and not a
+//! barrier or projected steps:
+//! - the start may lie *on* or *outside* the hull (extreme training materials are hull vertices;
+//!   a navigated point lands outside the other basis' hull, issue 4). A log-barrier needs a strictly
+//!   interior start and pushes solutions away from the boundary, which is exactly where "lowest
+//!   metallic" or "max glossy" live; the penalty works from anywhere;
+//! - the penalised objective is C¹, so L-BFGS keeps its fast convergence; projected steps would
+//!   need a QP projection onto a ~1,500-facet polytope at every step;
+//! - a penalty costs one dot product per *candidate* facet: facets are sorted by their distance
+//!   from the start, and a facet further than `‖x − x₀‖` cannot be violated, so most of them are
+//!   never touched (exact pruning, no approximation);
+//! - with ρ = 10⁴ the final violation is ~10⁻⁵ in pcL/100 units, and the ratio test makes the
+//!   result exactly feasible without a visible change.
+//!
+//! The solver reports every accepted iterate to a [`Monitor`], which may stop the run: the session
+//! uses that to detect a crossing of the specularity threshold between two iterates and to switch
+//! basis there.
+
+use argmin::core::{
+    CostFunction, Executor, Gradient, IterState, Problem, Solver, State, TerminationReason,
+    TerminationStatus, KV,
+};
+use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::quasinewton::LBFGS;
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+use std::cell::{Cell, RefCell};
+
+/// Dimension of the editing space (5 principal components).
+pub const DIM: usize = 5;
+/// A point of the editing space (pcL/100 of one basis).
+pub type Vec5 = [f64; DIM];
+type P = SVector<f64, DIM>;
+
+/// Errors of the optimiser core.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SolverError {
+    /// A constraint row or offset is NaN/Inf, or the rows and offsets differ in number.
+    #[error("invalid constraints: {0}")]
+    InvalidConstraints(String),
+    /// The start point is not finite.
+    #[error("start point is not finite: {0:?}")]
+    BadStart(Vec5),
+    /// argmin failed in a way that left no usable iterate.
+    #[error("optimiser failed: {0}")]
+    Optimiser(String),
+}
+
+/// A smooth objective on the editing space.
+pub trait Objective {
+    /// Value at `x`; writes the gradient into `grad`.
+    fn eval(&self, x: &Vec5, grad: &mut Vec5) -> f64;
+}
+
+impl<F: Fn(&Vec5, &mut Vec5) -> f64> Objective for F {
+    fn eval(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
+        self(x, grad)
+    }
+}
+
+#[inline]
+fn dot(a: &Vec5, b: &Vec5) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4]
+}
+
+#[inline]
+fn dist(a: &Vec5, b: &Vec5) -> f64 {
+    let mut s = 0.0;
+    for i in 0..DIM {
+        let d = a[i] - b[i];
+        s += d * d;
+    }
+    s.sqrt()
+}
+
+/// A convex polytope `{x : nᵢ·x ≤ dᵢ}` with unit normals (a convex hull as linear constraints).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Polytope {
+    normals: Vec<Vec5>,
+    offsets: Vec<f64>,
+}
+
+impl Polytope {
+    /// The whole space (no constraints).
+    pub fn unbounded() -> Polytope {
+        Polytope {
+            normals: Vec::new(),
+            offsets: Vec::new(),
+        }
+    }
+
+    /// From rows `a` and offsets `b` of `A·x ≤ b`. Rows are normalised to unit length (so slacks
+    /// are Euclidean distances); all-zero rows are dropped when `b ≥ 0` (always satisfied) and are
+    /// an error otherwise.
+    pub fn new(a: &[Vec5], b: &[f64]) -> Result<Polytope, SolverError> {
+        if a.len() != b.len() {
+            return Err(SolverError::InvalidConstraints(format!(
+                "{} rows but {} offsets",
+                a.len(),
+                b.len()
+            )));
+        }
+        let mut normals = Vec::with_capacity(a.len());
+        let mut offsets = Vec::with_capacity(a.len());
+        for (i, (row, &off)) in a.iter().zip(b).enumerate() {
+            if !row.iter().all(|v| v.is_finite()) || !off.is_finite() {
+                return Err(SolverError::InvalidConstraints(format!(
+                    "row {i} is not finite"
+                )));
+            }
+            let n = dot(row, row).sqrt();
+            if n < 1e-300 {
+                if off < 0.0 {
+                    return Err(SolverError::InvalidConstraints(format!(
+                        "row {i} is 0·x ≤ {off} (empty set)"
+                    )));
+                }
+                continue;
+            }
+            let mut u = *row;
+            for v in &mut u {
+                *v /= n;
+            }
+            normals.push(u);
+            offsets.push(off / n);
+        }
+        Ok(Polytope { normals, offsets })
+    }
+
+    /// Number of facets.
+    pub fn len(&self) -> usize {
+        self.normals.len()
+    }
+
+    /// Whether there are no constraints.
+    pub fn is_empty(&self) -> bool {
+        self.normals.is_empty()
+    }
+
+    /// Unit normals of the facets.
+    pub fn normals(&self) -> &[Vec5] {
+        &self.normals
+    }
+
+    /// Offsets of the facets (distance of each facet plane from the origin along its normal).
+    pub fn offsets(&self) -> &[f64] {
+        &self.offsets
+    }
+
+    /// Largest violation `max(nᵢ·x − dᵢ)` (≤ 0 inside; the distance to the nearest facet, negated).
+    pub fn max_violation(&self, x: &Vec5) -> f64 {
+        self.normals
+            .iter()
+            .zip(&self.offsets)
+            .map(|(n, d)| dot(n, x) - d)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Whether `x` satisfies every constraint within `tol`.
+    pub fn contains(&self, x: &Vec5, tol: f64) -> bool {
+        self.normals
+            .iter()
+            .zip(&self.offsets)
+            .all(|(n, d)| dot(n, x) - d <= tol)
+    }
+
+    /// The polytope with every facet that `x` violates moved out just far enough to contain `x`:
+    /// `dᵢ' = max(dᵢ, nᵢ·x)`. An edit that starts outside the hull may then move only inwards
+    /// (never further out than its start) on each facet it violates.
+    pub fn relaxed_to_contain(&self, x: &Vec5) -> Polytope {
+        let offsets = self
+            .normals
+            .iter()
+            .zip(&self.offsets)
+            .map(|(n, &d)| d.max(dot(n, x)))
+            .collect();
+        Polytope {
+            normals: self.normals.clone(),
+            offsets,
+        }
+    }
+
+    /// Ratio test: the largest `t ∈ [0, 1]` with `from + t·(to − from)` inside (`from` is assumed
+    /// inside; if it is not, 0 is returned for any step that increases a violated constraint).
+    pub fn max_step(&self, from: &Vec5, to: &Vec5) -> f64 {
+        let mut dir = [0.0; DIM];
+        for i in 0..DIM {
+            dir[i] = to[i] - from[i];
+        }
+        let mut t = 1.0f64;
+        for (n, &d) in self.normals.iter().zip(&self.offsets) {
+            let rate = dot(n, &dir);
+            if rate <= 0.0 {
+                continue;
+            }
+            let slack = d - dot(n, from);
+            let ti = (slack / rate).max(0.0);
+            if ti < t {
+                t = ti;
+            }
+        }
+        t
+    }
+
+    /// The point `from + t·(to − from)` for the [`Polytope::max_step`] `t`.
+    pub fn clip_segment(&self, from: &Vec5, to: &Vec5) -> Vec5 {
+        let t = self.max_step(from, to);
+        let mut out = [0.0; DIM];
+        for i in 0..DIM {
+            out[i] = from[i] + t * (to[i] - from[i]);
+        }
+        out
+    }
+}
+
+/// What the solver does after an accepted iterate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    /// Go on.
+    Continue,
+    /// Stop here (the session found a basis crossing between the last two iterates).
+    Stop,
+}
+
+/// Sees every accepted iterate (`previous` → `current`) and may stop the run.
+pub trait Monitor {
+    /// Called after each accepted iterate.
+    fn step(&mut self, previous: &Vec5, current: &Vec5) -> Control;
+}
+
+/// A monitor that never stops.
+pub struct NoMonitor;
+
+impl Monitor for NoMonitor {
+    fn step(&mut self, _previous: &Vec5, _current: &Vec5) -> Control {
+        Control::Continue
+    }
+}
+
+impl<F: FnMut(&Vec5, &Vec5) -> Control> Monitor for F {
+    fn step(&mut self, previous: &Vec5, current: &Vec5) -> Control {
+        self(previous, current)
+    }
+}
+
+/// Options of [`minimise`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolverOptions {
+    /// Maximum L-BFGS iterations.
+    pub max_iters: u64,
+    /// Stop when the gradient norm of the penalised objective falls below this.
+    pub tol_grad: f64,
+    /// Stop when the objective decreases by less than this in one iteration.
+    pub tol_cost: f64,
+    /// Stop when an iterate moves less than this (pcL/100 units; Serrano's editor: TolX 0.01 in pcL).
+    pub tol_x: f64,
+    /// Penalty weight ρ of the constraints.
+    pub penalty: f64,
+    /// L-BFGS memory.
+    pub memory: usize,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            max_iters: 80,
+            tol_grad: 1e-7,
+            tol_cost: 1e-11,
+            tol_x: 1e-6,
+            penalty: 1e4,
+            memory: 6,
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StopReason {
+    /// Gradient, cost or step below tolerance.
+    Converged,
+    /// Iteration limit.
+    MaxIters,
+    /// The monitor stopped the run.
+    Monitor,
+    /// The line search could not make progress (usually: at a kink or already optimal).
+    LineSearch,
+}
+
+/// What [`minimise`] returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolveReport {
+    /// The result, inside the polytope (after the ratio-test back-off), or the last accepted
+    /// iterate when the monitor stopped the run (see `last_step`).
+    pub x: Vec5,
+    /// Objective (without penalty) at `x`.
+    pub value: f64,
+    /// Accepted iterates, starting with the start point.
+    pub path: Vec<Vec5>,
+    /// L-BFGS iterations.
+    pub iterations: u64,
+    /// Objective evaluations (value + gradient together).
+    pub evaluations: usize,
+    /// Why it stopped.
+    pub reason: StopReason,
+    /// When the monitor stopped the run: the step (previous, current) it stopped on.
+    pub last_step: Option<(Vec5, Vec5)>,
+    /// How far the penalised minimiser was outside before the back-off (≤ 0: it was inside).
+    pub violation_before_backoff: f64,
+}
+
+/// The penalised problem argmin sees.
+struct Penalised<'a, O: Objective> {
+    objective: &'a O,
+    polytope: &'a Polytope,
+    /// Facet indices sorted by their slack at `anchor`.
+    order: Vec<u32>,
+    /// Slacks at `anchor`, in `order`.
+    sorted_slack: Vec<f64>,
+    anchor: Vec5,
+    rho: f64,
+    cache: RefCell<Option<(Vec5, f64, Vec5)>>,
+    evaluations: Cell<usize>,
+}
+
+impl<'a, O: Objective> Penalised<'a, O> {
+    fn new(objective: &'a O, polytope: &'a Polytope, anchor: Vec5, rho: f64) -> Self {
+        let slack: Vec<f64> = polytope
+            .normals
+            .iter()
+            .zip(&polytope.offsets)
+            .map(|(n, d)| d - dot(n, &anchor))
+            .collect();
+        let mut order: Vec<u32> = (0..slack.len() as u32).collect();
+        order.sort_by(|&a, &b| slack[a as usize].total_cmp(&slack[b as usize]));
+        let sorted_slack = order.iter().map(|&i| slack[i as usize]).collect();
+        Penalised {
+            objective,
+            polytope,
+            order,
+            sorted_slack,
+            anchor,
+            rho,
+            cache: RefCell::new(None),
+            evaluations: Cell::new(0),
+        }
+    }
+
+    /// Penalty value, gradient added into `grad`.
+    fn penalty(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
+        // A facet with slack s at the anchor has slack ≥ s − ‖x − anchor‖ at x (unit normals).
+        let r = dist(x, &self.anchor);
+        let k = self.sorted_slack.partition_point(|&s| s <= r);
+        let mut value = 0.0;
+        for &fi in &self.order[..k] {
+            let fi = fi as usize;
+            let n = &self.polytope.normals[fi];
+            let v = dot(n, x) - self.polytope.offsets[fi];
+            if v > 0.0 {
+                value += self.rho * v * v;
+                let s = 2.0 * self.rho * v;
+                for i in 0..DIM {
+                    grad[i] += s * n[i];
+                }
+            }
+        }
+        value
+    }
+
+    fn eval(&self, x: &Vec5) -> (f64, Vec5) {
+        if let Some((cx, v, g)) = &*self.cache.borrow()
+            && cx == x
+        {
+            return (*v, *g);
+        }
+        let mut g = [0.0; DIM];
+        let mut v = self.objective.eval(x, &mut g);
+        v += self.penalty(x, &mut g);
+        self.evaluations.set(self.evaluations.get() + 1);
+        if !v.is_finite() || !g.iter().all(|c| c.is_finite()) {
+            // Let the line search back off instead of propagating NaN.
+            v = f64::INFINITY;
+            g = [0.0; DIM];
+        }
+        *self.cache.borrow_mut() = Some((*x, v, g));
+        (v, g)
+    }
+}
+
+fn to_arr(p: &P) -> Vec5 {
+    [p[0], p[1], p[2], p[3], p[4]]
+}
+
+impl<O: Objective> CostFunction for Penalised<'_, O> {
+    type Param = P;
+    type Output = f64;
+    fn cost(&self, p: &P) -> Result<f64, argmin::core::Error> {
+        Ok(self.eval(&to_arr(p)).0)
+    }
+}
+
+impl<O: Objective> Gradient for Penalised<'_, O> {
+    type Param = P;
+    type Gradient = P;
+    fn gradient(&self, p: &P) -> Result<P, argmin::core::Error> {
+        Ok(P::from(self.eval(&to_arr(p)).1))
+    }
+}
+
+/// Wraps a solver: reports each accepted iterate to a [`Monitor`] and adds a step-size test.
+struct Monitored<'m, S, M: Monitor> {
+    inner: S,
+    monitor: &'m mut M,
+    path: Vec<Vec5>,
+    tol_x: f64,
+    last_step: Option<(Vec5, Vec5)>,
+    small_step: bool,
+}
+
+type St = IterState<P, P, (), (), (), f64>;
+
+impl<O, S, M> Solver<O, St> for Monitored<'_, S, M>
+where
+    S: Solver<O, St>,
+    M: Monitor,
+{
+    fn name(&self) -> &str {
+        "monitored L-BFGS"
+    }
+
+    fn init(&mut self, problem: &mut Problem<O>, state: St) -> Result<(St, Option<KV>), argmin::core::Error> {
+        self.inner.init(problem, state)
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: St,
+    ) -> Result<(St, Option<KV>), argmin::core::Error> {
+        let prev = state.get_param().map(to_arr);
+        let (state, kv) = self.inner.next_iter(problem, state)?;
+        if let (Some(prev), Some(cur)) = (prev, state.get_param().map(to_arr)) {
+            self.path.push(cur);
+            if dist(&prev, &cur) < self.tol_x {
+                self.small_step = true;
+            }
+            if self.monitor.step(&prev, &cur) == Control::Stop {
+                self.last_step = Some((prev, cur));
+                return Ok((
+                    state.terminate_with(TerminationReason::SolverExit("monitor".into())),
+                    kv,
+                ));
+            }
+        }
+        Ok((state, kv))
+    }
+
+    fn terminate(&mut self, state: &St) -> TerminationStatus {
+        if self.small_step {
+            return TerminationStatus::Terminated(TerminationReason::SolverConverged);
+        }
+        self.inner.terminate(state)
+    }
+}
+
+/// Minimise `objective` inside `polytope` from `start` with L-BFGS (argmin), reporting accepted
+/// iterates to `monitor`. See the module docs for the constraint handling. `start` should be
+/// inside `polytope` (use [`Polytope::relaxed_to_contain`] otherwise); the result is then inside
+/// too, unless the monitor stopped the run (then `x` is the last accepted iterate, unclipped).
+pub fn minimise<O: Objective, M: Monitor>(
+    objective: &O,
+    polytope: &Polytope,
+    start: Vec5,
+    options: &SolverOptions,
+    monitor: &mut M,
+) -> Result<SolveReport, SolverError> {
+    if !start.iter().all(|v| v.is_finite()) {
+        return Err(SolverError::BadStart(start));
+    }
+    let problem = Penalised::new(objective, polytope, start, options.penalty);
+    let linesearch = MoreThuenteLineSearch::new();
+    let lbfgs = LBFGS::new(linesearch, options.memory.max(1))
+        .with_tolerance_grad(options.tol_grad)
+        .and_then(|s| s.with_tolerance_cost(options.tol_cost))
+        .map_err(|e| SolverError::Optimiser(e.to_string()))?;
+    let solver = Monitored {
+        inner: lbfgs,
+        monitor,
+        path: vec![start],
+        tol_x: options.tol_x,
+        last_step: None,
+        small_step: false,
+    };
+    let result = Executor::new(problem, solver)
+        .configure(|s| s.param(P::from(start)).max_iters(options.max_iters))
+        .run()
+        .map_err(|e| SolverError::Optimiser(e.to_string()))?;
+    let state = result.state();
+    let iterations = state.get_iter();
+    let reason_raw = state.get_termination_reason().cloned();
+    let last = state
+        .get_param()
+        .or_else(|| state.get_best_param())
+        .map(to_arr);
+    let evaluations = result.problem.problem.as_ref().map_or(0, |p| p.evaluations.get());
+    let solver = result.solver;
+    let path = solver.path;
+    let last_step = solver.last_step;
+    let reason = match (&reason_raw, last_step.is_some()) {
+        (_, true) => StopReason::Monitor,
+        (Some(TerminationReason::MaxItersReached), _) => StopReason::MaxIters,
+        (Some(TerminationReason::SolverExit(_)), _) => StopReason::LineSearch,
+        _ => StopReason::Converged,
+    };
+    let candidate = match (last_step, last) {
+        (Some((_, cur)), _) => cur,
+        (None, Some(x)) if x.iter().all(|v| v.is_finite()) => x,
+        // The line search failed before any accepted step: the best point is the last on the path.
+        _ => path.last().copied().unwrap_or(start),
+    };
+    let violation_before_backoff = polytope.max_violation(&candidate);
+    let x = if last_step.is_some() {
+        candidate
+    } else {
+        polytope.clip_segment(&start, &candidate)
+    };
+    let mut g = [0.0; DIM];
+    let value = objective.eval(&x, &mut g);
+    Ok(SolveReport {
+        x,
+        value,
+        path,
+        iterations,
+        evaluations,
+        reason,
+        last_step,
+        violation_before_backoff,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube(h: f64) -> Polytope {
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        for i in 0..DIM {
+            let mut r = [0.0; DIM];
+            r[i] = 1.0;
+            a.push(r);
+            b.push(h);
+            r[i] = -1.0;
+            a.push(r);
+            b.push(h);
+        }
+        Polytope::new(&a, &b).unwrap()
+    }
+
+    fn quadratic(centre: Vec5) -> impl Fn(&Vec5, &mut Vec5) -> f64 {
+        move |x, g| {
+            let mut v = 0.0;
+            for i in 0..DIM {
+                let d = x[i] - centre[i];
+                v += d * d * (1.0 + i as f64);
+                g[i] = 2.0 * d * (1.0 + i as f64);
+            }
+            v
+        }
+    }
+
+    #[test]
+    fn unconstrained_quadratic_reaches_its_minimum() {
+        let c = [0.3, -0.2, 0.1, 0.05, -0.4];
+        let r = minimise(&quadratic(c), &cube(10.0), [0.0; DIM], &SolverOptions::default(), &mut NoMonitor)
+            .unwrap();
+        for i in 0..DIM {
+            assert!((r.x[i] - c[i]).abs() < 1e-5, "{:?}", r.x);
+        }
+        assert_eq!(r.reason, StopReason::Converged);
+    }
+
+    #[test]
+    fn constrained_minimum_lies_on_the_boundary_and_inside() {
+        // Minimum of the quadratic at 2 on axis 0, box of half-width 1: solution x0 = 1.
+        let c = [2.0, 0.5, -3.0, 0.0, 0.2];
+        let p = cube(1.0);
+        let r = minimise(&quadratic(c), &p, [0.0; DIM], &SolverOptions::default(), &mut NoMonitor).unwrap();
+        assert!(p.contains(&r.x, 1e-12), "{:?}", r.x);
+        let want = [1.0, 0.5, -1.0, 0.0, 0.2];
+        for i in 0..DIM {
+            assert!((r.x[i] - want[i]).abs() < 1e-3, "{:?}", r.x);
+        }
+    }
+
+    #[test]
+    fn rotated_polytope_and_nonconvex_objective() {
+        // Half-space x0 + x1 ≤ 1 (row not normalised) and a Rosenbrock-like valley.
+        let p = Polytope::new(&[[2.0, 2.0, 0.0, 0.0, 0.0]], &[2.0]).unwrap();
+        let f = |x: &Vec5, g: &mut Vec5| {
+            let a = 1.0 - x[0];
+            let b = x[1] - x[0] * x[0];
+            g.fill(0.0);
+            g[0] = -2.0 * a - 40.0 * b * x[0];
+            g[1] = 20.0 * b;
+            let mut v = a * a + 10.0 * b * b;
+            for i in 2..DIM {
+                v += x[i] * x[i];
+                g[i] = 2.0 * x[i];
+            }
+            v
+        };
+        let r = minimise(&f, &p, [-0.5, 0.5, 0.3, 0.0, 0.1], &SolverOptions::default(), &mut NoMonitor).unwrap();
+        assert!(p.contains(&r.x, 1e-12));
+        // The unconstrained minimum (1, 1) is cut off: the optimum is on x0 + x1 = 1.
+        assert!((r.x[0] + r.x[1] - 1.0).abs() < 1e-3, "{:?}", r.x);
+        assert!(r.value < f(&[-0.5, 0.5, 0.3, 0.0, 0.1], &mut [0.0; DIM]));
+    }
+
+    #[test]
+    fn monitor_stops_and_reports_the_step() {
+        let c = [1.0, 0.0, 0.0, 0.0, 0.0];
+        let mut seen = 0;
+        let mut m = |prev: &Vec5, cur: &Vec5| {
+            seen += 1;
+            if prev[0] < 0.5 && cur[0] >= 0.5 { Control::Stop } else { Control::Continue }
+        };
+        let r = minimise(&quadratic(c), &cube(10.0), [0.0; DIM], &SolverOptions::default(), &mut m).unwrap();
+        assert_eq!(r.reason, StopReason::Monitor);
+        let (prev, cur) = r.last_step.unwrap();
+        assert!(prev[0] < 0.5 && cur[0] >= 0.5);
+        assert!(seen >= 1);
+        assert_eq!(r.path.first(), Some(&[0.0; DIM]));
+    }
+
+    #[test]
+    fn relaxation_contains_an_outside_start_and_edits_move_inwards_only() {
+        let p = cube(1.0);
+        let start = [1.5, 0.0, 0.0, 0.0, 0.0];
+        assert!(!p.contains(&start, 0.0));
+        let q = p.relaxed_to_contain(&start);
+        assert!(q.contains(&start, 1e-12));
+        // The objective pulls further out along axis 0: the relaxed facet holds it at 1.5.
+        let r = minimise(&quadratic([3.0, 0.0, 0.0, 0.0, 0.0]), &q, start, &SolverOptions::default(), &mut NoMonitor)
+            .unwrap();
+        assert!(r.x[0] <= 1.5 + 1e-12 && r.x[0] > 1.49, "{:?}", r.x);
+        // Pulling inwards is free.
+        let r = minimise(&quadratic([0.2, 0.0, 0.0, 0.0, 0.0]), &q, start, &SolverOptions::default(), &mut NoMonitor)
+            .unwrap();
+        assert!((r.x[0] - 0.2).abs() < 1e-4);
+    }
+
+    #[test]
+    fn ratio_test_is_exact() {
+        let p = cube(1.0);
+        let t = p.max_step(&[0.0; DIM], &[4.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!((t - 0.25).abs() < 1e-15);
+        assert_eq!(p.max_step(&[0.0; DIM], &[0.5; DIM]), 1.0);
+        assert!(Polytope::new(&[[0.0; DIM]], &[-1.0]).is_err());
+        assert!(Polytope::new(&[[f64::NAN; DIM]], &[1.0]).is_err());
+        assert_eq!(Polytope::new(&[[0.0; DIM]], &[1.0]).unwrap().len(), 0);
+    }
+
+    #[test]
+    fn pruned_penalty_equals_full_penalty() {
+        // Many random facets: the pruned evaluation must equal the brute-force sum.
+        let mut s = 7u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let a: Vec<Vec5> = (0..300).map(|_| [rnd(), rnd(), rnd(), rnd(), rnd()]).collect();
+        let b: Vec<f64> = (0..300).map(|_| 0.3 + rnd().abs()).collect();
+        let p = Polytope::new(&a, &b).unwrap();
+        let zero = |_: &Vec5, g: &mut Vec5| {
+            g.fill(0.0);
+            0.0
+        };
+        let pen = Penalised::new(&zero, &p, [0.0; DIM], 10.0);
+        for _ in 0..200 {
+            let x = [rnd(), rnd(), rnd(), rnd(), rnd()];
+            let mut g = [0.0; DIM];
+            let v = pen.penalty(&x, &mut g);
+            let mut want = 0.0;
+            let mut gw = [0.0; DIM];
+            for (n, d) in p.normals().iter().zip(p.offsets()) {
+                let viol = dot(n, &x) - d;
+                if viol > 0.0 {
+                    want += 10.0 * viol * viol;
+                    for i in 0..DIM {
+                        gw[i] += 20.0 * viol * n[i];
+                    }
+                }
+            }
+            assert!((v - want).abs() <= 1e-12 * (1.0 + want));
+            for i in 0..DIM {
+                assert!((g[i] - gw[i]).abs() <= 1e-10 * (1.0 + gw[i].abs()));
+            }
+        }
+    }
+}

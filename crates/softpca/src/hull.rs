@@ -1,0 +1,404 @@
+//! The convex hull of the training coordinates of a basis as linear constraints `A·x ≤ b`
+//! (Serrano et al.'s editor keeps edits inside it; paper §6).
+//!
+//! The hull is computed by Qhull (the `qhull` crate, which bundles Qhull's C source) with
+//! triangulated output (`Qt`, as scipy's `ConvexHull`), and kept only as its facet hyperplanes:
+//! unit outward normals `a_i` and offsets `b_i`, so membership is `max_i (a_i·x − b_i) ≤ tol`.
+//!
+//! Two ways back into the hull for a point outside it:
+//! - [`ConvexHull::project`]: the Euclidean projection (closest point of the hull), by Hildreth's
+//!   dual coordinate ascent (Dykstra's method specialised to half-spaces), finished by a short
+//!   retraction toward the centroid if a residual violation above the tolerance remains — so the
+//!   result is always inside;
+//! - [`ConvexHull::retract`]: the exact intersection of the segment centroid → x with the boundary
+//!   (one pass over the facets), optionally a margin inside.
+//!
+//! ```
+//! use softpca::hull::ConvexHull;
+//! // The unit cube's corners in 3-D.
+//! let pts: Vec<Vec<f64>> = (0..8).map(|i| (0..3).map(|d| ((i >> d) & 1) as f64).collect()).collect();
+//! let h = ConvexHull::build(&pts).unwrap();
+//! assert!(h.contains(&[0.5, 0.5, 0.5], 1e-9));
+//! assert!(!h.contains(&[1.5, 0.5, 0.5], 1e-9));
+//! let p = h.project(&[1.5, 0.5, 0.5]);
+//! assert!((p.point[0] - 1.0).abs() < 1e-6 && (p.point[1] - 0.5).abs() < 1e-6);
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+/// Why a hull could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum HullError {
+    /// Too few points, ragged rows or non-finite coordinates.
+    #[error("convex hull input: {0}")]
+    Input(String),
+    /// Qhull reported an error (e.g. all points in a lower-dimensional subspace).
+    #[error("qhull: {0}")]
+    Qhull(String),
+    /// The deserialised hull is inconsistent.
+    #[error("convex hull: {0}")]
+    Corrupt(String),
+}
+
+/// A convex polytope `{x : A·x ≤ b}` from the hull of a point set.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConvexHull {
+    dim: usize,
+    /// `m × dim` row-major unit outward normals.
+    normals: Vec<f64>,
+    /// `m` offsets: facet i is `normals_i · x = offsets_i`.
+    offsets: Vec<f64>,
+    /// Mean of the input points (strictly inside for a full-dimensional hull).
+    centroid: Vec<f64>,
+    /// Indices (into the input) of the hull's vertices, ascending.
+    vertices: Vec<usize>,
+    /// Number of input points.
+    n_points: usize,
+    /// Seconds Qhull took (computation only, excluding copying the facets).
+    #[serde(default)]
+    build_seconds: f64,
+}
+
+/// The result of [`ConvexHull::project`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Projection {
+    /// The point inside the hull.
+    pub point: Vec<f64>,
+    /// Euclidean distance moved.
+    pub distance: f64,
+    /// Whether the input was already inside (then `point` is the input).
+    pub was_inside: bool,
+    /// Sweeps over the facets the projection took.
+    pub sweeps: usize,
+    /// Whether the final centroid retraction was needed to remove a residual violation.
+    pub retracted: bool,
+}
+
+impl ConvexHull {
+    /// Default membership tolerance (Qhull's round-off on these coordinates is ~1e-15).
+    pub const TOLERANCE: f64 = 1e-9;
+
+    /// Builds the hull of `points` (all rows the same dimension ≥ 2, at least dim + 1 points,
+    /// full-dimensional).
+    pub fn build(points: &[Vec<f64>]) -> Result<ConvexHull, HullError> {
+        let dim = points
+            .first()
+            .map(Vec::len)
+            .ok_or_else(|| HullError::Input("no points".into()))?;
+        if dim < 2 {
+            return Err(HullError::Input(format!("dimension {dim} < 2")));
+        }
+        if points.len() <= dim {
+            return Err(HullError::Input(format!(
+                "{} points cannot span {dim} dimensions",
+                points.len()
+            )));
+        }
+        let mut flat = Vec::with_capacity(points.len() * dim);
+        for (i, p) in points.iter().enumerate() {
+            if p.len() != dim {
+                return Err(HullError::Input(format!(
+                    "point {i} has {} coordinates, expected {dim}",
+                    p.len()
+                )));
+            }
+            if p.iter().any(|v| !v.is_finite()) {
+                return Err(HullError::Input(format!("point {i} is not finite")));
+            }
+            flat.extend_from_slice(p);
+        }
+        let mut centroid = vec![0.0; dim];
+        for p in points {
+            for d in 0..dim {
+                centroid[d] += p[d] / points.len() as f64;
+            }
+        }
+        let t0 = std::time::Instant::now();
+        let qh = qhull::Qh::builder()
+            .compute(true)
+            .triangulate(true)
+            .build_managed(dim, flat)
+            .map_err(|e| HullError::Qhull(e.to_string()))?;
+        let build_seconds = t0.elapsed().as_secs_f64();
+        let mut normals = Vec::new();
+        let mut offsets = Vec::new();
+        for f in qh.facets() {
+            let n = f
+                .normal()
+                .ok_or_else(|| HullError::Qhull("facet without normal".into()))?;
+            normals.extend_from_slice(n);
+            // Qhull: n·x + offset ≤ 0 inside.
+            offsets.push(-f.offset());
+        }
+        let mut vertices: Vec<usize> = qh.vertices().filter_map(|v| v.index(&qh)).collect();
+        vertices.sort_unstable();
+        vertices.dedup();
+        drop(qh);
+        let hull = ConvexHull {
+            dim,
+            normals,
+            offsets,
+            centroid,
+            vertices,
+            n_points: points.len(),
+            build_seconds,
+        };
+        hull.validate()?;
+        Ok(hull)
+    }
+
+    /// Builds from 5-D points.
+    pub fn build5(points: &[[f64; 5]]) -> Result<ConvexHull, HullError> {
+        let v: Vec<Vec<f64>> = points.iter().map(|p| p.to_vec()).collect();
+        Self::build(&v)
+    }
+
+    /// Checks sizes and finiteness (after deserialising), and that the centroid is inside.
+    pub fn validate(&self) -> Result<(), HullError> {
+        let m = self.offsets.len();
+        if self.dim == 0 || m == 0 || self.normals.len() != m * self.dim {
+            return Err(HullError::Corrupt(format!(
+                "{} normal values for {m} facets of dimension {}",
+                self.normals.len(),
+                self.dim
+            )));
+        }
+        if self.centroid.len() != self.dim {
+            return Err(HullError::Corrupt("centroid dimension".into()));
+        }
+        if self.normals.iter().chain(&self.offsets).any(|v| !v.is_finite()) {
+            return Err(HullError::Corrupt("non-finite facet".into()));
+        }
+        if self.max_violation(&self.centroid) > Self::TOLERANCE {
+            return Err(HullError::Corrupt("centroid outside the hull".into()));
+        }
+        Ok(())
+    }
+
+    /// Dimension.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+    /// Number of facets (rows of A).
+    pub fn facet_count(&self) -> usize {
+        self.offsets.len()
+    }
+    /// Number of hull vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.vertices.len()
+    }
+    /// Indices of the input points that are hull vertices.
+    pub fn vertices(&self) -> &[usize] {
+        &self.vertices
+    }
+    /// Number of input points.
+    pub fn point_count(&self) -> usize {
+        self.n_points
+    }
+    /// Seconds Qhull took when the hull was built.
+    pub fn build_seconds(&self) -> f64 {
+        self.build_seconds
+    }
+    /// The centroid of the input points.
+    pub fn centroid(&self) -> &[f64] {
+        &self.centroid
+    }
+    /// Row `i` of A (unit outward normal).
+    pub fn normal(&self, i: usize) -> &[f64] {
+        &self.normals[i * self.dim..(i + 1) * self.dim]
+    }
+    /// A (`facets × dim`, row-major) and b, for a constrained optimiser.
+    pub fn constraints(&self) -> (&[f64], &[f64]) {
+        (&self.normals, &self.offsets)
+    }
+
+    fn slack(&self, i: usize, x: &[f64]) -> f64 {
+        let n = self.normal(i);
+        n.iter().zip(x).map(|(a, b)| a * b).sum::<f64>() - self.offsets[i]
+    }
+
+    /// `max_i (a_i·x − b_i)`: ≤ 0 inside, the distance to the farthest violated facet plane
+    /// outside. Returns +∞ for a point of the wrong dimension.
+    pub fn max_violation(&self, x: &[f64]) -> f64 {
+        if x.len() != self.dim {
+            return f64::INFINITY;
+        }
+        (0..self.facet_count())
+            .map(|i| self.slack(i, x))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Whether `x` is inside (violation ≤ `tol`).
+    pub fn contains(&self, x: &[f64], tol: f64) -> bool {
+        self.max_violation(x) <= tol
+    }
+
+    /// The point where the segment centroid → `x` leaves the hull, moved `margin` (a fraction of
+    /// the segment, e.g. 1e-6) back inside; `x` itself when it is inside. Returns the point and
+    /// the fraction t ∈ [0, 1] of the way from the centroid.
+    pub fn retract(&self, x: &[f64], margin: f64) -> (Vec<f64>, f64) {
+        if x.len() != self.dim {
+            return (self.centroid.clone(), 0.0);
+        }
+        let dir: Vec<f64> = x.iter().zip(&self.centroid).map(|(a, c)| a - c).collect();
+        let mut t = 1.0f64;
+        for i in 0..self.facet_count() {
+            let n = self.normal(i);
+            let ad: f64 = n.iter().zip(&dir).map(|(a, d)| a * d).sum();
+            if ad > 0.0 {
+                let room = self.offsets[i] - n.iter().zip(&self.centroid).map(|(a, c)| a * c).sum::<f64>();
+                t = t.min((room / ad).max(0.0));
+            }
+        }
+        let t = if t < 1.0 { (t * (1.0 - margin)).max(0.0) } else { 1.0 };
+        let p = self
+            .centroid
+            .iter()
+            .zip(&dir)
+            .map(|(c, d)| c + t * d)
+            .collect();
+        (p, t)
+    }
+
+    /// The closest point of the hull to `x` (see the module docs for the method).
+    pub fn project(&self, x: &[f64]) -> Projection {
+        self.project_with(x, Self::TOLERANCE, 5000)
+    }
+
+    /// [`ConvexHull::project`] with an explicit tolerance and sweep cap.
+    pub fn project_with(&self, x: &[f64], tol: f64, max_sweeps: usize) -> Projection {
+        if x.len() != self.dim {
+            return Projection {
+                point: self.centroid.clone(),
+                distance: f64::NAN,
+                was_inside: false,
+                sweeps: 0,
+                retracted: true,
+            };
+        }
+        if self.contains(x, tol) {
+            return Projection {
+                point: x.to_vec(),
+                distance: 0.0,
+                was_inside: true,
+                sweeps: 0,
+                retracted: false,
+            };
+        }
+        let m = self.facet_count();
+        let mut lambda = vec![0.0f64; m];
+        let mut y = x.to_vec();
+        let mut sweeps = 0;
+        while sweeps < max_sweeps {
+            sweeps += 1;
+            let mut max_change = 0.0f64;
+            for i in 0..m {
+                let s = self.slack(i, &y);
+                // Normals are unit vectors: δ = slack / ‖a‖² = slack.
+                let new = (lambda[i] + s).max(0.0);
+                let d = new - lambda[i];
+                if d != 0.0 {
+                    let n = &self.normals[i * self.dim..(i + 1) * self.dim];
+                    for (yk, nk) in y.iter_mut().zip(n) {
+                        *yk -= d * nk;
+                    }
+                    lambda[i] = new;
+                    max_change = max_change.max(d.abs());
+                }
+            }
+            if max_change < tol * 1e-3 && self.max_violation(&y) <= tol {
+                break;
+            }
+        }
+        let mut retracted = false;
+        if self.max_violation(&y) > tol {
+            // Residual violation after the sweep cap: move to the boundary along the centroid ray.
+            y = self.retract(&y, 1e-9).0;
+            retracted = true;
+        }
+        let distance = y
+            .iter()
+            .zip(x)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt();
+        Projection {
+            point: y,
+            distance,
+            was_inside: false,
+            sweeps,
+            retracted,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn cloud(n: usize, dim: usize, seed: u64) -> Vec<Vec<f64>> {
+        let mut rng = rand_xoshiro::Xoshiro256Plus::seed_from_u64(seed);
+        (0..n)
+            .map(|_| (0..dim).map(|_| rng.gen_range(-1.0..1.0)).collect())
+            .collect()
+    }
+
+    #[test]
+    fn hull_contains_its_points_and_excludes_far_ones() {
+        let pts = cloud(300, 5, 1);
+        let h = ConvexHull::build(&pts).unwrap();
+        assert!(h.facet_count() > 100);
+        for p in &pts {
+            assert!(h.contains(p, ConvexHull::TOLERANCE), "{}", h.max_violation(p));
+        }
+        assert!(!h.contains(&[3.0, 0.0, 0.0, 0.0, 0.0], 1e-9));
+        // Hull vertices lie on the boundary: some facet is tight.
+        for &v in h.vertices() {
+            assert!(h.max_violation(&pts[v]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn projection_is_the_closest_point() {
+        let pts = cloud(200, 5, 2);
+        let h = ConvexHull::build(&pts).unwrap();
+        let mut rng = rand_xoshiro::Xoshiro256Plus::seed_from_u64(9);
+        for _ in 0..20 {
+            let x: Vec<f64> = (0..5).map(|_| rng.gen_range(-2.0..2.0)).collect();
+            let p = h.project(&x);
+            assert!(h.contains(&p.point, 1e-9));
+            if p.was_inside {
+                continue;
+            }
+            // Optimality: no hull point (input points, and points on segments to them) is closer.
+            for q in &pts {
+                let dq: f64 = q.iter().zip(&x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+                assert!(dq >= p.distance - 1e-6, "{dq} < {}", p.distance);
+            }
+            // Retraction lands inside and is no closer than the projection.
+            let (r, t) = h.retract(&x, 1e-9);
+            assert!(t < 1.0 && h.contains(&r, 1e-9));
+            let dr: f64 = r.iter().zip(&x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+            assert!(dr >= p.distance - 1e-6);
+        }
+    }
+
+    #[test]
+    fn degenerate_input_is_an_error_not_a_panic() {
+        assert!(ConvexHull::build(&[]).is_err());
+        let flat: Vec<Vec<f64>> = (0..20).map(|i| vec![i as f64, 2.0 * i as f64, 0.0]).collect();
+        assert!(ConvexHull::build(&flat).is_err());
+        assert!(ConvexHull::build(&[vec![0.0, 0.0], vec![1.0]]).is_err());
+        assert!(ConvexHull::build(&[vec![0.0, f64::NAN], vec![1.0, 0.0], vec![0.0, 1.0]]).is_err());
+    }
+
+    #[test]
+    fn serde_round_trip() {
+        let h = ConvexHull::build(&cloud(50, 4, 3)).unwrap();
+        let s = serde_json::to_string(&h).unwrap();
+        let back: ConvexHull = serde_json::from_str(&s).unwrap();
+        back.validate().unwrap();
+        assert_eq!(back, h);
+    }
+}

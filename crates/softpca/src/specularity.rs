@@ -1,0 +1,222 @@
+//! The specularity measure of Malpica et al. §4.1.
+//!
+//! The *most significant direction* is the stored cell that carries most of a basis' energy: the row
+//! of the scaled-PC matrix `Q = U·diag(s)` (first [`NUM_COORDS`] columns) with the largest norm. It is
+//! computed on the **full** basis. The specularity of a table is the mean of its R, G, B values
+//! (1/sr) at that cell; below [`SPECULARITY_THRESHOLD`] a material is diffuse.
+//!
+//! Because the direction is one cell, the specularity of a point in coefficient space is exact and
+//! cheap: [`specularity_from_coefficients`] evaluates the basis at that single cell (five
+//! multiply-adds and an exponential per channel) instead of reconstructing a table.
+
+use crate::basis::{Basis, Coefficients, NUM_COORDS};
+use brdf_core::merl::{Cell, CellAngles};
+use brdf_core::{BrdfTable, Grid};
+use serde::{Deserialize, Serialize};
+
+/// Diffuse below, specular at or above (paper §4.1).
+pub const SPECULARITY_THRESHOLD: f64 = 0.4;
+
+/// The most significant direction of a basis.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MostSignificantDirection {
+    /// Grid of the basis it was computed on.
+    pub grid: Grid,
+    /// Flat cell index.
+    pub flat: usize,
+    /// The cell.
+    pub cell: Cell,
+    /// Lower-corner angles of the cell (radians).
+    pub angles: CellAngles,
+    /// Norm of the scaled-PC row there.
+    pub row_norm: f64,
+    /// Number of PCs the norm was taken over.
+    pub pcs: usize,
+}
+
+impl MostSignificantDirection {
+    /// (θh, θd, φd) in degrees.
+    pub fn angles_deg(&self) -> [f64; 3] {
+        [
+            self.angles.theta_h_rad.to_degrees(),
+            self.angles.theta_d_rad.to_degrees(),
+            self.angles.phi_d_rad.to_degrees(),
+        ]
+    }
+}
+
+impl std::fmt::Display for MostSignificantDirection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [h, d, p] = self.angles_deg();
+        write!(
+            f,
+            "cell (θh {}, θd {}, φd {}) = flat {} on {}; θh {h:.3}°, θd {d:.3}°, φd {p:.3}°",
+            self.cell.theta_h_idx,
+            self.cell.theta_d_idx,
+            self.cell.phi_d_idx,
+            self.flat,
+            self.grid
+        )
+    }
+}
+
+/// Diffuse or specular.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum SpecularityClass {
+    /// Below the threshold: the soft basis' domain.
+    Diffuse,
+    /// At or above the threshold: the full basis' domain.
+    Specular,
+}
+
+impl std::fmt::Display for SpecularityClass {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SpecularityClass::Diffuse => "diffuse",
+            SpecularityClass::Specular => "specular",
+        })
+    }
+}
+
+/// Class of a specularity value under `threshold`.
+pub fn classify(specularity: f64, threshold: f64) -> SpecularityClass {
+    if specularity < threshold {
+        SpecularityClass::Diffuse
+    } else {
+        SpecularityClass::Specular
+    }
+}
+
+/// Why a specularity could not be measured.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SpecularityError {
+    /// The table holds no valid sample at the direction.
+    #[error("the table has no valid sample at the most significant direction ({0})")]
+    InvalidCell(String),
+}
+
+/// The most significant direction of a basis: the stored row with the largest norm over the first
+/// `pcs` scaled PCs (`pcs` is clamped to the basis' K; the paper's measure uses [`NUM_COORDS`]).
+pub fn most_significant_direction(basis: &Basis, pcs: usize) -> MostSignificantDirection {
+    let pcs = pcs.clamp(1, basis.components());
+    let rows = basis.row_count();
+    let mut best = (0usize, -1.0f64);
+    for r in 0..rows {
+        let n2: f64 = (0..pcs).map(|k| (basis.pc(k)[r] as f64).powi(2)).sum();
+        if n2 > best.1 {
+            best = (r, n2);
+        }
+    }
+    let flat = basis.row_cells().nth(best.0).unwrap_or(0);
+    let grid = basis.grid();
+    let cell = grid.cell(flat);
+    MostSignificantDirection {
+        grid,
+        flat,
+        cell,
+        angles: grid.cell_angles(cell),
+        row_norm: best.1.max(0.0).sqrt(),
+        pcs,
+    }
+}
+
+/// Specularity of any table: the mean of its RGB values at the direction (the cell of the table's
+/// own grid that contains the direction's angles, so other resolutions work too).
+pub fn specularity(
+    table: &BrdfTable,
+    msd: &MostSignificantDirection,
+) -> Result<f64, SpecularityError> {
+    let g = table.grid();
+    let flat = if g == msd.grid {
+        msd.flat
+    } else {
+        g.flat_index(g.cell_of(msd.angles))
+    };
+    table
+        .cell_rgb(flat)
+        .map(|rgb| rgb.iter().map(|v| *v as f64).sum::<f64>() / 3.0)
+        .ok_or_else(|| SpecularityError::InvalidCell(msd.to_string()))
+}
+
+/// Exact specularity of a point in a basis' coefficient space: the basis' 5-PC reconstruction at
+/// the most significant direction (stored in the basis' metadata), without building a table.
+/// `None` when the basis has no direction recorded or does not store that cell.
+pub fn specularity_from_coefficients(basis: &Basis, coeffs: &Coefficients) -> Option<f64> {
+    let msd = basis.meta().most_significant?;
+    let v = basis.value_at(msd.flat, coeffs)?;
+    Some((v[0] + v[1] + v[2]) / 3.0)
+}
+
+/// Specularities of named tables, sorted ascending.
+pub fn sorted_specularities(
+    tables: &[(&str, &BrdfTable)],
+    msd: &MostSignificantDirection,
+) -> Vec<(String, f64)> {
+    let mut v: Vec<(String, f64)> = tables
+        .iter()
+        .map(|(n, t)| (n.to_string(), specularity(t, msd).unwrap_or(f64::NAN)))
+        .collect();
+    v.sort_by(|a, b| a.1.total_cmp(&b.1));
+    v
+}
+
+const _: () = assert!(NUM_COORDS == 5);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testutil::{Lcg, Lobe, as_refs, random_lobe, synthetic_set};
+    use crate::train::{TrainParams, train_bases};
+    use brdf_core::{TabulateOptions, tabulate};
+
+    #[test]
+    fn direction_and_measure_separate_diffuse_from_specular() {
+        let tables = synthetic_set(24, Grid::COARSE, 31);
+        let set = train_bases(&tables, &TrainParams { components: 6, ..Default::default() }, &mut |_| {})
+            .unwrap();
+        let msd = set.full.meta().most_significant.unwrap();
+        // The lobes differ most at the specular peak: the direction lies at small θh.
+        assert!(msd.angles.theta_h_rad < 0.2, "{msd}");
+        let spec = sorted_specularities(&as_refs(&tables), &msd);
+        // Our diffuse materials (every third) have no lobe: they must be the lowest values, and below
+        // the strong lobes by a wide margin.
+        let diffuse: Vec<f64> = tables.iter().step_by(3).map(|(_, t)| specularity(t, &msd).unwrap()).collect();
+        let max_diffuse = diffuse.iter().cloned().fold(0.0, f64::max);
+        let n_above = spec.iter().filter(|(_, s)| *s > max_diffuse).count();
+        assert_eq!(n_above, tables.len() - diffuse.len(), "{spec:?}");
+        // Exact specularity from coefficients = specularity of the reconstructed table.
+        for (_, t) in &tables[..6] {
+            for b in [&set.full, &set.soft] {
+                let c = b.project(t).unwrap();
+                let exact = specularity_from_coefficients(b, &c).unwrap();
+                let via_table = specularity(&b.reconstruct(&c), &msd).unwrap();
+                assert!((exact - via_table).abs() < 1e-5 * (1.0 + via_table), "{exact} vs {via_table}");
+            }
+        }
+    }
+
+    #[test]
+    fn specularity_works_on_other_grids() {
+        let lobe = Lobe { diffuse: [0.2; 3], spec: [0.3; 3], exponent: 50.0 };
+        let coarse = tabulate(&lobe, Grid::COARSE, TabulateOptions::default());
+        let fine = tabulate(&lobe, Grid::new(60, 60, 120).unwrap(), TabulateOptions::default());
+        let msd = MostSignificantDirection {
+            grid: Grid::COARSE,
+            flat: 0,
+            cell: Grid::COARSE.cell(0),
+            angles: Grid::COARSE.cell_angles(Grid::COARSE.cell(0)),
+            row_norm: 1.0,
+            pcs: 5,
+        };
+        let a = specularity(&coarse, &msd).unwrap();
+        let b = specularity(&fine, &msd).unwrap();
+        assert!((a - b).abs() < 1e-6, "{a} {b}");
+        let mut rng = Lcg(1);
+        let _ = random_lobe(&mut rng, true);
+        assert_eq!(classify(0.39, SPECULARITY_THRESHOLD), SpecularityClass::Diffuse);
+        assert_eq!(classify(0.4, SPECULARITY_THRESHOLD), SpecularityClass::Specular);
+        let mut t = coarse.clone();
+        t.set_cell(0, None);
+        assert!(specularity(&t, &msd).is_err());
+    }
+}

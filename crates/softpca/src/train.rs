@@ -1,0 +1,498 @@
+//! The training pipeline: tables → full basis → most significant direction and specularities →
+//! sign alignment with Serrano's pcL → soft basis on the diffuse materials → [`ModelSet`].
+//!
+//! [`train_bases`] works on tables already in memory; [`load_training_tables`] produces them from a
+//! [`TrainingSource`] (the 100 reference nets tabulated on a grid, or a directory of real MERL
+//! `.binary` files); [`train_cached`] does both and keeps the result in the model cache, keyed by a
+//! hash of the inputs. Progress is reported through a callback.
+
+use crate::basis::{
+    Basis, BasisError, BasisKind, BasisParams, Coefficients, FitStage, GramPrecision, MedianRule,
+    NUM_COORDS,
+};
+use crate::mapping::CellAngleRule;
+use crate::models::{CacheKey, ModelError, ModelSet, cached_model_path};
+use crate::serrano_coords::{self, Agreement, SerranoReference};
+use crate::specularity::{self, MostSignificantDirection, SPECULARITY_THRESHOLD};
+use brdf_core::{BrdfTable, Grid};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Parameters of the whole pipeline.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainParams {
+    /// Components kept in each basis.
+    pub components: usize,
+    /// Tikhonov η.
+    pub eta: f64,
+    /// Median rule.
+    pub median: MedianRule,
+    /// Cosine-map angles.
+    pub cos_angles: CellAngleRule,
+    /// Gram arithmetic.
+    pub gram: GramPrecision,
+    /// Specularity threshold choosing the soft basis' members.
+    pub specularity_threshold: f64,
+    /// PCs the most significant direction's norm is taken over.
+    pub direction_pcs: usize,
+    /// Serrano's projections file for sign alignment (`None`: deterministic signs only).
+    pub serrano_projections: Option<PathBuf>,
+    /// Also compute each material's reconstruction error in both bases (for the report).
+    pub evaluate: bool,
+}
+
+impl Default for TrainParams {
+    fn default() -> Self {
+        TrainParams {
+            components: crate::basis::DEFAULT_COMPONENTS,
+            eta: crate::basis::DEFAULT_ETA,
+            median: MedianRule::default(),
+            cos_angles: CellAngleRule::default(),
+            gram: GramPrecision::default(),
+            specularity_threshold: SPECULARITY_THRESHOLD,
+            direction_pcs: NUM_COORDS,
+            serrano_projections: None,
+            evaluate: true,
+        }
+    }
+}
+
+impl TrainParams {
+    fn basis_params(&self, kind: BasisKind) -> BasisParams {
+        BasisParams {
+            kind,
+            components: self.components,
+            eta: self.eta,
+            median: self.median,
+            cos_angles: self.cos_angles,
+            gram: self.gram,
+        }
+    }
+}
+
+/// Where the training tables come from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum TrainingSource {
+    /// A directory of MERL `.binary` files (every `*.binary` in it, sorted by name).
+    MerlDir(PathBuf),
+    /// The reference neural BRDFs (`merl-nbrdf/merl_nbrdf.json` in a data folder) tabulated on a grid.
+    ReferenceNets {
+        /// The data folder.
+        data_dir: PathBuf,
+        /// Grid to tabulate on.
+        grid: Grid,
+        /// Horizon tolerance of the tabulation mask.
+        horizon_tolerance: f64,
+    },
+}
+
+/// Progress of the pipeline.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TrainProgress {
+    /// A table was loaded or tabulated.
+    Loaded {
+        /// Tables done.
+        done: usize,
+        /// Tables in all.
+        total: usize,
+        /// Its name.
+        name: String,
+    },
+    /// A basis fit advanced.
+    Fitting {
+        /// Which basis.
+        kind: BasisKind,
+        /// The stage.
+        stage: FitStage,
+    },
+    /// Per-material evaluation advanced.
+    Evaluating {
+        /// Materials done.
+        done: usize,
+        /// Materials in all.
+        total: usize,
+    },
+    /// The model set was found in the cache.
+    CacheHit(PathBuf),
+}
+
+/// Why training failed.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// A basis could not be fitted.
+    #[error("{kind} basis: {source}")]
+    Basis {
+        /// Which basis.
+        kind: BasisKind,
+        /// The error.
+        source: BasisError,
+    },
+    /// Too few diffuse materials for the soft basis.
+    #[error(
+        "only {found} materials have specularity below {threshold}; the soft basis needs at least {needed}"
+    )]
+    TooFewDiffuse {
+        /// Found.
+        found: usize,
+        /// Needed.
+        needed: usize,
+        /// Threshold.
+        threshold: f64,
+    },
+    /// No tables.
+    #[error("no training tables ({0})")]
+    NoTables(String),
+    /// Loading the inputs failed.
+    #[error("{0}")]
+    Input(String),
+    /// Serrano's file could not be read.
+    #[error(transparent)]
+    Serrano(#[from] crate::serrano::SerranoError),
+    /// Model file / cache.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A table's specularity could not be measured.
+    #[error("{name}: {source}")]
+    Specularity {
+        /// Material.
+        name: String,
+        /// Error.
+        source: specularity::SpecularityError,
+    },
+}
+
+/// Reconstruction errors of one material in both bases ([`Basis::log_rms_error`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MaterialErrors {
+    /// Material.
+    pub name: String,
+    /// Its specularity.
+    pub specularity: f64,
+    /// Error of the 5-PC reconstruction in the full basis.
+    pub full: f64,
+    /// Error of the 5-PC reconstruction in the soft basis.
+    pub soft: f64,
+}
+
+/// Summary of one basis.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BasisSummary {
+    /// Training materials.
+    pub materials: usize,
+    /// Stored cells.
+    pub rows: usize,
+    /// First singular values (up to 20).
+    pub singular_values: Vec<f64>,
+    /// Explained variance ratio of the same components.
+    pub explained_variance: Vec<f64>,
+}
+
+impl BasisSummary {
+    fn of(b: &Basis) -> Self {
+        let n = 20.min(b.meta().eigenvalues.len());
+        BasisSummary {
+            materials: b.materials().len(),
+            rows: b.row_count(),
+            singular_values: b.singular_values()[..n].to_vec(),
+            explained_variance: b.explained_variance_ratio()[..n].to_vec(),
+        }
+    }
+}
+
+/// What training found; stored in the model set.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainingReport {
+    /// Description of the source.
+    pub source: String,
+    /// Cache key of the inputs.
+    pub cache_key: Option<CacheKey>,
+    /// The most significant direction (full basis).
+    pub most_significant: Option<MostSignificantDirection>,
+    /// (material, specularity), ascending.
+    pub specularities: Vec<(String, f64)>,
+    /// Threshold used.
+    pub specularity_threshold: f64,
+    /// Members of the soft basis.
+    pub soft_members: Vec<String>,
+    /// Full basis summary.
+    pub full: BasisSummary,
+    /// Soft basis summary.
+    pub soft: BasisSummary,
+    /// Coordinates of every training material in the full basis (sign-aligned).
+    pub coords_full: Vec<(String, Coefficients)>,
+    /// Coordinates of every training material in the soft basis.
+    pub coords_soft: Vec<(String, Coefficients)>,
+    /// Agreement of the full basis' pcL with Serrano's (when his file was given).
+    pub serrano: Option<Agreement>,
+    /// Per-material reconstruction errors (when evaluated).
+    pub errors: Vec<MaterialErrors>,
+    /// Seconds spent fitting the two bases (excluding loading and evaluation).
+    pub fit_seconds: f64,
+}
+
+/// Train both bases on named tables (one grid).
+pub fn train_bases(
+    tables: &[(String, BrdfTable)],
+    params: &TrainParams,
+    progress: &mut dyn FnMut(TrainProgress),
+) -> Result<ModelSet, TrainError> {
+    if tables.is_empty() {
+        return Err(TrainError::NoTables("empty input".into()));
+    }
+    let t0 = std::time::Instant::now();
+    let all: Vec<(&str, &BrdfTable)> = tables.iter().map(|(n, t)| (n.as_str(), t)).collect();
+    let fit = |kind: BasisKind,
+               set: &[(&str, &BrdfTable)],
+               progress: &mut dyn FnMut(TrainProgress)|
+     -> Result<Basis, TrainError> {
+        params
+            .basis_params(kind)
+            .check()
+            .and_then(|p| {
+                p.fit_with_progress(set, &mut |stage| progress(TrainProgress::Fitting { kind, stage }))
+            })
+            .map_err(|source| TrainError::Basis { kind, source })
+    };
+    let mut full = fit(BasisKind::Full, &all, progress)?;
+    let msd = specularity::most_significant_direction(&full, params.direction_pcs);
+    full.meta_mut().most_significant = Some(msd);
+    full.meta_mut().specularity_threshold = params.specularity_threshold;
+    let mut spec = Vec::with_capacity(tables.len());
+    for (n, t) in &all {
+        let s = specularity::specularity(t, &msd).map_err(|source| TrainError::Specularity {
+            name: n.to_string(),
+            source,
+        })?;
+        spec.push((n.to_string(), s));
+    }
+    let mut coords_full = project_all(&full, &all)?;
+    let serrano = match &params.serrano_projections {
+        Some(path) => {
+            let names: Vec<String> = tables.iter().map(|(n, _)| n.clone()).collect();
+            let reference = SerranoReference::load(path, &names)?;
+            Some(serrano_coords::align_signs(&mut full, &mut coords_full, &reference))
+        }
+        None => None,
+    };
+    let soft_set: Vec<(&str, &BrdfTable)> = all
+        .iter()
+        .zip(&spec)
+        .filter(|(_, (_, s))| *s < params.specularity_threshold)
+        .map(|(m, _)| *m)
+        .collect();
+    let needed = (params.components + 1).div_ceil(3).max(2);
+    if soft_set.len() < needed {
+        return Err(TrainError::TooFewDiffuse {
+            found: soft_set.len(),
+            needed,
+            threshold: params.specularity_threshold,
+        });
+    }
+    let mut soft = fit(BasisKind::Soft, &soft_set, progress)?;
+    soft.meta_mut().most_significant = Some(msd);
+    soft.meta_mut().specularity_threshold = params.specularity_threshold;
+    let fit_seconds = t0.elapsed().as_secs_f64();
+    let coords_soft = project_all(&soft, &all)?;
+    let mut errors = Vec::new();
+    if params.evaluate {
+        for (i, ((n, t), (_, s))) in all.iter().zip(&spec).enumerate() {
+            let e = |b: &Basis, c: &Coefficients| b.log_rms_error(t, &b.reconstruct(c));
+            let kind_err = |kind, source| TrainError::Basis { kind, source };
+            errors.push(MaterialErrors {
+                name: n.to_string(),
+                specularity: *s,
+                full: e(&full, &coords_full[i].1).map_err(|x| kind_err(BasisKind::Full, x))?,
+                soft: e(&soft, &coords_soft[i].1).map_err(|x| kind_err(BasisKind::Soft, x))?,
+            });
+            progress(TrainProgress::Evaluating {
+                done: i + 1,
+                total: all.len(),
+            });
+        }
+    }
+    spec.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let report = TrainingReport {
+        source: String::new(),
+        cache_key: None,
+        most_significant: Some(msd),
+        specularities: spec,
+        specularity_threshold: params.specularity_threshold,
+        soft_members: soft_set.iter().map(|(n, _)| n.to_string()).collect(),
+        full: BasisSummary::of(&full),
+        soft: BasisSummary::of(&soft),
+        coords_full,
+        coords_soft,
+        serrano,
+        errors,
+        fit_seconds,
+    };
+    Ok(ModelSet { full, soft, report })
+}
+
+fn project_all(
+    basis: &Basis,
+    all: &[(&str, &BrdfTable)],
+) -> Result<Vec<(String, Coefficients)>, TrainError> {
+    all.par_iter()
+        .map(|(n, t)| {
+            basis
+                .project(t)
+                .map(|c| (n.to_string(), c))
+                .map_err(|source| TrainError::Basis {
+                    kind: basis.kind(),
+                    source,
+                })
+        })
+        .collect()
+}
+
+/// A stable text describing the source's contents (for the cache key): the weights file's checksum,
+/// or the names, sizes and modification times of the MERL files.
+pub fn source_fingerprint(source: &TrainingSource) -> Result<String, TrainError> {
+    match source {
+        TrainingSource::ReferenceNets {
+            data_dir,
+            grid,
+            horizon_tolerance,
+        } => {
+            let path = data_dir.join(brdf_core::data::NBRDF_JSON);
+            let bytes = std::fs::read(&path)
+                .map_err(|e| TrainError::Input(format!("{}: {e}", path.display())))?;
+            Ok(format!(
+                "nets:{:016x}:{}:{}:{horizon_tolerance}",
+                crate::models::checksum(&bytes),
+                bytes.len(),
+                grid
+            ))
+        }
+        TrainingSource::MerlDir(dir) => {
+            let mut parts = Vec::new();
+            for p in merl_files(dir)? {
+                let md = std::fs::metadata(&p)
+                    .map_err(|e| TrainError::Input(format!("{}: {e}", p.display())))?;
+                let mtime = md
+                    .modified()
+                    .ok()
+                    .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+                    .map(|d| d.as_nanos())
+                    .unwrap_or(0);
+                parts.push(format!(
+                    "{}:{}:{mtime}",
+                    p.file_name().map(|s| s.to_string_lossy()).unwrap_or_default(),
+                    md.len()
+                ));
+            }
+            Ok(format!("merl:{}", parts.join(",")))
+        }
+    }
+}
+
+/// The `*.binary` files of a directory, sorted.
+pub fn merl_files(dir: &Path) -> Result<Vec<PathBuf>, TrainError> {
+    let rd = std::fs::read_dir(dir)
+        .map_err(|e| TrainError::Input(format!("{}: {e}", dir.display())))?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "binary"))
+        .collect();
+    v.sort();
+    if v.is_empty() {
+        return Err(TrainError::NoTables(format!(
+            "no .binary files in {}",
+            dir.display()
+        )));
+    }
+    Ok(v)
+}
+
+/// Cache key of a source and parameters.
+pub fn cache_key(source: &TrainingSource, params: &TrainParams) -> Result<CacheKey, TrainError> {
+    let fp = source_fingerprint(source)?;
+    let serrano_fp = match &params.serrano_projections {
+        Some(p) => std::fs::read(p)
+            .map(|b| format!("{:016x}", crate::models::checksum(&b)))
+            .unwrap_or_else(|_| "missing".into()),
+        None => "none".into(),
+    };
+    let mut p = params.clone();
+    p.serrano_projections = None;
+    let params_json = serde_json::to_string(&p).unwrap_or_default();
+    Ok(CacheKey::of(&format!("{fp}\n{params_json}\nserrano:{serrano_fp}")))
+}
+
+/// Load (or tabulate) the training tables of a source.
+pub fn load_training_tables(
+    source: &TrainingSource,
+    progress: &mut dyn FnMut(TrainProgress),
+) -> Result<Vec<(String, BrdfTable)>, TrainError> {
+    match source {
+        TrainingSource::MerlDir(dir) => {
+            let files = merl_files(dir)?;
+            let total = files.len();
+            let mut out = Vec::with_capacity(total);
+            for (i, p) in files.iter().enumerate() {
+                let t = crate::train_io::read_merl_table(p)?;
+                let name = p
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                progress(TrainProgress::Loaded {
+                    done: i + 1,
+                    total,
+                    name: name.clone(),
+                });
+                out.push((name, t));
+            }
+            Ok(out)
+        }
+        TrainingSource::ReferenceNets {
+            data_dir,
+            grid,
+            horizon_tolerance,
+        } => crate::train_io::tabulate_reference_nets(data_dir, *grid, *horizon_tolerance, progress),
+    }
+}
+
+/// Load the set for `source`/`params` from the cache, or train it and store it there. Returns the
+/// set, its file and whether it came from the cache.
+pub fn train_cached(
+    source: &TrainingSource,
+    params: &TrainParams,
+    cache_dir: Option<&Path>,
+    progress: &mut dyn FnMut(TrainProgress),
+) -> Result<(ModelSet, PathBuf, bool), TrainError> {
+    let key = cache_key(source, params)?;
+    let path = cached_model_path(cache_dir, key)?;
+    if path.is_file() {
+        match ModelSet::load(&path) {
+            Ok(set) => {
+                progress(TrainProgress::CacheHit(path.clone()));
+                return Ok((set, path, true));
+            }
+            Err(e) => tracing::warn!("ignoring unreadable cached model: {e}"),
+        }
+    }
+    let tables = load_training_tables(source, progress)?;
+    let mut set = train_bases(&tables, params, progress)?;
+    set.report.source = describe(source);
+    set.report.cache_key = Some(key);
+    set.save(&path)?;
+    Ok((set, path, false))
+}
+
+/// Human-readable description of a source.
+pub fn describe(source: &TrainingSource) -> String {
+    match source {
+        TrainingSource::MerlDir(d) => format!("MERL files in {}", d.display()),
+        TrainingSource::ReferenceNets {
+            data_dir,
+            grid,
+            horizon_tolerance,
+        } => format!(
+            "reference nets in {} tabulated on {grid} (horizon tolerance {horizon_tolerance})",
+            data_dir.display()
+        ),
+    }
+}
