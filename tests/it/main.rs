@@ -1,1 +1,4 @@
 //! Workspace integration tests: one binary, one module per area.
+
+mod brdf;
+mod editing;

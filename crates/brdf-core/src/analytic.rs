@@ -186,13 +186,7 @@ impl AnalyticFits {
             if p.alpha.iter().any(|a| *a <= 0.0) {
                 return Err(bad(&name, "alpha"));
             }
-            sgd.insert(
-                name.clone(),
-                Sgd {
-                    name,
-                    params: p,
-                },
-            );
+            sgd.insert(name.clone(), Sgd { name, params: p });
         }
         let mut abc = BTreeMap::new();
         for (name, p) in raw.abc {
@@ -201,13 +195,7 @@ impl AnalyticFits {
             {
                 return Err(bad(&name, "kD/A/B/C/ior"));
             }
-            abc.insert(
-                name.clone(),
-                Abc {
-                    name,
-                    params: p,
-                },
-            );
+            abc.insert(name.clone(), Abc { name, params: p });
         }
         Ok(AnalyticFits { sgd, abc })
     }
@@ -407,7 +395,12 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
-        for name in ["blue-acrylic", "chrome", "white-fabric", "gold-metallic-paint"] {
+        for name in [
+            "blue-acrylic",
+            "chrome",
+            "white-fabric",
+            "gold-metallic-paint",
+        ] {
             let sgd = f.sgd(name).unwrap();
             let abc = f.abc(name).unwrap();
             for _ in 0..2000 {

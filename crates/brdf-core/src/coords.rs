@@ -126,10 +126,19 @@ mod tests {
             let (wi, wo) = dirs_from_half_diff(hd);
             assert!((wi.length() - 1.0).abs() < 1e-12 && (wo.length() - 1.0).abs() < 1e-12);
             let back = half_diff_from_dirs(wi, wo).expect("valid pair");
-            assert!((back.theta_h_rad - hd.theta_h_rad).abs() < 1e-7, "{hd:?} {back:?}");
-            assert!((back.theta_d_rad - hd.theta_d_rad).abs() < 1e-7, "{hd:?} {back:?}");
+            assert!(
+                (back.theta_h_rad - hd.theta_h_rad).abs() < 1e-7,
+                "{hd:?} {back:?}"
+            );
+            assert!(
+                (back.theta_d_rad - hd.theta_d_rad).abs() < 1e-7,
+                "{hd:?} {back:?}"
+            );
             if hd.theta_h_rad > 1e-4 {
-                assert!((back.phi_h_rad - hd.phi_h_rad).abs() < 1e-6, "{hd:?} {back:?}");
+                assert!(
+                    (back.phi_h_rad - hd.phi_h_rad).abs() < 1e-6,
+                    "{hd:?} {back:?}"
+                );
             }
             if hd.theta_d_rad > 1e-3 {
                 let dphi = (back.phi_d_rad - hd.phi_d_rad).rem_euclid(2.0 * PI);

@@ -339,12 +339,23 @@ pub fn encode_merl(table: &BrdfTable) -> Vec<u8> {
 }
 
 /// Write `bytes` to `path` atomically: a temporary file in the same directory, flushed, then
-/// renamed over `path`.
+/// renamed over `path`. A new file gets mode 0644 (an existing one keeps its permissions).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MerlError> {
     if path.is_dir() {
         return Err(MerlError::IsADirectory {
             path: path.to_path_buf(),
         });
+    }
+    persist_bytes(path, bytes).map_err(io_err(path))
+}
+
+/// The atomic write behind [`write_atomic`], with a plain I/O error.
+pub(crate) fn persist_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if path.is_dir() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::IsADirectory,
+            "is a directory",
+        ));
     }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -353,12 +364,27 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MerlError> {
     let mut tmp = tempfile::Builder::new()
         .prefix(".softpca-")
         .suffix(".tmp")
-        .tempfile_in(&dir)
-        .map_err(io_err(path))?;
-    tmp.write_all(bytes).map_err(io_err(path))?;
-    tmp.as_file().sync_data().map_err(io_err(path))?;
-    tmp.persist(path).map_err(|e| io_err(path)(e.error))?;
+        .tempfile_in(&dir)?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_data()?;
+    let perms = match std::fs::metadata(path) {
+        Ok(m) => m.permissions(),
+        Err(_) => default_permissions(tmp.as_file())?,
+    };
+    tmp.as_file().set_permissions(perms)?;
+    tmp.persist(path).map_err(|e| e.error)?;
     Ok(())
+}
+
+#[cfg(unix)]
+fn default_permissions(_f: &std::fs::File) -> std::io::Result<std::fs::Permissions> {
+    use std::os::unix::fs::PermissionsExt;
+    Ok(std::fs::Permissions::from_mode(0o644))
+}
+
+#[cfg(not(unix))]
+fn default_permissions(f: &std::fs::File) -> std::io::Result<std::fs::Permissions> {
+    Ok(f.metadata()?.permissions())
 }
 
 /// Write a table as a MERL `.binary` file (atomically; invalid cells stored as −1).
@@ -406,7 +432,10 @@ mod tests {
     #[test]
     fn round_trip_is_exact() {
         let dir = tempfile::tempdir().unwrap();
-        for (i, g) in [Grid::COARSE, Grid::new(3, 5, 7).unwrap()].iter().enumerate() {
+        for (i, g) in [Grid::COARSE, Grid::new(3, 5, 7).unwrap()]
+            .iter()
+            .enumerate()
+        {
             let t = random_table(*g, 42 + i as u64);
             let p = dir.path().join(format!("t{i}.binary"));
             write_merl(&p, &t).unwrap();
@@ -472,7 +501,10 @@ mod tests {
         assert!(matches!(read_merl(&empty), Err(MerlError::Empty { .. })));
         let short = d.join("short.binary");
         std::fs::write(&short, [90u8, 0, 0]).unwrap();
-        assert!(matches!(read_merl(&short), Err(MerlError::Truncated { .. })));
+        assert!(matches!(
+            read_merl(&short),
+            Err(MerlError::Truncated { .. })
+        ));
         let trunc = d.join("trunc.binary");
         write_raw(&trunc, [90, 90, 180], &[0.0; 100]);
         match read_merl(&trunc) {
@@ -484,7 +516,10 @@ mod tests {
         }
         let long = d.join("long.binary");
         write_raw(&long, [1, 1, 2], &[0.0; 7]);
-        assert!(matches!(read_merl(&long), Err(MerlError::TrailingBytes { .. })));
+        assert!(matches!(
+            read_merl(&long),
+            Err(MerlError::TrailingBytes { .. })
+        ));
         let neg = d.join("negdims.binary");
         write_raw(&neg, [90, -90, 180], &[0.0; 3]);
         assert!(matches!(read_merl(&neg), Err(MerlError::BadDims { .. })));

@@ -6,6 +6,12 @@
 //! - [`coords`]: Rusinkiewicz half/difference ↔ local-frame direction pairs;
 //! - [`table`]: [`BrdfTable`], a grid-generic 3-channel table with an invalid-cell mask, nearest and
 //!   trilinear lookup, and [`tabulate`] for any [`IsotropicBrdf`] source;
+//! - [`io`]: MERL `.binary` read/write (validated, typed errors, atomic writes);
+//! - [`nbrdf`]: the neural BRDFs of the 100 MERL materials (SIMD tabulation kernel);
+//! - [`analytic`]: the SGD and ABC analytic fits of the same materials;
+//! - [`sources`]: [`sources::ReferenceSources`] — tabulate any reference material by name;
+//! - [`render`]: the CPU reference sphere renderer (linear EXR, sRGB PNG);
+//! - [`grid_trig`]: cached per-grid trigonometry and the closed-form canonical cell directions;
 //! - [`data`]: where the reference data lives (`SOFTPCA_DATA`, else `../shared/data`).
 //!
 //! ```
@@ -18,13 +24,20 @@
 //! assert!((f[0] - rho / std::f32::consts::PI).abs() < 1e-7);
 //! ```
 
+pub mod analytic;
 pub mod coords;
 pub mod data;
 pub mod grid_trig;
 pub mod io;
-pub mod nbrdf;
 pub mod merl;
+pub mod nbrdf;
+pub mod render;
+pub mod sources;
 pub mod table;
 
+/// Re-export of the vector library used in the API (`glam::DVec3` for local-frame directions).
+pub use glam;
+pub use io::{MerlError, read_merl, write_merl};
 pub use merl::{Cell, CellAngles, Grid};
-pub use table::{BrdfTable, Interpolation, IsotropicBrdf, TabulateOptions, tabulate};
+pub use sources::{ReferenceSources, SourceKind};
+pub use table::{BrdfTable, Interpolation, IsotropicBrdf, Lookup, TabulateOptions, tabulate};

@@ -138,7 +138,10 @@ impl Grid {
     /// θd bin: `floor(θd/(π/2)·n)` clamped to `[0, n−1]`.
     #[inline]
     pub fn theta_d_index(&self, theta_d_rad: f64) -> usize {
-        clamp_index(theta_d_rad / FRAC_PI_2 * self.theta_d_res as f64, self.theta_d_res)
+        clamp_index(
+            theta_d_rad / FRAC_PI_2 * self.theta_d_res as f64,
+            self.theta_d_res,
+        )
     }
 
     /// φd bin: fold by reciprocity (φd < 0 → φd + π), then `floor(φd/π·n)` clamped to `[0, n−1]`.
@@ -274,7 +277,10 @@ mod tests {
         assert_eq!(g.theta_h_index(-0.1), 0);
         assert_eq!(g.theta_h_index(FRAC_PI_2), 89);
         // sqrt spacing: θh = (10/90)²·π/2 + ε lands in bin 10.
-        assert_eq!(g.theta_h_index((10.0f64 / 90.0).powi(2) * FRAC_PI_2 + 1e-12), 10);
+        assert_eq!(
+            g.theta_h_index((10.0f64 / 90.0).powi(2) * FRAC_PI_2 + 1e-12),
+            10
+        );
         assert_eq!(g.theta_d_index(FRAC_PI_2), 89);
         assert_eq!(g.theta_d_index(0.5 * FRAC_PI_2), 45);
         // φd fold: −π/2 → π/2 → bin 90.

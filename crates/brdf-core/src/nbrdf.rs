@@ -537,8 +537,14 @@ mod tests {
                     worst.1 = worst.1.max(b);
                     worst.3 = worst.3.max(d);
                 }
-                assert!(a <= 1e-5 && cc <= 1e-5, "{} c{c}: scalar {} batch {} ref {}",
-                    case.material, scalar[c], batch[0][c], case.rgb[c]);
+                assert!(
+                    a <= 1e-5 && cc <= 1e-5,
+                    "{} c{c}: scalar {} batch {} ref {}",
+                    case.material,
+                    scalar[c],
+                    batch[0][c],
+                    case.rgb[c]
+                );
             }
         }
         eprintln!(
@@ -571,7 +577,12 @@ mod tests {
                 for c in 0..3 {
                     // Compare exp(z) = value + 1 (f32 resolution near 1 dominates small values).
                     let rel = ((v[c] + 1.0) - (r[c] + 1.0)).abs() / (r[c] + 1.0);
-                    assert!(rel < 3e-6, "{name} cell {flat} ch {c}: {} vs {}", v[c], r[c]);
+                    assert!(
+                        rel < 3e-6,
+                        "{name} cell {flat} ch {c}: {} vs {}",
+                        v[c],
+                        r[c]
+                    );
                 }
             }
             // Invalid cells are masked.

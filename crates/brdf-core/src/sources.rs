@@ -110,20 +110,31 @@ fn edit_distance(a: &str, b: &str) -> usize {
 }
 
 /// Up to `max` names close to `name` (edit distance, or containing / contained in it).
-pub fn close_names<'a>(name: &str, names: impl IntoIterator<Item = &'a str>, max: usize) -> Vec<String> {
+pub fn close_names<'a>(
+    name: &str,
+    names: impl IntoIterator<Item = &'a str>,
+    max: usize,
+) -> Vec<String> {
     let lower = name.to_ascii_lowercase();
     let mut scored: Vec<(usize, &str)> = names
         .into_iter()
         .filter_map(|n| {
             let d = edit_distance(&lower, n);
-            let related = n.contains(&lower) || (lower.len() >= 3 && lower.contains(n))
-                || lower.split(['-', '_', ' ']).any(|w| w.len() >= 3 && n.contains(w));
+            let related = n.contains(&lower)
+                || (lower.len() >= 3 && lower.contains(n))
+                || lower
+                    .split(['-', '_', ' '])
+                    .any(|w| w.len() >= 3 && n.contains(w));
             let limit = (lower.len() / 3).max(2);
             (d <= limit || related).then_some((if related { d.min(limit) } else { d }, n))
         })
         .collect();
     scored.sort();
-    scored.into_iter().take(max).map(|(_, n)| n.to_string()).collect()
+    scored
+        .into_iter()
+        .take(max)
+        .map(|(_, n)| n.to_string())
+        .collect()
 }
 
 /// The three reference sources of the 100 MERL materials.
@@ -178,7 +189,12 @@ impl ReferenceSources {
     }
 
     /// Tabulate one material onto `grid` (strict horizon mask).
-    pub fn tabulate(&self, kind: SourceKind, name: &str, grid: Grid) -> Result<BrdfTable, SourceError> {
+    pub fn tabulate(
+        &self,
+        kind: SourceKind,
+        name: &str,
+        grid: Grid,
+    ) -> Result<BrdfTable, SourceError> {
         self.tabulate_with(kind, name, grid, TabulateOptions::default())
     }
 
@@ -248,7 +264,13 @@ mod tests {
 
     #[test]
     fn suggestions() {
-        let names = ["blue-acrylic", "blue-fabric", "green-acrylic", "chrome", "chrome-steel"];
+        let names = [
+            "blue-acrylic",
+            "blue-fabric",
+            "green-acrylic",
+            "chrome",
+            "chrome-steel",
+        ];
         assert_eq!(close_names("blue-acrylc", names, 3)[0], "blue-acrylic");
         assert!(close_names("chrom", names, 3).contains(&"chrome".to_string()));
         assert!(close_names("acrylic", names, 5).contains(&"green-acrylic".to_string()));
@@ -257,6 +279,51 @@ mod tests {
         assert_eq!("sgd".parse::<SourceKind>(), Ok(SourceKind::Sgd));
         assert!("x".parse::<SourceKind>().is_err());
     }
+
+    /// NBRDF and SGD are independent proxies of the same measurements: on the cosine-weighted
+    /// log scale the PCA works in, diffuse materials must agree closely and much better than
+    /// sharp metals (the nets are weakest there, and SGD fits of mirror-like lobes are poor).
+    /// Measured on the coarse grid (median |Δ ln|): diffuse 0.03–0.12, metallic 0.16–0.8
+    /// (numbers printed by the test). Bounds have ~2× margin over the worst measured value.
+    #[test]
+    fn nbrdf_and_sgd_agree_on_diffuse_materials() {
+        let dir = match crate::data::data_dir() {
+            Ok(d) => d,
+            Err(e) => {
+                if std::env::var_os("CI").is_some() {
+                    panic!("reference data missing under CI: {e}");
+                }
+                eprintln!("skipping: {e}");
+                return;
+            }
+        };
+        let refs = ReferenceSources::load(&dir).unwrap();
+        let g = Grid::COARSE;
+        let diff = |name: &str| {
+            let a = refs.tabulate(SourceKind::Nbrdf, name, g).unwrap();
+            let b = refs.tabulate(SourceKind::Sgd, name, g).unwrap();
+            let c = refs.tabulate(SourceKind::Abc, name, g).unwrap();
+            let d_sgd = median_cosine_log_difference(&a, &b).unwrap();
+            let d_abc = median_cosine_log_difference(&a, &c).unwrap();
+            eprintln!("{name:<22} nbrdf-vs-sgd {d_sgd:.4}  nbrdf-vs-abc {d_abc:.4}");
+            d_sgd
+        };
+        let diffuse: Vec<f64> = ["white-fabric", "beige-fabric", "blue-fabric"]
+            .iter()
+            .map(|n| diff(n))
+            .collect();
+        let metallic: Vec<f64> = ["chrome", "aluminium", "gold-metallic-paint"]
+            .iter()
+            .map(|n| diff(n))
+            .collect();
+        let max_diffuse = diffuse.iter().cloned().fold(0.0, f64::max);
+        let mean_metallic = metallic.iter().sum::<f64>() / 3.0;
+        assert!(max_diffuse < DIFFUSE_BOUND, "diffuse {diffuse:?}");
+        assert!(mean_metallic > max_diffuse, "metals should agree worse: {metallic:?} {diffuse:?}");
+    }
+
+    /// See [`nbrdf_and_sgd_agree_on_diffuse_materials`].
+    const DIFFUSE_BOUND: f64 = 0.25;
 
     #[test]
     fn median_log_difference_of_identical_and_scaled_tables() {
@@ -267,6 +334,9 @@ mod tests {
         let d = median_cosine_log_difference(&a, &b).unwrap();
         // ×10 with ε small against a·c: close to ln 10, a bit less because of ε.
         assert!(d > 1.5 && d < 2.31, "{d}");
-        assert_eq!(median_cosine_log_difference(&a, &BrdfTable::constant(Grid::MERL, [0.0; 3], None)), None);
+        assert_eq!(
+            median_cosine_log_difference(&a, &BrdfTable::constant(Grid::MERL, [0.0; 3], None)),
+            None
+        );
     }
 }

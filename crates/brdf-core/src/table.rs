@@ -424,6 +424,82 @@ impl BrdfTable {
     }
 }
 
+/// Per-channel statistics over the valid cells of a table.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ChannelStats {
+    /// Smallest value (1/sr).
+    pub min: f64,
+    /// Largest value (1/sr).
+    pub max: f64,
+    /// Mean over valid cells (1/sr).
+    pub mean: f64,
+}
+
+impl BrdfTable {
+    /// Min/max/mean of each channel over the valid cells (`None` when no cell is valid).
+    pub fn channel_stats(&self) -> Option<[ChannelStats; 3]> {
+        let n = self.cell_count();
+        let mut out = [ChannelStats {
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            mean: 0.0,
+        }; 3];
+        let mut count = 0usize;
+        for flat in 0..n {
+            let Some(rgb) = self.cell_rgb(flat) else {
+                continue;
+            };
+            count += 1;
+            for (o, v) in out.iter_mut().zip(rgb) {
+                let v = v as f64;
+                o.min = o.min.min(v);
+                o.max = o.max.max(v);
+                o.mean += v;
+            }
+        }
+        if count == 0 {
+            return None;
+        }
+        for o in out.iter_mut() {
+            o.mean /= count as f64;
+        }
+        Some(out)
+    }
+
+    /// Directional albedo `∫ f(wi, wo) cos θi dωi` over the upper hemisphere for a fixed
+    /// `wo_local`, by stratified cosine-weighted quadrature with `strata × strata` cells
+    /// (midpoints; `wi = (√u·cos 2πv, √u·sin 2πv, √(1−u))`, estimate `π·mean f`), nearest lookup.
+    /// For a Lambertian table `ρ/π` this gives `ρ`.
+    pub fn directional_albedo(&self, wo_local: DVec3, strata: usize) -> [f64; 3] {
+        let m = strata.max(1);
+        let rows: Vec<[f64; 3]> = (0..m)
+            .into_par_iter()
+            .map(|i| {
+                let u = (i as f64 + 0.5) / m as f64;
+                let mut acc = [0.0f64; 3];
+                for j in 0..m {
+                    let v = (j as f64 + 0.5) / m as f64;
+                    let r = u.sqrt();
+                    let (sp, cp) = (std::f64::consts::TAU * v).sin_cos();
+                    let wi = DVec3::new(r * cp, r * sp, (1.0 - u).sqrt());
+                    let f = self.eval(wi, wo_local);
+                    for c in 0..3 {
+                        acc[c] += f[c] as f64;
+                    }
+                }
+                acc
+            })
+            .collect();
+        let mut sum = [0.0f64; 3];
+        for r in rows {
+            for c in 0..3 {
+                sum[c] += r[c];
+            }
+        }
+        sum.map(|s| s * std::f64::consts::PI / (m * m) as f64)
+    }
+}
+
 impl IsotropicBrdf for BrdfTable {
     fn eval_angles(&self, angles: CellAngles) -> [f32; 3] {
         self.eval_angles_with(angles, Interpolation::Nearest)
@@ -448,11 +524,31 @@ mod tests {
     }
 
     #[test]
+    fn lambert_albedo_and_stats() {
+        let t = BrdfTable::constant(
+            Grid::COARSE,
+            [0.5 / std::f32::consts::PI, 0.1, 0.0],
+            Some(0.0),
+        );
+        let a = t.directional_albedo(DVec3::Z, 64);
+        assert!((a[0] - 0.5).abs() < 0.005, "{a:?}");
+        assert!((a[1] - 0.1 * std::f64::consts::PI).abs() < 0.004, "{a:?}");
+        assert_eq!(a[2], 0.0);
+        let s = t.channel_stats().unwrap();
+        assert!((s[1].min - 0.1).abs() < 1e-7 && (s[1].max - 0.1).abs() < 1e-7);
+        assert!((s[1].mean - 0.1).abs() < 1e-7);
+        assert_eq!(BrdfTable::invalid(Grid::COARSE).channel_stats(), None);
+    }
+
+    #[test]
     fn horizon_mask_marks_below_horizon_cells() {
         let g = Grid::COARSE;
         let t = BrdfTable::constant(g, [1.0; 3], Some(0.0));
         let valid = t.valid_count();
-        assert!(valid > g.cell_count() / 2 && valid < g.cell_count(), "{valid}");
+        assert!(
+            valid > g.cell_count() / 2 && valid < g.cell_count(),
+            "{valid}"
+        );
         // Cell 0 (specular, normal incidence) is valid; θh + θd > π/2 at φd = 0 is not.
         assert!(t.is_valid(0));
         let far = g.flat_index(Cell {
@@ -474,7 +570,11 @@ mod tests {
         v[9] = f32::NAN;
         assert!(matches!(
             BrdfTable::from_channel_major(g, v),
-            Err(TableError::NotFinite { channel: 1, cell: 1, .. })
+            Err(TableError::NotFinite {
+                channel: 1,
+                cell: 1,
+                ..
+            })
         ));
         let mut v = vec![0.5f32; 24];
         v[16 + 3] = -2.0; // blue of cell 3 negative → whole cell invalid

@@ -569,10 +569,10 @@ impl EditorApp {
         ui.horizontal(|ui| {
             let can_undo = self.session.backend.as_ref().is_some_and(|b| b.can_undo());
             let can_redo = self.session.backend.as_ref().is_some_and(|b| b.can_redo());
-            if ui.add_enabled(can_undo, egui::Button::new("⟲ Undo")).on_hover_text("Ctrl+Z").clicked() {
+            if ui.add_enabled(can_undo, egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
                 actions.push(Action::Undo);
             }
-            if ui.add_enabled(can_redo, egui::Button::new("⟳ Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
+            if ui.add_enabled(can_redo, egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
                 actions.push(Action::Redo);
             }
             ui.separator();
@@ -636,7 +636,7 @@ impl EditorApp {
                     Level::Error => egui::Color32::from_rgb(255, 120, 100),
                 };
                 ui.label(egui::RichText::new(&m.text).color(color));
-                if ui.small_button("✕").clicked() {
+                if ui.small_button("dismiss").clicked() {
                     dismiss = Some(i);
                 }
             });
@@ -748,7 +748,9 @@ impl EditorApp {
                 ui.horizontal(|ui| {
                     ui.checkbox(&mut self.ui_state.hold_others, "hold other attributes");
                     if self.ui_state.hold_others {
-                        ui.add(egui::DragValue::new(&mut self.ui_state.hold_weight).range(0.0..=1.0).speed(0.01));
+                        let l = ui.label("weight");
+                        ui.add(egui::DragValue::new(&mut self.ui_state.hold_weight).range(0.0..=1.0).speed(0.01))
+                            .labelled_by(l.id);
                     }
                 });
                 actions.extend(panels::sliders::sliders(

@@ -195,3 +195,162 @@ mod gpu_vs_cpu {
         compare(&t, &params, "sharp coarse");
     }
 }
+
+mod ui {
+    use super::*;
+    use egui::accesskit::Role;
+    use egui_kittest::kittest::Queryable;
+    use egui_kittest::{Harness, wgpu::WgpuTestRenderer};
+    use softpca_editor::backend::Attribute;
+    use softpca_editor::state::MaterialSource;
+    use softpca_editor::{AppOptions, EditorApp, Level};
+    use std::sync::Arc;
+
+    const GRID: Grid = Grid::COARSE;
+
+    /// A harness around the app with the fake backend, rendering with wgpu into its own render
+    /// state (so the preview's paint callbacks find their resources), or `None` (skip).
+    fn harness(test: &str) -> Option<Harness<'static, EditorApp>> {
+        device_or_skip(test)?;
+        let mut setup = egui_kittest::wgpu::default_wgpu_setup();
+        if let egui_wgpu::WgpuSetup::CreateNew(s) = &mut setup {
+            s.device_descriptor = Arc::new(softpca_editor::preview::sphere::device_descriptor);
+        }
+        let rs = egui_kittest::wgpu::create_render_state(setup, egui_wgpu::RendererOptions::PREDICTABLE);
+        let options = AppOptions {
+            demo_backend: true,
+            grid: Some(GRID),
+            start_material: Some(MaterialSource::Analytic("red plastic".into())),
+            restore_state: false,
+        };
+        let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
+        app.wait_for_load();
+        let mut h = Harness::builder()
+            .with_size(egui::vec2(1280.0, 800.0))
+            .with_pixels_per_point(1.0)
+            .renderer(WgpuTestRenderer::from_render_state(rs))
+            .build_ui_state(|ui, app: &mut EditorApp| app.ui_root(ui), app);
+        h.run_steps(2);
+        Some(h)
+    }
+
+    fn glossy(h: &Harness<'_, EditorApp>) -> f64 {
+        h.state().session.attributes().expect("backend")[Attribute::Glossy.index()]
+    }
+
+    #[test]
+    fn slider_edits_then_undo_and_redo_with_shortcuts() {
+        let Some(mut h) = harness("slider_edits_then_undo_and_redo_with_shortcuts") else { return };
+        let g0 = glossy(&h);
+        let v0 = h.state().session.edited_version;
+        let table0 = h.state().session.edited().expect("table");
+        h.get_by_role_and_label(Role::Slider, "glossy").set_value_accesskit(0.8);
+        h.run_steps(2);
+        let g1 = glossy(&h);
+        assert!((g1 - 0.8).abs() < 0.05, "glossy {g0} -> {g1}");
+        assert!(h.state().session.edited_version > v0);
+        let table1 = h.state().session.edited().expect("table");
+        assert_ne!(table0.values(), table1.values(), "the edit reached the table");
+        // Ctrl+Z restores, Ctrl+Shift+Z re-applies.
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+        h.run_steps(2);
+        assert!((glossy(&h) - g0).abs() < 1e-9, "undo: {}", glossy(&h));
+        assert_eq!(h.state().session.edited().expect("t").values(), table0.values());
+        h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+        h.run_steps(2);
+        assert!((glossy(&h) - g1).abs() < 1e-9, "redo: {}", glossy(&h));
+    }
+
+    #[test]
+    fn a_slider_drag_is_one_undo_step_and_ctrl_click_resets() {
+        let Some(mut h) = harness("a_slider_drag_is_one_undo_step_and_ctrl_click_resets") else { return };
+        let g0 = glossy(&h);
+        let rect = h.get_by_role_and_label(Role::Slider, "glossy").rect();
+        let y = rect.center().y;
+        h.drag_at(egui::pos2(rect.left() + rect.width() * 0.5, y));
+        h.step();
+        for k in 1..=6 {
+            h.hover_at(egui::pos2(rect.left() + rect.width() * (0.5 + 0.07 * k as f32), y));
+            h.step();
+        }
+        h.drop_at(egui::pos2(rect.left() + rect.width() * 0.92, y));
+        h.run_steps(2);
+        let g1 = glossy(&h);
+        assert!(g1 > g0 + 0.1, "drag moved glossy {g0} -> {g1}");
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+        h.run_steps(2);
+        assert!((glossy(&h) - g0).abs() < 1e-9, "one undo undoes the whole drag: {}", glossy(&h));
+        assert!(!h.state().session.backend.as_ref().expect("b").can_undo());
+        // Edit, then ctrl-click: back to the loaded material's value (hold off: the fake's hold
+        // shortens steps).
+        h.state_mut().ui_state.hold_others = false;
+        h.get_by_role_and_label(Role::Slider, "glossy").set_value_accesskit(0.9);
+        h.run_steps(2);
+        assert!(glossy(&h) > 0.85);
+        h.get_by_role_and_label(Role::Slider, "glossy").click_modifiers(egui::Modifiers::COMMAND);
+        h.run_steps(2);
+        assert!((glossy(&h) - g0).abs() < 0.02, "ctrl-click reset: {} vs {g0}", glossy(&h));
+    }
+
+    #[test]
+    fn switching_material_and_a_bad_file_give_messages_not_panics() {
+        let Some(mut h) = harness("switching_material_and_a_bad_file_give_messages_not_panics") else { return };
+        h.get_by_role_and_label(Role::Slider, "metallic").set_value_accesskit(0.9);
+        h.run_steps(2);
+        h.get_by_label("grey matte").click();
+        h.run_steps(2);
+        h.state_mut().wait_for_load();
+        h.run_steps(2);
+        let s = &h.state().session;
+        assert_eq!(s.source, Some(MaterialSource::Analytic("grey matte".into())));
+        assert!(!s.backend.as_ref().expect("backend reopened").can_undo(), "fresh history");
+        // A file that is not MERL (here: a missing one) ends as an in-app error.
+        let dir = tempfile::tempdir().expect("tmp");
+        let bad = dir.path().join("not-merl.binary");
+        std::fs::write(&bad, b"hello").expect("write");
+        h.state_mut().ui_state.open_path = bad.display().to_string();
+        h.run_steps(1);
+        h.get_by_label("Open").click();
+        h.run_steps(2);
+        h.state_mut().wait_for_load();
+        h.run_steps(2);
+        let last = h.state().messages.last().expect("a message");
+        assert_eq!(last.level, Level::Error);
+        assert!(last.text.contains("not-merl.binary"), "{}", last.text);
+        assert_eq!(h.state().session.source, Some(MaterialSource::Analytic("grey matte".into())), "old material kept");
+    }
+
+    #[test]
+    fn dragging_on_the_sphere_moves_the_light_and_the_preview_draws() {
+        let Some(mut h) = harness("dragging_on_the_sphere_moves_the_light_and_the_preview_draws") else { return };
+        let before = h.state().ui_state.light_dir;
+        let img = h.render().expect("render");
+        // Find the sphere: the brightest red pixel in the preview area must be clearly red.
+        let (w, hgt) = img.dimensions();
+        let mut reddest = 0i32;
+        for y in 0..hgt / 2 {
+            for x in 250..w / 2 {
+                let p = img.get_pixel(x, y).0;
+                reddest = reddest.max(p[0] as i32 - p[2] as i32);
+            }
+        }
+        assert!(reddest > 60, "the red sphere is drawn by the paint callback (max r-b {reddest})");
+        // Drag in the upper-right of the first sphere.
+        let sphere_center = egui::pos2(256.0 + 128.0, 36.0 + 128.0);
+        h.drag_at(sphere_center + egui::vec2(60.0, -60.0));
+        h.step();
+        h.drop_at(sphere_center + egui::vec2(70.0, -70.0));
+        h.run_steps(2);
+        let after = h.state().ui_state.light_dir;
+        assert_ne!(before, after);
+        assert!(after[0] > 0.2 && after[1] > 0.2, "light moved up-right: {after:?}");
+    }
+
+    #[test]
+    fn snapshot_of_the_editor() {
+        let Some(mut h) = harness("snapshot_of_the_editor") else { return };
+        h.get_by_role_and_label(Role::Slider, "glossy").set_value_accesskit(0.8);
+        h.run_steps(3);
+        h.snapshot("editor_red_plastic_glossy");
+    }
+}

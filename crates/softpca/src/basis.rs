@@ -525,50 +525,89 @@ impl CheckedBasisParams {
             .collect();
 
         // Row-major log-mapped, centred data X (rows × ncols).
-        const BLOCK: usize = 2048;
+        const BLOCK: usize = 256;
+        let tm = std::time::Instant::now();
+        let dbg = std::env::var_os("SOFTPCA_TRACE_FIT").is_some();
         let mut x = vec![0f32; rows * ncols];
         let mut median = vec![0f32; rows];
         let mut mean = vec![0f32; rows];
+        let avx = has_avx2_fma();
+        let phase_ns: [std::sync::atomic::AtomicU64; 3] = Default::default();
         x.par_chunks_mut(BLOCK * ncols)
             .zip(median.par_chunks_mut(BLOCK))
             .zip(mean.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each(|(b, ((xb, medb), meanb))| {
-                let r0 = b * BLOCK;
-                let nr = medb.len();
-                let flats = &valid_flat[r0..r0 + nr];
-                let cb = &cos[r0..r0 + nr];
-                for (j, t) in tables.iter().enumerate() {
-                    for ch in 0..3 {
-                        let src = t.channel(ch);
-                        let col = 3 * j + ch;
-                        for i in 0..nr {
-                            xb[i * ncols + col] = src[flats[i] as usize] * cb[i];
+            .for_each_init(
+                || vec![0u32; ncols],
+                |scratch, (b, ((xb, medb), meanb))| {
+                    let r0 = b * BLOCK;
+                    let nr = medb.len();
+                    let flats = &valid_flat[r0..r0 + nr];
+                    let cb = &cos[r0..r0 + nr];
+                    let t0 = dbg.then(std::time::Instant::now);
+                    // Rows of a block are consecutive cells within runs: read each table's three
+                    // channels as contiguous slices per run.
+                    let mut i0 = 0;
+                    while i0 < nr {
+                        let f0 = flats[i0] as usize;
+                        let mut len = 1;
+                        while i0 + len < nr && flats[i0 + len] as usize == f0 + len {
+                            len += 1;
                         }
+                        for (j, t) in tables.iter().enumerate() {
+                            let (r, g, bl) = (
+                                &t.channel(0)[f0..f0 + len],
+                                &t.channel(1)[f0..f0 + len],
+                                &t.channel(2)[f0..f0 + len],
+                            );
+                            for i in 0..len {
+                                let c = cb[i0 + i];
+                                let o = (i0 + i) * ncols + 3 * j;
+                                xb[o] = r[i] * c;
+                                xb[o + 1] = g[i] * c;
+                                xb[o + 2] = bl[i] * c;
+                            }
+                        }
+                        i0 += len;
                     }
-                }
-                let mut scratch = vec![0u32; ncols];
-                for i in 0..nr {
-                    let row = &mut xb[i * ncols..(i + 1) * ncols];
-                    for (s, v) in scratch.iter_mut().zip(row.iter()) {
-                        // Non-negative floats order like their bit patterns.
-                        *s = v.max(0.0).to_bits();
+                    let t1 = dbg.then(std::time::Instant::now);
+                    for i in 0..nr {
+                        let row = &xb[i * ncols..(i + 1) * ncols];
+                        for (s, v) in scratch.iter_mut().zip(row.iter()) {
+                            // Non-negative floats order like their bit patterns.
+                            *s = v.max(0.0).to_bits();
+                        }
+                        medb[i] = median_of_bits(scratch, p.median);
                     }
-                    let med = median_of_bits(&mut scratch, p.median);
-                    let lmed = ((med as f64) + LOG_EPS).ln() as f32;
-                    let mut sum = 0f64;
-                    for v in row.iter_mut() {
-                        *v = fast_ln(*v + EPS32) - lmed;
-                        sum += *v as f64;
+                    let t2 = dbg.then(std::time::Instant::now);
+                    for i in 0..nr {
+                        let row = &mut xb[i * ncols..(i + 1) * ncols];
+                        let lmed = ((medb[i] as f64) + LOG_EPS).ln() as f32;
+                        meanb[i] = if avx {
+                            // SAFETY: AVX2 and FMA are available (checked at run time).
+                            unsafe { log_map_row_avx2(row, lmed) }
+                        } else {
+                            log_map_row(row, lmed)
+                        };
                     }
-                    let mu = (sum / ncols as f64) as f32;
-                    for v in row.iter_mut() {
-                        *v -= mu;
+                    if let (Some(t0), Some(t1), Some(t2)) = (t0, t1, t2) {
+                        use std::sync::atomic::Ordering::Relaxed;
+                        phase_ns[0].fetch_add((t1 - t0).as_nanos() as u64, Relaxed);
+                        phase_ns[1].fetch_add((t2 - t1).as_nanos() as u64, Relaxed);
+                        phase_ns[2].fetch_add(t2.elapsed().as_nanos() as u64, Relaxed);
                     }
-                    medb[i] = med;
-                    meanb[i] = mu;
-                }
-            });
+                },
+            );
+        if dbg {
+            let f = |i: usize| phase_ns[i].load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9;
+            eprintln!(
+                "  X built in {:.3} s (thread-seconds: gather {:.3}, median {:.3}, log+centre {:.3})",
+                tm.elapsed().as_secs_f64(),
+                f(0),
+                f(1),
+                f(2)
+            );
+        }
         drop(valid_flat);
 
         let gram = gram_matrix(&x, rows, ncols, p.gram, progress);
@@ -659,6 +698,40 @@ impl CheckedBasisParams {
     }
 }
 
+/// `row ← ln(row + ε) − lmed`, then centred; returns the mean that was removed.
+#[inline(always)]
+fn log_map_row(row: &mut [f32], lmed: f32) -> f32 {
+    let mut lanes = [0f32; LANES];
+    let (chunks, tail) = row.as_chunks_mut::<LANES>();
+    for c in chunks.iter_mut() {
+        for l in 0..LANES {
+            c[l] = fast_ln(c[l] + EPS32) - lmed;
+            lanes[l] += c[l];
+        }
+    }
+    let mut sum: f64 = lanes.iter().map(|v| *v as f64).sum();
+    for v in tail.iter_mut() {
+        *v = fast_ln(*v + EPS32) - lmed;
+        sum += *v as f64;
+    }
+    let mu = (sum / row.len() as f64) as f32;
+    for v in row.iter_mut() {
+        *v -= mu;
+    }
+    mu
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn log_map_row_avx2(row: &mut [f32], lmed: f32) -> f32 {
+    log_map_row(row, lmed)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn log_map_row_avx2(row: &mut [f32], lmed: f32) -> f32 {
+    log_map_row(row, lmed)
+}
+
 fn median_of_bits(v: &mut [u32], rule: MedianRule) -> f32 {
     let n = v.len();
     let mid = n / 2;
@@ -688,30 +761,47 @@ fn gram_matrix(
     let nblocks = rows.div_ceil(GBLOCK);
     match precision {
         GramPrecision::F32Blocks => {
+            // Column groups: only the blocks on and above the diagonal are computed (symmetry).
+            let ngroups = ncols.div_ceil(100).max(1);
+            let gsize = ncols.div_ceil(ngroups);
+            let groups: Vec<(usize, usize)> = (0..ngroups)
+                .map(|i| (i * gsize, ((i + 1) * gsize).min(ncols)))
+                .filter(|(a, b)| a < b)
+                .collect();
             let mut tmp = vec![0f32; ncols * ncols];
             for (bi, xb) in x.chunks(GBLOCK * ncols).enumerate() {
                 let nr = xb.len() / ncols;
-                // SAFETY: xb holds nr×ncols elements (row-major), tmp ncols×ncols.
-                unsafe {
-                    matrixmultiply::sgemm(
-                        ncols,
-                        nr,
-                        ncols,
-                        1.0,
-                        xb.as_ptr(),
-                        1,
-                        ncols as isize,
-                        xb.as_ptr(),
-                        ncols as isize,
-                        1,
-                        0.0,
-                        tmp.as_mut_ptr(),
-                        ncols as isize,
-                        1,
-                    );
+                for (gi, &(a0, a1)) in groups.iter().enumerate() {
+                    for &(b0, b1) in &groups[gi..] {
+                        // SAFETY: xb holds nr×ncols elements (row-major); the column ranges lie
+                        // inside it; tmp is ncols×ncols and the written block inside it.
+                        unsafe {
+                            matrixmultiply::sgemm(
+                                a1 - a0,
+                                nr,
+                                b1 - b0,
+                                1.0,
+                                xb.as_ptr().add(a0),
+                                1,
+                                ncols as isize,
+                                xb.as_ptr().add(b0),
+                                ncols as isize,
+                                1,
+                                0.0,
+                                tmp.as_mut_ptr().add(a0 * ncols + b0),
+                                ncols as isize,
+                                1,
+                            );
+                        }
+                    }
                 }
-                for (a, b) in g.iter_mut().zip(&tmp) {
-                    *a += *b as f64;
+                for &(gi0, gi1) in &groups {
+                    for i in gi0..gi1 {
+                        // Upper blocks only: columns from this group's start.
+                        for j in gi0..ncols {
+                            g[i * ncols + j] += tmp[i * ncols + j] as f64;
+                        }
+                    }
                 }
                 if bi % 8 == 0 {
                     progress(FitStage::Gram(bi as f32 / nblocks as f32));
@@ -750,12 +840,10 @@ fn gram_matrix(
             }
         }
     }
-    // Symmetrise (the two triangles are computed by different kernels' rounding).
+    // Symmetrise from the upper triangle (F32Blocks computes only blocks on/above the diagonal).
     for i in 0..ncols {
         for j in 0..i {
-            let m = 0.5 * (g[i * ncols + j] + g[j * ncols + i]);
-            g[i * ncols + j] = m;
-            g[j * ncols + i] = m;
+            g[i * ncols + j] = g[j * ncols + i];
         }
     }
     g

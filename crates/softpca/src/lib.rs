@@ -41,6 +41,8 @@ pub mod hull;
 pub mod lab;
 pub mod mapping;
 pub mod models;
+pub mod navigation;
+pub mod perceptual;
 pub mod rbf;
 pub mod serrano;
 pub mod serrano_coords;

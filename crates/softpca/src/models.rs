@@ -102,6 +102,10 @@ pub struct ModelSet {
     /// What training found (specularities, soft members, agreement with Serrano, errors).
     #[serde(default)]
     pub report: crate::train::TrainingReport,
+    /// Attribute networks, SVM frontiers, convex hulls and navigation models, when trained
+    /// ([`crate::perceptual::train_perceptual`]).
+    #[serde(default)]
+    pub perceptual: Option<crate::perceptual::PerceptualModels>,
 }
 
 impl ModelSet {

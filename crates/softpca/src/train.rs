@@ -327,7 +327,12 @@ pub fn train_bases(
         errors,
         fit_seconds,
     };
-    Ok(ModelSet { full, soft, report })
+    Ok(ModelSet {
+        full,
+        soft,
+        report,
+        perceptual: None,
+    })
 }
 
 fn project_all(
@@ -494,5 +499,92 @@ pub fn describe(source: &TrainingSource) -> String {
             "reference nets in {} tabulated on {grid} (horizon tolerance {horizon_tolerance})",
             data_dir.display()
         ),
+    }
+}
+
+impl TrainingReport {
+    /// A plain-text summary: singular values, explained variance, most significant direction,
+    /// sorted specularities, soft members, agreement with Serrano, reconstruction errors.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(s, "source: {}", self.source);
+        for (name, b) in [("full", &self.full), ("soft", &self.soft)] {
+            let _ = writeln!(s, "{name} basis: {} materials, {} cells", b.materials, b.rows);
+            let sv: Vec<String> = b.singular_values.iter().take(10).map(|v| format!("{v:.1}")).collect();
+            let _ = writeln!(s, "  singular values: {}", sv.join(" "));
+            let ev: Vec<String> = b
+                .explained_variance
+                .iter()
+                .take(10)
+                .map(|v| format!("{:.2}%", 100.0 * v))
+                .collect();
+            let cum: f64 = b.explained_variance.iter().take(5).sum();
+            let _ = writeln!(s, "  explained variance: {} (first 5: {:.2}%)", ev.join(" "), 100.0 * cum);
+        }
+        if let Some(m) = &self.most_significant {
+            let _ = writeln!(s, "most significant direction: {m}");
+        }
+        let _ = writeln!(
+            s,
+            "specularity (sorted, threshold {}):",
+            self.specularity_threshold
+        );
+        for (n, v) in &self.specularities {
+            let mark = if *v < self.specularity_threshold { "diffuse " } else { "specular" };
+            let _ = writeln!(s, "  {v:>12.4}  {mark}  {n}");
+        }
+        let _ = writeln!(
+            s,
+            "soft basis members ({}): {}",
+            self.soft_members.len(),
+            self.soft_members.join(", ")
+        );
+        if let Some(a) = &self.serrano {
+            let f = |v: &[f64; NUM_COORDS]| v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(" ");
+            let _ = writeln!(s, "agreement with Serrano's pcL ({} MERL materials):", a.materials);
+            let _ = writeln!(s, "  Y correlation before alignment: {}", f(&a.y_correlation_raw));
+            let _ = writeln!(s, "  pcL correlation after:          {}", f(&a.pcl_correlation));
+            let _ = writeln!(s, "  Y correlation after:            {}", f(&a.y_correlation));
+            let _ = writeln!(s, "  Y slope (theirs on ours):       {}", f(&a.y_slope));
+            let _ = writeln!(s, "  pcL RMS difference (L*):        {}", f(&a.pcl_rms_diff));
+        }
+        if !self.errors.is_empty() {
+            let _ = writeln!(s, "reconstruction error (cos-weighted log RMS, 5 PCs): specularity  full  soft  soft/full");
+            let mut e = self.errors.clone();
+            e.sort_by(|a, b| a.specularity.total_cmp(&b.specularity));
+            for m in &e {
+                let _ = writeln!(
+                    s,
+                    "  {:<28} {:>10.4} {:>8.4} {:>8.4} {:>6.2}",
+                    m.name,
+                    m.specularity,
+                    m.full,
+                    m.soft,
+                    m.soft / m.full
+                );
+            }
+            let diffuse: Vec<&MaterialErrors> = e.iter().filter(|m| m.specularity < self.specularity_threshold).collect();
+            let specular: Vec<&MaterialErrors> = e.iter().filter(|m| m.specularity >= self.specularity_threshold).collect();
+            let median = |mut v: Vec<f64>| -> f64 {
+                if v.is_empty() {
+                    return f64::NAN;
+                }
+                v.sort_by(f64::total_cmp);
+                v[v.len() / 2]
+            };
+            let _ = writeln!(
+                s,
+                "  diffuse: soft better on {}/{}, median soft/full {:.3}; specular: full better on {}/{}, median soft/full {:.3}",
+                diffuse.iter().filter(|m| m.soft < m.full).count(),
+                diffuse.len(),
+                median(diffuse.iter().map(|m| m.soft / m.full).collect()),
+                specular.iter().filter(|m| m.full < m.soft).count(),
+                specular.len(),
+                median(specular.iter().map(|m| m.soft / m.full).collect()),
+            );
+        }
+        let _ = writeln!(s, "fit time (both bases): {:.2} s", self.fit_seconds);
+        s
     }
 }

@@ -1,15 +1,13 @@
 //! Adapters from the training sources to tables (brdf-core's MERL reader and reference nets).
 
 use crate::train::{TrainError, TrainProgress};
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::sources::{ReferenceSources, SourceKind};
+use brdf_core::{BrdfTable, Grid, TabulateOptions};
 use std::path::Path;
 
 /// Read one MERL `.binary` file.
 pub(crate) fn read_merl_table(path: &Path) -> Result<BrdfTable, TrainError> {
-    Err(TrainError::Input(format!(
-        "{}: reading MERL files is not available in this build yet",
-        path.display()
-    )))
+    brdf_core::read_merl(path).map_err(|e| TrainError::Input(e.to_string()))
 }
 
 /// Tabulate the reference nets of a data folder on `grid`.
@@ -19,9 +17,21 @@ pub(crate) fn tabulate_reference_nets(
     horizon_tolerance: f64,
     progress: &mut dyn FnMut(TrainProgress),
 ) -> Result<Vec<(String, BrdfTable)>, TrainError> {
-    let _ = (grid, horizon_tolerance, progress);
-    Err(TrainError::Input(format!(
-        "{}: tabulating the reference nets is not available in this build yet",
-        data_dir.display()
-    )))
+    let refs = ReferenceSources::load(data_dir).map_err(|e| TrainError::Input(e.to_string()))?;
+    let names: Vec<String> = refs.names().iter().map(|s| s.to_string()).collect();
+    let total = names.len();
+    let options = TabulateOptions { horizon_tolerance };
+    let mut out = Vec::with_capacity(total);
+    for (i, name) in names.into_iter().enumerate() {
+        let t = refs
+            .tabulate_with(SourceKind::Nbrdf, &name, grid, options)
+            .map_err(|e| TrainError::Input(e.to_string()))?;
+        progress(TrainProgress::Loaded {
+            done: i + 1,
+            total,
+            name: name.clone(),
+        });
+        out.push((name, t));
+    }
+    Ok(out)
 }

@@ -55,7 +55,7 @@ pub fn browser(
                     }
                     let src = MaterialSource::Reference(name.clone());
                     let sel = current == Some(&src);
-                    let label = if is_cached(&src) { format!("{name} ✔") } else { name.clone() };
+                    let label = if is_cached(&src) { format!("{name} (cached)") } else { name.clone() };
                     if ui.add_enabled(!busy, egui::Button::selectable(sel, label)).clicked() {
                         actions.push(Action::Load(src));
                     }

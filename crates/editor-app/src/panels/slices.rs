@@ -267,8 +267,8 @@ fn basis_index(b: BasisKind) -> usize {
 pub fn axis_pickers(ui: &mut egui::Ui, axes: &mut [usize; 2]) {
     ui.horizontal(|ui| {
         for (k, name) in [(0usize, "x"), (1, "y")] {
-            egui::ComboBox::from_id_salt(("slice_axis", k))
-                .selected_text(format!("{name}: PC{}", axes[k] + 1))
+            egui::ComboBox::new(("slice_axis", k), format!("{name} axis"))
+                .selected_text(format!("PC{}", axes[k] + 1))
                 .show_ui(ui, |ui| {
                     for d in 0..DIMS {
                         ui.selectable_value(&mut axes[k], d, format!("PC{}", d + 1));

@@ -22,10 +22,9 @@ pub fn sliders(
         .show(ui, |ui| {
             for attr in Attribute::ALL {
                 let i = attr.index();
-                let is_sel = *selected == i;
                 if ui
-                    .selectable_label(is_sel, attr.label())
-                    .on_hover_text("show this attribute in the slice views")
+                    .radio(*selected == i, "")
+                    .on_hover_text(format!("show {} in the slice views", attr.label()))
                     .clicked()
                 {
                     *selected = i;
@@ -33,8 +32,10 @@ pub fn sliders(
                 let mut v = values[i];
                 let resp = ui.add_enabled(
                     enabled,
+                    // No fixed decimals: egui would round the predicted value on every pass the
+                    // slider is focused and report a change, re-running the edit each frame.
                     egui::Slider::new(&mut v, 0.0..=1.0)
-                        .fixed_decimals(2)
+                        .custom_formatter(|x, _| format!("{x:.2}"))
                         .text(attr.label()),
                 );
                 // The loaded material's value, as a tick on the slider's rail.
@@ -55,7 +56,7 @@ pub fn sliders(
                         actions.push(Action::BeginGesture);
                         *selected = i;
                     }
-                    if resp.changed() {
+                    if resp.changed() && (v - values[i]).abs() > 1e-9 {
                         actions.push(Action::Edit { attribute: attr, target: v });
                     }
                     if resp.drag_stopped() {

@@ -15,6 +15,7 @@ pub mod history;
 pub mod nets;
 pub mod request;
 pub mod session;
+pub mod setup;
 pub mod solver;
 pub mod switching;
 

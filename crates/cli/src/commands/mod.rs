@@ -1,0 +1,11 @@
+//! One module per subcommand; each exposes `Args` (clap) and `run(args) -> anyhow::Result<()>`.
+
+pub mod attributes;
+pub mod common;
+pub mod info;
+pub mod inspect;
+pub mod lookup;
+pub mod materials;
+pub mod render;
+pub mod tabulate;
+pub mod train;

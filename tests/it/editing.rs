@@ -1,0 +1,272 @@
+//! The paper's editing cases (Malpica et al. §5–6, Fig. 10–12) on the real data, through
+//! `softpca::edit::EditSession`, plus `softpca edit` end to end.
+//!
+//! Models are trained once on the coarse grid (30×30×60) and cached under `target/`; every case
+//! steps its target the way a slider does (each edit from the previous result) and checks:
+//! monotone attribute, valid tables (finite, ≥ 0 or −1, directional albedo ≤ 1), no ring or dark
+//! halo around the highlight (θh profile at small θd, φd = 90°), the basis path, and hue.
+
+use brdf_core::merl::Cell;
+use brdf_core::sources::SourceKind;
+use brdf_core::{BrdfTable, Grid, TabulateOptions};
+use softpca::attributes::Attribute;
+use softpca::basis::BasisKind;
+use softpca::edit::energy::AlbedoQuadrature;
+use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
+use softpca::edit::{EditOptions, EditOutcome, EditSession};
+use std::path::PathBuf;
+use std::sync::{Arc, OnceLock};
+
+const GRID: Grid = Grid::COARSE;
+
+fn data_dir() -> Option<PathBuf> {
+    match brdf_core::data::data_dir() {
+        Ok(d) => Some(d),
+        Err(e) => {
+            if std::env::var_os("CI").is_some() {
+                panic!("reference data missing under CI: {e}");
+            }
+            eprintln!("skipping: reference data not found ({e})");
+            None
+        }
+    }
+}
+
+fn cache_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/softpca-test-cache")
+}
+
+fn models() -> Option<&'static ReadyModels> {
+    static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
+    M.get_or_init(|| {
+        let data = data_dir()?;
+        let req = ModelRequest {
+            data_dir: data,
+            grid: GRID,
+            cache_dir: Some(cache_dir()),
+            allow_training: true,
+        };
+        Some(ensure_models(&req, &mut |m| eprintln!("models: {m}")).expect("models"))
+    })
+    .as_ref()
+}
+
+fn table(name: &str) -> Arc<BrdfTable> {
+    let data = data_dir().expect("data");
+    let src = brdf_core::ReferenceSources::load(&data).expect("sources");
+    Arc::new(
+        src.tabulate_with(
+            SourceKind::Nbrdf,
+            name,
+            GRID,
+            TabulateOptions {
+                horizon_tolerance: 0.01,
+            },
+        )
+        .expect("tabulate"),
+    )
+}
+
+/// Hue angle (degrees) and chroma of the mean directional albedo's colour.
+fn hue(t: &BrdfTable) -> (f64, f64) {
+    let q = AlbedoQuadrature::for_grid(t.grid());
+    let rgb = q.albedo(t).unwrap().mean_rgb();
+    let lab = softpca::lab::rgb_to_lab(rgb);
+    (lab[2].atan2(lab[1]).to_degrees(), lab[1].hypot(lab[2]))
+}
+
+/// Largest rise `ln(p_j/p_i)`, `i < j`, of the θh profile (mean RGB) at the second θd bin and
+/// φd = 90°, over θh ≤ 60°: a ring or dark halo is a dip followed by a rise.
+fn ring_rise(t: &BrdfTable) -> f64 {
+    let g = t.grid();
+    let mut p = Vec::new();
+    for i in 0..g.theta_h_res {
+        let th = g.cell_angles(Cell { theta_h_idx: i, theta_d_idx: 0, phi_d_idx: 0 }).theta_h_rad;
+        if th.to_degrees() > 60.0 {
+            break;
+        }
+        let f = g.flat_index(Cell {
+            theta_h_idx: i,
+            theta_d_idx: 1,
+            phi_d_idx: g.phi_d_res / 2,
+        });
+        if let Some(rgb) = t.cell_rgb(f) {
+            p.push(((rgb[0] + rgb[1] + rgb[2]) as f64 / 3.0).max(1e-6));
+        }
+    }
+    let mut worst = 0.0f64;
+    let mut min_so_far = f64::INFINITY;
+    for v in p {
+        if v > min_so_far {
+            worst = worst.max((v / min_so_far).ln());
+        }
+        min_so_far = min_so_far.min(v);
+    }
+    worst
+}
+
+fn assert_valid(t: &BrdfTable, q: &AlbedoQuadrature, what: &str) {
+    for v in t.values() {
+        assert!(v.is_finite() && (*v >= 0.0 || *v == -1.0), "{what}: bad value {v}");
+    }
+    let a = q.albedo(t).unwrap().max();
+    assert!(a <= 1.0 + 1e-6, "{what}: directional albedo {a} > 1");
+}
+
+struct Run {
+    outcomes: Vec<EditOutcome>,
+    tables: Vec<BrdfTable>,
+    session: EditSession,
+}
+
+/// Step `attr` from its current value towards `target` in `steps` slider steps.
+fn step_edit(name: &str, attr: Attribute, target: f64, steps: usize) -> Option<Run> {
+    let m = models()?;
+    let t = table(name);
+    let mut s = EditSession::new(m.edit.clone(), t, EditOptions::default()).expect("session");
+    let v0 = s.attributes()[attr.index()];
+    let mut outcomes = Vec::new();
+    let mut tables = Vec::new();
+    for i in 1..=steps {
+        let tv = v0 + (target - v0) * i as f64 / steps as f64;
+        let o = s.edit(attr, tv.clamp(0.0, 1.0)).expect("edit");
+        tables.push(s.table().0);
+        outcomes.push(o);
+    }
+    Some(Run {
+        outcomes,
+        tables,
+        session: s,
+    })
+}
+
+fn describe(name: &str, attr: Attribute, r: &Run) {
+    let s = &r.session;
+    let info = s.start_info();
+    eprintln!(
+        "{name}: start {} (spec {:.3}, err full {:.3} soft {:.3})",
+        info.basis, info.specularity, info.error_full, info.error_soft
+    );
+    for (o, t) in r.outcomes.iter().zip(&r.tables) {
+        let sw: Vec<String> = o
+            .switches
+            .iter()
+            .map(|e| format!("{}→{} at s={:.3} jump {:.3}", e.from, e.to, e.specularity, e.max_jump))
+            .collect();
+        eprintln!(
+            "  {attr} target {:.3} → {:.3}  basis {:?} spec {:.3} drift max {:.3} mean {:.3} iters {} {:.2} ms ring {:.3} hue {:?} {}",
+            o.targets[0].1,
+            o.after[attr.index()],
+            o.basis_path,
+            o.state.specularity,
+            o.max_drift_others,
+            o.mean_drift_others,
+            o.iterations,
+            o.elapsed_ms,
+            ring_rise(t),
+            hue(t),
+            sw.join("; ")
+        );
+    }
+}
+
+/// Common checks; returns (start basis, bases visited, final value).
+fn check_run(name: &str, attr: Attribute, r: &Run, increasing: bool) -> (BasisKind, Vec<BasisKind>, f64) {
+    describe(name, attr, r);
+    let q = AlbedoQuadrature::for_grid(GRID);
+    let original = r.session.original().clone();
+    let base_rise = ring_rise(&original);
+    let mut last = r.outcomes[0].before[attr.index()];
+    let mut visited = vec![r.session.start_info().basis];
+    for (i, (o, t)) in r.outcomes.iter().zip(&r.tables).enumerate() {
+        let v = o.after[attr.index()];
+        if increasing {
+            assert!(v >= last - 0.01, "{name} step {i}: {attr} fell {last} → {v}");
+        } else {
+            assert!(v <= last + 0.01, "{name} step {i}: {attr} rose {last} → {v}");
+        }
+        last = v;
+        assert_valid(t, &q, &format!("{name} step {i}"));
+        let rise = ring_rise(t);
+        assert!(
+            rise <= base_rise.max(0.0) + 0.15,
+            "{name} step {i}: ring/halo in the θh profile (rise {rise:.3}, original {base_rise:.3})"
+        );
+        for e in &o.switches {
+            assert!(e.max_jump <= 0.05, "{name}: displayed attributes jumped {} at a switch", e.max_jump);
+        }
+        for b in &o.basis_path[1..] {
+            visited.push(*b);
+        }
+    }
+    (r.session.start_info().basis, visited, last)
+}
+
+#[test]
+fn beige_fabric_glossy_up_switches_to_full_and_stays_beige() {
+    let Some(r) = step_edit("beige-fabric", Attribute::Glossy, 0.8, 10) else { return };
+    let (start, visited, _) = check_run("beige-fabric", Attribute::Glossy, &r, true);
+    assert_eq!(start, BasisKind::Soft);
+    assert!(visited.contains(&BasisKind::Full), "no soft→full switch: {visited:?}");
+    let (h0, c0) = hue(r.session.original());
+    let (h1, c1) = hue(r.tables.last().unwrap());
+    assert!((h1 - h0).abs() < 10.0 && c1 > 0.3 * c0, "hue {h0:.1}° → {h1:.1}°, chroma {c0:.1} → {c1:.1}");
+}
+
+#[test]
+fn blue_fabric_metallic_up_stays_blue() {
+    let Some(r) = step_edit("blue-fabric", Attribute::Metallic, 0.8, 10) else { return };
+    let (start, visited, _) = check_run("blue-fabric", Attribute::Metallic, &r, true);
+    assert_eq!(start, BasisKind::Soft);
+    eprintln!("blue-fabric visited {visited:?}");
+    let (h0, _) = hue(r.session.original());
+    let (h1, _) = hue(r.tables.last().unwrap());
+    assert!((h1 - h0).abs() < 10.0, "hue {h0:.1}° → {h1:.1}°");
+}
+
+#[test]
+fn chrome_metallic_to_lowest() {
+    let Some(r) = step_edit("chrome", Attribute::Metallic, 0.0, 10) else { return };
+    let (start, visited, last) = check_run("chrome", Attribute::Metallic, &r, false);
+    assert_eq!(start, BasisKind::Full);
+    let first = r.outcomes[0].before[Attribute::Metallic.index()];
+    assert!(last < first - 0.1, "metallic {first} → {last}");
+    // Switches full → soft only below the lower threshold.
+    for o in &r.outcomes {
+        for e in &o.switches {
+            assert!(e.from != BasisKind::Full || e.specularity < 0.35 + 1e-6);
+        }
+    }
+    eprintln!("chrome visited {visited:?}");
+}
+
+#[test]
+fn violet_rubber_sharpness_up_reaches_the_target_in_full() {
+    let Some(m) = models() else { return };
+    let mut s = EditSession::new(m.edit.clone(), table("violet-rubber"), EditOptions::default()).unwrap();
+    assert_eq!(s.basis(), BasisKind::Full);
+    let a = Attribute::ReflectionSharpness;
+    let v0 = s.attributes()[a.index()];
+    let target = (v0 + 0.15).min(0.95);
+    let mut last = v0;
+    for i in 1..=5 {
+        let o = s.edit(a, v0 + (target - v0) * i as f64 / 5.0).unwrap();
+        assert!(o.switches.is_empty(), "violet-rubber switched: {:?}", o.basis_path);
+        assert!(o.after[a.index()] >= last - 0.01);
+        last = o.after[a.index()];
+        eprintln!("violet-rubber refsharp {:.3} → {:.3} drift {:.3}", o.targets[0].1, last, o.max_drift_others);
+    }
+    assert!((last - target).abs() < 0.03, "sharpness {v0:.3} → {last:.3}, target {target:.3}");
+}
+
+#[test]
+fn delrin_bright_down_lowers_albedo_keeps_character() {
+    let Some(r) = step_edit("delrin", Attribute::Bright, 0.0, 6) else { return };
+    let (start, visited, _) = check_run("delrin", Attribute::Bright, &r, false);
+    let q = AlbedoQuadrature::for_grid(GRID);
+    let a0 = q.albedo(r.session.original()).unwrap().mean_rgb();
+    let a1 = q.albedo(r.tables.last().unwrap()).unwrap().mean_rgb();
+    let y = |c: [f64; 3]| softpca::lab::y_of_rgb(c);
+    assert!(y(a1) < 0.9 * y(a0), "albedo {:.3} → {:.3}", y(a0), y(a1));
+    assert!(visited.iter().all(|b| *b == start), "delrin changed basis: {visited:?}");
+}
