@@ -2,3 +2,4 @@
 
 mod brdf;
 mod editing;
+mod pca;

@@ -104,6 +104,57 @@ impl GridTrig {
     }
 }
 
+/// Iterate over the cells of a flat index range in order, without a division per cell.
+#[derive(Clone, Debug)]
+pub struct CellRange {
+    grid: Grid,
+    next: Cell,
+    remaining: usize,
+}
+
+impl CellRange {
+    /// The cells `range.start .. range.end` of `grid` (clamped to the grid).
+    pub fn new(grid: Grid, range: std::ops::Range<usize>) -> CellRange {
+        let end = range.end.min(grid.cell_count());
+        let start = range.start.min(end);
+        CellRange {
+            grid,
+            next: grid.cell(start.min(grid.cell_count().saturating_sub(1))),
+            remaining: end - start,
+        }
+    }
+}
+
+impl Iterator for CellRange {
+    type Item = Cell;
+    #[inline]
+    fn next(&mut self) -> Option<Cell> {
+        if self.remaining == 0 {
+            return None;
+        }
+        self.remaining -= 1;
+        let c = self.next;
+        let mut n = c;
+        n.phi_d_idx += 1;
+        if n.phi_d_idx == self.grid.phi_d_res {
+            n.phi_d_idx = 0;
+            n.theta_d_idx += 1;
+            if n.theta_d_idx == self.grid.theta_d_res {
+                n.theta_d_idx = 0;
+                n.theta_h_idx += 1;
+            }
+        }
+        self.next = n;
+        Some(c)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        (self.remaining, Some(self.remaining))
+    }
+}
+
+impl ExactSizeIterator for CellRange {}
+
 /// The (cached) trigonometric tables of `grid`.
 pub fn grid_trig(grid: Grid) -> Arc<GridTrig> {
     static CACHE: OnceLock<Mutex<HashMap<Grid, Arc<GridTrig>>>> = OnceLock::new();
@@ -124,6 +175,16 @@ pub fn grid_trig(grid: Grid) -> Arc<GridTrig> {
 mod tests {
     use super::*;
     use crate::coords::dirs_from_angles;
+
+    #[test]
+    fn cell_range_matches_division() {
+        let g = Grid::new(3, 5, 7).unwrap();
+        for (a, b) in [(0, 105), (4, 60), (33, 34), (100, 105), (50, 50)] {
+            let v: Vec<Cell> = CellRange::new(g, a..b).collect();
+            let w: Vec<Cell> = (a..b).map(|f| g.cell(f)).collect();
+            assert_eq!(v, w);
+        }
+    }
 
     #[test]
     fn closed_form_matches_rotations() {

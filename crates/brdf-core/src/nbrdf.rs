@@ -19,7 +19,7 @@
 //! assert_eq!(table.cell_count(), 1_458_000);
 //! ```
 
-use crate::grid_trig::grid_trig;
+use crate::grid_trig::{CellRange, grid_trig};
 use crate::merl::{CellAngles, Grid};
 use crate::table::IsotropicBrdf;
 use serde::Deserialize;
@@ -308,11 +308,10 @@ impl IsotropicBrdf for Nbrdf {
                 out[idx[lane]] = [rgb[0][lane], rgb[1][lane], rgb[2][lane]];
             }
         };
-        for i in 0..len {
+        for (i, c) in CellRange::new(grid, start..start + len).enumerate() {
             if !valid[i] {
                 continue;
             }
-            let c = grid.cell(start + i);
             let (sh, ch) = trig.theta_h[c.theta_h_idx];
             let (sd, cd) = trig.theta_d[c.theta_d_idx];
             let (sp, cp) = trig.phi_d[c.phi_d_idx];
@@ -350,10 +349,97 @@ fn kernel(net: &Nbrdf, x: &[[f32; LANES]; 5], rgb: &mut [[f32; LANES]; 3]) {
     kernel_generic::<false>(net, x, rgb);
 }
 
+/// The AVX2 + FMA kernel, written with intrinsics (two 8-wide registers per row of 16 lanes) so
+/// the vector width does not depend on the auto-vectoriser. Same operation order as
+/// `kernel_generic::<true>`, hence bit-identical results.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn kernel_avx2(net: &Nbrdf, x: &[[f32; LANES]; 5], rgb: &mut [[f32; LANES]; 3]) {
-    kernel_generic::<true>(net, x, rgb);
+    use std::arch::x86_64::*;
+    const ROWS: [usize; 5] = [0, 2, 3, 4, 5];
+    let load = |r: &[f32; LANES]| -> [__m256; 2] {
+        // SAFETY: `r` holds 16 f32; both unaligned 8-lane loads are in bounds.
+        unsafe { [_mm256_loadu_ps(r.as_ptr()), _mm256_loadu_ps(r.as_ptr().add(8))] }
+    };
+    let zero = _mm256_setzero_ps();
+    let xs = [load(&x[0]), load(&x[1]), load(&x[2]), load(&x[3]), load(&x[4])];
+    let mut a1 = [[zero; 2]; HIDDEN];
+    for (j, a) in a1.iter_mut().enumerate() {
+        let w0 = _mm256_set1_ps(net.w1[ROWS[0]][j]);
+        let mut acc = [_mm256_mul_ps(xs[0][0], w0), _mm256_mul_ps(xs[0][1], w0)];
+        for k in 1..5 {
+            let w = _mm256_set1_ps(net.w1[ROWS[k]][j]);
+            acc[0] = _mm256_fmadd_ps(xs[k][0], w, acc[0]);
+            acc[1] = _mm256_fmadd_ps(xs[k][1], w, acc[1]);
+        }
+        let b = _mm256_set1_ps(net.b1[j]);
+        a[0] = _mm256_max_ps(_mm256_add_ps(acc[0], b), zero);
+        a[1] = _mm256_max_ps(_mm256_add_ps(acc[1], b), zero);
+    }
+    let mut a2 = [[zero; 2]; HIDDEN];
+    for jb in 0..HIDDEN / 3 {
+        let j0 = 3 * jb;
+        let mut acc = [[zero; 2]; 3];
+        for (i, ai) in a1.iter().enumerate() {
+            let w = &net.w2[i];
+            for t in 0..3 {
+                let wt = _mm256_set1_ps(w[j0 + t]);
+                acc[t][0] = _mm256_fmadd_ps(ai[0], wt, acc[t][0]);
+                acc[t][1] = _mm256_fmadd_ps(ai[1], wt, acc[t][1]);
+            }
+        }
+        for t in 0..3 {
+            let b = _mm256_set1_ps(net.b2[j0 + t]);
+            a2[j0 + t][0] = _mm256_max_ps(_mm256_add_ps(acc[t][0], b), zero);
+            a2[j0 + t][1] = _mm256_max_ps(_mm256_add_ps(acc[t][1], b), zero);
+        }
+    }
+    let mut acc = [[zero; 2]; 3];
+    for (i, ai) in a2.iter().enumerate() {
+        let w = &net.w3[i];
+        for c in 0..3 {
+            let wc = _mm256_set1_ps(w[c]);
+            acc[c][0] = _mm256_fmadd_ps(ai[0], wc, acc[c][0]);
+            acc[c][1] = _mm256_fmadd_ps(ai[1], wc, acc[c][1]);
+        }
+    }
+    let one = _mm256_set1_ps(1.0);
+    for c in 0..3 {
+        let b = _mm256_set1_ps(net.b3[c]);
+        for h in 0..2 {
+            let e = exp_avx2(_mm256_add_ps(acc[c][h], b));
+            let v = _mm256_max_ps(_mm256_sub_ps(e, one), zero);
+            // SAFETY: 8 lanes starting at 8·h of a 16-lane row are in bounds.
+            unsafe { _mm256_storeu_ps(rgb[c].as_mut_ptr().add(8 * h), v) };
+        }
+    }
+}
+
+/// 8-lane version of [`exp_fast`] (same constants and operation order).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn exp_avx2(x: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    let x = _mm256_min_ps(_mm256_max_ps(x, _mm256_set1_ps(-87.0)), _mm256_set1_ps(88.0));
+    let n = _mm256_round_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(_mm256_mul_ps(
+        x,
+        _mm256_set1_ps(std::f32::consts::LOG2_E),
+    ));
+    let r = _mm256_fmadd_ps(
+        n,
+        _mm256_set1_ps(-LN2_LO),
+        _mm256_fmadd_ps(n, _mm256_set1_ps(-LN2_HI), x),
+    );
+    let mut p = _mm256_set1_ps(EXP_P[0]);
+    for c in &EXP_P[1..] {
+        p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(*c));
+    }
+    let y = _mm256_add_ps(_mm256_fmadd_ps(p, _mm256_mul_ps(r, r), r), _mm256_set1_ps(1.0));
+    let bits = _mm256_slli_epi32::<23>(_mm256_add_epi32(
+        _mm256_cvtps_epi32(n),
+        _mm256_set1_epi32(127),
+    ));
+    _mm256_mul_ps(y, _mm256_castsi256_ps(bits))
 }
 
 #[inline(always)]
@@ -426,22 +512,29 @@ fn kernel_generic<const FMA: bool>(
     }
 }
 
-/// `exp(x)` for f32, branch-free and vectorisable (Cephes-style range reduction and degree-6
+const LN2_HI: f32 = 0.693_359_4;
+const LN2_LO: f32 = -2.121_944_4e-4;
+/// Polynomial coefficients of `(exp(r) − 1 − r)/r²`, highest degree first (Cephes `expf`).
+const EXP_P: [f32; 6] = [
+    1.987_569_1e-4,
+    1.398_199_9e-3,
+    8.333_452e-3,
+    4.166_579_6e-2,
+    0.166_666_65,
+    0.5,
+];
+
+/// `exp(x)` for f32, branch-free and vectorisable (Cephes-style range reduction and degree-5
 /// polynomial); within 2 ulp of the correctly rounded value on [−87, 88], clamped outside.
 #[inline(always)]
 fn exp_fast<const FMA: bool>(x: f32) -> f32 {
-    const LOG2E: f32 = std::f32::consts::LOG2_E;
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
     let x = x.clamp(-87.0, 88.0);
-    let n = (x * LOG2E).round_ties_even();
+    let n = (x * std::f32::consts::LOG2_E).round_ties_even();
     let r = madd::<FMA>(n, -LN2_LO, madd::<FMA>(n, -LN2_HI, x));
-    let mut p = 1.987_569_1e-4f32;
-    p = madd::<FMA>(p, r, 1.398_199_9e-3);
-    p = madd::<FMA>(p, r, 8.333_452e-3);
-    p = madd::<FMA>(p, r, 4.166_579_6e-2);
-    p = madd::<FMA>(p, r, 0.166_666_65);
-    p = madd::<FMA>(p, r, 0.5);
+    let mut p = EXP_P[0];
+    for c in &EXP_P[1..] {
+        p = madd::<FMA>(p, r, *c);
+    }
     let y = madd::<FMA>(p, r * r, r) + 1.0;
     let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
     y * scale
@@ -553,6 +646,51 @@ mod tests {
             worst.0, worst.2, worst.1, worst.3
         );
         assert!(worst.1 <= 1e-5 && worst.3 <= 1e-5, "{worst:?}");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_kernel_is_bit_identical_to_the_generic_fma_kernel() {
+        if !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")) {
+            eprintln!("skipping: no AVX2/FMA");
+            return;
+        }
+        let Some(s) = set() else { return };
+        let mut st = 3u64;
+        for net in s.iter().take(10) {
+            let mut x = [[0.0f32; LANES]; 5];
+            for l in 0..LANES {
+                let a = CellAngles {
+                    theta_h_rad: crate::nbrdf::tests::u(&mut st) * 1.5,
+                    theta_d_rad: crate::nbrdf::tests::u(&mut st) * 1.5,
+                    phi_d_rad: crate::nbrdf::tests::u(&mut st) * 3.1,
+                };
+                let v = Nbrdf::input(a);
+                for (r, k) in [0usize, 2, 3, 4, 5].iter().enumerate() {
+                    x[r][l] = v[*k];
+                }
+            }
+            let mut a = [[0.0f32; LANES]; 3];
+            let mut b = [[0.0f32; LANES]; 3];
+            // SAFETY: features checked above.
+            unsafe { kernel_avx2(net, &x, &mut a) };
+            kernel_generic::<true>(net, &x, &mut b);
+            assert_eq!(a, b, "{}", net.name());
+            let mut c = [[0.0f32; LANES]; 3];
+            kernel_generic::<false>(net, &x, &mut c);
+            for ch in 0..3 {
+                for l in 0..LANES {
+                    assert!((c[ch][l] - a[ch][l]).abs() <= 1e-5 * (a[ch][l] + 1.0));
+                }
+            }
+        }
+    }
+
+    fn u(s: &mut u64) -> f64 {
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*s >> 11) as f64 / (1u64 << 53) as f64
     }
 
     #[test]

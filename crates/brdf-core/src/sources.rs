@@ -283,8 +283,9 @@ mod tests {
     /// NBRDF and SGD are independent proxies of the same measurements: on the cosine-weighted
     /// log scale the PCA works in, diffuse materials must agree closely and much better than
     /// sharp metals (the nets are weakest there, and SGD fits of mirror-like lobes are poor).
-    /// Measured on the coarse grid (median |Δ ln|): diffuse 0.03–0.12, metallic 0.16–0.8
-    /// (numbers printed by the test). Bounds have ~2× margin over the worst measured value.
+    /// Measured on the coarse grid (median |Δ ln|): white/beige/blue fabric 0.049/0.049/0.080,
+    /// chrome/aluminium/gold-metallic-paint 0.55/0.72/0.11 (printed by the test). The diffuse
+    /// bound is 2× the worst measured diffuse value.
     #[test]
     fn nbrdf_and_sgd_agree_on_diffuse_materials() {
         let dir = match crate::data::data_dir() {
@@ -298,7 +299,11 @@ mod tests {
             }
         };
         let refs = ReferenceSources::load(&dir).unwrap();
-        let g = Grid::COARSE;
+        let g = if std::env::var_os("SOFTPCA_FULL_GRID").is_some() {
+            Grid::MERL
+        } else {
+            Grid::COARSE
+        };
         let diff = |name: &str| {
             let a = refs.tabulate(SourceKind::Nbrdf, name, g).unwrap();
             let b = refs.tabulate(SourceKind::Sgd, name, g).unwrap();
@@ -319,11 +324,14 @@ mod tests {
         let max_diffuse = diffuse.iter().cloned().fold(0.0, f64::max);
         let mean_metallic = metallic.iter().sum::<f64>() / 3.0;
         assert!(max_diffuse < DIFFUSE_BOUND, "diffuse {diffuse:?}");
-        assert!(mean_metallic > max_diffuse, "metals should agree worse: {metallic:?} {diffuse:?}");
+        assert!(
+            mean_metallic > max_diffuse,
+            "metals should agree worse: {metallic:?} {diffuse:?}"
+        );
     }
 
     /// See [`nbrdf_and_sgd_agree_on_diffuse_materials`].
-    const DIFFUSE_BOUND: f64 = 0.25;
+    const DIFFUSE_BOUND: f64 = 0.16;
 
     #[test]
     fn median_log_difference_of_identical_and_scaled_tables() {

@@ -6,7 +6,7 @@
 //! the PCA pipeline works on.
 
 use crate::coords::half_diff_from_dirs;
-use crate::grid_trig::grid_trig;
+use crate::grid_trig::{CellRange, grid_trig};
 use crate::merl::{Cell, CellAngles, Grid, INVALID_VALUE};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -153,8 +153,8 @@ pub fn tabulate(source: &dyn IsotropicBrdf, grid: Grid, options: TabulateOptions
             let mut valid = [false; TABULATE_CHUNK];
             let valid = &mut valid[..len];
             let mut any_valid = false;
-            for (i, v) in valid.iter_mut().enumerate() {
-                *v = trig.above_horizon(grid.cell(start + i), options.horizon_tolerance);
+            for (v, cell) in valid.iter_mut().zip(CellRange::new(grid, start..start + len)) {
+                *v = trig.above_horizon(cell, options.horizon_tolerance);
                 any_valid |= *v;
             }
             let mut rgb = [[0.0f32; 3]; TABULATE_CHUNK];

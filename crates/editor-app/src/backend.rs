@@ -6,6 +6,7 @@
 //! networks); attribute values are in [0, 1].
 
 pub mod fake;
+pub mod real;
 
 use brdf_core::BrdfTable;
 pub use softpca::attributes::{ATTRIBUTE_COUNT, Attribute};

@@ -146,12 +146,8 @@ mod tests {
     }
 }
 
-/// Save a table as a MERL `.binary`. WIRING PENDING: brdf-core's `io` module (MERL writer) has not
-/// landed yet, so this reports that instead of writing.
+/// Save a table as a MERL `.binary` (brdf-core writes a temporary file and renames it).
 pub fn save_merl(path: &Path, table: &brdf_core::BrdfTable) -> anyhow::Result<()> {
-    let _ = table;
-    bail!(
-        "cannot save {}: brdf_core::io (MERL writer) is not in this build yet",
-        path.display()
-    )
+    brdf_core::write_merl(path, table)?;
+    Ok(())
 }

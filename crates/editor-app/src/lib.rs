@@ -51,6 +51,8 @@ pub struct AppOptions {
     pub start_material: Option<MaterialSource>,
     /// Restore the persisted UI state.
     pub restore_state: bool,
+    /// Show frame and edit timings in the status bar (off in snapshot tests: they vary).
+    pub show_timings: bool,
 }
 
 impl Default for AppOptions {
@@ -60,6 +62,7 @@ impl Default for AppOptions {
             grid: None,
             start_material: None,
             restore_state: true,
+            show_timings: true,
         }
     }
 }
@@ -149,6 +152,7 @@ pub struct EditorApp {
     env: EnvState,
     slices: panels::slices::SliceViews,
     overwrite_input: bool,
+    show_timings: bool,
     ctx: Option<egui::Context>,
 }
 
@@ -206,11 +210,12 @@ impl EditorApp {
         let models = if options.demo_backend {
             Models::Ready(Arc::new(backend::fake::FakeFactory))
         } else {
-            Models::Unavailable(
-                "editing models unavailable: softpca's ModelSet / EditSession are not in this \
-                 build yet (issue 5); run with --demo-backend for a FAKE backend that exercises the UI"
-                    .into(),
-            )
+            let grid = library.grid();
+            Models::Loading(Job::spawn(
+                "loading models (training on first run)",
+                ctx.clone(),
+                move |p| backend::real::load_models(grid, p),
+            ))
         };
         let env_map = EnvMap::procedural_sky(256);
         let mut app = EditorApp {
@@ -232,6 +237,7 @@ impl EditorApp {
             },
             slices: Default::default(),
             overwrite_input: false,
+            show_timings: options.show_timings,
             ctx,
         };
         if let Some(p) = app.ui_state.env_path.clone() {
@@ -407,7 +413,7 @@ impl EditorApp {
             let d = glam::Vec3::new(-s.light_dir[0], -0.3 * s.light_dir[1], s.light_dir[2].abs().max(0.4)).normalize();
             lights.push(DirectionalLight {
                 dir_view: [d.x, d.y, d.z],
-                irradiance_rgb: [0.25 * s.light_intensity; 3],
+                irradiance_rgb: [brdf_core::render::DEFAULT_FILL_RATIO as f32 * s.light_intensity; 3],
             });
         }
         if s.env_enabled {
@@ -421,8 +427,9 @@ impl EditorApp {
             exposure: 2f32.powf(s.exposure_ev),
             env_background: s.env_enabled,
             env_intensity: s.env_intensity,
-            background_rgb: [0.03, 0.03, 0.035],
-            radius: 0.96,
+            background_rgb: [0.0; 3],
+            // The unit sphere fills the view, as in brdf-core's CPU renderer.
+            radius: 1.0,
         }
     }
 
@@ -620,6 +627,9 @@ impl EditorApp {
                 Models::Unavailable(_) => {
                     ui.label(egui::RichText::new("editing unavailable").color(egui::Color32::from_rgb(230, 160, 60)));
                 }
+            }
+            if !self.show_timings {
+                return;
             }
             if let Some(t) = self.session.last_edit_time {
                 ui.label(format!("last edit {:.1} ms", t.as_secs_f64() * 1e3));

@@ -149,27 +149,35 @@ impl MaterialLibrary {
 /// Reference materials and MERL files through brdf-core.
 mod reference {
     use super::*;
+    use brdf_core::nbrdf::NbrdfSet;
+    use std::sync::OnceLock;
 
-    /// WIRING PENDING: brdf-core's `nbrdf` module (names + tabulation) has not landed yet.
+    /// The neural BRDF set, parsed once per process.
+    fn set() -> anyhow::Result<&'static NbrdfSet> {
+        static SET: OnceLock<Result<NbrdfSet, String>> = OnceLock::new();
+        SET.get_or_init(|| NbrdfSet::load_default().map_err(|e| e.to_string()))
+            .as_ref()
+            .map_err(|e| anyhow!("reference materials unavailable: {e}"))
+    }
+
+    /// The 100 names, sorted.
     pub fn names() -> anyhow::Result<Vec<String>> {
-        Err(anyhow!(
-            "reference materials unavailable: brdf_core::nbrdf is not in this build yet"
-        ))
+        Ok(set()?.names().into_iter().map(str::to_string).collect())
     }
 
-    /// WIRING PENDING: see [`names`].
-    pub fn tabulate(name: &str, _grid: Grid, _progress: &Progress) -> anyhow::Result<BrdfTable> {
-        Err(anyhow!(
-            "cannot tabulate {name:?}: brdf_core::nbrdf is not in this build yet"
-        ))
+    /// Tabulate one reference material from its neural BRDF (strict horizon mask).
+    pub fn tabulate(name: &str, grid: Grid, progress: &Progress) -> anyhow::Result<BrdfTable> {
+        let set = set()?;
+        let net = set
+            .get(name)
+            .ok_or_else(|| anyhow!("no reference material named {name:?}"))?;
+        progress.set(0.05);
+        Ok(brdf_core::tabulate(net, grid, TabulateOptions::default()))
     }
 
-    /// WIRING PENDING: brdf-core's `io` module has not landed yet.
+    /// Read a MERL file (typed errors from brdf-core name the file and the problem).
     pub fn read_merl(path: &std::path::Path) -> anyhow::Result<BrdfTable> {
-        Err(anyhow!(
-            "cannot read {}: brdf_core::io is not in this build yet",
-            path.display()
-        ))
+        Ok(brdf_core::read_merl(path)?)
     }
 }
 

@@ -89,10 +89,13 @@ pub struct UiState {
 
 impl Default for UiState {
     fn default() -> Self {
-        let l = glam::Vec3::new(-0.45, 0.55, 0.7).normalize();
+        // brdf-core's CPU renderer's default key light (θ 35°, φ 50°, E = π), so exported
+        // renders and `softpca render` agree out of the box.
+        let key = brdf_core::render::DEFAULT_KEY_LIGHT;
+        let l = key.direction_world();
         UiState {
-            light_dir: [l.x, l.y, l.z],
-            light_intensity: std::f32::consts::PI,
+            light_dir: [l.x as f32, l.y as f32, l.z as f32],
+            light_intensity: key.irradiance[0] as f32,
             exposure_ev: 0.0,
             fill_light: false,
             env_enabled: false,

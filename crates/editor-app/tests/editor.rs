@@ -5,7 +5,6 @@
 //! Nothing here opens a window.
 
 use brdf_core::{BrdfTable, Grid};
-use glam::DVec3;
 use softpca_editor::material::{AnalyticMaterial, analytic_materials, tabulate_analytic};
 use softpca_editor::preview::sphere::{
     DirectionalLight, MAX_LIGHTS, SPHERE_WGSL, ShadeParams, Slot, SphereRenderer, SphereUniforms,
@@ -95,61 +94,48 @@ mod shader {
     }
 }
 
-/// CPU reference of the preview: the same orthographic camera, light and tangent-frame-free
-/// shading, with brdf-core's f64 reference lookup ([`BrdfTable::eval`]).
-fn cpu_render(table: &BrdfTable, params: &ShadeParams, size: usize) -> Vec<[f32; 3]> {
-    let mut out = vec![[0.0f32; 3]; size * size];
-    for row in 0..size {
-        for col in 0..size {
-            let x = ((col as f64 + 0.5) / size as f64 * 2.0 - 1.0) / params.radius as f64;
-            let y = (1.0 - (row as f64 + 0.5) / size as f64 * 2.0) / params.radius as f64;
-            let r2 = x * x + y * y;
-            if r2 > 1.0 {
-                out[row * size + col] = params.background_rgb;
-                continue;
-            }
-            let n = DVec3::new(x, y, (1.0 - r2).max(0.0).sqrt());
-            let up = if n.y.abs() > 0.999 { DVec3::X } else { DVec3::Y };
-            let t = up.cross(n).normalize();
-            let b = n.cross(t);
-            let to_local = |v: DVec3| DVec3::new(v.dot(t), v.dot(b), v.dot(n));
-            let wo = to_local(DVec3::Z);
-            let mut rgb = [0.0f64; 3];
-            for l in &params.lights {
-                let wi = to_local(DVec3::from(l.dir_view.map(f64::from)).normalize());
-                if wi.z <= 0.0 {
-                    continue;
-                }
-                let f = table.eval(wi, wo);
-                for c in 0..3 {
-                    rgb[c] += f[c] as f64 * wi.z * l.irradiance_rgb[c] as f64;
-                }
-            }
-            out[row * size + col] = rgb.map(|v| (v * params.exposure as f64).max(0.0) as f32);
-        }
-    }
-    out
-}
-
 mod gpu_vs_cpu {
     use super::*;
+    use brdf_core::Interpolation;
+    use brdf_core::render::{DirectionalLight as CpuLight, RenderOptions, render_table};
 
-    /// Bound on the mean absolute difference (linear radiance, relative to the CPU image's mean
-    /// over the sphere): the two differ only where f32 and f64 index math land on neighbouring
-    /// cells at bin edges.
-    const MEAN_ABS_REL_BOUND: f64 = 0.01;
+    /// Bound on the mean absolute difference between the GPU preview and brdf-core's CPU
+    /// renderer (linear radiance, relative to the CPU image's mean): the two use the same camera,
+    /// frame, lights and MERL index math; they differ only where f32 (GPU) and f64 (CPU) angles
+    /// land in neighbouring cells at bin edges.
+    const MEAN_ABS_REL_BOUND: f64 = 5e-3;
 
-    fn compare(table: &BrdfTable, params: &ShadeParams, name: &str) -> Option<f64> {
-        let (_, device, queue) = device_or_skip(name)?;
+    fn compare(table: &BrdfTable, lights: &[CpuLight], name: &str) -> Option<f64> {
+        let (adapter, device, queue) = device_or_skip(name)?;
+        let size = 128usize;
+        let options = RenderOptions { size, lights: lights.to_vec(), exposure_ev: 0.0 };
+        let cpu = render_table(table, Interpolation::Nearest, &options);
+        let params = ShadeParams {
+            lights: lights
+                .iter()
+                .map(|l| {
+                    let d = l.direction_world();
+                    DirectionalLight {
+                        dir_view: [d.x as f32, d.y as f32, d.z as f32],
+                        irradiance_rgb: l.irradiance.map(|e| e as f32),
+                    }
+                })
+                .collect(),
+            exposure: 1.0,
+            background_rgb: [0.0; 3],
+            radius: 1.0,
+            ..ShadeParams::default()
+        };
         let mut r = SphereRenderer::new(&device, &queue, wgpu::TextureFormat::Rgba8Unorm);
         r.upload_table(&device, &queue, Slot::Edited, Some(table)).expect("upload");
-        let size = 128usize;
-        let gpu = r.render_offscreen(&device, &queue, Slot::Edited, params, size as u32).expect("render");
-        let cpu = cpu_render(table, params, size);
+        let gpu = r.render_offscreen(&device, &queue, Slot::Edited, &params, size as u32).expect("render");
         let mut sum_abs = 0.0f64;
         let mut sum_ref = 0.0f64;
         let mut n = 0usize;
-        for (g, c) in gpu.iter().zip(&cpu) {
+        for ((g, c), inside) in gpu.iter().zip(&cpu.rgb).zip(&cpu.mask) {
+            if !inside {
+                continue;
+            }
             for k in 0..3 {
                 sum_abs += (g[k] as f64 - c[k] as f64).abs();
                 sum_ref += c[k] as f64;
@@ -159,26 +145,26 @@ mod gpu_vs_cpu {
         let mean_abs = sum_abs / n as f64;
         let mean_ref = sum_ref / n as f64;
         let rel = mean_abs / mean_ref.max(1e-12);
-        println!("{name}: GPU vs CPU mean |Δ| = {mean_abs:.3e} (CPU mean {mean_ref:.3e}, relative {rel:.2e})");
+        let info = adapter.get_info();
+        println!(
+            "{name}: GPU ({:?} {}) vs brdf-core CPU render, {size}², mean |Δ| = {mean_abs:.3e} \
+             (CPU mean {mean_ref:.3e}, relative {rel:.2e})",
+            info.backend, info.name
+        );
         assert!(mean_ref > 1e-3, "{name}: reference image is black");
         assert!(rel < MEAN_ABS_REL_BOUND, "{name}: relative mean abs difference {rel:.3e}");
         Some(rel)
+    }
+
+    fn key_and_fill() -> Vec<CpuLight> {
+        vec![brdf_core::render::DEFAULT_KEY_LIGHT, CpuLight::new(60.0, 200.0, 0.8)]
     }
 
     #[test]
     fn analytic_materials_on_the_merl_grid() {
         for (name, m) in analytic_materials() {
             let t = tabulate_analytic(&m, Grid::MERL);
-            let params = ShadeParams {
-                lights: vec![
-                    DirectionalLight { dir_view: [-0.4, 0.5, 0.77], irradiance_rgb: [3.0; 3] },
-                    DirectionalLight { dir_view: [0.6, -0.2, 0.5], irradiance_rgb: [0.5; 3] },
-                ],
-                exposure: 1.0,
-                radius: 0.96,
-                ..ShadeParams::default()
-            };
-            if compare(&t, &params, name).is_none() {
+            if compare(&t, &key_and_fill(), name).is_none() {
                 return;
             }
         }
@@ -188,11 +174,26 @@ mod gpu_vs_cpu {
     fn sharp_highlight_on_a_coarse_grid() {
         let m = AnalyticMaterial { kd: [0.05, 0.05, 0.05], ks: 0.9, exponent: 2000.0 };
         let t = tabulate_analytic(&m, Grid::COARSE);
-        let params = ShadeParams {
-            lights: vec![DirectionalLight { dir_view: [0.3, 0.3, 0.9], irradiance_rgb: [1.0; 3] }],
-            ..ShadeParams::default()
+        compare(&t, &[CpuLight::new(20.0, 45.0, 1.0)], "sharp coarse");
+    }
+
+    #[test]
+    fn reference_materials_from_their_neural_brdfs() {
+        let set = match brdf_core::nbrdf::NbrdfSet::load_default() {
+            Ok(s) => s,
+            Err(e) if std::env::var_os("CI").is_some() => panic!("reference data missing under CI: {e}"),
+            Err(e) => {
+                println!("SKIP reference_materials_from_their_neural_brdfs: {e}");
+                return;
+            }
         };
-        compare(&t, &params, "sharp coarse");
+        for name in ["gold-metallic-paint", "beige-fabric", "chrome"] {
+            let net = set.get(name).expect("material");
+            let t = brdf_core::tabulate(net, Grid::MERL, brdf_core::TabulateOptions::default());
+            if compare(&t, &key_and_fill(), name).is_none() {
+                return;
+            }
+        }
     }
 }
 
@@ -222,6 +223,7 @@ mod ui {
             grid: Some(GRID),
             start_material: Some(MaterialSource::Analytic("red plastic".into())),
             restore_state: false,
+            show_timings: false,
         };
         let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
         app.wait_for_load();

@@ -1078,6 +1078,20 @@ impl Basis {
         &self.arrays.train_coords[col * k..(col + 1) * k]
     }
 
+    /// The coefficients of a training material (by name) from the eigen-decomposition:
+    /// `α_k = λ_k/(λ_k + η)·V_{3j+c, k}` — equal to projecting its table. `None` if not a member.
+    pub fn training_member_coefficients(&self, name: &str) -> Option<Coefficients> {
+        let j = self.meta.materials.iter().position(|m| m == name)?;
+        let mut rgb = [[0.0; 3]; NUM_COORDS];
+        for (k, row) in rgb.iter_mut().enumerate() {
+            let lam = self.meta.eigenvalues[k];
+            for (ch, v) in row.iter_mut().enumerate() {
+                *v = lam / (lam + self.meta.eta) * self.training_coordinates(3 * j + ch)[k];
+            }
+        }
+        Some(Coefficients::from_rgb(rgb))
+    }
+
     fn check_grid(&self, table: &BrdfTable) -> Result<(), BasisError> {
         if table.grid() != self.meta.grid {
             return Err(BasisError::GridMismatch {

@@ -91,15 +91,18 @@ pub struct PerceptualParams {
 impl Default for PerceptualParams {
     fn default() -> Self {
         PerceptualParams {
-            attribute_grid: SelectionGrid::default(),
+            attribute_grid: SelectionGrid {
+                centres: vec![5, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60, 80, 100],
+                ..SelectionGrid::default()
+            },
             cv_folds: 10,
-            frontier_eps: vec![0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0],
-            frontier_c: vec![1.0, 10.0, 100.0, 1000.0],
+            frontier_eps: vec![0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0],
+            frontier_c: vec![0.1, 1.0, 10.0, 100.0, 1000.0],
             frontier_balanced: true,
             navigation_grid: SelectionGrid {
-                centres: vec![10, 25, 50, 100, 150],
-                sigmas: vec![0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 100.0],
-                ridges: vec![1e-8, 1e-5, 1e-2],
+                centres: vec![10, 25, 50, 100],
+                sigmas: vec![0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 100.0],
+                ridges: vec![1e-8, 1e-4],
                 repetitions: 10,
                 validation_fraction: 0.05,
                 seed: 4242,
@@ -1031,4 +1034,105 @@ pub fn train_perceptual(
         rated,
         report,
     })
+}
+
+/// The hook of the training pipeline ([`crate::train::train_cached`]): when the set has no
+/// perceptual models yet and Serrano's files sit next to the projections file named in `params`
+/// (`serrano2016/` of the data folder), trains them with the default [`PerceptualParams`] and
+/// attaches them. Returns whether it did.
+pub fn attach_perceptual(
+    set: &mut ModelSet,
+    params: &crate::train::TrainParams,
+    progress: &mut dyn FnMut(crate::train::TrainProgress),
+) -> Result<bool, PerceptualError> {
+    if set.perceptual.is_some() {
+        return Ok(false);
+    }
+    let Some(dir) = params
+        .serrano_projections
+        .as_ref()
+        .and_then(|p| p.parent())
+        .map(std::path::Path::to_path_buf)
+    else {
+        return Ok(false);
+    };
+    let paths = SerranoPaths { dir };
+    if !(paths.rbf_models().is_file() && paths.training_matrix().is_file()) {
+        tracing::warn!(
+            "Serrano's networks or training matrix not found in {}: no attribute networks trained",
+            paths.dir.display()
+        );
+        return Ok(false);
+    }
+    let models = train_perceptual(set, &paths, &PerceptualParams::default(), &mut |s| {
+        progress(crate::train::TrainProgress::Perceptual(s))
+    })?;
+    set.perceptual = Some(models);
+    Ok(true)
+}
+
+impl PerceptualReport {
+    /// A human-readable summary (what `softpca train` prints).
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let m = &self.affine_map;
+        let _ = writeln!(
+            s,
+            "rated BRDFs: {} MERL (from tables) + {} synthesised (Serrano's pcL mapped by a Y-space \
+             affine map, R² per PC {}; grey colour assumed)",
+            self.rated.0,
+            self.rated.1,
+            m.r2_y.map(|v| format!("{v:.4}")).join("/")
+        );
+        let _ = writeln!(
+            s,
+            "Serrano's networks, in-sample mean RMSE: {:.4} on their coordinates, {:.4} on ours",
+            self.serrano_nets_on_their_coords, self.serrano_nets_on_our_coords
+        );
+        for a in &self.attributes {
+            let _ = writeln!(
+                s,
+                "{} attribute networks: {} centres, σ {}, ridge {:e}: 10×95/5 hold-out mean RMSE {:.4} \
+                 (per-split {:.4}), {}-fold {:.4} (Serrano's recipe {:.4})",
+                a.basis,
+                a.n_centres,
+                a.sigma,
+                a.ridge,
+                a.holdout.mean_rmse,
+                a.holdout.mean_split_rmse,
+                a.kfold.rmse.len().min(10),
+                a.kfold.mean_rmse,
+                a.serrano_recipe_kfold.mean_rmse
+            );
+        }
+        for f in &self.frontiers {
+            let _ = writeln!(
+                s,
+                "{} frontier SVM (ε {}, C {}): 10-fold accuracy {:.3}, balanced {:.3}; disagrees with \
+                 the exact specularity on {:.1} % of {} edit-like points",
+                f.basis,
+                f.params.kernel_eps,
+                f.params.c,
+                f.kfold.accuracy,
+                f.kfold.balanced_accuracy,
+                100.0 * f.edited_disagreement,
+                f.edited_points
+            );
+        }
+        for h in &self.hulls {
+            let _ = writeln!(
+                s,
+                "{} hull: {} facets, {} vertices of {} points, {:.1} ms",
+                h.basis, h.facets, h.vertices, h.points, h.build_ms
+            );
+        }
+        let n = &self.navigation;
+        let _ = writeln!(
+            s,
+            "navigation default: {} (landing: {:?}); {}",
+            n.default_method, n.landing, n.justification
+        );
+        s
+    }
 }

@@ -115,6 +115,8 @@ pub enum TrainProgress {
     },
     /// The model set was found in the cache.
     CacheHit(PathBuf),
+    /// The perceptual stage (attribute networks, frontiers, hulls, navigation) advanced.
+    Perceptual(crate::perceptual::PerceptualStage),
 }
 
 /// Why training failed.
@@ -152,6 +154,9 @@ pub enum TrainError {
     /// Model file / cache.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The perceptual stage failed.
+    #[error(transparent)]
+    Perceptual(#[from] crate::perceptual::PerceptualError),
     /// A table's specularity could not be measured.
     #[error("{name}: {source}")]
     Specularity {
@@ -266,7 +271,7 @@ pub fn train_bases(
         })?;
         spec.push((n.to_string(), s));
     }
-    let mut coords_full = project_all(&full, &all)?;
+    let mut coords_full = coordinates(&full, &all)?;
     let serrano = match &params.serrano_projections {
         Some(path) => {
             let names: Vec<String> = tables.iter().map(|(n, _)| n.clone()).collect();
@@ -293,7 +298,7 @@ pub fn train_bases(
     soft.meta_mut().most_significant = Some(msd);
     soft.meta_mut().specularity_threshold = params.specularity_threshold;
     let fit_seconds = t0.elapsed().as_secs_f64();
-    let coords_soft = project_all(&soft, &all)?;
+    let coords_soft = coordinates(&soft, &all)?;
     let mut errors = Vec::new();
     if params.evaluate {
         for (i, ((n, t), (_, s))) in all.iter().zip(&spec).enumerate() {
@@ -335,12 +340,18 @@ pub fn train_bases(
     })
 }
 
-fn project_all(
+/// Coordinates of every table in a basis: for its training members straight from the
+/// eigen-decomposition (`α_k = λ_k/(λ_k+η)·V_jk`, exactly what projecting the table gives), for the
+/// others by projection.
+fn coordinates(
     basis: &Basis,
     all: &[(&str, &BrdfTable)],
 ) -> Result<Vec<(String, Coefficients)>, TrainError> {
     all.par_iter()
         .map(|(n, t)| {
+            if let Some(c) = basis.training_member_coefficients(n) {
+                return Ok((n.to_string(), c));
+            }
             basis
                 .project(t)
                 .map(|c| (n.to_string(), c))
@@ -472,8 +483,12 @@ pub fn train_cached(
     let path = cached_model_path(cache_dir, key)?;
     if path.is_file() {
         match ModelSet::load(&path) {
-            Ok(set) => {
+            Ok(mut set) => {
                 progress(TrainProgress::CacheHit(path.clone()));
+                // A set cached before the perceptual stage existed: add it and store it again.
+                if crate::perceptual::attach_perceptual(&mut set, params, progress)? {
+                    set.save(&path)?;
+                }
                 return Ok((set, path, true));
             }
             Err(e) => tracing::warn!("ignoring unreadable cached model: {e}"),
@@ -481,8 +496,10 @@ pub fn train_cached(
     }
     let tables = load_training_tables(source, progress)?;
     let mut set = train_bases(&tables, params, progress)?;
+    drop(tables);
     set.report.source = describe(source);
     set.report.cache_key = Some(key);
+    crate::perceptual::attach_perceptual(&mut set, params, progress)?;
     set.save(&path)?;
     Ok((set, path, false))
 }

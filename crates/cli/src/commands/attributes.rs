@@ -141,3 +141,49 @@ pub fn run(args: Args) -> Result<()> {
     }
     Ok(())
 }
+
+/// What `softpca inspect` adds from the perceptual models: the 14 predicted attributes in the
+/// active basis and the SVM verdicts of both frontiers. Returns (JSON, text); `None` when the
+/// model set has no perceptual models.
+pub fn inspect_summary(
+    set: &ModelSet,
+    full: &Coefficients,
+    soft: &Coefficients,
+    active: BasisKind,
+) -> Option<(serde_json::Value, String)> {
+    let p = set.perceptual.as_ref()?;
+    let x = |c: &Coefficients| c.pcl().map(|v| v / 100.0);
+    let (xf, xs) = (x(full), x(soft));
+    let xa = match active {
+        BasisKind::Full => xf,
+        BasisKind::Soft => xs,
+    };
+    let values = p.networks(active).predict(&xa);
+    let vf = p.frontier(BasisKind::Full).verdict(&xf);
+    let vs = p.frontier(BasisKind::Soft).verdict(&xs);
+    let inside = |k: BasisKind, x: &[f64; 5]| {
+        p.hull(k).contains(x, softpca::hull::ConvexHull::TOLERANCE)
+    };
+    let attrs: serde_json::Map<String, serde_json::Value> = Attribute::ALL
+        .iter()
+        .map(|a| (a.key().to_string(), serde_json::json!(values[a.index()])))
+        .collect();
+    let json = serde_json::json!({
+        "active_basis": active.to_string(),
+        "attributes": attrs,
+        "svm_verdict_full": vf.to_string(),
+        "svm_verdict_soft": vs.to_string(),
+        "inside_hull_full": inside(BasisKind::Full, &xf),
+        "inside_hull_soft": inside(BasisKind::Soft, &xs),
+    });
+    let mut text = format!("attributes ({active} basis):\n");
+    for a in Attribute::ALL {
+        text.push_str(&format!("  {:26} {:6.3}\n", a.label(), values[a.index()]));
+    }
+    text.push_str(&format!(
+        "SVM frontier: full basis says {vf}, soft basis says {vs}; inside hull: full {}, soft {}\n",
+        inside(BasisKind::Full, &xf),
+        inside(BasisKind::Soft, &xs)
+    ));
+    Some((json, text))
+}

@@ -61,6 +61,12 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         BasisKind::Full
     };
+    let rule_basis = match class {
+        softpca::specularity::SpecularityClass::Diffuse => BasisKind::Soft,
+        softpca::specularity::SpecularityClass::Specular => BasisKind::Full,
+    };
+    let perceptual =
+        super::attributes::inspect_summary(&set, &full.coeffs, &soft.coeffs, rule_basis);
     if args.json {
         let b = |x: &InBasis| {
             serde_json::json!({
@@ -80,6 +86,7 @@ pub fn run(args: Args) -> Result<()> {
             "full": b(&full),
             "soft": b(&soft),
             "better_basis": better.to_string(),
+            "perceptual": perceptual.as_ref().map(|p| p.0.clone()),
             "rule_basis": match class {
                 softpca::specularity::SpecularityClass::Diffuse => "soft",
                 softpca::specularity::SpecularityClass::Specular => "full",
@@ -110,5 +117,8 @@ pub fn run(args: Args) -> Result<()> {
             softpca::specularity::SpecularityClass::Specular => "full",
         }
     )?;
+    if let Some((_, text)) = &perceptual {
+        write!(out, "{text}")?;
+    }
     Ok(())
 }

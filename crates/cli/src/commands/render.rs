@@ -56,6 +56,13 @@ pub struct Args {
     /// Table lookup per pixel.
     #[arg(long, value_enum, default_value_t = InterpArg::Nearest)]
     pub interp: InterpArg,
+    /// Render the table's 5-PC reconstruction in this basis instead of the table itself (the
+    /// paper's Figures 1 and 2).
+    #[arg(long, value_enum, value_name = "BASIS")]
+    pub reconstruct: Option<super::attributes::BasisArg>,
+    /// Model file for --reconstruct (default: the newest model file in the cache directory).
+    #[arg(long, requires = "reconstruct")]
+    pub models: Option<PathBuf>,
 }
 
 fn parse_angles(s: &str) -> Result<(f64, f64, f64), String> {
@@ -90,7 +97,15 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(e) = &args.exr {
         refuse_overwrite_input(&args.file, e)?;
     }
-    let t = read_table(&args.file)?;
+    let mut t = read_table(&args.file)?;
+    if let Some(b) = args.reconstruct {
+        let (set, _) = super::attributes::load_models(args.models.as_deref(), None)?;
+        let basis = set.basis(b.kind());
+        let c = basis
+            .project(&t)
+            .with_context(|| format!("cannot project onto the {} basis", b.kind()))?;
+        t = basis.reconstruct(&c);
+    }
     let mut key = DEFAULT_KEY_LIGHT;
     if let Some((th, ph, _)) = args.light {
         key.theta_deg = th;

@@ -118,6 +118,7 @@ pub fn run(args: Args) -> Result<()> {
             bar.set_message("reconstruction errors".to_string());
         }
         TrainProgress::CacheHit(p) => bar.set_message(format!("cached: {}", p.display())),
+        TrainProgress::Perceptual(stage) => bar.set_message(format!("perceptual: {stage:?}")),
     })?;
     bar.finish_and_clear();
     if args.json {
@@ -126,9 +127,13 @@ pub fn run(args: Args) -> Result<()> {
             "from_cache": hit,
             "seconds": t0.elapsed().as_secs_f64(),
             "report": set.report,
+            "perceptual": set.perceptual.as_ref().map(|p| &p.report),
         }));
     }
     print!("{}", set.report.to_text());
+    if let Some(p) = &set.perceptual {
+        print!("{}", p.report.to_text());
+    }
     println!(
         "model file: {} ({})",
         path.display(),

@@ -32,7 +32,7 @@ use super::solver::{
     Control, DIM, Objective, Polytope, SolveReport, SolverError, SolverOptions, StopReason, Vec5,
     minimise,
 };
-use super::switching::{Hysteresis, bisect};
+use super::switching::{CarriedOffset, Hysteresis, bisect};
 use crate::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeNetworks};
 use crate::basis::{Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS};
 use crate::lab;
@@ -333,6 +333,9 @@ pub struct EditOptions {
     pub hysteresis: Hysteresis,
     /// σ of the residual fade `w = exp(−(d/σ)²)` (log-RMS units).
     pub residual_fade: f64,
+    /// The offset carried across a switch is gone once the specularity has moved this factor
+    /// away from the switch.
+    pub offset_fade_factor: f64,
     /// Most basis switches in one edit.
     pub max_switches: usize,
     /// Optimiser settings.
@@ -350,6 +353,7 @@ impl Default for EditOptions {
             pull: 0.01,
             hysteresis: Hysteresis::default(),
             residual_fade: 0.1,
+            offset_fade_factor: 4.0,
             max_switches: 3,
             solver: SolverOptions::default(),
             energy_limit: 1.0,
@@ -369,6 +373,9 @@ pub struct EditState {
     pub attributes: [f64; ATTRIBUTE_COUNT],
     /// Specularity of the displayed table.
     pub specularity: f64,
+    /// Offset carried across the last basis switch (see [`CarriedOffset`]).
+    #[serde(default)]
+    pub carry: CarriedOffset,
     /// What produced this state (`start`, `glossy=0.8`, …).
     pub label: String,
 }
@@ -652,6 +659,7 @@ struct Leg<'a> {
     hold: Option<&'a [f64; ATTRIBUTE_COUNT]>,
     is_target: [bool; ATTRIBUTE_COUNT],
     x0: Vec5,
+    carry: CarriedOffset,
 }
 
 impl Leg<'_> {
@@ -729,7 +737,8 @@ impl Leg<'_> {
         (y, jac, ab)
     }
 
-    /// Displayed attributes (and gradients) for the attributes in `want`.
+    /// Displayed attributes (and gradients) for the attributes in `want`: the active basis'
+    /// networks plus the offset carried across the last switch (faded with specularity).
     fn displayed(
         &self,
         x: &Vec5,
@@ -737,45 +746,29 @@ impl Leg<'_> {
         want: &[bool; ATTRIBUTE_COUNT],
         grads: Option<&mut [Vec5; ATTRIBUTE_COUNT]>,
     ) -> [f64; ATTRIBUTE_COUNT] {
-        let hyst = &self.s.options.hysteresis;
-        let (beta, dbeta) = hyst.full_weight(p.spec);
-        // Weight of the active basis' prediction.
-        let (w_act, dw_act) = match self.basis {
-            BasisKind::Full => (beta, dbeta),
-            BasisKind::Soft => (1.0 - beta, -dbeta),
-        };
-        let need_other = w_act < 1.0;
+        let (fw, dfw) = self
+            .carry
+            .fade(self.basis, p.spec, self.s.options.offset_fade_factor);
         let act = &self.s.models.data[bi(self.basis)].nets;
-        let oth = &self.s.models.data[bi(other(self.basis))].nets;
-        let other_y = need_other.then(|| self.other(p));
         let mut out = [0.0; ATTRIBUTE_COUNT];
         let mut grads = grads;
         for a in 0..ATTRIBUTE_COUNT {
             if !want[a] {
                 continue;
             }
-            let mut ga = [0.0; DIM];
-            let va = act.eval(a, x, grads.is_some().then_some(&mut ga));
-            let Some((y, jac, _)) = &other_y else {
-                out[a] = va;
-                if let Some(g) = grads.as_deref_mut() {
+            let off = self.carry.offset[a];
+            match grads.as_deref_mut() {
+                Some(g) => {
+                    let mut ga = [0.0; DIM];
+                    out[a] = act.eval(a, x, Some(&mut ga)) + fw * off;
+                    if off != 0.0 && dfw != 0.0 {
+                        for j in 0..DIM {
+                            ga[j] += off * dfw * p.dspec[j];
+                        }
+                    }
                     g[a] = ga;
                 }
-                continue;
-            };
-            let mut gb = [0.0; DIM];
-            let vb = oth.eval(a, y, grads.is_some().then_some(&mut gb));
-            out[a] = w_act * va + (1.0 - w_act) * vb;
-            if let Some(g) = grads.as_deref_mut() {
-                let mut gx = [0.0; DIM];
-                for j in 0..DIM {
-                    let mut gbj = 0.0;
-                    for k in 0..DIM {
-                        gbj += gb[k] * jac[k][j];
-                    }
-                    gx[j] = w_act * ga[j] + (1.0 - w_act) * gbj + dw_act * p.dspec[j] * (va - vb);
-                }
-                g[a] = gx;
+                None => out[a] = act.eval(a, x, None) + fw * off,
             }
         }
         out
@@ -913,19 +906,31 @@ impl EditSession {
                 coefficients: Coefficients::from_rgb([[0.0; 3]; NUM_COORDS]),
                 attributes: [0.0; ATTRIBUTE_COUNT],
                 specularity: spec,
+                carry: CarriedOffset::default(),
                 label: "start".into(),
             }),
             start,
         };
-        let init = s.state_at(basis, *s.anchors[bi(basis)].origin.rgb(), "start");
+        let init = s.state_at(
+            basis,
+            *s.anchors[bi(basis)].origin.rgb(),
+            CarriedOffset::default(),
+            "start",
+        );
         s.history = History::new(init);
         Ok(s)
     }
 
     /// The state for coefficients `alpha` in `basis` (attributes and specularity evaluated).
-    fn state_at(&self, basis: BasisKind, alpha: [[f64; 3]; NUM_COORDS], label: &str) -> EditState {
+    fn state_at(
+        &self,
+        basis: BasisKind,
+        alpha: [[f64; 3]; NUM_COORDS],
+        carry: CarriedOffset,
+        label: &str,
+    ) -> EditState {
         let c = Coefficients::from_rgb(alpha);
-        let leg = self.leg(basis, &c, &[], None);
+        let leg = self.leg(basis, &c, carry, &[], None);
         let x = leg.x0;
         let p = leg.point(&x);
         let attributes = leg.displayed(&x, &p, &[true; ATTRIBUTE_COUNT], None);
@@ -934,6 +939,7 @@ impl EditSession {
             coefficients: c,
             attributes,
             specularity: p.spec,
+            carry,
             label: label.to_string(),
         }
     }
@@ -942,6 +948,7 @@ impl EditSession {
         &'a self,
         basis: BasisKind,
         c: &Coefficients,
+        carry: CarriedOffset,
         targets: &'a [(usize, f64)],
         hold: Option<&'a [f64; ATTRIBUTE_COUNT]>,
     ) -> Leg<'a> {
@@ -958,6 +965,7 @@ impl EditSession {
             hold,
             is_target,
             x0: c.pcl().map(|l| l / 100.0),
+            carry,
         }
     }
 
@@ -1067,6 +1075,7 @@ impl EditSession {
         let hyst = self.options.hysteresis;
         let mut basis = from.basis;
         let mut coeffs = from.coefficients;
+        let mut carry = from.carry;
         let mut path: Vec<PathPoint> = Vec::new();
         let mut switches: Vec<SwitchEvent> = Vec::new();
         let mut basis_path = vec![basis];
@@ -1075,7 +1084,7 @@ impl EditSession {
         let mut svm_disagreements = 0usize;
         let stop;
         loop {
-            let leg = self.leg(basis, &coeffs, &tg, hold);
+            let leg = self.leg(basis, &coeffs, carry, &tg, hold);
             let x_start = leg.x0;
             let hull = self.models.data[bi(basis)].hull.relaxed_to_contain(&x_start);
             let can_switch = switches.len() < self.options.max_switches;
@@ -1133,7 +1142,18 @@ impl EditSession {
                     let before_sw = leg.displayed(&xc, &p, &[true; ATTRIBUTE_COUNT], None);
                     let (y, _, ab) = leg.other(&p);
                     let to = other(basis);
-                    let after_state = self.state_at(to, ab, "");
+                    // Raw prediction in the new basis, then the offset that makes the displayed
+                    // value continuous, anchored at the new basis' own specularity.
+                    let raw = self.state_at(to, ab, CarriedOffset::default(), "");
+                    let mut offset = [0.0; ATTRIBUTE_COUNT];
+                    for a in 0..ATTRIBUTE_COUNT {
+                        offset[a] = before_sw[a] - raw.attributes[a];
+                    }
+                    let new_carry = CarriedOffset {
+                        offset,
+                        anchor: raw.specularity.max(1e-12),
+                    };
+                    let after_state = self.state_at(to, ab, new_carry, "");
                     let after_sw = after_state.attributes;
                     let max_jump = before_sw
                         .iter()
@@ -1156,6 +1176,7 @@ impl EditSession {
                     });
                     basis = to;
                     coeffs = after_state.coefficients;
+                    carry = new_carry;
                     basis_path.push(basis);
                 }
                 _ => {
@@ -1170,7 +1191,7 @@ impl EditSession {
             .map(|(a, v)| format!("{}={v:.3}", a.key()))
             .collect::<Vec<_>>()
             .join(",");
-        let state = self.state_at(basis, *coeffs.rgb(), &label);
+        let state = self.state_at(basis, *coeffs.rgb(), carry, &label);
         let after = state.attributes;
         let (mut max_d, mut sum_d, mut n_d) = (0.0f64, 0.0, 0usize);
         for a in 0..ATTRIBUTE_COUNT {
@@ -1202,7 +1223,7 @@ impl EditSession {
 
     /// Residual weight of a state (1 = full residual, i.e. no edit).
     pub fn residual_weight(&self, state: &EditState) -> f64 {
-        let leg = self.leg(state.basis, &state.coefficients, &[], None);
+        let leg = self.leg(state.basis, &state.coefficients, state.carry, &[], None);
         leg.point(&leg.x0).w
     }
 
@@ -1289,10 +1310,10 @@ impl EditSession {
 
     /// Navigate a state to the other basis (reconstruct-and-reproject of its displayed table).
     pub fn navigate(&self, state: &EditState) -> EditState {
-        let leg = self.leg(state.basis, &state.coefficients, &[], None);
+        let leg = self.leg(state.basis, &state.coefficients, state.carry, &[], None);
         let p = leg.point(&leg.x0);
         let (_, _, ab) = leg.other(&p);
-        self.state_at(other(state.basis), ab, &state.label)
+        self.state_at(other(state.basis), ab, CarriedOffset::default(), &state.label)
     }
 
     /// The closed-form navigation from `from` to the other basis.
@@ -1402,20 +1423,22 @@ mod tests {
     }
 
     #[test]
-    fn objective_gradient_matches_finite_differences_including_the_blend() {
+    fn objective_gradient_matches_finite_differences_including_the_carried_offset() {
         let (models, set) = synthetic_models();
         let mut opts = EditOptions::default();
         for (i, (_, t)) in set.iter().enumerate().take(12) {
-            let s = EditSession::new(models.clone(), Arc::new(t.clone()), opts).unwrap();
-            // Put the hysteresis band around this material's specularity so the blend is active.
-            let sp = s.current().specularity;
-            opts.hysteresis = Hysteresis::new(sp * 0.8, sp * 1.3).unwrap();
+            // A factor close to 1 puts the carried offset's fade right where the edit moves.
+            opts.offset_fade_factor = 1.05;
             let s = EditSession::new(models.clone(), Arc::new(t.clone()), opts).unwrap();
             for basis in [BasisKind::Full, BasisKind::Soft] {
                 let c = *s.origin(basis);
                 let tg = [(Attribute::Glossy.index(), 0.7)];
                 let hold = s.attributes();
-                let leg = s.leg(basis, &c, &tg, Some(&hold));
+                let carry = CarriedOffset {
+                    offset: [0.03; ATTRIBUTE_COUNT],
+                    anchor: s.current().specularity,
+                };
+                let leg = s.leg(basis, &c, carry, &tg, Some(&hold));
                 let mut x = leg.x0;
                 x[0] += 0.01;
                 x[2] -= 0.005;

@@ -143,7 +143,11 @@ fn finish(
     progress: &mut dyn FnMut(String),
 ) -> Result<ReadyModels, SetupError> {
     let ppath = perceptual_path(&path);
-    let perceptual = if ppath.is_file() {
+    let mut set = set;
+    // `train_cached` now stores the perceptual models in the model set itself.
+    let perceptual = if let Some(p) = set.perceptual.take() {
+        p
+    } else if ppath.is_file() {
         load_perceptual(&ppath)?
     } else if allow_training {
         progress("training attribute networks, frontiers and hulls".into());

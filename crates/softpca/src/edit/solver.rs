@@ -210,6 +210,32 @@ impl Polytope {
         t
     }
 
+    /// Bring a point that lies slightly outside back in by cyclic projection onto the violated
+    /// half-spaces (each move is along one facet normal by its violation, so a point that is
+    /// outside by `δ` moves about `δ`). Returns `None` if it is still outside by more than `tol`
+    /// after `max_sweeps` sweeps.
+    pub fn pull_inside(&self, x: &Vec5, tol: f64, max_sweeps: usize) -> Option<Vec5> {
+        let mut y = *x;
+        for _ in 0..max_sweeps {
+            let mut worst = f64::NEG_INFINITY;
+            for (n, &d) in self.normals.iter().zip(&self.offsets) {
+                let v = dot(n, &y) - d;
+                if v > 0.0 {
+                    // A hair beyond the plane, so that round-off leaves it inside.
+                    let step = v * (1.0 + 1e-9) + 1e-15;
+                    for i in 0..DIM {
+                        y[i] -= step * n[i];
+                    }
+                }
+                worst = worst.max(v);
+            }
+            if worst <= tol {
+                return Some(y);
+            }
+        }
+        (self.max_violation(&y) <= tol).then_some(y)
+    }
+
     /// The point `from + t·(to − from)` for the [`Polytope::max_step`] `t`.
     pub fn clip_segment(&self, from: &Vec5, to: &Vec5) -> Vec5 {
         let t = self.max_step(from, to);
@@ -271,10 +297,10 @@ pub struct SolverOptions {
 impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
-            max_iters: 80,
-            tol_grad: 1e-7,
-            tol_cost: 1e-11,
-            tol_x: 1e-6,
+            max_iters: 60,
+            tol_grad: 1e-6,
+            tol_cost: 1e-9,
+            tol_x: 1e-5,
             penalty: 1e4,
             memory: 6,
         }
@@ -526,10 +552,14 @@ pub fn minimise<O: Objective, M: Monitor>(
         _ => path.last().copied().unwrap_or(start),
     };
     let violation_before_backoff = polytope.max_violation(&candidate);
-    let x = if last_step.is_some() {
+    let x = if last_step.is_some() || violation_before_backoff <= 0.0 {
         candidate
     } else {
-        polytope.clip_segment(&start, &candidate)
+        // The penalty leaves the minimiser outside by ~|∇f|/2ρ (often sliding along a facet the
+        // start lies on): project back onto the violated facets; fall back to the segment clip.
+        polytope
+            .pull_inside(&candidate, 0.0, 50)
+            .unwrap_or_else(|| polytope.clip_segment(&start, &candidate))
     };
     let mut g = [0.0; DIM];
     let value = objective.eval(&x, &mut g);
@@ -655,6 +685,17 @@ mod tests {
         let r = minimise(&quadratic([0.2, 0.0, 0.0, 0.0, 0.0]), &q, start, &SolverOptions::default(), &mut NoMonitor)
             .unwrap();
         assert!((r.x[0] - 0.2).abs() < 1e-4);
+    }
+
+    #[test]
+    fn sliding_along_a_facet_through_the_start_is_not_blocked() {
+        // Start on the facet x0 ≤ 1; the minimum lies further along the facet (and beyond it).
+        let p = cube(1.0);
+        let start = [1.0, 0.0, 0.0, 0.0, 0.0];
+        let r = minimise(&quadratic([2.0, 0.8, 0.0, 0.0, 0.0]), &p, start, &SolverOptions::default(), &mut NoMonitor)
+            .unwrap();
+        assert!(p.contains(&r.x, 0.0), "{:?}", r.x);
+        assert!((r.x[0] - 1.0).abs() < 1e-3 && (r.x[1] - 0.8).abs() < 1e-3, "{:?}", r.x);
     }
 
     #[test]

@@ -7,12 +7,15 @@
 //!   started in a basis against the rule (`--start-basis fit|full|soft`) stays there until the
 //!   specularity crosses the threshold of that basis.
 //! - **Continuity**: the two bases' networks disagree at the frontier (beige fabric reads glossy
-//!   0.49 in soft and 0.33 in full), so the displayed — and optimised — attribute is the blend
-//!   `ã = (1 − β(s))·a_soft + β(s)·a_full` with `β` a C¹ smoothstep of the specularity `s` over the
-//!   band: 0 below `down`, 1 at and above `up`. At an upward switch `s = up`, so `ã = a_full`
-//!   on both sides; at a downward switch `s = down`, `ã = a_soft` on both sides. `ã` depends only
-//!   on the material (its specularity and its coordinates in both bases), not on the path, so a
-//!   slider dragged back and forth retraces its values.
+//!   0.49 in soft and 0.33 in full), so the slider would jump at a switch. A blend of the two
+//!   predictions across the band `[down, up]` is continuous, but it has to go from one network to
+//!   the other within Δs = 0.05, and where the new basis reads lower that is a wall the optimiser
+//!   cannot climb (measured: blue fabric's metallic edit stalled at s = 0.350, the band's edge).
+//!   Instead the session carries an **offset** across each switch ([`CarriedOffset`]): the jump
+//!   is stored and added back, fading out once the specularity has moved a factor 4 away from
+//!   the switch into the new basis' domain. The displayed value is continuous at the switch by
+//!   construction (numerically: ≤ 1e-9), the optimiser sees the same displayed value, and the
+//!   slope the fade adds is spread over a factor 4 of specularity instead of 0.05.
 
 use crate::basis::BasisKind;
 use serde::{Deserialize, Serialize};
@@ -82,18 +85,45 @@ impl Hysteresis {
         }
     }
 
-    /// Weight `β(s)` of the full basis' prediction in the displayed attribute value, and `dβ/ds`.
-    /// A C¹ smoothstep over `[down, up]`; a step at `up` when the band is empty.
-    pub fn full_weight(&self, s: f64) -> (f64, f64) {
-        let w = self.up - self.down;
-        if s >= self.up {
+}
+
+/// The offset carried across a basis switch so the displayed attributes do not jump: at a switch
+/// the session stores `offset = displayed_before − prediction_after` per attribute and the
+/// specularity `anchor` of the switch; afterwards the displayed value is
+/// `prediction + fade(s)·offset`. The fade is 1 on the frontier side of the anchor and falls
+/// smoothly (C¹) to 0 once the specularity has moved a factor `factor` away from it, deeper into
+/// the new basis' domain (up for full, down for soft).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CarriedOffset {
+    /// Per attribute, `Attribute::ALL` order.
+    pub offset: [f64; crate::attributes::ATTRIBUTE_COUNT],
+    /// Specularity at the switch (0 = no offset).
+    pub anchor: f64,
+}
+
+impl CarriedOffset {
+    /// Fade weight at specularity `s` in basis `active`, and `d weight / ds`.
+    pub fn fade(&self, active: BasisKind, s: f64, factor: f64) -> (f64, f64) {
+        if self.anchor <= 0.0 || s <= 0.0 || !s.is_finite() {
+            return (if self.anchor > 0.0 { 1.0 } else { 0.0 }, 0.0);
+        }
+        let lf = factor.max(1.0 + 1e-9).ln();
+        let (u, du) = match active {
+            BasisKind::Full => ((s / self.anchor).ln() / lf, 1.0 / (s * lf)),
+            BasisKind::Soft => ((self.anchor / s).ln() / lf, -1.0 / (s * lf)),
+        };
+        if u <= 0.0 {
             return (1.0, 0.0);
         }
-        if s <= self.down || w <= 0.0 {
+        if u >= 1.0 {
             return (0.0, 0.0);
         }
-        let t = (s - self.down) / w;
-        (t * t * (3.0 - 2.0 * t), 6.0 * t * (1.0 - t) / w)
+        (1.0 - u * u * (3.0 - 2.0 * u), -6.0 * u * (1.0 - u) * du)
+    }
+
+    /// Whether any offset is carried.
+    pub fn is_active(&self) -> bool {
+        self.anchor > 0.0
     }
 }
 
@@ -139,29 +169,27 @@ mod tests {
     }
 
     #[test]
-    fn full_weight_is_c1_and_spans_the_band() {
-        let h = Hysteresis::default();
-        assert_eq!(h.full_weight(0.2), (0.0, 0.0));
-        assert_eq!(h.full_weight(0.4), (1.0, 0.0));
-        assert_eq!(h.full_weight(5.0), (1.0, 0.0));
-        let (mid, _) = h.full_weight(0.375);
-        assert!((mid - 0.5).abs() < 1e-12);
-        // Derivative matches finite differences, and vanishes at both ends (C¹).
-        for i in 1..50 {
-            let s = 0.35 + 0.05 * i as f64 / 50.0;
-            let e = 1e-7;
-            let fd = (h.full_weight(s + e).0 - h.full_weight(s - e).0) / (2.0 * e);
-            assert!((fd - h.full_weight(s).1).abs() < 1e-5);
+    fn carried_offset_fades_smoothly_away_from_the_anchor() {
+        let c = CarriedOffset {
+            offset: [0.1; crate::attributes::ATTRIBUTE_COUNT],
+            anchor: 0.4,
+        };
+        // Full: 1 at and below the anchor, 0 from 4× the anchor, C¹ in between.
+        assert_eq!(c.fade(BasisKind::Full, 0.3, 4.0), (1.0, 0.0));
+        assert_eq!(c.fade(BasisKind::Full, 1.6, 4.0).0, 0.0);
+        assert!((c.fade(BasisKind::Full, 0.8, 4.0).0 - 0.5).abs() < 1e-12);
+        // Soft: mirrored.
+        assert_eq!(c.fade(BasisKind::Soft, 0.5, 4.0), (1.0, 0.0));
+        assert_eq!(c.fade(BasisKind::Soft, 0.1, 4.0).0, 0.0);
+        for kind in [BasisKind::Full, BasisKind::Soft] {
+            for i in 1..200 {
+                let s = 0.05 + 2.0 * i as f64 / 200.0;
+                let e = 1e-7;
+                let fd = (c.fade(kind, s + e, 4.0).0 - c.fade(kind, s - e, 4.0).0) / (2.0 * e);
+                assert!((fd - c.fade(kind, s, 4.0).1).abs() < 1e-4, "{kind} {s}");
+            }
         }
-        assert!(h.full_weight(0.35 + 1e-9).1 < 1e-5);
-        assert!(h.full_weight(0.4 - 1e-9).1 < 1e-5);
-        // Monotone.
-        let mut last = 0.0;
-        for i in 0..=100 {
-            let w = h.full_weight(0.3 + 0.15 * i as f64 / 100.0).0;
-            assert!(w >= last);
-            last = w;
-        }
+        assert_eq!(CarriedOffset::default().fade(BasisKind::Full, 1.0, 4.0), (0.0, 0.0));
     }
 
     #[test]

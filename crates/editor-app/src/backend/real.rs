@@ -1,0 +1,282 @@
+//! The real editing backend: softpca's [`EditSession`] behind [`EditBackend`], and the model
+//! loading/training job (the same cache and parameters as `softpca train`, so a model trained
+//! by the CLI is found by the editor and vice versa).
+
+use super::{
+    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, Point,
+    SwitchEvent,
+};
+use crate::jobs::Progress;
+use brdf_core::{BrdfTable, Grid};
+use softpca::edit::{EditModels, EditOptions, EditSession};
+use std::sync::Arc;
+
+fn to_sp(b: BasisKind) -> softpca::basis::BasisKind {
+    match b {
+        BasisKind::Full => softpca::basis::BasisKind::Full,
+        BasisKind::Soft => softpca::basis::BasisKind::Soft,
+    }
+}
+
+fn from_sp(b: softpca::basis::BasisKind) -> BasisKind {
+    match b {
+        softpca::basis::BasisKind::Full => BasisKind::Full,
+        softpca::basis::BasisKind::Soft => BasisKind::Soft,
+    }
+}
+
+/// Load the model set from the cache (or train it, minutes on first run) and assemble the editing
+/// models. Progress goes to `progress`.
+pub fn load_models(grid: Grid, progress: &Progress) -> Result<Arc<dyn BackendFactory>, String> {
+    use softpca::train::{TrainParams, TrainProgress, TrainingSource, train_cached};
+    let data_dir = brdf_core::data::data_dir().map_err(|e| e.to_string())?;
+    let projections = data_dir.join("serrano2016/serrano2016_projections_Lab_L.csv");
+    let mut params = TrainParams::default();
+    if projections.is_file() {
+        params.serrano_projections = Some(projections);
+    }
+    let source = TrainingSource::ReferenceNets {
+        data_dir,
+        grid,
+        horizon_tolerance: 0.01,
+    };
+    let (set, path, _hit) = train_cached(&source, &params, None, &mut |p| match p {
+        TrainProgress::Loaded { done, total, .. } => {
+            progress.set(0.5 * done as f32 / total.max(1) as f32)
+        }
+        TrainProgress::Fitting { .. } => progress.set(progress.get().max(0.6)),
+        TrainProgress::Evaluating { done, total } => {
+            progress.set(0.8 + 0.15 * done as f32 / total.max(1) as f32)
+        }
+        TrainProgress::CacheHit(_) => progress.set(0.9),
+        // Attribute networks, SVMs, hulls: the last stage.
+        _ => progress.set(progress.get().max(0.95)),
+    })
+    .map_err(|e| format!("loading or training the models: {e}"))?;
+    let perceptual = set.perceptual.as_ref().ok_or_else(|| {
+        format!(
+            "{} has no perceptual models (attribute networks, hulls)",
+            path.display()
+        )
+    })?;
+    let models = EditModels::from_perceptual(
+        Arc::new(set.full.clone()),
+        Arc::new(set.soft.clone()),
+        perceptual,
+    )
+    .map_err(|e| format!("assembling the editing models: {e}"))?;
+    Ok(Arc::new(SoftpcaFactory {
+        models: Arc::new(models),
+        grid: set.full.grid(),
+    }))
+}
+
+/// Opens [`SoftpcaBackend`]s on one set of editing models.
+pub struct SoftpcaFactory {
+    models: Arc<EditModels>,
+    grid: Grid,
+}
+
+impl BackendFactory for SoftpcaFactory {
+    fn name(&self) -> &str {
+        "softpca EditSession"
+    }
+
+    fn open(&self, table: Arc<BrdfTable>) -> Result<Box<dyn EditBackend>, String> {
+        if table.grid() != self.grid {
+            return Err(format!(
+                "the material is on a {} grid but the models were trained on {}",
+                table.grid(),
+                self.grid
+            ));
+        }
+        let session = EditSession::new(self.models.clone(), table.clone(), EditOptions::default())
+            .map_err(|e| e.to_string())?;
+        let mut b = SoftpcaBackend {
+            session,
+            table,
+            path: Vec::new(),
+            switches: Vec::new(),
+        };
+        b.refresh_table();
+        Ok(Box::new(b))
+    }
+}
+
+/// softpca's editing session as an [`EditBackend`].
+pub struct SoftpcaBackend {
+    session: EditSession,
+    table: Arc<BrdfTable>,
+    path: Vec<softpca::edit::PathPoint>,
+    switches: Vec<softpca::edit::SwitchEvent>,
+}
+
+impl SoftpcaBackend {
+    fn refresh_table(&mut self) {
+        let (t, _fix) = self.session.table();
+        self.table = Arc::new(t);
+    }
+
+    fn x_in(&self, basis: BasisKind) -> Point {
+        let cur = self.session.current();
+        if from_sp(cur.basis) == basis {
+            cur.x()
+        } else {
+            self.session.navigate(cur).x()
+        }
+    }
+}
+
+impl EditBackend for SoftpcaBackend {
+    fn name(&self) -> &str {
+        "softpca EditSession"
+    }
+
+    fn attributes(&self) -> [f64; ATTRIBUTE_COUNT] {
+        self.session.attributes()
+    }
+
+    fn original_attributes(&self) -> [f64; ATTRIBUTE_COUNT] {
+        self.session.history().initial().attributes
+    }
+
+    fn edit(
+        &mut self,
+        attribute: Attribute,
+        target: f64,
+        hold_others: f64,
+    ) -> Result<EditOutcome, String> {
+        let mut o = *self.session.options();
+        if o.hold_others != hold_others {
+            o.hold_others = hold_others;
+            self.session.set_options(o);
+        }
+        let before = self.session.basis();
+        let out = self
+            .session
+            .edit(attribute, target)
+            .map_err(|e| e.to_string())?;
+        self.path = out.path.clone();
+        self.switches = out.switches.clone();
+        self.refresh_table();
+        Ok(EditOutcome {
+            attributes: out.after,
+            basis: from_sp(out.state.basis),
+            switched: out.state.basis != before,
+        })
+    }
+
+    fn undo(&mut self) -> bool {
+        let done = self.session.undo();
+        if done {
+            self.path.clear();
+            self.switches.clear();
+            self.refresh_table();
+        }
+        done
+    }
+
+    fn redo(&mut self) -> bool {
+        let done = self.session.redo();
+        if done {
+            self.path.clear();
+            self.switches.clear();
+            self.refresh_table();
+        }
+        done
+    }
+
+    fn can_undo(&self) -> bool {
+        self.session.history().can_undo()
+    }
+
+    fn can_redo(&self) -> bool {
+        self.session.history().can_redo()
+    }
+
+    fn table(&self) -> Arc<BrdfTable> {
+        self.table.clone()
+    }
+
+    fn active_basis(&self) -> BasisKind {
+        from_sp(self.session.basis())
+    }
+
+    fn specularity(&self) -> f64 {
+        self.session.current().specularity
+    }
+
+    fn thresholds(&self) -> (f64, f64) {
+        let h = self.session.options().hysteresis;
+        (h.up, h.down)
+    }
+
+    fn point(&self, basis: BasisKind) -> Point {
+        self.x_in(basis)
+    }
+
+    fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Point) -> f64 {
+        self.session.models().predict(to_sp(basis), point)[attribute.index()]
+    }
+
+    fn in_hull(&self, basis: BasisKind, point: &Point) -> bool {
+        self.session.models().hull(to_sp(basis)).contains(point, 1e-9)
+    }
+
+    fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64) {
+        // Ray-cast from the current point along ±axis to the hull's faces, with a margin.
+        let hull = self.session.models().hull(to_sp(basis));
+        let from = self.x_in(basis);
+        let reach = 4.0;
+        let mut ends = [0.0f64; 2];
+        for (k, sign) in [(0usize, -1.0f64), (1, 1.0)] {
+            let mut to = from;
+            to[axis] += sign * reach;
+            let t = hull.max_step(&from, &to).clamp(0.0, 1.0);
+            ends[k] = from[axis] + sign * reach * t;
+        }
+        let (lo, hi) = (ends[0], ends[1]);
+        if !(hi - lo > 1e-3) || !lo.is_finite() || !hi.is_finite() {
+            return (from[axis] - 0.5, from[axis] + 0.5);
+        }
+        let m = 0.25 * (hi - lo);
+        (lo - m, hi + m)
+    }
+
+    fn path(&self, basis: BasisKind) -> Vec<Point> {
+        self.path
+            .iter()
+            .map(|p| if from_sp(p.basis) == basis { p.x } else { p.x_other })
+            .collect()
+    }
+
+    fn switch_events(&self) -> Vec<SwitchEvent> {
+        self.switches
+            .iter()
+            .map(|s| SwitchEvent {
+                from: from_sp(s.from),
+                to: from_sp(s.to),
+                at_from: s.x_from,
+                at_to: s.x_to,
+                specularity: s.specularity,
+            })
+            .collect()
+    }
+
+    fn jump_to(&mut self, basis: BasisKind, point: Point) -> Result<(), String> {
+        // EditSession moves by attribute targets: ask for all 14 predictions at the picked point.
+        let preds = self.session.models().predict(to_sp(basis), &point);
+        let targets: Vec<(Attribute, f64)> = Attribute::ALL
+            .iter()
+            .map(|a| (*a, preds[a.index()].clamp(0.0, 1.0)))
+            .collect();
+        let out = self
+            .session
+            .edit_many(&targets)
+            .map_err(|e| e.to_string())?;
+        self.path = out.path.clone();
+        self.switches = out.switches.clone();
+        self.refresh_table();
+        Ok(())
+    }
+}
