@@ -154,9 +154,10 @@ fn describe(name: &str, attr: Attribute, r: &Run) {
             .map(|e| format!("{}→{} at s={:.3} jump {:.3}", e.from, e.to, e.specularity, e.max_jump))
             .collect();
         eprintln!(
-            "  {attr} target {:.3} → {:.3}  basis {:?} spec {:.3} drift max {:.3} mean {:.3} iters {} {:.2} ms ring {:.3} hue {:?} {}",
+            "  {attr} target {:.3} → {:.3} {:?} basis {:?} spec {:.3} drift max {:.3} mean {:.3} iters {} {:.2} ms ring {:.3} hue {:?} {}",
             o.targets[0].1,
             o.after[attr.index()],
+            o.stop,
             o.basis_path,
             o.state.specularity,
             o.max_drift_others,

@@ -1,5 +1,6 @@
 //! Workspace integration tests: one binary, one module per area.
 
+mod attributes;
 mod brdf;
 mod editing;
 mod pca;

@@ -27,6 +27,11 @@ pub struct GridTrig {
     pub theta_d: Vec<(f64, f64)>,
     /// `(sin φd, cos φd)` per φd bin.
     pub phi_d: Vec<(f64, f64)>,
+    /// `[sin θh, cos θh]` per θh bin, f32 (network inputs).
+    pub theta_h_f32: Vec<[f32; 2]>,
+    /// `[sinθd·cosφd, sinθd·sinφd, cosθd]` per `θd_idx·nφ + φd_idx`, computed in f64, stored f32.
+    pub diff_f32: Vec<[f32; 3]>,
+    strict_mask: OnceLock<Vec<bool>>,
 }
 
 impl GridTrig {
@@ -64,11 +69,39 @@ impl GridTrig {
                 .sin_cos()
             })
             .collect();
+        let theta_h: Vec<(f64, f64)> = th;
+        let theta_d: Vec<(f64, f64)> = td;
+        let phi_d: Vec<(f64, f64)> = pd;
+        let theta_h_f32 = theta_h.iter().map(|(s, c)| [*s as f32, *c as f32]).collect();
+        let mut diff_f32 = Vec::with_capacity(grid.theta_d_res * grid.phi_d_res);
+        for (sd, cd) in &theta_d {
+            for (sp, cp) in &phi_d {
+                diff_f32.push([(sd * cp) as f32, (sd * sp) as f32, *cd as f32]);
+            }
+        }
         GridTrig {
             grid,
-            theta_h: th,
-            theta_d: td,
-            phi_d: pd,
+            theta_h,
+            theta_d,
+            phi_d,
+            theta_h_f32,
+            diff_f32,
+            strict_mask: OnceLock::new(),
+        }
+    }
+
+    /// The validity mask of the whole grid for `tolerance` (`true` = both canonical directions
+    /// above the horizon); the strict mask (tolerance 0) is computed once and cached.
+    pub fn mask(&self, tolerance: f64) -> std::borrow::Cow<'_, [bool]> {
+        let compute = |t: f64| -> Vec<bool> {
+            CellRange::new(self.grid, 0..self.grid.cell_count())
+                .map(|c| self.above_horizon(c, t))
+                .collect()
+        };
+        if tolerance == 0.0 {
+            std::borrow::Cow::Borrowed(self.strict_mask.get_or_init(|| compute(0.0)))
+        } else {
+            std::borrow::Cow::Owned(compute(tolerance))
         }
     }
 

@@ -230,20 +230,20 @@ pub fn read_merl(path: impl AsRef<Path>) -> Result<BrdfTable, MerlError> {
         });
     }
     let data_len = (expected - HEADER_BYTES) as usize;
-    let mut bytes = vec![0u8; data_len];
-    file.read_exact(&mut bytes).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::UnexpectedEof {
-            // The file shrank between the size check and the read.
-            MerlError::Truncated {
-                path: path.to_path_buf(),
-                dims,
-                expected,
-                got: size,
-            }
-        } else {
-            io_err(path)(e)
-        }
-    })?;
+    let mut bytes = Vec::with_capacity(data_len);
+    (&mut file)
+        .take(data_len as u64)
+        .read_to_end(&mut bytes)
+        .map_err(io_err(path))?;
+    if bytes.len() != data_len {
+        // The file shrank between the size check and the read.
+        return Err(MerlError::Truncated {
+            path: path.to_path_buf(),
+            dims,
+            expected,
+            got: HEADER_BYTES + bytes.len() as u64,
+        });
+    }
     decode(path, grid, &bytes)
 }
 
@@ -253,33 +253,40 @@ fn decode(path: &Path, grid: Grid, bytes: &[u8]) -> Result<BrdfTable, MerlError>
     let n = grid.cell_count();
     debug_assert_eq!(bytes.len(), 24 * n);
     let mut values = vec![0.0f32; 3 * n];
-    // Convert (stored × scale), finding the first non-finite value.
-    let first_bad = values
-        .par_chunks_mut(CHUNK)
-        .zip(bytes.par_chunks(8 * CHUNK))
+    // Convert (stored × scale) channel by channel, finding the first non-finite value.
+    let mut first_bad: Option<(usize, f64)> = None;
+    for (ch, (out_ch, in_ch)) in values
+        .chunks_mut(n)
+        .zip(bytes.chunks(8 * n))
         .enumerate()
-        .filter_map(|(ci, (out, inp))| {
-            let base = ci * CHUNK;
-            let mut bad = None;
-            for (i, (o, b)) in out.iter_mut().zip(inp.chunks_exact(8)).enumerate() {
-                let raw = f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
-                let idx = base + i;
-                if !raw.is_finite() {
-                    if bad.is_none() {
-                        bad = Some((idx, raw));
+    {
+        let scale = CHANNEL_SCALE[ch];
+        let bad = out_ch
+            .par_chunks_mut(CHUNK)
+            .zip(in_ch.par_chunks(8 * CHUNK))
+            .enumerate()
+            .filter_map(|(ci, (out, inp))| {
+                let mut bad = None;
+                for (i, (o, b)) in out.iter_mut().zip(inp.chunks_exact(8)).enumerate() {
+                    let raw =
+                        f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
+                    *o = if raw >= 0.0 {
+                        (raw * scale) as f32
+                    } else {
+                        INVALID_VALUE
+                    };
+                    if !raw.is_finite() && bad.is_none() {
+                        bad = Some((ch * n + ci * CHUNK + i, raw));
                     }
-                    *o = INVALID_VALUE;
-                    continue;
                 }
-                *o = if raw < 0.0 {
-                    INVALID_VALUE
-                } else {
-                    (raw * CHANNEL_SCALE[idx / n]) as f32
-                };
-            }
-            bad
-        })
-        .min_by_key(|(idx, _)| *idx);
+                bad
+            })
+            .min_by_key(|(idx, _)| *idx);
+        if bad.is_some() {
+            first_bad = bad;
+            break;
+        }
+    }
     if let Some((index, value)) = first_bad {
         return Err(MerlError::NotFinite {
             path: path.to_path_buf(),
@@ -321,20 +328,22 @@ pub fn encode_merl(table: &BrdfTable) -> Vec<u8> {
         header[4 * i..4 * i + 4].copy_from_slice(&(*d as i32).to_le_bytes());
     }
     let values = table.values();
-    data.par_chunks_mut(8 * CHUNK)
-        .zip(values.par_chunks(CHUNK))
-        .enumerate()
-        .for_each(|(ci, (out, inp))| {
-            let base = ci * CHUNK;
-            for (i, (o, v)) in out.chunks_exact_mut(8).zip(inp).enumerate() {
-                let raw = if *v < 0.0 {
-                    -1.0f64
-                } else {
-                    f64::from(*v) / CHANNEL_SCALE[(base + i) / n]
-                };
-                o.copy_from_slice(&raw.to_le_bytes());
-            }
-        });
+    for (ch, (out_ch, in_ch)) in data.chunks_mut(8 * n).zip(values.chunks(n)).enumerate() {
+        let scale = CHANNEL_SCALE[ch];
+        out_ch
+            .par_chunks_mut(8 * CHUNK)
+            .zip(in_ch.par_chunks(CHUNK))
+            .for_each(|(out, inp)| {
+                for (o, v) in out.chunks_exact_mut(8).zip(inp) {
+                    let raw = if *v < 0.0 {
+                        -1.0f64
+                    } else {
+                        f64::from(*v) / scale
+                    };
+                    o.copy_from_slice(&raw.to_le_bytes());
+                }
+            });
+    }
     bytes
 }
 

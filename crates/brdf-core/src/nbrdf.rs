@@ -312,14 +312,13 @@ impl IsotropicBrdf for Nbrdf {
             if !valid[i] {
                 continue;
             }
-            let (sh, ch) = trig.theta_h[c.theta_h_idx];
-            let (sd, cd) = trig.theta_d[c.theta_d_idx];
-            let (sp, cp) = trig.phi_d[c.phi_d_idx];
-            x[0][filled] = sh as f32;
-            x[1][filled] = ch as f32;
-            x[2][filled] = (sd * cp) as f32;
-            x[3][filled] = (sd * sp) as f32;
-            x[4][filled] = cd as f32;
+            let h = trig.theta_h_f32[c.theta_h_idx];
+            let d = trig.diff_f32[c.theta_d_idx * grid.phi_d_res + c.phi_d_idx];
+            x[0][filled] = h[0];
+            x[1][filled] = h[1];
+            x[2][filled] = d[0];
+            x[3][filled] = d[1];
+            x[4][filled] = d[2];
             idx[filled] = i;
             filled += 1;
             if filled == LANES {

@@ -6,7 +6,7 @@
 //! the PCA pipeline works on.
 
 use crate::coords::half_diff_from_dirs;
-use crate::grid_trig::{CellRange, grid_trig};
+use crate::grid_trig::grid_trig;
 use crate::merl::{Cell, CellAngles, Grid, INVALID_VALUE};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -123,12 +123,7 @@ pub fn cell_above_horizon(grid: Grid, flat: usize, tolerance: f64) -> bool {
 
 /// The validity mask of a grid under the horizon rule (`true` = valid).
 pub fn horizon_mask(grid: Grid, tolerance: f64) -> Vec<bool> {
-    let trig = grid_trig(grid);
-    (0..grid.cell_count())
-        .into_par_iter()
-        .with_min_len(4096)
-        .map(|flat| trig.above_horizon(grid.cell(flat), tolerance))
-        .collect()
+    grid_trig(grid).mask(tolerance).into_owned()
 }
 
 /// Cells per work item of [`tabulate`].
@@ -140,26 +135,21 @@ const TABULATE_CHUNK: usize = 4096;
 pub fn tabulate(source: &dyn IsotropicBrdf, grid: Grid, options: TabulateOptions) -> BrdfTable {
     let n = grid.cell_count();
     let trig = grid_trig(grid);
+    let mask = trig.mask(options.horizon_tolerance);
     let mut values = vec![0.0f32; 3 * n];
     let (r, gb) = values.split_at_mut(n);
     let (g, b) = gb.split_at_mut(n);
     r.par_chunks_mut(TABULATE_CHUNK)
         .zip(g.par_chunks_mut(TABULATE_CHUNK))
         .zip(b.par_chunks_mut(TABULATE_CHUNK))
+        .zip(mask.par_chunks(TABULATE_CHUNK))
         .enumerate()
-        .for_each(|(ci, ((rc, gc), bc))| {
+        .for_each(|(ci, (((rc, gc), bc), valid))| {
             let start = ci * TABULATE_CHUNK;
             let len = rc.len();
-            let mut valid = [false; TABULATE_CHUNK];
-            let valid = &mut valid[..len];
-            let mut any_valid = false;
-            for (v, cell) in valid.iter_mut().zip(CellRange::new(grid, start..start + len)) {
-                *v = trig.above_horizon(cell, options.horizon_tolerance);
-                any_valid |= *v;
-            }
             let mut rgb = [[0.0f32; 3]; TABULATE_CHUNK];
             let rgb = &mut rgb[..len];
-            if any_valid {
+            if valid.iter().any(|v| *v) {
                 source.eval_cells_masked(grid, start..start + len, valid, rgb);
             }
             for i in 0..len {

@@ -106,6 +106,12 @@ pub fn write_exr_linear(path: &Path, width: usize, height: usize, rgba: &[[f32; 
     })
 }
 
+/// Save a table as a MERL `.binary` (brdf-core writes a temporary file and renames it).
+pub fn save_merl(path: &Path, table: &brdf_core::BrdfTable) -> anyhow::Result<()> {
+    brdf_core::write_merl(path, table)?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -146,8 +152,3 @@ mod tests {
     }
 }
 
-/// Save a table as a MERL `.binary` (brdf-core writes a temporary file and renames it).
-pub fn save_merl(path: &Path, table: &brdf_core::BrdfTable) -> anyhow::Result<()> {
-    brdf_core::write_merl(path, table)?;
-    Ok(())
-}

@@ -427,7 +427,8 @@ impl EditorApp {
             exposure: 2f32.powf(s.exposure_ev),
             env_background: s.env_enabled,
             env_intensity: s.env_intensity,
-            background_rgb: [0.0; 3],
+            // A dark grey so the limb of dark materials stays visible (exports use black).
+            background_rgb: [0.045; 3],
             // The unit sphere fills the view, as in brdf-core's CPU renderer.
             radius: 1.0,
         }
@@ -509,7 +510,17 @@ impl EditorApp {
         let base = if base.is_empty() { "softpca-render" } else { base };
         let path = PathBuf::from(base).with_extension(if exr { "exr" } else { "png" });
         let size = 512;
-        let px = self.render_offscreen(Slot::Edited, size)?;
+        let mut params = self.shade_params();
+        params.background_rgb = [0.0; 3];
+        let px = {
+            let rs = self.render_state.as_ref().context("no GPU renderer")?;
+            let mut renderer = rs.renderer.write();
+            let r = renderer
+                .callback_resources
+                .get_mut::<SphereRenderer>()
+                .context("preview resources missing")?;
+            r.render_offscreen(&rs.device, &rs.queue, Slot::Edited, &params, size)?
+        };
         if exr {
             export::write_exr_linear(&path, size as usize, size as usize, &px)?;
         } else {
@@ -567,6 +578,8 @@ impl EditorApp {
         for a in actions {
             self.apply(a);
         }
+        // Upload what the actions changed now, so this frame's paint shows the edit.
+        self.sync_gpu();
         if self.load_job.is_some() || matches!(self.models, Models::Loading(_)) {
             ctx.request_repaint_after(Duration::from_millis(100));
         }

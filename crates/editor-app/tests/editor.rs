@@ -4,6 +4,8 @@
 //! software rasterizer. GPU tests skip with a message when no adapter exists (unless `CI` is set).
 //! Nothing here opens a window.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use brdf_core::{BrdfTable, Grid};
 use softpca_editor::material::{AnalyticMaterial, analytic_materials, tabulate_analytic};
 use softpca_editor::preview::sphere::{

@@ -5,6 +5,8 @@
 //! `cargo bench -p softpca --bench pca` (needs the reference data; `SOFTPCA_BENCH_GRID=coarse` for a
 //! quick run on the 30×30×60 grid).
 
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
 use brdf_core::sources::{ReferenceSources, SourceKind};
 use brdf_core::{BrdfTable, Grid, TabulateOptions};
 use criterion::{Criterion, criterion_group, criterion_main};

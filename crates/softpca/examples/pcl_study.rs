@@ -4,6 +4,8 @@
 //! `cargo run --release -p softpca --example pcl_study -- [--tol 0.01] [--centre-tab] [--grid coarse]
 //!  [--variants base,f64,lower,upper,centre-cos,pos-mask,...] [--eval] [--save FILE]`
 
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
 use brdf_core::merl::CellAngles;
 use brdf_core::sources::ReferenceSources;
 use brdf_core::{BrdfTable, Grid, IsotropicBrdf, TabulateOptions, tabulate};
@@ -66,6 +68,7 @@ fn main() {
                 "lower" => params.median = MedianRule::Lower,
                 "upper" => params.median = MedianRule::Upper,
                 "centre-cos" => params.cos_angles = CellAngleRule::Centre,
+                r if r.starts_with("span") => params.pc5_alignment_span = r[4..].parse().unwrap(),
                 // Cells where any material is exactly 0 are left out (a `> 0` mask).
                 "pos-mask" => {
                     let n = grid.cell_count();
@@ -115,8 +118,9 @@ fn main() {
         let a = set.report.serrano.clone().unwrap();
         let f = |x: &[f64; 5]| x.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(" ");
         println!(
-            "variant {v:<24} pcL corr {}  | Y corr {} | Y slope {} | fit {:.2} s wall, {:.2} s cpu",
+            "variant {v:<24} pcL corr {} (unrotated {}) | Y corr {} | Y slope {} | fit {:.2} s wall, {:.2} s cpu",
             f(&a.pcl_correlation),
+            a.pcl_correlation_unrotated.map(|u| f(&u)).unwrap_or_default(),
             f(&a.y_correlation),
             f(&a.y_slope),
             set.report.fit_seconds,

@@ -264,6 +264,14 @@ pub struct BasisMeta {
     pub specularity_threshold: f64,
     /// Number of stored cells.
     pub row_count: usize,
+    /// `Q_kᵀQ_k` of each kept PC: the eigenvalue, except for a PC rotated by
+    /// [`crate::serrano_coords::align_pc5_subspace`] (its Rayleigh quotient). Projection divides by
+    /// `pc_gram_k + η`. Empty in files that predate it (then the eigenvalues are used).
+    #[serde(default)]
+    pub pc_gram: Vec<f64>,
+    /// Weights `w` (over PC5, PC6, …) of a rotated PC5, `Q5' = Σ w_j Q_{5+j}` (unit vector), if any.
+    #[serde(default)]
+    pub pc5_rotation: Option<Vec<f64>>,
 }
 
 /// The 5 × 3 coordinates of a material in a basis (PC × RGB), with the CIE L*a*b* form of each
@@ -436,6 +444,8 @@ impl Default for Basis {
                 most_significant: None,
                 specularity_threshold: crate::specularity::SPECULARITY_THRESHOLD,
                 row_count: 0,
+                pc_gram: Vec::new(),
+                pc5_rotation: None,
             },
             arrays: BasisArrays::default(),
             runs: Vec::new(),
@@ -665,6 +675,8 @@ impl CheckedBasisParams {
             most_significant: None,
             specularity_threshold: crate::specularity::SPECULARITY_THRESHOLD,
             row_count: rows,
+            pc_gram: Vec::new(),
+            pc5_rotation: None,
         };
         let arrays = BasisArrays {
             runs: run_list,
@@ -858,8 +870,14 @@ pub(crate) enum LayoutError {
 
 impl Basis {
     /// Assemble from metadata and arrays, checking every length and index.
-    pub(crate) fn from_parts(meta: BasisMeta, arrays: BasisArrays) -> Result<Basis, LayoutError> {
+    pub(crate) fn from_parts(
+        mut meta: BasisMeta,
+        arrays: BasisArrays,
+    ) -> Result<Basis, LayoutError> {
         let bad = |s: String| Err(LayoutError::Inconsistent(s));
+        if meta.pc_gram.is_empty() {
+            meta.pc_gram = meta.eigenvalues.iter().take(meta.components).copied().collect();
+        }
         let rows = meta.row_count;
         let k = meta.components;
         let n_cells = meta.grid.cell_count();
@@ -889,8 +907,12 @@ impl Basis {
         if meta.sign_flips.len() != k {
             return bad(format!("{} sign flips for {k} components", meta.sign_flips.len()));
         }
-        if meta.eigenvalues.len() < k {
-            return bad(format!("{} eigenvalues for {k} components", meta.eigenvalues.len()));
+        if meta.eigenvalues.len() < k || meta.pc_gram.len() != k {
+            return bad(format!(
+                "{} eigenvalues and {} PC norms for {k} components",
+                meta.eigenvalues.len(),
+                meta.pc_gram.len()
+            ));
         }
         let mut runs = Vec::with_capacity(arrays.runs.len());
         let mut row = 0usize;
@@ -985,6 +1007,41 @@ impl Basis {
             self.arrays.train_coords[r * kk + k] *= -1.0;
         }
         self.meta.sign_flips[k] = -self.meta.sign_flips[k];
+    }
+
+    /// Replace PC5 by the unit combination `Σ_j w_j PC_{5+j}` of the kept PCs 5…, so that its
+    /// coordinates follow another basis' PC5 (see [`crate::serrano_coords::align_pc5_subspace`]).
+    /// PCs 1–4 stay orthogonal to it, so the 5-PC projection stays diagonal, with `pc_gram_5`
+    /// the new PC's Rayleigh quotient `Σ w_j² λ_{5+j}`.
+    pub(crate) fn rotate_pc5(&mut self, w: &[f64]) {
+        let k0 = NUM_COORDS - 1;
+        let kk = self.meta.components;
+        let w = &w[..w.len().min(kk - k0)];
+        let norm = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm > 0.0) {
+            return;
+        }
+        let w: Vec<f64> = w.iter().map(|v| v / norm).collect();
+        let rows = self.meta.row_count;
+        let mut q = vec![0f32; rows];
+        for (j, wj) in w.iter().enumerate() {
+            let src = &self.arrays.pcs[(k0 + j) * rows..(k0 + j + 1) * rows];
+            for (d, s) in q.iter_mut().zip(src) {
+                *d += (*wj as f32) * *s;
+            }
+        }
+        self.arrays.pcs[k0 * rows..(k0 + 1) * rows].copy_from_slice(&q);
+        let lam: Vec<f64> = (0..w.len()).map(|j| self.meta.pc_gram[k0 + j]).collect();
+        let g5: f64 = w.iter().zip(&lam).map(|(a, l)| a * a * l).sum();
+        let ncols = self.arrays.train_coords.len() / kk;
+        for i in 0..ncols {
+            let num: f64 = (0..w.len())
+                .map(|j| w[j] * lam[j] * self.arrays.train_coords[i * kk + k0 + j])
+                .sum();
+            self.arrays.train_coords[i * kk + k0] = num / g5;
+        }
+        self.meta.pc_gram[k0] = g5;
+        self.meta.pc5_rotation = Some(w);
     }
 
     /// Metadata (kind, grid, K, η, materials, eigenvalues, signs, most significant direction).
@@ -1084,7 +1141,7 @@ impl Basis {
         let j = self.meta.materials.iter().position(|m| m == name)?;
         let mut rgb = [[0.0; 3]; NUM_COORDS];
         for (k, row) in rgb.iter_mut().enumerate() {
-            let lam = self.meta.eigenvalues[k];
+            let lam = self.meta.pc_gram[k];
             for (ch, v) in row.iter_mut().enumerate() {
                 *v = lam / (lam + self.meta.eta) * self.training_coordinates(3 * j + ch)[k];
             }
@@ -1116,7 +1173,7 @@ impl Basis {
         let mut rgb = [[0.0; 3]; NUM_COORDS];
         if invalid == 0 {
             for k in 0..NUM_COORDS {
-                let d = self.meta.eigenvalues[k] + self.meta.eta;
+                let d = self.meta.pc_gram[k] + self.meta.eta;
                 for c in 0..3 {
                     rgb[k][c] = sums[k][c] / d;
                 }
@@ -1124,9 +1181,7 @@ impl Basis {
             return Ok(Coefficients::from_rgb(rgb));
         }
         let a = self.project_k(table, NUM_COORDS)?;
-        for k in 0..NUM_COORDS {
-            rgb[k] = a[k];
-        }
+        rgb.copy_from_slice(&a[..NUM_COORDS]);
         Ok(Coefficients::from_rgb(rgb))
     }
 
@@ -1685,6 +1740,7 @@ fn reconstruct_span_residual(
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use crate::testutil::{Lcg, as_refs, random_lobe, synthetic_set};
@@ -1718,8 +1774,10 @@ mod tests {
             BasisParams::new(BasisKind::Full).components(4).check(),
             Err(BasisError::TooFewComponents(4))
         );
-        let mut p = BasisParams::default();
-        p.eta = -1.0;
+        let p = BasisParams {
+            eta: -1.0,
+            ..BasisParams::default()
+        };
         assert_eq!(p.check(), Err(BasisError::BadEta(-1.0)));
         let set = synthetic_set(3, Grid::COARSE, 1);
         let r = BasisParams::default().components(10).check().unwrap().fit(&as_refs(&set));
@@ -1734,7 +1792,7 @@ mod tests {
         for (j, (_, t)) in set.iter().enumerate() {
             let c = b.project(t).unwrap();
             for k in 0..NUM_COORDS {
-                let lam = b.meta().eigenvalues[k];
+                let lam = b.meta().pc_gram[k];
                 for ch in 0..3 {
                     let want = lam / (lam + eta) * b.training_coordinates(3 * j + ch)[k];
                     let got = c.rgb()[k][ch];

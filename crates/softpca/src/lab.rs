@@ -129,6 +129,7 @@ pub fn lab_to_rgb(lab: [f64; 3]) -> [f64; 3] {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 

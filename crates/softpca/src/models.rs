@@ -284,7 +284,7 @@ impl ModelSet {
         let mut bases = Vec::new();
         for (tag, meta) in ["full", "soft"].into_iter().zip(header.bases.iter()) {
             let runs32 = le_u32(find(&format!("{tag}.runs"), Dtype::U32)?);
-            if runs32.len() % 2 != 0 {
+            if !runs32.len().is_multiple_of(2) {
                 return Err(corrupt(format!("{tag}.runs has odd length")));
             }
             let arrays = BasisArrays {
@@ -349,7 +349,7 @@ struct FileHeader {
 }
 
 fn pad8(v: &mut Vec<u8>) {
-    while v.len() % 8 != 0 {
+    while !v.len().is_multiple_of(8) {
         v.push(0);
     }
 }

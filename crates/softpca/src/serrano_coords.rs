@@ -57,6 +57,9 @@ pub struct Agreement {
     pub y_slope: [f64; NUM_COORDS],
     /// Per-PC RMS difference of pcL (L* units).
     pub pcl_rms_diff: [f64; NUM_COORDS],
+    /// Per-PC pcL correlation before PC5 was rotated ([`align_pc5_subspace`]), if it was.
+    #[serde(default)]
+    pub pcl_correlation_unrotated: Option<[f64; NUM_COORDS]>,
 }
 
 /// Pearson correlation (NaN for fewer than 2 points or zero variance).
@@ -126,6 +129,7 @@ pub fn agreement(
             (a.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len().max(1) as f64)
                 .sqrt()
         }),
+        pcl_correlation_unrotated: None,
     }
 }
 
@@ -153,4 +157,63 @@ pub fn align_signs(
         y_correlation: before.y_correlation.to_vec(),
     };
     agreement(ours, reference, Some(before.y_correlation))
+}
+
+/// Align PC5 with Serrano's by a rotation inside the span of our PCs 5 … 4+`span`.
+///
+/// Why: PC5 and PC6 of the full basis have close eigenvalues (λ5/λ6 ≈ 1.5 on the reference nets),
+/// so the small differences between the nets and the measurements Serrano used rotate PC5 within
+/// that plane: regressing Serrano's Y5 on ours gives ≈ 0.98·Y5 − 0.15·Y6 + 0.07·Y7 (a unit vector,
+/// i.e. a rotation by ≈ 9°), and the plain PC5 correlates at only ≈ 0.978. We fit Serrano's Y5 by
+/// least squares on our Y5 … Y(4+span) over the shared training materials, normalise the weights to
+/// a unit vector `w` and replace PC5 by `Σ w_j PC_{5+j}` ([`Basis`] keeps PCs 1–4 orthogonal to it,
+/// so projection stays a diagonal solve). Recorded in the basis' metadata (`pc5_rotation`).
+/// `ours` (coordinates of the basis' training materials) is updated. Returns `w`, or `None` when
+/// the span is < 2, the basis keeps too few PCs, or fewer than 10 materials are shared.
+pub fn align_pc5_subspace(
+    basis: &mut Basis,
+    ours: &mut [(String, Coefficients)],
+    reference: &SerranoReference,
+    span: usize,
+) -> Option<Vec<f64>> {
+    let k0 = NUM_COORDS - 1;
+    let kk = basis.components();
+    let span = span.min(kk.saturating_sub(k0));
+    if span < 2 {
+        return None;
+    }
+    let meta = basis.meta();
+    let (eta, gram) = (meta.eta, meta.pc_gram.clone());
+    let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+    for (i, name) in meta.materials.iter().enumerate() {
+        let Some(p) = reference.pcl(name) else { continue };
+        let y: Vec<f64> = (0..span)
+            .map(|j| {
+                let k = k0 + j;
+                let rgb: [f64; 3] = std::array::from_fn(|ch| {
+                    gram[k] / (gram[k] + eta) * basis.training_coordinates(3 * i + ch)[k]
+                });
+                lab::y_of_rgb(rgb)
+            })
+            .collect();
+        rows.push((y, lab::y_from_l_star(p[k0])));
+    }
+    if rows.len() < 10 {
+        return None;
+    }
+    let a = nalgebra::DMatrix::from_fn(rows.len(), span, |i, j| rows[i].0[j]);
+    let b = nalgebra::DVector::from_fn(rows.len(), |i, _| rows[i].1);
+    let beta = a.svd(true, true).solve(&b, 1e-12).ok()?;
+    let mut w: Vec<f64> = beta.iter().copied().collect();
+    if w[0] < 0.0 {
+        // Keep the sign alignment: PC5' stays positively correlated with Serrano's PC5.
+        w.iter_mut().for_each(|v| *v = -*v);
+    }
+    basis.rotate_pc5(&w);
+    for (n, c) in ours.iter_mut() {
+        if let Some(nc) = basis.training_member_coefficients(n) {
+            *c = nc;
+        }
+    }
+    basis.meta().pc5_rotation.clone()
 }

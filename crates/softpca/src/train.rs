@@ -40,6 +40,10 @@ pub struct TrainParams {
     pub serrano_projections: Option<PathBuf>,
     /// Also compute each material's reconstruction error in both bases (for the report).
     pub evaluate: bool,
+    /// With Serrano's file: rotate the full basis' PC5 inside the span of this many PCs from PC5
+    /// on to follow Serrano's PC5 ([`serrano_coords::align_pc5_subspace`]); < 2 turns it off.
+    #[serde(default)]
+    pub pc5_alignment_span: usize,
 }
 
 impl Default for TrainParams {
@@ -54,6 +58,7 @@ impl Default for TrainParams {
             direction_pcs: NUM_COORDS,
             serrano_projections: None,
             evaluate: true,
+            pc5_alignment_span: 3,
         }
     }
 }
@@ -276,7 +281,25 @@ pub fn train_bases(
         Some(path) => {
             let names: Vec<String> = tables.iter().map(|(n, _)| n.clone()).collect();
             let reference = SerranoReference::load(path, &names)?;
-            Some(serrano_coords::align_signs(&mut full, &mut coords_full, &reference))
+            let signed = serrano_coords::align_signs(&mut full, &mut coords_full, &reference);
+            if serrano_coords::align_pc5_subspace(
+                &mut full,
+                &mut coords_full,
+                &reference,
+                params.pc5_alignment_span,
+            )
+            .is_some()
+            {
+                let mut a = serrano_coords::agreement(
+                    &coords_full,
+                    &reference,
+                    Some(signed.y_correlation_raw),
+                );
+                a.pcl_correlation_unrotated = Some(signed.pcl_correlation);
+                Some(a)
+            } else {
+                Some(signed)
+            }
         }
         None => None,
     };
@@ -565,6 +588,9 @@ impl TrainingReport {
             let _ = writeln!(s, "  Y correlation after:            {}", f(&a.y_correlation));
             let _ = writeln!(s, "  Y slope (theirs on ours):       {}", f(&a.y_slope));
             let _ = writeln!(s, "  pcL RMS difference (L*):        {}", f(&a.pcl_rms_diff));
+            if let Some(u) = &a.pcl_correlation_unrotated {
+                let _ = writeln!(s, "  pcL correlation, PC5 unrotated: {}", f(u));
+            }
         }
         if !self.errors.is_empty() {
             let _ = writeln!(s, "reconstruction error (cos-weighted log RMS, 5 PCs): specularity  full  soft  soft/full");

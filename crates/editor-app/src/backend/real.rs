@@ -236,7 +236,7 @@ impl EditBackend for SoftpcaBackend {
             ends[k] = from[axis] + sign * reach * t;
         }
         let (lo, hi) = (ends[0], ends[1]);
-        if !(hi - lo > 1e-3) || !lo.is_finite() || !hi.is_finite() {
+        if hi - lo <= 1e-3 || hi.is_nan() || lo.is_nan() || !lo.is_finite() || !hi.is_finite() {
             return (from[axis] - 0.5, from[axis] + 0.5);
         }
         let m = 0.25 * (hi - lo);

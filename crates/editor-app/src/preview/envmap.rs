@@ -284,9 +284,9 @@ mod tests {
         let total = env.total_power();
         let lights = env.median_cut_lights(4, 1.0);
         assert_eq!(lights.len(), 16);
-        for k in 0..3 {
+        for (k, t) in total.iter().enumerate() {
             let s: f64 = lights.iter().map(|l| l.irradiance_rgb[k] as f64).sum();
-            assert!((s - total[k]).abs() < 1e-3 * total[k], "channel {k}: {s} vs {}", total[k]);
+            assert!((s - t).abs() < 1e-3 * t, "channel {k}: {s} vs {t}");
         }
         // The brightest light points at the sun.
         let sun = normalize([0.55, 0.6, 0.58]);

@@ -337,7 +337,9 @@ impl SphereRenderer {
         };
         let values = table.values();
         let bytes = std::mem::size_of_val(values) as u64;
-        let limit = u64::from(device.limits().max_storage_buffer_binding_size)
+        let limit = device
+            .limits()
+            .max_storage_buffer_binding_size
             .min(device.limits().max_buffer_size);
         if bytes > limit {
             return Err(UploadError::TooLarge {

@@ -471,10 +471,14 @@ where
         state: St,
     ) -> Result<(St, Option<KV>), argmin::core::Error> {
         let prev = state.get_param().map(to_arr);
+        let prev_cost = state.get_cost();
         let (state, kv) = self.inner.next_iter(problem, state)?;
         if let (Some(prev), Some(cur)) = (prev, state.get_param().map(to_arr)) {
             self.path.push(cur);
-            if dist(&prev, &cur) < self.tol_x {
+            // A tiny step only ends the run when it also gained (almost) nothing: L-BFGS's first
+            // steps can be short while the gradient is still informative.
+            let gain = (prev_cost - state.get_cost()).abs();
+            if dist(&prev, &cur) < self.tol_x && gain < 1e-3 * self.tol_x * (1.0 + prev_cost.abs()) {
                 self.small_step = true;
             }
             if self.monitor.step(&prev, &cur) == Control::Stop {
