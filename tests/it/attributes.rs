@@ -52,14 +52,18 @@ fn models() -> Option<&'static Loaded> {
             ..TrainParams::default()
         };
         let cache = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/softpca-test-cache");
-        let (set, path, _) = train_cached(&source, &params, Some(&cache), &mut |_| {}).expect("training");
+        let (set, path, _) =
+            train_cached(&source, &params, Some(&cache), &mut |_| {}).expect("training");
         Some(Loaded { set, path })
     })
     .as_ref()
 }
 
 fn perceptual(l: &Loaded) -> &PerceptualModels {
-    l.set.perceptual.as_ref().expect("train_cached attaches the perceptual models")
+    l.set
+        .perceptual
+        .as_ref()
+        .expect("train_cached attaches the perceptual models")
 }
 
 fn rmse_14(nets: &AttributeNetworks, xs: &[[f64; 5]], ys: &[[f64; ATTRIBUTE_COUNT]]) -> f64 {
@@ -104,7 +108,11 @@ fn serrano_networks_give_the_same_error_on_our_coordinates() {
     let mut theirs = Vec::new();
     let mut ys = Vec::new();
     for row in &training {
-        let r = per.rated.iter().find(|r| r.id == row.id).expect("every training row is rated");
+        let r = per
+            .rated
+            .iter()
+            .find(|r| r.id == row.id)
+            .expect("every training row is rated");
         ours.push(r.x(BasisKind::Full));
         theirs.push(row.x);
         ys.push(row.attributes);
@@ -127,9 +135,18 @@ fn our_attribute_networks_generalise_in_both_bases() {
         let y = ndarray::Array2::from_shape_fn((rows.len(), ATTRIBUTE_COUNT), |(i, a)| {
             rows[i].ratings.unwrap()[a]
         });
-        let rep = per.report.attributes.iter().find(|a| a.basis == kind).unwrap();
+        let rep = per
+            .report
+            .attributes
+            .iter()
+            .find(|a| a.basis == kind)
+            .unwrap();
         // An independent 5-fold estimate with the chosen hyperparameters and another seed.
-        let p = RbfParams::new(rep.n_centres, rep.sigma).ridge(rep.ridge).seed(99).check().unwrap();
+        let p = RbfParams::new(rep.n_centres, rep.sigma)
+            .ridge(rep.ridge)
+            .seed(99)
+            .check()
+            .unwrap();
         let cv = rbf::k_fold(&p, x.view(), y.view(), 5, 77).unwrap();
         eprintln!(
             "{kind}: {} centres σ {}: stored 10-fold {:.4}, fresh 5-fold {:.4}",
@@ -145,11 +162,22 @@ fn our_attribute_networks_generalise_in_both_bases() {
             })
             .sum::<f64>()
             / ATTRIBUTE_COUNT as f64;
-        assert!(cv.mean_rmse < 0.8 * mean_rmse, "{} vs constant {}", cv.mean_rmse, mean_rmse);
+        assert!(
+            cv.mean_rmse < 0.8 * mean_rmse,
+            "{} vs constant {}",
+            cv.mean_rmse,
+            mean_rmse
+        );
         // The stored networks predict glossy well in-sample (r ≥ 0.85 in the report's figures).
         let nets = per.networks(kind);
-        let g: Vec<f64> = rows.iter().map(|r| nets.predict_one(Attribute::Glossy, &r.x(kind))).collect();
-        let t: Vec<f64> = rows.iter().map(|r| r.ratings.unwrap()[Attribute::Glossy.index()]).collect();
+        let g: Vec<f64> = rows
+            .iter()
+            .map(|r| nets.predict_one(Attribute::Glossy, &r.x(kind)))
+            .collect();
+        let t: Vec<f64> = rows
+            .iter()
+            .map(|r| r.ratings.unwrap()[Attribute::Glossy.index()])
+            .collect();
         assert!(softpca::serrano_coords::pearson(&g, &t) > 0.85);
     }
 }
@@ -167,7 +195,12 @@ fn frontiers_separate_diffuse_from_specular() {
         }
         eprintln!("{kind} frontier agrees with the table specularity on {ok}/{n} MERL materials");
         assert!(ok as f64 >= 0.9 * n as f64);
-        let rep = per.report.frontiers.iter().find(|r| r.basis == kind).unwrap();
+        let rep = per
+            .report
+            .frontiers
+            .iter()
+            .find(|r| r.basis == kind)
+            .unwrap();
         assert!(rep.kfold.balanced_accuracy > 0.85, "{:?}", rep.kfold);
     }
 }
@@ -180,7 +213,11 @@ fn hulls_contain_every_training_point_and_exclude_a_far_one() {
         let h = per.hull(kind);
         let mut n = 0;
         for r in per.rated.iter().filter(|r| r.ratings.is_some()) {
-            assert!(h.contains(&r.x(kind), ConvexHull::TOLERANCE), "{} outside", r.name);
+            assert!(
+                h.contains(&r.x(kind), ConvexHull::TOLERANCE),
+                "{} outside",
+                r.name
+            );
             n += 1;
         }
         assert_eq!(n, 346);
@@ -209,7 +246,9 @@ fn navigation_of_a_diffuse_material_lands_near_its_own_projection() {
         assert!(r.specularity < 0.4, "{name} is diffuse");
         for method in [NavigationMethod::Affine, NavigationMethod::Reproject] {
             // full → soft: compared with the soft projection of the original table.
-            let n = nav.navigate(BasisKind::Full, &r.full, method, Landing::RelaxConstraints).unwrap();
+            let n = nav
+                .navigate(BasisKind::Full, &r.full, method, Landing::RelaxConstraints)
+                .unwrap();
             let d: f64 = n
                 .coefficients
                 .pcl()
@@ -218,21 +257,41 @@ fn navigation_of_a_diffuse_material_lands_near_its_own_projection() {
                 .map(|(a, b)| ((a - b) / 100.0).powi(2))
                 .sum::<f64>()
                 .sqrt();
-            let e = navigation::table_level_error(&set.soft, &r.soft, &set.soft, &n.coefficients).unwrap();
+            let e = navigation::table_level_error(&set.soft, &r.soft, &set.soft, &n.coefficients)
+                .unwrap();
             eprintln!("{name} full→soft ({method}): pcL/100 distance {d:.3}, table log RMS {e:.3}");
             assert!(e < 0.25, "{name} {method}: {e}");
             // The way back lands near where it started (reprojecting a soft reconstruction).
-            let back = nav.navigate(BasisKind::Soft, &n.coefficients, method, Landing::RelaxConstraints).unwrap();
-            let e2 = navigation::table_level_error(&set.full, &r.full, &set.full, &back.coefficients).unwrap();
+            let back = nav
+                .navigate(
+                    BasisKind::Soft,
+                    &n.coefficients,
+                    method,
+                    Landing::RelaxConstraints,
+                )
+                .unwrap();
+            let e2 =
+                navigation::table_level_error(&set.full, &r.full, &set.full, &back.coefficients)
+                    .unwrap();
             assert!(e2 < 0.3, "{name} round trip {method}: {e2}");
         }
         // The closed form equals the table path.
-        let a = nav.navigate(BasisKind::Full, &r.full, NavigationMethod::Affine, Landing::RelaxConstraints).unwrap();
+        let a = nav
+            .navigate(
+                BasisKind::Full,
+                &r.full,
+                NavigationMethod::Affine,
+                Landing::RelaxConstraints,
+            )
+            .unwrap();
         let b = navigation::reproject(&set.full, &set.soft, &r.full).unwrap();
         for k in 0..5 {
             for ch in 0..3 {
                 let (x, y) = (a.coefficients.rgb()[k][ch], b.rgb()[k][ch]);
-                assert!((x - y).abs() < 1e-3 * (1.0 + y.abs()), "{name} PC{k} ch{ch}: {x} vs {y}");
+                assert!(
+                    (x - y).abs() < 1e-3 * (1.0 + y.abs()),
+                    "{name} PC{k} ch{ch}: {x} vs {y}"
+                );
             }
         }
     }
@@ -245,11 +304,24 @@ fn perceptual_models_survive_the_model_file() {
     let back = ModelSet::load(&l.path).unwrap();
     let bp = back.perceptual.as_ref().unwrap();
     bp.validate().unwrap();
-    assert_eq!(bp, per);
+    // Compared through JSON, where a NaN figure of the report (`null`) equals itself.
+    assert_eq!(
+        serde_json::to_value(bp).unwrap(),
+        serde_json::to_value(per).unwrap()
+    );
+    assert_eq!(bp.attributes, per.attributes);
+    assert_eq!(bp.hull_full, per.hull_full);
+    assert_eq!(bp.frontier_soft, per.frontier_soft);
     let x = [0.2, -0.3, 0.1, 0.05, -0.1];
     for kind in [BasisKind::Full, BasisKind::Soft] {
-        assert_eq!(bp.networks(kind).predict(&x), per.networks(kind).predict(&x));
-        assert_eq!(bp.frontier(kind).decision(&x), per.frontier(kind).decision(&x));
+        assert_eq!(
+            bp.networks(kind).predict(&x),
+            per.networks(kind).predict(&x)
+        );
+        assert_eq!(
+            bp.frontier(kind).decision(&x),
+            per.frontier(kind).decision(&x)
+        );
     }
     let c = Coefficients::from_pcl_grey([30.0, -20.0, 10.0, 5.0, 3.0]);
     assert_eq!(
@@ -266,11 +338,23 @@ fn attributes_command_evaluates_the_networks() {
     assert!(bin.is_file(), "build the CLI first: {}", bin.display());
     let pcl = "32.97,-21.90,23.12,37.19,30.76";
     let out = Command::new(&bin)
-        .args(["attributes", "--pcl", pcl, "--basis", "soft", "--json", "--models"])
+        .args([
+            "attributes",
+            "--pcl",
+            pcl,
+            "--basis",
+            "soft",
+            "--json",
+            "--models",
+        ])
         .arg(&l.path)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let per = perceptual(l);
     let x = [0.3297, -0.2190, 0.2312, 0.3719, 0.3076];

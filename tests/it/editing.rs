@@ -81,7 +81,13 @@ fn ring_rise(t: &BrdfTable) -> f64 {
     let g = t.grid();
     let mut p = Vec::new();
     for i in 0..g.theta_h_res {
-        let th = g.cell_angles(Cell { theta_h_idx: i, theta_d_idx: 0, phi_d_idx: 0 }).theta_h_rad;
+        let th = g
+            .cell_angles(Cell {
+                theta_h_idx: i,
+                theta_d_idx: 0,
+                phi_d_idx: 0,
+            })
+            .theta_h_rad;
         if th.to_degrees() > 60.0 {
             break;
         }
@@ -107,7 +113,10 @@ fn ring_rise(t: &BrdfTable) -> f64 {
 
 fn assert_valid(t: &BrdfTable, q: &AlbedoQuadrature, what: &str) {
     for v in t.values() {
-        assert!(v.is_finite() && (*v >= 0.0 || *v == -1.0), "{what}: bad value {v}");
+        assert!(
+            v.is_finite() && (*v >= 0.0 || *v == -1.0),
+            "{what}: bad value {v}"
+        );
     }
     let a = q.albedo(t).unwrap().max();
     assert!(a <= 1.0 + 1e-6, "{what}: directional albedo {a} > 1");
@@ -151,7 +160,12 @@ fn describe(name: &str, attr: Attribute, r: &Run) {
         let sw: Vec<String> = o
             .switches
             .iter()
-            .map(|e| format!("{}→{} at s={:.3} jump {:.3}", e.from, e.to, e.specularity, e.max_jump))
+            .map(|e| {
+                format!(
+                    "{}→{} at s={:.3} jump {:.3}",
+                    e.from, e.to, e.specularity, e.max_jump
+                )
+            })
             .collect();
         eprintln!(
             "  {attr} target {:.3} → {:.3} {:?} basis {:?} spec {:.3} drift max {:.3} mean {:.3} iters {} {:.2} ms ring {:.3} hue {:?} {}",
@@ -172,7 +186,12 @@ fn describe(name: &str, attr: Attribute, r: &Run) {
 }
 
 /// Common checks; returns (start basis, bases visited, final value).
-fn check_run(name: &str, attr: Attribute, r: &Run, increasing: bool) -> (BasisKind, Vec<BasisKind>, f64) {
+fn check_run(
+    name: &str,
+    attr: Attribute,
+    r: &Run,
+    increasing: bool,
+) -> (BasisKind, Vec<BasisKind>, f64) {
     describe(name, attr, r);
     let q = AlbedoQuadrature::for_grid(GRID);
     let original = r.session.original().clone();
@@ -182,9 +201,15 @@ fn check_run(name: &str, attr: Attribute, r: &Run, increasing: bool) -> (BasisKi
     for (i, (o, t)) in r.outcomes.iter().zip(&r.tables).enumerate() {
         let v = o.after[attr.index()];
         if increasing {
-            assert!(v >= last - 0.01, "{name} step {i}: {attr} fell {last} → {v}");
+            assert!(
+                v >= last - 0.01,
+                "{name} step {i}: {attr} fell {last} → {v}"
+            );
         } else {
-            assert!(v <= last + 0.01, "{name} step {i}: {attr} rose {last} → {v}");
+            assert!(
+                v <= last + 0.01,
+                "{name} step {i}: {attr} rose {last} → {v}"
+            );
         }
         last = v;
         assert_valid(t, &q, &format!("{name} step {i}"));
@@ -194,7 +219,11 @@ fn check_run(name: &str, attr: Attribute, r: &Run, increasing: bool) -> (BasisKi
             "{name} step {i}: ring/halo in the θh profile (rise {rise:.3}, original {base_rise:.3})"
         );
         for e in &o.switches {
-            assert!(e.max_jump <= 0.05, "{name}: displayed attributes jumped {} at a switch", e.max_jump);
+            assert!(
+                e.max_jump <= 0.05,
+                "{name}: displayed attributes jumped {} at a switch",
+                e.max_jump
+            );
         }
         for b in &o.basis_path[1..] {
             visited.push(*b);
@@ -205,18 +234,28 @@ fn check_run(name: &str, attr: Attribute, r: &Run, increasing: bool) -> (BasisKi
 
 #[test]
 fn beige_fabric_glossy_up_switches_to_full_and_stays_beige() {
-    let Some(r) = step_edit("beige-fabric", Attribute::Glossy, 0.8, 10) else { return };
+    let Some(r) = step_edit("beige-fabric", Attribute::Glossy, 1.0, 12) else {
+        return;
+    };
     let (start, visited, _) = check_run("beige-fabric", Attribute::Glossy, &r, true);
     assert_eq!(start, BasisKind::Soft);
-    assert!(visited.contains(&BasisKind::Full), "no soft→full switch: {visited:?}");
+    assert!(
+        visited.contains(&BasisKind::Full),
+        "no soft→full switch: {visited:?}"
+    );
     let (h0, c0) = hue(r.session.original());
     let (h1, c1) = hue(r.tables.last().unwrap());
-    assert!((h1 - h0).abs() < 10.0 && c1 > 0.3 * c0, "hue {h0:.1}° → {h1:.1}°, chroma {c0:.1} → {c1:.1}");
+    assert!(
+        (h1 - h0).abs() < 10.0 && c1 > 0.3 * c0,
+        "hue {h0:.1}° → {h1:.1}°, chroma {c0:.1} → {c1:.1}"
+    );
 }
 
 #[test]
 fn blue_fabric_metallic_up_stays_blue() {
-    let Some(r) = step_edit("blue-fabric", Attribute::Metallic, 0.8, 10) else { return };
+    let Some(r) = step_edit("blue-fabric", Attribute::Metallic, 0.8, 10) else {
+        return;
+    };
     let (start, visited, _) = check_run("blue-fabric", Attribute::Metallic, &r, true);
     assert_eq!(start, BasisKind::Soft);
     eprintln!("blue-fabric visited {visited:?}");
@@ -227,7 +266,9 @@ fn blue_fabric_metallic_up_stays_blue() {
 
 #[test]
 fn chrome_metallic_to_lowest() {
-    let Some(r) = step_edit("chrome", Attribute::Metallic, 0.0, 10) else { return };
+    let Some(r) = step_edit("chrome", Attribute::Metallic, 0.0, 10) else {
+        return;
+    };
     let (start, visited, last) = check_run("chrome", Attribute::Metallic, &r, false);
     assert_eq!(start, BasisKind::Full);
     let first = r.outcomes[0].before[Attribute::Metallic.index()];
@@ -244,7 +285,12 @@ fn chrome_metallic_to_lowest() {
 #[test]
 fn violet_rubber_sharpness_up_reaches_the_target_in_full() {
     let Some(m) = models() else { return };
-    let mut s = EditSession::new(m.edit.clone(), table("violet-rubber"), EditOptions::default()).unwrap();
+    let mut s = EditSession::new(
+        m.edit.clone(),
+        table("violet-rubber"),
+        EditOptions::default(),
+    )
+    .unwrap();
     assert_eq!(s.basis(), BasisKind::Full);
     let a = Attribute::ReflectionSharpness;
     let v0 = s.attributes()[a.index()];
@@ -252,22 +298,65 @@ fn violet_rubber_sharpness_up_reaches_the_target_in_full() {
     let mut last = v0;
     for i in 1..=5 {
         let o = s.edit(a, v0 + (target - v0) * i as f64 / 5.0).unwrap();
-        assert!(o.switches.is_empty(), "violet-rubber switched: {:?}", o.basis_path);
+        assert!(
+            o.switches.is_empty(),
+            "violet-rubber switched: {:?}",
+            o.basis_path
+        );
         assert!(o.after[a.index()] >= last - 0.01);
         last = o.after[a.index()];
-        eprintln!("violet-rubber refsharp {:.3} → {:.3} drift {:.3}", o.targets[0].1, last, o.max_drift_others);
+        eprintln!(
+            "violet-rubber refsharp {:.3} → {:.3} drift {:.3}",
+            o.targets[0].1, last, o.max_drift_others
+        );
     }
-    assert!((last - target).abs() < 0.03, "sharpness {v0:.3} → {last:.3}, target {target:.3}");
+    assert!(
+        (last - target).abs() < 0.03,
+        "sharpness {v0:.3} → {last:.3}, target {target:.3}"
+    );
 }
 
 #[test]
 fn delrin_bright_down_lowers_albedo_keeps_character() {
-    let Some(r) = step_edit("delrin", Attribute::Bright, 0.0, 6) else { return };
+    let Some(r) = step_edit("delrin", Attribute::Bright, 0.0, 6) else {
+        return;
+    };
     let (start, visited, _) = check_run("delrin", Attribute::Bright, &r, false);
     let q = AlbedoQuadrature::for_grid(GRID);
     let a0 = q.albedo(r.session.original()).unwrap().mean_rgb();
     let a1 = q.albedo(r.tables.last().unwrap()).unwrap().mean_rgb();
     let y = |c: [f64; 3]| softpca::lab::y_of_rgb(c);
     assert!(y(a1) < 0.9 * y(a0), "albedo {:.3} → {:.3}", y(a0), y(a1));
-    assert!(visited.iter().all(|b| *b == start), "delrin changed basis: {visited:?}");
+    assert!(
+        visited.iter().all(|b| *b == start),
+        "delrin changed basis: {visited:?}"
+    );
+}
+
+#[test]
+#[ignore = "diagnostic"]
+fn diag_delrin_ring_source() {
+    let Some(m) = models() else { return };
+    for fade in [1e-6, 0.05, 0.1, 0.3, 10.0] {
+        let mut s = EditSession::new(
+            m.edit.clone(),
+            table("delrin"),
+            EditOptions {
+                residual_fade: fade,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let v0 = s.attributes()[Attribute::Bright.index()];
+        let mut rises = Vec::new();
+        for i in 1..=3 {
+            s.edit(Attribute::Bright, v0 * (1.0 - i as f64 / 6.0))
+                .unwrap();
+            rises.push(ring_rise(&s.table().0));
+        }
+        eprintln!(
+            "fade {fade}: rises {rises:?} w {:.3}",
+            s.residual_weight(s.current())
+        );
+    }
 }

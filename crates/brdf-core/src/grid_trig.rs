@@ -72,7 +72,10 @@ impl GridTrig {
         let theta_h: Vec<(f64, f64)> = th;
         let theta_d: Vec<(f64, f64)> = td;
         let phi_d: Vec<(f64, f64)> = pd;
-        let theta_h_f32 = theta_h.iter().map(|(s, c)| [*s as f32, *c as f32]).collect();
+        let theta_h_f32 = theta_h
+            .iter()
+            .map(|(s, c)| [*s as f32, *c as f32])
+            .collect();
         let mut diff_f32 = Vec::with_capacity(grid.theta_d_res * grid.phi_d_res);
         for (sd, cd) in &theta_d {
             for (sp, cp) in &phi_d {

@@ -255,11 +255,7 @@ fn decode(path: &Path, grid: Grid, bytes: &[u8]) -> Result<BrdfTable, MerlError>
     let mut values = vec![0.0f32; 3 * n];
     // Convert (stored × scale) channel by channel, finding the first non-finite value.
     let mut first_bad: Option<(usize, f64)> = None;
-    for (ch, (out_ch, in_ch)) in values
-        .chunks_mut(n)
-        .zip(bytes.chunks(8 * n))
-        .enumerate()
-    {
+    for (ch, (out_ch, in_ch)) in values.chunks_mut(n).zip(bytes.chunks(8 * n)).enumerate() {
         let scale = CHANNEL_SCALE[ch];
         let bad = out_ch
             .par_chunks_mut(CHUNK)
@@ -268,8 +264,7 @@ fn decode(path: &Path, grid: Grid, bytes: &[u8]) -> Result<BrdfTable, MerlError>
             .filter_map(|(ci, (out, inp))| {
                 let mut bad = None;
                 for (i, (o, b)) in out.iter_mut().zip(inp.chunks_exact(8)).enumerate() {
-                    let raw =
-                        f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
+                    let raw = f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
                     *o = if raw >= 0.0 {
                         (raw * scale) as f32
                     } else {
@@ -348,7 +343,8 @@ pub fn encode_merl(table: &BrdfTable) -> Vec<u8> {
 }
 
 /// Write `bytes` to `path` atomically: a temporary file in the same directory, flushed, then
-/// renamed over `path`. A new file gets mode 0644 (an existing one keeps its permissions).
+/// renamed over `path` (no fsync: a crash may lose the new file but never leaves a partial one
+/// under `path`). A new file gets mode 0644 (an existing one keeps its permissions).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MerlError> {
     if path.is_dir() {
         return Err(MerlError::IsADirectory {
@@ -375,7 +371,6 @@ pub(crate) fn persist_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .suffix(".tmp")
         .tempfile_in(&dir)?;
     tmp.write_all(bytes)?;
-    tmp.as_file().sync_data()?;
     let perms = match std::fs::metadata(path) {
         Ok(m) => m.permissions(),
         Err(_) => default_permissions(tmp.as_file())?,

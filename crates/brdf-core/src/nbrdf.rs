@@ -358,10 +358,21 @@ fn kernel_avx2(net: &Nbrdf, x: &[[f32; LANES]; 5], rgb: &mut [[f32; LANES]; 3]) 
     const ROWS: [usize; 5] = [0, 2, 3, 4, 5];
     let load = |r: &[f32; LANES]| -> [__m256; 2] {
         // SAFETY: `r` holds 16 f32; both unaligned 8-lane loads are in bounds.
-        unsafe { [_mm256_loadu_ps(r.as_ptr()), _mm256_loadu_ps(r.as_ptr().add(8))] }
+        unsafe {
+            [
+                _mm256_loadu_ps(r.as_ptr()),
+                _mm256_loadu_ps(r.as_ptr().add(8)),
+            ]
+        }
     };
     let zero = _mm256_setzero_ps();
-    let xs = [load(&x[0]), load(&x[1]), load(&x[2]), load(&x[3]), load(&x[4])];
+    let xs = [
+        load(&x[0]),
+        load(&x[1]),
+        load(&x[2]),
+        load(&x[3]),
+        load(&x[4]),
+    ];
     let mut a1 = [[zero; 2]; HIDDEN];
     for (j, a) in a1.iter_mut().enumerate() {
         let w0 = _mm256_set1_ps(net.w1[ROWS[0]][j]);
@@ -419,7 +430,10 @@ fn kernel_avx2(net: &Nbrdf, x: &[[f32; LANES]; 5], rgb: &mut [[f32; LANES]; 3]) 
 #[target_feature(enable = "avx2,fma")]
 fn exp_avx2(x: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256 {
     use std::arch::x86_64::*;
-    let x = _mm256_min_ps(_mm256_max_ps(x, _mm256_set1_ps(-87.0)), _mm256_set1_ps(88.0));
+    let x = _mm256_min_ps(
+        _mm256_max_ps(x, _mm256_set1_ps(-87.0)),
+        _mm256_set1_ps(88.0),
+    );
     let n = _mm256_round_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(_mm256_mul_ps(
         x,
         _mm256_set1_ps(std::f32::consts::LOG2_E),
@@ -433,7 +447,10 @@ fn exp_avx2(x: std::arch::x86_64::__m256) -> std::arch::x86_64::__m256 {
     for c in &EXP_P[1..] {
         p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(*c));
     }
-    let y = _mm256_add_ps(_mm256_fmadd_ps(p, _mm256_mul_ps(r, r), r), _mm256_set1_ps(1.0));
+    let y = _mm256_add_ps(
+        _mm256_fmadd_ps(p, _mm256_mul_ps(r, r), r),
+        _mm256_set1_ps(1.0),
+    );
     let bits = _mm256_slli_epi32::<23>(_mm256_add_epi32(
         _mm256_cvtps_epi32(n),
         _mm256_set1_epi32(127),

@@ -50,6 +50,12 @@ enum Command {
     Train(commands::train::Args),
     /// Specularity, pcL in both bases and reconstruction errors of a MERL file.
     Inspect(commands::inspect::Args),
+    /// Edit a material's perceptual attributes (e.g. --set glossy=0.8) and write the new table.
+    Edit(commands::edit::Args),
+    /// Run the paper's editing examples: trains the models on first use, writes renders + JSON.
+    Demo(commands::demo::Args),
+    /// Time the pipeline's steps (medians; --json for one object).
+    Bench(commands::bench::Args),
 }
 
 fn dispatch(command: Command) -> anyhow::Result<()> {
@@ -62,6 +68,9 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Attributes(a) => commands::attributes::run(a),
         Command::Train(a) => commands::train::run(a),
         Command::Inspect(a) => commands::inspect::run(a),
+        Command::Edit(a) => commands::edit::run(a),
+        Command::Demo(a) => commands::demo::run(a),
+        Command::Bench(a) => commands::bench::run(a),
     }
 }
 

@@ -11,7 +11,11 @@ fn temp_in(path: &Path) -> anyhow::Result<tempfile::NamedTempFile> {
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        bail!("{}: folder {} does not exist", path.display(), dir.display());
+        bail!(
+            "{}: folder {} does not exist",
+            path.display(),
+            dir.display()
+        );
     }
     tempfile::Builder::new()
         .prefix(".softpca-")
@@ -33,7 +37,11 @@ fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> anyhow::Result<()> {
 }
 
 /// Refuse to write onto `protected` (the opened input) unless `overwrite_input` is set.
-pub fn check_not_input(path: &Path, protected: Option<&Path>, overwrite_input: bool) -> anyhow::Result<()> {
+pub fn check_not_input(
+    path: &Path,
+    protected: Option<&Path>,
+    overwrite_input: bool,
+) -> anyhow::Result<()> {
     if overwrite_input {
         return Ok(());
     }
@@ -55,7 +63,11 @@ pub fn check_not_input(path: &Path, protected: Option<&Path>, overwrite_input: b
 
 /// sRGB OETF of a linear value, clamped to [0, 1], to 8 bits.
 pub fn srgb8(x: f32) -> u8 {
-    let x = if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.0 };
+    let x = if x.is_finite() {
+        x.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let e = if x <= 0.003_130_8 {
         12.92 * x
     } else {
@@ -65,9 +77,19 @@ pub fn srgb8(x: f32) -> u8 {
 }
 
 /// Write linear RGBA pixels (row 0 at the top) as an sRGB PNG.
-pub fn write_png_srgb(path: &Path, width: usize, height: usize, rgba: &[[f32; 4]]) -> anyhow::Result<()> {
+pub fn write_png_srgb(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgba: &[[f32; 4]],
+) -> anyhow::Result<()> {
     if rgba.len() != width * height {
-        bail!("image has {} pixels, expected {}×{}", rgba.len(), width, height);
+        bail!(
+            "image has {} pixels, expected {}×{}",
+            rgba.len(),
+            width,
+            height
+        );
     }
     let mut img = image::RgbaImage::new(width as u32, height as u32);
     for (dst, src) in img.pixels_mut().zip(rgba) {
@@ -96,9 +118,19 @@ pub fn write_exr_rgb(
 }
 
 /// Write linear RGBA pixels (row 0 at the top) as an RGB float EXR.
-pub fn write_exr_linear(path: &Path, width: usize, height: usize, rgba: &[[f32; 4]]) -> anyhow::Result<()> {
+pub fn write_exr_linear(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgba: &[[f32; 4]],
+) -> anyhow::Result<()> {
     if rgba.len() != width * height {
-        bail!("image has {} pixels, expected {}×{}", rgba.len(), width, height);
+        bail!(
+            "image has {} pixels, expected {}×{}",
+            rgba.len(),
+            width,
+            height
+        );
     }
     write_exr_rgb(path, width, height, |x, y| {
         let p = rgba[y * width + x];
@@ -138,7 +170,10 @@ mod tests {
         let exr_path = dir.path().join("a.exr");
         write_exr_linear(&exr_path, 3, 2, &px).expect("exr");
         let img = image::open(&exr_path).expect("open exr").to_rgba32f();
-        assert!((img.get_pixel(2, 1).0[2] - 2.0).abs() < 1e-6, "HDR value kept");
+        assert!(
+            (img.get_pixel(2, 1).0[2] - 2.0).abs() < 1e-6,
+            "HDR value kept"
+        );
         assert!(check_not_input(&png, Some(&png), false).is_err());
         assert!(check_not_input(&png, Some(&png), true).is_ok());
         assert!(check_not_input(&exr_path, Some(&png), false).is_ok());
@@ -151,4 +186,3 @@ mod tests {
         assert_eq!(names.len(), 2, "{names:?}");
     }
 }
-

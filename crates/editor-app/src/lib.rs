@@ -116,7 +116,8 @@ impl FrameStats {
             if self.intervals_ms.len() >= 120 {
                 self.intervals_ms.remove(0);
             }
-            self.intervals_ms.push(now.duration_since(l).as_secs_f32() * 1000.0);
+            self.intervals_ms
+                .push(now.duration_since(l).as_secs_f32() * 1000.0);
         }
         self.last = Some(now);
     }
@@ -268,12 +269,18 @@ impl EditorApp {
 
     fn info(&mut self, text: String) {
         tracing::info!("{text}");
-        self.messages.push(Message { level: Level::Info, text });
+        self.messages.push(Message {
+            level: Level::Info,
+            text,
+        });
     }
 
     fn error(&mut self, text: String) {
         tracing::warn!("{text}");
-        self.messages.push(Message { level: Level::Error, text });
+        self.messages.push(Message {
+            level: Level::Error,
+            text,
+        });
     }
 
     /// Start loading a material on a worker thread.
@@ -284,7 +291,9 @@ impl EditorApp {
         }
         let lib = self.library.clone();
         let label = format!("loading {}", source.display_name());
-        self.load_job = Some(Job::spawn(label, self.ctx.clone(), move |p| lib.load(&source, p)));
+        self.load_job = Some(Job::spawn(label, self.ctx.clone(), move |p| {
+            lib.load(&source, p)
+        }));
     }
 
     fn finish_load(&mut self, result: anyhow::Result<LoadedMaterial>) {
@@ -410,10 +419,16 @@ impl EditorApp {
             irradiance_rgb: [s.light_intensity; 3],
         }];
         if s.fill_light {
-            let d = glam::Vec3::new(-s.light_dir[0], -0.3 * s.light_dir[1], s.light_dir[2].abs().max(0.4)).normalize();
+            let d = glam::Vec3::new(
+                -s.light_dir[0],
+                -0.3 * s.light_dir[1],
+                s.light_dir[2].abs().max(0.4),
+            )
+            .normalize();
             lights.push(DirectionalLight {
                 dir_view: [d.x, d.y, d.z],
-                irradiance_rgb: [brdf_core::render::DEFAULT_FILL_RATIO as f32 * s.light_intensity; 3],
+                irradiance_rgb: [brdf_core::render::DEFAULT_FILL_RATIO as f32 * s.light_intensity;
+                    3],
             });
         }
         if s.env_enabled {
@@ -507,7 +522,11 @@ impl EditorApp {
 
     fn export_render(&mut self, exr: bool) -> anyhow::Result<PathBuf> {
         let base = self.ui_state.export_path.trim();
-        let base = if base.is_empty() { "softpca-render" } else { base };
+        let base = if base.is_empty() {
+            "softpca-render"
+        } else {
+            base
+        };
         let path = PathBuf::from(base).with_extension(if exr { "exr" } else { "png" });
         let size = 512;
         let mut params = self.shade_params();
@@ -540,40 +559,44 @@ impl EditorApp {
 
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui, &mut actions));
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
-        egui::Panel::left("browser").default_size(210.0).show(ui, |ui| {
-            let lib = self.library.clone();
-            let busy = self.load_job.is_some();
-            actions.extend(panels::browser::browser(
-                ui,
-                &self.reference_names,
-                &|s| lib.is_cached(s),
-                self.session.source.as_ref(),
-                &mut self.ui_state.browser_filter,
-                &mut self.ui_state.open_path,
-                busy,
-            ));
-        });
-        egui::CentralPanel::default().show(ui, |ui| {
-            egui::ScrollArea::both().auto_shrink([false, false]).show(ui, |ui| {
-                ui.horizontal_top(|ui| {
-                    ui.vertical(|ui| self.preview_panel(ui));
-                    ui.vertical(|ui| {
-                        let orig = self.session.original.clone();
-                        let edit = self.session.edited();
-                        ui.set_width(300.0);
-                        panels::polar::polar_plot(
-                            ui,
-                            orig.as_deref(),
-                            edit.as_deref(),
-                            &mut self.ui_state.polar_theta_in_deg,
-                            &mut self.ui_state.polar_log,
-                            220.0,
-                        );
-                    });
-                });
-                ui.separator();
-                self.edit_panel(ui, &mut actions);
+        egui::Panel::left("browser")
+            .default_size(210.0)
+            .show(ui, |ui| {
+                let lib = self.library.clone();
+                let busy = self.load_job.is_some();
+                actions.extend(panels::browser::browser(
+                    ui,
+                    &self.reference_names,
+                    &|s| lib.is_cached(s),
+                    self.session.source.as_ref(),
+                    &mut self.ui_state.browser_filter,
+                    &mut self.ui_state.open_path,
+                    busy,
+                ));
             });
+        egui::CentralPanel::default().show(ui, |ui| {
+            egui::ScrollArea::both()
+                .auto_shrink([false, false])
+                .show(ui, |ui| {
+                    ui.horizontal_top(|ui| {
+                        ui.vertical(|ui| self.preview_panel(ui));
+                        ui.vertical(|ui| {
+                            let orig = self.session.original.clone();
+                            let edit = self.session.edited();
+                            ui.set_width(300.0);
+                            panels::polar::polar_plot(
+                                ui,
+                                orig.as_deref(),
+                                edit.as_deref(),
+                                &mut self.ui_state.polar_theta_in_deg,
+                                &mut self.ui_state.polar_log,
+                                220.0,
+                            );
+                        });
+                    });
+                    ui.separator();
+                    self.edit_panel(ui, &mut actions);
+                });
         });
         for a in actions {
             self.apply(a);
@@ -589,15 +612,27 @@ impl EditorApp {
         ui.horizontal(|ui| {
             let can_undo = self.session.backend.as_ref().is_some_and(|b| b.can_undo());
             let can_redo = self.session.backend.as_ref().is_some_and(|b| b.can_redo());
-            if ui.add_enabled(can_undo, egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
+            if ui
+                .add_enabled(can_undo, egui::Button::new("Undo"))
+                .on_hover_text("Ctrl+Z")
+                .clicked()
+            {
                 actions.push(Action::Undo);
             }
-            if ui.add_enabled(can_redo, egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
+            if ui
+                .add_enabled(can_redo, egui::Button::new("Redo"))
+                .on_hover_text("Ctrl+Shift+Z")
+                .clicked()
+            {
                 actions.push(Action::Redo);
             }
             ui.separator();
             ui.label("Save MERL:");
-            ui.add(egui::TextEdit::singleline(&mut self.ui_state.save_path).desired_width(180.0).hint_text("edited.binary"));
+            ui.add(
+                egui::TextEdit::singleline(&mut self.ui_state.save_path)
+                    .desired_width(180.0)
+                    .hint_text("edited.binary"),
+            );
             ui.checkbox(&mut self.overwrite_input, "overwrite input");
             if ui.button("Save").clicked() {
                 let p = PathBuf::from(self.ui_state.save_path.trim());
@@ -612,7 +647,11 @@ impl EditorApp {
             }
             ui.separator();
             ui.label("Export:");
-            ui.add(egui::TextEdit::singleline(&mut self.ui_state.export_path).desired_width(120.0).hint_text("softpca-render"));
+            ui.add(
+                egui::TextEdit::singleline(&mut self.ui_state.export_path)
+                    .desired_width(120.0)
+                    .hint_text("softpca-render"),
+            );
             for (label, exr) in [("PNG", false), ("EXR", true)] {
                 if ui.button(label).clicked() {
                     match self.export_render(exr) {
@@ -628,17 +667,28 @@ impl EditorApp {
         ui.horizontal(|ui| {
             if let Some(job) = &self.load_job {
                 ui.spinner();
-                ui.add(egui::ProgressBar::new(job.progress.get()).desired_width(160.0).text(job.label.clone()));
+                ui.add(
+                    egui::ProgressBar::new(job.progress.get())
+                        .desired_width(160.0)
+                        .text(job.label.clone()),
+                );
             }
             match &self.models {
                 Models::Loading(job) => {
-                    ui.add(egui::ProgressBar::new(job.progress.get()).desired_width(200.0).text(job.label.clone()));
+                    ui.add(
+                        egui::ProgressBar::new(job.progress.get())
+                            .desired_width(200.0)
+                            .text(job.label.clone()),
+                    );
                 }
                 Models::Ready(f) => {
                     ui.label(format!("backend: {}", f.name()));
                 }
                 Models::Unavailable(_) => {
-                    ui.label(egui::RichText::new("editing unavailable").color(egui::Color32::from_rgb(230, 160, 60)));
+                    ui.label(
+                        egui::RichText::new("editing unavailable")
+                            .color(egui::Color32::from_rgb(230, 160, 60)),
+                    );
                 }
             }
             if !self.show_timings {
@@ -684,7 +734,10 @@ impl EditorApp {
         let mut drag = None;
         ui.horizontal(|ui| match self.ui_state.compare {
             CompareMode::SideBySide => {
-                for (slot, u, label) in [(Slot::Original, original_u, "original"), (Slot::Edited, edited_u, "edited")] {
+                for (slot, u, label) in [
+                    (Slot::Original, original_u, "original"),
+                    (Slot::Edited, edited_u, "edited"),
+                ] {
                     ui.vertical(|ui| {
                         let (_, ndc) = preview::sphere_widget(ui, side, slot, u, gpu);
                         drag = drag.or(ndc);
@@ -712,9 +765,15 @@ impl EditorApp {
             self.ui_state.light_dir = preview::light_dir_for_highlight_at(ndc);
         }
         ui.horizontal(|ui| {
-            ui.selectable_value(&mut self.ui_state.compare, CompareMode::SideBySide, "side by side");
+            ui.selectable_value(
+                &mut self.ui_state.compare,
+                CompareMode::SideBySide,
+                "side by side",
+            );
             ui.selectable_value(&mut self.ui_state.compare, CompareMode::AB, "A/B");
-            ui.add(egui::Slider::new(&mut self.ui_state.exposure_ev, -6.0..=6.0).text("exposure (EV)"));
+            ui.add(
+                egui::Slider::new(&mut self.ui_state.exposure_ev, -6.0..=6.0).text("exposure (EV)"),
+            );
         });
         ui.horizontal(|ui| {
             ui.checkbox(&mut self.ui_state.fill_light, "fill light");
@@ -726,10 +785,22 @@ impl EditorApp {
         });
         if self.ui_state.env_enabled {
             ui.horizontal(|ui| {
-                let mut p = self.env.path.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+                let mut p = self
+                    .env
+                    .path
+                    .as_ref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default();
                 ui.label("env EXR:");
-                let r = ui.add(egui::TextEdit::singleline(&mut p).hint_text("built-in sky").desired_width(200.0));
-                if r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) && !p.trim().is_empty() {
+                let r = ui.add(
+                    egui::TextEdit::singleline(&mut p)
+                        .hint_text("built-in sky")
+                        .desired_width(200.0),
+                );
+                if r.lost_focus()
+                    && ui.input(|i| i.key_pressed(egui::Key::Enter))
+                    && !p.trim().is_empty()
+                {
                     let path = PathBuf::from(p.trim());
                     self.ui_state.env_path = Some(path.clone());
                     self.load_env(&path);
@@ -738,7 +809,11 @@ impl EditorApp {
                 }
             });
         }
-        ui.label(egui::RichText::new("drag on a sphere to move the light").small().weak());
+        ui.label(
+            egui::RichText::new("drag on a sphere to move the light")
+                .small()
+                .weak(),
+        );
     }
 
     fn edit_panel(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
@@ -746,7 +821,11 @@ impl EditorApp {
             let why = match &self.models {
                 Models::Unavailable(w) => w.clone(),
                 Models::Loading(_) => "training / loading models…".into(),
-                Models::Ready(_) => self.session.backend_note.clone().unwrap_or_else(|| "no material loaded".into()),
+                Models::Ready(_) => self
+                    .session
+                    .backend_note
+                    .clone()
+                    .unwrap_or_else(|| "no material loaded".into()),
             };
             ui.label(egui::RichText::new(why).color(egui::Color32::from_rgb(230, 160, 60)));
             let zeros = [0.0; ATTRIBUTE_COUNT];
@@ -754,7 +833,12 @@ impl EditorApp {
             panels::sliders::sliders(ui, &zeros, &zeros, false, &mut sel);
             return;
         };
-        panels::gauge::gauge(ui, backend.specularity(), backend.thresholds(), backend.active_basis());
+        panels::gauge::gauge(
+            ui,
+            backend.specularity(),
+            backend.thresholds(),
+            backend.active_basis(),
+        );
         let attrs = backend.attributes();
         let orig = backend.original_attributes();
         let attribute = Attribute::ALL[self.ui_state.slice_attribute.min(ATTRIBUTE_COUNT - 1)];
@@ -762,7 +846,10 @@ impl EditorApp {
         let side = 250.0;
         ui.horizontal_top(|ui| {
             ui.vertical(|ui| {
-                if let Some(a) = self.slices.view(ui, backend, BasisKind::Full, attribute, axes, side) {
+                if let Some(a) =
+                    self.slices
+                        .view(ui, backend, BasisKind::Full, attribute, axes, side)
+                {
                     actions.push(a);
                 }
             });
@@ -772,8 +859,12 @@ impl EditorApp {
                     ui.checkbox(&mut self.ui_state.hold_others, "hold other attributes");
                     if self.ui_state.hold_others {
                         let l = ui.label("weight");
-                        ui.add(egui::DragValue::new(&mut self.ui_state.hold_weight).range(0.0..=1.0).speed(0.01))
-                            .labelled_by(l.id);
+                        ui.add(
+                            egui::DragValue::new(&mut self.ui_state.hold_weight)
+                                .range(0.0..=1.0)
+                                .speed(0.01),
+                        )
+                        .labelled_by(l.id);
                     }
                 });
                 actions.extend(panels::sliders::sliders(
@@ -786,7 +877,10 @@ impl EditorApp {
                 panels::slices::axis_pickers(ui, &mut self.ui_state.slice_axes);
             });
             ui.vertical(|ui| {
-                if let Some(a) = self.slices.view(ui, backend, BasisKind::Soft, attribute, axes, side) {
+                if let Some(a) =
+                    self.slices
+                        .view(ui, backend, BasisKind::Soft, attribute, axes, side)
+                {
                     actions.push(a);
                 }
             });
@@ -795,8 +889,14 @@ impl EditorApp {
 }
 
 fn suggest_save_path(opened: &std::path::Path) -> String {
-    let stem = opened.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    opened.with_file_name(format!("{stem}-edited.binary")).display().to_string()
+    let stem = opened
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    opened
+        .with_file_name(format!("{stem}-edited.binary"))
+        .display()
+        .to_string()
 }
 
 impl eframe::App for EditorApp {

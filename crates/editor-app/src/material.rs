@@ -24,7 +24,8 @@ pub struct AnalyticMaterial {
 impl IsotropicBrdf for AnalyticMaterial {
     fn eval_angles(&self, angles: CellAngles) -> [f32; 3] {
         let c = angles.theta_h_rad.cos().max(0.0) as f32;
-        let spec = self.ks * (self.exponent + 2.0) / (2.0 * std::f32::consts::PI) * c.powf(self.exponent);
+        let spec =
+            self.ks * (self.exponent + 2.0) / (2.0 * std::f32::consts::PI) * c.powf(self.exponent);
         let inv_pi = std::f32::consts::FRAC_1_PI;
         [
             self.kd[0] * inv_pi + spec,
@@ -113,7 +114,11 @@ impl MaterialLibrary {
     }
 
     /// Load (or fetch from the cache) a material. Runs on a worker thread.
-    pub fn load(&self, source: &MaterialSource, progress: &Progress) -> anyhow::Result<LoadedMaterial> {
+    pub fn load(
+        &self,
+        source: &MaterialSource,
+        progress: &Progress,
+    ) -> anyhow::Result<LoadedMaterial> {
         if let Some(t) = self.cache.lock().ok().and_then(|c| c.get(source).cloned()) {
             return Ok(LoadedMaterial {
                 source: source.clone(),
@@ -130,8 +135,9 @@ impl MaterialLibrary {
                 tabulate_analytic(&m, self.grid())
             }
             MaterialSource::Reference(name) => reference::tabulate(name, self.grid(), progress)?,
-            MaterialSource::File(path) => reference::read_merl(path)
-                .with_context(|| format!("opening {}", path.display()))?,
+            MaterialSource::File(path) => {
+                reference::read_merl(path).with_context(|| format!("opening {}", path.display()))?
+            }
         };
         let table = Arc::new(table);
         if !matches!(source, MaterialSource::File(_))
@@ -199,7 +205,8 @@ mod tests {
         }
         // Normal incidence and exit: θh = 0, cell 0 holds kd/π + ks(n+2)/2π exactly.
         let f0 = t.cell_rgb(0).expect("valid");
-        let expect = m.kd[0] / std::f32::consts::PI + m.ks * (m.exponent + 2.0) / (2.0 * std::f32::consts::PI);
+        let expect = m.kd[0] / std::f32::consts::PI
+            + m.ks * (m.exponent + 2.0) / (2.0 * std::f32::consts::PI);
         assert!((f0[0] - expect).abs() < 1e-4 * expect, "{f0:?} vs {expect}");
     }
 

@@ -76,7 +76,12 @@ impl Session {
     }
 
     /// Run an edit.
-    pub fn edit(&mut self, attribute: Attribute, target: f64, hold_others: f64) -> Result<EditOutcome, String> {
+    pub fn edit(
+        &mut self,
+        attribute: Attribute,
+        target: f64,
+        hold_others: f64,
+    ) -> Result<EditOutcome, String> {
         let b = self.backend.as_mut().ok_or("no editing backend")?;
         let t0 = Instant::now();
         // Inside a gesture every edit starts again from the gesture's start, so a whole drag is one
@@ -130,7 +135,11 @@ impl Session {
     }
 
     /// Jump to a picked point.
-    pub fn jump_to(&mut self, basis: crate::backend::BasisKind, point: crate::backend::Point) -> Result<(), String> {
+    pub fn jump_to(
+        &mut self,
+        basis: crate::backend::BasisKind,
+        point: crate::backend::Point,
+    ) -> Result<(), String> {
         let b = self.backend.as_mut().ok_or("no editing backend")?;
         b.jump_to(basis, point)?;
         self.edited_version += 1;

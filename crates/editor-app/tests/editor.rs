@@ -44,17 +44,24 @@ mod shader {
     use super::*;
 
     fn module() -> naga::Module {
-        naga::front::wgsl::parse_str(SPHERE_WGSL).unwrap_or_else(|e| panic!("{}", e.emit_to_string(SPHERE_WGSL)))
+        naga::front::wgsl::parse_str(SPHERE_WGSL)
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string(SPHERE_WGSL)))
     }
 
     #[test]
     fn wgsl_parses_and_validates() {
         let m = module();
-        let mut v = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty());
+        let mut v = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        );
         let info = v.validate(&m);
         assert!(info.is_ok(), "{:?}", info.err());
         let entries: Vec<_> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
-        assert!(entries.contains(&"vs_main") && entries.contains(&"fs_main"), "{entries:?}");
+        assert!(
+            entries.contains(&"vs_main") && entries.contains(&"fs_main"),
+            "{entries:?}"
+        );
     }
 
     #[test]
@@ -70,12 +77,18 @@ mod shader {
         match find("Uniforms") {
             naga::TypeInner::Struct { members, span } => {
                 assert_eq!(span as usize, std::mem::size_of::<SphereUniforms>());
-                let names: Vec<_> = members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect();
+                let names: Vec<_> = members
+                    .iter()
+                    .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+                    .collect();
                 let expect = [
                     ("grid", std::mem::offset_of!(SphereUniforms, grid)),
                     ("flags", std::mem::offset_of!(SphereUniforms, flags)),
                     ("params", std::mem::offset_of!(SphereUniforms, params)),
-                    ("background", std::mem::offset_of!(SphereUniforms, background)),
+                    (
+                        "background",
+                        std::mem::offset_of!(SphereUniforms, background),
+                    ),
                     ("lights", std::mem::offset_of!(SphereUniforms, lights)),
                 ];
                 for ((n, off), (en, eoff)) in names.iter().zip(expect) {
@@ -86,13 +99,19 @@ mod shader {
         }
         match find("Light") {
             naga::TypeInner::Struct { span, .. } => {
-                assert_eq!(span as usize, std::mem::size_of::<softpca_editor::preview::sphere::GpuLight>())
+                assert_eq!(
+                    span as usize,
+                    std::mem::size_of::<softpca_editor::preview::sphere::GpuLight>()
+                )
             }
             other => panic!("Light is {other:?}"),
         }
         // MAX_LIGHTS agrees.
         let needle = format!("const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;");
-        assert!(SPHERE_WGSL.contains(&needle), "WGSL MAX_LIGHTS differs from Rust {MAX_LIGHTS}");
+        assert!(
+            SPHERE_WGSL.contains(&needle),
+            "WGSL MAX_LIGHTS differs from Rust {MAX_LIGHTS}"
+        );
     }
 }
 
@@ -110,7 +129,11 @@ mod gpu_vs_cpu {
     fn compare(table: &BrdfTable, lights: &[CpuLight], name: &str) -> Option<f64> {
         let (adapter, device, queue) = device_or_skip(name)?;
         let size = 128usize;
-        let options = RenderOptions { size, lights: lights.to_vec(), exposure_ev: 0.0 };
+        let options = RenderOptions {
+            size,
+            lights: lights.to_vec(),
+            exposure_ev: 0.0,
+        };
         let cpu = render_table(table, Interpolation::Nearest, &options);
         let params = ShadeParams {
             lights: lights
@@ -129,8 +152,11 @@ mod gpu_vs_cpu {
             ..ShadeParams::default()
         };
         let mut r = SphereRenderer::new(&device, &queue, wgpu::TextureFormat::Rgba8Unorm);
-        r.upload_table(&device, &queue, Slot::Edited, Some(table)).expect("upload");
-        let gpu = r.render_offscreen(&device, &queue, Slot::Edited, &params, size as u32).expect("render");
+        r.upload_table(&device, &queue, Slot::Edited, Some(table))
+            .expect("upload");
+        let gpu = r
+            .render_offscreen(&device, &queue, Slot::Edited, &params, size as u32)
+            .expect("render");
         let mut sum_abs = 0.0f64;
         let mut sum_ref = 0.0f64;
         let mut n = 0usize;
@@ -154,12 +180,18 @@ mod gpu_vs_cpu {
             info.backend, info.name
         );
         assert!(mean_ref > 1e-3, "{name}: reference image is black");
-        assert!(rel < MEAN_ABS_REL_BOUND, "{name}: relative mean abs difference {rel:.3e}");
+        assert!(
+            rel < MEAN_ABS_REL_BOUND,
+            "{name}: relative mean abs difference {rel:.3e}"
+        );
         Some(rel)
     }
 
     fn key_and_fill() -> Vec<CpuLight> {
-        vec![brdf_core::render::DEFAULT_KEY_LIGHT, CpuLight::new(60.0, 200.0, 0.8)]
+        vec![
+            brdf_core::render::DEFAULT_KEY_LIGHT,
+            CpuLight::new(60.0, 200.0, 0.8),
+        ]
     }
 
     #[test]
@@ -174,7 +206,11 @@ mod gpu_vs_cpu {
 
     #[test]
     fn sharp_highlight_on_a_coarse_grid() {
-        let m = AnalyticMaterial { kd: [0.05, 0.05, 0.05], ks: 0.9, exponent: 2000.0 };
+        let m = AnalyticMaterial {
+            kd: [0.05, 0.05, 0.05],
+            ks: 0.9,
+            exponent: 2000.0,
+        };
         let t = tabulate_analytic(&m, Grid::COARSE);
         compare(&t, &[CpuLight::new(20.0, 45.0, 1.0)], "sharp coarse");
     }
@@ -183,7 +219,9 @@ mod gpu_vs_cpu {
     fn reference_materials_from_their_neural_brdfs() {
         let set = match brdf_core::nbrdf::NbrdfSet::load_default() {
             Ok(s) => s,
-            Err(e) if std::env::var_os("CI").is_some() => panic!("reference data missing under CI: {e}"),
+            Err(e) if std::env::var_os("CI").is_some() => {
+                panic!("reference data missing under CI: {e}")
+            }
             Err(e) => {
                 println!("SKIP reference_materials_from_their_neural_brdfs: {e}");
                 return;
@@ -219,7 +257,8 @@ mod ui {
         if let egui_wgpu::WgpuSetup::CreateNew(s) = &mut setup {
             s.device_descriptor = Arc::new(softpca_editor::preview::sphere::device_descriptor);
         }
-        let rs = egui_kittest::wgpu::create_render_state(setup, egui_wgpu::RendererOptions::PREDICTABLE);
+        let rs =
+            egui_kittest::wgpu::create_render_state(setup, egui_wgpu::RendererOptions::PREDICTABLE);
         let options = AppOptions {
             demo_backend: true,
             grid: Some(GRID),
@@ -244,37 +283,55 @@ mod ui {
 
     #[test]
     fn slider_edits_then_undo_and_redo_with_shortcuts() {
-        let Some(mut h) = harness("slider_edits_then_undo_and_redo_with_shortcuts") else { return };
+        let Some(mut h) = harness("slider_edits_then_undo_and_redo_with_shortcuts") else {
+            return;
+        };
         let g0 = glossy(&h);
         let v0 = h.state().session.edited_version;
         let table0 = h.state().session.edited().expect("table");
-        h.get_by_role_and_label(Role::Slider, "glossy").set_value_accesskit(0.8);
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .set_value_accesskit(0.8);
         h.run_steps(2);
         let g1 = glossy(&h);
         assert!((g1 - 0.8).abs() < 0.05, "glossy {g0} -> {g1}");
         assert!(h.state().session.edited_version > v0);
         let table1 = h.state().session.edited().expect("table");
-        assert_ne!(table0.values(), table1.values(), "the edit reached the table");
+        assert_ne!(
+            table0.values(),
+            table1.values(),
+            "the edit reached the table"
+        );
         // Ctrl+Z restores, Ctrl+Shift+Z re-applies.
         h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
         h.run_steps(2);
         assert!((glossy(&h) - g0).abs() < 1e-9, "undo: {}", glossy(&h));
-        assert_eq!(h.state().session.edited().expect("t").values(), table0.values());
-        h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+        assert_eq!(
+            h.state().session.edited().expect("t").values(),
+            table0.values()
+        );
+        h.key_press_modifiers(
+            egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+            egui::Key::Z,
+        );
         h.run_steps(2);
         assert!((glossy(&h) - g1).abs() < 1e-9, "redo: {}", glossy(&h));
     }
 
     #[test]
     fn a_slider_drag_is_one_undo_step_and_ctrl_click_resets() {
-        let Some(mut h) = harness("a_slider_drag_is_one_undo_step_and_ctrl_click_resets") else { return };
+        let Some(mut h) = harness("a_slider_drag_is_one_undo_step_and_ctrl_click_resets") else {
+            return;
+        };
         let g0 = glossy(&h);
         let rect = h.get_by_role_and_label(Role::Slider, "glossy").rect();
         let y = rect.center().y;
         h.drag_at(egui::pos2(rect.left() + rect.width() * 0.5, y));
         h.step();
         for k in 1..=6 {
-            h.hover_at(egui::pos2(rect.left() + rect.width() * (0.5 + 0.07 * k as f32), y));
+            h.hover_at(egui::pos2(
+                rect.left() + rect.width() * (0.5 + 0.07 * k as f32),
+                y,
+            ));
             h.step();
         }
         h.drop_at(egui::pos2(rect.left() + rect.width() * 0.92, y));
@@ -283,31 +340,51 @@ mod ui {
         assert!(g1 > g0 + 0.1, "drag moved glossy {g0} -> {g1}");
         h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
         h.run_steps(2);
-        assert!((glossy(&h) - g0).abs() < 1e-9, "one undo undoes the whole drag: {}", glossy(&h));
+        assert!(
+            (glossy(&h) - g0).abs() < 1e-9,
+            "one undo undoes the whole drag: {}",
+            glossy(&h)
+        );
         assert!(!h.state().session.backend.as_ref().expect("b").can_undo());
         // Edit, then ctrl-click: back to the loaded material's value (hold off: the fake's hold
         // shortens steps).
         h.state_mut().ui_state.hold_others = false;
-        h.get_by_role_and_label(Role::Slider, "glossy").set_value_accesskit(0.9);
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .set_value_accesskit(0.9);
         h.run_steps(2);
         assert!(glossy(&h) > 0.85);
-        h.get_by_role_and_label(Role::Slider, "glossy").click_modifiers(egui::Modifiers::COMMAND);
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .click_modifiers(egui::Modifiers::COMMAND);
         h.run_steps(2);
-        assert!((glossy(&h) - g0).abs() < 0.02, "ctrl-click reset: {} vs {g0}", glossy(&h));
+        assert!(
+            (glossy(&h) - g0).abs() < 0.02,
+            "ctrl-click reset: {} vs {g0}",
+            glossy(&h)
+        );
     }
 
     #[test]
     fn switching_material_and_a_bad_file_give_messages_not_panics() {
-        let Some(mut h) = harness("switching_material_and_a_bad_file_give_messages_not_panics") else { return };
-        h.get_by_role_and_label(Role::Slider, "metallic").set_value_accesskit(0.9);
+        let Some(mut h) = harness("switching_material_and_a_bad_file_give_messages_not_panics")
+        else {
+            return;
+        };
+        h.get_by_role_and_label(Role::Slider, "metallic")
+            .set_value_accesskit(0.9);
         h.run_steps(2);
         h.get_by_label("grey matte").click();
         h.run_steps(2);
         h.state_mut().wait_for_load();
         h.run_steps(2);
         let s = &h.state().session;
-        assert_eq!(s.source, Some(MaterialSource::Analytic("grey matte".into())));
-        assert!(!s.backend.as_ref().expect("backend reopened").can_undo(), "fresh history");
+        assert_eq!(
+            s.source,
+            Some(MaterialSource::Analytic("grey matte".into()))
+        );
+        assert!(
+            !s.backend.as_ref().expect("backend reopened").can_undo(),
+            "fresh history"
+        );
         // A file that is not MERL (here: a missing one) ends as an in-app error.
         let dir = tempfile::tempdir().expect("tmp");
         let bad = dir.path().join("not-merl.binary");
@@ -321,12 +398,19 @@ mod ui {
         let last = h.state().messages.last().expect("a message");
         assert_eq!(last.level, Level::Error);
         assert!(last.text.contains("not-merl.binary"), "{}", last.text);
-        assert_eq!(h.state().session.source, Some(MaterialSource::Analytic("grey matte".into())), "old material kept");
+        assert_eq!(
+            h.state().session.source,
+            Some(MaterialSource::Analytic("grey matte".into())),
+            "old material kept"
+        );
     }
 
     #[test]
     fn dragging_on_the_sphere_moves_the_light_and_the_preview_draws() {
-        let Some(mut h) = harness("dragging_on_the_sphere_moves_the_light_and_the_preview_draws") else { return };
+        let Some(mut h) = harness("dragging_on_the_sphere_moves_the_light_and_the_preview_draws")
+        else {
+            return;
+        };
         let before = h.state().ui_state.light_dir;
         let img = h.render().expect("render");
         // Find the sphere: the brightest red pixel in the preview area must be clearly red.
@@ -338,7 +422,10 @@ mod ui {
                 reddest = reddest.max(p[0] as i32 - p[2] as i32);
             }
         }
-        assert!(reddest > 60, "the red sphere is drawn by the paint callback (max r-b {reddest})");
+        assert!(
+            reddest > 60,
+            "the red sphere is drawn by the paint callback (max r-b {reddest})"
+        );
         // Drag in the upper-right of the first sphere.
         let sphere_center = egui::pos2(256.0 + 128.0, 36.0 + 128.0);
         h.drag_at(sphere_center + egui::vec2(60.0, -60.0));
@@ -347,13 +434,19 @@ mod ui {
         h.run_steps(2);
         let after = h.state().ui_state.light_dir;
         assert_ne!(before, after);
-        assert!(after[0] > 0.2 && after[1] > 0.2, "light moved up-right: {after:?}");
+        assert!(
+            after[0] > 0.2 && after[1] > 0.2,
+            "light moved up-right: {after:?}"
+        );
     }
 
     #[test]
     fn snapshot_of_the_editor() {
-        let Some(mut h) = harness("snapshot_of_the_editor") else { return };
-        h.get_by_role_and_label(Role::Slider, "glossy").set_value_accesskit(0.8);
+        let Some(mut h) = harness("snapshot_of_the_editor") else {
+            return;
+        };
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .set_value_accesskit(0.8);
         h.run_steps(3);
         h.snapshot("editor_red_plastic_glossy");
     }

@@ -30,7 +30,14 @@ fn tables() -> Vec<(String, BrdfTable)> {
         .iter()
         .map(|n| {
             let t = refs
-                .tabulate_with(SourceKind::Nbrdf, n, g, TabulateOptions { horizon_tolerance: 0.01 })
+                .tabulate_with(
+                    SourceKind::Nbrdf,
+                    n,
+                    g,
+                    TabulateOptions {
+                        horizon_tolerance: 0.01,
+                    },
+                )
                 .expect("tabulate");
             (n.to_string(), t)
         })
@@ -51,7 +58,11 @@ fn benches(c: &mut Criterion) {
         b.iter(|| black_box(train_bases(&tables, &params, &mut |_| {}).expect("train")))
     });
     let set = train_bases(&tables, &params, &mut |_| {}).expect("train");
-    let table = &tables.iter().find(|(n, _)| n == "red-specular-plastic").expect("material").1;
+    let table = &tables
+        .iter()
+        .find(|(n, _)| n == "red-specular-plastic")
+        .expect("material")
+        .1;
     let coeffs = set.full.project(table).expect("project");
     g.sample_size(50).measurement_time(Duration::from_secs(5));
     for kind in [BasisKind::Full, BasisKind::Soft] {
@@ -64,7 +75,12 @@ fn benches(c: &mut Criterion) {
         });
     }
     g.bench_function("specularity_from_coefficients", |b| {
-        b.iter(|| black_box(softpca::specularity::specularity_from_coefficients(&set.full, black_box(&coeffs))))
+        b.iter(|| {
+            black_box(softpca::specularity::specularity_from_coefficients(
+                &set.full,
+                black_box(&coeffs),
+            ))
+        })
     });
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("models.spca");

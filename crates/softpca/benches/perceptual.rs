@@ -36,22 +36,32 @@ fn model_set() -> ModelSet {
         ..TrainParams::default()
     };
     let cache = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/softpca-test-cache");
-    train_cached(&source, &params, Some(&cache), &mut |_| {}).expect("models").0
+    train_cached(&source, &params, Some(&cache), &mut |_| {})
+        .expect("models")
+        .0
 }
 
 fn benches(c: &mut Criterion) {
     let set = model_set();
     let p = set.perceptual.as_ref().expect("perceptual models");
     let training: Vec<_> = p.rated.iter().filter(|r| r.ratings.is_some()).collect();
-    let beige = p.rated.iter().find(|r| r.name == "beige-fabric").expect("beige-fabric");
+    let beige = p
+        .rated
+        .iter()
+        .find(|r| r.name == "beige-fabric")
+        .expect("beige-fabric");
     let mut g = c.benchmark_group("perceptual");
     g.sample_size(50).measurement_time(Duration::from_secs(3));
     for kind in [BasisKind::Full, BasisKind::Soft] {
         let x = beige.x(kind);
         let nets = p.networks(kind);
-        g.bench_function(format!("rbf_eval_14_{kind}"), |b| b.iter(|| black_box(nets.predict(black_box(&x)))));
+        g.bench_function(format!("rbf_eval_14_{kind}"), |b| {
+            b.iter(|| black_box(nets.predict(black_box(&x))))
+        });
         g.bench_function(format!("rbf_gradient_glossy_{kind}"), |b| {
-            b.iter(|| black_box(nets.gradient(softpca::attributes::Attribute::Glossy, black_box(&x))))
+            b.iter(|| {
+                black_box(nets.gradient(softpca::attributes::Attribute::Glossy, black_box(&x)))
+            })
         });
         let pts: Vec<[f64; 5]> = training.iter().map(|r| r.x(kind)).collect();
         g.bench_function(format!("hull_build_{kind}"), |b| {
@@ -72,7 +82,9 @@ fn benches(c: &mut Criterion) {
             b.iter(|| black_box(Frontier::fit(black_box(&all), &spec, &fparams).unwrap()))
         });
         let f = p.frontier(kind);
-        g.bench_function(format!("svm_predict_{kind}"), |b| b.iter(|| black_box(f.is_specular(black_box(&x)))));
+        g.bench_function(format!("svm_predict_{kind}"), |b| {
+            b.iter(|| black_box(f.is_specular(black_box(&x))))
+        });
     }
     let aff = &p.navigation.affine;
     let rbf = p.navigation.rbf.as_ref().expect("rbf navigation");
@@ -90,10 +102,14 @@ fn benches(c: &mut Criterion) {
     });
     g.sample_size(10).measurement_time(Duration::from_secs(5));
     g.bench_function("navigate_reproject_full_to_soft", |b| {
-        b.iter(|| black_box(navigation::reproject(&set.full, &set.soft, black_box(&beige.full)).unwrap()))
+        b.iter(|| {
+            black_box(navigation::reproject(&set.full, &set.soft, black_box(&beige.full)).unwrap())
+        })
     });
     g.bench_function("navigate_reproject_soft_to_full", |b| {
-        b.iter(|| black_box(navigation::reproject(&set.soft, &set.full, black_box(&beige.soft)).unwrap()))
+        b.iter(|| {
+            black_box(navigation::reproject(&set.soft, &set.full, black_box(&beige.soft)).unwrap())
+        })
     });
     g.finish();
 }

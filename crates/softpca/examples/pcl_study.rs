@@ -20,24 +20,40 @@ impl IsotropicBrdf for Centred<'_> {
         self.0.eval_angles(a)
     }
     fn eval_cells(&self, grid: Grid, cells: std::ops::Range<usize>, out: &mut [[f32; 3]]) {
-        let angles: Vec<CellAngles> = cells.map(|f| cell_angles(grid, f, CellAngleRule::Centre)).collect();
+        let angles: Vec<CellAngles> = cells
+            .map(|f| cell_angles(grid, f, CellAngleRule::Centre))
+            .collect();
         self.0.eval_batch(&angles, out);
     }
 }
 
 fn cpu_seconds() -> f64 {
     let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let f: Vec<&str> = s
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
     let t = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
     (t(11) + t(12)) / 100.0
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let get = |k: &str| args.iter().position(|a| a == k).and_then(|i| args.get(i + 1)).cloned();
+    let get = |k: &str| {
+        args.iter()
+            .position(|a| a == k)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
     let has = |k: &str| args.iter().any(|a| a == k);
     let tol: f64 = get("--tol").and_then(|v| v.parse().ok()).unwrap_or(0.01);
-    let grid = if get("--grid").as_deref() == Some("coarse") { Grid::COARSE } else { Grid::MERL };
+    let grid = if get("--grid").as_deref() == Some("coarse") {
+        Grid::COARSE
+    } else {
+        Grid::MERL
+    };
     let variants = get("--variants").unwrap_or_else(|| "base".into());
     let t0 = std::time::Instant::now();
     let refs = ReferenceSources::load_default().unwrap();
@@ -46,16 +62,29 @@ fn main() {
         .iter()
         .map(|n| {
             let net = refs.nbrdf().get(n).unwrap();
-            let opts = TabulateOptions { horizon_tolerance: tol };
-            let t = if has("--centre-tab") { tabulate(&Centred(net), grid, opts) } else { tabulate(net, grid, opts) };
+            let opts = TabulateOptions {
+                horizon_tolerance: tol,
+            };
+            let t = if has("--centre-tab") {
+                tabulate(&Centred(net), grid, opts)
+            } else {
+                tabulate(net, grid, opts)
+            };
             (n.clone(), t)
         })
         .collect();
-    eprintln!("tabulated {} tables in {:.2} s (tol {tol}, centre-tab {})", tables.len(), t0.elapsed().as_secs_f64(), has("--centre-tab"));
+    eprintln!(
+        "tabulated {} tables in {:.2} s (tol {tol}, centre-tab {})",
+        tables.len(),
+        t0.elapsed().as_secs_f64(),
+        has("--centre-tab")
+    );
     for v in variants.split(',') {
         let mut params = TrainParams {
             serrano_projections: Some(
-                brdf_core::data::data_dir().unwrap().join("serrano2016/serrano2016_projections_Lab_L.csv"),
+                brdf_core::data::data_dir()
+                    .unwrap()
+                    .join("serrano2016/serrano2016_projections_Lab_L.csv"),
             ),
             evaluate: has("--eval"),
             ..Default::default()
@@ -73,9 +102,16 @@ fn main() {
                 "pos-mask" => {
                     let n = grid.cell_count();
                     let bad: Vec<bool> = (0..n)
-                        .map(|f| tabs.iter().any(|(_, t)| t.cell_rgb(f).is_some_and(|c| c.iter().any(|x| *x <= 0.0))))
+                        .map(|f| {
+                            tabs.iter().any(|(_, t)| {
+                                t.cell_rgb(f).is_some_and(|c| c.iter().any(|x| *x <= 0.0))
+                            })
+                        })
                         .collect();
-                    eprintln!("  pos-mask removes {} cells", bad.iter().filter(|b| **b).count());
+                    eprintln!(
+                        "  pos-mask removes {} cells",
+                        bad.iter().filter(|b| **b).count()
+                    );
                     for (_, t) in tabs.iter_mut() {
                         for (f, b) in bad.iter().enumerate() {
                             if *b {
@@ -88,8 +124,13 @@ fn main() {
                 g if g.starts_with("graze") => {
                     let lim: f64 = g.trim_start_matches("graze").parse().unwrap_or(0.01);
                     let n = grid.cell_count();
-                    let bad: Vec<bool> = (0..n).map(|f| cosine_map(grid, f, CellAngleRule::LowerCorner) <= lim).collect();
-                    eprintln!("  graze{lim} removes {} cells", bad.iter().filter(|b| **b).count());
+                    let bad: Vec<bool> = (0..n)
+                        .map(|f| cosine_map(grid, f, CellAngleRule::LowerCorner) <= lim)
+                        .collect();
+                    eprintln!(
+                        "  graze{lim} removes {} cells",
+                        bad.iter().filter(|b| **b).count()
+                    );
                     for (_, t) in tabs.iter_mut() {
                         for (f, b) in bad.iter().enumerate() {
                             if *b {
@@ -106,7 +147,9 @@ fn main() {
         let mut last = String::new();
         let set = train_bases(&tabs, &params, &mut |p| {
             let tag = match &p {
-                softpca::train::TrainProgress::Fitting { kind, stage } => format!("{kind} {:?}", std::mem::discriminant(stage)),
+                softpca::train::TrainProgress::Fitting { kind, stage } => {
+                    format!("{kind} {:?}", std::mem::discriminant(stage))
+                }
                 other => format!("{:?}", std::mem::discriminant(other)),
             };
             if tag != last && has("--trace") {
@@ -116,11 +159,18 @@ fn main() {
         })
         .unwrap();
         let a = set.report.serrano.clone().unwrap();
-        let f = |x: &[f64; 5]| x.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(" ");
+        let f = |x: &[f64; 5]| {
+            x.iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
         println!(
             "variant {v:<24} pcL corr {} (unrotated {}) | Y corr {} | Y slope {} | fit {:.2} s wall, {:.2} s cpu",
             f(&a.pcl_correlation),
-            a.pcl_correlation_unrotated.map(|u| f(&u)).unwrap_or_default(),
+            a.pcl_correlation_unrotated
+                .map(|u| f(&u))
+                .unwrap_or_default(),
             f(&a.y_correlation),
             f(&a.y_slope),
             set.report.fit_seconds,
@@ -128,20 +178,43 @@ fn main() {
         );
         if has("--outliers") {
             // Largest PC5 deviations after a least-squares line through Serrano vs ours (Y space).
-            let reference = softpca::serrano_coords::SerranoReference::load(params.serrano_projections.as_ref().unwrap(), &names).unwrap();
+            let reference = softpca::serrano_coords::SerranoReference::load(
+                params.serrano_projections.as_ref().unwrap(),
+                &names,
+            )
+            .unwrap();
             for k in [3usize, 4] {
-                let pairs: Vec<(String, f64, f64)> = set.report.coords_full.iter().filter_map(|(n, c)| reference.pcl(n).map(|p| (n.clone(), c.y()[k], softpca::lab::y_from_l_star(p[k])))).collect();
-                let mut dev: Vec<(String, f64, f64, f64)> = pairs.iter().map(|(n, a, b)| (n.clone(), *a, *b, b - a)).collect();
+                let pairs: Vec<(String, f64, f64)> = set
+                    .report
+                    .coords_full
+                    .iter()
+                    .filter_map(|(n, c)| {
+                        reference
+                            .pcl(n)
+                            .map(|p| (n.clone(), c.y()[k], softpca::lab::y_from_l_star(p[k])))
+                    })
+                    .collect();
+                let mut dev: Vec<(String, f64, f64, f64)> = pairs
+                    .iter()
+                    .map(|(n, a, b)| (n.clone(), *a, *b, b - a))
+                    .collect();
                 dev.sort_by(|x, y| y.3.abs().total_cmp(&x.3.abs()));
                 println!("  PC{} largest |Y_serrano − Y_ours|:", k + 1);
                 for d in dev.iter().take(8) {
-                    println!("    {:<26} ours {:>8.4} serrano {:>8.4} diff {:>8.4}", d.0, d.1, d.2, d.3);
+                    println!(
+                        "    {:<26} ours {:>8.4} serrano {:>8.4} diff {:>8.4}",
+                        d.0, d.1, d.2, d.3
+                    );
                 }
             }
         }
         if has("--rot") {
             // Does Serrano's PC5 live in the span of our PC5..PC10 (near-degenerate eigenvalues)?
-            let reference = softpca::serrano_coords::SerranoReference::load(params.serrano_projections.as_ref().unwrap(), &names).unwrap();
+            let reference = softpca::serrano_coords::SerranoReference::load(
+                params.serrano_projections.as_ref().unwrap(),
+                &names,
+            )
+            .unwrap();
             let ev = set.full.meta().eigenvalues.clone();
             println!("  eigenvalues 4..8: {:?}", &ev[3..8]);
             let mut ys: Vec<(Vec<f64>, [f64; 5])> = Vec::new();
@@ -162,7 +235,12 @@ fn main() {
                     let fit = &a * &sol;
                     let fv: Vec<f64> = fit.iter().cloned().collect();
                     let bv: Vec<f64> = b.iter().cloned().collect();
-                    println!("  Serrano Y{} ~ our Y1..Y{upto}: corr {:.4}  coeffs {:?}", target + 1, softpca::serrano_coords::pearson(&fv, &bv), sol.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>());
+                    println!(
+                        "  Serrano Y{} ~ our Y1..Y{upto}: corr {:.4}  coeffs {:?}",
+                        target + 1,
+                        softpca::serrano_coords::pearson(&fv, &bv),
+                        sol.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>()
+                    );
                 }
             }
         }

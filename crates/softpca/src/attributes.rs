@@ -253,7 +253,10 @@ mod tests {
             Attribute::from_name("Strength of reflections"),
             Some(Attribute::ReflectionStrength)
         );
-        assert_eq!(Attribute::from_name("tint"), Some(Attribute::ReflectionTint));
+        assert_eq!(
+            Attribute::from_name("tint"),
+            Some(Attribute::ReflectionTint)
+        );
         assert!(Attribute::from_name("shiny").is_none());
         assert!("wobbly".parse::<Attribute>().is_err());
     }

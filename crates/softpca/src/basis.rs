@@ -521,10 +521,7 @@ impl CheckedBasisParams {
             .collect();
         let run_list = runs_from_mask(&mask);
         drop(mask);
-        let valid_flat: Vec<u32> = run_list
-            .iter()
-            .flat_map(|&[s, l]| s..s + l)
-            .collect();
+        let valid_flat: Vec<u32> = run_list.iter().flat_map(|&[s, l]| s..s + l).collect();
         let rows = valid_flat.len();
         if rows <= k {
             return Err(BasisError::NoCommonValidCells(rows));
@@ -686,7 +683,8 @@ impl CheckedBasisParams {
             pcs,
             train_coords: v,
         };
-        let mut basis = Basis::from_parts(meta, arrays).map_err(|_| BasisError::NoCommonValidCells(rows))?;
+        let mut basis =
+            Basis::from_parts(meta, arrays).map_err(|_| BasisError::NoCommonValidCells(rows))?;
         // Deterministic sign convention: each PC's largest entry positive.
         let flips: Vec<bool> = (0..k)
             .map(|kk| {
@@ -876,7 +874,12 @@ impl Basis {
     ) -> Result<Basis, LayoutError> {
         let bad = |s: String| Err(LayoutError::Inconsistent(s));
         if meta.pc_gram.is_empty() {
-            meta.pc_gram = meta.eigenvalues.iter().take(meta.components).copied().collect();
+            meta.pc_gram = meta
+                .eigenvalues
+                .iter()
+                .take(meta.components)
+                .copied()
+                .collect();
         }
         let rows = meta.row_count;
         let k = meta.components;
@@ -894,7 +897,11 @@ impl Basis {
             }
         }
         if arrays.pcs.len() != k * rows {
-            return bad(format!("pcs has {} entries, expected {}", arrays.pcs.len(), k * rows));
+            return bad(format!(
+                "pcs has {} entries, expected {}",
+                arrays.pcs.len(),
+                k * rows
+            ));
         }
         let ncols = 3 * meta.materials.len();
         if arrays.train_coords.len() != ncols * k {
@@ -905,7 +912,10 @@ impl Basis {
             ));
         }
         if meta.sign_flips.len() != k {
-            return bad(format!("{} sign flips for {k} components", meta.sign_flips.len()));
+            return bad(format!(
+                "{} sign flips for {k} components",
+                meta.sign_flips.len()
+            ));
         }
         if meta.eigenvalues.len() < k || meta.pc_gram.len() != k {
             return bad(format!(
@@ -1763,7 +1773,10 @@ mod tests {
             if mask[cell] {
                 assert!(*v >= 0.0, "stored cell {cell} negative: {v}");
             } else {
-                assert_eq!(*v, INVALID_VALUE, "cell {cell} outside the basis must be invalid");
+                assert_eq!(
+                    *v, INVALID_VALUE,
+                    "cell {cell} outside the basis must be invalid"
+                );
             }
         }
     }
@@ -1780,8 +1793,15 @@ mod tests {
         };
         assert_eq!(p.check(), Err(BasisError::BadEta(-1.0)));
         let set = synthetic_set(3, Grid::COARSE, 1);
-        let r = BasisParams::default().components(10).check().unwrap().fit(&as_refs(&set));
-        assert!(matches!(r, Err(BasisError::TooFewMaterials { .. })), "{r:?}");
+        let r = BasisParams::default()
+            .components(10)
+            .check()
+            .unwrap()
+            .fit(&as_refs(&set));
+        assert!(
+            matches!(r, Err(BasisError::TooFewMaterials { .. })),
+            "{r:?}"
+        );
     }
 
     #[test]
@@ -1806,8 +1826,13 @@ mod tests {
         // Training coordinates are orthonormal columns of V.
         for a in 0..6 {
             for bb in 0..6 {
-                let d: f64 = (0..36).map(|r| b.training_coordinates(r)[a] * b.training_coordinates(r)[bb]).sum();
-                assert!((d - if a == bb { 1.0 } else { 0.0 }).abs() < 1e-9, "{a} {bb} {d}");
+                let d: f64 = (0..36)
+                    .map(|r| b.training_coordinates(r)[a] * b.training_coordinates(r)[bb])
+                    .sum();
+                assert!(
+                    (d - if a == bb { 1.0 } else { 0.0 }).abs() < 1e-9,
+                    "{a} {bb} {d}"
+                );
             }
         }
     }
@@ -1817,13 +1842,22 @@ mod tests {
         let set = synthetic_set(12, Grid::COARSE, 3);
         let b = fit(&set, 8);
         let mut rng = Lcg(99);
-        let t = tabulate(&random_lobe(&mut rng, true), Grid::COARSE, TabulateOptions { horizon_tolerance: 0.01 });
+        let t = tabulate(
+            &random_lobe(&mut rng, true),
+            Grid::COARSE,
+            TabulateOptions {
+                horizon_tolerance: 0.01,
+            },
+        );
         let fast = b.project(&t).unwrap();
         let exact = b.project_k(&t, NUM_COORDS).unwrap();
         for k in 0..NUM_COORDS {
             for ch in 0..3 {
                 let (f, e) = (fast.rgb()[k][ch], exact[k][ch]);
-                assert!((f - e).abs() < 1e-4 * (1.0 + e.abs()), "pc {k} ch {ch}: {f} vs {e}");
+                assert!(
+                    (f - e).abs() < 1e-4 * (1.0 + e.abs()),
+                    "pc {k} ch {ch}: {f} vs {e}"
+                );
             }
         }
     }
@@ -1834,7 +1868,13 @@ mod tests {
         let b = fit(&set, 12);
         let mut rng = Lcg(5);
         for specular in [false, true] {
-            let t = tabulate(&random_lobe(&mut rng, specular), Grid::COARSE, TabulateOptions { horizon_tolerance: 0.01 });
+            let t = tabulate(
+                &random_lobe(&mut rng, specular),
+                Grid::COARSE,
+                TabulateOptions {
+                    horizon_tolerance: 0.01,
+                },
+            );
             let errs: Vec<f64> = (1..=12)
                 .map(|k| {
                     let c = b.project_k(&t, k).unwrap();
@@ -1868,7 +1908,11 @@ mod tests {
             }
             // The fast 5-PC path gives the same error as the exact one.
             let e5 = b.reconstruction_error(&t).unwrap();
-            assert!((e5 - errs[4]).abs() < 1e-3 * (1.0 + errs[4]), "{e5} vs {}", errs[4]);
+            assert!(
+                (e5 - errs[4]).abs() < 1e-3 * (1.0 + errs[4]),
+                "{e5} vs {}",
+                errs[4]
+            );
         }
     }
 
@@ -1900,7 +1944,10 @@ mod tests {
                 }
                 let want = mapping::inverse_log_relative(m, cos as f64, med as f64);
                 let got = t.channel(ch)[f] as f64;
-                assert!((got - want).abs() <= 2e-5 * (1.0 + want), "cell {f}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() <= 2e-5 * (1.0 + want),
+                    "cell {f}: {got} vs {want}"
+                );
                 let v = b.value_at(f, &c).unwrap()[ch];
                 assert!((v - want).abs() <= 2e-5 * (1.0 + want));
             }
@@ -1941,7 +1988,10 @@ mod tests {
         for k in 0..NUM_COORDS {
             for ch in 0..3 {
                 let (a, m) = (full.rgb()[k][ch], masked.rgb()[k][ch]);
-                assert!((a - m).abs() < 0.05 * (0.1 + a.abs()), "pc {k} ch {ch}: {a} vs {m}");
+                assert!(
+                    (a - m).abs() < 0.05 * (0.1 + a.abs()),
+                    "pc {k} ch {ch}: {a} vs {m}"
+                );
             }
         }
     }
@@ -1951,7 +2001,10 @@ mod tests {
         let set = synthetic_set(6, Grid::COARSE, 2);
         let b = fit(&set, 5);
         let other = BrdfTable::constant(Grid::new(10, 10, 20).unwrap(), [0.1; 3], Some(0.0));
-        assert!(matches!(b.project(&other), Err(BasisError::GridMismatch { .. })));
+        assert!(matches!(
+            b.project(&other),
+            Err(BasisError::GridMismatch { .. })
+        ));
     }
 
     #[test]

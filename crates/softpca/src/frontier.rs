@@ -74,7 +74,10 @@ impl FrontierParams {
             )));
         }
         if !(self.c.is_finite() && self.c > 0.0) {
-            return Err(FrontierError::Parameter(format!("C must be > 0, got {}", self.c)));
+            return Err(FrontierError::Parameter(format!(
+                "C must be > 0, got {}",
+                self.c
+            )));
         }
         if !self.threshold.is_finite() {
             return Err(FrontierError::Parameter("threshold not finite".into()));
@@ -130,8 +133,14 @@ impl Frontier {
                 specularity.len()
             )));
         }
-        if x.iter().flatten().chain(specularity).any(|v| !v.is_finite()) {
-            return Err(FrontierError::Input("non-finite coordinate or specularity".into()));
+        if x.iter()
+            .flatten()
+            .chain(specularity)
+            .any(|v| !v.is_finite())
+        {
+            return Err(FrontierError::Input(
+                "non-finite coordinate or specularity".into(),
+            ));
         }
         let y = labels(specularity, params.threshold);
         let n_spec = y.iter().filter(|b| **b).count();
@@ -203,12 +212,16 @@ impl Frontier {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FrontierScores {
     /// Fraction correct.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub accuracy: f64,
     /// Mean of the specular and diffuse recalls.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub balanced_accuracy: f64,
     /// Recall of the specular class.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub specular_recall: f64,
     /// Recall of the diffuse class.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub diffuse_recall: f64,
     /// [[true specular → predicted specular, → diffuse], [true diffuse → specular, → diffuse]].
     pub confusion: [[usize; 2]; 2],
@@ -223,7 +236,11 @@ impl FrontierScores {
         let n = (c[0][0] + c[0][1] + c[1][0] + c[1][1]).max(1) as f64;
         let rec = |r: [usize; 2], k: usize| {
             let t = r[0] + r[1];
-            if t == 0 { f64::NAN } else { r[k] as f64 / t as f64 }
+            if t == 0 {
+                f64::NAN
+            } else {
+                r[k] as f64 / t as f64
+            }
         };
         let sr = rec(c[0], 0);
         let dr = rec(c[1], 1);

@@ -166,7 +166,12 @@ impl ConvexHull {
         if self.centroid.len() != self.dim {
             return Err(HullError::Corrupt("centroid dimension".into()));
         }
-        if self.normals.iter().chain(&self.offsets).any(|v| !v.is_finite()) {
+        if self
+            .normals
+            .iter()
+            .chain(&self.offsets)
+            .any(|v| !v.is_finite())
+        {
             return Err(HullError::Corrupt("non-finite facet".into()));
         }
         if self.max_violation(&self.centroid) > Self::TOLERANCE {
@@ -246,11 +251,19 @@ impl ConvexHull {
             let n = self.normal(i);
             let ad: f64 = n.iter().zip(&dir).map(|(a, d)| a * d).sum();
             if ad > 0.0 {
-                let room = self.offsets[i] - n.iter().zip(&self.centroid).map(|(a, c)| a * c).sum::<f64>();
+                let room = self.offsets[i]
+                    - n.iter()
+                        .zip(&self.centroid)
+                        .map(|(a, c)| a * c)
+                        .sum::<f64>();
                 t = t.min((room / ad).max(0.0));
             }
         }
-        let t = if t < 1.0 { (t * (1.0 - margin)).max(0.0) } else { 1.0 };
+        let t = if t < 1.0 {
+            (t * (1.0 - margin)).max(0.0)
+        } else {
+            1.0
+        };
         let p = self
             .centroid
             .iter()
@@ -350,7 +363,11 @@ mod tests {
         let h = ConvexHull::build(&pts).unwrap();
         assert!(h.facet_count() > 100);
         for p in &pts {
-            assert!(h.contains(p, ConvexHull::TOLERANCE), "{}", h.max_violation(p));
+            assert!(
+                h.contains(p, ConvexHull::TOLERANCE),
+                "{}",
+                h.max_violation(p)
+            );
         }
         assert!(!h.contains(&[3.0, 0.0, 0.0, 0.0, 0.0], 1e-9));
         // Hull vertices lie on the boundary: some facet is tight.
@@ -373,13 +390,23 @@ mod tests {
             }
             // Optimality: no hull point (input points, and points on segments to them) is closer.
             for q in &pts {
-                let dq: f64 = q.iter().zip(&x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+                let dq: f64 = q
+                    .iter()
+                    .zip(&x)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
                 assert!(dq >= p.distance - 1e-6, "{dq} < {}", p.distance);
             }
             // Retraction lands inside and is no closer than the projection.
             let (r, t) = h.retract(&x, 1e-9);
             assert!(t < 1.0 && h.contains(&r, 1e-9));
-            let dr: f64 = r.iter().zip(&x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+            let dr: f64 = r
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt();
             assert!(dr >= p.distance - 1e-6);
         }
     }
@@ -387,7 +414,9 @@ mod tests {
     #[test]
     fn degenerate_input_is_an_error_not_a_panic() {
         assert!(ConvexHull::build(&[]).is_err());
-        let flat: Vec<Vec<f64>> = (0..20).map(|i| vec![i as f64, 2.0 * i as f64, 0.0]).collect();
+        let flat: Vec<Vec<f64>> = (0..20)
+            .map(|i| vec![i as f64, 2.0 * i as f64, 0.0])
+            .collect();
         assert!(ConvexHull::build(&flat).is_err());
         assert!(ConvexHull::build(&[vec![0.0, 0.0], vec![1.0]]).is_err());
         assert!(ConvexHull::build(&[vec![0.0, f64::NAN], vec![1.0, 0.0], vec![0.0, 1.0]]).is_err());

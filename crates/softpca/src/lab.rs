@@ -36,7 +36,8 @@ fn mat_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
 
 /// Exact inverse of a 3×3 matrix by cofactors (the matrices here are well conditioned).
 fn inverse3(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let c = |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+    let c =
+        |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
     let cof = [
         [c(1, 1, 2, 2), -c(1, 0, 2, 2), c(1, 0, 2, 1)],
         [-c(0, 1, 2, 2), c(0, 0, 2, 2), -c(0, 0, 2, 1)],
@@ -70,7 +71,11 @@ pub fn y_of_rgb(rgb: [f64; 3]) -> f64 {
 
 #[inline]
 fn f_lab(t: f64) -> f64 {
-    if t > LAB_T { t.cbrt() } else { F_SLOPE * t + F_OFFSET }
+    if t > LAB_T {
+        t.cbrt()
+    } else {
+        F_SLOPE * t + F_OFFSET
+    }
 }
 
 #[inline]
@@ -86,7 +91,11 @@ fn f_lab_inv(f: f64) -> f64 {
 /// gives negative L*).
 #[inline]
 pub fn l_star_from_y(y: f64) -> f64 {
-    if y > LAB_T { 116.0 * y.cbrt() - 16.0 } else { L_SLOPE * y }
+    if y > LAB_T {
+        116.0 * y.cbrt() - 16.0
+    } else {
+        L_SLOPE * y
+    }
 }
 
 /// Inverse of [`l_star_from_y`].
@@ -106,7 +115,11 @@ pub fn xyz_to_lab(xyz: [f64; 3]) -> [f64; 3] {
     let y = xyz[1];
     let z = xyz[2] / WHITE_Z;
     let fy = f_lab(y);
-    [l_star_from_y(y), 500.0 * (f_lab(x) - fy), 200.0 * (fy - f_lab(z))]
+    [
+        l_star_from_y(y),
+        500.0 * (f_lab(x) - fy),
+        200.0 * (fy - f_lab(z)),
+    ]
 }
 
 /// (L*, a*, b*) → XYZ (exact inverse of [`xyz_to_lab`]).
@@ -155,7 +168,9 @@ mod tests {
     fn lab_rgb_round_trip_both_branches_and_signs() {
         let mut s = 1u64;
         let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         for _ in 0..10_000 {
@@ -163,7 +178,10 @@ mod tests {
             let rgb = [next() * scale, next() * scale, next() * scale];
             let back = lab_to_rgb(rgb_to_lab(rgb));
             for c in 0..3 {
-                assert!((back[c] - rgb[c]).abs() < 1e-12 * (1.0 + scale), "{rgb:?} -> {back:?}");
+                assert!(
+                    (back[c] - rgb[c]).abs() < 1e-12 * (1.0 + scale),
+                    "{rgb:?} -> {back:?}"
+                );
             }
         }
     }

@@ -47,7 +47,7 @@ pub mod rbf;
 pub mod serrano;
 pub mod serrano_coords;
 pub mod specularity;
-pub mod train;
-mod train_io;
 #[cfg(test)]
 mod testutil;
+pub mod train;
+mod train_io;

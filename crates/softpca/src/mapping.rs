@@ -101,7 +101,8 @@ pub fn fast_ln(x: f32) -> f32 {
     let e = if big { e + 1 } else { e };
     let s = (m - 1.0) / (m + 1.0);
     let s2 = s * s;
-    let series = 2.0 * s * (1.0 + s2 * (1.0 / 3.0 + s2 * (1.0 / 5.0 + s2 * (1.0 / 7.0 + s2 / 9.0))));
+    let series =
+        2.0 * s * (1.0 + s2 * (1.0 / 3.0 + s2 * (1.0 / 5.0 + s2 * (1.0 / 7.0 + s2 / 9.0))));
     e as f32 * LN2 + series
 }
 
@@ -140,7 +141,10 @@ mod tests {
         for &(x, c, med) in &[(0.3, 0.5, 0.1), (0.0, 0.01, 0.02), (120.0, 0.9, 3.0)] {
             let m = log_relative(x, c, med);
             let back = inverse_log_relative(m, c, med);
-            assert!((back - x).abs() <= 1e-9 * x.max(1.0), "{x} -> {m} -> {back}");
+            assert!(
+                (back - x).abs() <= 1e-9 * x.max(1.0),
+                "{x} -> {m} -> {back}"
+            );
         }
     }
 

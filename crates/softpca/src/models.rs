@@ -160,7 +160,12 @@ impl ModelSet {
             push_f32(&mut sections, &mut data, format!("{tag}.mean"), &a.mean);
             push_f32(&mut sections, &mut data, format!("{tag}.median"), &a.median);
             push_f32(&mut sections, &mut data, format!("{tag}.pcs"), &a.pcs);
-            push_f64(&mut sections, &mut data, format!("{tag}.train_coords"), &a.train_coords);
+            push_f64(
+                &mut sections,
+                &mut data,
+                format!("{tag}.train_coords"),
+                &a.train_coords,
+            );
         }
         let header = FileHeader {
             format_version: FORMAT_VERSION,
@@ -216,7 +221,9 @@ impl ModelSet {
         let mut hl = [0u8; 8];
         hl.copy_from_slice(&bytes[16..24]);
         let header_len = u64::from_le_bytes(hl);
-        let header_end = (fixed as u64).checked_add(header_len).ok_or_else(|| corrupt("header length overflows".into()))?;
+        let header_end = (fixed as u64)
+            .checked_add(header_len)
+            .ok_or_else(|| corrupt("header length overflows".into()))?;
         if header_end > bytes.len() as u64 {
             return Err(ModelError::Truncated {
                 path: p(),
@@ -237,9 +244,14 @@ impl ModelSet {
         let data_start = header_end.div_ceil(8) * 8;
         let mut data_len = 0u64;
         for s in &header.sections {
-            let size = s.byte_len().ok_or_else(|| corrupt(format!("section {} too large", s.name)))?;
+            let size = s
+                .byte_len()
+                .ok_or_else(|| corrupt(format!("section {} too large", s.name)))?;
             if s.offset != data_len {
-                return Err(corrupt(format!("section {} at offset {}, expected {data_len}", s.name, s.offset)));
+                return Err(corrupt(format!(
+                    "section {} at offset {}, expected {data_len}",
+                    s.name, s.offset
+                )));
             }
             data_len = data_len
                 .checked_add(size.div_ceil(8) * 8)
@@ -257,7 +269,10 @@ impl ModelSet {
             });
         }
         if (bytes.len() as u64) > total {
-            return Err(corrupt(format!("{} trailing bytes", bytes.len() as u64 - total)));
+            return Err(corrupt(format!(
+                "{} trailing bytes",
+                bytes.len() as u64 - total
+            )));
         }
         let body = &bytes[..bytes.len() - 8];
         let mut tail = [0u8; 8];
@@ -355,7 +370,12 @@ fn pad8(v: &mut Vec<u8>) {
 }
 
 fn push_u32(s: &mut Vec<SectionDesc>, d: &mut Vec<u8>, name: String, v: &[u32]) {
-    s.push(SectionDesc { name, dtype: Dtype::U32, len: v.len() as u64, offset: d.len() as u64 });
+    s.push(SectionDesc {
+        name,
+        dtype: Dtype::U32,
+        len: v.len() as u64,
+        offset: d.len() as u64,
+    });
     d.reserve(v.len() * 4 + 8);
     for x in v {
         d.extend_from_slice(&x.to_le_bytes());
@@ -364,7 +384,12 @@ fn push_u32(s: &mut Vec<SectionDesc>, d: &mut Vec<u8>, name: String, v: &[u32]) 
 }
 
 fn push_f32(s: &mut Vec<SectionDesc>, d: &mut Vec<u8>, name: String, v: &[f32]) {
-    s.push(SectionDesc { name, dtype: Dtype::F32, len: v.len() as u64, offset: d.len() as u64 });
+    s.push(SectionDesc {
+        name,
+        dtype: Dtype::F32,
+        len: v.len() as u64,
+        offset: d.len() as u64,
+    });
     d.reserve(v.len() * 4 + 8);
     for x in v {
         d.extend_from_slice(&x.to_le_bytes());
@@ -373,7 +398,12 @@ fn push_f32(s: &mut Vec<SectionDesc>, d: &mut Vec<u8>, name: String, v: &[f32]) 
 }
 
 fn push_f64(s: &mut Vec<SectionDesc>, d: &mut Vec<u8>, name: String, v: &[f64]) {
-    s.push(SectionDesc { name, dtype: Dtype::F64, len: v.len() as u64, offset: d.len() as u64 });
+    s.push(SectionDesc {
+        name,
+        dtype: Dtype::F64,
+        len: v.len() as u64,
+        offset: d.len() as u64,
+    });
     d.reserve(v.len() * 8 + 8);
     for x in v {
         d.extend_from_slice(&x.to_le_bytes());
@@ -382,11 +412,15 @@ fn push_f64(s: &mut Vec<SectionDesc>, d: &mut Vec<u8>, name: String, v: &[f64]) 
 }
 
 fn le_u32(b: &[u8]) -> Vec<u32> {
-    b.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    b.chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect()
 }
 
 fn le_f32(b: &[u8]) -> Vec<f32> {
-    b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    b.chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect()
 }
 
 fn le_f64(b: &[u8]) -> Vec<f64> {
@@ -443,7 +477,10 @@ pub fn cache_dir(explicit: Option<&Path>) -> Result<PathBuf, ModelError> {
 }
 
 /// Path of the model file for `key` in the cache directory.
-pub fn cached_model_path(explicit_dir: Option<&Path>, key: CacheKey) -> Result<PathBuf, ModelError> {
+pub fn cached_model_path(
+    explicit_dir: Option<&Path>,
+    key: CacheKey,
+) -> Result<PathBuf, ModelError> {
     Ok(cache_dir(explicit_dir)?.join(key.file_name()))
 }
 
@@ -492,7 +529,10 @@ mod tests {
             let a = set.basis(kind).project(&tables[1].1).unwrap();
             let b = back.basis(kind).project(&tables[1].1).unwrap();
             assert_eq!(a, b);
-            assert_eq!(set.basis(kind).reconstruct(&a), back.basis(kind).reconstruct(&b));
+            assert_eq!(
+                set.basis(kind).reconstruct(&a),
+                back.basis(kind).reconstruct(&b)
+            );
         }
     }
 
@@ -504,14 +544,20 @@ mod tests {
         // Truncated anywhere.
         for cut in [3, 20, 100, bytes.len() / 2, bytes.len() - 1] {
             let r = ModelSet::from_bytes(&bytes[..cut], p);
-            assert!(matches!(r, Err(ModelError::Truncated { .. })), "cut {cut}: {r:?}");
+            assert!(
+                matches!(r, Err(ModelError::Truncated { .. })),
+                "cut {cut}: {r:?}"
+            );
         }
         // One flipped bit in the arrays or the header.
         for pos in [30, bytes.len() / 2, bytes.len() - 20] {
             let mut b = bytes.clone();
             b[pos] ^= 0x10;
             let r = ModelSet::from_bytes(&b, p);
-            assert!(matches!(r, Err(ModelError::Corrupt { .. })), "pos {pos}: {r:?}");
+            assert!(
+                matches!(r, Err(ModelError::Corrupt { .. })),
+                "pos {pos}: {r:?}"
+            );
         }
         // Another version.
         let mut b = bytes.clone();
@@ -521,15 +567,24 @@ mod tests {
             Err(ModelError::WrongVersion { found, .. }) if found == FORMAT_VERSION + 1
         ));
         // Not a model file at all; trailing garbage.
-        assert!(matches!(ModelSet::from_bytes(b"hello world, not a model", p), Err(ModelError::NotAModelFile { .. })));
+        assert!(matches!(
+            ModelSet::from_bytes(b"hello world, not a model", p),
+            Err(ModelError::NotAModelFile { .. })
+        ));
         let mut b = bytes.clone();
         b.extend_from_slice(&[0; 8]);
-        assert!(matches!(ModelSet::from_bytes(&b, p), Err(ModelError::Corrupt { .. })));
+        assert!(matches!(
+            ModelSet::from_bytes(&b, p),
+            Err(ModelError::Corrupt { .. })
+        ));
         // Errors name the file.
         let e = ModelSet::from_bytes(&bytes[..50], Path::new("/some/where.spca")).unwrap_err();
         assert!(e.to_string().contains("/some/where.spca"), "{e}");
         // Missing file: I/O error.
-        assert!(matches!(ModelSet::load(Path::new("/nonexistent/m.spca")), Err(ModelError::Io { .. })));
+        assert!(matches!(
+            ModelSet::load(Path::new("/nonexistent/m.spca")),
+            Err(ModelError::Io { .. })
+        ));
     }
 
     #[test]

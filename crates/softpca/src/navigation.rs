@@ -60,7 +60,9 @@ impl std::str::FromStr for NavigationMethod {
             "affine" | "linear" => Ok(NavigationMethod::Affine),
             "reproject" | "reprojection" | "table" => Ok(NavigationMethod::Reproject),
             "rbf" => Ok(NavigationMethod::Rbf),
-            o => Err(format!("unknown navigation method `{o}` (affine, reproject, rbf)")),
+            o => Err(format!(
+                "unknown navigation method `{o}` (affine, reproject, rbf)"
+            )),
         }
     }
 }

@@ -185,7 +185,9 @@ fn r_squared(pred: &[f64], truth: &[f64]) -> f64 {
 }
 
 /// Fits [`YAffineMap`] on (Serrano pcL, our coefficients) pairs.
-pub fn fit_y_affine(pairs: &[([f64; NUM_COORDS], Coefficients)]) -> Result<YAffineMap, PerceptualError> {
+pub fn fit_y_affine(
+    pairs: &[([f64; NUM_COORDS], Coefficients)],
+) -> Result<YAffineMap, PerceptualError> {
     if pairs.len() < 2 * (NUM_COORDS + 1) {
         return Err(PerceptualError::Input(format!(
             "{} shared materials are too few for the affine map",
@@ -243,11 +245,9 @@ pub fn build_rated_set(
             "the model set's report lacks the training materials' coordinates".into(),
         ));
     }
-    let msd = set
-        .full
-        .meta()
-        .most_significant
-        .ok_or_else(|| PerceptualError::Input("full basis has no most significant direction".into()))?;
+    let msd = set.full.meta().most_significant.ok_or_else(|| {
+        PerceptualError::Input("full basis has no most significant direction".into())
+    })?;
     let training = serrano::load_training_matrix(&paths.training_matrix())?;
     let projections = serrano::load_projections(&paths.projections())?;
     let names: Vec<String> = rep.coords_full.iter().map(|(n, _)| n.clone()).collect();
@@ -392,20 +392,27 @@ pub struct NavigationPathReport {
     /// Materials evaluated.
     pub materials: usize,
     /// Median log-space RMS between the table before and after navigation.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub median: f64,
     /// Mean.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub mean: f64,
     /// Worst.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub worst: f64,
     /// Name of the worst material.
     pub worst_material: String,
     /// Fraction of landing points outside the target hull.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub outside_hull: f64,
     /// Median table-level error when the landing point is projected into the hull.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub median_projected_into_hull: f64,
-    /// Median distance (pcL/100) moved by that projection, over points outside.
+    /// Median distance (pcL/100) moved by that projection, over points outside (0 if none).
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub median_hull_distance: f64,
     /// Median time per navigation (µs), excluding the error evaluation.
+    #[serde(deserialize_with = "crate::rbf::nan_serde::f64_or_nan")]
     pub time_us: f64,
 }
 
@@ -511,7 +518,13 @@ impl PerceptualModels {
     }
     /// Validates what deserialisation cannot (sizes, finiteness).
     pub fn validate(&self) -> Result<(), PerceptualError> {
-        for n in self.attributes.full.nets.iter().chain(&self.attributes.soft.nets) {
+        for n in self
+            .attributes
+            .full
+            .nets
+            .iter()
+            .chain(&self.attributes.soft.nets)
+        {
             n.validate()?;
         }
         self.hull_full.validate()?;
@@ -547,7 +560,11 @@ fn xy_of(rows: &[&RatedBrdf], kind: BasisKind) -> (Array2<f64>, Array2<f64>) {
     (x, y)
 }
 
-fn mean_rmse_of(nets: &[RbfNetwork; ATTRIBUTE_COUNT], xs: &[[f64; 5]], ys: &[[f64; ATTRIBUTE_COUNT]]) -> Vec<f64> {
+fn mean_rmse_of(
+    nets: &[RbfNetwork; ATTRIBUTE_COUNT],
+    xs: &[[f64; 5]],
+    ys: &[[f64; ATTRIBUTE_COUNT]],
+) -> Vec<f64> {
     Attribute::ALL
         .iter()
         .map(|a| {
@@ -576,8 +593,12 @@ fn train_attributes(
         .seed(params.seed)
         .check()?;
     let kfold = rbf::k_fold(&chosen, x.view(), y.view(), params.cv_folds, params.seed)?;
-    let recipe = RbfParams::new(10, 10.0).ridge(0.0).seed(params.seed).check()?;
-    let serrano_recipe_kfold = rbf::k_fold(&recipe, x.view(), y.view(), params.cv_folds, params.seed)?;
+    let recipe = RbfParams::new(10, 10.0)
+        .ridge(0.0)
+        .seed(params.seed)
+        .check()?;
+    let serrano_recipe_kfold =
+        rbf::k_fold(&recipe, x.view(), y.view(), params.cv_folds, params.seed)?;
     let net = chosen.fit(&DatasetBase::new(x.clone(), y.clone()))?;
     let in_sample = rbf::evaluate(&net, x.view(), y.view());
     let split: Vec<RbfNetwork> = net.split_outputs();
@@ -694,9 +715,10 @@ fn train_frontier(
     ))
 }
 
+/// Median; 0 for an empty set (e.g. no landing point outside the hull).
 fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
-        return f64::NAN;
+        return 0.0;
     }
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -724,7 +746,10 @@ fn train_navigation_nets(
             .seed(params.seed)
             .check()?;
         let (pc, ps) = params.navigation_paper;
-        let paper_p = RbfParams::new(pc.min(rated.len()), ps).ridge(1e-8).seed(params.seed).check()?;
+        let paper_p = RbfParams::new(pc.min(rated.len()), ps)
+            .ridge(1e-8)
+            .seed(params.seed)
+            .check()?;
         let paper_holdout = rbf::repeated_holdout(
             &paper_p,
             xin.view(),
@@ -913,8 +938,12 @@ pub fn train_perceptual(
         });
         hulls.push(h);
     }
-    let hull_soft = hulls.pop().ok_or_else(|| PerceptualError::Input("hull".into()))?;
-    let hull_full = hulls.pop().ok_or_else(|| PerceptualError::Input("hull".into()))?;
+    let hull_soft = hulls
+        .pop()
+        .ok_or_else(|| PerceptualError::Input("hull".into()))?;
+    let hull_full = hulls
+        .pop()
+        .ok_or_else(|| PerceptualError::Input("hull".into()))?;
 
     progress(PerceptualStage::Navigation);
     let probe = {
@@ -932,7 +961,9 @@ pub fn train_perceptual(
         .filter(|r| r.from_table && r.specularity < params.near_frontier_specularity)
         .collect();
     if near.is_empty() {
-        return Err(PerceptualError::Input("no MERL material near the frontier".into()));
+        return Err(PerceptualError::Input(
+            "no MERL material near the frontier".into(),
+        ));
     }
     let mut paths_rep = Vec::new();
     let mut max_diff = 0.0f64;
@@ -955,14 +986,41 @@ pub fn train_perceptual(
                 }
             }
         }
-        let rp = |c: &Coefficients| navigation::reproject(src, dst, c).map_err(PerceptualError::from);
-        paths_rep.push(evaluate_path(from, "reproject", set, &near, hull_to, &rp, 5)?);
+        let rp =
+            |c: &Coefficients| navigation::reproject(src, dst, c).map_err(PerceptualError::from);
+        paths_rep.push(evaluate_path(
+            from,
+            "reproject",
+            set,
+            &near,
+            hull_to,
+            &rp,
+            5,
+        )?);
         let af = |c: &Coefficients| Ok(am.apply(c));
-        paths_rep.push(evaluate_path(from, "affine", set, &near, hull_to, &af, 2001)?);
+        paths_rep.push(evaluate_path(
+            from, "affine", set, &near, hull_to, &af, 2001,
+        )?);
         let rs = |c: &Coefficients| Ok(rbf_sel.apply(from, c));
-        paths_rep.push(evaluate_path(from, "rbf-selected", set, &near, hull_to, &rs, 2001)?);
+        paths_rep.push(evaluate_path(
+            from,
+            "rbf-selected",
+            set,
+            &near,
+            hull_to,
+            &rs,
+            2001,
+        )?);
         let rpp = |c: &Coefficients| Ok(rbf_paper.apply(from, c));
-        paths_rep.push(evaluate_path(from, "rbf-paper", set, &near, hull_to, &rpp, 2001)?);
+        paths_rep.push(evaluate_path(
+            from,
+            "rbf-paper",
+            set,
+            &near,
+            hull_to,
+            &rpp,
+            2001,
+        )?);
     }
     let med = |from: BasisKind, p: &str| {
         paths_rep

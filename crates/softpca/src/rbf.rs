@@ -133,7 +133,12 @@ impl RbfNetwork {
                 n
             )));
         }
-        if self.centres.iter().chain(&self.theta).any(|v| !v.is_finite()) {
+        if self
+            .centres
+            .iter()
+            .chain(&self.theta)
+            .any(|v| !v.is_finite())
+        {
             return Err(RbfError::NotFinite("centre or weight".into()));
         }
         if self.betas.iter().any(|b| !b.is_finite() || *b <= 0.0) {
@@ -220,7 +225,12 @@ impl RbfNetwork {
         self.activations(x, psi);
         for (o, out_o) in out.iter_mut().enumerate() {
             let th = self.theta(o);
-            *out_o = th[0] + th[1..].iter().zip(psi.iter()).map(|(t, p)| t * p).sum::<f64>();
+            *out_o = th[0]
+                + th[1..]
+                    .iter()
+                    .zip(psi.iter())
+                    .map(|(t, p)| t * p)
+                    .sum::<f64>();
         }
     }
 
@@ -356,13 +366,21 @@ impl ParamGuard for RbfParams {
             return Err(RbfError::Parameter("need at least one centre".into()));
         }
         if !(p.sigma.is_finite() && p.sigma > 0.0) {
-            return Err(RbfError::Parameter(format!("σ must be > 0, got {}", p.sigma)));
+            return Err(RbfError::Parameter(format!(
+                "σ must be > 0, got {}",
+                p.sigma
+            )));
         }
         if !(p.ridge.is_finite() && p.ridge >= 0.0) {
-            return Err(RbfError::Parameter(format!("ridge must be ≥ 0, got {}", p.ridge)));
+            return Err(RbfError::Parameter(format!(
+                "ridge must be ≥ 0, got {}",
+                p.ridge
+            )));
         }
         if p.kmeans_runs == 0 || p.kmeans_max_iter == 0 {
-            return Err(RbfError::Parameter("k-means needs ≥ 1 run and iteration".into()));
+            return Err(RbfError::Parameter(
+                "k-means needs ≥ 1 run and iteration".into(),
+            ));
         }
         Ok(p)
     }
@@ -533,16 +551,38 @@ fn ridge_solve(h: &DMatrix<f64>, y: ArrayView2<f64>, ridge: f64) -> Result<Vec<f
     Ok(theta)
 }
 
+/// Serde helpers: JSON has no NaN (serde_json writes it as `null`); these read `null` back as NaN.
+pub mod nan_serde {
+    use serde::{Deserialize, Deserializer};
+
+    /// An `f64` that may be `null` (→ NaN).
+    pub fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    /// A `Vec<f64>` whose entries may be `null` (→ NaN).
+    pub fn vec_f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Option<f64>>::deserialize(d)?
+            .into_iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect())
+    }
+}
+
 /// Validation scores of one configuration, per output and averaged.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ValidationScores {
     /// RMSE per output over all pooled held-out predictions.
+    #[serde(deserialize_with = "nan_serde::vec_f64_or_nan")]
     pub rmse: Vec<f64>,
     /// Pearson correlation per output between pooled held-out predictions and targets.
+    #[serde(deserialize_with = "nan_serde::vec_f64_or_nan")]
     pub correlation: Vec<f64>,
     /// Mean of [`ValidationScores::rmse`] over outputs (the selection criterion).
+    #[serde(deserialize_with = "nan_serde::f64_or_nan")]
     pub mean_rmse: f64,
     /// Mean over outputs and splits of the per-split RMSE (a second convention, slightly lower).
+    #[serde(deserialize_with = "nan_serde::f64_or_nan")]
     pub mean_split_rmse: f64,
     /// Number of held-out predictions pooled per output.
     pub n_predictions: usize,
@@ -763,7 +803,9 @@ impl Default for SelectionGrid {
     fn default() -> Self {
         SelectionGrid {
             centres: vec![5, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60],
-            sigmas: vec![0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 5.0, 10.0],
+            sigmas: vec![
+                0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 5.0, 10.0,
+            ],
             ridges: vec![1e-8, 1e-6, 1e-4, 1e-3, 1e-2],
             repetitions: 10,
             validation_fraction: 0.05,
@@ -802,7 +844,9 @@ impl Selection {
     /// Training parameters of the best point (with the grid's seed).
     pub fn best_params(&self, seed: u64) -> RbfParams {
         let b = self.best();
-        RbfParams::new(b.n_centres, b.sigma).ridge(b.ridge).seed(seed)
+        RbfParams::new(b.n_centres, b.sigma)
+            .ridge(b.ridge)
+            .seed(seed)
     }
 }
 
@@ -824,7 +868,12 @@ pub fn select(
     for r in &grid.ridges {
         RbfParams::new(1, 1.0).ridge(*r).check()?;
     }
-    let splits = holdout_splits(x.nrows(), grid.repetitions, grid.validation_fraction, grid.seed)?;
+    let splits = holdout_splits(
+        x.nrows(),
+        grid.repetitions,
+        grid.validation_fraction,
+        grid.seed,
+    )?;
     let per_k: Vec<Result<Vec<GridPoint>, RbfError>> = grid
         .centres
         .par_iter()
@@ -837,13 +886,8 @@ pub fn select(
                 let yt = take_rows(y, train);
                 let xv = take_rows(x, val);
                 let yv = take_rows(y, val);
-                let centres = kmeans_centres(
-                    xt.view(),
-                    k,
-                    grid.seed.wrapping_add(s as u64),
-                    10,
-                    300,
-                )?;
+                let centres =
+                    kmeans_centres(xt.view(), k, grid.seed.wrapping_add(s as u64), 10, 300)?;
                 for (si, &sigma) in grid.sigmas.iter().enumerate() {
                     for (ri, &ridge) in grid.ridges.iter().enumerate() {
                         let p = RbfParams::new(k, sigma).ridge(ridge).check()?;
@@ -935,20 +979,19 @@ mod tests {
             a[d] += h;
             b[d] -= h;
             let fd = (net.predict_scalar(&a) - net.predict_scalar(&b)) / (2.0 * h);
-            assert!((fd - g[d]).abs() < 1e-5 * (1.0 + fd.abs()), "{d}: {fd} vs {}", g[d]);
+            assert!(
+                (fd - g[d]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "{d}: {fd} vs {}",
+                g[d]
+            );
         }
     }
 
     #[test]
     fn far_points_stay_finite() {
-        let net = RbfNetwork::from_parts(
-            1,
-            1,
-            vec![0.0, 1.0],
-            vec![50.0, 50.0],
-            vec![0.5, 1.0, 2.0],
-        )
-        .unwrap();
+        let net =
+            RbfNetwork::from_parts(1, 1, vec![0.0, 1.0], vec![50.0, 50.0], vec![0.5, 1.0, 2.0])
+                .unwrap();
         // exp(−50·100²) underflows for every centre; the soft-max form still gives the nearest one.
         assert!((net.predict_scalar(&[100.0]) - 2.5).abs() < 1e-12);
         assert!((net.predict_scalar(&[-100.0]) - 1.5).abs() < 1e-12);

@@ -83,7 +83,9 @@ pub enum SerranoError {
 }
 
 /// Which BRDF a row of Serrano's files describes.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub enum MaterialId {
     /// A MERL material, by its normalised key (see [`normalise_name`]), e.g. `yellowplastic`.
     Merl(String),
@@ -228,7 +230,10 @@ pub fn load_rbf_models(path: &Path) -> Result<[RbfNetwork; ATTRIBUTE_COUNT], Ser
         let mut centres = Vec::with_capacity(n * dim);
         for c in &net.centers {
             if c.len() != dim {
-                return Err(invalid(path, format!("`{}`: ragged centre rows", attr.key())));
+                return Err(invalid(
+                    path,
+                    format!("`{}`: ragged centre rows", attr.key()),
+                ));
             }
             centres.extend_from_slice(c);
         }
@@ -347,7 +352,10 @@ fn parse_f64(path: &Path, line: usize, field: &str, what: &str) -> Result<f64, S
 /// in Table 1 order, `pcL1_over100 … pcL5_over100`; columns are found by header name).
 pub fn load_training_matrix(path: &Path) -> Result<Vec<TrainingRow>, SerranoError> {
     let text = read_text(path)?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
     let (_, header) = lines
         .next()
         .ok_or_else(|| invalid(path, "empty file (no header)"))?;
@@ -421,7 +429,10 @@ pub struct ProjectionRow {
 /// Loads `serrano2016_projections_Lab_L.csv` (header `projection_file,pcL1,…,pcL5`).
 pub fn load_projections(path: &Path) -> Result<Vec<ProjectionRow>, SerranoError> {
     let text = read_text(path)?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
     let (_, header) = lines
         .next()
         .ok_or_else(|| invalid(path, "empty file (no header)"))?;
@@ -429,7 +440,10 @@ pub fn load_projections(path: &Path) -> Result<Vec<ProjectionRow>, SerranoError>
     if header.len() != 6 {
         return Err(invalid(
             path,
-            format!("header has {} columns, expected 6 (name + 5 pcL)", header.len()),
+            format!(
+                "header has {} columns, expected 6 (name + 5 pcL)",
+                header.len()
+            ),
         ));
     }
     let mut rows = Vec::new();
@@ -480,18 +494,22 @@ pub struct SurveyAnswer {
 /// Loads `serrano2016_raw_surveys.json`: `{participant: {n: {image, answers: {attr: "1".."5"}}}}`.
 pub fn load_raw_surveys(path: &Path) -> Result<Vec<SurveyAnswer>, SerranoError> {
     let text = read_text(path)?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|source| SerranoError::Json {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|source| SerranoError::Json {
+            path: path.to_path_buf(),
+            source,
+        })?;
     let parts = v
         .as_object()
         .ok_or_else(|| invalid(path, "top level is not an object"))?;
     let mut out = Vec::new();
     for (participant, items) in parts {
-        let items = items
-            .as_object()
-            .ok_or_else(|| invalid(path, format!("participant `{participant}` is not an object")))?;
+        let items = items.as_object().ok_or_else(|| {
+            invalid(
+                path,
+                format!("participant `{participant}` is not an object"),
+            )
+        })?;
         for item in items.values() {
             // Besides the rated images each participant has metadata entries (`token`, `listID`).
             let Some(image) = item.get("image").and_then(|i| i.as_str()) else {
@@ -502,7 +520,9 @@ pub fn load_raw_surveys(path: &Path) -> Result<Vec<SurveyAnswer>, SerranoError> 
                 for a in Attribute::ALL {
                     answers[a.index()] = ans.get(a.key()).and_then(|x| match x {
                         serde_json::Value::String(s) => s.trim().parse::<u8>().ok(),
-                        serde_json::Value::Number(n) => n.as_u64().and_then(|n| u8::try_from(n).ok()),
+                        serde_json::Value::Number(n) => {
+                            n.as_u64().and_then(|n| u8::try_from(n).ok())
+                        }
                         _ => None,
                     });
                     if answers[a.index()].is_some_and(|x| !(1..=5).contains(&x)) {
@@ -566,9 +586,15 @@ mod tests {
         assert_eq!(normalise_name("i_yellowplastic_5PCs"), "yellowplastic");
         assert_eq!(normalise_name("yellow-plastic _5PCs"), "yellowplastic");
         assert_eq!(normalise_name("yellow-plastic"), "yellowplastic");
-        assert_eq!(normalise_name("specular-yellow-phenolic_5PCs.png"), "specularyellowphenolic");
+        assert_eq!(
+            normalise_name("specular-yellow-phenolic_5PCs.png"),
+            "specularyellowphenolic"
+        );
         assert_eq!(MaterialId::parse("i_001"), Some(MaterialId::Synthesised(1)));
-        assert_eq!(MaterialId::parse("292.png"), Some(MaterialId::Synthesised(292)));
+        assert_eq!(
+            MaterialId::parse("292.png"),
+            Some(MaterialId::Synthesised(292))
+        );
         let names = vec!["alum-bronze".to_string(), "yellow-plastic".to_string()];
         assert_eq!(
             MaterialId::parse("i_yellowplastic_5PCs")
@@ -586,7 +612,10 @@ mod data_tests {
         match brdf_core::data::data_dir() {
             Ok(d) => Some(SerranoPaths::new(&d)),
             Err(e) => {
-                assert!(std::env::var_os("CI").is_none(), "CI: reference data missing: {e}");
+                assert!(
+                    std::env::var_os("CI").is_none(),
+                    "CI: reference data missing: {e}"
+                );
                 eprintln!("skipping: reference data not found ({e})");
                 None
             }
@@ -619,7 +648,10 @@ mod data_tests {
         let rows = load_training_matrix(&p.training_matrix()).unwrap();
         assert_eq!(rows.len(), 346);
         assert_eq!(rows.iter().filter(|r| r.id.is_merl()).count(), 82);
-        assert!(rows.iter().all(|r| r.attributes.iter().all(|a| (0.0..=1.0).contains(a))));
+        assert!(
+            rows.iter()
+                .all(|r| r.attributes.iter().all(|a| (0.0..=1.0).contains(a)))
+        );
         let proj = load_projections(&p.projections()).unwrap();
         assert_eq!(proj.len(), 400);
         assert_eq!(proj.iter().filter(|r| r.id.is_merl()).count(), 94);
@@ -649,7 +681,10 @@ mod data_tests {
         let Some(p) = serrano_dir() else { return };
         let s = load_raw_surveys(&p.raw_surveys()).unwrap();
         assert!(s.len() > 1000, "{}", s.len());
-        let answered = s.iter().filter(|a| a.answers.iter().all(Option::is_some)).count();
+        let answered = s
+            .iter()
+            .filter(|a| a.answers.iter().all(Option::is_some))
+            .count();
         assert!(answered * 10 > s.len() * 9);
     }
 
@@ -658,12 +693,22 @@ mod data_tests {
         let dir = tempfile::tempdir().unwrap();
         let f = dir.path().join("bad.csv");
         std::fs::write(&f, "matlab_name,projection_file\ni_001,001\n").unwrap();
-        assert!(matches!(load_training_matrix(&f), Err(SerranoError::Invalid { .. })));
-        std::fs::write(&f, "projection_file,pcL1,pcL2,pcL3,pcL4,pcL5\n001,1,2,x,4,5\n").unwrap();
+        assert!(matches!(
+            load_training_matrix(&f),
+            Err(SerranoError::Invalid { .. })
+        ));
+        std::fs::write(
+            &f,
+            "projection_file,pcL1,pcL2,pcL3,pcL4,pcL5\n001,1,2,x,4,5\n",
+        )
+        .unwrap();
         let e = load_projections(&f).unwrap_err();
         assert!(matches!(e, SerranoError::Csv { line: 2, .. }), "{e}");
         std::fs::write(&f, "{").unwrap();
-        assert!(matches!(load_rbf_models(&f), Err(SerranoError::Json { .. })));
+        assert!(matches!(
+            load_rbf_models(&f),
+            Err(SerranoError::Json { .. })
+        ));
         assert!(matches!(
             load_rbf_models(&dir.path().join("missing.json")),
             Err(SerranoError::Io { .. })

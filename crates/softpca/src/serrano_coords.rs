@@ -186,7 +186,9 @@ pub fn align_pc5_subspace(
     let (eta, gram) = (meta.eta, meta.pc_gram.clone());
     let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
     for (i, name) in meta.materials.iter().enumerate() {
-        let Some(p) = reference.pcl(name) else { continue };
+        let Some(p) = reference.pcl(name) else {
+            continue;
+        };
         let y: Vec<f64> = (0..span)
             .map(|j| {
                 let k = k0 + j;

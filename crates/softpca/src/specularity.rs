@@ -51,11 +51,7 @@ impl std::fmt::Display for MostSignificantDirection {
         write!(
             f,
             "cell (θh {}, θd {}, φd {}) = flat {} on {}; θh {h:.3}°, θd {d:.3}°, φd {p:.3}°",
-            self.cell.theta_h_idx,
-            self.cell.theta_d_idx,
-            self.cell.phi_d_idx,
-            self.flat,
-            self.grid
+            self.cell.theta_h_idx, self.cell.theta_d_idx, self.cell.phi_d_idx, self.flat, self.grid
         )
     }
 }
@@ -172,15 +168,26 @@ mod tests {
     #[test]
     fn direction_and_measure_separate_diffuse_from_specular() {
         let tables = synthetic_set(24, Grid::COARSE, 31);
-        let set = train_bases(&tables, &TrainParams { components: 6, ..Default::default() }, &mut |_| {})
-            .unwrap();
+        let set = train_bases(
+            &tables,
+            &TrainParams {
+                components: 6,
+                ..Default::default()
+            },
+            &mut |_| {},
+        )
+        .unwrap();
         let msd = set.full.meta().most_significant.unwrap();
         // The lobes differ most at the specular peak: the direction lies at small θh.
         assert!(msd.angles.theta_h_rad < 0.2, "{msd}");
         let spec = sorted_specularities(&as_refs(&tables), &msd);
         // Our diffuse materials (every third) have no lobe: they must be the lowest values, and below
         // the strong lobes by a wide margin.
-        let diffuse: Vec<f64> = tables.iter().step_by(3).map(|(_, t)| specularity(t, &msd).unwrap()).collect();
+        let diffuse: Vec<f64> = tables
+            .iter()
+            .step_by(3)
+            .map(|(_, t)| specularity(t, &msd).unwrap())
+            .collect();
         let max_diffuse = diffuse.iter().cloned().fold(0.0, f64::max);
         let n_above = spec.iter().filter(|(_, s)| *s > max_diffuse).count();
         assert_eq!(n_above, tables.len() - diffuse.len(), "{spec:?}");
@@ -190,16 +197,27 @@ mod tests {
                 let c = b.project(t).unwrap();
                 let exact = specularity_from_coefficients(b, &c).unwrap();
                 let via_table = specularity(&b.reconstruct(&c), &msd).unwrap();
-                assert!((exact - via_table).abs() < 1e-5 * (1.0 + via_table), "{exact} vs {via_table}");
+                assert!(
+                    (exact - via_table).abs() < 1e-5 * (1.0 + via_table),
+                    "{exact} vs {via_table}"
+                );
             }
         }
     }
 
     #[test]
     fn specularity_works_on_other_grids() {
-        let lobe = Lobe { diffuse: [0.2; 3], spec: [0.3; 3], exponent: 50.0 };
+        let lobe = Lobe {
+            diffuse: [0.2; 3],
+            spec: [0.3; 3],
+            exponent: 50.0,
+        };
         let coarse = tabulate(&lobe, Grid::COARSE, TabulateOptions::default());
-        let fine = tabulate(&lobe, Grid::new(60, 60, 120).unwrap(), TabulateOptions::default());
+        let fine = tabulate(
+            &lobe,
+            Grid::new(60, 60, 120).unwrap(),
+            TabulateOptions::default(),
+        );
         let msd = MostSignificantDirection {
             grid: Grid::COARSE,
             flat: 0,
@@ -213,8 +231,14 @@ mod tests {
         assert!((a - b).abs() < 1e-6, "{a} {b}");
         let mut rng = Lcg(1);
         let _ = random_lobe(&mut rng, true);
-        assert_eq!(classify(0.39, SPECULARITY_THRESHOLD), SpecularityClass::Diffuse);
-        assert_eq!(classify(0.4, SPECULARITY_THRESHOLD), SpecularityClass::Specular);
+        assert_eq!(
+            classify(0.39, SPECULARITY_THRESHOLD),
+            SpecularityClass::Diffuse
+        );
+        assert_eq!(
+            classify(0.4, SPECULARITY_THRESHOLD),
+            SpecularityClass::Specular
+        );
         let mut t = coarse.clone();
         t.set_cell(0, None);
         assert!(specularity(&t, &msd).is_err());

@@ -17,9 +17,7 @@ impl IsotropicBrdf for Lobe {
         let ch = a.theta_h_rad.cos().max(0.0) as f32;
         let fres = 1.0 + 2.0 * (1.0 - a.theta_d_rad.cos() as f32).powi(5);
         let lobe = ch.powf(self.exponent) * (self.exponent + 2.0) / (2.0 * std::f32::consts::PI);
-        std::array::from_fn(|c| {
-            self.diffuse[c] / std::f32::consts::PI + self.spec[c] * lobe * fres
-        })
+        std::array::from_fn(|c| self.diffuse[c] / std::f32::consts::PI + self.spec[c] * lobe * fres)
     }
 }
 
@@ -27,14 +25,21 @@ impl IsotropicBrdf for Lobe {
 pub struct Lcg(pub u64);
 impl Lcg {
     pub fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 40) as f32) / (1u64 << 24) as f32
     }
 }
 
 /// A random material: diffuse ones have no lobe at all, specular ones a lobe of exponent 5–300.
 pub fn random_lobe(rng: &mut Lcg, specular: bool) -> Lobe {
-    let d = [0.05 + 0.8 * rng.next(), 0.05 + 0.8 * rng.next(), 0.05 + 0.8 * rng.next()];
+    let d = [
+        0.05 + 0.8 * rng.next(),
+        0.05 + 0.8 * rng.next(),
+        0.05 + 0.8 * rng.next(),
+    ];
     let (s, e) = if specular {
         let s = 0.02 + 0.5 * rng.next();
         (s, 5.0 + 300.0 * rng.next() * rng.next())

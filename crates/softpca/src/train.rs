@@ -260,7 +260,9 @@ pub fn train_bases(
             .basis_params(kind)
             .check()
             .and_then(|p| {
-                p.fit_with_progress(set, &mut |stage| progress(TrainProgress::Fitting { kind, stage }))
+                p.fit_with_progress(set, &mut |stage| {
+                    progress(TrainProgress::Fitting { kind, stage })
+                })
             })
             .map_err(|source| TrainError::Basis { kind, source })
     };
@@ -418,7 +420,9 @@ pub fn source_fingerprint(source: &TrainingSource) -> Result<String, TrainError>
                     .unwrap_or(0);
                 parts.push(format!(
                     "{}:{}:{mtime}",
-                    p.file_name().map(|s| s.to_string_lossy()).unwrap_or_default(),
+                    p.file_name()
+                        .map(|s| s.to_string_lossy())
+                        .unwrap_or_default(),
                     md.len()
                 ));
             }
@@ -429,8 +433,8 @@ pub fn source_fingerprint(source: &TrainingSource) -> Result<String, TrainError>
 
 /// The `*.binary` files of a directory, sorted.
 pub fn merl_files(dir: &Path) -> Result<Vec<PathBuf>, TrainError> {
-    let rd = std::fs::read_dir(dir)
-        .map_err(|e| TrainError::Input(format!("{}: {e}", dir.display())))?;
+    let rd =
+        std::fs::read_dir(dir).map_err(|e| TrainError::Input(format!("{}: {e}", dir.display())))?;
     let mut v: Vec<PathBuf> = rd
         .filter_map(|e| e.ok())
         .map(|e| e.path())
@@ -458,7 +462,9 @@ pub fn cache_key(source: &TrainingSource, params: &TrainParams) -> Result<CacheK
     let mut p = params.clone();
     p.serrano_projections = None;
     let params_json = serde_json::to_string(&p).unwrap_or_default();
-    Ok(CacheKey::of(&format!("{fp}\n{params_json}\nserrano:{serrano_fp}")))
+    Ok(CacheKey::of(&format!(
+        "{fp}\n{params_json}\nserrano:{serrano_fp}"
+    )))
 }
 
 /// Load (or tabulate) the training tables of a source.
@@ -490,7 +496,9 @@ pub fn load_training_tables(
             data_dir,
             grid,
             horizon_tolerance,
-        } => crate::train_io::tabulate_reference_nets(data_dir, *grid, *horizon_tolerance, progress),
+        } => {
+            crate::train_io::tabulate_reference_nets(data_dir, *grid, *horizon_tolerance, progress)
+        }
     }
 }
 
@@ -550,8 +558,17 @@ impl TrainingReport {
         let mut s = String::new();
         let _ = writeln!(s, "source: {}", self.source);
         for (name, b) in [("full", &self.full), ("soft", &self.soft)] {
-            let _ = writeln!(s, "{name} basis: {} materials, {} cells", b.materials, b.rows);
-            let sv: Vec<String> = b.singular_values.iter().take(10).map(|v| format!("{v:.1}")).collect();
+            let _ = writeln!(
+                s,
+                "{name} basis: {} materials, {} cells",
+                b.materials, b.rows
+            );
+            let sv: Vec<String> = b
+                .singular_values
+                .iter()
+                .take(10)
+                .map(|v| format!("{v:.1}"))
+                .collect();
             let _ = writeln!(s, "  singular values: {}", sv.join(" "));
             let ev: Vec<String> = b
                 .explained_variance
@@ -560,7 +577,12 @@ impl TrainingReport {
                 .map(|v| format!("{:.2}%", 100.0 * v))
                 .collect();
             let cum: f64 = b.explained_variance.iter().take(5).sum();
-            let _ = writeln!(s, "  explained variance: {} (first 5: {:.2}%)", ev.join(" "), 100.0 * cum);
+            let _ = writeln!(
+                s,
+                "  explained variance: {} (first 5: {:.2}%)",
+                ev.join(" "),
+                100.0 * cum
+            );
         }
         if let Some(m) = &self.most_significant {
             let _ = writeln!(s, "most significant direction: {m}");
@@ -571,7 +593,11 @@ impl TrainingReport {
             self.specularity_threshold
         );
         for (n, v) in &self.specularities {
-            let mark = if *v < self.specularity_threshold { "diffuse " } else { "specular" };
+            let mark = if *v < self.specularity_threshold {
+                "diffuse "
+            } else {
+                "specular"
+            };
             let _ = writeln!(s, "  {v:>12.4}  {mark}  {n}");
         }
         let _ = writeln!(
@@ -581,19 +607,47 @@ impl TrainingReport {
             self.soft_members.join(", ")
         );
         if let Some(a) = &self.serrano {
-            let f = |v: &[f64; NUM_COORDS]| v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(" ");
-            let _ = writeln!(s, "agreement with Serrano's pcL ({} MERL materials):", a.materials);
-            let _ = writeln!(s, "  Y correlation before alignment: {}", f(&a.y_correlation_raw));
-            let _ = writeln!(s, "  pcL correlation after:          {}", f(&a.pcl_correlation));
-            let _ = writeln!(s, "  Y correlation after:            {}", f(&a.y_correlation));
+            let f = |v: &[f64; NUM_COORDS]| {
+                v.iter()
+                    .map(|x| format!("{x:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
+            let _ = writeln!(
+                s,
+                "agreement with Serrano's pcL ({} MERL materials):",
+                a.materials
+            );
+            let _ = writeln!(
+                s,
+                "  Y correlation before alignment: {}",
+                f(&a.y_correlation_raw)
+            );
+            let _ = writeln!(
+                s,
+                "  pcL correlation after:          {}",
+                f(&a.pcl_correlation)
+            );
+            let _ = writeln!(
+                s,
+                "  Y correlation after:            {}",
+                f(&a.y_correlation)
+            );
             let _ = writeln!(s, "  Y slope (theirs on ours):       {}", f(&a.y_slope));
-            let _ = writeln!(s, "  pcL RMS difference (L*):        {}", f(&a.pcl_rms_diff));
+            let _ = writeln!(
+                s,
+                "  pcL RMS difference (L*):        {}",
+                f(&a.pcl_rms_diff)
+            );
             if let Some(u) = &a.pcl_correlation_unrotated {
                 let _ = writeln!(s, "  pcL correlation, PC5 unrotated: {}", f(u));
             }
         }
         if !self.errors.is_empty() {
-            let _ = writeln!(s, "reconstruction error (cos-weighted log RMS, 5 PCs): specularity  full  soft  soft/full");
+            let _ = writeln!(
+                s,
+                "reconstruction error (cos-weighted log RMS, 5 PCs): specularity  full  soft  soft/full"
+            );
             let mut e = self.errors.clone();
             e.sort_by(|a, b| a.specularity.total_cmp(&b.specularity));
             for m in &e {
@@ -607,8 +661,14 @@ impl TrainingReport {
                     m.soft / m.full
                 );
             }
-            let diffuse: Vec<&MaterialErrors> = e.iter().filter(|m| m.specularity < self.specularity_threshold).collect();
-            let specular: Vec<&MaterialErrors> = e.iter().filter(|m| m.specularity >= self.specularity_threshold).collect();
+            let diffuse: Vec<&MaterialErrors> = e
+                .iter()
+                .filter(|m| m.specularity < self.specularity_threshold)
+                .collect();
+            let specular: Vec<&MaterialErrors> = e
+                .iter()
+                .filter(|m| m.specularity >= self.specularity_threshold)
+                .collect();
             let median = |mut v: Vec<f64>| -> f64 {
                 if v.is_empty() {
                     return f64::NAN;

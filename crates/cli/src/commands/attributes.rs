@@ -161,9 +161,8 @@ pub fn inspect_summary(
     let values = p.networks(active).predict(&xa);
     let vf = p.frontier(BasisKind::Full).verdict(&xf);
     let vs = p.frontier(BasisKind::Soft).verdict(&xs);
-    let inside = |k: BasisKind, x: &[f64; 5]| {
-        p.hull(k).contains(x, softpca::hull::ConvexHull::TOLERANCE)
-    };
+    let inside =
+        |k: BasisKind, x: &[f64; 5]| p.hull(k).contains(x, softpca::hull::ConvexHull::TOLERANCE);
     let attrs: serde_json::Map<String, serde_json::Value> = Attribute::ALL
         .iter()
         .map(|a| (a.key().to_string(), serde_json::json!(values[a.index()])))

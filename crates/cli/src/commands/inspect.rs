@@ -35,7 +35,9 @@ struct InBasis {
 }
 
 fn in_basis(b: &Basis, t: &brdf_core::BrdfTable) -> Result<InBasis> {
-    let coeffs = b.project(t).with_context(|| format!("cannot project onto the {} basis", b.kind()))?;
+    let coeffs = b
+        .project(t)
+        .with_context(|| format!("cannot project onto the {} basis", b.kind()))?;
     let error = b
         .log_rms_error(t, &b.reconstruct(&coeffs))
         .with_context(|| format!("cannot measure the {} basis' error", b.kind()))?;

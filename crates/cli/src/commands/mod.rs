@@ -1,7 +1,10 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run(args) -> anyhow::Result<()>`.
 
 pub mod attributes;
+pub mod bench;
 pub mod common;
+pub mod demo;
+pub mod edit;
 pub mod info;
 pub mod inspect;
 pub mod lookup;

@@ -284,11 +284,18 @@ mod tests {
 
     #[test]
     fn fake_edit_reaches_target_and_undoes() {
-        let t = Arc::new(BrdfTable::constant(Grid::new(4, 4, 8).expect("grid"), [0.1; 3], Some(0.0)));
+        let t = Arc::new(BrdfTable::constant(
+            Grid::new(4, 4, 8).expect("grid"),
+            [0.1; 3],
+            Some(0.0),
+        ));
         let mut b = FakeBackend::new(t);
         let g0 = b.attributes()[Attribute::Glossy.index()];
         let out = b.edit(Attribute::Glossy, 0.8, 0.0).expect("edit");
-        assert!((out.attributes[Attribute::Glossy.index()] - 0.8).abs() < 0.05, "{out:?}");
+        assert!(
+            (out.attributes[Attribute::Glossy.index()] - 0.8).abs() < 0.05,
+            "{out:?}"
+        );
         assert!(b.undo());
         assert!((b.attributes()[Attribute::Glossy.index()] - g0).abs() < 1e-12);
         assert!(b.redo());

@@ -220,7 +220,10 @@ impl EditBackend for SoftpcaBackend {
     }
 
     fn in_hull(&self, basis: BasisKind, point: &Point) -> bool {
-        self.session.models().hull(to_sp(basis)).contains(point, 1e-9)
+        self.session
+            .models()
+            .hull(to_sp(basis))
+            .contains(point, 1e-9)
     }
 
     fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64) {
@@ -246,7 +249,13 @@ impl EditBackend for SoftpcaBackend {
     fn path(&self, basis: BasisKind) -> Vec<Point> {
         self.path
             .iter()
-            .map(|p| if from_sp(p.basis) == basis { p.x } else { p.x_other })
+            .map(|p| {
+                if from_sp(p.basis) == basis {
+                    p.x
+                } else {
+                    p.x_other
+                }
+            })
             .collect()
     }
 

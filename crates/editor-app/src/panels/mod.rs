@@ -4,8 +4,8 @@
 pub mod browser;
 pub mod gauge;
 pub mod polar;
-pub mod sliders;
 pub mod slices;
+pub mod sliders;
 
 use crate::backend::{Attribute, BasisKind, Point};
 use crate::state::MaterialSource;

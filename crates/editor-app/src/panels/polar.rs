@@ -31,7 +31,11 @@ pub fn incidence_plane_curve(table: &BrdfTable, theta_in_deg: f64) -> Vec<(f64, 
 
 /// Map a BRDF value to the plotted radius (log: log10(1 + f/10⁻³) so 0 stays 0).
 pub fn radius(f: f64, log: bool) -> f64 {
-    if log { (1.0 + f.max(0.0) / 1e-3).log10() } else { f.max(0.0) }
+    if log {
+        (1.0 + f.max(0.0) / 1e-3).log10()
+    } else {
+        f.max(0.0)
+    }
 }
 
 fn to_points(curve: &[(f64, f64)], log: bool) -> Vec<[f64; 2]> {
@@ -75,13 +79,19 @@ pub fn polar_plot(
                 );
             }
             if let Some(e) = edit {
-                plot_ui.line(Line::new("edited", PlotPoints::from(e)).color(egui::Color32::from_rgb(240, 150, 40)));
+                plot_ui.line(
+                    Line::new("edited", PlotPoints::from(e))
+                        .color(egui::Color32::from_rgb(240, 150, 40)),
+                );
             }
             // The incident direction, for reference.
             let t = -ti.to_radians();
             plot_ui.line(
-                Line::new("incident", PlotPoints::from(vec![[0.0, 0.0], [t.sin() * 0.05, t.cos() * 0.05]]))
-                    .color(egui::Color32::from_rgb(120, 200, 120)),
+                Line::new(
+                    "incident",
+                    PlotPoints::from(vec![[0.0, 0.0], [t.sin() * 0.05, t.cos() * 0.05]]),
+                )
+                .color(egui::Color32::from_rgb(120, 200, 120)),
             );
         });
 }
@@ -94,12 +104,26 @@ mod tests {
 
     #[test]
     fn peak_is_at_the_mirror_direction_and_lambert_is_flat() {
-        let m = AnalyticMaterial { kd: [0.1; 3], ks: 0.5, exponent: 300.0 };
+        let m = AnalyticMaterial {
+            kd: [0.1; 3],
+            ks: 0.5,
+            exponent: 300.0,
+        };
         let t = tabulate_analytic(&m, Grid::MERL);
         let c = incidence_plane_curve(&t, 30.0);
-        let (deg, _) = c.iter().copied().fold((0.0, -1.0), |a, b| if b.1 > a.1 { b } else { a });
+        let (deg, _) = c
+            .iter()
+            .copied()
+            .fold((0.0, -1.0), |a, b| if b.1 > a.1 { b } else { a });
         assert!((deg - 30.0).abs() <= 1.0, "peak at {deg}");
-        let lambert = tabulate_analytic(&AnalyticMaterial { kd: [0.5; 3], ks: 0.0, exponent: 1.0 }, Grid::COARSE);
+        let lambert = tabulate_analytic(
+            &AnalyticMaterial {
+                kd: [0.5; 3],
+                ks: 0.0,
+                exponent: 1.0,
+            },
+            Grid::COARSE,
+        );
         let c = incidence_plane_curve(&lambert, 20.0);
         let expect = 0.5 / std::f64::consts::PI;
         for &(deg, f) in c.iter().filter(|(deg, _)| deg.abs() <= 60.0) {

@@ -67,8 +67,17 @@ impl Slice {
     }
 
     /// Whether this slice shows what `(basis, attribute, axes, through)` asks for.
-    pub fn matches(&self, basis: BasisKind, attribute: Attribute, axes: [usize; 2], through: &Point) -> bool {
-        self.basis == basis && self.attribute == attribute && self.axes == axes && &self.through == through
+    pub fn matches(
+        &self,
+        basis: BasisKind,
+        attribute: Attribute,
+        axes: [usize; 2],
+        through: &Point,
+    ) -> bool {
+        self.basis == basis
+            && self.attribute == attribute
+            && self.axes == axes
+            && &self.through == through
     }
 
     /// The slice's RGBA image: colour map, hull outline in white, outside the hull darkened.
@@ -78,15 +87,17 @@ impl Slice {
             for col in 0..SLICE_RES {
                 let i = row * SLICE_RES + col;
                 let inside = self.inside[i];
-                let edge = [(0i32, 1i32), (1, 0), (0, -1), (-1, 0)].iter().any(|&(dc, dr)| {
-                    let c = col as i32 + dc;
-                    let r = row as i32 + dr;
-                    c >= 0
-                        && r >= 0
-                        && (c as usize) < SLICE_RES
-                        && (r as usize) < SLICE_RES
-                        && self.inside[r as usize * SLICE_RES + c as usize] != inside
-                });
+                let edge = [(0i32, 1i32), (1, 0), (0, -1), (-1, 0)]
+                    .iter()
+                    .any(|&(dc, dr)| {
+                        let c = col as i32 + dc;
+                        let r = row as i32 + dr;
+                        c >= 0
+                            && r >= 0
+                            && (c as usize) < SLICE_RES
+                            && (r as usize) < SLICE_RES
+                            && self.inside[r as usize * SLICE_RES + c as usize] != inside
+                    });
                 let mut c = if edge && inside {
                     Color32::WHITE
                 } else {
@@ -117,14 +128,20 @@ fn cell_center(col: usize, row: usize, x: (f64, f64), y: (f64, f64)) -> (f64, f6
 pub fn to_screen(rect: Rect, x_range: (f64, f64), y_range: (f64, f64), x: f64, y: f64) -> Pos2 {
     let u = ((x - x_range.0) / (x_range.1 - x_range.0)) as f32;
     let v = ((y_range.1 - y) / (y_range.1 - y_range.0)) as f32;
-    pos2(rect.left() + u * rect.width(), rect.top() + v * rect.height())
+    pos2(
+        rect.left() + u * rect.width(),
+        rect.top() + v * rect.height(),
+    )
 }
 
 /// Slice coordinates of a screen position.
 pub fn from_screen(rect: Rect, x_range: (f64, f64), y_range: (f64, f64), pos: Pos2) -> (f64, f64) {
     let u = f64::from((pos.x - rect.left()) / rect.width());
     let v = f64::from((pos.y - rect.top()) / rect.height());
-    (x_range.0 + u * (x_range.1 - x_range.0), y_range.1 - v * (y_range.1 - y_range.0))
+    (
+        x_range.0 + u * (x_range.1 - x_range.0),
+        y_range.1 - v * (y_range.1 - y_range.0),
+    )
 }
 
 /// A blue → cyan → green → yellow → red map of [0, 1] (warmer = larger, as in Figure 8).
@@ -136,7 +153,11 @@ pub fn colormap(v: f64) -> Color32 {
         [0.95, 0.85, 0.20],
         [0.85, 0.15, 0.10],
     ];
-    let t = if v.is_finite() { v.clamp(0.0, 1.0) as f32 } else { 0.0 } * 4.0;
+    let t = if v.is_finite() {
+        v.clamp(0.0, 1.0) as f32
+    } else {
+        0.0
+    } * 4.0;
     let i = (t.floor() as usize).min(3);
     let f = t - i as f32;
     let a = STOPS[i];
@@ -210,10 +231,19 @@ impl SliceViews {
                 .iter()
                 .map(|p| to_screen(rect, xr, yr, p[axes[0]], p[axes[1]]))
                 .collect();
-            painter.add(egui::Shape::line(pts, Stroke::new(2.0, Color32::from_rgb(30, 60, 255))));
+            painter.add(egui::Shape::line(
+                pts,
+                Stroke::new(2.0, Color32::from_rgb(30, 60, 255)),
+            ));
         }
         for ev in backend.switch_events() {
-            let p = if ev.from == basis { ev.at_from } else if ev.to == basis { ev.at_to } else { continue };
+            let p = if ev.from == basis {
+                ev.at_from
+            } else if ev.to == basis {
+                ev.at_to
+            } else {
+                continue;
+            };
             let s = to_screen(rect, xr, yr, p[axes[0]], p[axes[1]]);
             painter.rect_stroke(
                 Rect::from_center_size(s, vec2(8.0, 8.0)),
@@ -291,13 +321,22 @@ mod tests {
     #[test]
     fn screen_mapping_round_trips() {
         let rect = Rect::from_min_size(pos2(10.0, 20.0), vec2(200.0, 200.0));
-        let (x, y) = from_screen(rect, (-1.0, 2.0), (0.0, 4.0), to_screen(rect, (-1.0, 2.0), (0.0, 4.0), 0.5, 3.0));
+        let (x, y) = from_screen(
+            rect,
+            (-1.0, 2.0),
+            (0.0, 4.0),
+            to_screen(rect, (-1.0, 2.0), (0.0, 4.0), 0.5, 3.0),
+        );
         assert!((x - 0.5).abs() < 1e-5 && (y - 3.0).abs() < 1e-5);
     }
 
     #[test]
     fn slice_matches_backend_predictions_and_hull() {
-        let t = Arc::new(BrdfTable::constant(Grid::new(4, 4, 8).expect("grid"), [0.1; 3], None));
+        let t = Arc::new(BrdfTable::constant(
+            Grid::new(4, 4, 8).expect("grid"),
+            [0.1; 3],
+            None,
+        ));
         let b = FakeBackend::new(t);
         let s = Slice::compute(&b, BasisKind::Full, Attribute::Glossy, [0, 2]);
         assert_eq!(s.values.len(), SLICE_RES * SLICE_RES);
@@ -306,7 +345,10 @@ mod tests {
         let mut p = b.point(BasisKind::Full);
         p[0] = x;
         p[2] = y;
-        assert_eq!(s.values[row * SLICE_RES + col], b.predict(BasisKind::Full, Attribute::Glossy, &p));
+        assert_eq!(
+            s.values[row * SLICE_RES + col],
+            b.predict(BasisKind::Full, Attribute::Glossy, &p)
+        );
         // The fake's hull is the unit ball: the slice centre is inside, the corners outside.
         assert!(s.inside[(SLICE_RES / 2) * SLICE_RES + SLICE_RES / 2]);
         assert!(!s.inside[0]);

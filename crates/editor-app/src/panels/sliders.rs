@@ -44,7 +44,10 @@ pub fn sliders(
                 let x = rail.left() + handle_w * original[i].clamp(0.0, 1.0) as f32;
                 if x <= rail.right() {
                     ui.painter().line_segment(
-                        [egui::pos2(x, rail.bottom() - 3.0), egui::pos2(x, rail.bottom())],
+                        [
+                            egui::pos2(x, rail.bottom() - 3.0),
+                            egui::pos2(x, rail.bottom()),
+                        ],
                         egui::Stroke::new(2.0, egui::Color32::from_gray(200)),
                     );
                 }
@@ -57,7 +60,10 @@ pub fn sliders(
                         *selected = i;
                     }
                     if resp.changed() && (v - values[i]).abs() > 1e-9 {
-                        actions.push(Action::Edit { attribute: attr, target: v });
+                        actions.push(Action::Edit {
+                            attribute: attr,
+                            target: v,
+                        });
                     }
                     if resp.drag_stopped() {
                         actions.push(Action::EndGesture);

@@ -30,7 +30,11 @@ pub struct EnvMap {
 pub fn dir_of_uv(u: f32, v: f32) -> [f32; 3] {
     let phi = (u - 0.5) * 2.0 * PI;
     let theta = v * PI;
-    [theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos()]
+    [
+        theta.sin() * phi.sin(),
+        theta.cos(),
+        -theta.sin() * phi.cos(),
+    ]
 }
 
 /// Lat-long position (u, v) of a unit direction.
@@ -51,7 +55,10 @@ impl EnvMap {
         let mut rgb = Vec::with_capacity(width * height);
         for y in 0..height {
             for x in 0..width {
-                let d = dir_of_uv((x as f32 + 0.5) / width as f32, (y as f32 + 0.5) / height as f32);
+                let d = dir_of_uv(
+                    (x as f32 + 0.5) / width as f32,
+                    (y as f32 + 0.5) / height as f32,
+                );
                 let up = d[1];
                 let mut c = if up >= 0.0 {
                     let t = up.powf(0.6);
@@ -270,7 +277,10 @@ mod tests {
         for &(u, v) in &[(0.1f32, 0.2f32), (0.5, 0.5), (0.9, 0.8), (0.3, 0.05)] {
             let d = dir_of_uv(u, v);
             let (u2, v2) = uv_of_dir(d);
-            assert!((u - u2).abs() < 1e-5 && (v - v2).abs() < 1e-5, "{u},{v} -> {u2},{v2}");
+            assert!(
+                (u - u2).abs() < 1e-5 && (v - v2).abs() < 1e-5,
+                "{u},{v} -> {u2},{v2}"
+            );
         }
         // u = ½ looks down −z (behind the sphere, away from the viewer), v = 0 is up.
         let d = dir_of_uv(0.5, 0.5);
@@ -294,7 +304,11 @@ mod tests {
             .iter()
             .max_by(|a, b| a.irradiance_rgb[1].total_cmp(&b.irradiance_rgb[1]))
             .expect("lights");
-        assert!(dot(brightest.dir_view, sun) > 0.98, "{:?}", brightest.dir_view);
+        assert!(
+            dot(brightest.dir_view, sun) > 0.98,
+            "{:?}",
+            brightest.dir_view
+        );
     }
 
     #[test]

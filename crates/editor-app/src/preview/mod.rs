@@ -29,14 +29,16 @@ pub fn sphere_widget(
     uniforms: SphereUniforms,
     gpu_available: bool,
 ) -> (egui::Response, Option<[f32; 2]>) {
-    let (rect, response) = ui.allocate_exact_size(egui::vec2(side, side), egui::Sense::click_and_drag());
+    let (rect, response) =
+        ui.allocate_exact_size(egui::vec2(side, side), egui::Sense::click_and_drag());
     if gpu_available {
         ui.painter().add(egui_wgpu::Callback::new_paint_callback(
             rect,
             SphereCallback { slot, uniforms },
         ));
     } else {
-        ui.painter().rect_filled(rect, 4.0, egui::Color32::from_gray(20));
+        ui.painter()
+            .rect_filled(rect, 4.0, egui::Color32::from_gray(20));
         ui.painter().text(
             rect.center(),
             egui::Align2::CENTER_CENTER,

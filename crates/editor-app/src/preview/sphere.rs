@@ -126,7 +126,12 @@ impl ShadeParams {
             u32::from(self.env_background),
             u32::from(grid.is_some()),
         ];
-        u.params = [self.exposure, self.radius.max(1e-3), self.env_intensity, 0.0];
+        u.params = [
+            self.exposure,
+            self.radius.max(1e-3),
+            self.env_intensity,
+            0.0,
+        ];
         u.background = [
             self.background_rgb[0],
             self.background_rgb[1],
@@ -688,7 +693,8 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
 /// A headless device for tests and tools, or the reason none exists (no adapter). Honours
 /// `WGPU_BACKEND`.
 pub fn headless_device() -> Result<(wgpu::Adapter, wgpu::Device, wgpu::Queue), String> {
-    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
         power_preference: wgpu::PowerPreference::LowPower,
         ..Default::default()

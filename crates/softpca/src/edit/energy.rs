@@ -200,7 +200,8 @@ pub fn scale_table(table: &mut BrdfTable, s: f32) {
             values[2 * n + i] *= s;
         }
     }
-    *table = BrdfTable::from_channel_major(grid, values).unwrap_or_else(|_| BrdfTable::invalid(grid));
+    *table =
+        BrdfTable::from_channel_major(grid, values).unwrap_or_else(|_| BrdfTable::invalid(grid));
 }
 
 #[cfg(test)]
@@ -246,7 +247,11 @@ mod tests {
     fn enforce_energy_scales_uniformly() {
         let g = Grid::COARSE;
         let q = AlbedoQuadrature::for_grid(g);
-        let mut t = BrdfTable::constant(g, [1.5 / PI as f32, 0.75 / PI as f32, 0.3 / PI as f32], Some(0.0));
+        let mut t = BrdfTable::constant(
+            g,
+            [1.5 / PI as f32, 0.75 / PI as f32, 0.3 / PI as f32],
+            Some(0.0),
+        );
         let before = t.clone();
         let fix = enforce_energy(&mut t, &q, 1.0);
         assert!(fix.scale < 1.0 && fix.max_albedo_before > 1.0);

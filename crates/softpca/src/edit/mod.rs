@@ -20,8 +20,8 @@ pub mod solver;
 pub mod switching;
 
 pub use session::{
-    BasisExtras, EditError, EditModels, EditOptions, EditOutcome, EditSession, EditState, PathPoint,
-    SavedSession, StartBasis, StartInfo, SwitchEvent,
+    BasisExtras, EditError, EditModels, EditOptions, EditOutcome, EditSession, EditState,
+    PathPoint, SavedSession, StartBasis, StartInfo, SwitchEvent,
 };
 pub use solver::{Polytope, Vec5};
 pub use switching::Hysteresis;

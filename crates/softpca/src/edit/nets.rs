@@ -126,7 +126,9 @@ pub(crate) mod tests {
     pub(crate) fn synthetic_networks(seed: u64) -> AttributeNetworks {
         let mut s = seed;
         let mut rnd = move || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         let nets: Vec<RbfNetwork> = (0..ATTRIBUTE_COUNT)
@@ -147,7 +149,11 @@ pub(crate) mod tests {
     fn matches_the_crate_networks_and_their_gradients() {
         let src = synthetic_networks(3);
         let fast = FastNets::new(&src);
-        let pts = [[0.1, -0.2, 0.3, 0.0, 0.05], [0.5, 0.5, -0.5, 0.2, -0.1], [2.0, -3.0, 0.0, 1.0, 0.0]];
+        let pts = [
+            [0.1, -0.2, 0.3, 0.0, 0.05],
+            [0.5, 0.5, -0.5, 0.2, -0.1],
+            [2.0, -3.0, 0.0, 1.0, 0.0],
+        ];
         for x in &pts {
             for a in Attribute::ALL {
                 let mut g = [0.0; DIM];
@@ -161,7 +167,8 @@ pub(crate) mod tests {
                     let mut xm = *x;
                     xp[d] += 1e-6;
                     xm[d] -= 1e-6;
-                    let fd = (fast.eval(a.index(), &xp, None) - fast.eval(a.index(), &xm, None)) / 2e-6;
+                    let fd =
+                        (fast.eval(a.index(), &xp, None) - fast.eval(a.index(), &xm, None)) / 2e-6;
                     assert!((fd - g[d]).abs() < 1e-6);
                 }
             }

@@ -75,11 +75,12 @@ impl EditRequest {
         };
         let name = name.trim();
         let value = value.trim();
-        let attribute = Attribute::from_name(name).ok_or_else(|| RequestError::UnknownAttribute {
-            name: name.to_string(),
-            request: s.to_string(),
-            known: Attribute::ALL.map(|a| a.key()).join(", "),
-        })?;
+        let attribute =
+            Attribute::from_name(name).ok_or_else(|| RequestError::UnknownAttribute {
+                name: name.to_string(),
+                request: s.to_string(),
+                known: Attribute::ALL.map(|a| a.key()).join(", "),
+            })?;
         let relative = value.starts_with('+') || value.starts_with('-');
         let v: f64 = value.parse().map_err(|_| RequestError::NotANumber {
             value: value.to_string(),
@@ -162,7 +163,10 @@ mod tests {
         assert_eq!(r.target, Target::Relative(0.25));
         let r = EditRequest::parse("strength of reflections=0").unwrap();
         assert_eq!(r.attribute, Attribute::ReflectionStrength);
-        assert_eq!(EditRequest::parse("refsharp=1").unwrap().target, Target::Absolute(1.0));
+        assert_eq!(
+            EditRequest::parse("refsharp=1").unwrap().target,
+            Target::Absolute(1.0)
+        );
     }
 
     #[test]
@@ -179,7 +183,10 @@ mod tests {
 
     #[test]
     fn bad_requests_are_typed_errors() {
-        assert!(matches!(EditRequest::parse("glossy"), Err(RequestError::Syntax(_))));
+        assert!(matches!(
+            EditRequest::parse("glossy"),
+            Err(RequestError::Syntax(_))
+        ));
         assert!(matches!(
             EditRequest::parse("shiny=0.5"),
             Err(RequestError::UnknownAttribute { .. })
@@ -188,7 +195,10 @@ mod tests {
             EditRequest::parse("glossy=lots"),
             Err(RequestError::NotANumber { .. })
         ));
-        assert!(matches!(EditRequest::parse("glossy=nan"), Err(RequestError::NotANumber { .. })));
+        assert!(matches!(
+            EditRequest::parse("glossy=nan"),
+            Err(RequestError::NotANumber { .. })
+        ));
         assert!(matches!(
             EditRequest::parse("glossy=1.5"),
             Err(RequestError::OutOfRange { .. })

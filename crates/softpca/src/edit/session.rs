@@ -98,7 +98,10 @@ impl BasisExtras {
         frontier: Option<crate::frontier::Frontier>,
     ) -> Result<BasisExtras, EditError> {
         if hull.dim() != DIM {
-            return Err(EditError::Models(format!("hull of dimension {}", hull.dim())));
+            return Err(EditError::Models(format!(
+                "hull of dimension {}",
+                hull.dim()
+            )));
         }
         let (a, b) = hull.constraints();
         let rows: Vec<Vec5> = a
@@ -352,7 +355,7 @@ impl Default for EditOptions {
             hold_others: 0.1,
             pull: 0.01,
             hysteresis: Hysteresis::default(),
-            residual_fade: 0.1,
+            residual_fade: 0.5,
             offset_fade_factor: 4.0,
             max_switches: 3,
             solver: SolverOptions::default(),
@@ -518,7 +521,8 @@ impl LinearNav {
                     let qb: [f64; 5] = std::array::from_fn(|k| b.pc(k)[rb] as f64);
                     let qa: [f64; 5] = std::array::from_fn(|k| a.pc(k)[ra] as f64);
                     let d_off = off(a, ra) - off(b, rb);
-                    let res: [f64; 3] = std::array::from_fn(|ch| res_a.values[ch * rows_a + ra] as f64);
+                    let res: [f64; 3] =
+                        std::array::from_fn(|ch| res_a.values[ch * rows_a + ra] as f64);
                     for k in 0..5 {
                         for j in 0..5 {
                             acc.0[k][j] += qb[k] * qb[j];
@@ -719,7 +723,14 @@ impl Leg<'_> {
     }
 
     /// pcL/100 in the other basis and its Jacobian `∂y/∂x`.
-    fn other(&self, p: &Point) -> (Vec5, [[f64; NUM_COORDS]; NUM_COORDS], [[f64; 3]; NUM_COORDS]) {
+    fn other(
+        &self,
+        p: &Point,
+    ) -> (
+        Vec5,
+        [[f64; NUM_COORDS]; NUM_COORDS],
+        [[f64; 3]; NUM_COORDS],
+    ) {
         let nav = &self.s.nav[bi(self.basis)];
         let ab = nav.apply(&p.alpha, p.w);
         let mut y = [0.0; NUM_COORDS];
@@ -729,7 +740,8 @@ impl Leg<'_> {
             let yb = Y_ROW[0] * ab[k][0] + Y_ROW[1] * ab[k][1] + Y_ROW[2] * ab[k][2];
             y[k] = lab::l_star_from_y(yb) / 100.0;
             let s = dl_dy(yb) / 100.0;
-            let rho_y = Y_ROW[0] * nav.rho[k][0] + Y_ROW[1] * nav.rho[k][1] + Y_ROW[2] * nav.rho[k][2];
+            let rho_y =
+                Y_ROW[0] * nav.rho[k][0] + Y_ROW[1] * nav.rho[k][1] + Y_ROW[2] * nav.rho[k][2];
             for j in 0..NUM_COORDS {
                 jac[k][j] = s * (nav.m[k][j] * p.g[j] * ys + rho_y * p.dw[j]);
             }
@@ -1032,7 +1044,10 @@ impl EditSession {
     /// Parsed requests (`glossy=0.8`, `metallic=-0.2`) applied together from the current state.
     pub fn edit_requests(&mut self, requests: &[EditRequest]) -> Result<EditOutcome, EditError> {
         let cur = self.attributes();
-        let t: Vec<(Attribute, f64)> = requests.iter().map(|r| (r.attribute, r.resolve(&cur))).collect();
+        let t: Vec<(Attribute, f64)> = requests
+            .iter()
+            .map(|r| (r.attribute, r.resolve(&cur)))
+            .collect();
         self.edit_many(&t)
     }
 
@@ -1086,7 +1101,9 @@ impl EditSession {
         loop {
             let leg = self.leg(basis, &coeffs, carry, &tg, hold);
             let x_start = leg.x0;
-            let hull = self.models.data[bi(basis)].hull.relaxed_to_contain(&x_start);
+            let hull = self.models.data[bi(basis)]
+                .hull
+                .relaxed_to_contain(&x_start);
             let can_switch = switches.len() < self.options.max_switches;
             let mut monitor = |prev: &Vec5, cur: &Vec5| {
                 if !can_switch {
@@ -1298,11 +1315,15 @@ impl EditSession {
             return Err(EditError::Mismatch("history cursor out of range".into()));
         }
         if digest_f32(original.values()) != saved.table_digest {
-            return Err(EditError::Mismatch("the table is not the one the session was saved on".into()));
+            return Err(EditError::Mismatch(
+                "the table is not the one the session was saved on".into(),
+            ));
         }
         let mut s = EditSession::new(models, original, saved.options)?;
         if s.models_digest() != saved.models_digest {
-            return Err(EditError::Mismatch("the models differ from the session's".into()));
+            return Err(EditError::Mismatch(
+                "the models differ from the session's".into(),
+            ));
         }
         s.history = saved.history;
         Ok(s)
@@ -1313,7 +1334,12 @@ impl EditSession {
         let leg = self.leg(state.basis, &state.coefficients, state.carry, &[], None);
         let p = leg.point(&leg.x0);
         let (_, _, ab) = leg.other(&p);
-        self.state_at(other(state.basis), ab, CarriedOffset::default(), &state.label)
+        self.state_at(
+            other(state.basis),
+            ab,
+            CarriedOffset::default(),
+            &state.label,
+        )
     }
 
     /// The closed-form navigation from `from` to the other basis.
@@ -1341,7 +1367,10 @@ mod tests {
         let mut b = Vec::new();
         for i in 0..DIM {
             let lo = points.iter().map(|p| p[i]).fold(f64::INFINITY, f64::min);
-            let hi = points.iter().map(|p| p[i]).fold(f64::NEG_INFINITY, f64::max);
+            let hi = points
+                .iter()
+                .map(|p| p[i])
+                .fold(f64::NEG_INFINITY, f64::max);
             let mut r = [0.0; DIM];
             r[i] = 1.0;
             a.push(r);
@@ -1365,8 +1394,12 @@ mod tests {
             .unwrap();
         let msd = most_significant_direction(&full, 5);
         full.meta_mut().most_significant = Some(msd);
-        let soft_refs: Vec<(&str, &BrdfTable)> =
-            refs.iter().enumerate().filter(|(i, _)| i % 3 == 0 || i % 3 == 1).map(|(_, r)| *r).collect();
+        let soft_refs: Vec<(&str, &BrdfTable)> = refs
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % 3 == 0 || i % 3 == 1)
+            .map(|(_, r)| *r)
+            .collect();
         let mut soft = BasisParams::new(BasisKind::Soft)
             .components(6)
             .check()
@@ -1467,7 +1500,11 @@ mod tests {
                     xp[j] += h;
                     xm[j] -= h;
                     let fd = (leg.point(&xp).spec - leg.point(&xm).spec) / (2.0 * h);
-                    assert!((fd - p.dspec[j]).abs() < 1e-4 * (1.0 + fd.abs()), "spec d{j}: {fd} vs {}", p.dspec[j]);
+                    assert!(
+                        (fd - p.dspec[j]).abs() < 1e-4 * (1.0 + fd.abs()),
+                        "spec d{j}: {fd} vs {}",
+                        p.dspec[j]
+                    );
                 }
             }
         }
@@ -1477,7 +1514,8 @@ mod tests {
     fn linear_navigation_equals_reconstruct_and_reproject() {
         let (models, set) = synthetic_models();
         for (_, t) in set.iter().take(8) {
-            let s = EditSession::new(models.clone(), Arc::new(t.clone()), EditOptions::default()).unwrap();
+            let s = EditSession::new(models.clone(), Arc::new(t.clone()), EditOptions::default())
+                .unwrap();
             for from in [BasisKind::Full, BasisKind::Soft] {
                 let to = other(from);
                 // At the origin with the full residual, the displayed table is the original, so
@@ -1498,8 +1536,14 @@ mod tests {
                 for k in 0..NUM_COORDS {
                     for ch in 0..3 {
                         let scale = 1e-3 + direct[k][ch].abs();
-                        assert!((ab[k][ch] - direct[k][ch]).abs() < 2e-3 * scale.max(0.01), "{from}: {ab:?} vs {direct:?}");
-                        assert!((lin[k][ch] - proj.rgb()[k][ch]).abs() < 2e-3 * (1e-3 + proj.rgb()[k][ch].abs()).max(0.01));
+                        assert!(
+                            (ab[k][ch] - direct[k][ch]).abs() < 2e-3 * scale.max(0.01),
+                            "{from}: {ab:?} vs {direct:?}"
+                        );
+                        assert!(
+                            (lin[k][ch] - proj.rgb()[k][ch]).abs()
+                                < 2e-3 * (1e-3 + proj.rgb()[k][ch].abs()).max(0.01)
+                        );
                     }
                 }
             }
@@ -1510,7 +1554,15 @@ mod tests {
     fn edit_reaches_reachable_targets_and_keeps_hue() {
         let (models, set) = synthetic_models();
         let t = Arc::new(set[7].1.clone());
-        let mut s = EditSession::new(models, t.clone(), EditOptions { hold_others: 0.0, ..Default::default() }).unwrap();
+        let mut s = EditSession::new(
+            models,
+            t.clone(),
+            EditOptions {
+                hold_others: 0.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let a = Attribute::Metallic;
         let v0 = s.attributes()[a.index()];
         let target = (v0 + 0.08).min(1.0);
@@ -1535,7 +1587,9 @@ mod tests {
         let mut worst = 0.0f64;
         for (r, f) in basis.row_cells().enumerate().step_by(7) {
             let (c, _, _) = basis.row_mapping(r);
-            let (Some(b), Some(a2)) = (before.cell_rgb(f), after.cell_rgb(f)) else { continue };
+            let (Some(b), Some(a2)) = (before.cell_rgb(f), after.cell_rgb(f)) else {
+                continue;
+            };
             let lb = |v: [f32; 3], i: usize| ((v[i] as f64) * c as f64 + LOG_EPS).ln();
             let d = (lb(b, 0) - lb(b, 1)) - (lb(a2, 0) - lb(a2, 1));
             if b.iter().chain(a2.iter()).all(|v| *v > 0.0) {
@@ -1543,7 +1597,11 @@ mod tests {
             }
         }
         assert!(worst < 1e-3, "log chromaticity changed by {worst}");
-        assert!(tab.values().iter().all(|v| v.is_finite() && (*v >= 0.0 || *v == -1.0)));
+        assert!(
+            tab.values()
+                .iter()
+                .all(|v| v.is_finite() && (*v >= 0.0 || *v == -1.0))
+        );
         // Undo brings the original back exactly.
         assert!(s.undo());
         assert_eq!(s.table().0.values(), t.values());
@@ -1570,9 +1628,16 @@ mod tests {
     #[test]
     fn bad_targets_are_errors() {
         let (models, set) = synthetic_models();
-        let mut s = EditSession::new(models, Arc::new(set[1].1.clone()), EditOptions::default()).unwrap();
-        assert!(matches!(s.edit(Attribute::Glossy, 1.5), Err(EditError::BadTarget { .. })));
-        assert!(matches!(s.edit(Attribute::Glossy, f64::NAN), Err(EditError::BadTarget { .. })));
+        let mut s =
+            EditSession::new(models, Arc::new(set[1].1.clone()), EditOptions::default()).unwrap();
+        assert!(matches!(
+            s.edit(Attribute::Glossy, 1.5),
+            Err(EditError::BadTarget { .. })
+        ));
+        assert!(matches!(
+            s.edit(Attribute::Glossy, f64::NAN),
+            Err(EditError::BadTarget { .. })
+        ));
         assert!(matches!(
             s.edit_many(&[(Attribute::Glossy, 0.5), (Attribute::Glossy, 0.6)]),
             Err(EditError::Duplicate(_))

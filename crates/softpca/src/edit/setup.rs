@@ -63,7 +63,11 @@ pub struct ModelRequest {
 /// The training parameters the editor's models use: defaults plus Serrano sign alignment.
 pub fn editor_train_params(data_dir: &Path) -> TrainParams {
     TrainParams {
-        serrano_projections: Some(SerranoPaths::new(data_dir).dir.join("serrano2016_projections_Lab_L.csv")),
+        serrano_projections: Some(
+            SerranoPaths::new(data_dir)
+                .dir
+                .join("serrano2016_projections_Lab_L.csv"),
+        ),
         ..TrainParams::default()
     }
 }
@@ -131,7 +135,14 @@ pub fn load_model_file(
     progress: &mut dyn FnMut(String),
 ) -> Result<ReadyModels, SetupError> {
     let set = ModelSet::load(path)?;
-    finish(set, path.to_path_buf(), data_dir, allow_training, false, progress)
+    finish(
+        set,
+        path.to_path_buf(),
+        data_dir,
+        allow_training,
+        false,
+        progress,
+    )
 }
 
 fn finish(

@@ -25,8 +25,8 @@
 //! basis there.
 
 use argmin::core::{
-    CostFunction, Executor, Gradient, IterState, Problem, Solver, State, TerminationReason,
-    TerminationStatus, KV,
+    CostFunction, Executor, Gradient, IterState, KV, Problem, Solver, State, TerminationReason,
+    TerminationStatus,
 };
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
@@ -461,7 +461,11 @@ where
         "monitored L-BFGS"
     }
 
-    fn init(&mut self, problem: &mut Problem<O>, state: St) -> Result<(St, Option<KV>), argmin::core::Error> {
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: St,
+    ) -> Result<(St, Option<KV>), argmin::core::Error> {
         self.inner.init(problem, state)
     }
 
@@ -478,7 +482,8 @@ where
             // A tiny step only ends the run when it also gained (almost) nothing: L-BFGS's first
             // steps can be short while the gradient is still informative.
             let gain = (prev_cost - state.get_cost()).abs();
-            if dist(&prev, &cur) < self.tol_x && gain < 1e-3 * self.tol_x * (1.0 + prev_cost.abs()) {
+            if dist(&prev, &cur) < self.tol_x && gain < 1e-3 * self.tol_x * (1.0 + prev_cost.abs())
+            {
                 self.small_step = true;
             }
             if self.monitor.step(&prev, &cur) == Control::Stop {
@@ -539,7 +544,11 @@ pub fn minimise<O: Objective, M: Monitor>(
         .get_param()
         .or_else(|| state.get_best_param())
         .map(to_arr);
-    let evaluations = result.problem.problem.as_ref().map_or(0, |p| p.evaluations.get());
+    let evaluations = result
+        .problem
+        .problem
+        .as_ref()
+        .map_or(0, |p| p.evaluations.get());
     let solver = result.solver;
     let path = solver.path;
     let last_step = solver.last_step;
@@ -613,8 +622,14 @@ mod tests {
     #[test]
     fn unconstrained_quadratic_reaches_its_minimum() {
         let c = [0.3, -0.2, 0.1, 0.05, -0.4];
-        let r = minimise(&quadratic(c), &cube(10.0), [0.0; DIM], &SolverOptions::default(), &mut NoMonitor)
-            .unwrap();
+        let r = minimise(
+            &quadratic(c),
+            &cube(10.0),
+            [0.0; DIM],
+            &SolverOptions::default(),
+            &mut NoMonitor,
+        )
+        .unwrap();
         for i in 0..DIM {
             assert!((r.x[i] - c[i]).abs() < 1e-5, "{:?}", r.x);
         }
@@ -626,7 +641,14 @@ mod tests {
         // Minimum of the quadratic at 2 on axis 0, box of half-width 1: solution x0 = 1.
         let c = [2.0, 0.5, -3.0, 0.0, 0.2];
         let p = cube(1.0);
-        let r = minimise(&quadratic(c), &p, [0.0; DIM], &SolverOptions::default(), &mut NoMonitor).unwrap();
+        let r = minimise(
+            &quadratic(c),
+            &p,
+            [0.0; DIM],
+            &SolverOptions::default(),
+            &mut NoMonitor,
+        )
+        .unwrap();
         assert!(p.contains(&r.x, 1e-12), "{:?}", r.x);
         let want = [1.0, 0.5, -1.0, 0.0, 0.2];
         for i in 0..DIM {
@@ -651,7 +673,14 @@ mod tests {
             }
             v
         };
-        let r = minimise(&f, &p, [-0.5, 0.5, 0.3, 0.0, 0.1], &SolverOptions::default(), &mut NoMonitor).unwrap();
+        let r = minimise(
+            &f,
+            &p,
+            [-0.5, 0.5, 0.3, 0.0, 0.1],
+            &SolverOptions::default(),
+            &mut NoMonitor,
+        )
+        .unwrap();
         assert!(p.contains(&r.x, 1e-12));
         // The unconstrained minimum (1, 1) is cut off: the optimum is on x0 + x1 = 1.
         assert!((r.x[0] + r.x[1] - 1.0).abs() < 1e-3, "{:?}", r.x);
@@ -664,9 +693,20 @@ mod tests {
         let mut seen = 0;
         let mut m = |prev: &Vec5, cur: &Vec5| {
             seen += 1;
-            if prev[0] < 0.5 && cur[0] >= 0.5 { Control::Stop } else { Control::Continue }
+            if prev[0] < 0.5 && cur[0] >= 0.5 {
+                Control::Stop
+            } else {
+                Control::Continue
+            }
         };
-        let r = minimise(&quadratic(c), &cube(10.0), [0.0; DIM], &SolverOptions::default(), &mut m).unwrap();
+        let r = minimise(
+            &quadratic(c),
+            &cube(10.0),
+            [0.0; DIM],
+            &SolverOptions::default(),
+            &mut m,
+        )
+        .unwrap();
         assert_eq!(r.reason, StopReason::Monitor);
         let (prev, cur) = r.last_step.unwrap();
         assert!(prev[0] < 0.5 && cur[0] >= 0.5);
@@ -682,12 +722,24 @@ mod tests {
         let q = p.relaxed_to_contain(&start);
         assert!(q.contains(&start, 1e-12));
         // The objective pulls further out along axis 0: the relaxed facet holds it at 1.5.
-        let r = minimise(&quadratic([3.0, 0.0, 0.0, 0.0, 0.0]), &q, start, &SolverOptions::default(), &mut NoMonitor)
-            .unwrap();
+        let r = minimise(
+            &quadratic([3.0, 0.0, 0.0, 0.0, 0.0]),
+            &q,
+            start,
+            &SolverOptions::default(),
+            &mut NoMonitor,
+        )
+        .unwrap();
         assert!(r.x[0] <= 1.5 + 1e-12 && r.x[0] > 1.49, "{:?}", r.x);
         // Pulling inwards is free.
-        let r = minimise(&quadratic([0.2, 0.0, 0.0, 0.0, 0.0]), &q, start, &SolverOptions::default(), &mut NoMonitor)
-            .unwrap();
+        let r = minimise(
+            &quadratic([0.2, 0.0, 0.0, 0.0, 0.0]),
+            &q,
+            start,
+            &SolverOptions::default(),
+            &mut NoMonitor,
+        )
+        .unwrap();
         assert!((r.x[0] - 0.2).abs() < 1e-4);
     }
 
@@ -696,10 +748,20 @@ mod tests {
         // Start on the facet x0 ≤ 1; the minimum lies further along the facet (and beyond it).
         let p = cube(1.0);
         let start = [1.0, 0.0, 0.0, 0.0, 0.0];
-        let r = minimise(&quadratic([2.0, 0.8, 0.0, 0.0, 0.0]), &p, start, &SolverOptions::default(), &mut NoMonitor)
-            .unwrap();
+        let r = minimise(
+            &quadratic([2.0, 0.8, 0.0, 0.0, 0.0]),
+            &p,
+            start,
+            &SolverOptions::default(),
+            &mut NoMonitor,
+        )
+        .unwrap();
         assert!(p.contains(&r.x, 0.0), "{:?}", r.x);
-        assert!((r.x[0] - 1.0).abs() < 1e-3 && (r.x[1] - 0.8).abs() < 1e-3, "{:?}", r.x);
+        assert!(
+            (r.x[0] - 1.0).abs() < 1e-3 && (r.x[1] - 0.8).abs() < 1e-3,
+            "{:?}",
+            r.x
+        );
     }
 
     #[test]
@@ -718,10 +780,14 @@ mod tests {
         // Many random facets: the pruned evaluation must equal the brute-force sum.
         let mut s = 7u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
-        let a: Vec<Vec5> = (0..300).map(|_| [rnd(), rnd(), rnd(), rnd(), rnd()]).collect();
+        let a: Vec<Vec5> = (0..300)
+            .map(|_| [rnd(), rnd(), rnd(), rnd(), rnd()])
+            .collect();
         let b: Vec<f64> = (0..300).map(|_| 0.3 + rnd().abs()).collect();
         let p = Polytope::new(&a, &b).unwrap();
         let zero = |_: &Vec5, g: &mut Vec5| {

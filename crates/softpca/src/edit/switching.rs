@@ -84,7 +84,6 @@ impl Hysteresis {
             BasisKind::Full => self.down,
         }
     }
-
 }
 
 /// The offset carried across a basis switch so the displayed attributes do not jump: at a switch
@@ -154,11 +153,17 @@ mod tests {
     #[test]
     fn crossings_follow_the_hysteresis() {
         let h = Hysteresis::default();
-        assert_eq!(h.crossing(BasisKind::Soft, 0.3, 0.41), Some(BasisKind::Full));
+        assert_eq!(
+            h.crossing(BasisKind::Soft, 0.3, 0.41),
+            Some(BasisKind::Full)
+        );
         assert_eq!(h.crossing(BasisKind::Soft, 0.3, 0.39), None);
         // In the band nothing happens in either basis.
         assert_eq!(h.crossing(BasisKind::Full, 0.45, 0.36), None);
-        assert_eq!(h.crossing(BasisKind::Full, 0.36, 0.34), Some(BasisKind::Soft));
+        assert_eq!(
+            h.crossing(BasisKind::Full, 0.36, 0.34),
+            Some(BasisKind::Soft)
+        );
         // A soft session started above the threshold does not switch until it crosses.
         assert_eq!(h.crossing(BasisKind::Soft, 0.6, 0.7), None);
         assert_eq!(h.start_basis(0.4), BasisKind::Full);
@@ -189,7 +194,10 @@ mod tests {
                 assert!((fd - c.fade(kind, s, 4.0).1).abs() < 1e-4, "{kind} {s}");
             }
         }
-        assert_eq!(CarriedOffset::default().fade(BasisKind::Full, 1.0, 4.0), (0.0, 0.0));
+        assert_eq!(
+            CarriedOffset::default().fade(BasisKind::Full, 1.0, 4.0),
+            (0.0, 0.0)
+        );
     }
 
     #[test]

@@ -1,0 +1,222 @@
+//! `softpca bench`: medians of the pipeline's steps, the same steps a numpy/scipy implementation
+//! is timed on (one JSON object with `--json`).
+
+use super::common::GridArg;
+use anyhow::{Context, Result};
+use brdf_core::sources::SourceKind;
+use brdf_core::{BrdfTable, TabulateOptions};
+use softpca::attributes::Attribute;
+use softpca::basis::BasisKind;
+use softpca::edit::setup::{ModelRequest, editor_train_params, ensure_models};
+use softpca::edit::{EditOptions, EditSession};
+use softpca::frontier::{Frontier, FrontierParams};
+use softpca::hull::ConvexHull;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Time the pipeline's steps and print their medians.
+///
+/// Keys (ms unless named otherwise): tabulate_one_ms, merl_read_ms, merl_write_ms, pca_train_s,
+/// project_ms, reconstruct_ms, rbf_eval_us (all 14 networks at one point), hull_build_ms,
+/// edit_ms (one attribute edit to convergence without a switch, median over ≥ 20 start
+/// points/attributes), edit_switch_ms (one edit that switches basis), svm_train_ms, svm_predict_us.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Grid of the tables and models.
+    #[arg(long, value_enum, default_value_t = GridArg::Merl)]
+    pub grid: GridArg,
+    /// Repetitions of the cheap steps.
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(3..=10000))]
+    pub repeats: u32,
+    /// Skip training the bases from scratch (pca_train_s is then null).
+    #[arg(long)]
+    pub skip_train: bool,
+    /// Cache folder of trained models.
+    #[arg(long, value_name = "DIR")]
+    pub cache_dir: Option<PathBuf>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+}
+
+fn time_ms<T>(f: impl FnOnce() -> T) -> (f64, T) {
+    let t = Instant::now();
+    let r = f();
+    (t.elapsed().as_secs_f64() * 1e3, r)
+}
+
+/// Run the command.
+pub fn run(args: Args) -> Result<()> {
+    let grid = args.grid.grid();
+    let n = args.repeats as usize;
+    let data = brdf_core::data::data_dir().context("cannot find the reference data")?;
+    let ready = ensure_models(
+        &ModelRequest {
+            data_dir: data.clone(),
+            grid,
+            cache_dir: args.cache_dir.clone(),
+            allow_training: true,
+        },
+        &mut |m| eprintln!("  {m}"),
+    )
+    .context("cannot prepare the models")?;
+    let sources = brdf_core::ReferenceSources::load(&data)?;
+    let opts = TabulateOptions {
+        horizon_tolerance: 0.01,
+    };
+    let tab = |name: &str| -> Result<BrdfTable> {
+        Ok(sources.tabulate_with(SourceKind::Nbrdf, name, grid, opts)?)
+    };
+    eprintln!("tabulate…");
+    let mut v = Vec::new();
+    for name in ["blue-acrylic", "beige-fabric", "chrome"] {
+        v.push(time_ms(|| tab(name)).0);
+    }
+    let tabulate_one_ms = median(v);
+    let table = tab("blue-acrylic")?;
+
+    eprintln!("MERL read/write…");
+    let dir = tempfile::tempdir()?;
+    let file = dir.path().join("t.binary");
+    let mut w = Vec::new();
+    let mut r = Vec::new();
+    for _ in 0..5.min(n) {
+        w.push(time_ms(|| brdf_core::write_merl(&file, &table)).0);
+        r.push(time_ms(|| brdf_core::read_merl(&file)).0);
+    }
+    brdf_core::read_merl(&file)?;
+
+    let pca_train_s = if args.skip_train {
+        None
+    } else {
+        eprintln!("training both bases from tabulated tables (tabulation not timed)…");
+        let names: Vec<String> = sources.names().iter().map(|s| s.to_string()).collect();
+        let mut tables = Vec::with_capacity(names.len());
+        for name in &names {
+            tables.push((name.clone(), tab(name)?));
+        }
+        let params = softpca::train::TrainParams {
+            evaluate: false,
+            ..editor_train_params(&data)
+        };
+        let (ms, res) = time_ms(|| softpca::train::train_bases(&tables, &params, &mut |_| {}));
+        res?;
+        Some(ms / 1e3)
+    };
+
+    eprintln!("project/reconstruct…");
+    let full = ready.edit.basis(BasisKind::Full);
+    let mut p = Vec::new();
+    let mut rc = Vec::new();
+    let c = full.project(&table)?;
+    for _ in 0..n {
+        p.push(time_ms(|| full.project(&table)).0);
+        rc.push(time_ms(|| full.reconstruct(&c)).0);
+    }
+
+    eprintln!("networks, hull, SVM…");
+    let nets = &ready.perceptual.attributes.full;
+    let x = c.pcl().map(|l| l / 100.0);
+    let mut e = Vec::new();
+    for _ in 0..n {
+        let t = Instant::now();
+        let mut acc = 0.0;
+        for _ in 0..100 {
+            acc += nets.predict(&std::hint::black_box(x))[0];
+        }
+        std::hint::black_box(acc);
+        e.push(t.elapsed().as_secs_f64() * 1e6 / 100.0);
+    }
+    let rated = &ready.perceptual.rated;
+    let pts: Vec<[f64; 5]> = rated.iter().map(|r| r.x(BasisKind::Full)).collect();
+    let spec: Vec<f64> = rated.iter().map(|r| r.specularity).collect();
+    let mut h = Vec::new();
+    for _ in 0..5.min(n) {
+        h.push(time_ms(|| ConvexHull::build5(&pts)).0);
+    }
+    let fparams: FrontierParams = ready.perceptual.frontier_full.params().clone();
+    let mut st = Vec::new();
+    for _ in 0..3 {
+        st.push(time_ms(|| Frontier::fit(&pts, &spec, &fparams)).0);
+    }
+    let fr = &ready.perceptual.frontier_full;
+    let mut sp = Vec::new();
+    for _ in 0..n {
+        let t = Instant::now();
+        let mut k = 0usize;
+        for q in pts.iter().take(100) {
+            k += fr.is_specular(std::hint::black_box(q)) as usize;
+        }
+        std::hint::black_box(k);
+        sp.push(t.elapsed().as_secs_f64() * 1e6 / pts.len().min(100) as f64);
+    }
+
+    eprintln!("edits…");
+    // ≥ 20 (material, attribute, ±0.1) edits that do not switch, and edits that do.
+    let mut plain = Vec::new();
+    let mut switching = Vec::new();
+    let materials = [
+        "blue-acrylic", "red-plastic", "delrin", "violet-rubber", "gold-metallic-paint",
+        "beige-fabric", "blue-fabric", "white-fabric", "pink-fabric", "green-latex",
+    ];
+    let attrs = [Attribute::Glossy, Attribute::Metallic, Attribute::Bright, Attribute::Rough];
+    for name in materials {
+        let Ok(t) = tab(name) else { continue };
+        let t = Arc::new(t);
+        let s = EditSession::new(ready.edit.clone(), t.clone(), EditOptions::default())?;
+        let start = s.current().clone();
+        for a in attrs {
+            for d in [0.1, -0.1] {
+                let target = (start.attributes[a.index()] + d).clamp(0.0, 1.0);
+                let o = s.preview_from(&start, &[(a, target)])?;
+                if o.switches.is_empty() {
+                    plain.push(o.elapsed_ms);
+                }
+            }
+        }
+        // Large moves of glossy/metallic from diffuse materials cross the frontier.
+        for a in [Attribute::Glossy, Attribute::Metallic] {
+            for target in [1.0, 0.0] {
+                let o = s.preview_from(&start, &[(a, target)])?;
+                if !o.switches.is_empty() {
+                    switching.push(o.elapsed_ms);
+                }
+            }
+        }
+    }
+    let v = serde_json::json!({
+        "tabulate_one_ms": tabulate_one_ms,
+        "merl_read_ms": median(r),
+        "merl_write_ms": median(w),
+        "pca_train_s": pca_train_s,
+        "project_ms": median(p),
+        "reconstruct_ms": median(rc),
+        "rbf_eval_us": median(e),
+        "hull_build_ms": median(h),
+        "edit_ms": median(plain.clone()),
+        "edit_switch_ms": if switching.is_empty() { None } else { Some(median(switching.clone())) },
+        "svm_train_ms": median(st),
+        "svm_predict_us": median(sp),
+    });
+    eprintln!(
+        "({} plain edits, {} switching edits timed; grid {grid})",
+        plain.len(),
+        switching.len()
+    );
+    if args.json {
+        println!("{}", serde_json::to_string(&v)?);
+    } else {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    }
+    Ok(())
+}

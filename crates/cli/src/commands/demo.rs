@@ -1,0 +1,224 @@
+//! `softpca demo`: the headless main job — make sure the models exist (training them on the first
+//! run), run the paper's editing examples (Malpica et al. Fig. 10–12) and write before/after
+//! renders plus a JSON summary.
+
+use super::common::GridArg;
+use anyhow::{Context, Result};
+use brdf_core::render::{RenderOptions, render_table};
+use brdf_core::sources::SourceKind;
+use brdf_core::{Interpolation, TabulateOptions};
+use softpca::attributes::Attribute;
+use softpca::edit::energy::AlbedoQuadrature;
+use softpca::edit::setup::{ModelRequest, ensure_models};
+use softpca::edit::{EditOptions, EditSession};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Run the paper's editing examples and write renders and a summary.
+///
+///   softpca demo --out demo/          # trains the models on the first run (a few minutes)
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Output folder (created).
+    #[arg(long, default_value = "softpca-demo", value_name = "DIR")]
+    pub out: PathBuf,
+    /// Grid of the models and tables (coarse: fast, for a quick look).
+    #[arg(long, value_enum, default_value_t = GridArg::Merl)]
+    pub grid: GridArg,
+    /// Cache folder of trained models.
+    #[arg(long, value_name = "DIR")]
+    pub cache_dir: Option<PathBuf>,
+    /// Slider steps per example.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub steps: u32,
+    /// Render size in pixels.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(16..=2048))]
+    pub size: u32,
+}
+
+/// One of the paper's examples.
+pub struct Case {
+    /// Short id (file names).
+    pub id: &'static str,
+    /// MERL material.
+    pub material: &'static str,
+    /// Attribute edited.
+    pub attribute: Attribute,
+    /// Final target: absolute, or relative when `relative`.
+    pub target: f64,
+    /// Whether `target` is relative to the start value.
+    pub relative: bool,
+    /// What the paper shows.
+    pub paper: &'static str,
+}
+
+/// The paper's examples (Fig. 10, 11, 12).
+pub const CASES: [Case; 5] = [
+    Case {
+        id: "beige-fabric-glossy-up",
+        material: "beige-fabric",
+        attribute: Attribute::Glossy,
+        target: 1.0,
+        relative: false,
+        paper: "Fig. 11: glossy from lowest to highest, soft → full",
+    },
+    Case {
+        id: "blue-fabric-metallic-up",
+        material: "blue-fabric",
+        attribute: Attribute::Metallic,
+        target: 0.8,
+        relative: false,
+        paper: "Fig. 12 top: metallic up, soft → full, stays blue",
+    },
+    Case {
+        id: "chrome-metallic-down",
+        material: "chrome",
+        attribute: Attribute::Metallic,
+        target: 0.0,
+        relative: false,
+        paper: "Fig. 10: metallic to lowest, full → soft",
+    },
+    Case {
+        id: "violet-rubber-sharpness-up",
+        material: "violet-rubber",
+        attribute: Attribute::ReflectionSharpness,
+        target: 0.15,
+        relative: true,
+        paper: "Fig. 12 middle: sharpness of reflections up",
+    },
+    Case {
+        id: "delrin-bright-down",
+        material: "delrin",
+        attribute: Attribute::Bright,
+        target: 0.0,
+        relative: false,
+        paper: "Fig. 12 bottom: brightness down",
+    },
+];
+
+/// Run the command.
+pub fn run(args: Args) -> Result<()> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let data = brdf_core::data::data_dir().context("cannot find the reference data")?;
+    let grid = args.grid.grid();
+    eprintln!("models for the {grid} grid (trained and cached on the first run)…");
+    let t0 = std::time::Instant::now();
+    let ready = ensure_models(
+        &ModelRequest {
+            data_dir: data.clone(),
+            grid,
+            cache_dir: args.cache_dir.clone(),
+            allow_training: true,
+        },
+        &mut |m| eprintln!("  {m}"),
+    )
+    .context("cannot prepare the models")?;
+    eprintln!(
+        "models ready in {:.1} s ({}, {})",
+        t0.elapsed().as_secs_f64(),
+        ready.path.display(),
+        if ready.trained { "trained now" } else { "from the cache" }
+    );
+    let sources = brdf_core::ReferenceSources::load(&data).context("cannot load the reference materials")?;
+    let quad = AlbedoQuadrature::for_grid(grid);
+    let render_opts = RenderOptions {
+        size: args.size as usize,
+        ..RenderOptions::default()
+    };
+    let mut cases = Vec::new();
+    for case in &CASES {
+        let table = sources
+            .tabulate_with(
+                SourceKind::Nbrdf,
+                case.material,
+                grid,
+                TabulateOptions {
+                    horizon_tolerance: 0.01,
+                },
+            )
+            .with_context(|| format!("cannot tabulate {}", case.material))?;
+        let before_png = args.out.join(format!("{}-before.png", case.id));
+        render_table(&table, Interpolation::Nearest, &render_opts)
+            .write_png(&before_png)
+            .with_context(|| format!("cannot write {}", before_png.display()))?;
+        let mut s = EditSession::new(ready.edit.clone(), Arc::new(table), EditOptions::default())?;
+        let a = case.attribute;
+        let v0 = s.attributes()[a.index()];
+        let target = if case.relative { (v0 + case.target).clamp(0.0, 1.0) } else { case.target };
+        let mut steps = Vec::new();
+        let mut total_ms = 0.0;
+        for i in 1..=args.steps {
+            let t = v0 + (target - v0) * i as f64 / args.steps as f64;
+            let o = s.edit(a, t)?;
+            total_ms += o.elapsed_ms;
+            steps.push(serde_json::json!({
+                "target": t,
+                "value": o.after[a.index()],
+                "basis_path": o.basis_path,
+                "specularity": o.state.specularity,
+                "switches": o.switches.iter().map(|e| serde_json::json!({
+                    "from": e.from, "to": e.to, "specularity": e.specularity,
+                    "specularity_after": e.specularity_after, "max_jump": e.max_jump,
+                    "svm_from": e.svm_from, "svm_to": e.svm_to,
+                })).collect::<Vec<_>>(),
+                "max_drift_others": o.max_drift_others,
+                "iterations": o.iterations,
+                "ms": o.elapsed_ms,
+            }));
+        }
+        let (edited, energy) = s.table();
+        let after_png = args.out.join(format!("{}-after.png", case.id));
+        render_table(&edited, Interpolation::Nearest, &render_opts)
+            .write_png(&after_png)
+            .with_context(|| format!("cannot write {}", after_png.display()))?;
+        let albedo = |t: &brdf_core::BrdfTable| quad.albedo(t).map(|r| r.mean_rgb());
+        let start = s.start_info().clone();
+        let last = s.current().clone();
+        eprintln!(
+            "{}: {} {:.3} → {:.3} (target {:.3}), {} → {}, specularity {:.3} → {:.3}, {:.1} ms",
+            case.id,
+            a.key(),
+            v0,
+            last.attributes[a.index()],
+            target,
+            start.basis,
+            last.basis,
+            start.specularity,
+            last.specularity,
+            total_ms
+        );
+        cases.push(serde_json::json!({
+            "id": case.id,
+            "material": case.material,
+            "attribute": a,
+            "paper": case.paper,
+            "start": start,
+            "value_before": v0,
+            "target": target,
+            "value_after": last.attributes[a.index()],
+            "attributes_before": s.history().initial().attributes,
+            "attributes_after": last.attributes,
+            "final_basis": last.basis,
+            "final_specularity": last.specularity,
+            "albedo_before": albedo(s.original()),
+            "albedo_after": albedo(&edited),
+            "energy": energy,
+            "steps": steps,
+            "before_png": before_png,
+            "after_png": after_png,
+        }));
+    }
+    let summary = serde_json::json!({
+        "grid": grid.to_string(),
+        "models": ready.path,
+        "trained_now": ready.trained,
+        "cases": cases,
+    });
+    let path = args.out.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary)?;
+    brdf_core::io::write_atomic(&path, text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!("{}", path.display());
+    Ok(())
+}

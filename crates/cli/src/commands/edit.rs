@@ -1,0 +1,190 @@
+//! `softpca edit`: change perceptual attributes of a MERL table and write the edited table.
+
+use super::common::{read_table, refuse_overwrite_input};
+use anyhow::{Context, Result, bail};
+use brdf_core::Interpolation;
+use brdf_core::render::{RenderOptions, render_table};
+use softpca::attributes::Attribute;
+use softpca::edit::request::EditRequest;
+use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models, load_model_file};
+use softpca::edit::{EditOptions, EditSession, StartBasis};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Edit a measured material with the 14 perceptual attributes (Serrano et al.'s Table 1).
+///
+/// `--set NAME=VALUE` sets an attribute (VALUE in [0, 1]); `NAME=+D` / `NAME=-D` changes it
+/// relative to its current value. Names: plastic rubber metallic fabric ceramic soft hard matte
+/// glossy bright rough, "strength of reflections" (refstrng, strength), "sharpness of reflections"
+/// (refsharp, sharpness), "tint of reflections" (reftint, tint).
+///
+///   softpca edit beige-fabric.binary --set glossy=0.8 -o glossy-beige.binary --render glossy-beige.png
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The MERL .binary file to edit (never overwritten unless --in-place).
+    pub input: PathBuf,
+    /// NAME=VALUE (absolute, in [0,1]) or NAME=+D / NAME=-D (relative); repeatable.
+    #[arg(long = "set", value_name = "NAME=VALUE", required = true, allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// Weight of keeping the other 13 attributes where they were (0 = pure target).
+    #[arg(long, default_value_t = 0.1, value_name = "W")]
+    pub hold_others: f64,
+    /// Start basis: auto (the paper's specularity rule), fit (lower reconstruction error), full, soft.
+    #[arg(long, default_value = "auto", value_name = "auto|fit|full|soft")]
+    pub start_basis: StartBasis,
+    /// Output MERL file (written atomically).
+    #[arg(short, long, value_name = "OUT.binary")]
+    pub output: Option<PathBuf>,
+    /// Overwrite the input file instead of writing -o.
+    #[arg(long)]
+    pub in_place: bool,
+    /// Also render the edited material to this PNG.
+    #[arg(long, value_name = "PNG")]
+    pub render: Option<PathBuf>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Model file (default: the cached models for the input's grid, trained by `softpca demo`).
+    #[arg(long, value_name = "FILE")]
+    pub models: Option<PathBuf>,
+    /// Cache folder of trained models.
+    #[arg(long, value_name = "DIR")]
+    pub cache_dir: Option<PathBuf>,
+}
+
+/// Load the editing models for a grid, without training.
+pub fn load_models(models: Option<&Path>, cache_dir: Option<&Path>, grid: brdf_core::Grid) -> Result<ReadyModels> {
+    let data = brdf_core::data::data_dir().context("cannot find the reference data")?;
+    let mut quiet = |m: String| tracing::info!("models: {m}");
+    match models {
+        Some(p) => load_model_file(p, &data, false, &mut quiet)
+            .with_context(|| format!("cannot load the models {}", p.display())),
+        None => ensure_models(
+            &ModelRequest {
+                data_dir: data,
+                grid,
+                cache_dir: cache_dir.map(Path::to_path_buf),
+                allow_training: false,
+            },
+            &mut quiet,
+        )
+        .context("cannot load the editing models"),
+    }
+}
+
+fn fmt_attrs(v: &[f64; 14]) -> String {
+    Attribute::ALL
+        .iter()
+        .map(|a| format!("{}={:.3}", a.key(), v[a.index()]))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Run the command.
+pub fn run(args: Args) -> Result<()> {
+    // Validate everything that needs no file first.
+    let requests = EditRequest::parse_all(&args.set)?;
+    if !args.hold_others.is_finite() || args.hold_others < 0.0 {
+        bail!("--hold-others must be a finite number ≥ 0, got {}", args.hold_others);
+    }
+    let output = match (&args.output, args.in_place) {
+        (Some(_), true) => bail!("give either -o OUT.binary or --in-place, not both"),
+        (None, false) => bail!("missing output: give -o OUT.binary (or --in-place to overwrite the input)"),
+        (Some(o), false) => {
+            refuse_overwrite_input(&args.input, o)?;
+            o.clone()
+        }
+        (None, true) => args.input.clone(),
+    };
+    if let Some(r) = &args.render {
+        refuse_overwrite_input(&args.input, r)?;
+    }
+    let table = read_table(&args.input)?;
+    let ready = load_models(args.models.as_deref(), args.cache_dir.as_deref(), table.grid())?;
+    if ready.edit.basis(softpca::basis::BasisKind::Full).grid() != table.grid() {
+        bail!(
+            "{} is on grid {}, the models on {}",
+            args.input.display(),
+            table.grid(),
+            ready.edit.basis(softpca::basis::BasisKind::Full).grid()
+        );
+    }
+    let options = EditOptions {
+        hold_others: args.hold_others,
+        start_basis: args.start_basis,
+        ..EditOptions::default()
+    };
+    let t0 = std::time::Instant::now();
+    let mut session = EditSession::new(ready.edit.clone(), Arc::new(table), options)
+        .context("cannot start the editing session")?;
+    let t_session = t0.elapsed().as_secs_f64() * 1e3;
+    let outcome = session.edit_requests(&requests)?;
+    let t1 = std::time::Instant::now();
+    let (edited, energy) = session.table();
+    let t_table = t1.elapsed().as_secs_f64() * 1e3;
+    brdf_core::write_merl(&output, &edited)
+        .with_context(|| format!("cannot write {}", output.display()))?;
+    if let Some(png) = &args.render {
+        let img = render_table(&edited, Interpolation::Nearest, &RenderOptions::default());
+        img.write_png(png)
+            .with_context(|| format!("cannot write {}", png.display()))?;
+    }
+    let start = session.start_info().clone();
+    if args.json {
+        let v = serde_json::json!({
+            "input": args.input,
+            "output": output,
+            "requests": args.set,
+            "start": start,
+            "outcome": outcome,
+            "energy": energy,
+            "residual_weight": session.residual_weight(session.current()),
+            "time_ms": { "session": t_session, "edit": outcome.elapsed_ms, "table": t_table },
+        });
+        super::common::print_json(&v)?;
+    } else {
+        println!(
+            "{} → {}: start basis {} (specularity {:.3}; paper rule {}, fit rule {})",
+            args.input.display(),
+            output.display(),
+            start.basis,
+            start.specularity,
+            start.paper_rule,
+            start.fit_rule
+        );
+        for (a, t) in &outcome.targets {
+            println!(
+                "  {}: {:.3} → {:.3} (target {:.3})",
+                a.label(),
+                outcome.before[a.index()],
+                outcome.after[a.index()],
+                t
+            );
+        }
+        println!("  before: {}", fmt_attrs(&outcome.before));
+        println!("  after:  {}", fmt_attrs(&outcome.after));
+        println!(
+            "  drift of the other attributes: max {:.3}, mean {:.3}",
+            outcome.max_drift_others, outcome.mean_drift_others
+        );
+        let path: Vec<String> = outcome.basis_path.iter().map(|b| b.to_string()).collect();
+        println!("  basis path: {}", path.join(" → "));
+        for e in &outcome.switches {
+            println!(
+                "  switch {} → {} at specularity {:.3} (after {:.3}), displayed jump {:.4}, SVM {:?}/{:?}",
+                e.from, e.to, e.specularity, e.specularity_after, e.max_jump, e.svm_from, e.svm_to
+            );
+        }
+        println!(
+            "  {} iterations ({:?}), {:.2} ms optimising, {:.1} ms reconstructing, specularity {:.3}",
+            outcome.iterations, outcome.stop, outcome.elapsed_ms, t_table, outcome.state.specularity
+        );
+        if energy.scale < 1.0 {
+            println!(
+                "  energy: albedo {:.3} > 1, scaled by {:.4}",
+                energy.max_albedo_before, energy.scale
+            );
+        }
+    }
+    Ok(())
+}
