@@ -404,8 +404,8 @@ mod tests {
             let sgd = f.sgd(name).unwrap();
             let abc = f.abc(name).unwrap();
             for _ in 0..2000 {
-                let wi = dir_from_spherical(rnd() * 1.5, rnd() * 6.28);
-                let wo = dir_from_spherical(rnd() * 1.5, rnd() * 6.28);
+                let wi = dir_from_spherical(rnd() * 1.5, rnd() * std::f64::consts::TAU);
+                let wo = dir_from_spherical(rnd() * 1.5, rnd() * std::f64::consts::TAU);
                 for (a, b) in [
                     (sgd.eval_dirs(wi, wo), sgd.eval_dirs(wo, wi)),
                     (abc.eval_dirs(wi, wo), abc.eval_dirs(wo, wi)),

@@ -142,7 +142,7 @@ mod tests {
             }
             if hd.theta_d_rad > 1e-3 {
                 let dphi = (back.phi_d_rad - hd.phi_d_rad).rem_euclid(2.0 * PI);
-                assert!(dphi < 1e-6 || dphi > 2.0 * PI - 1e-6, "{hd:?} {back:?}");
+                assert!(!(1e-6..=2.0 * PI - 1e-6).contains(&dphi), "{hd:?} {back:?}");
             }
         }
     }

@@ -24,6 +24,9 @@
 //! assert!((f[0] - rho / std::f32::consts::PI).abs() < 1e-7);
 //! ```
 
+// Index loops over RGB channels and SIMD lanes read more clearly as ranges.
+#![allow(clippy::needless_range_loop)]
+
 pub mod analytic;
 pub mod coords;
 pub mod data;

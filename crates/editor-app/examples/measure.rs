@@ -44,6 +44,7 @@ fn main() {
         start_material: Some(material),
         restore_state: false,
         show_timings: true,
+        ..AppOptions::default()
     };
     let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
     app.wait_for_load();
@@ -52,6 +53,14 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(512.0);
     app.ui_state.preview_size = preview;
+    // GPU cost of one 512×512 sphere alone (draw + readback of 4 MiB of float pixels).
+    let mut sphere_ms = Vec::new();
+    for _ in 0..8 {
+        let t = Instant::now();
+        app.render_offscreen(softpca_editor::preview::sphere::Slot::Edited, 512)
+            .expect("offscreen render");
+        sphere_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
     let t_models = Instant::now();
     let mut h = Harness::builder()
         .with_size(egui::vec2(1700.0, 1150.0))
@@ -84,7 +93,8 @@ fn main() {
     for k in 0..n {
         let v = 0.3 + 0.5 * (k as f64 / n as f64);
         let t = Instant::now();
-        h.get_by_role_and_label(Role::Slider, "glossy").set_value_accesskit(v);
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .set_value_accesskit(v);
         h.step();
         h.render().expect("render");
         frame.push(t.elapsed().as_secs_f64() * 1e3);
@@ -99,6 +109,7 @@ fn main() {
         "preview_px": preview,
         "window_px": [1700, 1150],
         "models_ready_s": models_s,
+        "sphere_512_offscreen_ms_median": median(&mut sphere_ms),
         "idle_frame_ms_median": median(&mut idle),
         "slider_frame_ms_median": median(&mut frame),
         "slider_frame_ms_max": frame.iter().cloned().fold(0.0, f64::max),

@@ -53,6 +53,11 @@ pub struct AppOptions {
     pub restore_state: bool,
     /// Show frame and edit timings in the status bar (off in snapshot tests: they vary).
     pub show_timings: bool,
+    /// Benchmark mode: once editing is ready, move the "glossy" slider every frame for this many
+    /// frames (as a drag does), print frame statistics as JSON on stdout and close.
+    pub bench_frames: Option<usize>,
+    /// Preview sphere size in points (overrides the saved state).
+    pub preview_size: Option<f32>,
 }
 
 impl Default for AppOptions {
@@ -63,6 +68,8 @@ impl Default for AppOptions {
             start_material: None,
             restore_state: true,
             show_timings: true,
+            bench_frames: None,
+            preview_size: None,
         }
     }
 }
@@ -154,7 +161,17 @@ pub struct EditorApp {
     slices: panels::slices::SliceViews,
     overwrite_input: bool,
     show_timings: bool,
+    bench: Option<Bench>,
     ctx: Option<egui::Context>,
+}
+
+/// State of the built-in frame benchmark.
+struct Bench {
+    frames: usize,
+    done: usize,
+    last: Option<Instant>,
+    intervals_ms: Vec<f64>,
+    edit_ms: Vec<f64>,
 }
 
 /// Launch the native window.
@@ -201,7 +218,10 @@ impl EditorApp {
         render_state: Option<egui_wgpu::RenderState>,
         ctx: Option<egui::Context>,
     ) -> EditorApp {
-        let ui_state = restored.unwrap_or_default();
+        let mut ui_state = restored.unwrap_or_default();
+        if let Some(p) = options.preview_size {
+            ui_state.preview_size = p.clamp(64.0, 1024.0);
+        }
         if let Some(rs) = &render_state {
             let r = SphereRenderer::new(&rs.device, &rs.queue, rs.target_format);
             rs.renderer.write().callback_resources.insert(r);
@@ -239,6 +259,13 @@ impl EditorApp {
             slices: Default::default(),
             overwrite_input: false,
             show_timings: options.show_timings,
+            bench: options.bench_frames.map(|frames| Bench {
+                frames: frames.max(2),
+                done: 0,
+                last: None,
+                intervals_ms: Vec::new(),
+                edit_ms: Vec::new(),
+            }),
             ctx,
         };
         if let Some(p) = app.ui_state.env_path.clone() {
@@ -510,7 +537,8 @@ impl EditorApp {
     }
 
     /// Render the edited (or original) sphere offscreen at `size` pixels, linear RGBA.
-    pub fn render_offscreen(&self, slot: Slot, size: u32) -> anyhow::Result<Vec<[f32; 4]>> {
+    pub fn render_offscreen(&mut self, slot: Slot, size: u32) -> anyhow::Result<Vec<[f32; 4]>> {
+        self.sync_gpu();
         let rs = self.render_state.as_ref().context("no GPU renderer")?;
         let mut renderer = rs.renderer.write();
         let r = renderer
@@ -601,11 +629,71 @@ impl EditorApp {
         for a in actions {
             self.apply(a);
         }
+        self.bench_step(&ctx);
         // Upload what the actions changed now, so this frame's paint shows the edit.
         self.sync_gpu();
         if self.load_job.is_some() || matches!(self.models, Models::Loading(_)) {
             ctx.request_repaint_after(Duration::from_millis(100));
         }
+    }
+
+    fn bench_step(&mut self, ctx: &egui::Context) {
+        let ready = self.session.backend.is_some() && self.load_job.is_none();
+        let Some(b) = &mut self.bench else {
+            return;
+        };
+        if !ready {
+            ctx.request_repaint_after(Duration::from_millis(50));
+            return;
+        }
+        let now = Instant::now();
+        if let Some(l) = b.last {
+            b.intervals_ms
+                .push(now.duration_since(l).as_secs_f64() * 1e3);
+        }
+        b.last = Some(now);
+        if b.done >= b.frames {
+            let mut iv = b.intervals_ms.clone();
+            iv.sort_by(f64::total_cmp);
+            let mut ed = b.edit_ms.clone();
+            ed.sort_by(f64::total_cmp);
+            let med = |v: &[f64]| v.get(v.len() / 2).copied();
+            let adapter = self.render_state.as_ref().map(|r| {
+                format!(
+                    "{:?} {}",
+                    r.adapter.get_info().backend,
+                    r.adapter.get_info().name
+                )
+            });
+            let out = serde_json::json!({
+                "adapter": adapter,
+                "backend": self.session.backend.as_ref().map(|b| b.name().to_string()),
+                "preview_points": self.ui_state.preview_size,
+                "pixels_per_point": ctx.pixels_per_point(),
+                "frames": b.frames,
+                "frame_interval_ms_median": med(&iv),
+                "frame_interval_ms_p90": iv.get(iv.len() * 9 / 10).copied(),
+                "edit_ms_median": med(&ed),
+            });
+            println!("{out}");
+            self.bench = None;
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        let v = 0.3 + 0.5 * (b.done as f64 / b.frames as f64);
+        b.done += 1;
+        if std::env::var_os("SOFTPCA_BENCH_REPAINT_ONLY").is_some() {
+            ctx.request_repaint();
+            return;
+        }
+        self.apply(Action::Edit {
+            attribute: Attribute::Glossy,
+            target: v,
+        });
+        if let (Some(b), Some(t)) = (&mut self.bench, self.session.last_edit_time) {
+            b.edit_ms.push(t.as_secs_f64() * 1e3);
+        }
+        ctx.request_repaint();
     }
 
     fn toolbar(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {

@@ -1,7 +1,8 @@
 //! `softpca-editor`: the native editor. Options:
 //! `--demo-backend` (FAKE editing backend, to try the UI without trained models),
 //! `--coarse` (tabulate on the 30×30×60 grid), `--material NAME` (reference material to open),
-//! `--open PATH` (MERL file to open), `--fresh` (ignore the saved UI state).
+//! `--open PATH` (MERL file to open), `--fresh` (ignore the saved UI state),
+//! `--preview-size POINTS`, `--bench-frames N` (move a slider for N frames, print timings, quit).
 
 use anyhow::bail;
 use softpca_editor::{AppOptions, run_native, state::MaterialSource};
@@ -20,6 +21,14 @@ fn main() -> anyhow::Result<()> {
             "--demo-backend" => options.demo_backend = true,
             "--coarse" => options.grid = Some(brdf_core::Grid::COARSE),
             "--fresh" => options.restore_state = false,
+            "--bench-frames" => match args.next().and_then(|n| n.parse().ok()) {
+                Some(n) => options.bench_frames = Some(n),
+                None => bail!("--bench-frames needs a frame count"),
+            },
+            "--preview-size" => match args.next().and_then(|n| n.parse().ok()) {
+                Some(n) => options.preview_size = Some(n),
+                None => bail!("--preview-size needs a size in points"),
+            },
             "--material" => match args.next() {
                 Some(n) => options.start_material = Some(MaterialSource::Reference(n)),
                 None => bail!("--material needs a reference material name"),

@@ -265,6 +265,7 @@ mod ui {
             start_material: Some(MaterialSource::Analytic("red plastic".into())),
             restore_state: false,
             show_timings: false,
+            ..AppOptions::default()
         };
         let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
         app.wait_for_load();

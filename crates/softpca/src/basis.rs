@@ -534,7 +534,7 @@ impl CheckedBasisParams {
         // Row-major log-mapped, centred data X (rows × ncols).
         const BLOCK: usize = 256;
         let tm = std::time::Instant::now();
-        let dbg = std::env::var_os("SOFTPCA_TRACE_FIT").is_some();
+        let dbg = tracing::enabled!(tracing::Level::DEBUG);
         let mut x = vec![0f32; rows * ncols];
         let mut median = vec![0f32; rows];
         let mut mean = vec![0f32; rows];
@@ -607,8 +607,9 @@ impl CheckedBasisParams {
             );
         if dbg {
             let f = |i: usize| phase_ns[i].load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9;
-            eprintln!(
-                "  X built in {:.3} s (thread-seconds: gather {:.3}, median {:.3}, log+centre {:.3})",
+            tracing::debug!(
+                "{} basis: X built in {:.3} s (thread-seconds: gather {:.3}, median {:.3}, log+centre {:.3})",
+                p.kind,
                 tm.elapsed().as_secs_f64(),
                 f(0),
                 f(1),

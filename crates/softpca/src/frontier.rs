@@ -423,7 +423,7 @@ mod tests {
             kernel_eps: 0.0,
             ..FrontierParams::default()
         };
-        assert!(Frontier::fit(&x, &vec![0.0; 20], &bad).is_err());
+        assert!(Frontier::fit(&x, &[0.0; 20], &bad).is_err());
         assert!(Frontier::fit(&x[..3], &[0.0; 4], &FrontierParams::default()).is_err());
     }
 }

@@ -279,6 +279,7 @@ impl ConvexHull {
     }
 
     /// [`ConvexHull::project`] with an explicit tolerance and sweep cap.
+    #[allow(clippy::needless_range_loop)] // dual variables and facets share the index
     pub fn project_with(&self, x: &[f64], tol: f64, max_sweeps: usize) -> Projection {
         if x.len() != self.dim {
             return Projection {

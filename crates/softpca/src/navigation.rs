@@ -168,6 +168,7 @@ impl AffineMap {
     }
 
     /// Navigates coefficients (all three channels).
+    #[allow(clippy::needless_range_loop)] // a 5 × 5 matrix product
     pub fn apply(&self, c: &Coefficients) -> Coefficients {
         let src = c.rgb();
         let mut out = self.t;
@@ -321,10 +322,7 @@ impl Navigator<'_> {
             if !is_in && landing == Landing::ProjectIntoHull {
                 let p = h.project(&x);
                 moved = p.distance;
-                let mut pcl = [0.0; NUM_COORDS];
-                for k in 0..NUM_COORDS {
-                    pcl[k] = p.point[k] * 100.0;
-                }
+                let pcl: [f64; NUM_COORDS] = std::array::from_fn(|k| p.point[k] * 100.0);
                 out = out.with_pcl(pcl);
             }
         }

@@ -165,6 +165,7 @@ pub struct YAffineMap {
 
 impl YAffineMap {
     /// Maps Serrano's pcL (L* units) to ours.
+    #[allow(clippy::needless_range_loop)] // a 5 × 5 matrix product
     pub fn map_pcl(&self, pcl_serrano: &[f64; NUM_COORDS]) -> [f64; NUM_COORDS] {
         let ys = pcl_serrano.map(lab::y_from_l_star);
         let mut out = [0.0; NUM_COORDS];
@@ -622,6 +623,7 @@ fn train_attributes(
     ))
 }
 
+#[allow(clippy::needless_range_loop)] // PC × channel interpolation
 /// Random edit-like points of a basis: segments between two rated points (inside the hull by
 /// convexity), a* and b* interpolated too.
 fn edited_points(rated: &[RatedBrdf], kind: BasisKind, n: usize, seed: u64) -> Vec<Coefficients> {
@@ -811,7 +813,8 @@ fn evaluate_path(
         BasisKind::Full => (&set.full, &set.soft),
         BasisKind::Soft => (&set.soft, &set.full),
     };
-    let results: Vec<Result<(f64, f64, Option<f64>, String), PerceptualError>> = near
+    type PerMaterial = Result<(f64, f64, Option<f64>, String), PerceptualError>;
+    let results: Vec<PerMaterial> = near
         .par_iter()
         .map(|r| {
             let c = match from {
@@ -825,10 +828,7 @@ fn evaluate_path(
                 (err, None)
             } else {
                 let p = hull_to.project(&x);
-                let mut pcl = [0.0; NUM_COORDS];
-                for k in 0..NUM_COORDS {
-                    pcl[k] = p.point[k] * 100.0;
-                }
+                let pcl: [f64; NUM_COORDS] = std::array::from_fn(|k| p.point[k] * 100.0);
                 let moved = out.with_pcl(pcl);
                 (
                     navigation::table_level_error(src, &c, dst, &moved)?,

@@ -46,7 +46,11 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }
 
 fn time_ms<T>(f: impl FnOnce() -> T) -> (f64, T) {
@@ -166,10 +170,23 @@ pub fn run(args: Args) -> Result<()> {
     let mut plain = Vec::new();
     let mut switching = Vec::new();
     let materials = [
-        "blue-acrylic", "red-plastic", "delrin", "violet-rubber", "gold-metallic-paint",
-        "beige-fabric", "blue-fabric", "white-fabric", "pink-fabric", "green-latex",
+        "blue-acrylic",
+        "red-plastic",
+        "delrin",
+        "violet-rubber",
+        "gold-metallic-paint",
+        "beige-fabric",
+        "blue-fabric",
+        "white-fabric",
+        "pink-fabric",
+        "green-latex",
     ];
-    let attrs = [Attribute::Glossy, Attribute::Metallic, Attribute::Bright, Attribute::Rough];
+    let attrs = [
+        Attribute::Glossy,
+        Attribute::Metallic,
+        Attribute::Bright,
+        Attribute::Rough,
+    ];
     for name in materials {
         let Ok(t) = tab(name) else { continue };
         let t = Arc::new(t);

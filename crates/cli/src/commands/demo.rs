@@ -118,9 +118,14 @@ pub fn run(args: Args) -> Result<()> {
         "models ready in {:.1} s ({}, {})",
         t0.elapsed().as_secs_f64(),
         ready.path.display(),
-        if ready.trained { "trained now" } else { "from the cache" }
+        if ready.trained {
+            "trained now"
+        } else {
+            "from the cache"
+        }
     );
-    let sources = brdf_core::ReferenceSources::load(&data).context("cannot load the reference materials")?;
+    let sources =
+        brdf_core::ReferenceSources::load(&data).context("cannot load the reference materials")?;
     let quad = AlbedoQuadrature::for_grid(grid);
     let render_opts = RenderOptions {
         size: args.size as usize,
@@ -145,7 +150,11 @@ pub fn run(args: Args) -> Result<()> {
         let mut s = EditSession::new(ready.edit.clone(), Arc::new(table), EditOptions::default())?;
         let a = case.attribute;
         let v0 = s.attributes()[a.index()];
-        let target = if case.relative { (v0 + case.target).clamp(0.0, 1.0) } else { case.target };
+        let target = if case.relative {
+            (v0 + case.target).clamp(0.0, 1.0)
+        } else {
+            case.target
+        };
         let mut steps = Vec::new();
         let mut total_ms = 0.0;
         for i in 1..=args.steps {
@@ -209,7 +218,30 @@ pub fn run(args: Args) -> Result<()> {
             "after_png": after_png,
         }));
     }
+    // Where the paper's start rule (specularity ≥ 0.4 → full) and the reconstruction-error rule
+    // disagree, over the training materials.
+    let differ: Vec<serde_json::Value> = ready
+        .set
+        .report
+        .errors
+        .iter()
+        .filter(|e| (e.specularity >= 0.4) != (e.full <= e.soft))
+        .map(|e| {
+            serde_json::json!({
+                "material": e.name, "specularity": e.specularity,
+                "error_full": e.full, "error_soft": e.soft,
+                "paper_rule": if e.specularity >= 0.4 { "full" } else { "soft" },
+                "fit_rule": if e.full <= e.soft { "full" } else { "soft" },
+            })
+        })
+        .collect();
+    eprintln!(
+        "start rules differ on {} of {} materials",
+        differ.len(),
+        ready.set.report.errors.len()
+    );
     let summary = serde_json::json!({
+        "start_rule_differences": differ,
         "grid": grid.to_string(),
         "models": ready.path,
         "trained_now": ready.trained,

@@ -24,7 +24,12 @@ pub struct Args {
     /// The MERL .binary file to edit (never overwritten unless --in-place).
     pub input: PathBuf,
     /// NAME=VALUE (absolute, in [0,1]) or NAME=+D / NAME=-D (relative); repeatable.
-    #[arg(long = "set", value_name = "NAME=VALUE", required = true, allow_hyphen_values = true)]
+    #[arg(
+        long = "set",
+        value_name = "NAME=VALUE",
+        required = true,
+        allow_hyphen_values = true
+    )]
     pub set: Vec<String>,
     /// Weight of keeping the other 13 attributes where they were (0 = pure target).
     #[arg(long, default_value_t = 0.1, value_name = "W")]
@@ -53,7 +58,11 @@ pub struct Args {
 }
 
 /// Load the editing models for a grid, without training.
-pub fn load_models(models: Option<&Path>, cache_dir: Option<&Path>, grid: brdf_core::Grid) -> Result<ReadyModels> {
+pub fn load_models(
+    models: Option<&Path>,
+    cache_dir: Option<&Path>,
+    grid: brdf_core::Grid,
+) -> Result<ReadyModels> {
     let data = brdf_core::data::data_dir().context("cannot find the reference data")?;
     let mut quiet = |m: String| tracing::info!("models: {m}");
     match models {
@@ -85,11 +94,16 @@ pub fn run(args: Args) -> Result<()> {
     // Validate everything that needs no file first.
     let requests = EditRequest::parse_all(&args.set)?;
     if !args.hold_others.is_finite() || args.hold_others < 0.0 {
-        bail!("--hold-others must be a finite number ≥ 0, got {}", args.hold_others);
+        bail!(
+            "--hold-others must be a finite number ≥ 0, got {}",
+            args.hold_others
+        );
     }
     let output = match (&args.output, args.in_place) {
         (Some(_), true) => bail!("give either -o OUT.binary or --in-place, not both"),
-        (None, false) => bail!("missing output: give -o OUT.binary (or --in-place to overwrite the input)"),
+        (None, false) => {
+            bail!("missing output: give -o OUT.binary (or --in-place to overwrite the input)")
+        }
         (Some(o), false) => {
             refuse_overwrite_input(&args.input, o)?;
             o.clone()
@@ -100,7 +114,11 @@ pub fn run(args: Args) -> Result<()> {
         refuse_overwrite_input(&args.input, r)?;
     }
     let table = read_table(&args.input)?;
-    let ready = load_models(args.models.as_deref(), args.cache_dir.as_deref(), table.grid())?;
+    let ready = load_models(
+        args.models.as_deref(),
+        args.cache_dir.as_deref(),
+        table.grid(),
+    )?;
     if ready.edit.basis(softpca::basis::BasisKind::Full).grid() != table.grid() {
         bail!(
             "{} is on grid {}, the models on {}",
@@ -177,7 +195,11 @@ pub fn run(args: Args) -> Result<()> {
         }
         println!(
             "  {} iterations ({:?}), {:.2} ms optimising, {:.1} ms reconstructing, specularity {:.3}",
-            outcome.iterations, outcome.stop, outcome.elapsed_ms, t_table, outcome.state.specularity
+            outcome.iterations,
+            outcome.stop,
+            outcome.elapsed_ms,
+            t_table,
+            outcome.state.specularity
         );
         if energy.scale < 1.0 {
             println!(

@@ -355,7 +355,7 @@ impl Default for EditOptions {
             hold_others: 0.1,
             pull: 0.01,
             hysteresis: Hysteresis::default(),
-            residual_fade: 0.5,
+            residual_fade: 1.0,
             offset_fade_factor: 4.0,
             max_switches: 3,
             solver: SolverOptions::default(),

@@ -4,21 +4,22 @@
 //! # Constraint handling: quadratic penalty + exact ratio-test back-off
 //!
 //! argmin has no constrained solver (no SQP like Serrano's `fmincon`), so the polytope is handled
-//! by an exterior **quadratic penalty** `ρ·Σ max(0, nᵢ·x − dᵢ)²` on unit-normal facets, followed by
-//! an exact **ratio test**: if the penalised minimiser still lies (slightly) outside, it is moved
-//! back along the segment from the feasible start to the largest feasible point. Why this and not a
-//! barrier or projected steps:
+//! by an exterior **quadratic penalty** `ρ·Σ max(0, nᵢ·x − dᵢ)²` on unit-normal facets. The
+//! penalised minimiser lies outside by about `|∇f|/2ρ` at most; it is then brought exactly inside
+//! by cyclic projection onto the violated facets (a move of that same tiny size; if that fails, the
+//! exact ratio test along the segment from the feasible start). Why this and not a barrier or
+//! projected steps:
 //! - the start may lie *on* or *outside* the hull (extreme training materials are hull vertices;
 //!   a navigated point lands outside the other basis' hull, issue 4). A log-barrier needs a strictly
 //!   interior start and pushes solutions away from the boundary, which is exactly where "lowest
-//!   metallic" or "max glossy" live; the penalty works from anywhere;
+//!   metallic" or "max glossy" live; the penalty works from anywhere (a start outside is handled
+//!   by relaxing the violated facets to pass through it, [`Polytope::relaxed_to_contain`]);
 //! - the penalised objective is C¹, so L-BFGS keeps its fast convergence; projected steps would
 //!   need a QP projection onto a ~1,500-facet polytope at every step;
 //! - a penalty costs one dot product per *candidate* facet: facets are sorted by their distance
 //!   from the start, and a facet further than `‖x − x₀‖` cannot be violated, so most of them are
 //!   never touched (exact pruning, no approximation);
-//! - with ρ = 10⁴ the final violation is ~10⁻⁵ in pcL/100 units, and the ratio test makes the
-//!   result exactly feasible without a visible change.
+//! - with ρ = 10⁴ the final correction is ~10⁻⁵ in pcL/100 units, invisible in the result.
 //!
 //! The solver reports every accepted iterate to a [`Monitor`], which may stop the run: the session
 //! uses that to detect a crossing of the specularity threshold between two iterates and to switch
@@ -448,6 +449,7 @@ struct Monitored<'m, S, M: Monitor> {
     tol_x: f64,
     last_step: Option<(Vec5, Vec5)>,
     small_step: bool,
+    iterations: u64,
 }
 
 type St = IterState<P, P, (), (), (), f64>;
@@ -482,7 +484,10 @@ where
             // A tiny step only ends the run when it also gained (almost) nothing: L-BFGS's first
             // steps can be short while the gradient is still informative.
             let gain = (prev_cost - state.get_cost()).abs();
-            if dist(&prev, &cur) < self.tol_x && gain < 1e-3 * self.tol_x * (1.0 + prev_cost.abs())
+            self.iterations += 1;
+            if self.iterations >= 3
+                && dist(&prev, &cur) < self.tol_x
+                && gain < 1e-3 * self.tol_x * (1.0 + prev_cost.abs())
             {
                 self.small_step = true;
             }
@@ -532,6 +537,7 @@ pub fn minimise<O: Objective, M: Monitor>(
         tol_x: options.tol_x,
         last_step: None,
         small_step: false,
+        iterations: 0,
     };
     let result = Executor::new(problem, solver)
         .configure(|s| s.param(P::from(start)).max_iters(options.max_iters))

@@ -1,0 +1,128 @@
+//! Criterion benches of the editor (issue 5 targets: an edit ≤ 0.5 ms median without
+//! reconstruction, edit + full reconstruction ≤ 6 ms, a switching edit ≤ 30 ms).
+//!
+//! Models come from the same cache as the integration tests (trained on first use).
+//! `SOFTPCA_BENCH_GRID=merl` benches on the 90×90×180 grid (the targets' grid; models trained and
+//! cached on first use, several minutes), default `coarse` (30×30×60).
+#![allow(missing_docs)]
+
+use brdf_core::sources::SourceKind;
+use brdf_core::{Grid, TabulateOptions};
+use criterion::{Criterion, criterion_group, criterion_main};
+use softpca::attributes::Attribute;
+use softpca::edit::setup::{ModelRequest, ensure_models};
+use softpca::edit::{EditOptions, EditSession};
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+fn bench_edit(c: &mut Criterion) {
+    let Ok(data) = brdf_core::data::data_dir() else {
+        eprintln!("skipping edit benches: reference data not found");
+        return;
+    };
+    let grid = match std::env::var("SOFTPCA_BENCH_GRID").as_deref() {
+        Ok("merl") => Grid::MERL,
+        _ => Grid::COARSE,
+    };
+    let cache = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/softpca-test-cache");
+    let ready = match ensure_models(
+        &ModelRequest {
+            data_dir: data.clone(),
+            grid,
+            cache_dir: Some(cache),
+            allow_training: true,
+        },
+        &mut |m| eprintln!("models: {m}"),
+    ) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("skipping edit benches: {e}");
+            return;
+        }
+    };
+    let Ok(sources) = brdf_core::ReferenceSources::load(&data) else {
+        return;
+    };
+    let tab = |name: &str| {
+        Arc::new(
+            sources
+                .tabulate_with(
+                    SourceKind::Nbrdf,
+                    name,
+                    grid,
+                    TabulateOptions {
+                        horizon_tolerance: 0.01,
+                    },
+                )
+                .expect("tabulate"),
+        )
+    };
+    let mut g = c.benchmark_group(format!("edit-{grid}"));
+    // Plain edits: several materials and attributes, ±0.1 from the start (no switch).
+    let sessions: Vec<EditSession> = ["blue-acrylic", "delrin", "violet-rubber", "white-fabric"]
+        .iter()
+        .map(|n| {
+            EditSession::new(ready.edit.clone(), tab(n), EditOptions::default()).expect("session")
+        })
+        .collect();
+    let jobs: Vec<(usize, Attribute, f64)> = (0..sessions.len())
+        .flat_map(|i| {
+            [
+                Attribute::Glossy,
+                Attribute::Metallic,
+                Attribute::Bright,
+                Attribute::Rough,
+            ]
+            .into_iter()
+            .flat_map(move |a| [(i, a, 0.1), (i, a, -0.1)])
+        })
+        .collect();
+    let mut k = 0usize;
+    g.bench_function("edit_no_switch", |b| {
+        b.iter(|| {
+            let (i, a, d) = jobs[k % jobs.len()];
+            k += 1;
+            let s = &sessions[i];
+            let st = s.current();
+            let t = (st.attributes[a.index()] + d).clamp(0.0, 1.0);
+            black_box(s.preview_from(st, &[(a, t)]).expect("edit"))
+        })
+    });
+    let s = &sessions[0];
+    g.bench_function("edit_plus_reconstruction", |b| {
+        b.iter(|| {
+            let st = s.current();
+            let t = (st.attributes[Attribute::Glossy.index()] + 0.1).min(1.0);
+            let o = s.preview_from(st, &[(Attribute::Glossy, t)]).expect("edit");
+            black_box(s.table_of(&o.state))
+        })
+    });
+    let beige = EditSession::new(
+        ready.edit.clone(),
+        tab("beige-fabric"),
+        EditOptions::default(),
+    )
+    .expect("session");
+    let o = beige
+        .preview_from(beige.current(), &[(Attribute::Glossy, 1.0)])
+        .expect("edit");
+    eprintln!("switching edit: basis path {:?}", o.basis_path);
+    g.bench_function("edit_switch", |b| {
+        b.iter(|| {
+            black_box(
+                beige
+                    .preview_from(beige.current(), &[(Attribute::Glossy, 1.0)])
+                    .expect("edit"),
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(4));
+    targets = bench_edit
+}
+criterion_main!(benches);
