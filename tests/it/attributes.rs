@@ -5,6 +5,8 @@
 //! Uses the full-grid model set of `pca.rs` (trained once by `train_cached`, which now also trains
 //! the perceptual models, and kept under `target/softpca-test-cache`).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use brdf_core::Grid;
 use softpca::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeNetworks};
 use softpca::basis::{BasisKind, Coefficients};
@@ -88,8 +90,8 @@ fn serrano_networks_reproduce_their_reference_values() {
     let mut worst = 0.0f64;
     for c in &cases {
         let z = nets.predict(&c.x);
-        for k in 0..ATTRIBUTE_COUNT {
-            worst = worst.max((z[k] - c.outputs[k]).abs());
+        for (zk, ok) in z.iter().zip(&c.outputs) {
+            worst = worst.max((zk - ok).abs());
         }
     }
     eprintln!("worst deviation from rbf_reference_values.json: {worst:e}");

@@ -2,6 +2,8 @@
 //! checked against independent re-implementations (file layout, reference-reader index math,
 //! an f64 forward pass of the neural nets written from the data README).
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
+
 use brdf_core::glam::DVec3;
 use brdf_core::{BrdfTable, Grid};
 use serde_json::Value;
@@ -501,7 +503,7 @@ fn clamp_bin(x: f64, n: usize) -> usize {
 
 fn near_boundary(x: f64, n: usize) -> bool {
     let f = x - x.floor();
-    (x > 0.0 && x < n as f64) && (f < 1e-7 || f > 1.0 - 1e-7)
+    (x > 0.0 && x < n as f64) && !(1e-7..=1.0 - 1e-7).contains(&f)
 }
 
 fn random_dir(s: &mut u64) -> [f64; 3] {

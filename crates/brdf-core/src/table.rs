@@ -174,8 +174,16 @@ pub fn tabulate(source: &dyn IsotropicBrdf, grid: Grid, options: TabulateOptions
 
 impl BrdfTable {
     /// Build from channel-major values already normalised (finite; invalid cells −1 in all
-    /// channels). Crate-internal: used by the file reader, which checks while converting.
-    pub(crate) fn from_normalized_unchecked(grid: Grid, values: Vec<f32>) -> BrdfTable {
+    /// channels), without the validation pass of [`BrdfTable::from_channel_major`]. For producers
+    /// that guarantee the invariant by construction (the file reader, which checks while
+    /// converting; softpca's reconstruction, which clamps every value). The invariant is checked
+    /// in debug builds only.
+    pub fn from_normalized_unchecked(grid: Grid, values: Vec<f32>) -> BrdfTable {
+        debug_assert!(
+            values
+                .iter()
+                .all(|v| v.is_finite() && (*v >= 0.0 || *v == INVALID_VALUE))
+        );
         debug_assert_eq!(values.len(), 3 * grid.cell_count());
         BrdfTable { grid, values }
     }

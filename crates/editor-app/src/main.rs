@@ -2,7 +2,8 @@
 //! `--demo-backend` (FAKE editing backend, to try the UI without trained models),
 //! `--coarse` (tabulate on the 30×30×60 grid), `--material NAME` (reference material to open),
 //! `--open PATH` (MERL file to open), `--fresh` (ignore the saved UI state),
-//! `--preview-size POINTS`, `--bench-frames N` (move a slider for N frames, print timings, quit).
+//! `--preview-size POINTS`, `--bench-frames N` (move a slider for N frames, print timings, quit;
+//! with `SOFTPCA_BENCH_REPAINT_ONLY=1` it only repaints, the baseline without edits).
 
 use anyhow::bail;
 use softpca_editor::{AppOptions, run_native, state::MaterialSource};

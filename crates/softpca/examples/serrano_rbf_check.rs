@@ -1,5 +1,6 @@
 //! Trains attribute networks on Serrano et al.'s own coordinates and compares with their networks
 //! (validation of the RBF trainer and model selection). Needs the reference data.
+#![allow(clippy::unwrap_used)]
 use ndarray::Array2;
 use softpca::attributes::{ATTRIBUTE_COUNT, Attribute};
 use softpca::rbf::{self, ParamGuard, RbfParams, SelectionGrid};

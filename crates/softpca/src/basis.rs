@@ -1354,11 +1354,10 @@ impl Basis {
     }
 
     fn table_from_values(&self, values: Vec<f32>) -> BrdfTable {
-        match BrdfTable::from_channel_major(self.meta.grid, values) {
-            Ok(t) => t,
-            // Unreachable: the values are finite and of the right length by construction.
-            Err(_) => BrdfTable::invalid(self.meta.grid),
-        }
+        // Every value written is finite (the exponent is clamped, 1/c ≤ 100) and either ≥ 0 or
+        // −1 in all three channels of a cell (cells outside the basis), so the validation pass of
+        // `from_channel_major` (≈ 8 ms on the MERL grid) is not needed.
+        BrdfTable::from_normalized_unchecked(self.meta.grid, values)
     }
 
     /// The log-space residual of `table` beyond its 5-PC approximation `coeffs` in this basis.
@@ -1691,19 +1690,19 @@ fn reconstruct_span(
     let (o0, o1, o2) = (&mut o0[..n], &mut o1[..n], &mut o2[..n]);
     let (q0, q1, q2, q3, q4) = (&q[0][..n], &q[1][..n], &q[2][..n], &q[3][..n], &q[4][..n]);
     let inv_c = &inv_c[..n];
+    // No closures here: a closure inside a `#[target_feature]` function is compiled without the
+    // feature and called per element (measured: 4× slower than plain SSE2).
+    let [a0, a1, a2, a3, a4] = *a;
     for i in 0..n {
         let base = off[i];
         let ic = inv_c[i];
-        let m = |ch: usize| {
-            base + a[0][ch] * q0[i]
-                + a[1][ch] * q1[i]
-                + a[2][ch] * q2[i]
-                + a[3][ch] * q3[i]
-                + a[4][ch] * q4[i]
-        };
-        o0[i] = ((fast_exp(m(0)) - EPS32) * ic).max(0.0);
-        o1[i] = ((fast_exp(m(1)) - EPS32) * ic).max(0.0);
-        o2[i] = ((fast_exp(m(2)) - EPS32) * ic).max(0.0);
+        let (x0, x1, x2, x3, x4) = (q0[i], q1[i], q2[i], q3[i], q4[i]);
+        let m0 = base + a0[0] * x0 + a1[0] * x1 + a2[0] * x2 + a3[0] * x3 + a4[0] * x4;
+        let m1 = base + a0[1] * x0 + a1[1] * x1 + a2[1] * x2 + a3[1] * x3 + a4[1] * x4;
+        let m2 = base + a0[2] * x0 + a1[2] * x1 + a2[2] * x2 + a3[2] * x3 + a4[2] * x4;
+        o0[i] = ((fast_exp(m0) - EPS32) * ic).max(0.0);
+        o1[i] = ((fast_exp(m1) - EPS32) * ic).max(0.0);
+        o2[i] = ((fast_exp(m2) - EPS32) * ic).max(0.0);
     }
 }
 

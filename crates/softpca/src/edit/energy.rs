@@ -10,6 +10,9 @@
 //! the table — tens of microseconds on the coarse grid, well under a millisecond on the MERL grid.
 //! The BRDF is read with nearest-cell lookup, as a renderer using the table reads it.
 
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use brdf_core::coords::{dir_from_spherical, half_diff_from_dirs};
 use brdf_core::{BrdfTable, Grid};
 use serde::{Deserialize, Serialize};

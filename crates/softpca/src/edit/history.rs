@@ -2,6 +2,9 @@
 //! drops the redo branch (the usual linear model). Serde-serializable, so a session can be saved and
 //! resumed with its whole history.
 
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use serde::{Deserialize, Serialize};
 
 /// A linear undo/redo history of snapshots. Entry 0 is the initial state and is never removed.

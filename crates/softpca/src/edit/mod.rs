@@ -2,13 +2,35 @@
 //! coordinates so that a perceptual attribute reaches a target, with argmin inside the active
 //! basis' convex hull, switching between the full and soft bases with hysteresis.
 //!
-//! - [`solver`]: the optimiser core (L-BFGS + quadratic penalty + ratio test over `A·x ≤ b`);
-//! - [`switching`]: hysteresis thresholds, the continuity blend of the two bases' predictions;
-//! - [`history`]: undo/redo;
-//! - [`request`]: `NAME=VALUE` / `NAME=±D` parsing;
-//! - [`energy`]: directional albedo and the no-energy-gain fix;
-//! - [`nets`]: the 14 networks flattened for the inner loop;
-//! - [`session`]: [`EditSession`], [`EditModels`], states, outcomes, switch events.
+//! - [`solver`] — the optimiser core (L-BFGS + quadratic penalty + ratio test over `A·x ≤ b`);
+//! - [`switching`] — hysteresis thresholds, the offset carried across a switch (continuity);
+//! - [`history`] — undo/redo;
+//! - [`request`] — `NAME=VALUE` / `NAME=±D` parsing;
+//! - [`energy`] — directional albedo and the no-energy-gain fix;
+//! - [`nets`] — the 14 networks flattened for the inner loop;
+//! - [`session`] — [`EditSession`], [`EditModels`], states, outcomes, switch events;
+//! - [`setup`] — loading (or training and caching) the models a session needs.
+//!
+//! ```no_run
+//! use softpca::attributes::Attribute;
+//! use softpca::edit::setup::{ModelRequest, ensure_models};
+//! use softpca::edit::{EditOptions, EditSession};
+//! use std::sync::Arc;
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let data = brdf_core::data::data_dir()?;
+//! let models = ensure_models(
+//!     &ModelRequest { data_dir: data, grid: brdf_core::Grid::MERL, cache_dir: None, allow_training: true },
+//!     &mut |m| eprintln!("{m}"),
+//! )?;
+//! let table = Arc::new(brdf_core::read_merl("beige-fabric.binary")?);
+//! let mut s = EditSession::new(models.edit.clone(), table, EditOptions::default())?;
+//! let out = s.edit(Attribute::Glossy, 0.8)?;
+//! println!("glossy {:.2} → {:.2} via {:?}", out.before[8], out.after[8], out.basis_path);
+//! let (edited, _energy) = s.table();
+//! brdf_core::write_merl("glossy-beige.binary", &edited)?;
+//! s.undo();
+//! # Ok(()) }
+//! ```
 
 pub mod energy;
 pub mod history;

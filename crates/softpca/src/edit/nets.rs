@@ -4,6 +4,9 @@
 //! time, allocating for gradients). Same formula as [`crate::rbf`]: normalised Gaussian RBF with
 //! bias, `z = Θ0 + Σ Θk ψk`, `ψk = φk/Σφ`, `φk = exp(−βk‖x − ck‖²)`.
 
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use super::solver::{DIM, Vec5};
 use crate::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
 

@@ -3,6 +3,9 @@
 //! aliases (see [`Attribute::from_name`]): `glossy=0.8`, `metallic=-0.2`, `sharpness=+0.1`,
 //! `"strength of reflections"=0.3`.
 
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
 use serde::{Deserialize, Serialize};
 

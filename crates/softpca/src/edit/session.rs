@@ -24,6 +24,9 @@
 //! bisected, the point navigated to the other basis and the edit continues there. Navigation is
 //! reconstruct-and-reproject of the displayed table, computed in closed form (see [`LinearNav`]).
 
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use super::energy::{AlbedoQuadrature, EnergyFix, enforce_energy};
 use super::history::History;
 use super::nets::FastNets;

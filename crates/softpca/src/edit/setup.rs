@@ -1,11 +1,14 @@
-//! Getting the models an editing session needs: both bases (trained and cached by
-//! [`crate::train::train_cached`]) and the perceptual models on top of them (networks, frontiers,
-//! hulls, trained by [`crate::perceptual::train_perceptual`]), cached next to the model file.
+//! Getting the models an editing session needs: both bases and the perceptual models on top of
+//! them (networks, frontiers, hulls), trained and cached as one model set by
+//! [`crate::train::train_cached`].
 //! Used by `softpca edit`, `softpca demo`, the benches and the integration tests.
+
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
 
 use super::session::{EditError, EditModels};
 use crate::models::{ModelSet, cached_model_path};
-use crate::perceptual::{PerceptualModels, PerceptualParams, train_perceptual};
+use crate::perceptual::PerceptualModels;
 use crate::serrano::SerranoPaths;
 use crate::train::{TrainParams, TrainingSource, cache_key, train_cached};
 use brdf_core::Grid;
@@ -34,14 +37,11 @@ pub enum SetupError {
     /// Perceptual training failed.
     #[error(transparent)]
     Perceptual(#[from] crate::perceptual::PerceptualError),
-    /// The cached perceptual models could not be read or written.
-    #[error("perceptual models file {path}: {message}")]
-    PerceptualFile {
-        /// File.
-        path: PathBuf,
-        /// Problem.
-        message: String,
-    },
+    /// The model file has no attribute networks / frontiers / hulls.
+    #[error(
+        "model file {0} has no attribute networks, frontiers or hulls: retrain with `softpca train` or `softpca demo`"
+    )]
+    NoPerceptual(PathBuf),
     /// The assembled models are unusable.
     #[error(transparent)]
     Edit(#[from] EditError),
@@ -86,7 +86,7 @@ pub fn editor_source(data_dir: &Path, grid: Grid) -> TrainingSource {
 pub struct ReadyModels {
     /// For [`super::EditSession`].
     pub edit: Arc<EditModels>,
-    /// The model set's training report and metadata (its bases were moved into `edit`).
+    /// The model set's training report (its bases and perceptual models were moved out).
     pub set: Arc<ModelSet>,
     /// The perceptual models.
     pub perceptual: Arc<PerceptualModels>,
@@ -96,88 +96,33 @@ pub struct ReadyModels {
     pub trained: bool,
 }
 
-/// The perceptual side file of a model file.
-pub fn perceptual_path(model: &Path) -> PathBuf {
-    let mut s = model.as_os_str().to_owned();
-    s.push(".perceptual.json");
-    PathBuf::from(s)
-}
-
-fn load_perceptual(path: &Path) -> Result<PerceptualModels, SetupError> {
-    let bytes = std::fs::read(path).map_err(|e| SetupError::PerceptualFile {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    serde_json::from_slice(&bytes).map_err(|e| SetupError::PerceptualFile {
-        path: path.to_path_buf(),
-        message: format!("corrupt or of another version: {e}"),
-    })
-}
-
-fn save_perceptual(path: &Path, p: &PerceptualModels) -> Result<(), SetupError> {
-    let err = |message: String| SetupError::PerceptualFile {
-        path: path.to_path_buf(),
-        message,
-    };
-    let bytes = serde_json::to_vec(p).map_err(|e| err(e.to_string()))?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| err(e.to_string()))?;
-    std::io::Write::write_all(&mut tmp, &bytes).map_err(|e| err(e.to_string()))?;
-    tmp.persist(path).map_err(|e| err(e.to_string()))?;
-    Ok(())
-}
-
-/// Load a model file (and its perceptual side file, training that when allowed).
+/// Load a model file (training its perceptual stage when it lacks one and training is allowed).
 pub fn load_model_file(
     path: &Path,
     data_dir: &Path,
     allow_training: bool,
     progress: &mut dyn FnMut(String),
 ) -> Result<ReadyModels, SetupError> {
-    let set = ModelSet::load(path)?;
-    finish(
-        set,
-        path.to_path_buf(),
-        data_dir,
-        allow_training,
-        false,
-        progress,
-    )
+    let mut set = ModelSet::load(path)?;
+    let mut trained = false;
+    if set.perceptual.is_none() {
+        if !allow_training {
+            return Err(SetupError::NoPerceptual(path.to_path_buf()));
+        }
+        let params = editor_train_params(data_dir);
+        trained = crate::perceptual::attach_perceptual(&mut set, &params, &mut |p| {
+            progress(format!("{p:?}"))
+        })?;
+        set.save(path)?;
+    }
+    finish(set, path.to_path_buf(), trained)
 }
 
-fn finish(
-    set: ModelSet,
-    path: PathBuf,
-    data_dir: &Path,
-    allow_training: bool,
-    mut trained: bool,
-    progress: &mut dyn FnMut(String),
-) -> Result<ReadyModels, SetupError> {
-    let ppath = perceptual_path(&path);
-    let mut set = set;
-    // `train_cached` now stores the perceptual models in the model set itself.
-    let perceptual = if let Some(p) = set.perceptual.take() {
-        p
-    } else if ppath.is_file() {
-        load_perceptual(&ppath)?
-    } else if allow_training {
-        progress("training attribute networks, frontiers and hulls".into());
-        let p = train_perceptual(
-            &set,
-            &SerranoPaths::new(data_dir),
-            &PerceptualParams::default(),
-            &mut |stage| progress(format!("{stage:?}")),
-        )?;
-        save_perceptual(&ppath, &p)?;
-        trained = true;
-        p
-    } else {
-        return Err(SetupError::PerceptualFile {
-            path: ppath,
-            message: "missing: run `softpca demo` first".into(),
-        });
-    };
-    let mut set = set;
+fn finish(mut set: ModelSet, path: PathBuf, trained: bool) -> Result<ReadyModels, SetupError> {
+    let perceptual = set
+        .perceptual
+        .take()
+        .ok_or_else(|| SetupError::NoPerceptual(path.clone()))?;
     let full = Arc::new(std::mem::take(&mut set.full));
     let soft = Arc::new(std::mem::take(&mut set.soft));
     let edit = EditModels::from_perceptual(full, soft, &perceptual)?;
@@ -211,5 +156,5 @@ pub fn ensure_models(
     let (set, path, hit) = train_cached(&source, &params, req.cache_dir.as_deref(), &mut |p| {
         progress(format!("{p:?}"))
     })?;
-    finish(set, path, &req.data_dir, req.allow_training, !hit, progress)
+    finish(set, path, !hit)
 }

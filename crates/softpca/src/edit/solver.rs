@@ -25,6 +25,9 @@
 //! uses that to detect a crossing of the specularity threshold between two iterates and to switch
 //! basis there.
 
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use argmin::core::{
     CostFunction, Executor, Gradient, IterState, KV, Problem, Solver, State, TerminationReason,
     TerminationStatus,

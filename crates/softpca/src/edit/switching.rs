@@ -17,6 +17,9 @@
 //!   construction (numerically: ≤ 1e-9), the optimiser sees the same displayed value, and the
 //!   slope the fade adds is spread over a factor 4 of specularity instead of 0.05.
 
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use crate::basis::BasisKind;
 use serde::{Deserialize, Serialize};
 
