@@ -6,6 +6,8 @@
 //! monotone attribute, valid tables (finite, ≥ 0 or −1, directional albedo ≤ 1), no ring or dark
 //! halo around the highlight (θh profile at small θd, φd = 90°), the basis path, and hue.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use brdf_core::merl::Cell;
 use brdf_core::sources::SourceKind;
 use brdf_core::{BrdfTable, Grid, TabulateOptions};

@@ -5,6 +5,8 @@
 //! The full-grid (90×90×180) set is trained once through `train_cached` and kept under
 //! `target/softpca-test-cache`, so later runs load it in well under a second.
 
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
 use brdf_core::Grid;
 use softpca::basis::{BasisKind, NUM_COORDS};
 use softpca::models::ModelSet;

@@ -4,7 +4,7 @@
 //! Models come from the same cache as the integration tests (trained on first use).
 //! `SOFTPCA_BENCH_GRID=merl` benches on the 90×90×180 grid (the targets' grid; models trained and
 //! cached on first use, several minutes), default `coarse` (30×30×60).
-#![allow(missing_docs)]
+#![allow(missing_docs, clippy::expect_used, clippy::unwrap_used)]
 
 use brdf_core::sources::SourceKind;
 use brdf_core::{Grid, TabulateOptions};

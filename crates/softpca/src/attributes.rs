@@ -166,10 +166,20 @@ impl std::str::FromStr for Attribute {
 }
 
 /// The 14 attribute networks of one basis: `nets[a.index()]` predicts attribute `a` from pcL/100.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct AttributeNetworks {
     /// One single-output network per attribute, [`Attribute::ALL`] order.
     pub nets: [RbfNetwork; ATTRIBUTE_COUNT],
+    /// Whether all 14 share centres and widths (ours do: k-means depends only on the inputs), so
+    /// [`AttributeNetworks::predict`] computes the activations once. Computed on first use.
+    #[serde(skip)]
+    shared: std::sync::OnceLock<bool>,
+}
+
+impl PartialEq for AttributeNetworks {
+    fn eq(&self, other: &Self) -> bool {
+        self.nets == other.nets
+    }
 }
 
 impl AttributeNetworks {
@@ -184,7 +194,10 @@ impl AttributeNetworks {
                 )));
             }
         }
-        Ok(AttributeNetworks { nets })
+        Ok(AttributeNetworks {
+            nets,
+            shared: std::sync::OnceLock::new(),
+        })
     }
 
     /// Serrano's released networks (see [`crate::serrano::load_rbf_models`]).
@@ -209,8 +222,33 @@ impl AttributeNetworks {
     /// All 14 attributes at `x` (pcL/100), [`Attribute::ALL`] order. Not clamped.
     pub fn predict(&self, x: &[f64; 5]) -> [f64; ATTRIBUTE_COUNT] {
         let mut out = [0.0; ATTRIBUTE_COUNT];
-        for (o, n) in out.iter_mut().zip(&self.nets) {
-            *o = n.predict_scalar(x);
+        let shared = *self
+            .shared
+            .get_or_init(|| self.nets.iter().all(|n| n.same_centres(&self.nets[0])));
+        if shared {
+            let n = self.nets[0].n_centres();
+            let mut buf = [0.0f64; 128];
+            let mut heap;
+            let psi: &mut [f64] = if n <= buf.len() {
+                &mut buf[..n]
+            } else {
+                heap = vec![0.0; n];
+                &mut heap
+            };
+            self.nets[0].activations(x, psi);
+            for (o, net) in out.iter_mut().zip(&self.nets) {
+                let th = net.theta(0);
+                *o = th[0]
+                    + th[1..]
+                        .iter()
+                        .zip(psi.iter())
+                        .map(|(t, p)| t * p)
+                        .sum::<f64>();
+            }
+        } else {
+            for (o, n) in out.iter_mut().zip(&self.nets) {
+                *o = n.predict_scalar(x);
+            }
         }
         out
     }
@@ -235,6 +273,31 @@ pub struct AttributeModels {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shared_centre_fast_path_equals_per_network_evaluation() {
+        use crate::rbf::{Fit, ParamGuard, RbfParams};
+        let x =
+            ndarray::Array2::from_shape_fn((80, 5), |(i, k)| ((i * 7 + k * 3) % 11) as f64 / 11.0);
+        let y = ndarray::Array2::from_shape_fn((80, ATTRIBUTE_COUNT), |(i, a)| {
+            ((i + a) % 5) as f64 / 5.0
+        });
+        let net = RbfParams::new(12, 0.5)
+            .check()
+            .unwrap()
+            .fit(&linfa::DatasetBase::new(x, y))
+            .unwrap();
+        let nets = AttributeNetworks::new(net.split_outputs().try_into().unwrap()).unwrap();
+        let p = [0.3, 0.1, 0.7, 0.2, 0.5];
+        let fast = nets.predict(&p);
+        for a in Attribute::ALL {
+            assert_eq!(fast[a.index()], nets.predict_one(a, &p), "{a}");
+        }
+        let json = serde_json::to_string(&nets).unwrap();
+        let back: AttributeNetworks = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, nets);
+        assert_eq!(back.predict(&p), fast);
+    }
 
     #[test]
     fn names_and_aliases_round_trip() {

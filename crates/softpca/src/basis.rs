@@ -1029,7 +1029,7 @@ impl Basis {
         let kk = self.meta.components;
         let w = &w[..w.len().min(kk - k0)];
         let norm = w.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(norm > 0.0) {
+        if norm.is_nan() || norm <= 0.0 {
             return;
         }
         let w: Vec<f64> = w.iter().map(|v| v / norm).collect();

@@ -183,8 +183,13 @@ impl RbfNetwork {
         &self.theta[o * w..(o + 1) * w]
     }
 
+    /// Whether `other` has the same centres and widths (so one ψ serves both).
+    pub fn same_centres(&self, other: &RbfNetwork) -> bool {
+        self.dim == other.dim && self.betas == other.betas && self.centres == other.centres
+    }
+
     /// Normalised activations ψ at `x` into `psi` (length n). Panics if sizes differ (internal).
-    fn activations(&self, x: &[f64], psi: &mut [f64]) {
+    pub(crate) fn activations(&self, x: &[f64], psi: &mut [f64]) {
         let mut max_e = f64::NEG_INFINITY;
         for (k, p) in psi.iter_mut().enumerate() {
             let c = self.centre(k);

@@ -22,6 +22,36 @@ pub const MAX_LIGHTS: usize = 32;
 /// Format of offscreen renders (linear HDR radiance, read back for tests and EXR export).
 pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
+/// Offscreen format on backends where 32-bit float targets are not renderable (wgpu's GL).
+pub const OFFSCREEN_FORMAT_HALF: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+/// The offscreen format `device` can render to.
+pub fn offscreen_format(device: &wgpu::Device) -> wgpu::TextureFormat {
+    if device.adapter_info().backend == wgpu::Backend::Gl {
+        OFFSCREEN_FORMAT_HALF
+    } else {
+        OFFSCREEN_FORMAT
+    }
+}
+
+/// IEEE half → f32.
+pub fn f16_to_f32(h: u16) -> f32 {
+    let sign = if h & 0x8000 != 0 { -1.0f32 } else { 1.0 };
+    let exp = (h >> 10) & 0x1f;
+    let frac = f32::from(h & 0x3ff);
+    match exp {
+        0 => sign * frac * 2f32.powi(-24),
+        31 => {
+            if frac == 0.0 {
+                sign * f32::INFINITY
+            } else {
+                f32::NAN
+            }
+        }
+        e => sign * (1.0 + frac / 1024.0) * 2f32.powi(i32::from(e) - 15),
+    }
+}
+
 /// Mirror of WGSL `Light`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -446,7 +476,9 @@ impl SphereRenderer {
     ) -> anyhow::Result<Vec<[f32; 4]>> {
         use anyhow::Context as _;
         let size = size.clamp(1, 4096);
-        self.ensure_pipeline(device, OFFSCREEN_FORMAT);
+        let format = offscreen_format(device);
+        let half = format == OFFSCREEN_FORMAT_HALF;
+        self.ensure_pipeline(device, format);
         let uniforms = params.uniforms(self.slot_grid(slot), false);
         self.write_uniforms(queue, slot, &uniforms);
         let texture = device.create_texture(&wgpu::TextureDescriptor {
@@ -459,12 +491,12 @@ impl SphereRenderer {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: OFFSCREEN_FORMAT,
+            format,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let bytes_per_pixel = 16u32;
+        let bytes_per_pixel = if half { 8u32 } else { 16 };
         let unpadded = size * bytes_per_pixel;
         let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let padded = unpadded.div_ceil(align) * align;
@@ -494,7 +526,7 @@ impl SphereRenderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            self.draw(&mut pass, slot, OFFSCREEN_FORMAT);
+            self.draw(&mut pass, slot, format);
         }
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
@@ -537,8 +569,16 @@ impl SphereRenderer {
             for row in 0..size as usize {
                 let start = row * padded as usize;
                 let row_bytes = &data[start..start + unpadded as usize];
-                let floats: &[f32] = bytemuck::cast_slice(row_bytes);
-                out.extend(floats.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
+                if half {
+                    let v: Vec<f32> = row_bytes
+                        .chunks_exact(2)
+                        .map(|b| f16_to_f32(u16::from_le_bytes([b[0], b[1]])))
+                        .collect();
+                    out.extend(v.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
+                } else {
+                    let floats: &[f32] = bytemuck::cast_slice(row_bytes);
+                    out.extend(floats.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
+                }
             }
         }
         readback.unmap();
@@ -703,4 +743,19 @@ pub fn headless_device() -> Result<(wgpu::Adapter, wgpu::Device, wgpu::Queue), S
     let (device, queue) = pollster::block_on(adapter.request_device(&device_descriptor(&adapter)))
         .map_err(|e| format!("no wgpu device: {e}"))?;
     Ok((adapter, device, queue))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn half_floats_decode() {
+        assert_eq!(f16_to_f32(0x3c00), 1.0);
+        assert_eq!(f16_to_f32(0xc000), -2.0);
+        assert_eq!(f16_to_f32(0x3555), 0.333_251_95);
+        assert_eq!(f16_to_f32(0x0001), 2f32.powi(-24));
+        assert!(f16_to_f32(0x7c00).is_infinite());
+        assert!(f16_to_f32(0x7e00).is_nan());
+    }
 }
