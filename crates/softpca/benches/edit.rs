@@ -98,25 +98,41 @@ fn bench_edit(c: &mut Criterion) {
             black_box(s.table_of(&o.state))
         })
     });
-    let beige = EditSession::new(
+    // A switching edit: step beige fabric's glossy up like a slider until the next step crosses
+    // the frontier, then bench that step.
+    let mut beige = EditSession::new(
         ready.edit.clone(),
         tab("beige-fabric"),
         EditOptions::default(),
     )
     .expect("session");
-    let o = beige
-        .preview_from(beige.current(), &[(Attribute::Glossy, 1.0)])
-        .expect("edit");
-    eprintln!("switching edit: basis path {:?}", o.basis_path);
-    g.bench_function("edit_switch", |b| {
-        b.iter(|| {
-            black_box(
-                beige
-                    .preview_from(beige.current(), &[(Attribute::Glossy, 1.0)])
-                    .expect("edit"),
-            )
-        })
-    });
+    let mut target = beige.attributes()[Attribute::Glossy.index()];
+    let mut found = None;
+    for _ in 0..40 {
+        target = (target + 0.05).min(1.0);
+        let o = beige
+            .preview_from(beige.current(), &[(Attribute::Glossy, target)])
+            .expect("edit");
+        if !o.switches.is_empty() {
+            found = Some(target);
+            break;
+        }
+        beige.apply(&o);
+    }
+    match found {
+        Some(t) => {
+            g.bench_function("edit_switch", |b| {
+                b.iter(|| {
+                    black_box(
+                        beige
+                            .preview_from(beige.current(), &[(Attribute::Glossy, t)])
+                            .expect("edit"),
+                    )
+                })
+            });
+        }
+        None => eprintln!("no switching edit found on this grid: edit_switch not benched"),
+    }
     g.finish();
 }
 
