@@ -7,7 +7,6 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use brdf_core::Grid;
 use softpca::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeNetworks};
 use softpca::basis::{BasisKind, Coefficients};
 use softpca::hull::ConvexHull;
@@ -16,49 +15,14 @@ use softpca::navigation::{self, Landing, NavigationMethod, Navigator};
 use softpca::perceptual::PerceptualModels;
 use softpca::rbf::{self, ParamGuard, RbfParams};
 use softpca::serrano::{self, SerranoPaths};
-use softpca::train::{TrainParams, TrainingSource, train_cached};
-use std::path::PathBuf;
 use std::process::Command;
-use std::sync::OnceLock;
 
-fn data_dir() -> Option<PathBuf> {
-    match brdf_core::data::data_dir() {
-        Ok(d) => Some(d),
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("reference data missing under CI: {e}");
-            }
-            eprintln!("skipping: reference data not found ({e})");
-            None
-        }
-    }
-}
+use crate::common::data_dir;
 
-struct Loaded {
-    set: ModelSet,
-    path: PathBuf,
-}
+use crate::common::MerlModels as Loaded;
 
-/// The full-grid model set with its perceptual models (same cache and key as `pca.rs`).
 fn models() -> Option<&'static Loaded> {
-    static M: OnceLock<Option<Loaded>> = OnceLock::new();
-    M.get_or_init(|| {
-        let data = data_dir()?;
-        let source = TrainingSource::ReferenceNets {
-            data_dir: data.clone(),
-            grid: Grid::MERL,
-            horizon_tolerance: 0.01,
-        };
-        let params = TrainParams {
-            serrano_projections: Some(data.join("serrano2016/serrano2016_projections_Lab_L.csv")),
-            ..TrainParams::default()
-        };
-        let cache = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/softpca-test-cache");
-        let (set, path, _) =
-            train_cached(&source, &params, Some(&cache), &mut |_| {}).expect("training");
-        Some(Loaded { set, path })
-    })
-    .as_ref()
+    crate::common::merl_models()
 }
 
 fn perceptual(l: &Loaded) -> &PerceptualModels {

@@ -15,28 +15,14 @@ use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
 use softpca::edit::energy::AlbedoQuadrature;
 use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
-use softpca::edit::{EditOptions, EditOutcome, EditSession};
-use std::path::PathBuf;
+use softpca::edit::{EditOptions, EditOutcome, EditSession, SwitchReason};
 use std::sync::{Arc, OnceLock};
 
 const GRID: Grid = Grid::COARSE;
 
-fn data_dir() -> Option<PathBuf> {
-    match brdf_core::data::data_dir() {
-        Ok(d) => Some(d),
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("reference data missing under CI: {e}");
-            }
-            eprintln!("skipping: reference data not found ({e})");
-            None
-        }
-    }
-}
+use crate::common::data_dir;
 
-fn cache_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/softpca-test-cache")
-}
+use crate::common::test_cache_dir as cache_dir;
 
 fn models() -> Option<&'static ReadyModels> {
     static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
@@ -251,6 +237,111 @@ fn beige_fabric_glossy_up_switches_to_full_and_stays_beige() {
         (h1 - h0).abs() < 10.0 && c1 > 0.3 * c0,
         "hue {h0:.1}° → {h1:.1}°, chroma {c0:.1} → {c1:.1}"
     );
+}
+
+/// Models on the full MERL grid: the shared test model set (trained once and cached under
+/// `target/softpca-test-cache`), opened for editing.
+fn merl_models() -> Option<&'static ReadyModels> {
+    static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
+    M.get_or_init(|| {
+        crate::common::merl_models()?;
+        let data = data_dir()?;
+        let req = ModelRequest {
+            data_dir: data,
+            grid: Grid::MERL,
+            cache_dir: Some(cache_dir()),
+            allow_training: true,
+        };
+        Some(ensure_models(&req, &mut |m| eprintln!("models: {m}")).expect("MERL-grid models"))
+    })
+    .as_ref()
+}
+
+/// On the MERL grid the soft basis' glossy network cannot lift beige fabric past glossy ≈ 0.44
+/// (specularity 0.24, short of the 0.4 threshold): the session must switch soft → full because
+/// the soft basis stalled (the full basis gets closer), with a continuous displayed value, and
+/// the result must become glossy (a highlight: specularity above the threshold) and stay beige.
+fn merl_grid_stall_case(name: &str, a: Attribute, target: f64, reach: f64) {
+    let Some(m) = merl_models() else { return };
+    let data = data_dir().expect("data");
+    let src = brdf_core::ReferenceSources::load(&data).expect("sources");
+    let t = Arc::new(
+        src.tabulate_with(
+            SourceKind::Nbrdf,
+            name,
+            Grid::MERL,
+            TabulateOptions {
+                horizon_tolerance: 0.01,
+            },
+        )
+        .expect("tabulate"),
+    );
+    let mut s = EditSession::new(m.edit.clone(), t, EditOptions::default()).expect("session");
+    assert_eq!(s.basis(), BasisKind::Soft);
+    let v0 = s.attributes()[a.index()];
+    let steps = 8;
+    let mut last = v0;
+    let mut visited = vec![s.basis()];
+    let mut stall_switches = 0;
+    for i in 1..=steps {
+        let tv = v0 + (target - v0) * i as f64 / steps as f64;
+        let o = s.edit(a, tv).expect("edit");
+        for e in &o.switches {
+            assert!(
+                e.max_jump <= 0.05,
+                "displayed jump {} at a switch",
+                e.max_jump
+            );
+            if e.reason == SwitchReason::Stall {
+                stall_switches += 1;
+            }
+        }
+        visited.extend(&o.basis_path[1..]);
+        let v = o.after[a.index()];
+        assert!(v >= last - 0.01, "{name}: {a} fell {last:.3} → {v:.3}");
+        last = v;
+        eprintln!(
+            "merl {name} {a} target {tv:.3} → {v:.3} {:?} spec {:.3}",
+            o.basis_path, o.state.specularity
+        );
+    }
+    assert!(
+        visited.contains(&BasisKind::Full),
+        "{name}: no soft→full switch: {visited:?}"
+    );
+    assert!(
+        stall_switches >= 1,
+        "{name}: expected a stall switch: {visited:?}"
+    );
+    assert!(last > reach, "{name}: {a} reached only {last:.3}");
+    assert!(
+        s.current().specularity >= 0.4,
+        "{name}: no highlight: specularity {:.3}",
+        s.current().specularity
+    );
+    let (edited, _) = s.table();
+    assert_valid(
+        &edited,
+        &AlbedoQuadrature::for_grid(Grid::MERL),
+        "merl beige",
+    );
+    let (h0, c0) = hue(s.original());
+    let (h1, c1) = hue(&edited);
+    assert!(
+        (h1 - h0).abs() < 10.0 && c1 > 0.3 * c0,
+        "{name}: hue {h0:.1}° → {h1:.1}°, chroma {c0:.1} → {c1:.1}"
+    );
+}
+
+#[test]
+fn merl_grid_beige_fabric_glossy_up_switches_on_stall_and_stays_beige() {
+    merl_grid_stall_case("beige-fabric", Attribute::Glossy, 1.0, 0.7);
+}
+
+/// The same on blue fabric, metallic ↑ (stalled at 0.437, specularity 0.18, before the stall switch).
+#[test]
+fn merl_grid_blue_fabric_metallic_up_switches_on_stall_and_stays_blue() {
+    merl_grid_stall_case("blue-fabric", Attribute::Metallic, 0.8, 0.6);
 }
 
 #[test]

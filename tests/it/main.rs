@@ -2,5 +2,6 @@
 
 mod attributes;
 mod brdf;
+mod common;
 mod editing;
 mod pca;

@@ -7,57 +7,19 @@
 
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
-use brdf_core::Grid;
 use softpca::basis::{BasisKind, NUM_COORDS};
 use softpca::models::ModelSet;
 use softpca::serrano_coords::{SerranoReference, agreement};
 use softpca::specularity::{SPECULARITY_THRESHOLD, specularity_from_coefficients};
-use softpca::train::{TrainParams, TrainingSource, train_cached};
-use std::path::PathBuf;
-use std::sync::OnceLock;
 
-fn data_dir() -> Option<PathBuf> {
-    match brdf_core::data::data_dir() {
-        Ok(d) => Some(d),
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("reference data missing under CI: {e}");
-            }
-            eprintln!("skipping: reference data not found ({e})");
-            None
-        }
-    }
-}
+use crate::common::data_dir;
 
-fn projections(data: &std::path::Path) -> PathBuf {
+fn projections(data: &std::path::Path) -> std::path::PathBuf {
     data.join("serrano2016/serrano2016_projections_Lab_L.csv")
 }
 
-/// The models trained on the reference nets on the full MERL grid (cached under target/).
 fn merl_models() -> Option<&'static ModelSet> {
-    static M: OnceLock<Option<ModelSet>> = OnceLock::new();
-    M.get_or_init(|| {
-        let data = data_dir()?;
-        let source = TrainingSource::ReferenceNets {
-            data_dir: data.clone(),
-            grid: Grid::MERL,
-            horizon_tolerance: 0.01,
-        };
-        let params = TrainParams {
-            serrano_projections: Some(projections(&data)),
-            ..TrainParams::default()
-        };
-        let cache = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/softpca-test-cache");
-        let (set, path, hit) =
-            train_cached(&source, &params, Some(&cache), &mut |_| {}).expect("training");
-        eprintln!(
-            "models: {} ({})",
-            path.display(),
-            if hit { "cached" } else { "trained" }
-        );
-        Some(set)
-    })
-    .as_ref()
+    crate::common::merl_models().map(|m| &m.set)
 }
 
 #[test]

@@ -167,7 +167,7 @@ pub fn run(args: Args) -> Result<()> {
                 "basis_path": o.basis_path,
                 "specularity": o.state.specularity,
                 "switches": o.switches.iter().map(|e| serde_json::json!({
-                    "from": e.from, "to": e.to, "specularity": e.specularity,
+                    "reason": e.reason, "from": e.from, "to": e.to, "specularity": e.specularity,
                     "specularity_after": e.specularity_after, "max_jump": e.max_jump,
                     "svm_from": e.svm_from, "svm_to": e.svm_to,
                 })).collect::<Vec<_>>(),

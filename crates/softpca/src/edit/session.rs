@@ -344,12 +344,45 @@ pub struct EditOptions {
     pub offset_fade_factor: f64,
     /// Most basis switches in one edit.
     pub max_switches: usize,
+    /// Stall switching: when a leg ends farther than this (RMS over the targets) from the
+    /// targets while its specularity moved toward the active basis' threshold, the navigated
+    /// point is tried in the other basis. 0 disables stall switching.
+    #[serde(default = "default_stall_gap")]
+    pub stall_gap: f64,
+    /// A stall switch is taken only if the other basis ends at least this much closer (RMS over
+    /// the targets) than the stalled leg, so that noise between the two networks does not switch.
+    #[serde(default = "default_stall_gain")]
+    pub stall_gain: f64,
+    /// A stall switch is tried only where the navigated point lies within this distance
+    /// (pcL/100) of the other basis' hull: far outside it that basis' networks extrapolate.
+    #[serde(default = "default_stall_hull_tol")]
+    pub stall_hull_tol: f64,
+    /// A stall switch is tried only within this factor of the other basis' threshold
+    /// (soft → full: specularity ≥ down/reach; full → soft: ≤ up·reach).
+    #[serde(default = "default_stall_reach")]
+    pub stall_reach: f64,
     /// Optimiser settings.
     pub solver: SolverOptions,
     /// Largest allowed directional albedo of a produced table.
     pub energy_limit: f64,
     /// How the start basis is chosen.
     pub start_basis: StartBasis,
+}
+
+fn default_stall_gap() -> f64 {
+    0.02
+}
+
+fn default_stall_gain() -> f64 {
+    0.02
+}
+
+fn default_stall_reach() -> f64 {
+    5.0
+}
+
+fn default_stall_hull_tol() -> f64 {
+    0.1
 }
 
 impl Default for EditOptions {
@@ -361,6 +394,10 @@ impl Default for EditOptions {
             residual_fade: 1.0,
             offset_fade_factor: 4.0,
             max_switches: 3,
+            stall_gap: default_stall_gap(),
+            stall_gain: default_stall_gain(),
+            stall_hull_tol: default_stall_hull_tol(),
+            stall_reach: default_stall_reach(),
             solver: SolverOptions::default(),
             energy_limit: 1.0,
             start_basis: StartBasis::Auto,
@@ -408,9 +445,24 @@ pub struct PathPoint {
     pub svm_specular: Option<bool>,
 }
 
+/// Why a basis switch happened.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SwitchReason {
+    /// The specularity crossed the active basis' hysteresis threshold (paper §5).
+    #[default]
+    Threshold,
+    /// The active basis stalled short of the target while heading for its threshold (its
+    /// networks cannot move the attribute further inside its hull), and the same table navigated
+    /// to the other basis gets measurably closer to the target there.
+    Stall,
+}
+
 /// A basis switch during an edit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SwitchEvent {
+    /// Why it switched.
+    #[serde(default)]
+    pub reason: SwitchReason,
     /// From.
     pub from: BasisKind,
     /// To.
@@ -1100,6 +1152,7 @@ impl EditSession {
         let mut iterations = 0u64;
         let mut evaluations = 0usize;
         let mut svm_disagreements = 0usize;
+        let mut stall_tried = false;
         let stop;
         loop {
             let leg = self.leg(basis, &coeffs, carry, &tg, hold);
@@ -1108,13 +1161,14 @@ impl EditSession {
                 .hull
                 .relaxed_to_contain(&x_start);
             let can_switch = switches.len() < self.options.max_switches;
+            let eff = carry.effective(&hyst, basis);
             let mut monitor = |prev: &Vec5, cur: &Vec5| {
                 if !can_switch {
                     return Control::Continue;
                 }
                 let sp = leg.point(prev).spec;
                 let sc = leg.point(cur).spec;
-                if hyst.crossing(basis, sp, sc).is_some() {
+                if eff.crossing(basis, sp, sc).is_some() {
                     Control::Stop
                 } else {
                     Control::Continue
@@ -1151,53 +1205,45 @@ impl EditSession {
             }
             match report.last_step {
                 Some((prev, cur)) if report.reason == StopReason::Monitor => {
-                    let level = hyst.threshold(basis);
+                    let level = eff.threshold(basis);
                     let lerp = |t: f64| -> Vec5 {
                         std::array::from_fn(|i| prev[i] + t * (cur[i] - prev[i]))
                     };
                     let t = bisect(|t| leg.point(&lerp(t)).spec, level, 1e-9, 60);
                     let xc = lerp(t);
                     record(&xc, &mut path);
-                    let p = leg.point(&xc);
-                    let before_sw = leg.displayed(&xc, &p, &[true; ATTRIBUTE_COUNT], None);
-                    let (y, _, ab) = leg.other(&p);
-                    let to = other(basis);
-                    // Raw prediction in the new basis, then the offset that makes the displayed
-                    // value continuous, anchored at the new basis' own specularity.
-                    let raw = self.state_at(to, ab, CarriedOffset::default(), "");
-                    let mut offset = [0.0; ATTRIBUTE_COUNT];
-                    for a in 0..ATTRIBUTE_COUNT {
-                        offset[a] = before_sw[a] - raw.attributes[a];
-                    }
-                    let new_carry = CarriedOffset {
-                        offset,
-                        anchor: raw.specularity.max(1e-12),
-                    };
-                    let after_state = self.state_at(to, ab, new_carry, "");
-                    let after_sw = after_state.attributes;
-                    let max_jump = before_sw
-                        .iter()
-                        .zip(&after_sw)
-                        .map(|(a, b)| (a - b).abs())
-                        .fold(0.0, f64::max);
-                    switches.push(SwitchEvent {
-                        from: basis,
-                        to,
-                        specularity: p.spec,
-                        specularity_after: after_state.specularity,
-                        x_from: xc,
-                        x_to: y,
-                        attributes_before: before_sw,
-                        attributes_after: after_sw,
-                        max_jump,
-                        svm_from: frontier.map(|f| f(&xc)),
-                        svm_to: self.models.data[bi(to)].frontier.as_ref().map(|f| f(&y)),
-                        path_index: path.len() - 1,
-                    });
-                    basis = to;
+                    let (ev, after_state) =
+                        self.switch_at(&leg, &xc, SwitchReason::Threshold, path.len() - 1);
+                    switches.push(ev);
+                    basis = after_state.basis;
                     coeffs = after_state.coefficients;
-                    carry = new_carry;
+                    carry = after_state.carry;
                     basis_path.push(basis);
+                }
+                _ if can_switch && !stall_tried => {
+                    // Stall switch: the leg converged (or ran out of iterations) short of the
+                    // targets while its specularity moved toward this basis' threshold.
+                    stall_tried = true;
+                    let x_end = report.x;
+                    match self.stall_switch(&leg, &x_start, &x_end, &tg, hold, path.len()) {
+                        Some((ev, after_state)) => {
+                            if report.path.last() != Some(&x_end) {
+                                record(&x_end, &mut path);
+                            }
+                            let mut ev = ev;
+                            ev.path_index = path.len() - 1;
+                            switches.push(ev);
+                            basis = after_state.basis;
+                            coeffs = after_state.coefficients;
+                            carry = after_state.carry;
+                            basis_path.push(basis);
+                        }
+                        None => {
+                            coeffs = leg.coefficients(&x_end);
+                            stop = report.reason;
+                            break;
+                        }
+                    }
                 }
                 _ => {
                     coeffs = leg.coefficients(&report.x);
@@ -1239,6 +1285,132 @@ impl EditSession {
             elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
             state,
         })
+    }
+
+    /// Navigate the point `xc` of `leg` to the other basis and build the switch event and the
+    /// state there, with the offset that keeps the displayed attributes continuous.
+    fn switch_at(
+        &self,
+        leg: &Leg<'_>,
+        xc: &Vec5,
+        reason: SwitchReason,
+        path_index: usize,
+    ) -> (SwitchEvent, EditState) {
+        let basis = leg.basis;
+        let p = leg.point(xc);
+        let before_sw = leg.displayed(xc, &p, &[true; ATTRIBUTE_COUNT], None);
+        let (y, _, ab) = leg.other(&p);
+        let to = other(basis);
+        // Raw prediction in the new basis, then the offset that makes the displayed value
+        // continuous, anchored at the new basis' own specularity.
+        let raw = self.state_at(to, ab, CarriedOffset::default(), "");
+        let mut offset = [0.0; ATTRIBUTE_COUNT];
+        for a in 0..ATTRIBUTE_COUNT {
+            offset[a] = before_sw[a] - raw.attributes[a];
+        }
+        let anchor = raw.specularity.max(1e-12);
+        let h = &self.options.hysteresis;
+        let return_level = match (reason, to) {
+            (SwitchReason::Threshold, _) => None,
+            (SwitchReason::Stall, BasisKind::Full) => Some(anchor * h.down / h.up),
+            (SwitchReason::Stall, BasisKind::Soft) => Some(anchor * h.up / h.down),
+        };
+        let new_carry = CarriedOffset {
+            offset,
+            anchor,
+            return_level,
+        };
+        let after_state = self.state_at(to, ab, new_carry, "");
+        let after_sw = after_state.attributes;
+        let max_jump = before_sw
+            .iter()
+            .zip(&after_sw)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let ev = SwitchEvent {
+            reason,
+            from: basis,
+            to,
+            specularity: p.spec,
+            specularity_after: after_state.specularity,
+            x_from: *xc,
+            x_to: y,
+            attributes_before: before_sw,
+            attributes_after: after_sw,
+            max_jump,
+            svm_from: self.models.data[bi(basis)].frontier.as_ref().map(|f| f(xc)),
+            svm_to: self.models.data[bi(to)].frontier.as_ref().map(|f| f(&y)),
+            path_index,
+        };
+        (ev, after_state)
+    }
+
+    /// RMS distance of the displayed targets from their values at `x` of `leg`.
+    fn target_gap(leg: &Leg<'_>, x: &Vec5, tg: &[(usize, f64)]) -> f64 {
+        if tg.is_empty() {
+            return 0.0;
+        }
+        let p = leg.point(x);
+        let v = leg.displayed(x, &p, &leg.is_target, None);
+        let ss: f64 = tg.iter().map(|&(a, t)| (v[a] - t).powi(2)).sum();
+        (ss / tg.len() as f64).sqrt()
+    }
+
+    /// The stall switch (see [`SwitchReason::Stall`]): when the leg ended at `x_end` farther than
+    /// `stall_gap` from the targets, its specularity moved from `x_start` toward this basis'
+    /// threshold (up in soft, down in full: the hysteresis direction, so it never ping-pongs), the
+    /// navigated point lies inside the other basis' hull, and a trial edit there ends at least
+    /// `stall_gain` closer to the targets, switch at `x_end`.
+    fn stall_switch(
+        &self,
+        leg: &Leg<'_>,
+        x_start: &Vec5,
+        x_end: &Vec5,
+        tg: &[(usize, f64)],
+        hold: Option<&[f64; ATTRIBUTE_COUNT]>,
+        path_index: usize,
+    ) -> Option<(SwitchEvent, EditState)> {
+        let o = &self.options;
+        if o.stall_gap <= 0.0 || tg.is_empty() {
+            return None;
+        }
+        let gap = Self::target_gap(leg, x_end, tg);
+        if gap <= o.stall_gap {
+            return None;
+        }
+        let s0 = leg.point(x_start).spec;
+        let s1 = leg.point(x_end).spec;
+        let heading = match leg.basis {
+            BasisKind::Soft => s1 > s0,
+            BasisKind::Full => s1 < s0,
+        };
+        // Only near the other basis' side of the band: a factor `stall_reach` below `down` for
+        // soft → full, above `up` for full → soft (a spec-4 material is no job for the soft basis).
+        let h = &o.hysteresis;
+        let near = match leg.basis {
+            BasisKind::Soft => s1 * o.stall_reach >= h.down,
+            BasisKind::Full => s1 <= h.up * o.stall_reach,
+        };
+        if !heading || !near {
+            return None;
+        }
+        let (ev, after_state) = self.switch_at(leg, x_end, SwitchReason::Stall, path_index);
+        let to = after_state.basis;
+        if self.models.data[bi(to)].hull.max_violation(&ev.x_to) > o.stall_hull_tol {
+            return None;
+        }
+        let trial = self.leg(to, &after_state.coefficients, after_state.carry, tg, hold);
+        let hull = self.models.data[bi(to)].hull.relaxed_to_contain(&trial.x0);
+        let rep = minimise(
+            &trial,
+            &hull,
+            trial.x0,
+            &o.solver,
+            &mut super::solver::NoMonitor,
+        )
+        .ok()?;
+        let gap_other = Self::target_gap(&trial, &rep.x, tg);
+        (gap_other + o.stall_gain <= gap).then_some((ev, after_state))
     }
 
     /// Residual weight of a state (1 = full residual, i.e. no edit).
@@ -1473,6 +1645,7 @@ mod tests {
                 let carry = CarriedOffset {
                     offset: [0.03; ATTRIBUTE_COUNT],
                     anchor: s.current().specularity,
+                    return_level: None,
                 };
                 let leg = s.leg(basis, &c, carry, &tg, Some(&hold));
                 let mut x = leg.x0;

@@ -16,6 +16,15 @@
 //!   the switch into the new basis' domain. The displayed value is continuous at the switch by
 //!   construction (numerically: ≤ 1e-9), the optimiser sees the same displayed value, and the
 //!   slope the fade adds is spread over a factor 4 of specularity instead of 0.05.
+//! - **Stall** (`SwitchReason::Stall` in the session): a threshold is not the only reason to switch.
+//!   On the MERL grid the soft basis' networks cannot lift beige fabric past glossy ≈ 0.44: the
+//!   edit converges at specularity 0.24, short of 0.4, and would never switch. When a leg ends
+//!   short of its targets while its specularity moved toward the active threshold, near the other
+//!   basis' side of the band and inside (within a tolerance of) its hull, the session runs the edit
+//!   from the navigated point in the other basis and switches there if that ends measurably
+//!   closer. The carried offset keeps the displayed value continuous as for a threshold switch,
+//!   and the way back gets the band's relative hysteresis from the switch point
+//!   ([`CarriedOffset::return_level`]) so a stall switch below `down` does not ping-pong.
 
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -101,9 +110,30 @@ pub struct CarriedOffset {
     pub offset: [f64; crate::attributes::ATTRIBUTE_COUNT],
     /// Specularity at the switch (0 = no offset).
     pub anchor: f64,
+    /// After a stall switch (which lands outside the new basis' own side of the band): the
+    /// specularity at which the session may switch back by threshold, the switch point scaled by
+    /// the band's ratio (`anchor·down/up` in full, `anchor·up/down` in soft), so the return
+    /// keeps the same relative hysteresis instead of ping-ponging at the ordinary threshold.
+    #[serde(default)]
+    pub return_level: Option<f64>,
 }
 
 impl CarriedOffset {
+    /// The thresholds in effect in basis `active` with this carry (see `return_level`).
+    pub fn effective(&self, h: &Hysteresis, active: BasisKind) -> Hysteresis {
+        match (self.return_level, active) {
+            (Some(r), BasisKind::Full) => Hysteresis {
+                up: h.up,
+                down: h.down.min(r),
+            },
+            (Some(r), BasisKind::Soft) => Hysteresis {
+                up: h.up.max(r),
+                down: h.down,
+            },
+            (None, _) => *h,
+        }
+    }
+
     /// Fade weight at specularity `s` in basis `active`, and `d weight / ds`.
     pub fn fade(&self, active: BasisKind, s: f64, factor: f64) -> (f64, f64) {
         if self.anchor <= 0.0 || s <= 0.0 || !s.is_finite() {
@@ -181,6 +211,7 @@ mod tests {
         let c = CarriedOffset {
             offset: [0.1; crate::attributes::ATTRIBUTE_COUNT],
             anchor: 0.4,
+            return_level: None,
         };
         // Full: 1 at and below the anchor, 0 from 4× the anchor, C¹ in between.
         assert_eq!(c.fade(BasisKind::Full, 0.3, 4.0), (1.0, 0.0));
@@ -201,6 +232,32 @@ mod tests {
             CarriedOffset::default().fade(BasisKind::Full, 1.0, 4.0),
             (0.0, 0.0)
         );
+    }
+
+    #[test]
+    fn return_level_widens_the_band_after_a_stall_switch() {
+        let h = Hysteresis::default();
+        let mut c = CarriedOffset {
+            anchor: 0.1,
+            return_level: Some(0.1 * h.down / h.up),
+            ..CarriedOffset::default()
+        };
+        let e = c.effective(&h, BasisKind::Full);
+        assert_eq!(e.up, h.up);
+        assert!((e.down - 0.0875).abs() < 1e-12);
+        // Rising above 0.35 and falling back below it no longer switches back.
+        assert_eq!(e.crossing(BasisKind::Full, 0.36, 0.2), None);
+        assert_eq!(
+            e.crossing(BasisKind::Full, 0.09, 0.08),
+            Some(BasisKind::Soft)
+        );
+        // Never narrower than the configured band, and the soft side mirrors it.
+        c.return_level = Some(0.5);
+        assert_eq!(c.effective(&h, BasisKind::Full), h);
+        c.return_level = Some(2.0);
+        assert_eq!(c.effective(&h, BasisKind::Soft).up, 2.0);
+        c.return_level = None;
+        assert_eq!(c.effective(&h, BasisKind::Soft), h);
     }
 
     #[test]

@@ -1,0 +1,60 @@
+//! Fixtures shared by the modules of the integration binary: the data folder (missing data is a
+//! failure under `CI`, a printed skip otherwise) and the one full-grid model set every MERL-grid
+//! test uses, trained once per test binary run with the editor's own parameters and cached under
+//! `target/softpca-test-cache` (later runs load it in well under a second).
+
+#![allow(clippy::expect_used)]
+
+use brdf_core::Grid;
+use softpca::models::ModelSet;
+use softpca::train::train_cached;
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+/// The reference data folder; panics under `CI` when it is missing, else prints and returns `None`.
+pub fn data_dir() -> Option<PathBuf> {
+    match brdf_core::data::data_dir() {
+        Ok(d) => Some(d),
+        Err(e) => {
+            if std::env::var_os("CI").is_some() {
+                panic!("reference data missing under CI: {e}");
+            }
+            eprintln!("skipping: reference data not found ({e})");
+            None
+        }
+    }
+}
+
+/// The tests' model cache (inside target/, outside git).
+pub fn test_cache_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/softpca-test-cache")
+}
+
+/// A trained model set and the file it was cached in.
+pub struct MerlModels {
+    /// The set (bases, perceptual models, report).
+    pub set: ModelSet,
+    /// Its cache file.
+    pub path: PathBuf,
+}
+
+/// The models trained on the 100 reference nets on the full MERL grid, with the editor's training
+/// parameters (so `softpca::edit::setup::ensure_models` finds the same cache entry).
+pub fn merl_models() -> Option<&'static MerlModels> {
+    static M: OnceLock<Option<MerlModels>> = OnceLock::new();
+    M.get_or_init(|| {
+        let data = data_dir()?;
+        let source = softpca::edit::setup::editor_source(&data, Grid::MERL);
+        let params = softpca::edit::setup::editor_train_params(&data);
+        let cache = test_cache_dir();
+        let (set, path, hit) =
+            train_cached(&source, &params, Some(&cache), &mut |_| {}).expect("training");
+        eprintln!(
+            "models: {} ({})",
+            path.display(),
+            if hit { "cached" } else { "trained" }
+        );
+        Some(MerlModels { set, path })
+    })
+    .as_ref()
+}
