@@ -229,69 +229,72 @@ pub fn read_merl(path: impl AsRef<Path>) -> Result<BrdfTable, MerlError> {
             got: size,
         });
     }
-    let data_len = (expected - HEADER_BYTES) as usize;
-    let mut bytes = Vec::with_capacity(data_len);
-    (&mut file)
-        .take(data_len as u64)
-        .read_to_end(&mut bytes)
-        .map_err(io_err(path))?;
-    if bytes.len() != data_len {
-        // The file shrank between the size check and the read.
-        return Err(MerlError::Truncated {
-            path: path.to_path_buf(),
-            dims,
-            expected,
-            got: HEADER_BYTES + bytes.len() as u64,
-        });
-    }
-    decode(path, grid, &bytes)
+    decode_stream(path, grid, &mut file, dims, expected)
 }
 
-/// Decode the data part (after the header) of a MERL file.
-fn decode(path: &Path, grid: Grid, bytes: &[u8]) -> Result<BrdfTable, MerlError> {
-    const CHUNK: usize = 1 << 14;
+/// Decode the data part (after the header) of a MERL file while reading it: the file is read in
+/// blocks into one small reused buffer and converted straight into the table, so no second
+/// file-sized buffer is allocated (fresh pages are what dominates the cost of a naive read).
+fn decode_stream(
+    path: &Path,
+    grid: Grid,
+    file: &mut std::fs::File,
+    dims: [i32; 3],
+    expected: u64,
+) -> Result<BrdfTable, MerlError> {
+    const BLOCK_VALUES: usize = 1 << 17; // 1 MiB of f64 per read
     let n = grid.cell_count();
-    debug_assert_eq!(bytes.len(), 24 * n);
-    let mut values = vec![0.0f32; 3 * n];
-    // Convert (stored × scale) channel by channel, finding the first non-finite value.
-    let mut first_bad: Option<(usize, f64)> = None;
-    for (ch, (out_ch, in_ch)) in values.chunks_mut(n).zip(bytes.chunks(8 * n)).enumerate() {
-        let scale = CHANNEL_SCALE[ch];
-        let bad = out_ch
-            .par_chunks_mut(CHUNK)
-            .zip(in_ch.par_chunks(8 * CHUNK))
-            .enumerate()
-            .filter_map(|(ci, (out, inp))| {
-                let mut bad = None;
-                for (i, (o, b)) in out.iter_mut().zip(inp.chunks_exact(8)).enumerate() {
-                    let raw = f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
-                    *o = if raw >= 0.0 {
-                        (raw * scale) as f32
-                    } else {
-                        INVALID_VALUE
-                    };
-                    if !raw.is_finite() && bad.is_none() {
-                        bad = Some((ch * n + ci * CHUNK + i, raw));
-                    }
+    let mut values: Vec<f32> = Vec::with_capacity(3 * n);
+    let mut buf = vec![0u8; 8 * BLOCK_VALUES];
+    let mut done = 0usize; // values converted so far
+    for (ch, &scale) in CHANNEL_SCALE.iter().enumerate() {
+        let channel_end = (ch + 1) * n;
+        while done < channel_end {
+            let take = BLOCK_VALUES.min(channel_end - done);
+            let bytes = &mut buf[..8 * take];
+            if let Err(e) = file.read_exact(bytes) {
+                if e.kind() == std::io::ErrorKind::UnexpectedEof {
+                    // The file shrank between the size check and the read.
+                    return Err(MerlError::Truncated {
+                        path: path.to_path_buf(),
+                        dims,
+                        expected,
+                        got: HEADER_BYTES + 8 * done as u64,
+                    });
                 }
-                bad
-            })
-            .min_by_key(|(idx, _)| *idx);
-        if bad.is_some() {
-            first_bad = bad;
-            break;
+                return Err(io_err(path)(e));
+            }
+            let mut all_finite = true;
+            values.extend(bytes.chunks_exact(8).map(|b| {
+                let raw = f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
+                all_finite &= raw.is_finite();
+                if raw >= 0.0 {
+                    (raw * scale) as f32
+                } else {
+                    INVALID_VALUE
+                }
+            }));
+            if !all_finite {
+                let (i, value) = bytes
+                    .chunks_exact(8)
+                    .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
+                    .enumerate()
+                    .find(|(_, v)| !v.is_finite())
+                    .unwrap_or((0, f64::NAN));
+                let index = done + i;
+                return Err(MerlError::NotFinite {
+                    path: path.to_path_buf(),
+                    index,
+                    channel: index / n,
+                    cell: index % n,
+                    value,
+                });
+            }
+            done += take;
         }
     }
-    if let Some((index, value)) = first_bad {
-        return Err(MerlError::NotFinite {
-            path: path.to_path_buf(),
-            index,
-            channel: index / n,
-            cell: index % n,
-            value,
-        });
-    }
     // A cell is invalid when any channel is.
+    const CHUNK: usize = 1 << 14;
     let (r, gb) = values.split_at_mut(n);
     let (g, b) = gb.split_at_mut(n);
     r.par_chunks_mut(CHUNK)
