@@ -7,7 +7,7 @@ use brdf_core::sources::SourceKind;
 use brdf_core::{BrdfTable, TabulateOptions};
 use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
-use softpca::edit::setup::{ModelRequest, editor_train_params, ensure_models};
+use softpca::edit::setup::editor_train_params;
 use softpca::edit::{EditOptions, EditSession};
 use softpca::frontier::{Frontier, FrontierParams};
 use softpca::hull::ConvexHull;
@@ -64,16 +64,7 @@ pub fn run(args: Args) -> Result<()> {
     let grid = args.grid.grid();
     let n = args.repeats as usize;
     let data = brdf_core::data::data_dir().context("cannot find the reference data")?;
-    let ready = ensure_models(
-        &ModelRequest {
-            data_dir: data.clone(),
-            grid,
-            cache_dir: args.cache_dir.clone(),
-            allow_training: true,
-        },
-        &mut |m| eprintln!("  {m}"),
-    )
-    .context("cannot prepare the models")?;
+    let ready = super::common::prepare_models(&data, grid, args.cache_dir.as_deref())?;
     let sources = brdf_core::ReferenceSources::load(&data)?;
     let opts = TabulateOptions {
         horizon_tolerance: 0.01,

@@ -4,6 +4,7 @@
 use anyhow::{Context, Result, bail};
 use brdf_core::sources::{ReferenceSources, SourceKind};
 use brdf_core::{BrdfTable, Grid};
+use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
 use std::path::Path;
 
 /// Grid choice on the command line.
@@ -116,4 +117,19 @@ pub fn print_json(v: &serde_json::Value) -> Result<()> {
     serde_json::to_writer_pretty(&mut out, v).context("cannot write JSON to stdout")?;
     writeln!(out).context("cannot write to stdout")?;
     Ok(())
+}
+
+/// The editing models for `grid` from the cache (or `cache_dir`), training and caching them on the
+/// first run; progress goes to stderr.
+pub fn prepare_models(data: &Path, grid: Grid, cache_dir: Option<&Path>) -> Result<ReadyModels> {
+    ensure_models(
+        &ModelRequest {
+            data_dir: data.to_path_buf(),
+            grid,
+            cache_dir: cache_dir.map(Path::to_path_buf),
+            allow_training: true,
+        },
+        &mut |m| eprintln!("  {m}"),
+    )
+    .context("cannot prepare the models")
 }

@@ -9,7 +9,6 @@ use brdf_core::sources::SourceKind;
 use brdf_core::{Interpolation, TabulateOptions};
 use softpca::attributes::Attribute;
 use softpca::edit::energy::AlbedoQuadrature;
-use softpca::edit::setup::{ModelRequest, ensure_models};
 use softpca::edit::{EditOptions, EditSession};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -104,16 +103,7 @@ pub fn run(args: Args) -> Result<()> {
     let grid = args.grid.grid();
     eprintln!("models for the {grid} grid (trained and cached on the first run)…");
     let t0 = std::time::Instant::now();
-    let ready = ensure_models(
-        &ModelRequest {
-            data_dir: data.clone(),
-            grid,
-            cache_dir: args.cache_dir.clone(),
-            allow_training: true,
-        },
-        &mut |m| eprintln!("  {m}"),
-    )
-    .context("cannot prepare the models")?;
+    let ready = super::common::prepare_models(&data, grid, args.cache_dir.as_deref())?;
     eprintln!(
         "models ready in {:.1} s ({}, {})",
         t0.elapsed().as_secs_f64(),
