@@ -21,8 +21,8 @@ fn softpca_bin() -> PathBuf {
     let bin = dir.join(format!("softpca{}", std::env::consts::EXE_SUFFIX));
     assert!(
         bin.is_file(),
-        "{} not found: build it first (cargo build --release -p softpca-cli, or run \
-         cargo test --workspace --release)",
+        "{} not found: `cargo test --workspace --release` builds it (or cargo build --release -p \
+         softpca-cli first when running -p softpca-tests alone)",
         bin.display()
     );
     bin
