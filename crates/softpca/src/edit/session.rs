@@ -804,38 +804,21 @@ impl Leg<'_> {
         (y, jac, ab)
     }
 
-    /// Displayed attributes (and gradients) for the attributes in `want`: the active basis'
+    /// Displayed attributes for the attributes in `want` (0 for the others): the active basis'
     /// networks plus the offset carried across the last switch (faded with specularity).
     fn displayed(
         &self,
         x: &Vec5,
         p: &Point,
         want: &[bool; ATTRIBUTE_COUNT],
-        grads: Option<&mut [Vec5; ATTRIBUTE_COUNT]>,
     ) -> [f64; ATTRIBUTE_COUNT] {
-        let (fw, dfw) = self
+        let (fw, _) = self
             .carry
             .fade(self.basis, p.spec, self.s.options.offset_fade_factor);
-        let act = &self.s.models.data[bi(self.basis)].nets;
-        let mut out = [0.0; ATTRIBUTE_COUNT];
-        let mut grads = grads;
+        let mut out = self.s.models.data[bi(self.basis)].nets.values(x, want);
         for a in 0..ATTRIBUTE_COUNT {
-            if !want[a] {
-                continue;
-            }
-            let off = self.carry.offset[a];
-            match grads.as_deref_mut() {
-                Some(g) => {
-                    let mut ga = [0.0; DIM];
-                    out[a] = act.eval(a, x, Some(&mut ga)) + fw * off;
-                    if off != 0.0 && dfw != 0.0 {
-                        for j in 0..DIM {
-                            ga[j] += off * dfw * p.dspec[j];
-                        }
-                    }
-                    g[a] = ga;
-                }
-                None => out[a] = act.eval(a, x, None) + fw * off,
+            if want[a] {
+                out[a] += fw * self.carry.offset[a];
             }
         }
         out
@@ -855,31 +838,48 @@ impl Leg<'_> {
 }
 
 impl Objective for Leg<'_> {
+    /// `Σ_targets (v_a − t_a)² + w_h·Σ_others (v_a − h_a)² + λ‖x − x₀‖²` over the displayed values
+    /// `v_a = z_a(x) + fade(spec(x))·offset_a`; its gradient is `Σ_a c_a ∇v_a + 2λ(x − x₀)` with
+    /// `c_a = 2(v_a − t_a)` (or `2w_h(v_a − h_a)`), which the networks sum in one pass.
     fn eval(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
         let p = self.point(x);
         let want = self.want();
-        let mut g = [[0.0; DIM]; ATTRIBUTE_COUNT];
-        let v = self.displayed(x, &p, &want, Some(&mut g));
-        *grad = [0.0; DIM];
+        let (fw, dfw) = self
+            .carry
+            .fade(self.basis, p.spec, self.s.options.offset_fade_factor);
+        let off = &self.carry.offset;
+        let wh = self.s.options.hold_others;
         let mut f = 0.0;
-        for &(a, t) in self.targets {
-            let e = v[a] - t;
-            f += e * e;
+        // Σ_a c_a·offset_a: the carried offset's share of the gradient, along ∇spec.
+        let mut c_off = 0.0;
+        let (_, g) = self.s.models.data[bi(self.basis)]
+            .nets
+            .eval_weighted(x, &want, |z| {
+                let mut c = [0.0; ATTRIBUTE_COUNT];
+                for &(a, t) in self.targets {
+                    let e = z[a] + fw * off[a] - t;
+                    f += e * e;
+                    c[a] = 2.0 * e;
+                }
+                if let Some(h) = self.hold {
+                    for a in 0..ATTRIBUTE_COUNT {
+                        if self.is_target[a] {
+                            continue;
+                        }
+                        let e = z[a] + fw * off[a] - h[a];
+                        f += wh * e * e;
+                        c[a] = 2.0 * wh * e;
+                    }
+                }
+                for a in 0..ATTRIBUTE_COUNT {
+                    c_off += c[a] * off[a];
+                }
+                c
+            });
+        *grad = g;
+        if c_off != 0.0 && dfw != 0.0 {
             for j in 0..DIM {
-                grad[j] += 2.0 * e * g[a][j];
-            }
-        }
-        if let Some(h) = self.hold {
-            let wh = self.s.options.hold_others;
-            for a in 0..ATTRIBUTE_COUNT {
-                if self.is_target[a] {
-                    continue;
-                }
-                let e = v[a] - h[a];
-                f += wh * e * e;
-                for j in 0..DIM {
-                    grad[j] += 2.0 * wh * e * g[a][j];
-                }
+                grad[j] += c_off * dfw * p.dspec[j];
             }
         }
         let lam = self.s.options.pull;
@@ -1000,7 +1000,7 @@ impl EditSession {
         let leg = self.leg(basis, &c, carry, &[], None);
         let x = leg.x0;
         let p = leg.point(&x);
-        let attributes = leg.displayed(&x, &p, &[true; ATTRIBUTE_COUNT], None);
+        let attributes = leg.displayed(&x, &p, &[true; ATTRIBUTE_COUNT]);
         EditState {
             basis,
             coefficients: c,
@@ -1298,7 +1298,7 @@ impl EditSession {
     ) -> (SwitchEvent, EditState) {
         let basis = leg.basis;
         let p = leg.point(xc);
-        let before_sw = leg.displayed(xc, &p, &[true; ATTRIBUTE_COUNT], None);
+        let before_sw = leg.displayed(xc, &p, &[true; ATTRIBUTE_COUNT]);
         let (y, _, ab) = leg.other(&p);
         let to = other(basis);
         // Raw prediction in the new basis, then the offset that makes the displayed value
@@ -1351,7 +1351,7 @@ impl EditSession {
             return 0.0;
         }
         let p = leg.point(x);
-        let v = leg.displayed(x, &p, &leg.is_target, None);
+        let v = leg.displayed(x, &p, &leg.is_target);
         let ss: f64 = tg.iter().map(|&(a, t)| (v[a] - t).powi(2)).sum();
         (ss / tg.len() as f64).sqrt()
     }
@@ -1532,7 +1532,7 @@ impl EditSession {
 mod tests {
     use super::*;
     use crate::basis::BasisParams;
-    use crate::edit::nets::tests::synthetic_networks;
+    use crate::edit::nets::tests::{synthetic_networks, synthetic_shared_networks};
     use crate::specularity::most_significant_direction;
     use crate::testutil::{as_refs, synthetic_set};
     use brdf_core::Grid;
@@ -1587,8 +1587,10 @@ mod tests {
                 .map(|(_, t)| b.project(t).unwrap().pcl().map(|l| l / 100.0))
                 .collect()
         };
+        // Shared centres in full (like the trained networks), per-network centres in soft: the
+        // tests run both evaluation paths of `FastNets`.
         let fx = BasisExtras {
-            networks: synthetic_networks(5),
+            networks: synthetic_shared_networks(5),
             hull: box_hull(&coords(&full), 0.05),
             frontier: None,
         };
