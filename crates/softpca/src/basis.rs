@@ -22,6 +22,7 @@
 
 use crate::lab;
 use crate::mapping::{self, CellAngleRule, LOG_EPS, fast_exp, fast_ln};
+use crate::pca_kernels::{self, BLOCK, BlockShape, Isa, MedianSelector, PANEL};
 use crate::specularity::MostSignificantDirection;
 use brdf_core::merl::INVALID_VALUE;
 use brdf_core::{BrdfTable, Grid};
@@ -81,7 +82,7 @@ pub enum MedianRule {
 /// Arithmetic of the Gram matrix `XᵀX`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum GramPrecision {
-    /// `f32` products over blocks of rows (sgemm), block sums accumulated in `f64`.
+    /// `f32` products summed over blocks of ≤ 256 rows, block sums accumulated in `f64`.
     #[default]
     F32Blocks,
     /// Everything in `f64` (dgemm); about twice as slow.
@@ -514,11 +515,9 @@ impl CheckedBasisParams {
             return Err(BasisError::GridTooLarge(grid));
         }
         progress(FitStage::Mapping);
+        let t_start = std::time::Instant::now();
         let tables: Vec<&BrdfTable> = materials.iter().map(|m| m.1).collect();
-        let mask: Vec<bool> = (0..grid.cell_count())
-            .into_par_iter()
-            .map(|f| tables.iter().all(|t| t.is_valid(f)))
-            .collect();
+        let mask = common_mask(&tables, grid.cell_count());
         let run_list = runs_from_mask(&mask);
         drop(mask);
         let valid_flat: Vec<u32> = run_list.iter().flat_map(|&[s, l]| s..s + l).collect();
@@ -528,99 +527,73 @@ impl CheckedBasisParams {
         }
         let cos: Vec<f32> = valid_flat
             .par_iter()
+            .with_min_len(4096)
             .map(|&f| mapping::cosine_map(grid, f as usize, p.cos_angles) as f32)
             .collect();
+        let t_mask = t_start.elapsed().as_secs_f64();
 
-        // Row-major log-mapped, centred data X (rows × ncols).
-        const BLOCK: usize = 256;
-        let tm = std::time::Instant::now();
-        let dbg = tracing::enabled!(tracing::Level::DEBUG);
-        let mut x = vec![0f32; rows * ncols];
+        // Pass 1, streamed over blocks of rows: gather the cosine-weighted columns, take the
+        // per-direction medians, log-map and centre each row, add the block's Gram contribution
+        // into the worker's accumulator. X is never stored whole.
+        let isa = Isa::detect();
+        let shape = BlockShape::new(ncols);
+        let stride = shape.stride();
+        let nthreads = rayon::current_num_threads().max(1);
+        let workers: Vec<std::sync::Mutex<FitWorker>> = (0..nthreads)
+            .map(|_| std::sync::Mutex::new(FitWorker::new(shape, true)))
+            .collect();
+        let worker = || {
+            workers[rayon::current_thread_index().unwrap_or(0) % nthreads]
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+        };
+        let ctx = BlockContext {
+            tables: &tables,
+            flats: &valid_flat,
+            cos: &cos,
+            shape,
+        };
         let mut median = vec![0f32; rows];
         let mut mean = vec![0f32; rows];
-        let avx = has_avx2_fma();
-        let phase_ns: [std::sync::atomic::AtomicU64; 3] = Default::default();
-        x.par_chunks_mut(BLOCK * ncols)
-            .zip(median.par_chunks_mut(BLOCK))
-            .zip(mean.par_chunks_mut(BLOCK))
+        let nblocks = rows.div_ceil(BLOCK);
+        let chunk_rows = nblocks.div_ceil(16).max(1) * BLOCK;
+        for (ci, (med_c, mean_c)) in median
+            .chunks_mut(chunk_rows)
+            .zip(mean.chunks_mut(chunk_rows))
             .enumerate()
-            .for_each_init(
-                || vec![0u32; ncols],
-                |scratch, (b, ((xb, medb), meanb))| {
-                    let r0 = b * BLOCK;
-                    let nr = medb.len();
-                    let flats = &valid_flat[r0..r0 + nr];
-                    let cb = &cos[r0..r0 + nr];
-                    let t0 = dbg.then(std::time::Instant::now);
-                    // Rows of a block are consecutive cells within runs: read each table's three
-                    // channels as contiguous slices per run.
-                    let mut i0 = 0;
-                    while i0 < nr {
-                        let f0 = flats[i0] as usize;
-                        let mut len = 1;
-                        while i0 + len < nr && flats[i0 + len] as usize == f0 + len {
-                            len += 1;
-                        }
-                        for (j, t) in tables.iter().enumerate() {
-                            let (r, g, bl) = (
-                                &t.channel(0)[f0..f0 + len],
-                                &t.channel(1)[f0..f0 + len],
-                                &t.channel(2)[f0..f0 + len],
-                            );
-                            for i in 0..len {
-                                let c = cb[i0 + i];
-                                let o = (i0 + i) * ncols + 3 * j;
-                                xb[o] = r[i] * c;
-                                xb[o + 1] = g[i] * c;
-                                xb[o + 2] = bl[i] * c;
-                            }
-                        }
-                        i0 += len;
-                    }
-                    let t1 = dbg.then(std::time::Instant::now);
-                    for i in 0..nr {
-                        let row = &xb[i * ncols..(i + 1) * ncols];
-                        for (s, v) in scratch.iter_mut().zip(row.iter()) {
-                            // Non-negative floats order like their bit patterns.
-                            *s = v.max(0.0).to_bits();
-                        }
-                        medb[i] = median_of_bits(scratch, p.median);
-                    }
-                    let t2 = dbg.then(std::time::Instant::now);
-                    for i in 0..nr {
-                        let row = &mut xb[i * ncols..(i + 1) * ncols];
-                        let lmed = ((medb[i] as f64) + LOG_EPS).ln() as f32;
-                        meanb[i] = if avx {
-                            // SAFETY: AVX2 and FMA are available (checked at run time).
-                            unsafe { log_map_row_avx2(row, lmed) }
-                        } else {
-                            log_map_row(row, lmed)
-                        };
-                    }
-                    if let (Some(t0), Some(t1), Some(t2)) = (t0, t1, t2) {
-                        use std::sync::atomic::Ordering::Relaxed;
-                        phase_ns[0].fetch_add((t1 - t0).as_nanos() as u64, Relaxed);
-                        phase_ns[1].fetch_add((t2 - t1).as_nanos() as u64, Relaxed);
-                        phase_ns[2].fetch_add(t2.elapsed().as_nanos() as u64, Relaxed);
-                    }
-                },
-            );
-        if dbg {
-            let f = |i: usize| phase_ns[i].load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9;
-            tracing::debug!(
-                "{} basis: X built in {:.3} s (thread-seconds: gather {:.3}, median {:.3}, log+centre {:.3})",
-                p.kind,
-                tm.elapsed().as_secs_f64(),
-                f(0),
-                f(1),
-                f(2)
-            );
+        {
+            let base = ci * chunk_rows;
+            med_c
+                .par_chunks_mut(BLOCK)
+                .zip(mean_c.par_chunks_mut(BLOCK))
+                .enumerate()
+                .for_each(|(b, (medb, meanb))| {
+                    let mut w = worker();
+                    let w = &mut *w;
+                    let r0 = base + b * BLOCK;
+                    ctx.pass1(isa, w, r0, medb, meanb, p.median, p.gram);
+                });
+            progress(FitStage::Gram(
+                ((base + med_c.len()) as f64 / rows as f64) as f32,
+            ));
         }
-        drop(valid_flat);
+        let mut g = vec![0f64; stride * stride];
+        for w in &workers {
+            let mut w = w.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            for (a, b) in g.iter_mut().zip(&w.g) {
+                *a += b;
+            }
+            w.g = Vec::new();
+        }
+        let t_pass1 = t_start.elapsed().as_secs_f64();
 
-        let gram = gram_matrix(&x, rows, ncols, p.gram, progress);
         progress(FitStage::Eigen);
-        let gm = nalgebra::DMatrix::from_row_slice(ncols, ncols, &gram);
+        // The kernels fill the upper triangle (and the diagonal tiles): mirror it.
+        let gm = nalgebra::DMatrix::from_fn(ncols, ncols, |i, j| {
+            let (a, b) = if i <= j { (i, j) } else { (j, i) };
+            g[a * stride + b]
+        });
+        drop(g);
         let eig = nalgebra::SymmetricEigen::new(gm);
         let mut order: Vec<usize> = (0..ncols).collect();
         order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
@@ -632,30 +605,44 @@ impl CheckedBasisParams {
                 v[r * k + kk] = eig.eigenvectors[(r, i)];
             }
         }
+        let t_eig = t_start.elapsed().as_secs_f64();
+
+        // Pass 2: rebuild each block of X (same arithmetic as pass 1, medians and means known)
+        // and multiply it by V_K.
         progress(FitStage::Components);
-        let v32: Vec<f32> = v.iter().map(|&a| a as f32).collect();
-        let mut pcs = vec![0f32; k * rows];
-        // SAFETY: the pointers cover rows×ncols (x), ncols×k (v32) and k×rows (pcs) elements with
-        // the strides given; the buffers do not overlap.
-        unsafe {
-            matrixmultiply::sgemm(
-                rows,
-                ncols,
-                k,
-                1.0,
-                x.as_ptr(),
-                ncols as isize,
-                1,
-                v32.as_ptr(),
-                k as isize,
-                1,
-                0.0,
-                pcs.as_mut_ptr(),
-                1,
-                rows as isize,
-            );
+        let mut vt = vec![0f32; k * stride];
+        for kk in 0..k {
+            for s in 0..ncols {
+                vt[kk * stride + s] = v[s * k + kk] as f32;
+            }
         }
-        drop(x);
+        let mut pcs_rm = vec![0f32; rows * k];
+        pcs_rm
+            .par_chunks_mut(BLOCK * k)
+            .zip(median.par_chunks(BLOCK).zip(mean.par_chunks(BLOCK)))
+            .enumerate()
+            .for_each(|(b, (out, (medb, meanb)))| {
+                let mut w = worker();
+                let w = &mut *w;
+                ctx.pass2(isa, w, b * BLOCK, medb, meanb, &vt, k, out);
+            });
+        drop(workers);
+        let mut pcs = vec![0f32; k * rows];
+        pcs.par_chunks_mut(rows).enumerate().for_each(|(kk, q)| {
+            for (r, d) in q.iter_mut().enumerate() {
+                *d = pcs_rm[r * k + kk];
+            }
+        });
+        drop(pcs_rm);
+        drop(valid_flat);
+        let t_pcs = t_start.elapsed().as_secs_f64();
+        tracing::debug!(
+            "{} basis ({rows} rows × {ncols} columns): mask+cos {t_mask:.3} s, pass 1 (map+Gram) {:.3} s, eigen {:.3} s, pass 2 (PCs) {:.3} s",
+            p.kind,
+            t_pass1 - t_mask,
+            t_eig - t_pass1,
+            t_pcs - t_eig
+        );
         let meta = BasisMeta {
             kind: p.kind,
             grid,
@@ -709,155 +696,299 @@ impl CheckedBasisParams {
     }
 }
 
-/// `row ← ln(row + ε) − lmed`, then centred; returns the mean that was removed.
+/// The common valid mask of the tables (a cell is valid where channel 0 is ≥ 0).
+fn common_mask(tables: &[&BrdfTable], n: usize) -> Vec<bool> {
+    const CHUNK: usize = 1 << 14;
+    let mut mask = vec![true; n];
+    mask.par_chunks_mut(CHUNK).enumerate().for_each(|(c, m)| {
+        let f0 = c * CHUNK;
+        let n = m.len();
+        for t in tables {
+            for (v, x) in m.iter_mut().zip(&t.channel(0)[f0..f0 + n]) {
+                *v &= *x >= 0.0;
+            }
+        }
+    });
+    mask
+}
+
+/// Per-thread buffers of a fit: one block of X (panel-major, see [`pca_kernels`]), the median
+/// keys of a row, and the Gram accumulator.
+struct FitWorker {
+    xb: Vec<f32>,
+    keys: Vec<u32>,
+    known: Vec<f32>,
+    sel: MedianSelector,
+    g: Vec<f64>,
+}
+
+impl FitWorker {
+    fn new(shape: BlockShape, gram: bool) -> Self {
+        let st = shape.stride();
+        FitWorker {
+            xb: vec![0f32; shape.len()],
+            keys: vec![0u32; shape.ncols],
+            known: Vec::with_capacity(2 * BLOCK),
+            sel: MedianSelector::default(),
+            g: if gram {
+                vec![0f64; st * st]
+            } else {
+                Vec::new()
+            },
+        }
+    }
+}
+
+/// What building a block of X needs.
+struct BlockContext<'a> {
+    tables: &'a [&'a BrdfTable],
+    flats: &'a [u32],
+    cos: &'a [f32],
+    shape: BlockShape,
+}
+
+impl BlockContext<'_> {
+    /// Pass 1 on rows `r0..r0 + med.len()`: gather, map, add the Gram contribution.
+    #[allow(clippy::too_many_arguments)]
+    fn pass1(
+        &self,
+        isa: Isa,
+        w: &mut FitWorker,
+        r0: usize,
+        med: &mut [f32],
+        mean: &mut [f32],
+        rule: MedianRule,
+        gram: GramPrecision,
+    ) {
+        match isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX-512F, AVX2 and FMA are available (detected at run time).
+            Isa::Avx512 => unsafe { self.build_avx512(w, r0, med, mean, Some(rule)) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX2 and FMA are available (detected at run time).
+            Isa::Avx2 => unsafe { self.build_avx2(w, r0, med, mean, Some(rule)) },
+            _ => self.build(w, r0, med, mean, Some(rule)),
+        }
+        let nr = med.len();
+        match gram {
+            GramPrecision::F32Blocks => {
+                pca_kernels::syrk_block(isa, &w.xb, nr, self.shape, &mut w.g)
+            }
+            GramPrecision::F64 => pca_kernels::syrk_block_f64(&w.xb, nr, self.shape, &mut w.g),
+        }
+    }
+
+    /// Pass 2 on rows `r0..r0 + med.len()`: rebuild the block of X, multiply by `Vᵀ`.
+    #[allow(clippy::too_many_arguments)]
+    fn pass2(
+        &self,
+        isa: Isa,
+        w: &mut FitWorker,
+        r0: usize,
+        med: &[f32],
+        mean: &[f32],
+        vt: &[f32],
+        k: usize,
+        out: &mut [f32],
+    ) {
+        // The medians and means are inputs here (`None` rule): copy them into scratch slices.
+        let nr = med.len();
+        let mut mm = std::mem::take(&mut w.known);
+        mm.clear();
+        mm.extend_from_slice(med);
+        mm.extend_from_slice(mean);
+        let (md, mu) = mm.split_at_mut(nr);
+        match isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX-512F, AVX2 and FMA are available (detected at run time).
+            Isa::Avx512 => unsafe { self.build_avx512(w, r0, md, mu, None) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX2 and FMA are available (detected at run time).
+            Isa::Avx2 => unsafe { self.build_avx2(w, r0, md, mu, None) },
+            _ => self.build(w, r0, md, mu, None),
+        }
+        w.known = mm;
+        pca_kernels::pcs_block(isa, &w.xb, nr, self.shape, vt, k, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    unsafe fn build_avx512(
+        &self,
+        w: &mut FitWorker,
+        r0: usize,
+        med: &mut [f32],
+        mean: &mut [f32],
+        rule: Option<MedianRule>,
+    ) {
+        self.build(w, r0, med, mean, rule)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn build_avx2(
+        &self,
+        w: &mut FitWorker,
+        r0: usize,
+        med: &mut [f32],
+        mean: &mut [f32],
+        rule: Option<MedianRule>,
+    ) {
+        self.build(w, r0, med, mean, rule)
+    }
+
+    /// Gather and map one block: with a median rule, compute the medians and means (pass 1);
+    /// without, use the given ones (pass 2).
+    #[inline(always)]
+    fn build(
+        &self,
+        w: &mut FitWorker,
+        r0: usize,
+        med: &mut [f32],
+        mean: &mut [f32],
+        rule: Option<MedianRule>,
+    ) {
+        self.gather(r0, med.len(), &mut w.xb);
+        match rule {
+            Some(rule) => self.map_rows(&mut w.xb, med, mean, rule, &mut w.keys, &mut w.sel),
+            None => self.remap_rows(&mut w.xb, med, mean),
+        }
+    }
+
+    #[inline(always)]
+    /// `xb ← x·c` for rows `r0..r0 + nr` (column `3j + ch` = table j, channel ch).
+    fn gather(&self, r0: usize, nr: usize, xb: &mut [f32]) {
+        let flats = &self.flats[r0..r0 + nr];
+        let cb = &self.cos[r0..r0 + nr];
+        // Cells of the next block (approximately: its first to last cell).
+        let next = match (
+            self.flats.get(r0 + nr),
+            self.flats.get((r0 + nr + BLOCK).min(self.flats.len()) - 1),
+        ) {
+            (Some(&a), Some(&b)) if b >= a => a as usize..b as usize + 1,
+            _ => 0..0,
+        };
+        // Rows of a block are consecutive cells within runs: read each table's three channels
+        // as contiguous slices per run.
+        let mut i0 = 0;
+        while i0 < nr {
+            let f0 = flats[i0] as usize;
+            let mut len = 1;
+            while i0 + len < nr && flats[i0 + len] as usize == f0 + len {
+                len += 1;
+            }
+            let c = &cb[i0..i0 + len];
+            for (j, t) in self.tables.iter().enumerate() {
+                for ch in 0..3 {
+                    let s = 3 * j + ch;
+                    let chan = t.channel(ch);
+                    // The tables are far larger than the caches and read as 3·n streams at once,
+                    // too many for the hardware prefetchers: fetch this stream's part of the
+                    // following block (usually this thread's next one) while working on this one.
+                    if i0 == 0 {
+                        prefetch_next(chan, next.clone());
+                    }
+                    let src = &chan[f0..f0 + len];
+                    let o = self.shape.idx(i0, s);
+                    let dst = &mut xb[o..o + (len - 1) * PANEL + 1];
+                    for (i, (x, c)) in src.iter().zip(c).enumerate() {
+                        dst[i * PANEL] = x * c;
+                    }
+                }
+            }
+            i0 += len;
+        }
+    }
+
+    #[inline(always)]
+    /// Pass 1 on a gathered block: per row the median (`med`), then
+    /// `ln(x·c + ε) − ln(median + ε)` centred by its mean (`mean`).
+    fn map_rows(
+        &self,
+        xb: &mut [f32],
+        med: &mut [f32],
+        mean: &mut [f32],
+        rule: MedianRule,
+        keys: &mut [u32],
+        sel: &mut MedianSelector,
+    ) {
+        let sh = self.shape;
+        for (i, (md, mu)) in med.iter_mut().zip(mean.iter_mut()).enumerate() {
+            for p in 0..sh.npanels {
+                let seg = row_segment(xb, sh, i, p);
+                for (key, v) in keys[p * PANEL..].iter_mut().zip(seg.iter()) {
+                    *key = pca_kernels::median_key(*v);
+                }
+            }
+            *md = sel.select(keys, rule);
+            let lmed = ((*md as f64) + LOG_EPS).ln() as f32;
+            let mut lanes = [0f32; PANEL];
+            for p in 0..sh.npanels {
+                let seg = row_segment(xb, sh, i, p);
+                for (v, l) in seg.iter_mut().zip(lanes.iter_mut()) {
+                    *v = fast_ln(*v + EPS32) - lmed;
+                    *l += *v;
+                }
+            }
+            let sum: f64 = lanes.iter().map(|v| *v as f64).sum();
+            let m = (sum / sh.ncols as f64) as f32;
+            for p in 0..sh.npanels {
+                for v in row_segment(xb, sh, i, p) {
+                    *v -= m;
+                }
+            }
+            *mu = m;
+        }
+    }
+
+    #[inline(always)]
+    /// Pass 2 on a gathered block: the same mapping as [`BlockContext::map_rows`] with the
+    /// medians and means known.
+    fn remap_rows(&self, xb: &mut [f32], med: &mut [f32], mean: &[f32]) {
+        let sh = self.shape;
+        // med ← ln(median + ε) (a scratch copy).
+        for m in med.iter_mut() {
+            *m = ((*m as f64) + LOG_EPS).ln() as f32;
+        }
+        for p in 0..sh.npanels {
+            let w = PANEL.min(sh.ncols - p * PANEL);
+            let pan = &mut xb[p * BLOCK * PANEL..(p + 1) * BLOCK * PANEL];
+            for ((seg, lmed), mu) in pan.chunks_exact_mut(PANEL).zip(med.iter()).zip(mean) {
+                for v in &mut seg[..w] {
+                    *v = (fast_ln(*v + EPS32) - *lmed) - *mu;
+                }
+            }
+        }
+    }
+}
+
+/// Prefetch `v[range]` into the caches (a no-op off x86-64).
 #[inline(always)]
-fn log_map_row(row: &mut [f32], lmed: f32) -> f32 {
-    let mut lanes = [0f32; LANES];
-    let (chunks, tail) = row.as_chunks_mut::<LANES>();
-    for c in chunks.iter_mut() {
-        for l in 0..LANES {
-            c[l] = fast_ln(c[l] + EPS32) - lmed;
-            lanes[l] += c[l];
+fn prefetch_next(v: &[f32], range: std::ops::Range<usize>) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let end = range.end.min(v.len());
+        let mut i = range.start;
+        while i < end {
+            // SAFETY: i < v.len(); prefetching has no architectural effect.
+            unsafe {
+                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T1 }>(
+                    v.as_ptr().add(i) as *const i8,
+                )
+            };
+            i += 16;
         }
     }
-    let mut sum: f64 = lanes.iter().map(|v| *v as f64).sum();
-    for v in tail.iter_mut() {
-        *v = fast_ln(*v + EPS32) - lmed;
-        sum += *v as f64;
-    }
-    let mu = (sum / row.len() as f64) as f32;
-    for v in row.iter_mut() {
-        *v -= mu;
-    }
-    mu
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (v, range);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn log_map_row_avx2(row: &mut [f32], lmed: f32) -> f32 {
-    log_map_row(row, lmed)
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-unsafe fn log_map_row_avx2(row: &mut [f32], lmed: f32) -> f32 {
-    log_map_row(row, lmed)
-}
-
-fn median_of_bits(v: &mut [u32], rule: MedianRule) -> f32 {
-    let n = v.len();
-    let mid = n / 2;
-    let (left, upper, _) = v.select_nth_unstable(mid);
-    let upper = f32::from_bits(*upper);
-    if n % 2 == 1 {
-        return upper;
-    }
-    let lower = f32::from_bits(left.iter().copied().max().unwrap_or(0));
-    match rule {
-        MedianRule::Midpoint => ((lower as f64 + upper as f64) * 0.5) as f32,
-        MedianRule::Lower => lower,
-        MedianRule::Upper => upper,
-    }
-}
-
-/// `XᵀX` of a row-major `rows × ncols` matrix, as a row-major `f64` matrix.
-fn gram_matrix(
-    x: &[f32],
-    rows: usize,
-    ncols: usize,
-    precision: GramPrecision,
-    progress: &mut dyn FnMut(FitStage),
-) -> Vec<f64> {
-    const GBLOCK: usize = 8192;
-    let mut g = vec![0f64; ncols * ncols];
-    let nblocks = rows.div_ceil(GBLOCK);
-    match precision {
-        GramPrecision::F32Blocks => {
-            // Column groups: only the blocks on and above the diagonal are computed (symmetry).
-            let ngroups = ncols.div_ceil(100).max(1);
-            let gsize = ncols.div_ceil(ngroups);
-            let groups: Vec<(usize, usize)> = (0..ngroups)
-                .map(|i| (i * gsize, ((i + 1) * gsize).min(ncols)))
-                .filter(|(a, b)| a < b)
-                .collect();
-            let mut tmp = vec![0f32; ncols * ncols];
-            for (bi, xb) in x.chunks(GBLOCK * ncols).enumerate() {
-                let nr = xb.len() / ncols;
-                for (gi, &(a0, a1)) in groups.iter().enumerate() {
-                    for &(b0, b1) in &groups[gi..] {
-                        // SAFETY: xb holds nr×ncols elements (row-major); the column ranges lie
-                        // inside it; tmp is ncols×ncols and the written block inside it.
-                        unsafe {
-                            matrixmultiply::sgemm(
-                                a1 - a0,
-                                nr,
-                                b1 - b0,
-                                1.0,
-                                xb.as_ptr().add(a0),
-                                1,
-                                ncols as isize,
-                                xb.as_ptr().add(b0),
-                                ncols as isize,
-                                1,
-                                0.0,
-                                tmp.as_mut_ptr().add(a0 * ncols + b0),
-                                ncols as isize,
-                                1,
-                            );
-                        }
-                    }
-                }
-                for &(gi0, gi1) in &groups {
-                    for i in gi0..gi1 {
-                        // Upper blocks only: columns from this group's start.
-                        for j in gi0..ncols {
-                            g[i * ncols + j] += tmp[i * ncols + j] as f64;
-                        }
-                    }
-                }
-                if bi % 8 == 0 {
-                    progress(FitStage::Gram(bi as f32 / nblocks as f32));
-                }
-            }
-        }
-        GramPrecision::F64 => {
-            let mut xb64 = vec![0f64; GBLOCK * ncols];
-            for (bi, xb) in x.chunks(GBLOCK * ncols).enumerate() {
-                let nr = xb.len() / ncols;
-                for (d, s) in xb64.iter_mut().zip(xb) {
-                    *d = *s as f64;
-                }
-                // SAFETY: xb64 holds ≥ nr×ncols elements (row-major), g ncols×ncols.
-                unsafe {
-                    matrixmultiply::dgemm(
-                        ncols,
-                        nr,
-                        ncols,
-                        1.0,
-                        xb64.as_ptr(),
-                        1,
-                        ncols as isize,
-                        xb64.as_ptr(),
-                        ncols as isize,
-                        1,
-                        1.0,
-                        g.as_mut_ptr(),
-                        ncols as isize,
-                        1,
-                    );
-                }
-                if bi % 8 == 0 {
-                    progress(FitStage::Gram(bi as f32 / nblocks as f32));
-                }
-            }
-        }
-    }
-    // Symmetrise from the upper triangle (F32Blocks computes only blocks on/above the diagonal).
-    for i in 0..ncols {
-        for j in 0..i {
-            g[i * ncols + j] = g[j * ncols + i];
-        }
-    }
-    g
+/// The real (unpadded) columns of row `i` in panel `p` of a block buffer.
+#[inline(always)]
+fn row_segment(xb: &mut [f32], sh: BlockShape, i: usize, p: usize) -> &mut [f32] {
+    let o = p * BLOCK * PANEL + i * PANEL;
+    let w = PANEL.min(sh.ncols - p * PANEL);
+    &mut xb[o..o + w]
 }
 
 /// Why stored arrays do not form a basis.
