@@ -66,6 +66,26 @@ pub struct EditOutcome {
     pub switched: bool,
 }
 
+/// A convex polytope `{x : normals[i]·x ≤ offsets[i] ∀i}` (a basis' hull as half-spaces).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HalfSpaces {
+    /// Outward facet normals.
+    pub normals: Vec<Point>,
+    /// Offsets `b` of `a·x ≤ b`.
+    pub offsets: Vec<f64>,
+}
+
+impl HalfSpaces {
+    /// `max_i (a_i·x − b_i)`: ≤ 0 inside.
+    pub fn max_violation(&self, x: &Point) -> f64 {
+        self.normals
+            .iter()
+            .zip(&self.offsets)
+            .map(|(n, b)| n.iter().zip(x).map(|(a, x)| a * x).sum::<f64>() - b)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
 /// The editing method as the UI sees it. One instance edits one loaded material.
 pub trait EditBackend: Send {
     /// Human-readable name of the implementation (shown in the status bar).
@@ -104,6 +124,11 @@ pub trait EditBackend: Send {
     fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Point) -> f64;
     /// Whether `point` lies inside `basis`' convex hull of training points.
     fn in_hull(&self, basis: BasisKind, point: &Point) -> bool;
+    /// The same hull as half-spaces, when the backend's hull is a polytope (slice views then
+    /// cut it exactly instead of testing every cell). `None` by default.
+    fn hull_halfspaces(&self, _basis: BasisKind) -> Option<Arc<HalfSpaces>> {
+        None
+    }
     /// The range of training coordinates on `axis` of `basis` (slice extents).
     fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64);
     /// The edit path so far in `basis`' space (points in order, including the start).

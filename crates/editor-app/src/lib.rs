@@ -58,6 +58,10 @@ pub struct AppOptions {
     pub bench_frames: Option<usize>,
     /// Preview sphere size in points (overrides the saved state).
     pub preview_size: Option<f32>,
+    /// Initial window size in points (default 1280×800).
+    pub window_size: Option<[f32; 2]>,
+    /// Model cache folder (default: the user's cache dir or `$SOFTPCA_CACHE`, as the CLI).
+    pub cache_dir: Option<PathBuf>,
 }
 
 impl Default for AppOptions {
@@ -70,6 +74,8 @@ impl Default for AppOptions {
             show_timings: true,
             bench_frames: None,
             preview_size: None,
+            window_size: None,
+            cache_dir: None,
         }
     }
 }
@@ -163,6 +169,9 @@ pub struct EditorApp {
     show_timings: bool,
     bench: Option<Bench>,
     ctx: Option<egui::Context>,
+    /// `--window-size`: applied on the first frame (eframe restores the remembered geometry
+    /// over the initial size).
+    pending_window_size: Option<[f32; 2]>,
 }
 
 /// State of the built-in frame benchmark.
@@ -172,6 +181,10 @@ struct Bench {
     last: Option<Instant>,
     intervals_ms: Vec<f64>,
     edit_ms: Vec<f64>,
+    /// CPU time of the app's own frame code (`ui_root`: edits, slices, layout), per frame.
+    ui_ms: Vec<f64>,
+    /// When the previous frame's `ui_root` started.
+    frame_start: Option<Instant>,
 }
 
 /// Launch the native window.
@@ -183,9 +196,11 @@ pub fn run_native(options: AppOptions) -> anyhow::Result<()> {
     let native = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("softpca editor")
-            .with_inner_size([1280.0, 800.0]),
+            .with_inner_size(options.window_size.unwrap_or([1280.0, 800.0])),
         renderer: eframe::Renderer::Wgpu,
         wgpu_options,
+        // An explicit size (benchmarks) must not be overridden by the remembered geometry.
+        persist_window: options.window_size.is_none(),
         ..Default::default()
     };
     eframe::run_native(
@@ -232,10 +247,11 @@ impl EditorApp {
             Models::Ready(Arc::new(backend::fake::FakeFactory))
         } else {
             let grid = library.grid();
+            let cache = options.cache_dir.clone();
             Models::Loading(Job::spawn(
                 "loading models (training on first run)",
                 ctx.clone(),
-                move |p| backend::real::load_models(grid, p),
+                move |p| backend::real::load_models(grid, cache.as_deref(), p),
             ))
         };
         let env_map = EnvMap::procedural_sky(256);
@@ -265,7 +281,10 @@ impl EditorApp {
                 last: None,
                 intervals_ms: Vec::new(),
                 edit_ms: Vec::new(),
+                ui_ms: Vec::new(),
+                frame_start: None,
             }),
+            pending_window_size: options.window_size,
             ctx,
         };
         if let Some(p) = app.ui_state.env_path.clone() {
@@ -578,6 +597,14 @@ impl EditorApp {
 
     /// The whole UI (eframe calls this through [`eframe::App::ui`]; tests call it directly).
     pub fn ui_root(&mut self, ui: &mut egui::Ui) {
+        let frame_start = Instant::now();
+        if let Some(b) = &mut self.bench {
+            b.frame_start = Some(frame_start);
+        }
+        if let Some([w, h]) = self.pending_window_size.take() {
+            ui.ctx()
+                .send_viewport_cmd(egui::ViewportCommand::InnerSize(egui::vec2(w, h)));
+        }
         self.frame_stats.tick();
         self.poll_jobs();
         let ctx = ui.ctx().clone();
@@ -632,6 +659,11 @@ impl EditorApp {
         self.bench_step(&ctx);
         // Upload what the actions changed now, so this frame's paint shows the edit.
         self.sync_gpu();
+        if let Some(b) = &mut self.bench
+            && b.last.is_some()
+        {
+            b.ui_ms.push(frame_start.elapsed().as_secs_f64() * 1e3);
+        }
         if self.load_job.is_some() || matches!(self.models, Models::Loading(_)) {
             ctx.request_repaint_after(Duration::from_millis(100));
         }
@@ -657,6 +689,8 @@ impl EditorApp {
             iv.sort_by(f64::total_cmp);
             let mut ed = b.edit_ms.clone();
             ed.sort_by(f64::total_cmp);
+            let mut ui_ms = b.ui_ms.clone();
+            ui_ms.sort_by(f64::total_cmp);
             let med = |v: &[f64]| v.get(v.len() / 2).copied();
             let adapter = self.render_state.as_ref().map(|r| {
                 format!(
@@ -670,10 +704,12 @@ impl EditorApp {
                 "backend": self.session.backend.as_ref().map(|b| b.name().to_string()),
                 "preview_points": self.ui_state.preview_size,
                 "pixels_per_point": ctx.pixels_per_point(),
+                "window_points": [ctx.content_rect().width(), ctx.content_rect().height()],
                 "frames": b.frames,
                 "frame_interval_ms_median": med(&iv),
                 "frame_interval_ms_p90": iv.get(iv.len() * 9 / 10).copied(),
                 "edit_ms_median": med(&ed),
+                "ui_cpu_ms_median": med(&ui_ms),
             });
             println!("{out}");
             self.bench = None;

@@ -2,7 +2,7 @@
 //! `--demo-backend` (FAKE editing backend, to try the UI without trained models),
 //! `--coarse` (tabulate on the 30×30×60 grid), `--material NAME` (reference material to open),
 //! `--open PATH` (MERL file to open), `--fresh` (ignore the saved UI state),
-//! `--preview-size POINTS`, `--bench-frames N` (move a slider for N frames, print timings, quit;
+//! `--preview-size POINTS`, `--window-size WxH`, `--bench-frames N` (move a slider for N frames, print timings, quit;
 //! with `SOFTPCA_BENCH_REPAINT_ONLY=1` it only repaints, the baseline without edits).
 
 use anyhow::bail;
@@ -30,6 +30,13 @@ fn main() -> anyhow::Result<()> {
                 Some(n) => options.preview_size = Some(n),
                 None => bail!("--preview-size needs a size in points"),
             },
+            "--window-size" => match args.next().and_then(|s| {
+                let (w, h) = s.split_once('x')?;
+                Some([w.parse().ok()?, h.parse().ok()?])
+            }) {
+                Some(wh) => options.window_size = Some(wh),
+                None => bail!("--window-size needs WIDTHxHEIGHT in points, e.g. 1280x800"),
+            },
             "--material" => match args.next() {
                 Some(n) => options.start_material = Some(MaterialSource::Reference(n)),
                 None => bail!("--material needs a reference material name"),
@@ -45,7 +52,8 @@ fn main() -> anyhow::Result<()> {
             "-h" | "--help" => {
                 println!(
                     "softpca-editor [--demo-backend] [--coarse] [--fresh] \
-                     [--material NAME | --analytic NAME | --open PATH]"
+                     [--material NAME | --analytic NAME | --open PATH] [--preview-size POINTS] \
+                     [--window-size WxH] [--bench-frames N]"
                 );
                 return Ok(());
             }

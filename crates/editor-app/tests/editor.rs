@@ -452,3 +452,195 @@ mod ui {
         h.snapshot("editor_red_plastic_glossy");
     }
 }
+
+/// The real backend (softpca's `EditSession` behind the UI's `EditBackend`) on the full MERL grid
+/// with the trained models: the same cache entry as the workspace tests
+/// (`target/softpca-test-cache`, trained once). No GPU needed.
+mod real_backend {
+    use super::*;
+    use softpca_editor::backend::{Attribute, BackendFactory, BasisKind, EditBackend};
+    use softpca_editor::jobs::Progress;
+    use softpca_editor::panels::slices::{SLICE_RES, Slice};
+    use std::sync::{Arc, OnceLock};
+
+    fn data_dir() -> Option<std::path::PathBuf> {
+        match brdf_core::data::data_dir() {
+            Ok(d) => Some(d),
+            Err(e) if std::env::var_os("CI").is_some() => panic!("reference data missing: {e}"),
+            Err(e) => {
+                println!("SKIP: reference data missing: {e}");
+                None
+            }
+        }
+    }
+
+    fn factory() -> Option<&'static Arc<dyn BackendFactory>> {
+        static F: OnceLock<Option<Arc<dyn BackendFactory>>> = OnceLock::new();
+        F.get_or_init(|| {
+            data_dir()?;
+            let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../target/softpca-test-cache");
+            Some(
+                softpca_editor::backend::real::load_models(
+                    Grid::MERL,
+                    Some(&cache),
+                    &Progress::default(),
+                )
+                .expect("MERL-grid models"),
+            )
+        })
+        .as_ref()
+    }
+
+    fn open(name: &str) -> Option<Box<dyn EditBackend>> {
+        let f = factory()?;
+        let src = brdf_core::ReferenceSources::load(&data_dir()?).expect("sources");
+        let t = src
+            .tabulate_with(
+                brdf_core::SourceKind::Nbrdf,
+                name,
+                Grid::MERL,
+                brdf_core::TabulateOptions {
+                    horizon_tolerance: 0.01,
+                },
+            )
+            .expect("tabulate");
+        Some(f.open(Arc::new(t)).expect("open"))
+    }
+
+    fn assert_valid(t: &BrdfTable) {
+        for c in 0..3 {
+            for &v in t.channel(c) {
+                assert!(v.is_finite(), "non-finite value");
+                assert!(v >= 0.0 || v == -1.0, "negative value {v}");
+            }
+        }
+    }
+
+    /// Beige fabric through the UI's trait: starts soft, "more glossy" raises glossy step by step
+    /// and switches to the full basis (a recorded switch event), every table is valid, the slice
+    /// views show the current point inside the active basis' exact hull section, and undoing
+    /// everything gives back the loaded table bit for bit.
+    #[test]
+    fn beige_fabric_glossy_up_through_the_editor_backend() {
+        let Some(mut b) = open("beige-fabric") else {
+            return;
+        };
+        let original = b.table();
+        assert_eq!(b.active_basis(), BasisKind::Soft);
+        let g0 = b.attributes()[Attribute::Glossy.index()];
+        let mut last = g0;
+        let mut switched = false;
+        let mut steps = 0;
+        let mut prev_violation = {
+            let basis = b.active_basis();
+            b.hull_halfspaces(basis)
+                .expect("the real hull is a polytope")
+                .max_violation(&b.point(basis))
+        };
+        for target in [0.4, 0.55, 0.7, 0.85] {
+            let out = b.edit(Attribute::Glossy, target, 0.1).expect("edit");
+            steps += 1;
+            let g = out.attributes[Attribute::Glossy.index()];
+            assert!(g >= last - 0.02, "glossy went down: {last:.3} → {g:.3}");
+            last = g;
+            switched |= out.switched;
+            if out.switched {
+                let ev = b.switch_events();
+                assert!(!ev.is_empty(), "switch event recorded for the views");
+                assert_eq!((ev[0].from, ev[0].to), (BasisKind::Soft, BasisKind::Full));
+                assert!(
+                    b.path(BasisKind::Full).len() >= 2,
+                    "edit path drawn in both views"
+                );
+            }
+            assert_valid(&b.table());
+            // The active basis' current point lies in its hull, and the slice view agrees.
+            let basis = b.active_basis();
+            let p = b.point(basis);
+            let h = b
+                .hull_halfspaces(basis)
+                .expect("the real hull is a polytope");
+            // A material may start outside the hull of the rated training points (beige fabric
+            // does, by 0.18 in pcL/100): an edit then never moves further out on any facet.
+            let viol = h.max_violation(&p);
+            if !out.switched {
+                assert!(
+                    viol <= prev_violation.max(0.0) + 1e-6,
+                    "moved further outside the hull: {prev_violation:.3e} → {viol:.3e}"
+                );
+            }
+            prev_violation = viol;
+            let s = Slice::compute(b.as_ref(), basis, Attribute::Glossy, [0, 1]);
+            let poly = s.outline.as_ref().expect("exact outline");
+            let col =
+                ((p[0] - s.x_range.0) / (s.x_range.1 - s.x_range.0) * SLICE_RES as f64) as usize;
+            let row =
+                ((s.y_range.1 - p[1]) / (s.y_range.1 - s.y_range.0) * SLICE_RES as f64) as usize;
+            if viol < -1e-3 {
+                assert!(poly.len() >= 3, "empty hull section through an inner point");
+                let (r, c) = (row.min(SLICE_RES - 1), col.min(SLICE_RES - 1));
+                let near_inside = (r.saturating_sub(1)..=(r + 1).min(SLICE_RES - 1)).any(|r| {
+                    (c.saturating_sub(1)..=(c + 1).min(SLICE_RES - 1))
+                        .any(|c| s.inside[r * SLICE_RES + c])
+                });
+                assert!(near_inside, "slice cells around an inner point are outside");
+            }
+            // The slice shows the backend's own network.
+            let centre = s.values[row.min(SLICE_RES - 1) * SLICE_RES + col.min(SLICE_RES - 1)];
+            assert!(centre.is_finite());
+            eprintln!("glossy → {target}: {g:.3} in {basis:?}, hull violation {viol:.3e}");
+        }
+        assert!(last > g0 + 0.3, "glossy {g0:.2} → {last:.2}");
+        assert!(switched, "no soft → full switch");
+        assert_eq!(b.active_basis(), BasisKind::Full);
+        for _ in 0..steps {
+            assert!(b.undo());
+        }
+        assert!(!b.can_undo());
+        assert_eq!(b.active_basis(), BasisKind::Soft);
+        let back = b.table();
+        for c in 0..3 {
+            assert_eq!(
+                back.channel(c),
+                original.channel(c),
+                "undo restores the loaded table"
+            );
+        }
+        assert!(b.redo());
+        assert!(b.attributes()[Attribute::Glossy.index()] > g0 + 0.05);
+    }
+
+    /// Picking a point on the slice view moves the material there: its attributes become the
+    /// network's predictions at the picked point (within the optimiser's tolerance).
+    #[test]
+    fn picking_a_point_moves_the_material_toward_it() {
+        let Some(mut b) = open("blue-acrylic") else {
+            return;
+        };
+        let basis = b.active_basis();
+        let p0 = b.point(basis);
+        let h = b.hull_halfspaces(basis).expect("polytope");
+        // A point a little way toward the hull's inside along PC2 (still inside).
+        let mut p = p0;
+        p[1] += 0.05;
+        if h.max_violation(&p) > 0.0 {
+            p[1] -= 0.1;
+        }
+        assert!(h.max_violation(&p) <= 0.0, "picked point inside");
+        let want: Vec<f64> = Attribute::ALL
+            .iter()
+            .map(|a| b.predict(basis, *a, &p).clamp(0.0, 1.0))
+            .collect();
+        b.jump_to(basis, p).expect("jump");
+        let got = b.attributes();
+        let err = Attribute::ALL
+            .iter()
+            .map(|a| (got[a.index()] - want[a.index()]).abs())
+            .fold(0.0, f64::max);
+        eprintln!("pick: largest attribute gap {err:.4}");
+        assert!(err < 0.02, "largest attribute gap after the pick: {err:.3}");
+        assert_valid(&b.table());
+        assert!(b.undo());
+    }
+}

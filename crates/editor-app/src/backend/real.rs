@@ -3,11 +3,12 @@
 //! by the CLI is found by the editor and vice versa).
 
 use super::{
-    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, Point,
-    SwitchEvent,
+    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, HalfSpaces,
+    Point, SwitchEvent,
 };
 use crate::jobs::Progress;
 use brdf_core::{BrdfTable, Grid};
+use softpca::attributes::AttributeNetworks;
 use softpca::edit::{EditModels, EditOptions, EditSession};
 use std::sync::Arc;
 
@@ -26,21 +27,20 @@ fn from_sp(b: softpca::basis::BasisKind) -> BasisKind {
 }
 
 /// Load the model set from the cache (or train it, minutes on first run) and assemble the editing
-/// models. Progress goes to `progress`.
-pub fn load_models(grid: Grid, progress: &Progress) -> Result<Arc<dyn BackendFactory>, String> {
-    use softpca::train::{TrainParams, TrainProgress, TrainingSource, train_cached};
+/// models. `cache_dir` overrides the cache folder (default: the user's cache dir or
+/// `$SOFTPCA_CACHE`, shared with the CLI). Progress goes to `progress`.
+pub fn load_models(
+    grid: Grid,
+    cache_dir: Option<&std::path::Path>,
+    progress: &Progress,
+) -> Result<Arc<dyn BackendFactory>, String> {
+    use softpca::edit::setup::{editor_source, editor_train_params};
+    use softpca::train::{TrainProgress, train_cached};
     let data_dir = brdf_core::data::data_dir().map_err(|e| e.to_string())?;
-    let projections = data_dir.join("serrano2016/serrano2016_projections_Lab_L.csv");
-    let mut params = TrainParams::default();
-    if projections.is_file() {
-        params.serrano_projections = Some(projections);
-    }
-    let source = TrainingSource::ReferenceNets {
-        data_dir,
-        grid,
-        horizon_tolerance: 0.01,
-    };
-    let (set, path, _hit) = train_cached(&source, &params, None, &mut |p| match p {
+    // The same source and parameters as the CLI's `edit`/`demo` (one cache entry for both).
+    let params = editor_train_params(&data_dir);
+    let source = editor_source(&data_dir, grid);
+    let (set, path, _hit) = train_cached(&source, &params, cache_dir, &mut |p| match p {
         TrainProgress::Loaded { done, total, .. } => {
             progress.set(0.5 * done as f32 / total.max(1) as f32)
         }
@@ -65,15 +65,56 @@ pub fn load_models(grid: Grid, progress: &Progress) -> Result<Arc<dyn BackendFac
         perceptual,
     )
     .map_err(|e| format!("assembling the editing models: {e}"))?;
+    let views = ViewModels {
+        nets: [
+            perceptual.networks(softpca::basis::BasisKind::Full).clone(),
+            perceptual.networks(softpca::basis::BasisKind::Soft).clone(),
+        ],
+        hulls: [
+            Arc::new(halfspaces(&perceptual.hull_full)),
+            Arc::new(halfspaces(&perceptual.hull_soft)),
+        ],
+    };
     Ok(Arc::new(SoftpcaFactory {
         models: Arc::new(models),
+        views: Arc::new(views),
         grid: set.full.grid(),
     }))
+}
+
+/// A hull's `A·x ≤ b` as [`HalfSpaces`] (rows normalised to unit length, as the editor's
+/// optimiser uses them).
+fn halfspaces(hull: &softpca::hull::ConvexHull) -> HalfSpaces {
+    let (a, b) = hull.constraints();
+    let mut out = HalfSpaces::default();
+    for (row, &off) in a.chunks_exact(super::DIMS).zip(b) {
+        let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm > 0.0 && norm.is_finite() && off.is_finite() {
+            out.normals.push(std::array::from_fn(|i| row[i] / norm));
+            out.offsets.push(off / norm);
+        }
+    }
+    out
+}
+
+/// What the slice views evaluate many times per frame: each basis' networks one attribute at a
+/// time, and its hull as half-spaces.
+struct ViewModels {
+    nets: [AttributeNetworks; 2],
+    hulls: [Arc<HalfSpaces>; 2],
+}
+
+fn bi(b: BasisKind) -> usize {
+    match b {
+        BasisKind::Full => 0,
+        BasisKind::Soft => 1,
+    }
 }
 
 /// Opens [`SoftpcaBackend`]s on one set of editing models.
 pub struct SoftpcaFactory {
     models: Arc<EditModels>,
+    views: Arc<ViewModels>,
     grid: Grid,
 }
 
@@ -94,6 +135,7 @@ impl BackendFactory for SoftpcaFactory {
             .map_err(|e| e.to_string())?;
         let mut b = SoftpcaBackend {
             session,
+            views: self.views.clone(),
             table,
             path: Vec::new(),
             switches: Vec::new(),
@@ -106,6 +148,7 @@ impl BackendFactory for SoftpcaFactory {
 /// softpca's editing session as an [`EditBackend`].
 pub struct SoftpcaBackend {
     session: EditSession,
+    views: Arc<ViewModels>,
     table: Arc<BrdfTable>,
     path: Vec<softpca::edit::PathPoint>,
     switches: Vec<softpca::edit::SwitchEvent>,
@@ -216,7 +259,7 @@ impl EditBackend for SoftpcaBackend {
     }
 
     fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Point) -> f64 {
-        self.session.models().predict(to_sp(basis), point)[attribute.index()]
+        self.views.nets[bi(basis)].predict_one(attribute, point)
     }
 
     fn in_hull(&self, basis: BasisKind, point: &Point) -> bool {
@@ -224,6 +267,10 @@ impl EditBackend for SoftpcaBackend {
             .models()
             .hull(to_sp(basis))
             .contains(point, 1e-9)
+    }
+
+    fn hull_halfspaces(&self, basis: BasisKind) -> Option<Arc<HalfSpaces>> {
+        Some(self.views.hulls[bi(basis)].clone())
     }
 
     fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64) {

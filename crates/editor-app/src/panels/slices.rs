@@ -4,7 +4,7 @@
 //! inactive basis is dimmed.
 
 use super::Action;
-use crate::backend::{Attribute, BasisKind, DIMS, EditBackend, Point};
+use crate::backend::{Attribute, BasisKind, DIMS, EditBackend, HalfSpaces, Point};
 use egui::{Color32, Pos2, Rect, Stroke, pos2, vec2};
 
 /// Cells per side of a slice image.
@@ -29,6 +29,80 @@ pub struct Slice {
     pub values: Vec<f64>,
     /// Row-major hull membership.
     pub inside: Vec<bool>,
+    /// The hull's exact section by the slice plane (slice coordinates, counter-clockwise), when
+    /// the backend gives its hull as half-spaces; `None` when membership was tested per cell.
+    pub outline: Option<Vec<[f64; 2]>>,
+}
+
+/// The 2-D half-planes `a·x + b·y ≤ c` that the half-spaces of `hull` cut in the plane through
+/// `through` spanned by `axes` (x along `axes[0]`, y along `axes[1]`).
+pub fn section_halfplanes(hull: &HalfSpaces, through: &Point, axes: [usize; 2]) -> Vec<[f64; 3]> {
+    hull.normals
+        .iter()
+        .zip(&hull.offsets)
+        .map(|(n, &o)| {
+            let rest: f64 = (0..DIMS)
+                .filter(|&d| d != axes[0] && d != axes[1])
+                .map(|d| n[d] * through[d])
+                .sum();
+            [n[axes[0]], n[axes[1]], o - rest]
+        })
+        .collect()
+}
+
+/// The x-interval of the section at height `y` (tolerance `tol` on every constraint), or
+/// `None` when the line misses it. Exact for a convex section: one pass over the half-planes.
+pub fn row_interval(lines: &[[f64; 3]], y: f64, tol: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for &[a, b, c] in lines {
+        let rhs = c + tol - b * y;
+        if a.abs() < 1e-300 {
+            if rhs < 0.0 {
+                return None;
+            }
+        } else if a > 0.0 {
+            hi = hi.min(rhs / a);
+        } else {
+            lo = lo.max(rhs / a);
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// The section polygon clipped to the rectangle `x_range × y_range` (Sutherland–Hodgman against
+/// each half-plane), counter-clockwise; empty when the plane misses the hull inside the view.
+pub fn section_polygon(
+    lines: &[[f64; 3]],
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+) -> Vec<[f64; 2]> {
+    let mut poly = vec![
+        [x_range.0, y_range.0],
+        [x_range.1, y_range.0],
+        [x_range.1, y_range.1],
+        [x_range.0, y_range.1],
+    ];
+    for &[a, b, c] in lines {
+        if poly.is_empty() {
+            break;
+        }
+        let f = |p: &[f64; 2]| a * p[0] + b * p[1] - c;
+        let mut out = Vec::with_capacity(poly.len() + 1);
+        for i in 0..poly.len() {
+            let p = poly[i];
+            let q = poly[(i + 1) % poly.len()];
+            let (fp, fq) = (f(&p), f(&q));
+            if fp <= 0.0 {
+                out.push(p);
+            }
+            if (fp <= 0.0) != (fq <= 0.0) {
+                let t = fp / (fp - fq);
+                out.push([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]);
+            }
+        }
+        poly = out;
+    }
+    poly
 }
 
 impl Slice {
@@ -44,16 +118,25 @@ impl Slice {
         let y_range = backend.axis_range(basis, axes[1]);
         let mut values = Vec::with_capacity(SLICE_RES * SLICE_RES);
         let mut inside = Vec::with_capacity(SLICE_RES * SLICE_RES);
+        let lines = backend
+            .hull_halfspaces(basis)
+            .map(|h| section_halfplanes(&h, &through, axes));
         for row in 0..SLICE_RES {
+            let (_, y) = cell_center(0, row, x_range, y_range);
+            let interval = lines.as_ref().map(|l| row_interval(l, y, 1e-9));
             for col in 0..SLICE_RES {
                 let mut p = through;
                 let (x, y) = cell_center(col, row, x_range, y_range);
                 p[axes[0]] = x;
                 p[axes[1]] = y;
                 values.push(backend.predict(basis, attribute, &p));
-                inside.push(backend.in_hull(basis, &p));
+                inside.push(match interval {
+                    Some(iv) => iv.is_some_and(|(lo, hi)| lo <= x && x <= hi),
+                    None => backend.in_hull(basis, &p),
+                });
             }
         }
+        let outline = lines.map(|l| section_polygon(&l, x_range, y_range));
         Slice {
             basis,
             attribute,
@@ -63,6 +146,7 @@ impl Slice {
             y_range,
             values,
             inside,
+            outline,
         }
     }
 
@@ -87,17 +171,19 @@ impl Slice {
             for col in 0..SLICE_RES {
                 let i = row * SLICE_RES + col;
                 let inside = self.inside[i];
-                let edge = [(0i32, 1i32), (1, 0), (0, -1), (-1, 0)]
-                    .iter()
-                    .any(|&(dc, dr)| {
-                        let c = col as i32 + dc;
-                        let r = row as i32 + dr;
-                        c >= 0
-                            && r >= 0
-                            && (c as usize) < SLICE_RES
-                            && (r as usize) < SLICE_RES
-                            && self.inside[r as usize * SLICE_RES + c as usize] != inside
-                    });
+                // The exact outline is drawn as a line when there is one.
+                let edge = self.outline.is_none()
+                    && [(0i32, 1i32), (1, 0), (0, -1), (-1, 0)]
+                        .iter()
+                        .any(|&(dc, dr)| {
+                            let c = col as i32 + dc;
+                            let r = row as i32 + dr;
+                            c >= 0
+                                && r >= 0
+                                && (c as usize) < SLICE_RES
+                                && (r as usize) < SLICE_RES
+                                && self.inside[r as usize * SLICE_RES + c as usize] != inside
+                        });
                 let mut c = if edge && inside {
                     Color32::WHITE
                 } else {
@@ -225,6 +311,16 @@ impl SliceViews {
             );
         }
         let (xr, yr) = (slice.x_range, slice.y_range);
+        if let Some(poly) = slice.outline.as_ref().filter(|p| p.len() >= 3) {
+            let pts: Vec<Pos2> = poly
+                .iter()
+                .map(|p| to_screen(rect, xr, yr, p[0], p[1]))
+                .collect();
+            painter.add(egui::Shape::closed_line(
+                pts,
+                Stroke::new(1.5, Color32::WHITE),
+            ));
+        }
         let path = backend.path(basis);
         if path.len() >= 2 {
             let pts: Vec<Pos2> = path
@@ -354,6 +450,70 @@ mod tests {
         assert!(!s.inside[0]);
         let img = s.image(false);
         assert!(img.pixels.contains(&Color32::WHITE), "hull outline drawn");
+    }
+
+    /// A random polytope around the origin: the row intervals and the clipped polygon agree with
+    /// evaluating every constraint at every cell centre (the independent reference).
+    #[test]
+    fn exact_section_matches_per_cell_constraints() {
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut hull = HalfSpaces::default();
+        for _ in 0..60 {
+            let n: Point = std::array::from_fn(|_| rnd());
+            let len = n.iter().map(|v| v * v).sum::<f64>().sqrt();
+            hull.normals.push(n.map(|v| v / len));
+            hull.offsets.push(0.5 + 0.5 * rnd().abs());
+        }
+        let through: Point = [0.1, -0.05, 0.2, 0.0, -0.1];
+        let axes = [1, 3];
+        let (xr, yr) = ((-1.5, 1.5), (-1.2, 1.4));
+        let lines = section_halfplanes(&hull, &through, axes);
+        let poly = section_polygon(&lines, xr, yr);
+        assert!(
+            poly.len() >= 3,
+            "the section through an inner point is a polygon"
+        );
+        let (mut inside, mut outside) = (0, 0);
+        for row in 0..SLICE_RES {
+            let (_, y) = cell_center(0, row, xr, yr);
+            let iv = row_interval(&lines, y, 0.0);
+            for col in 0..SLICE_RES {
+                let (x, y) = cell_center(col, row, xr, yr);
+                let mut p = through;
+                p[axes[0]] = x;
+                p[axes[1]] = y;
+                let v = hull.max_violation(&p);
+                if v.abs() < 1e-9 {
+                    continue;
+                }
+                let by_interval = iv.is_some_and(|(lo, hi)| lo <= x && x <= hi);
+                assert_eq!(by_interval, v < 0.0, "cell ({row}, {col})");
+                // Point-in-convex-polygon on the clipped outline (counter-clockwise).
+                let by_poly = (0..poly.len()).all(|i| {
+                    let a = poly[i];
+                    let b = poly[(i + 1) % poly.len()];
+                    (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]) >= -1e-12
+                });
+                assert_eq!(by_poly, v < 0.0, "polygon, cell ({row}, {col})");
+                if v < 0.0 { inside += 1 } else { outside += 1 }
+            }
+        }
+        assert!(
+            inside > 100 && outside > 100,
+            "both kinds of cells: {inside} / {outside}"
+        );
+        // Every polygon vertex lies on or inside every half-plane.
+        for v in &poly {
+            for &[a, b, c] in &lines {
+                assert!(a * v[0] + b * v[1] <= c + 1e-9);
+            }
+        }
     }
 
     #[test]
