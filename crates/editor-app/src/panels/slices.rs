@@ -50,6 +50,43 @@ pub fn section_halfplanes(hull: &HalfSpaces, through: &Point, axes: [usize; 2]) 
         .collect()
 }
 
+/// The view of a slice: the bounding box of the hull's section (cut from a ±`SECTION_REACH`
+/// square around the point) together with the point itself, plus a 20 % margin, so the whole
+/// section and the current point are always in view — also when the point lies outside the hull
+/// (a navigated point, or a material outside the rated training points). `None` when the section
+/// is empty or degenerate.
+pub fn section_extent(
+    lines: &[[f64; 3]],
+    through: &Point,
+    axes: [usize; 2],
+) -> Option<((f64, f64), (f64, f64))> {
+    let (px, py) = (through[axes[0]], through[axes[1]]);
+    let poly = section_polygon(
+        lines,
+        (px - SECTION_REACH, px + SECTION_REACH),
+        (py - SECTION_REACH, py + SECTION_REACH),
+    );
+    if poly.len() < 3 {
+        return None;
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (px, px, py, py);
+    for v in &poly {
+        x0 = x0.min(v[0]);
+        x1 = x1.max(v[0]);
+        y0 = y0.min(v[1]);
+        y1 = y1.max(v[1]);
+    }
+    let (w, h) = (x1 - x0, y1 - y0);
+    if !(w > 1e-6 && h > 1e-6) {
+        return None;
+    }
+    let (mx, my) = (0.2 * w, 0.2 * h);
+    Some(((x0 - mx, x1 + mx), (y0 - my, y1 + my)))
+}
+
+/// Half-width (pcL/100) of the square in which [`section_extent`] looks for the section.
+pub const SECTION_REACH: f64 = 4.0;
+
 /// The x-interval of the section at height `y` (tolerance `tol` on every constraint), or
 /// `None` when the line misses it. Exact for a convex section: one pass over the half-planes.
 pub fn row_interval(lines: &[[f64; 3]], y: f64, tol: f64) -> Option<(f64, f64)> {
@@ -114,13 +151,20 @@ impl Slice {
         axes: [usize; 2],
     ) -> Slice {
         let through = backend.point(basis);
-        let x_range = backend.axis_range(basis, axes[0]);
-        let y_range = backend.axis_range(basis, axes[1]);
-        let mut values = Vec::with_capacity(SLICE_RES * SLICE_RES);
-        let mut inside = Vec::with_capacity(SLICE_RES * SLICE_RES);
         let lines = backend
             .hull_halfspaces(basis)
             .map(|h| section_halfplanes(&h, &through, axes));
+        let (x_range, y_range) = lines
+            .as_ref()
+            .and_then(|l| section_extent(l, &through, axes))
+            .unwrap_or_else(|| {
+                (
+                    backend.axis_range(basis, axes[0]),
+                    backend.axis_range(basis, axes[1]),
+                )
+            });
+        let mut values = Vec::with_capacity(SLICE_RES * SLICE_RES);
+        let mut inside = Vec::with_capacity(SLICE_RES * SLICE_RES);
         for row in 0..SLICE_RES {
             let (_, y) = cell_center(0, row, x_range, y_range);
             let interval = lines.as_ref().map(|l| row_interval(l, y, 1e-9));
@@ -507,6 +551,20 @@ mod tests {
         assert!(
             inside > 100 && outside > 100,
             "both kinds of cells: {inside} / {outside}"
+        );
+        // The view extent holds the whole section and the point, also from a point outside.
+        let (ex, ey) = section_extent(&lines, &through, axes).expect("extent");
+        let full = section_polygon(&lines, (-4.0, 4.0), (-4.0, 4.0));
+        for v in &full {
+            assert!(ex.0 < v[0] && v[0] < ex.1 && ey.0 < v[1] && v[1] < ey.1);
+        }
+        let mut far = through;
+        far[axes[0]] = 3.0;
+        let lines_far = section_halfplanes(&hull, &far, axes);
+        let (fx, _) = section_extent(&lines_far, &far, axes).expect("extent from outside");
+        assert!(
+            fx.0 < 3.0 && 3.0 < fx.1 && fx.0 < 0.5,
+            "point and section both in view: {fx:?}"
         );
         // Every polygon vertex lies on or inside every half-plane.
         for v in &poly {
