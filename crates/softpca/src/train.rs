@@ -185,6 +185,18 @@ pub struct MaterialErrors {
     pub soft: f64,
 }
 
+/// Reconstruction error with K components ([`Basis::error_vs_k`]) over a basis' own training
+/// materials.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct KError {
+    /// Components.
+    pub k: usize,
+    /// Mean of the materials' errors (cosine-weighted log RMS, [`Basis::log_rms_error`]).
+    pub mean: f64,
+    /// Largest of them.
+    pub max: f64,
+}
+
 /// Summary of one basis.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BasisSummary {
@@ -196,6 +208,9 @@ pub struct BasisSummary {
     pub singular_values: Vec<f64>,
     /// Explained variance ratio of the same components.
     pub explained_variance: Vec<f64>,
+    /// Reconstruction error vs K (K = 1, 2, 3, 5, 8, 12, 20, … up to the kept K; when evaluated).
+    #[serde(default)]
+    pub error_vs_k: Vec<KError>,
 }
 
 impl BasisSummary {
@@ -206,8 +221,35 @@ impl BasisSummary {
             rows: b.row_count(),
             singular_values: b.singular_values()[..n].to_vec(),
             explained_variance: b.explained_variance_ratio()[..n].to_vec(),
+            error_vs_k: Vec::new(),
         }
     }
+}
+
+/// [`KError`]s of a basis over its training members (found by name in `all`).
+pub fn error_vs_k_table(
+    basis: &Basis,
+    all: &[(&str, &BrdfTable)],
+) -> Result<Vec<KError>, BasisError> {
+    let members: Vec<&BrdfTable> = basis
+        .materials()
+        .iter()
+        .filter_map(|m| all.iter().find(|(n, _)| n == m).map(|(_, t)| *t))
+        .collect();
+    if members.is_empty() {
+        return Ok(Vec::new());
+    }
+    let ks = crate::basis::error_k_list(basis.components());
+    let errs = basis.error_vs_k(&members, &ks)?;
+    Ok(ks
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| KError {
+            k,
+            mean: errs.iter().map(|e| e[i]).sum::<f64>() / errs.len() as f64,
+            max: errs.iter().map(|e| e[i]).fold(0.0, f64::max),
+        })
+        .collect())
 }
 
 /// What training found; stored in the model set.
@@ -341,6 +383,14 @@ pub fn train_bases(
             });
         }
     }
+    let (mut full_summary, mut soft_summary) = (BasisSummary::of(&full), BasisSummary::of(&soft));
+    if params.evaluate {
+        let kind_err = |kind, source| TrainError::Basis { kind, source };
+        full_summary.error_vs_k =
+            error_vs_k_table(&full, &all).map_err(|e| kind_err(BasisKind::Full, e))?;
+        soft_summary.error_vs_k =
+            error_vs_k_table(&soft, &all).map_err(|e| kind_err(BasisKind::Soft, e))?;
+    }
     spec.sort_by(|a, b| a.1.total_cmp(&b.1));
     let report = TrainingReport {
         source: String::new(),
@@ -349,8 +399,8 @@ pub fn train_bases(
         specularities: spec,
         specularity_threshold: params.specularity_threshold,
         soft_members: soft_set.iter().map(|(n, _)| n.to_string()).collect(),
-        full: BasisSummary::of(&full),
-        soft: BasisSummary::of(&soft),
+        full: full_summary,
+        soft: soft_summary,
         coords_full,
         coords_soft,
         serrano,
@@ -551,6 +601,52 @@ pub fn describe(source: &TrainingSource) -> String {
 }
 
 impl TrainingReport {
+    /// The error-vs-K table of both bases as text (empty when not evaluated).
+    pub fn error_vs_k_text(&self) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        if self.full.error_vs_k.is_empty() && self.soft.error_vs_k.is_empty() {
+            return s;
+        }
+        let mut ks: Vec<usize> = self
+            .full
+            .error_vs_k
+            .iter()
+            .chain(&self.soft.error_vs_k)
+            .map(|e| e.k)
+            .collect();
+        ks.sort_unstable();
+        ks.dedup();
+        let _ = writeln!(
+            s,
+            "reconstruction error vs K (cos-weighted log RMS over each basis' own training materials):"
+        );
+        let _ = writeln!(
+            s,
+            "  {:>4}  {:>10} {:>10}  {:>10} {:>10}",
+            "K", "full mean", "full max", "soft mean", "soft max"
+        );
+        let _ = writeln!(
+            s,
+            "  {:>4}  {:>21}  {:>21}",
+            "",
+            format!("({} materials)", self.full.materials),
+            format!("({} materials)", self.soft.materials)
+        );
+        let cell = |v: &[KError], k: usize| -> (String, String) {
+            match v.iter().find(|e| e.k == k) {
+                Some(e) => (format!("{:.4}", e.mean), format!("{:.4}", e.max)),
+                None => ("-".into(), "-".into()),
+            }
+        };
+        for k in ks {
+            let (fm, fx) = cell(&self.full.error_vs_k, k);
+            let (sm, sx) = cell(&self.soft.error_vs_k, k);
+            let _ = writeln!(s, "  {k:>4}  {fm:>10} {fx:>10}  {sm:>10} {sx:>10}");
+        }
+        s
+    }
+
     /// A plain-text summary: singular values, explained variance, most significant direction,
     /// sorted specularities, soft members, agreement with Serrano, reconstruction errors.
     pub fn to_text(&self) -> String {
@@ -584,6 +680,7 @@ impl TrainingReport {
                 100.0 * cum
             );
         }
+        let _ = write!(s, "{}", self.error_vs_k_text());
         if let Some(m) = &self.most_significant {
             let _ = writeln!(s, "most significant direction: {m}");
         }

@@ -121,6 +121,19 @@ pub fn run(args: Args) -> Result<()> {
         TrainProgress::Perceptual(stage) => bar.set_message(format!("perceptual: {stage:?}")),
     })?;
     bar.finish_and_clear();
+    let mut set = set;
+    if set.report.full.error_vs_k.is_empty() || set.report.soft.error_vs_k.is_empty() {
+        // A set cached before the report carried the error-vs-K table: add it (needs the tables).
+        eprintln!("adding the reconstruction error vs K to the cached report…");
+        let tables = softpca::train::load_training_tables(&source, &mut |_| {})?;
+        let all: Vec<(&str, &brdf_core::BrdfTable)> =
+            tables.iter().map(|(n, t)| (n.as_str(), t)).collect();
+        set.report.full.error_vs_k = softpca::train::error_vs_k_table(&set.full, &all)?;
+        set.report.soft.error_vs_k = softpca::train::error_vs_k_table(&set.soft, &all)?;
+        drop(tables);
+        set.save(&path)
+            .with_context(|| format!("cannot update {}", path.display()))?;
+    }
     if args.json {
         return print_json(&serde_json::json!({
             "model_file": path.display().to_string(),
