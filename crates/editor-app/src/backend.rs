@@ -124,6 +124,20 @@ pub trait EditBackend: Send {
     fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Point) -> f64;
     /// Whether `point` lies inside `basis`' convex hull of training points.
     fn in_hull(&self, basis: BasisKind, point: &Point) -> bool;
+    /// `attribute` of `basis` on the grid `xs × ys` (row-major, row = `ys[i]`) of the plane through
+    /// `through` spanned by `axes`: what a slice view shows. `None` (the default) makes the view
+    /// call [`EditBackend::predict`] per cell.
+    fn predict_plane(
+        &self,
+        _basis: BasisKind,
+        _attribute: Attribute,
+        _through: &Point,
+        _axes: [usize; 2],
+        _xs: &[f64],
+        _ys: &[f64],
+    ) -> Option<Vec<f64>> {
+        None
+    }
     /// The same hull as half-spaces, when the backend's hull is a polytope (slice views then
     /// cut it exactly instead of testing every cell). `None` by default.
     fn hull_halfspaces(&self, _basis: BasisKind) -> Option<Arc<HalfSpaces>> {

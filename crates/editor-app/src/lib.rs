@@ -185,6 +185,8 @@ struct Bench {
     ui_ms: Vec<f64>,
     /// When the previous frame's `ui_root` started.
     frame_start: Option<Instant>,
+    /// Time to hand the edited table to wgpu (`queue.write_buffer` of the whole table).
+    upload_ms: Vec<f64>,
 }
 
 /// Launch the native window.
@@ -283,6 +285,7 @@ impl EditorApp {
                 edit_ms: Vec::new(),
                 ui_ms: Vec::new(),
                 frame_start: None,
+                upload_ms: Vec::new(),
             }),
             pending_window_size: options.window_size,
             ctx,
@@ -446,8 +449,14 @@ impl EditorApp {
                     Slot::Original => self.session.original.clone(),
                     Slot::Edited => self.session.edited(),
                 };
+                let t0 = Instant::now();
                 if let Err(e) = r.upload_table(&rs.device, &rs.queue, slot, table.as_deref()) {
                     errors.push(e.to_string());
+                }
+                if let Some(b) = &mut self.bench
+                    && slot == Slot::Edited
+                {
+                    b.upload_ms.push(t0.elapsed().as_secs_f64() * 1e3);
                 }
                 self.uploaded_versions[k] = versions[k];
             }
@@ -691,6 +700,8 @@ impl EditorApp {
             ed.sort_by(f64::total_cmp);
             let mut ui_ms = b.ui_ms.clone();
             ui_ms.sort_by(f64::total_cmp);
+            let mut up = b.upload_ms.clone();
+            up.sort_by(f64::total_cmp);
             let med = |v: &[f64]| v.get(v.len() / 2).copied();
             let adapter = self.render_state.as_ref().map(|r| {
                 format!(
@@ -710,6 +721,7 @@ impl EditorApp {
                 "frame_interval_ms_p90": iv.get(iv.len() * 9 / 10).copied(),
                 "edit_ms_median": med(&ed),
                 "ui_cpu_ms_median": med(&ui_ms),
+                "table_upload_ms_median": med(&up),
             });
             println!("{out}");
             self.bench = None;

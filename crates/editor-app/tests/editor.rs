@@ -586,9 +586,20 @@ mod real_backend {
                 });
                 assert!(near_inside, "slice cells around an inner point are outside");
             }
-            // The slice shows the backend's own network.
-            let centre = s.values[row.min(SLICE_RES - 1) * SLICE_RES + col.min(SLICE_RES - 1)];
-            assert!(centre.is_finite());
+            // The slice shows the backend's own network, cell by cell.
+            for (i, v) in s.values.iter().enumerate().step_by(37) {
+                let (r, c) = (i / SLICE_RES, i % SLICE_RES);
+                let mut q = s.through;
+                q[0] =
+                    s.x_range.0 + (s.x_range.1 - s.x_range.0) * (c as f64 + 0.5) / SLICE_RES as f64;
+                q[1] =
+                    s.y_range.1 - (s.y_range.1 - s.y_range.0) * (r as f64 + 0.5) / SLICE_RES as f64;
+                let want = b.predict(basis, Attribute::Glossy, &q);
+                assert!(
+                    (v - want).abs() < 1e-9,
+                    "slice cell ({r}, {c}): {v} vs {want}"
+                );
+            }
             eprintln!("glossy → {target}: {g:.3} in {basis:?}, hull violation {viol:.3e}");
         }
         assert!(last > g0 + 0.3, "glossy {g0:.2} → {last:.2}");

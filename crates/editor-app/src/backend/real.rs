@@ -269,6 +269,19 @@ impl EditBackend for SoftpcaBackend {
             .contains(point, 1e-9)
     }
 
+    fn predict_plane(
+        &self,
+        basis: BasisKind,
+        attribute: Attribute,
+        through: &Point,
+        axes: [usize; 2],
+        xs: &[f64],
+        ys: &[f64],
+    ) -> Option<Vec<f64>> {
+        let net = self.views.nets[bi(basis)].net(attribute);
+        crate::panels::slices::rbf_plane_grid(net, through, axes, xs, ys)
+    }
+
     fn hull_halfspaces(&self, basis: BasisKind) -> Option<Arc<HalfSpaces>> {
         Some(self.views.hulls[bi(basis)].clone())
     }

@@ -84,6 +84,78 @@ pub fn section_extent(
     Some(((x0 - mx, x1 + mx), (y0 - my, y1 + my)))
 }
 
+/// A normalised Gaussian RBF network (softpca's attribute networks) evaluated on the grid
+/// `xs × ys` of the plane through `through` spanned by `axes`, row-major (row = `ys[i]`).
+///
+/// The Gaussian factorises over the plane: `exp(−β‖x−c‖²) = exp(−βR)·exp(−β(X−ca)²)·exp(−β(Y−cb)²)`
+/// with `R` the squared distance over the other three axes, so a grid costs
+/// `centres × (cols + rows)` exponentials instead of `centres × cols × rows` (the slice views
+/// evaluate 4,096 points per view per frame while a slider is dragged). The common factor is
+/// shifted by the largest `−βR` so nothing overflows; a point where every activation underflows
+/// falls back to the network's own evaluation. `None` for a network of another input size.
+pub fn rbf_plane_grid(
+    net: &softpca::rbf::RbfNetwork,
+    through: &Point,
+    axes: [usize; 2],
+    xs: &[f64],
+    ys: &[f64],
+) -> Option<Vec<f64>> {
+    if net.input_dim() != DIMS || net.output_dim() < 1 {
+        return None;
+    }
+    let n = net.n_centres();
+    let betas = net.betas();
+    let theta = net.theta(0);
+    let mut log_a = Vec::with_capacity(n);
+    for k in 0..n {
+        let c = net.centre(k);
+        let r: f64 = (0..DIMS)
+            .filter(|&d| d != axes[0] && d != axes[1])
+            .map(|d| (through[d] - c[d]) * (through[d] - c[d]))
+            .sum();
+        log_a.push(-betas[k] * r);
+    }
+    let shift = log_a.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let gx: Vec<f64> = (0..n)
+        .flat_map(|k| {
+            let (b, ca) = (betas[k], net.centre(k)[axes[0]]);
+            xs.iter().map(move |&x| (-b * (x - ca) * (x - ca)).exp())
+        })
+        .collect();
+    let mut out = Vec::with_capacity(xs.len() * ys.len());
+    let mut num = vec![0.0f64; xs.len()];
+    let mut den = vec![0.0f64; xs.len()];
+    for &y in ys {
+        num.iter_mut().for_each(|v| *v = 0.0);
+        den.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..n {
+            let cb = net.centre(k)[axes[1]];
+            let w = (log_a[k] - shift - betas[k] * (y - cb) * (y - cb)).exp();
+            if w == 0.0 {
+                continue;
+            }
+            let t = theta[k + 1];
+            let g = &gx[k * xs.len()..(k + 1) * xs.len()];
+            for ((nm, dn), &gk) in num.iter_mut().zip(den.iter_mut()).zip(g) {
+                let a = w * gk;
+                *nm += t * a;
+                *dn += a;
+            }
+        }
+        for (i, &x) in xs.iter().enumerate() {
+            if den[i] > 1e-250 {
+                out.push(theta[0] + num[i] / den[i]);
+            } else {
+                let mut p = *through;
+                p[axes[0]] = x;
+                p[axes[1]] = y;
+                out.push(net.predict_scalar(&p));
+            }
+        }
+    }
+    Some(out)
+}
+
 /// Half-width (pcL/100) of the square in which [`section_extent`] looks for the section.
 pub const SECTION_REACH: f64 = 4.0;
 
@@ -165,6 +237,13 @@ impl Slice {
             });
         let mut values = Vec::with_capacity(SLICE_RES * SLICE_RES);
         let mut inside = Vec::with_capacity(SLICE_RES * SLICE_RES);
+        let xs: Vec<f64> = (0..SLICE_RES)
+            .map(|c| cell_center(c, 0, x_range, y_range).0)
+            .collect();
+        let ys: Vec<f64> = (0..SLICE_RES)
+            .map(|r| cell_center(0, r, x_range, y_range).1)
+            .collect();
+        let grid = backend.predict_plane(basis, attribute, &through, axes, &xs, &ys);
         for row in 0..SLICE_RES {
             let (_, y) = cell_center(0, row, x_range, y_range);
             let interval = lines.as_ref().map(|l| row_interval(l, y, 1e-9));
@@ -173,7 +252,10 @@ impl Slice {
                 let (x, y) = cell_center(col, row, x_range, y_range);
                 p[axes[0]] = x;
                 p[axes[1]] = y;
-                values.push(backend.predict(basis, attribute, &p));
+                values.push(match &grid {
+                    Some(g) => g[row * SLICE_RES + col],
+                    None => backend.predict(basis, attribute, &p),
+                });
                 inside.push(match interval {
                     Some(iv) => iv.is_some_and(|(lo, hi)| lo <= x && x <= hi),
                     None => backend.in_hull(basis, &p),
@@ -570,6 +652,48 @@ mod tests {
         for v in &poly {
             for &[a, b, c] in &lines {
                 assert!(a * v[0] + b * v[1] <= c + 1e-9);
+            }
+        }
+    }
+
+    /// The factorised plane evaluation equals the network's own, point by point.
+    #[test]
+    fn plane_grid_matches_pointwise_rbf() {
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let n = 40;
+        let centres: Vec<f64> = (0..n * DIMS).map(|_| rnd()).collect();
+        let betas: Vec<f64> = (0..n).map(|_| 2.0 + 3.0 * rnd().abs()).collect();
+        let theta: Vec<f64> = (0..=n).map(|_| rnd()).collect();
+        let net = softpca::rbf::RbfNetwork::from_parts(DIMS, 1, centres, betas, theta).unwrap();
+        let through: Point = [0.2, -0.4, 0.1, 0.3, -0.2];
+        let axes = [3, 0];
+        // Includes points far from every centre, where all activations underflow.
+        let xs: Vec<f64> = (0..17)
+            .map(|i| -1.5 + 0.2 * i as f64)
+            .chain([40.0])
+            .collect();
+        let ys: Vec<f64> = (0..9)
+            .map(|i| -1.0 + 0.25 * i as f64)
+            .chain([-35.0])
+            .collect();
+        let g = rbf_plane_grid(&net, &through, axes, &xs, &ys).unwrap();
+        for (r, &y) in ys.iter().enumerate() {
+            for (c, &x) in xs.iter().enumerate() {
+                let mut p = through;
+                p[axes[0]] = x;
+                p[axes[1]] = y;
+                let want = net.predict_scalar(&p);
+                let got = g[r * xs.len() + c];
+                assert!(
+                    (got - want).abs() <= 1e-9 * (1.0 + want.abs()),
+                    "({x}, {y}): {got} vs {want}"
+                );
             }
         }
     }
