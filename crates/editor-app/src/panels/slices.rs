@@ -106,15 +106,18 @@ pub fn rbf_plane_grid(
     let n = net.n_centres();
     let betas = net.betas();
     let theta = net.theta(0);
-    let mut log_a = Vec::with_capacity(n);
-    for k in 0..n {
-        let c = net.centre(k);
-        let r: f64 = (0..DIMS)
-            .filter(|&d| d != axes[0] && d != axes[1])
-            .map(|d| (through[d] - c[d]) * (through[d] - c[d]))
-            .sum();
-        log_a.push(-betas[k] * r);
-    }
+    let log_a: Vec<f64> = betas
+        .iter()
+        .enumerate()
+        .map(|(k, &b)| {
+            let c = net.centre(k);
+            let r: f64 = (0..DIMS)
+                .filter(|&d| d != axes[0] && d != axes[1])
+                .map(|d| (through[d] - c[d]) * (through[d] - c[d]))
+                .sum();
+            -b * r
+        })
+        .collect();
     let shift = log_a.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let gx: Vec<f64> = (0..n)
         .flat_map(|k| {
