@@ -16,9 +16,10 @@
 //!   by relaxing the violated facets to pass through it, [`Polytope::relaxed_to_contain`]);
 //! - the penalised objective is C¹, so L-BFGS keeps its fast convergence; projected steps would
 //!   need a QP projection onto a ~1,500-facet polytope at every step;
-//! - a penalty costs one dot product per *candidate* facet: facets are sorted by their distance
-//!   from the start, and a facet further than `‖x − x₀‖` cannot be violated, so most of them are
-//!   never touched (exact pruning, no approximation);
+//! - a penalty costs one dot product per *candidate* facet: the facets within a small ball around
+//!   the iterates (slack ≤ radius at its centre) are listed, and a facet further than that cannot
+//!   be violated inside the ball, so most of them are never touched (exact pruning, no
+//!   approximation; the list is rebuilt, one pass over the facets, when a point leaves the ball);
 //! - with ρ = 10⁴ the final correction is ~10⁻⁵ in pcL/100 units, invisible in the result.
 //!
 //! The solver reports every accepted iterate to a [`Monitor`], which may stop the run: the session
@@ -350,34 +351,62 @@ pub struct SolveReport {
 struct Penalised<'a, O: Objective> {
     objective: &'a O,
     polytope: &'a Polytope,
-    /// Facet indices sorted by their slack at `anchor`.
-    order: Vec<u32>,
-    /// Slacks at `anchor`, in `order`.
-    sorted_slack: Vec<f64>,
-    anchor: Vec5,
     rho: f64,
+    /// The facets that can be violated near the iterates (see [`Candidates`]).
+    near: RefCell<Candidates>,
     cache: RefCell<Option<(Vec5, f64, Vec5)>>,
     evaluations: Cell<usize>,
 }
 
+/// The facets whose slack at `centre` is at most `radius`: a facet violated at `x` with
+/// `‖x − centre‖ ≤ radius` is among them (unit normals: a slack changes by at most the distance
+/// moved), so inside that ball the penalty needs only these (exact pruning). When an iterate or a
+/// line-search probe leaves the ball, the list is rebuilt around it: one dot product per facet.
+struct Candidates {
+    centre: Vec5,
+    radius: f64,
+    facets: Vec<u32>,
+}
+
+/// Radius of a candidate ball (pcL/100 units). Measured on the `softpca bench` edit set (MERL
+/// hulls, 1,600 facets; training materials are hull vertices, so up to ~250 facets lie within
+/// 0.01 of a start): 0.1 keeps ~260 candidates per evaluation and rebuilds on one evaluation in
+/// ten (0.03: ~110 candidates, but a rebuild on one in five, slower overall); the old scheme (all
+/// facets within `‖x − x₀‖` of the start, sorted once per run) visited ~500 and spent ~50 µs
+/// sorting.
+const BALL_RADIUS: f64 = 0.1;
+
+impl Candidates {
+    fn around(polytope: &Polytope, centre: Vec5) -> Candidates {
+        let mut c = Candidates {
+            centre,
+            radius: BALL_RADIUS,
+            facets: Vec::new(),
+        };
+        c.rebuild(polytope, centre);
+        c
+    }
+
+    fn rebuild(&mut self, polytope: &Polytope, centre: Vec5) {
+        self.centre = centre;
+        // Branch-free: write every index, keep it when the facet is near.
+        self.facets.resize(polytope.len(), 0);
+        let mut k = 0;
+        for (i, (n, &d)) in polytope.normals.iter().zip(&polytope.offsets).enumerate() {
+            self.facets[k] = i as u32;
+            k += usize::from(d - dot(n, &centre) <= self.radius);
+        }
+        self.facets.truncate(k);
+    }
+}
+
 impl<'a, O: Objective> Penalised<'a, O> {
     fn new(objective: &'a O, polytope: &'a Polytope, anchor: Vec5, rho: f64) -> Self {
-        let slack: Vec<f64> = polytope
-            .normals
-            .iter()
-            .zip(&polytope.offsets)
-            .map(|(n, d)| d - dot(n, &anchor))
-            .collect();
-        let mut order: Vec<u32> = (0..slack.len() as u32).collect();
-        order.sort_by(|&a, &b| slack[a as usize].total_cmp(&slack[b as usize]));
-        let sorted_slack = order.iter().map(|&i| slack[i as usize]).collect();
         Penalised {
             objective,
             polytope,
-            order,
-            sorted_slack,
-            anchor,
             rho,
+            near: RefCell::new(Candidates::around(polytope, anchor)),
             cache: RefCell::new(None),
             evaluations: Cell::new(0),
         }
@@ -385,11 +414,13 @@ impl<'a, O: Objective> Penalised<'a, O> {
 
     /// Penalty value, gradient added into `grad`.
     fn penalty(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
-        // A facet with slack s at the anchor has slack ≥ s − ‖x − anchor‖ at x (unit normals).
-        let r = dist(x, &self.anchor);
-        let k = self.sorted_slack.partition_point(|&s| s <= r);
+        let mut near = self.near.borrow_mut();
+        // (A NaN distance also rebuilds; the caller turns a non-finite value into +∞.)
+        if !(dist(x, &near.centre) <= near.radius) {
+            near.rebuild(self.polytope, *x);
+        }
         let mut value = 0.0;
-        for &fi in &self.order[..k] {
+        for &fi in &near.facets {
             let fi = fi as usize;
             let n = &self.polytope.normals[fi];
             let v = dot(n, x) - self.polytope.offsets[fi];
@@ -804,8 +835,17 @@ mod tests {
             0.0
         };
         let pen = Penalised::new(&zero, &p, [0.0; DIM], 10.0);
-        for _ in 0..200 {
-            let x = [rnd(), rnd(), rnd(), rnd(), rnd()];
+        let mut x = [0.0; DIM];
+        for k in 0..400 {
+            // Jumps (rebuilding the candidate ball) and small moves inside it.
+            let scale = if k % 4 == 0 { 1.0 } else { 0.01 };
+            for v in &mut x {
+                *v = if scale == 1.0 {
+                    rnd()
+                } else {
+                    *v + scale * rnd()
+                };
+            }
             let mut g = [0.0; DIM];
             let v = pen.penalty(&x, &mut g);
             let mut want = 0.0;
