@@ -28,6 +28,7 @@ use brdf_core::merl::INVALID_VALUE;
 use brdf_core::{BrdfTable, Grid};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::mem::MaybeUninit;
 
 /// Number of coordinates a material is described by (Serrano et al.: the first 5 PCs).
 pub const NUM_COORDS: usize = 5;
@@ -1358,6 +1359,7 @@ impl Basis {
                     let q = std::array::from_fn(|k| &self.pc(k)[r0..r0 + n]);
                     let c = &self.arrays.cos[r0..r0 + n];
                     let off = &self.offset[r0..r0 + n];
+                    // (An AVX-512 build of this loop measured 5× slower: AVX2 for both.)
                     invalid += if avx {
                         // SAFETY: the CPU supports AVX2 and FMA (checked at run time).
                         unsafe { project_span_avx2(x, c, off, q, &mut acc) }
@@ -1587,9 +1589,12 @@ impl Basis {
         if self.parts.is_empty() || self.meta.components < NUM_COORDS {
             return BrdfTable::invalid(self.meta.grid);
         }
-        let mut values = vec![0f32; 3 * n];
+        // Every element is written below (the parts tile the grid; inside a part, runs get the
+        // model and the gaps −1), so the buffer is not zeroed first (that memset was a quarter
+        // of the reconstruction time).
+        let mut values: Vec<f32> = Vec::with_capacity(3 * n);
         {
-            let (r_all, gb) = values.split_at_mut(n);
+            let (r_all, gb) = values.spare_capacity_mut()[..3 * n].split_at_mut(n);
             let (g_all, b_all) = gb.split_at_mut(n);
             let mut slices = Vec::with_capacity(self.parts.len());
             let (mut r_rest, mut g_rest, mut b_rest) = (r_all, g_all, b_all);
@@ -1603,13 +1608,16 @@ impl Basis {
                 g_rest = g1;
                 b_rest = b1;
             }
-            let avx = has_avx2_fma();
+            let isa = Isa::detect();
+            const INVALID: MaybeUninit<f32> = MaybeUninit::new(INVALID_VALUE);
+            let covered: usize = slices.iter().map(|(_, o)| o[0].len()).sum();
+            assert_eq!(covered, n, "the parts must tile the grid");
             slices.into_par_iter().for_each(|(part, mut out)| {
                 let mut pos = part.flat_start;
                 for run in &self.runs[part.runs.clone()] {
                     let (f0, r0, len) = (run.flat as usize, run.row as usize, run.len as usize);
                     for o in out.iter_mut() {
-                        o[pos - part.flat_start..f0 - part.flat_start].fill(INVALID_VALUE);
+                        o[pos - part.flat_start..f0 - part.flat_start].fill(INVALID);
                     }
                     let lo = f0 - part.flat_start;
                     let [or, og, ob] = &mut out;
@@ -1622,14 +1630,13 @@ impl Basis {
                     let off = &self.offset[r0..r0 + len];
                     let ic = &self.inv_cos[r0..r0 + len];
                     match residual {
-                        None => {
-                            if avx {
-                                // SAFETY: AVX2 and FMA are available (checked at run time).
-                                unsafe { reconstruct_span_avx2(a, q, off, ic, outs) }
-                            } else {
-                                reconstruct_span(a, q, off, ic, outs)
-                            }
-                        }
+                        None => match isa {
+                            // SAFETY: AVX-512F, AVX2 and FMA are available (detected at run time).
+                            Isa::Avx512 => unsafe { reconstruct_span_avx512(a, q, off, ic, outs) },
+                            // SAFETY: AVX2 and FMA are available (detected at run time).
+                            Isa::Avx2 => unsafe { reconstruct_span_avx2(a, q, off, ic, outs) },
+                            Isa::Portable => reconstruct_span(a, q, off, ic, outs),
+                        },
                         Some(res) => {
                             let rs = [
                                 &res[0][r0..r0 + len],
@@ -1642,10 +1649,13 @@ impl Basis {
                     pos = f0 + len;
                 }
                 for o in out.iter_mut() {
-                    o[pos - part.flat_start..].fill(INVALID_VALUE);
+                    o[pos - part.flat_start..].fill(INVALID);
                 }
             });
         }
+        // SAFETY: all 3·n elements were initialised above (the parts cover 0..n, asserted, and
+        // every cell of a part is written in each channel).
+        unsafe { values.set_len(3 * n) };
         self.table_from_values(values)
     }
 
@@ -2146,7 +2156,7 @@ fn reconstruct_span(
     q: [&[f32]; NUM_COORDS],
     off: &[f32],
     inv_c: &[f32],
-    out: [&mut [f32]; 3],
+    out: [&mut [MaybeUninit<f32>]; 3],
 ) {
     let n = off.len();
     let [o0, o1, o2] = out;
@@ -2163,9 +2173,9 @@ fn reconstruct_span(
         let m0 = base + a0[0] * x0 + a1[0] * x1 + a2[0] * x2 + a3[0] * x3 + a4[0] * x4;
         let m1 = base + a0[1] * x0 + a1[1] * x1 + a2[1] * x2 + a3[1] * x3 + a4[1] * x4;
         let m2 = base + a0[2] * x0 + a1[2] * x1 + a2[2] * x2 + a3[2] * x3 + a4[2] * x4;
-        o0[i] = ((fast_exp(m0) - EPS32) * ic).max(0.0);
-        o1[i] = ((fast_exp(m1) - EPS32) * ic).max(0.0);
-        o2[i] = ((fast_exp(m2) - EPS32) * ic).max(0.0);
+        o0[i] = MaybeUninit::new(((fast_exp(m0) - EPS32) * ic).max(0.0));
+        o1[i] = MaybeUninit::new(((fast_exp(m1) - EPS32) * ic).max(0.0));
+        o2[i] = MaybeUninit::new(((fast_exp(m2) - EPS32) * ic).max(0.0));
     }
 }
 
@@ -2176,7 +2186,19 @@ unsafe fn reconstruct_span_avx2(
     q: [&[f32]; NUM_COORDS],
     off: &[f32],
     inv_c: &[f32],
-    out: [&mut [f32]; 3],
+    out: [&mut [MaybeUninit<f32>]; 3],
+) {
+    reconstruct_span(a, q, off, inv_c, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn reconstruct_span_avx512(
+    a: &[[f32; 3]; NUM_COORDS],
+    q: [&[f32]; NUM_COORDS],
+    off: &[f32],
+    inv_c: &[f32],
+    out: [&mut [MaybeUninit<f32>]; 3],
 ) {
     reconstruct_span(a, q, off, inv_c, out)
 }
@@ -2187,7 +2209,18 @@ unsafe fn reconstruct_span_avx2(
     q: [&[f32]; NUM_COORDS],
     off: &[f32],
     inv_c: &[f32],
-    out: [&mut [f32]; 3],
+    out: [&mut [MaybeUninit<f32>]; 3],
+) {
+    reconstruct_span(a, q, off, inv_c, out)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn reconstruct_span_avx512(
+    a: &[[f32; 3]; NUM_COORDS],
+    q: [&[f32]; NUM_COORDS],
+    off: &[f32],
+    inv_c: &[f32],
+    out: [&mut [MaybeUninit<f32>]; 3],
 ) {
     reconstruct_span(a, q, off, inv_c, out)
 }
@@ -2199,7 +2232,7 @@ fn reconstruct_span_residual(
     inv_c: &[f32],
     res: [&[f32]; 3],
     weight: f32,
-    out: [&mut [f32]; 3],
+    out: [&mut [MaybeUninit<f32>]; 3],
 ) {
     for (ch, o) in out.into_iter().enumerate() {
         for i in 0..off.len() {
@@ -2207,7 +2240,7 @@ fn reconstruct_span_residual(
             for k in 0..NUM_COORDS {
                 m += a[k][ch] * q[k][i];
             }
-            o[i] = ((fast_exp(m) - EPS32) * inv_c[i]).max(0.0);
+            o[i] = MaybeUninit::new(((fast_exp(m) - EPS32) * inv_c[i]).max(0.0));
         }
     }
 }
