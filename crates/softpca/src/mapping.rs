@@ -66,8 +66,10 @@ pub fn inverse_log_relative(m: f64, cos_map: f64, median: f64) -> f64 {
 }
 
 /// Fast `exp` for `f32` (range reduction by `ln 2` plus a degree-6 Taylor polynomial; relative
-/// error ≤ 2e-7; the input is clamped to [−87, 80], so the result stays finite even after scaling
-/// by 1/c ≤ 100). Branch-free, so loops over it vectorize.
+/// error < 3e-7 against `f64::exp` — 2.4e-7 measured over [−80, 79], i.e. about 2 ulp — where the
+/// result is a normal float; the input is clamped to [−87, 80], so the result stays finite even
+/// after scaling by 1/c ≤ 100). Branch-free, so loops over it vectorize (the reconstruction runs
+/// it 16 lanes wide under AVX-512).
 #[inline(always)]
 pub fn fast_exp(x: f32) -> f32 {
     const LOG2_E: f32 = std::f32::consts::LOG2_E;
@@ -120,7 +122,7 @@ mod tests {
             worst = worst.max(((got - want) / want).abs());
             x += 0.001_37;
         }
-        assert!(worst < 5e-7, "worst relative error {worst}");
+        assert!(worst < 3e-7, "worst relative error {worst}");
     }
 
     #[test]
