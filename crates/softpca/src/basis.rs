@@ -14,11 +14,19 @@
 //!    [`Coefficients`]; reconstruction is `x = (exp(offset + Σ α_k Q_k) − ε)/c`, clamped at 0, with
 //!    `offset = mean + ln(median + ε)`.
 //!
+//! # Fitting
+//! The data matrix `X` (rows × columns, ≈ 1.1 M × 300 on the MERL grid) is never stored: the fit
+//! streams over blocks of 256 rows ([`crate::pca_kernels`]). Pass 1 gathers a block, takes the
+//! medians (exact selection, hinted by the previous row's median), log-maps and centres it and adds
+//! its Gram contribution (SYRK micro-kernel: `f32` products summed over the block, accumulated in
+//! `f64`) while the block is in L2 cache. After the eigen-decomposition, pass 2 rebuilds each block
+//! with the same arithmetic and multiplies it by `V_K` for the scaled PCs.
+//!
 //! # Layout
 //! Only the common valid cells ("rows") are stored, as runs of consecutive MERL cells. Every per-row
 //! quantity is an `f32` array of its own (structure of arrays: `Q_0 … Q_{K−1}`, offset, 1/c), so the
 //! reconstruction of a run is one element-wise loop over contiguous memory that the compiler
-//! vectorises (AVX2+FMA is selected at run time), spread over cores with rayon.
+//! vectorises (AVX-512 or AVX2+FMA is selected at run time), spread over cores with rayon.
 
 use crate::lab;
 use crate::mapping::{self, CellAngleRule, LOG_EPS, fast_exp, fast_ln};
