@@ -33,7 +33,7 @@ use argmin::core::{
     CostFunction, Executor, Gradient, IterState, KV, Problem, Solver, State, TerminationReason,
     TerminationStatus,
 };
-use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::linesearch::{LineSearch, MoreThuenteLineSearch};
 use argmin::solver::quasinewton::LBFGS;
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -352,8 +352,9 @@ struct Penalised<'a, O: Objective> {
     objective: &'a O,
     polytope: &'a Polytope,
     rho: f64,
-    /// The facets that can be violated near the iterates (see [`Candidates`]).
-    near: RefCell<Candidates>,
+    /// The facets that can be violated near the iterates (see [`Candidates`]); shared with the
+    /// line search's first step ([`HullStep`]).
+    near: &'a RefCell<Candidates>,
     cache: RefCell<Option<(Vec5, f64, Vec5)>>,
     evaluations: Cell<usize>,
 }
@@ -401,12 +402,17 @@ impl Candidates {
 }
 
 impl<'a, O: Objective> Penalised<'a, O> {
-    fn new(objective: &'a O, polytope: &'a Polytope, anchor: Vec5, rho: f64) -> Self {
+    fn new(
+        objective: &'a O,
+        polytope: &'a Polytope,
+        near: &'a RefCell<Candidates>,
+        rho: f64,
+    ) -> Self {
         Penalised {
             objective,
             polytope,
             rho,
-            near: RefCell::new(Candidates::around(polytope, anchor)),
+            near,
             cache: RefCell::new(None),
             evaluations: Cell::new(0),
         }
@@ -472,6 +478,148 @@ impl<O: Objective> Gradient for Penalised<'_, O> {
     type Gradient = P;
     fn gradient(&self, p: &P) -> Result<P, argmin::core::Error> {
         Ok(P::from(self.eval(&to_arr(p)).1))
+    }
+}
+
+/// The line search: argmin's More–Thuente, started from a step that knows the hull.
+///
+/// Measured on the bench's edits, the penalty's stiffness (curvature 2ρ = 2·10⁴ against ~1 of the
+/// objective) was where the evaluations went: a step that crosses a facet overshoots into the
+/// penalty by orders of magnitude, and More–Thuente's interpolation then shrinks it by about a
+/// factor 2 per evaluation (31 evaluations for the first iteration of an edit starting on a hull
+/// vertex; 5–12 per iteration while sliding along a facet). The first trial step is therefore the
+/// minimiser over `(0, 1]` of the *model* `φ(α) = α·∇f·d + ρ·Σ max(0, vᵢ + α·rᵢ)²` (the objective
+/// linearised, the penalty exact over the penalty's candidate facets: `vᵢ` the violation of facet
+/// `i` at `x`, `rᵢ = nᵢ·d`), a root of the monotone piecewise-linear `φ'` (safeguarded Newton);
+/// without a facet in reach it is 1, as before. More–Thuente then runs unchanged from there (same
+/// Wolfe conditions on the true objective), so only the number of trials changes.
+#[derive(Clone)]
+struct HullStep<'a> {
+    inner: MoreThuenteLineSearch<P, P, f64>,
+    polytope: &'a Polytope,
+    near: &'a RefCell<Candidates>,
+    rho: f64,
+    dir: Option<P>,
+}
+
+impl HullStep<'_> {
+    /// The model step at `x` with gradient `g` (of the penalised objective) along `d`.
+    fn model_step(&self, x: &Vec5, g: &Vec5, d: &Vec5) -> f64 {
+        let len = dot(d, d).sqrt();
+        if !(len > 0.0 && len.is_finite()) {
+            return 1.0;
+        }
+        // The facets the model sees: the penalty's candidates around `x` (a first guess only —
+        // More–Thuente checks it on the true objective — so facets beyond the ball may be missed).
+        let Ok(mut near) = self.near.try_borrow_mut() else {
+            return 1.0;
+        };
+        if !(dist(x, &near.centre) <= near.radius) {
+            near.rebuild(self.polytope, *x);
+        }
+        let mut terms: [(f64, f64); 32] = [(0.0, 0.0); 32];
+        let mut m = 0usize;
+        // ∇f·d = g·d minus the current penalty's share (the model has the penalty exactly).
+        let mut gfd = dot(g, d);
+        for &i in &near.facets {
+            let n = &self.polytope.normals[i as usize];
+            let v = dot(n, x) - self.polytope.offsets[i as usize];
+            let r = dot(n, d);
+            if v > 0.0 {
+                gfd -= 2.0 * self.rho * v * r;
+            }
+            if v > 0.0 || v + r > 0.0 {
+                if m == terms.len() {
+                    // Many facets in reach (a large step): leave the first trial at 1.
+                    return 1.0;
+                }
+                terms[m] = (v, r);
+                m += 1;
+            }
+        }
+        let terms = &terms[..m];
+        // φ'(α) and φ''(α) of the model.
+        let dphi = |a: f64| {
+            let (mut s, mut c) = (gfd, 0.0);
+            for &(v, r) in terms {
+                let t = v + a * r;
+                if t > 0.0 {
+                    s += 2.0 * self.rho * r * t;
+                    c += 2.0 * self.rho * r * r;
+                }
+            }
+            (s, c)
+        };
+        if !(dphi(1.0).0 > 0.0) {
+            return 1.0;
+        }
+        // φ' is increasing and piecewise linear, < 0 at 0 (a descent direction), > 0 at 1:
+        // Newton steps inside the bracket (exact on each linear piece), bisection as a fallback.
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        let mut a = 1.0;
+        for _ in 0..30 {
+            let (s, c) = dphi(a);
+            if s > 0.0 {
+                hi = a;
+            } else {
+                lo = a;
+            }
+            if s == 0.0 || hi - lo <= 1e-12 * hi {
+                break;
+            }
+            let newton = a - s / c;
+            a = if c > 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+        }
+        // The minimiser or a hair past it, never 0.
+        hi.max(f64::EPSILON.sqrt())
+    }
+}
+
+impl LineSearch<P, f64> for HullStep<'_> {
+    fn search_direction(&mut self, direction: P) {
+        self.dir = Some(direction);
+        self.inner.search_direction(direction);
+    }
+
+    fn initial_step_length(&mut self, step_length: f64) -> Result<(), argmin::core::Error> {
+        self.inner.initial_step_length(step_length)
+    }
+}
+
+impl<Q> Solver<Q, St> for HullStep<'_>
+where
+    MoreThuenteLineSearch<P, P, f64>: Solver<Q, St>,
+{
+    fn name(&self) -> &str {
+        "More-Thuente from the hull model's step"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<Q>,
+        state: St,
+    ) -> Result<(St, Option<KV>), argmin::core::Error> {
+        if let (Some(x), Some(g), Some(d)) = (state.get_param(), state.get_gradient(), &self.dir) {
+            let a = self.model_step(&to_arr(x), &to_arr(g), &to_arr(d));
+            self.inner.initial_step_length(a)?;
+        }
+        self.inner.init(problem, state)
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<Q>,
+        state: St,
+    ) -> Result<(St, Option<KV>), argmin::core::Error> {
+        self.inner.next_iter(problem, state)
+    }
+
+    fn terminate(&mut self, state: &St) -> TerminationStatus {
+        <MoreThuenteLineSearch<P, P, f64> as Solver<Q, St>>::terminate(&mut self.inner, state)
     }
 }
 
@@ -558,8 +706,15 @@ pub fn minimise<O: Objective, M: Monitor>(
     if !start.iter().all(|v| v.is_finite()) {
         return Err(SolverError::BadStart(start));
     }
-    let problem = Penalised::new(objective, polytope, start, options.penalty);
-    let linesearch = MoreThuenteLineSearch::new();
+    let near = RefCell::new(Candidates::around(polytope, start));
+    let problem = Penalised::new(objective, polytope, &near, options.penalty);
+    let linesearch = HullStep {
+        inner: MoreThuenteLineSearch::new(),
+        polytope,
+        near: &near,
+        rho: options.penalty,
+        dir: None,
+    };
     let lbfgs = LBFGS::new(linesearch, options.memory.max(1))
         .with_tolerance_grad(options.tol_grad)
         .and_then(|s| s.with_tolerance_cost(options.tol_cost))
@@ -805,6 +960,34 @@ mod tests {
     }
 
     #[test]
+    fn first_line_search_step_is_the_hull_models_minimiser() {
+        let p = cube(1.0);
+        let x = [0.95, 0.0, 0.0, 0.0, 0.0];
+        let near = RefCell::new(Candidates::around(&p, x));
+        let rho = 1e4;
+        let hs = HullStep {
+            inner: MoreThuenteLineSearch::new(),
+            polytope: &p,
+            near: &near,
+            rho,
+            dir: None,
+        };
+        // ∇f = (−1, 0, …) along d = e₀: the facet x₀ ≤ 1 is crossed at α = 0.05, then the penalty
+        // slope 2ρ(α − 0.05) balances the objective's slope 1.
+        let a = hs.model_step(&x, &[-1.0, 0.0, 0.0, 0.0, 0.0], &[1.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!((a - (0.05 + 0.5 / rho)).abs() < 1e-12, "{a}");
+        // No facet in reach: the plain unit step.
+        let a = hs.model_step(&x, &[0.0, -1.0, 0.0, 0.0, 0.0], &[0.0, 0.01, 0.0, 0.0, 0.0]);
+        assert_eq!(a, 1.0);
+        // Already outside, moving back in: the step stops where the violation is balanced.
+        let y = [1.01, 0.0, 0.0, 0.0, 0.0];
+        let g = [2.0 * rho * 0.01 - 1.0, 0.0, 0.0, 0.0, 0.0];
+        let a = hs.model_step(&y, &g, &[-0.02, 0.0, 0.0, 0.0, 0.0]);
+        let want = (0.01 - 0.5 / rho) / 0.02;
+        assert!((a - want).abs() < 1e-9, "{a} vs {want}");
+    }
+
+    #[test]
     fn ratio_test_is_exact() {
         let p = cube(1.0);
         let t = p.max_step(&[0.0; DIM], &[4.0, 0.0, 0.0, 0.0, 0.0]);
@@ -834,7 +1017,8 @@ mod tests {
             g.fill(0.0);
             0.0
         };
-        let pen = Penalised::new(&zero, &p, [0.0; DIM], 10.0);
+        let near = RefCell::new(Candidates::around(&p, [0.0; DIM]));
+        let pen = Penalised::new(&zero, &p, &near, 10.0);
         let mut x = [0.0; DIM];
         for k in 0..400 {
             // Jumps (rebuilding the candidate ball) and small moves inside it.
