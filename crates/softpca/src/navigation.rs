@@ -121,7 +121,8 @@ pub struct AffineMap {
     pub a: [[f64; NUM_COORDS]; NUM_COORDS],
     /// `t[k][ch]`: target coefficients of the source's zero point (its mean material), per channel.
     pub t: [[f64; 3]; NUM_COORDS],
-    /// Probe step used to measure A.
+    /// Probe step used to measure A (0 for a map computed in closed form, e.g. the editor's
+    /// [`LinearNav`](crate::edit::session::LinearNav)).
     pub probe: f64,
 }
 
@@ -168,9 +169,13 @@ impl AffineMap {
     }
 
     /// Navigates coefficients (all three channels).
-    #[allow(clippy::needless_range_loop)] // a 5 × 5 matrix product
     pub fn apply(&self, c: &Coefficients) -> Coefficients {
-        let src = c.rgb();
+        Coefficients::from_rgb(self.apply_rgb(c.rgb()))
+    }
+
+    /// Navigates RGB coefficient triples (`A·α + t` per channel, no L*a*b* conversion).
+    #[allow(clippy::needless_range_loop)] // a 5 × 5 matrix product
+    pub fn apply_rgb(&self, src: &[[f64; 3]; NUM_COORDS]) -> [[f64; 3]; NUM_COORDS] {
         let mut out = self.t;
         for k in 0..NUM_COORDS {
             for j in 0..NUM_COORDS {
@@ -179,7 +184,7 @@ impl AffineMap {
                 }
             }
         }
-        Coefficients::from_rgb(out)
+        out
     }
 }
 

@@ -22,7 +22,8 @@
 //! See [`super::switching`]: the trigger is the exact specularity of each accepted iterate of the
 //! displayed table (the single most significant cell, with the faded residual); a crossing is
 //! bisected, the point navigated to the other basis and the edit continues there. Navigation is
-//! reconstruct-and-reproject of the displayed table, computed in closed form (see [`LinearNav`]).
+//! reconstruct-and-reproject of the displayed table, computed in closed form (see [`LinearNav`]:
+//! a [`crate::navigation::AffineMap`] plus the residual's term).
 
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -40,6 +41,7 @@ use crate::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeNetworks};
 use crate::basis::{Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS};
 use crate::lab;
 use crate::mapping::LOG_EPS;
+use crate::navigation::AffineMap;
 use crate::specularity;
 use brdf_core::BrdfTable;
 use rayon::prelude::*;
@@ -536,12 +538,13 @@ struct Anchor {
 /// linear in it: `α_B = G⁻¹ Q_Bᵀ(off_A − off_B + Q_A α + w·r_A)` over the cells both bases store and
 /// the original holds valid, `G = Q_BᵀQ_B + ηI` (exactly `Basis::project`'s masked solve). The only
 /// thing left out is the clamp at 0 of cells A reconstructs below zero.
+///
+/// That is [`AffineMap`]'s `α_B = A·α + t` (here computed exactly on this table's valid cells
+/// instead of measured by probes over all cells, `probe` = 0) plus the residual term `w·ρ`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinearNav {
-    /// `G⁻¹ Q_BᵀQ_A`.
-    pub m: [[f64; NUM_COORDS]; NUM_COORDS],
-    /// `G⁻¹ Q_Bᵀ(off_A − off_B)`.
-    pub t: [f64; NUM_COORDS],
+    /// `A = G⁻¹ Q_BᵀQ_A` and `t = G⁻¹ Q_Bᵀ(off_A − off_B)` (the same in every channel).
+    pub map: AffineMap,
     /// `G⁻¹ Q_Bᵀ r_A` per channel, `[k][ch]`.
     pub rho: [[f64; 3]; NUM_COORDS],
 }
@@ -632,19 +635,24 @@ impl LinearNav {
                 }
             }
         }
-        LinearNav { m, t, rho }
+        LinearNav {
+            map: AffineMap {
+                from: a.kind(),
+                to: b.kind(),
+                a: m,
+                t: t.map(|v| [v; 3]),
+                probe: 0.0,
+            },
+            rho,
+        }
     }
 
     /// `α_B` for A's coefficients `alpha` and residual weight `w`.
     pub fn apply(&self, alpha: &[[f64; 3]; NUM_COORDS], w: f64) -> [[f64; 3]; NUM_COORDS] {
-        let mut out = [[0.0; 3]; NUM_COORDS];
+        let mut out = self.map.apply_rgb(alpha);
         for k in 0..NUM_COORDS {
             for ch in 0..3 {
-                let mut v = self.t[k] + w * self.rho[k][ch];
-                for j in 0..NUM_COORDS {
-                    v += self.m[k][j] * alpha[j][ch];
-                }
-                out[k][ch] = v;
+                out[k][ch] += w * self.rho[k][ch];
             }
         }
         out
@@ -798,7 +806,7 @@ impl Leg<'_> {
             let rho_y =
                 Y_ROW[0] * nav.rho[k][0] + Y_ROW[1] * nav.rho[k][1] + Y_ROW[2] * nav.rho[k][2];
             for j in 0..NUM_COORDS {
-                jac[k][j] = s * (nav.m[k][j] * p.g[j] * ys + rho_y * p.dw[j]);
+                jac[k][j] = s * (nav.map.a[k][j] * p.g[j] * ys + rho_y * p.dw[j]);
             }
         }
         (y, jac, ab)
