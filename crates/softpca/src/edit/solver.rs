@@ -422,7 +422,7 @@ impl<'a, O: Objective> Penalised<'a, O> {
     fn penalty(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
         let mut near = self.near.borrow_mut();
         // (A NaN distance also rebuilds; the caller turns a non-finite value into +∞.)
-        if !(dist(x, &near.centre) <= near.radius) {
+        if dist(x, &near.centre).partial_cmp(&near.radius) != Some(std::cmp::Ordering::Less) {
             near.rebuild(self.polytope, *x);
         }
         let mut value = 0.0;
@@ -514,7 +514,7 @@ impl HullStep<'_> {
         let Ok(mut near) = self.near.try_borrow_mut() else {
             return 1.0;
         };
-        if !(dist(x, &near.centre) <= near.radius) {
+        if dist(x, &near.centre).partial_cmp(&near.radius) != Some(std::cmp::Ordering::Less) {
             near.rebuild(self.polytope, *x);
         }
         let mut terms: [(f64, f64); 32] = [(0.0, 0.0); 32];
@@ -550,7 +550,7 @@ impl HullStep<'_> {
             }
             (s, c)
         };
-        if !(dphi(1.0).0 > 0.0) {
+        if dphi(1.0).0.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return 1.0;
         }
         // φ' is increasing and piecewise linear, < 0 at 0 (a descent direction), > 0 at 1:
