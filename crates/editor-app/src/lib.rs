@@ -187,6 +187,9 @@ struct Bench {
     frame_start: Option<Instant>,
     /// Time to hand the edited table to wgpu (`queue.write_buffer` of the whole table).
     upload_ms: Vec<f64>,
+    /// Time to build the edited table (reconstruction + residual + energy check; built lazily
+    /// when the preview first needs it after an edit).
+    table_ms: Vec<f64>,
 }
 
 /// Launch the native window.
@@ -286,6 +289,7 @@ impl EditorApp {
                 ui_ms: Vec::new(),
                 frame_start: None,
                 upload_ms: Vec::new(),
+                table_ms: Vec::new(),
             }),
             pending_window_size: options.window_size,
             ctx,
@@ -445,10 +449,16 @@ impl EditorApp {
                 if self.uploaded_versions[k] == versions[k] {
                     continue;
                 }
+                let t_build = Instant::now();
                 let table = match slot {
                     Slot::Original => self.session.original.clone(),
                     Slot::Edited => self.session.edited(),
                 };
+                if let Some(b) = &mut self.bench
+                    && slot == Slot::Edited
+                {
+                    b.table_ms.push(t_build.elapsed().as_secs_f64() * 1e3);
+                }
                 let t0 = Instant::now();
                 if let Err(e) = r.upload_table(&rs.device, &rs.queue, slot, table.as_deref()) {
                     errors.push(e.to_string());
@@ -702,6 +712,8 @@ impl EditorApp {
             ui_ms.sort_by(f64::total_cmp);
             let mut up = b.upload_ms.clone();
             up.sort_by(f64::total_cmp);
+            let mut tb = b.table_ms.clone();
+            tb.sort_by(f64::total_cmp);
             let med = |v: &[f64]| v.get(v.len() / 2).copied();
             let adapter = self.render_state.as_ref().map(|r| {
                 format!(
@@ -722,6 +734,7 @@ impl EditorApp {
                 "edit_ms_median": med(&ed),
                 "ui_cpu_ms_median": med(&ui_ms),
                 "table_upload_ms_median": med(&up),
+                "table_build_ms_median": med(&tb),
             });
             println!("{out}");
             self.bench = None;

@@ -136,7 +136,8 @@ impl BackendFactory for SoftpcaFactory {
         let mut b = SoftpcaBackend {
             session,
             views: self.views.clone(),
-            table,
+            original: table,
+            table: std::cell::RefCell::new(None),
             path: Vec::new(),
             switches: Vec::new(),
         };
@@ -149,15 +150,20 @@ impl BackendFactory for SoftpcaFactory {
 pub struct SoftpcaBackend {
     session: EditSession,
     views: Arc<ViewModels>,
-    table: Arc<BrdfTable>,
+    /// The loaded table (what an edit-free state shows, without a copy).
+    original: Arc<BrdfTable>,
+    /// The current state's table, built on demand (see `refresh_table`).
+    table: std::cell::RefCell<Option<Arc<BrdfTable>>>,
     path: Vec<softpca::edit::PathPoint>,
     switches: Vec<softpca::edit::SwitchEvent>,
 }
 
 impl SoftpcaBackend {
+    /// Mark the table stale: it is rebuilt (reconstruction + energy check, milliseconds on the
+    /// MERL grid) when [`EditBackend::table`] next asks for it, so an undo immediately followed by
+    /// an edit (every step of a slider drag) reconstructs once, not twice.
     fn refresh_table(&mut self) {
-        let (t, _fix) = self.session.table();
-        self.table = Arc::new(t);
+        *self.table.borrow_mut() = None;
     }
 
     fn x_in(&self, basis: BasisKind) -> Point {
@@ -238,7 +244,19 @@ impl EditBackend for SoftpcaBackend {
     }
 
     fn table(&self) -> Arc<BrdfTable> {
-        self.table.clone()
+        let mut cached = self.table.borrow_mut();
+        match &*cached {
+            Some(t) => t.clone(),
+            None => {
+                let t = if self.session.is_original(self.session.current()) {
+                    self.original.clone()
+                } else {
+                    Arc::new(self.session.table().0)
+                };
+                *cached = Some(t.clone());
+                t
+            }
+        }
     }
 
     fn active_basis(&self) -> BasisKind {
