@@ -52,24 +52,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let opts = TabulateOptions {
         horizon_tolerance: 0.01,
     };
-    let materials = [
-        "blue-acrylic",
-        "red-plastic",
-        "delrin",
-        "violet-rubber",
-        "gold-metallic-paint",
-        "beige-fabric",
-        "blue-fabric",
-        "white-fabric",
-        "pink-fabric",
-        "green-latex",
-    ];
-    let attrs = [
-        Attribute::Glossy,
-        Attribute::Metallic,
-        Attribute::Bright,
-        Attribute::Rough,
-    ];
+    let materials = softpca::edit::setup::BENCH_MATERIALS;
+    let attrs = softpca::edit::setup::BENCH_ATTRIBUTES;
     let (mut plain, mut switching) = (Vec::new(), Vec::new());
     let (mut iters, mut evals, mut gaps) = (Vec::new(), Vec::new(), Vec::new());
     let mut at_limit = 0;

@@ -160,24 +160,8 @@ pub fn run(args: Args) -> Result<()> {
     // ≥ 20 (material, attribute, ±0.1) edits that do not switch, and edits that do.
     let mut plain = Vec::new();
     let mut switching = Vec::new();
-    let materials = [
-        "blue-acrylic",
-        "red-plastic",
-        "delrin",
-        "violet-rubber",
-        "gold-metallic-paint",
-        "beige-fabric",
-        "blue-fabric",
-        "white-fabric",
-        "pink-fabric",
-        "green-latex",
-    ];
-    let attrs = [
-        Attribute::Glossy,
-        Attribute::Metallic,
-        Attribute::Bright,
-        Attribute::Rough,
-    ];
+    let materials = softpca::edit::setup::BENCH_MATERIALS;
+    let attrs = softpca::edit::setup::BENCH_ATTRIBUTES;
     for name in materials {
         let Ok(t) = tab(name) else { continue };
         let t = Arc::new(t);

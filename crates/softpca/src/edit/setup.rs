@@ -60,6 +60,29 @@ pub struct ModelRequest {
     pub allow_training: bool,
 }
 
+/// The materials of the edit set that `softpca bench` times (`edit_ms`: ±0.1 of each of
+/// [`BENCH_ATTRIBUTES`] on each of these) and that `examples/edit_profile.rs` profiles.
+pub const BENCH_MATERIALS: [&str; 10] = [
+    "blue-acrylic",
+    "red-plastic",
+    "delrin",
+    "violet-rubber",
+    "gold-metallic-paint",
+    "beige-fabric",
+    "blue-fabric",
+    "white-fabric",
+    "pink-fabric",
+    "green-latex",
+];
+
+/// The attributes of the bench's edit set (see [`BENCH_MATERIALS`]).
+pub const BENCH_ATTRIBUTES: [crate::attributes::Attribute; 4] = [
+    crate::attributes::Attribute::Glossy,
+    crate::attributes::Attribute::Metallic,
+    crate::attributes::Attribute::Bright,
+    crate::attributes::Attribute::Rough,
+];
+
 /// The training parameters the editor's models use: defaults plus Serrano sign alignment.
 pub fn editor_train_params(data_dir: &Path) -> TrainParams {
     TrainParams {
