@@ -36,18 +36,7 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-fn data_dir() -> Option<PathBuf> {
-    match brdf_core::data::data_dir() {
-        Ok(d) => Some(d),
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("reference data missing under CI: {e}");
-            }
-            eprintln!("skipping: reference data not found ({e})");
-            None
-        }
-    }
-}
+use crate::common::data_dir;
 
 fn lcg(s: &mut u64) -> f64 {
     *s = s
