@@ -29,6 +29,21 @@ pub(crate) enum Isa {
 }
 
 impl Isa {
+    /// Every instruction set this CPU can run, best first (tests run each kernel on all of them,
+    /// so the AVX2 fallback is checked on an AVX-512 machine too).
+    #[cfg(test)]
+    pub(crate) fn all_supported() -> Vec<Isa> {
+        let best = Isa::detect();
+        [Isa::Avx512, Isa::Avx2, Isa::Portable]
+            .into_iter()
+            .filter(|&i| match best {
+                Isa::Avx512 => true,
+                Isa::Avx2 => i != Isa::Avx512,
+                Isa::Portable => i == Isa::Portable,
+            })
+            .collect()
+    }
+
     /// The best the CPU supports.
     pub(crate) fn detect() -> Isa {
         #[cfg(target_arch = "x86_64")]
@@ -453,7 +468,7 @@ mod tests {
             let shape = BlockShape::new(ncols);
             let (xb, rows) = random_block(shape, nr, ncols as u64);
             let st = shape.stride();
-            for isa in [Isa::detect(), Isa::Portable] {
+            for isa in Isa::all_supported() {
                 let mut g = vec![0f64; st * st];
                 syrk_block(isa, &xb, nr, shape, &mut g);
                 let mut g64 = vec![0f64; st * st];
@@ -486,7 +501,7 @@ mod tests {
                 vt[c * shape.stride() + s] = rng.next() - 0.5;
             }
         }
-        for isa in [Isa::detect(), Isa::Portable] {
+        for isa in Isa::all_supported() {
             let mut out = vec![0f32; nr * k];
             pcs_block(isa, &xb, nr, shape, &vt, k, &mut out);
             for r in 0..nr {
