@@ -62,6 +62,10 @@ pub struct AppOptions {
     pub window_size: Option<[f32; 2]>,
     /// Model cache folder (default: the user's cache dir or `$SOFTPCA_CACHE`, as the CLI).
     pub cache_dir: Option<PathBuf>,
+    /// The host clears the frame to the panel colour ([`eframe::App::clear_color`], set by
+    /// [`run_native`]), so the panels draw no background. Off (the default), the app paints
+    /// its own background first: for hosts such as egui_kittest that clear to transparent.
+    pub host_clears_background: bool,
 }
 
 impl Default for AppOptions {
@@ -76,6 +80,7 @@ impl Default for AppOptions {
             preview_size: None,
             window_size: None,
             cache_dir: None,
+            host_clears_background: false,
         }
     }
 }
@@ -167,6 +172,8 @@ pub struct EditorApp {
     slices: panels::slices::SliceViews,
     overwrite_input: bool,
     show_timings: bool,
+    /// See [`AppOptions::host_clears_background`].
+    host_clears_background: bool,
     bench: Option<Bench>,
     ctx: Option<egui::Context>,
     /// `--window-size`: applied on the first frame (eframe restores the remembered geometry
@@ -193,7 +200,9 @@ struct Bench {
 }
 
 /// Launch the native window.
-pub fn run_native(options: AppOptions) -> anyhow::Result<()> {
+pub fn run_native(mut options: AppOptions) -> anyhow::Result<()> {
+    // eframe clears to `EditorApp::clear_color`.
+    options.host_clears_background = true;
     let mut wgpu_options = egui_wgpu::WgpuConfiguration::default();
     if let egui_wgpu::WgpuSetup::CreateNew(setup) = &mut wgpu_options.wgpu_setup {
         setup.device_descriptor = Arc::new(preview::sphere::device_descriptor);
@@ -280,6 +289,7 @@ impl EditorApp {
             slices: Default::default(),
             overwrite_input: false,
             show_timings: options.show_timings,
+            host_clears_background: options.host_clears_background,
             bench: options.bench_frames.map(|frames| Bench {
                 frames: frames.max(2),
                 done: 0,
@@ -631,9 +641,23 @@ impl EditorApp {
         self.sync_gpu();
         let mut actions = Vec::new();
 
-        egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui, &mut actions));
-        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        // Panels draw no background of their own: eframe clears the frame to the same colour
+        // (`clear_color`). A full-window fill is the single largest cost on software
+        // rasterizers (an empty 1280×800 window: 48 ms a frame with panel fills, 4.5 ms without).
+        let style = ui.style().clone();
+        if !self.host_clears_background {
+            ui.painter()
+                .rect_filled(ctx.content_rect(), 0.0, style.visuals.panel_fill);
+        }
+        let bar = egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT);
+        egui::Panel::top("toolbar")
+            .frame(bar)
+            .show(ui, |ui| self.toolbar(ui, &mut actions));
+        egui::Panel::bottom("status")
+            .frame(bar)
+            .show(ui, |ui| self.status_bar(ui));
         egui::Panel::left("browser")
+            .frame(bar)
             .default_size(210.0)
             .show(ui, |ui| {
                 let lib = self.library.clone();
@@ -648,7 +672,8 @@ impl EditorApp {
                     busy,
                 ));
             });
-        egui::CentralPanel::default().show(ui, |ui| {
+        let central = egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT);
+        egui::CentralPanel::default().frame(central).show(ui, |ui| {
             egui::ScrollArea::both()
                 .auto_shrink([false, false])
                 .show(ui, |ui| {
@@ -1051,6 +1076,11 @@ fn suggest_save_path(opened: &std::path::Path) -> String {
 impl eframe::App for EditorApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.ui_root(ui);
+    }
+
+    /// The panels' own colour: they are drawn without a fill (see [`EditorApp::ui_root`]).
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {

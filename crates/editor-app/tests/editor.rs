@@ -252,6 +252,13 @@ mod ui {
     /// A harness around the app with the fake backend, rendering with wgpu into its own render
     /// state (so the preview's paint callbacks find their resources), or `None` (skip).
     fn harness(test: &str) -> Option<Harness<'static, EditorApp>> {
+        harness_with(test, |_| {})
+    }
+
+    fn harness_with(
+        test: &str,
+        adjust: impl FnOnce(&mut AppOptions),
+    ) -> Option<Harness<'static, EditorApp>> {
         device_or_skip(test)?;
         let mut setup = egui_kittest::wgpu::default_wgpu_setup();
         if let egui_wgpu::WgpuSetup::CreateNew(s) = &mut setup {
@@ -267,6 +274,8 @@ mod ui {
             show_timings: false,
             ..AppOptions::default()
         };
+        let mut options = options;
+        adjust(&mut options);
         let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
         app.wait_for_load();
         let mut h = Harness::builder()
@@ -438,6 +447,49 @@ mod ui {
         assert!(
             after[0] > 0.2 && after[1] > 0.2,
             "light moved up-right: {after:?}"
+        );
+    }
+
+    /// Area (points²) of the opaque-filled rectangles the frame paints, nested shapes included.
+    fn filled_rect_area(shapes: &[egui::epaint::ClippedShape]) -> f32 {
+        fn walk(shape: &egui::Shape, clip: egui::Rect) -> f32 {
+            match shape {
+                egui::Shape::Vec(v) => v.iter().map(|s| walk(s, clip)).sum(),
+                egui::Shape::Rect(r) if r.fill.a() > 0 => r.rect.intersect(clip).area().max(0.0),
+                _ => 0.0,
+            }
+        }
+        shapes.iter().map(|c| walk(&c.shape, c.clip_rect)).sum()
+    }
+
+    /// Under eframe the panels draw no fill of their own (eframe clears the frame to the panel
+    /// colour): a full-window fill is the largest per-frame cost on software rasterizers (an
+    /// empty 1280×800 window takes about 48 ms a frame on llvmpipe with a panel fill, 4.5 ms
+    /// without). The harness wraps the UI in one filled frame of its own (≈ 1 screen); panels
+    /// with fills would add another screen.
+    #[test]
+    fn panels_leave_the_background_to_the_host() {
+        let mut areas = Vec::new();
+        for host_clears in [true, false] {
+            let Some(mut h) = harness_with("panels_leave_the_background_to_the_host", |o| {
+                o.host_clears_background = host_clears
+            }) else {
+                return;
+            };
+            h.run();
+            let screen = h.ctx.content_rect().area();
+            areas.push(filled_rect_area(&h.output().shapes) / screen);
+        }
+        // Own fills (buttons, slider rails, plot and text-edit backgrounds) stay well under a screen.
+        assert!(
+            areas[0] < 1.5,
+            "filled area {:.2} screens when the host clears the background",
+            areas[0]
+        );
+        // Painting the background itself adds exactly one screen.
+        assert!(
+            (areas[1] - areas[0] - 1.0).abs() < 0.05,
+            "filled area {areas:?} (screens) with/without the host clearing"
         );
     }
 
