@@ -151,6 +151,93 @@ pub trait EditBackend: Send {
     fn switch_events(&self) -> Vec<SwitchEvent>;
     /// Jump to a picked point of `basis` (one undo step).
     fn jump_to(&mut self, basis: BasisKind, point: Point) -> Result<(), String>;
+    /// The current state as the few numbers a renderer needs to evaluate it from the basis
+    /// ([`GpuBasis`] + [`EditBackend::residual`]) instead of from [`EditBackend::table`]: the
+    /// preview then uploads these per edit, not a table. `None` (the default, and for an
+    /// unedited state): use the table.
+    fn evaluation(&self) -> Option<BasisEvaluation> {
+        None
+    }
+    /// The per-row data of `basis` for [`EditBackend::evaluation`] (shared by every material).
+    fn gpu_basis(&self, _basis: BasisKind) -> Option<Arc<GpuBasis>> {
+        None
+    }
+    /// The loaded material's log residual in `basis`: `3 × rows`, channel-major.
+    fn residual(&self, _basis: BasisKind) -> Option<&[f32]> {
+        None
+    }
+    /// The current state's BRDF (1/sr, RGB) for a local-frame direction pair, as
+    /// [`BrdfTable::eval`] of [`EditBackend::table`] gives it (nearest cell, 0 where invalid).
+    /// Backends with [`EditBackend::evaluation`] answer without building the table.
+    fn eval(&self, wi_local: glam::DVec3, wo_local: glam::DVec3) -> [f32; 3] {
+        self.table().eval(wi_local, wo_local)
+    }
+}
+
+/// How the current state's BRDF follows from a basis (softpca's
+/// `StateEvaluation::Reconstruction`): on the cells the original holds valid and the basis stores
+/// (row `r`), channel `c` = `scale · max((exp(offset[r] + w·res_c[r] + Σ_k a[k][c]·pc_k[r]) − ε)
+/// · inv_cos[r], 0)`; invalid elsewhere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BasisEvaluation {
+    /// The basis the state lives in.
+    pub basis: BasisKind,
+    /// `a[k][c]`, PC × channel.
+    pub coefficients: [[f32; 3]; DIMS],
+    /// `w`, the weight of the original's residual.
+    pub residual_weight: f32,
+    /// The energy check's uniform scale.
+    pub scale: f32,
+}
+
+/// One basis laid out for a renderer: [`GpuBasis::ROW_STRIDE`] floats per stored row
+/// (`offset, inv_cos, pc0 … pc4, 0`) and the `flat cell → row` map ([`GpuBasis::NO_ROW`] where
+/// the basis stores nothing).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GpuBasis {
+    /// Which basis.
+    pub kind: BasisKind,
+    /// Interleaved rows, `ROW_STRIDE × row_count`.
+    pub rows: Vec<f32>,
+    /// `flat cell → row` over the grid.
+    pub row_of_flat: Vec<u32>,
+    /// Stored rows.
+    pub row_count: usize,
+    /// ε of the log mapping.
+    pub eps: f32,
+}
+
+impl GpuBasis {
+    /// Floats per row in [`GpuBasis::rows`].
+    pub const ROW_STRIDE: usize = 8;
+    /// Marker of a cell without a row.
+    pub const NO_ROW: u32 = u32::MAX;
+
+    /// Lay out a softpca basis.
+    pub fn from_basis(kind: BasisKind, basis: &softpca::basis::Basis) -> GpuBasis {
+        let a = basis.row_arrays();
+        let n = basis.row_count();
+        let mut rows = Vec::with_capacity(Self::ROW_STRIDE * n);
+        for r in 0..n {
+            rows.extend_from_slice(&[
+                a.offset[r],
+                a.inv_cos[r],
+                a.pcs[0][r],
+                a.pcs[1][r],
+                a.pcs[2][r],
+                a.pcs[3][r],
+                a.pcs[4][r],
+                0.0,
+            ]);
+        }
+        GpuBasis {
+            kind,
+            rows,
+            row_of_flat: basis.row_of_flat(),
+            row_count: n,
+            eps: softpca::mapping::LOG_EPS as f32,
+        }
+    }
 }
 
 /// Creates a backend for a freshly loaded table (the trained models live inside the factory).

@@ -26,7 +26,7 @@ pub mod session;
 pub mod state;
 
 use anyhow::Context as _;
-use backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind};
+use backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisEvaluation, BasisKind};
 use brdf_core::Grid;
 use jobs::{Job, JobPoll};
 use material::{LoadedMaterial, MaterialLibrary};
@@ -66,6 +66,10 @@ pub struct AppOptions {
     /// [`run_native`]), so the panels draw no background. Off (the default), the app paints
     /// its own background first: for hosts such as egui_kittest that clear to transparent.
     pub host_clears_background: bool,
+    /// Preview edits by evaluating the basis on the GPU, uploading a few coefficients per edit
+    /// (default). Off, every edit builds the table on the CPU and uploads it (17.5 MB on the
+    /// MERL grid).
+    pub gpu_reconstruction: bool,
 }
 
 impl Default for AppOptions {
@@ -81,6 +85,7 @@ impl Default for AppOptions {
             window_size: None,
             cache_dir: None,
             host_clears_background: false,
+            gpu_reconstruction: true,
         }
     }
 }
@@ -168,6 +173,13 @@ pub struct EditorApp {
     reference_names: Result<Vec<String>, String>,
     load_job: Option<Job<anyhow::Result<LoadedMaterial>>>,
     uploaded_versions: [u64; 2],
+    /// The edit the preview evaluates from the basis on the GPU (with that basis' row count and
+    /// ε), or `None`: the edited slot holds the edited table.
+    gpu_eval: Option<(BasisEvaluation, usize, f32)>,
+    /// The original version whose table sits in the edited slot (for basis-mode validity).
+    edited_slot_original: Option<u64>,
+    /// Evaluate edits on the GPU from the basis (off: upload a table per edit).
+    gpu_reconstruction: bool,
     env: EnvState,
     slices: panels::slices::SliceViews,
     overwrite_input: bool,
@@ -192,11 +204,21 @@ struct Bench {
     ui_ms: Vec<f64>,
     /// When the previous frame's `ui_root` started.
     frame_start: Option<Instant>,
-    /// Time to hand the edited table to wgpu (`queue.write_buffer` of the whole table).
+    /// Time to hand the edit to wgpu: `queue.write_buffer` of the whole table, or, evaluating
+    /// on the GPU, the (normally empty) check that basis, residual and original are in place.
     upload_ms: Vec<f64>,
     /// Time to build the edited table (reconstruction + residual + energy check; built lazily
-    /// when the preview first needs it after an edit).
+    /// when the preview first needs it after an edit). Table mode only.
     table_ms: Vec<f64>,
+    /// Time to evaluate the edit for the GPU (coefficients, residual weight and the energy
+    /// check over the albedo quadrature's cells). GPU reconstruction only.
+    eval_ms: Vec<f64>,
+}
+
+/// What [`EditorApp::upload_evaluation`] put in place.
+struct EvalUpload {
+    eval: (BasisEvaluation, usize, f32),
+    eval_ms: f64,
 }
 
 /// Launch the native window.
@@ -280,6 +302,9 @@ impl EditorApp {
             reference_names,
             load_job: None,
             uploaded_versions: [u64::MAX; 2],
+            gpu_eval: None,
+            edited_slot_original: None,
+            gpu_reconstruction: options.gpu_reconstruction,
             env: EnvState {
                 lights: env_map.median_cut_lights(4, 1.0),
                 map: env_map,
@@ -300,6 +325,7 @@ impl EditorApp {
                 frame_start: None,
                 upload_ms: Vec::new(),
                 table_ms: Vec::new(),
+                eval_ms: Vec::new(),
             }),
             pending_window_size: options.window_size,
             ctx,
@@ -459,6 +485,31 @@ impl EditorApp {
                 if self.uploaded_versions[k] == versions[k] {
                     continue;
                 }
+                if slot == Slot::Edited && self.gpu_reconstruction {
+                    let t_eval = Instant::now();
+                    match self.upload_evaluation(r, &rs) {
+                        Ok(Some(done)) => {
+                            self.gpu_eval = Some(done.eval);
+                            if let Some(b) = &mut self.bench {
+                                b.eval_ms.push(done.eval_ms);
+                                b.upload_ms
+                                    .push(t_eval.elapsed().as_secs_f64() * 1e3 - done.eval_ms);
+                            }
+                            self.uploaded_versions[k] = versions[k];
+                            continue;
+                        }
+                        Ok(None) => {}
+                        Err(e) => {
+                            // Fall back to tables for the rest of the run.
+                            errors.push(format!("GPU reconstruction unavailable: {e}"));
+                            self.gpu_reconstruction = false;
+                        }
+                    }
+                }
+                if slot == Slot::Edited {
+                    self.gpu_eval = None;
+                    self.edited_slot_original = None;
+                }
                 let t_build = Instant::now();
                 let table = match slot {
                     Slot::Original => self.session.original.clone(),
@@ -484,6 +535,57 @@ impl EditorApp {
         for e in errors {
             self.error(e);
         }
+    }
+
+    /// Put what the GPU needs to evaluate the current edit from the basis in place: the basis
+    /// (once per model set), the material's residual and its original table (once per
+    /// material); per edit only the evaluation's numbers change. `Ok(None)`: this state is not
+    /// evaluated from a basis (no backend, an unedited state, or a backend without it).
+    fn upload_evaluation(
+        &mut self,
+        r: &mut SphereRenderer,
+        rs: &egui_wgpu::RenderState,
+    ) -> Result<Option<EvalUpload>, String> {
+        let Some(b) = self.session.backend.as_deref() else {
+            return Ok(None);
+        };
+        let t = Instant::now();
+        let Some(eval) = b.evaluation() else {
+            return Ok(None);
+        };
+        let eval_ms = t.elapsed().as_secs_f64() * 1e3;
+        let (Some(gb), Some(res)) = (b.gpu_basis(eval.basis), b.residual(eval.basis)) else {
+            return Ok(None);
+        };
+        r.set_basis(&rs.device, Arc::as_ptr(&gb) as usize, &gb)
+            .map_err(|e| e.to_string())?;
+        let ov = self.session.original_version;
+        r.set_residual(&rs.device, &rs.queue, eval.basis, ov, res)
+            .map_err(|e| e.to_string())?;
+        if self.edited_slot_original != Some(ov) {
+            r.upload_table(
+                &rs.device,
+                &rs.queue,
+                Slot::Edited,
+                self.session.original.as_deref(),
+            )
+            .map_err(|e| e.to_string())?;
+            self.edited_slot_original = Some(ov);
+        }
+        if !r.basis_ready(eval.basis) {
+            return Err("basis buffers missing after upload".into());
+        }
+        Ok(Some(EvalUpload {
+            eval: (eval, gb.row_count, gb.eps),
+            eval_ms,
+        }))
+    }
+
+    /// The edited slot's basis evaluation for uniforms (`None`: table mode).
+    fn gpu_eval_binding(&self) -> Option<(&BasisEvaluation, usize, f32)> {
+        self.gpu_eval
+            .as_ref()
+            .map(|(e, rows, eps)| (e, *rows, *eps))
     }
 
     /// Shading parameters from the UI state.
@@ -593,7 +695,18 @@ impl EditorApp {
             .callback_resources
             .get_mut::<SphereRenderer>()
             .context("preview resources missing")?;
-        r.render_offscreen(&rs.device, &rs.queue, slot, &self.shade_params(), size)
+        let eval = match slot {
+            Slot::Edited => self.gpu_eval_binding(),
+            Slot::Original => None,
+        };
+        r.render_offscreen(
+            &rs.device,
+            &rs.queue,
+            slot,
+            &self.shade_params(),
+            size,
+            eval,
+        )
     }
 
     fn export_render(&mut self, exr: bool) -> anyhow::Result<PathBuf> {
@@ -614,7 +727,11 @@ impl EditorApp {
                 .callback_resources
                 .get_mut::<SphereRenderer>()
                 .context("preview resources missing")?;
-            r.render_offscreen(&rs.device, &rs.queue, Slot::Edited, &params, size)?
+            let eval = self
+                .gpu_eval
+                .as_ref()
+                .map(|(e, rows, eps)| (e, *rows, *eps));
+            r.render_offscreen(&rs.device, &rs.queue, Slot::Edited, &params, size, eval)?
         };
         if exr {
             export::write_exr_linear(&path, size as usize, size as usize, &px)?;
@@ -681,12 +798,20 @@ impl EditorApp {
                         ui.vertical(|ui| self.preview_panel(ui));
                         ui.vertical(|ui| {
                             let orig = self.session.original.clone();
-                            let edit = self.session.edited();
+                            let orig_eval = orig
+                                .as_deref()
+                                .map(|t| move |wi, wo| brdf_core::BrdfTable::eval(t, wi, wo));
+                            // The edit through the backend: no table is built for the plot.
+                            let backend = self.session.backend.as_deref();
+                            let edit_eval = backend.map(|b| move |wi, wo| b.eval(wi, wo));
                             ui.set_width(300.0);
                             panels::polar::polar_plot(
                                 ui,
-                                orig.as_deref(),
-                                edit.as_deref(),
+                                orig_eval.as_ref().map(|f| f as panels::polar::BrdfEval<'_>),
+                                match &edit_eval {
+                                    Some(f) => Some(f as panels::polar::BrdfEval<'_>),
+                                    None => orig_eval.as_ref().map(|f| f as _),
+                                },
                                 &mut self.ui_state.polar_theta_in_deg,
                                 &mut self.ui_state.polar_log,
                                 220.0,
@@ -739,6 +864,8 @@ impl EditorApp {
             up.sort_by(f64::total_cmp);
             let mut tb = b.table_ms.clone();
             tb.sort_by(f64::total_cmp);
+            let mut ev = b.eval_ms.clone();
+            ev.sort_by(f64::total_cmp);
             let med = |v: &[f64]| v.get(v.len() / 2).copied();
             let adapter = self.render_state.as_ref().map(|r| {
                 format!(
@@ -760,6 +887,8 @@ impl EditorApp {
                 "ui_cpu_ms_median": med(&ui_ms),
                 "table_upload_ms_median": med(&up),
                 "table_build_ms_median": med(&tb),
+                "gpu_reconstruction": self.gpu_reconstruction,
+                "evaluation_ms_median": med(&ev),
             });
             println!("{out}");
             self.bench = None;
@@ -904,7 +1033,11 @@ impl EditorApp {
         let gpu = self.render_state.is_some();
         let side = self.ui_state.preview_size;
         let original_u = params.uniforms(self.session.original.as_ref().map(|t| t.grid()), encode);
-        let edited_u = params.uniforms(self.session.edited().map(|t| t.grid()), encode);
+        // The edited slot's grid is the original's (write_uniforms takes it from the slot); the
+        // edit itself is either in the slot's table or evaluated from the basis.
+        let edited_u = params
+            .uniforms(self.session.original.as_ref().map(|t| t.grid()), encode)
+            .with_evaluation(self.gpu_eval_binding());
         let mut drag = None;
         ui.horizontal(|ui| match self.ui_state.compare {
             CompareMode::SideBySide => {

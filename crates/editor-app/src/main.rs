@@ -3,7 +3,8 @@
 //! `--coarse` (tabulate on the 30×30×60 grid), `--material NAME` (reference material to open),
 //! `--open PATH` (MERL file to open), `--fresh` (ignore the saved UI state),
 //! `--preview-size POINTS`, `--window-size WxH`, `--bench-frames N` (move a slider for N frames, print timings, quit;
-//! with `SOFTPCA_BENCH_REPAINT_ONLY=1` it only repaints, the baseline without edits).
+//! with `SOFTPCA_BENCH_REPAINT_ONLY=1` it only repaints, the baseline without edits),
+//! `--cpu-tables` (preview edits from CPU-built tables instead of evaluating the basis on the GPU).
 
 use anyhow::bail;
 use softpca_editor::{AppOptions, run_native, state::MaterialSource};
@@ -22,6 +23,7 @@ fn main() -> anyhow::Result<()> {
             "--demo-backend" => options.demo_backend = true,
             "--coarse" => options.grid = Some(brdf_core::Grid::COARSE),
             "--fresh" => options.restore_state = false,
+            "--cpu-tables" => options.gpu_reconstruction = false,
             "--bench-frames" => match args.next().and_then(|n| n.parse().ok()) {
                 Some(n) => options.bench_frames = Some(n),
                 None => bail!("--bench-frames needs a frame count"),
@@ -53,7 +55,7 @@ fn main() -> anyhow::Result<()> {
                 println!(
                     "softpca-editor [--demo-backend] [--coarse] [--fresh] \
                      [--material NAME | --analytic NAME | --open PATH] [--preview-size POINTS] \
-                     [--window-size WxH] [--bench-frames N]"
+                     [--window-size WxH] [--bench-frames N] [--cpu-tables]"
                 );
                 return Ok(());
             }

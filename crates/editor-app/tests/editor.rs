@@ -89,8 +89,15 @@ mod shader {
                         "background",
                         std::mem::offset_of!(SphereUniforms, background),
                     ),
+                    ("recon", std::mem::offset_of!(SphereUniforms, recon)),
+                    (
+                        "recon_params",
+                        std::mem::offset_of!(SphereUniforms, recon_params),
+                    ),
+                    ("coef", std::mem::offset_of!(SphereUniforms, coef)),
                     ("lights", std::mem::offset_of!(SphereUniforms, lights)),
                 ];
+                assert_eq!(names.len(), expect.len(), "{names:?}");
                 for ((n, off), (en, eoff)) in names.iter().zip(expect) {
                     assert_eq!((n.as_str(), *off as usize), (en, eoff));
                 }
@@ -155,7 +162,7 @@ mod gpu_vs_cpu {
         r.upload_table(&device, &queue, Slot::Edited, Some(table))
             .expect("upload");
         let gpu = r
-            .render_offscreen(&device, &queue, Slot::Edited, &params, size as u32)
+            .render_offscreen(&device, &queue, Slot::Edited, &params, size as u32, None)
             .expect("render");
         let mut sum_abs = 0.0f64;
         let mut sum_ref = 0.0f64;
@@ -567,6 +574,110 @@ mod real_backend {
                 assert!(v >= 0.0 || v == -1.0, "negative value {v}");
             }
         }
+    }
+
+    /// Render `slot` of `r` with one key light at 128², linear RGBA.
+    fn render_edited(
+        r: &mut SphereRenderer,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        eval: Option<(&softpca_editor::backend::BasisEvaluation, usize, f32)>,
+    ) -> Vec<[f32; 4]> {
+        let params = ShadeParams {
+            background_rgb: [0.0; 3],
+            lights: vec![DirectionalLight {
+                dir_view: [0.45, 0.5, 0.74],
+                irradiance_rgb: [1.0; 3],
+            }],
+            ..ShadeParams::default()
+        };
+        r.render_offscreen(device, queue, Slot::Edited, &params, 128, eval)
+            .expect("render")
+    }
+
+    /// Mean |a − b| over the pixels and channels, relative to the mean of `b`.
+    fn rel_mean_abs(a: &[[f32; 4]], b: &[[f32; 4]]) -> f64 {
+        let (mut d, mut m) = (0.0f64, 0.0f64);
+        for (x, y) in a.iter().zip(b) {
+            for c in 0..3 {
+                d += (x[c] as f64 - y[c] as f64).abs();
+                m += y[c] as f64;
+            }
+        }
+        d / m.max(1e-30)
+    }
+
+    /// The GPU evaluation of an edit from the basis (what the preview draws while a slider
+    /// moves: only 17 numbers uploaded per edit) renders the same sphere as the CPU-built table
+    /// of that edit, in the soft basis and, after the switch, in the full basis; and it is not
+    /// the original (the edit shows).
+    #[test]
+    fn gpu_reconstruction_renders_the_cpu_table_of_the_edit() {
+        let Some(mut b) = open("beige-fabric") else {
+            return;
+        };
+        let Some((adapter, device, queue)) =
+            device_or_skip("gpu_reconstruction_renders_the_cpu_table_of_the_edit")
+        else {
+            return;
+        };
+        let original = b.table();
+        assert!(
+            b.evaluation().is_none(),
+            "unedited: the table is the original"
+        );
+        let mut r = SphereRenderer::new(&device, &queue, wgpu::TextureFormat::Rgba8Unorm);
+        r.upload_table(&device, &queue, Slot::Edited, Some(&original))
+            .expect("upload");
+        let before = render_edited(&mut r, &device, &queue, None);
+        let mut seen = Vec::new();
+        for target in [0.4, 0.75] {
+            b.edit(Attribute::Glossy, target, 0.1).expect("edit");
+            let eval = b
+                .evaluation()
+                .expect("an edited state evaluates from its basis");
+            assert_eq!(eval.basis, b.active_basis());
+            seen.push(eval.basis);
+            let gb = b.gpu_basis(eval.basis).expect("basis data");
+            let res = b.residual(eval.basis).expect("residual");
+            assert_eq!(res.len(), 3 * gb.row_count);
+            // Basis mode: the slot holds the original (validity), the edit comes from the basis.
+            r.upload_table(&device, &queue, Slot::Edited, Some(&original))
+                .expect("upload");
+            r.set_basis(&device, std::sync::Arc::as_ptr(&gb) as usize, &gb)
+                .expect("basis upload");
+            r.set_residual(&device, &queue, eval.basis, 1, res)
+                .expect("residual upload");
+            assert!(r.basis_ready(eval.basis));
+            let from_basis =
+                render_edited(&mut r, &device, &queue, Some((&eval, gb.row_count, gb.eps)));
+            // Table mode with the CPU table of the same state.
+            let table = b.table();
+            r.upload_table(&device, &queue, Slot::Edited, Some(&table))
+                .expect("upload");
+            let from_table = render_edited(&mut r, &device, &queue, None);
+            let diff = rel_mean_abs(&from_basis, &from_table);
+            let change = rel_mean_abs(&from_table, &before);
+            let info = adapter.get_info();
+            println!(
+                "glossy → {target} ({:?}, scale {}): GPU basis vs CPU table {diff:.2e}, edit \
+                 changed the image by {change:.2e} ({:?} {})",
+                eval.basis, eval.scale, info.backend, info.name
+            );
+            assert!(
+                diff < 1e-4,
+                "GPU evaluation differs from the table: {diff:.3e}"
+            );
+            assert!(
+                change > 1e-2,
+                "the edit did not change the image: {change:.3e}"
+            );
+        }
+        assert_eq!(
+            seen,
+            vec![BasisKind::Soft, BasisKind::Full],
+            "bases exercised"
+        );
     }
 
     /// Beige fabric through the UI's trait: starts soft, "more glossy" raises glossy step by step

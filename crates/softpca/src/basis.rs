@@ -362,7 +362,8 @@ impl Coefficients {
         self.rgb.map(lab::y_of_rgb)
     }
 
-    fn rgb_f32(&self) -> [[f32; 3]; NUM_COORDS] {
+    /// The RGB coefficients in `f32`, as the reconstruction uses them (`[pc][channel]`).
+    pub fn rgb_f32(&self) -> [[f32; 3]; NUM_COORDS] {
         self.rgb.map(|c| c.map(|v| v as f32))
     }
 }
@@ -409,6 +410,20 @@ pub struct Basis {
     parts: Vec<Part>,
     offset: Vec<f32>,
     inv_cos: Vec<f32>,
+}
+
+/// [`Basis::row_of_flat`]'s marker of a cell the basis does not store.
+pub const ROW_NONE: u32 = u32::MAX;
+
+/// Borrowed per-row arrays of a basis (see [`Basis::row_arrays`]); all `row_count` long.
+#[derive(Clone, Copy, Debug)]
+pub struct RowArrays<'a> {
+    /// `ln(median + ε) + mean` of the log mapping, per row.
+    pub offset: &'a [f32],
+    /// `1 / c`, the inverse cosine map, per row.
+    pub inv_cos: &'a [f32],
+    /// The first five scaled PCs, per row.
+    pub pcs: [&'a [f32]; NUM_COORDS],
 }
 
 /// What the first 5 PCs of a basis do not capture of one table: the log-space residual
@@ -1279,6 +1294,52 @@ impl Basis {
         let r = self.runs.get(i.checked_sub(1)?)?;
         let d = flat - r.flat as usize;
         (d < r.len as usize).then_some(r.row as usize + d)
+    }
+
+    /// `flat cell → stored row` over the whole grid, [`ROW_NONE`] for cells the basis does not
+    /// store: the index map a renderer needs to evaluate reconstructions itself.
+    pub fn row_of_flat(&self) -> Vec<u32> {
+        let mut map = vec![ROW_NONE; self.meta.grid.cell_count()];
+        for run in &self.runs {
+            let (f0, r0) = (run.flat as usize, run.row);
+            for d in 0..run.len as usize {
+                map[f0 + d] = r0 + d as u32;
+            }
+        }
+        map
+    }
+
+    /// The per-row arrays of the reconstruction, for renderers that evaluate it themselves (the
+    /// editor's GPU preview). Channel `c` of stored row `r` with coefficients `a` and residual
+    /// weight `w` is [`Basis::value_with_residual_at_row`]:
+    /// `max((exp(offset[r] + w·res_c[r] + Σ_k a[k][c]·pcs[k][r]) − ε)·inv_cos[r], 0)`, ε = [`LOG_EPS`].
+    pub fn row_arrays(&self) -> RowArrays<'_> {
+        RowArrays {
+            offset: &self.offset,
+            inv_cos: &self.inv_cos,
+            pcs: std::array::from_fn(|k| self.pc(k)),
+        }
+    }
+
+    /// One stored row of [`Basis::reconstruct_with_residual`] (the same `f32` arithmetic, so the
+    /// same bits as the table): `a` = [`Coefficients::rgb_f32`], `residual` from
+    /// [`Basis::log_residual`] (its rows the original marked invalid are the caller's to skip).
+    #[inline]
+    pub fn value_with_residual_at_row(
+        &self,
+        r: usize,
+        a: &[[f32; 3]; NUM_COORDS],
+        residual: &LogResidual,
+        weight: f32,
+    ) -> [f32; 3] {
+        let rows = self.meta.row_count;
+        std::array::from_fn(|ch| {
+            let mut m = self.offset[r] + weight * residual.values[ch * rows + r];
+            for (k, ak) in a.iter().enumerate() {
+                m += ak[ch] * self.pc(k)[r];
+            }
+            ((fast_exp(m) - EPS32) * self.inv_cos[r]).max(0.0)
+        })
     }
 
     /// Cosine map, mean and median (per-direction quantities of the mapping) of a stored row.
@@ -2267,6 +2328,40 @@ mod tests {
             .unwrap()
             .fit(&as_refs(set))
             .unwrap()
+    }
+
+    /// The renderer-facing layout (`row_of_flat`, `row_arrays`, `value_with_residual_at_row`)
+    /// describes the same reconstruction as the table path, cell for cell.
+    #[test]
+    fn row_layout_reproduces_the_reconstruction_with_residual() {
+        let set = synthetic_set(12, Grid::COARSE, 5);
+        let basis = fit(&set, 6);
+        let t = &set[3].1;
+        let c = basis.project(t).unwrap();
+        let res = basis.log_residual(t, &c).unwrap();
+        let a = c.rgb_f32();
+        let map = basis.row_of_flat();
+        let rows = basis.row_arrays();
+        assert_eq!(rows.offset.len(), basis.row_count());
+        assert!(rows.pcs.iter().all(|p| p.len() == basis.row_count()));
+        for w in [0.0f32, 0.4, 1.0] {
+            let table = basis.reconstruct_with_residual(&c, &res, w).unwrap();
+            let mut stored = 0;
+            for (f, &r) in map.iter().enumerate() {
+                assert_eq!(
+                    basis.row_of_cell(f),
+                    (r != ROW_NONE).then_some(r as usize),
+                    "cell {f}"
+                );
+                if r == ROW_NONE || t.cell_rgb(f).is_none() {
+                    continue;
+                }
+                stored += 1;
+                let v = basis.value_with_residual_at_row(r as usize, &a, &res, w);
+                assert_eq!(table.cell_rgb(f), Some(v), "cell {f}, weight {w}");
+            }
+            assert!(stored > 1000, "{stored} cells compared");
+        }
     }
 
     fn assert_valid_output(basis: &Basis, t: &BrdfTable) {

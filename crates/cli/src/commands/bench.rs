@@ -20,7 +20,10 @@ use std::time::Instant;
 /// Keys (ms unless named otherwise): tabulate_one_ms, merl_read_ms, merl_write_ms, pca_train_s,
 /// project_ms, reconstruct_ms, rbf_eval_us (all 14 networks at one point), hull_build_ms,
 /// edit_ms (one attribute edit to convergence without a switch, median over ≥ 20 start
-/// points/attributes), edit_switch_ms (one edit that switches basis), svm_train_ms, svm_predict_us.
+/// points/attributes), edit_switch_ms (one edit that switches basis), edit_table_ms (building an
+/// edited state's table: reconstruction, residual, energy check), edit_evaluation_ms (what the
+/// GPU preview needs instead: coefficients, residual weight and the energy check on the
+/// quadrature's cells), svm_train_ms, svm_predict_us.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Print one JSON object.
@@ -160,6 +163,7 @@ pub fn run(args: Args) -> Result<()> {
     // ≥ 20 (material, attribute, ±0.1) edits that do not switch, and edits that do.
     let mut plain = Vec::new();
     let mut switching = Vec::new();
+    let (mut eval_ms, mut table_ms) = (Vec::new(), Vec::new());
     let materials = softpca::edit::setup::BENCH_MATERIALS;
     let attrs = softpca::edit::setup::BENCH_ATTRIBUTES;
     for name in materials {
@@ -173,6 +177,11 @@ pub fn run(args: Args) -> Result<()> {
                 let o = s.preview_from(&start, &[(a, target)])?;
                 if o.switches.is_empty() {
                     plain.push(o.elapsed_ms);
+                }
+                // What a preview needs of the edit: its table, or (GPU preview) its evaluation.
+                if d > 0.0 {
+                    eval_ms.push(time_ms(|| s.evaluation_of(&o.state)).0);
+                    table_ms.push(time_ms(|| s.table_of(&o.state)).0);
                 }
             }
         }
@@ -197,6 +206,8 @@ pub fn run(args: Args) -> Result<()> {
         "hull_build_ms": median(h),
         "edit_ms": median(plain.clone()),
         "edit_switch_ms": if switching.is_empty() { None } else { Some(median(switching.clone())) },
+        "edit_table_ms": median(table_ms),
+        "edit_evaluation_ms": median(eval_ms),
         "svm_train_ms": median(st),
         "svm_predict_us": median(sp),
     });

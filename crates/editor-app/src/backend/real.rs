@@ -3,14 +3,14 @@
 //! by the CLI is found by the editor and vice versa).
 
 use super::{
-    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, HalfSpaces,
-    Point, SwitchEvent,
+    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisEvaluation, BasisKind, EditBackend,
+    EditOutcome, GpuBasis, HalfSpaces, Point, SwitchEvent,
 };
 use crate::jobs::Progress;
 use brdf_core::{BrdfTable, Grid};
 use softpca::attributes::AttributeNetworks;
-use softpca::edit::{EditModels, EditOptions, EditSession};
-use std::sync::Arc;
+use softpca::edit::{EditModels, EditOptions, EditSession, StateEvaluation};
+use std::sync::{Arc, OnceLock};
 
 fn to_sp(b: BasisKind) -> softpca::basis::BasisKind {
     match b {
@@ -79,7 +79,21 @@ pub fn load_models(
         models: Arc::new(models),
         views: Arc::new(views),
         grid: set.full.grid(),
+        gpu: Arc::default(),
     }))
+}
+
+/// The factory's bases laid out for the GPU preview, built on first use (about 80 MB for both
+/// on the MERL grid) and shared by every material's backend.
+#[derive(Default)]
+struct GpuBases([OnceLock<Arc<GpuBasis>>; 2]);
+
+impl GpuBases {
+    fn get(&self, models: &EditModels, kind: BasisKind) -> Arc<GpuBasis> {
+        self.0[bi(kind)]
+            .get_or_init(|| Arc::new(GpuBasis::from_basis(kind, models.basis(to_sp(kind)))))
+            .clone()
+    }
 }
 
 /// A hull's `A·x ≤ b` as [`HalfSpaces`] (rows normalised to unit length, as the editor's
@@ -116,6 +130,7 @@ pub struct SoftpcaFactory {
     models: Arc<EditModels>,
     views: Arc<ViewModels>,
     grid: Grid,
+    gpu: Arc<GpuBases>,
 }
 
 impl BackendFactory for SoftpcaFactory {
@@ -138,6 +153,8 @@ impl BackendFactory for SoftpcaFactory {
             views: self.views.clone(),
             original: table,
             table: std::cell::RefCell::new(None),
+            evaluation: std::cell::RefCell::new(None),
+            gpu: self.gpu.clone(),
             path: Vec::new(),
             switches: Vec::new(),
         };
@@ -154,6 +171,10 @@ pub struct SoftpcaBackend {
     original: Arc<BrdfTable>,
     /// The current state's table, built on demand (see `refresh_table`).
     table: std::cell::RefCell<Option<Arc<BrdfTable>>>,
+    /// The current state's cell-by-cell evaluation, computed on demand (an energy check over
+    /// the albedo quadrature's cells, not a table).
+    evaluation: std::cell::RefCell<Option<StateEvaluation>>,
+    gpu: Arc<GpuBases>,
     path: Vec<softpca::edit::PathPoint>,
     switches: Vec<softpca::edit::SwitchEvent>,
 }
@@ -164,6 +185,14 @@ impl SoftpcaBackend {
     /// an edit (every step of a slider drag) reconstructs once, not twice.
     fn refresh_table(&mut self) {
         *self.table.borrow_mut() = None;
+        *self.evaluation.borrow_mut() = None;
+    }
+
+    fn state_evaluation(&self) -> StateEvaluation {
+        *self
+            .evaluation
+            .borrow_mut()
+            .get_or_insert_with(|| self.session.evaluation_of(self.session.current()))
     }
 
     fn x_in(&self, basis: BasisKind) -> Point {
@@ -365,5 +394,47 @@ impl EditBackend for SoftpcaBackend {
         self.switches = out.switches.clone();
         self.refresh_table();
         Ok(())
+    }
+
+    fn evaluation(&self) -> Option<BasisEvaluation> {
+        match self.state_evaluation() {
+            StateEvaluation::Original => None,
+            StateEvaluation::Reconstruction {
+                basis,
+                coefficients,
+                residual_weight,
+                scale,
+            } => Some(BasisEvaluation {
+                basis: from_sp(basis),
+                coefficients,
+                residual_weight,
+                scale,
+            }),
+        }
+    }
+
+    fn gpu_basis(&self, basis: BasisKind) -> Option<Arc<GpuBasis>> {
+        Some(self.gpu.get(self.session.models(), basis))
+    }
+
+    fn residual(&self, basis: BasisKind) -> Option<&[f32]> {
+        Some(&self.session.residual(to_sp(basis)).values)
+    }
+
+    fn eval(&self, wi_local: glam::DVec3, wo_local: glam::DVec3) -> [f32; 3] {
+        if let Some(t) = &*self.table.borrow() {
+            return t.eval(wi_local, wo_local);
+        }
+        if wi_local.z <= 0.0 || wo_local.z <= 0.0 {
+            return [0.0; 3];
+        }
+        let Some(hd) = brdf_core::coords::half_diff_from_dirs(wi_local, wo_local) else {
+            return [0.0; 3];
+        };
+        let grid = self.original.grid();
+        let flat = grid.flat_index(grid.cell_of(hd.isotropic()));
+        self.session
+            .value_at(&self.state_evaluation(), flat)
+            .unwrap_or([0.0; 3])
     }
 }

@@ -15,6 +15,14 @@ pub const SAMPLES: usize = 181;
 /// `(θo in degrees, luminance of f)` for θo from −90° to 90°. Positive θo is on the side of the
 /// incident direction's mirror (the specular peak sits at θo = +θi).
 pub fn incidence_plane_curve(table: &BrdfTable, theta_in_deg: f64) -> Vec<(f64, f64)> {
+    incidence_plane_curve_with(&|wi, wo| table.eval(wi, wo), theta_in_deg)
+}
+
+/// A local-frame BRDF evaluator `f(wi_local, wo_local)` → RGB (1/sr).
+pub type BrdfEval<'a> = &'a dyn Fn(DVec3, DVec3) -> [f32; 3];
+
+/// As [`incidence_plane_curve`], for any evaluator (an edit evaluated without its table).
+pub fn incidence_plane_curve_with(eval: BrdfEval<'_>, theta_in_deg: f64) -> Vec<(f64, f64)> {
     let ti = theta_in_deg.clamp(0.0, 89.9).to_radians();
     let wi = DVec3::new(-ti.sin(), 0.0, ti.cos());
     (0..SAMPLES)
@@ -22,7 +30,7 @@ pub fn incidence_plane_curve(table: &BrdfTable, theta_in_deg: f64) -> Vec<(f64, 
             let to_deg = -90.0 + 180.0 * k as f64 / (SAMPLES - 1) as f64;
             let to = to_deg.to_radians();
             let wo = DVec3::new(to.sin(), 0.0, to.cos());
-            let f = table.eval(wi, wo);
+            let f = eval(wi, wo);
             let y = LUMA[0] * f[0] as f64 + LUMA[1] * f[1] as f64 + LUMA[2] * f[2] as f64;
             (to_deg, y)
         })
@@ -52,8 +60,8 @@ fn to_points(curve: &[(f64, f64)], log: bool) -> Vec<[f64; 2]> {
 /// Draw the plot.
 pub fn polar_plot(
     ui: &mut egui::Ui,
-    original: Option<&BrdfTable>,
-    edited: Option<&BrdfTable>,
+    original: Option<BrdfEval<'_>>,
+    edited: Option<BrdfEval<'_>>,
     theta_in_deg: &mut f32,
     log: &mut bool,
     height: f32,
@@ -63,8 +71,8 @@ pub fn polar_plot(
         ui.checkbox(log, "log");
     });
     let ti = f64::from(*theta_in_deg);
-    let orig = original.map(|t| to_points(&incidence_plane_curve(t, ti), *log));
-    let edit = edited.map(|t| to_points(&incidence_plane_curve(t, ti), *log));
+    let orig = original.map(|f| to_points(&incidence_plane_curve_with(f, ti), *log));
+    let edit = edited.map(|f| to_points(&incidence_plane_curve_with(f, ti), *log));
     Plot::new("polar_plot")
         .data_aspect(1.0)
         .height(height)

@@ -8,6 +8,7 @@
 //!
 //! Camera and light conventions are documented at the top of `sphere.wgsl`.
 
+use crate::backend::{BasisEvaluation, BasisKind, GpuBasis};
 use brdf_core::{BrdfTable, Grid};
 use bytemuck::{Pod, Zeroable};
 use std::collections::HashMap;
@@ -74,6 +75,13 @@ pub struct SphereUniforms {
     pub params: [f32; 4],
     /// Linear background colour (when the environment background is off).
     pub background: [f32; 4],
+    /// x: 1 = evaluate the BRDF from the basis and residual bound at 3–5 (the bound table then
+    /// only says which cells are valid), 0 = read the table; y: the basis' stored rows.
+    pub recon: [u32; 4],
+    /// x: residual weight, y: energy scale, z: ε of the log mapping; w unused.
+    pub recon_params: [f32; 4],
+    /// The evaluation's coefficients `a[k]` (rgb; w unused).
+    pub coef: [[f32; 4]; 5],
     /// The lights; only the first `flags[0]` are read.
     pub lights: [GpuLight; MAX_LIGHTS],
 }
@@ -81,6 +89,34 @@ pub struct SphereUniforms {
 impl Default for SphereUniforms {
     fn default() -> Self {
         SphereUniforms::zeroed()
+    }
+}
+
+impl SphereUniforms {
+    /// Evaluate from a basis (`Some`, with that basis' stored row count and ε) or from the table.
+    pub fn with_evaluation(mut self, eval: Option<(&BasisEvaluation, usize, f32)>) -> Self {
+        match eval {
+            Some((e, rows, eps)) => {
+                self.recon = [1, rows as u32, basis_index(e.basis), 0];
+                self.recon_params = [e.residual_weight, e.scale, eps, 0.0];
+                for (dst, a) in self.coef.iter_mut().zip(e.coefficients) {
+                    *dst = [a[0], a[1], a[2], 0.0];
+                }
+            }
+            None => {
+                self.recon = [0; 4];
+                self.recon_params = [0.0; 4];
+                self.coef = [[0.0; 4]; 5];
+            }
+        }
+        self
+    }
+}
+
+fn basis_index(b: BasisKind) -> u32 {
+    match b {
+        BasisKind::Full => 0,
+        BasisKind::Soft => 1,
     }
 }
 
@@ -191,7 +227,10 @@ struct SlotResources {
     table_buf: wgpu::Buffer,
     table_len: usize,
     grid: Option<Grid>,
+    /// Table mode (placeholder buffers at 3–5).
     bind_group: wgpu::BindGroup,
+    /// Basis mode, per basis (full, soft): built when that basis and its residual are uploaded.
+    basis_groups: [Option<wgpu::BindGroup>; 2],
     /// Bumped on every upload (lets callers skip redundant uploads).
     generation: u64,
 }
@@ -199,6 +238,17 @@ struct SlotResources {
 /// Why a table could not be put on the GPU.
 #[derive(Debug, thiserror::Error)]
 pub enum UploadError {
+    /// A basis or residual is larger than the device lets a storage buffer binding be.
+    #[error(
+        "basis data of {bytes} bytes exceeds this GPU's storage-buffer limit of {limit} bytes; \
+         edits are previewed from tables instead"
+    )]
+    BasisTooLarge {
+        /// Bytes needed.
+        bytes: u64,
+        /// Device limit.
+        limit: u64,
+    },
     /// The table is larger than the device lets a storage buffer binding be.
     #[error(
         "table of {bytes} bytes exceeds this GPU's storage-buffer limit of {limit} bytes; \
@@ -224,6 +274,18 @@ pub struct SphereRenderer {
     env_view: wgpu::TextureView,
     env_size: (u32, u32),
     slots: [SlotResources; 2],
+    /// A 16-byte storage buffer bound where a mode does not read (WGSL needs every binding).
+    placeholder: wgpu::Buffer,
+    /// Per basis (full, soft): the uploaded [`GpuBasis`] (rows, row map) and its identity.
+    bases: [Option<BasisBuffers>; 2],
+    /// Per basis: the uploaded residual and the key it was uploaded under.
+    residuals: [Option<(u64, wgpu::Buffer)>; 2],
+}
+
+struct BasisBuffers {
+    key: usize,
+    rows: wgpu::Buffer,
+    row_of_flat: wgpu::Buffer,
 }
 
 /// Whether a target format needs the shader to encode sRGB itself (true for non-sRGB 8-bit
@@ -283,6 +345,9 @@ impl SphereRenderer {
                     },
                     count: None,
                 },
+                storage_entry(3),
+                storage_entry(4),
+                storage_entry(5),
             ],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -291,9 +356,14 @@ impl SphereRenderer {
             immediate_size: 0,
         });
         let env_view = create_env_texture(device, queue, 1, 1, &[0.0; 4]);
+        let placeholder = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sphere placeholder"),
+            contents: bytemuck::cast_slice(&[0u32; 4]),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
         let slots = [
-            empty_slot(device, &bind_group_layout, &env_view),
-            empty_slot(device, &bind_group_layout, &env_view),
+            empty_slot(device, &bind_group_layout, &env_view, &placeholder),
+            empty_slot(device, &bind_group_layout, &env_view, &placeholder),
         ];
         let mut r = SphereRenderer {
             module,
@@ -304,6 +374,9 @@ impl SphereRenderer {
             env_view,
             env_size: (1, 1),
             slots,
+            placeholder,
+            bases: [None, None],
+            residuals: [None, None],
         };
         r.ensure_pipeline(device, target_format);
         r
@@ -391,18 +464,14 @@ impl SphereRenderer {
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             });
             s.table_len = values.len();
-            s.bind_group = make_bind_group(
-                device,
-                &self.bind_group_layout,
-                &s.uniform_buf,
-                &s.table_buf,
-                &self.env_view,
-            );
+            s.grid = Some(table.grid());
+            s.generation += 1;
+            self.rebuild_groups(device, slot);
         } else {
             queue.write_buffer(&s.table_buf, 0, bytemuck::cast_slice(values));
+            s.grid = Some(table.grid());
+            s.generation += 1;
         }
-        s.grid = Some(table.grid());
-        s.generation += 1;
         Ok(())
     }
 
@@ -417,15 +486,127 @@ impl SphereRenderer {
     ) {
         self.env_view = create_env_texture(device, queue, width, height, rgba);
         self.env_size = (width, height);
-        for s in &mut self.slots {
-            s.bind_group = make_bind_group(
+        for slot in Slot::ALL {
+            self.rebuild_groups(device, slot);
+        }
+    }
+
+    /// Rebuild `slot`'s bind groups (after a buffer behind them changed).
+    fn rebuild_groups(&mut self, device: &wgpu::Device, slot: Slot) {
+        let s = &self.slots[slot as usize];
+        let ph = &self.placeholder;
+        let table_mode = make_bind_group(
+            device,
+            &self.bind_group_layout,
+            &s.uniform_buf,
+            &s.table_buf,
+            &self.env_view,
+            [ph, ph, ph],
+        );
+        let basis_groups = std::array::from_fn(|b| {
+            let (Some(basis), Some((_, res))) = (&self.bases[b], &self.residuals[b]) else {
+                return None;
+            };
+            Some(make_bind_group(
                 device,
                 &self.bind_group_layout,
                 &s.uniform_buf,
                 &s.table_buf,
                 &self.env_view,
-            );
+                [&basis.rows, &basis.row_of_flat, res],
+            ))
+        });
+        let s = &mut self.slots[slot as usize];
+        s.bind_group = table_mode;
+        s.basis_groups = basis_groups;
+    }
+
+    fn storage_limit(device: &wgpu::Device) -> u64 {
+        device
+            .limits()
+            .max_storage_buffer_binding_size
+            .min(device.limits().max_buffer_size)
+    }
+
+    /// Upload a basis for evaluating edits on the GPU (once per basis: `key` identifies the data,
+    /// e.g. its address; the same key again is free).
+    pub fn set_basis(
+        &mut self,
+        device: &wgpu::Device,
+        key: usize,
+        basis: &GpuBasis,
+    ) -> Result<(), UploadError> {
+        let b = basis_index(basis.kind) as usize;
+        if self.bases[b].as_ref().is_some_and(|x| x.key == key) {
+            return Ok(());
         }
+        let bytes = std::mem::size_of_val(basis.rows.as_slice()) as u64;
+        let limit = Self::storage_limit(device);
+        if bytes > limit {
+            return Err(UploadError::BasisTooLarge { bytes, limit });
+        }
+        let rows = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sphere basis rows"),
+            contents: bytemuck::cast_slice(&basis.rows),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let row_of_flat = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sphere basis row map"),
+            contents: bytemuck::cast_slice(&basis.row_of_flat),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        self.bases[b] = Some(BasisBuffers {
+            key,
+            rows,
+            row_of_flat,
+        });
+        self.rebuild_groups(device, Slot::Edited);
+        Ok(())
+    }
+
+    /// Upload the loaded material's residual in `basis` (`key` as in [`SphereRenderer::set_basis`]).
+    pub fn set_residual(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        basis: BasisKind,
+        key: u64,
+        residual: &[f32],
+    ) -> Result<(), UploadError> {
+        let b = basis_index(basis) as usize;
+        if self.residuals[b].as_ref().is_some_and(|(k, _)| *k == key) {
+            return Ok(());
+        }
+        let bytes = std::mem::size_of_val(residual) as u64;
+        let limit = Self::storage_limit(device);
+        if bytes > limit {
+            return Err(UploadError::BasisTooLarge { bytes, limit });
+        }
+        match &self.residuals[b] {
+            Some((_, buf)) if buf.size() == bytes.max(16) => {
+                queue.write_buffer(buf, 0, bytemuck::cast_slice(residual));
+                self.residuals[b] = self.residuals[b].take().map(|(_, buf)| (key, buf));
+            }
+            _ => {
+                let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("sphere residual"),
+                    contents: bytemuck::cast_slice(if residual.is_empty() {
+                        &[0.0f32; 4][..]
+                    } else {
+                        residual
+                    }),
+                    usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                });
+                self.residuals[b] = Some((key, buf));
+                self.rebuild_groups(device, Slot::Edited);
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether `basis` and a residual for it are on the GPU (basis-mode draws of that basis work).
+    pub fn basis_ready(&self, basis: BasisKind) -> bool {
+        self.slots[Slot::Edited as usize].basis_groups[basis_index(basis) as usize].is_some()
     }
 
     /// Size of the bound environment texture.
@@ -455,12 +636,29 @@ impl SphereRenderer {
 
     /// Record the draw of `slot` with the pipeline of `format` (which must have been created:
     /// the target format always is; offscreen formats by [`SphereRenderer::render_offscreen`]).
-    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, slot: Slot, format: wgpu::TextureFormat) {
+    /// `uniforms` (the ones written for this draw) choose table or basis mode.
+    pub fn draw(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        slot: Slot,
+        format: wgpu::TextureFormat,
+        uniforms: &SphereUniforms,
+    ) {
         let Some(pipeline) = self.pipelines.get(&format) else {
             return;
         };
+        let s = &self.slots[slot as usize];
+        let group = if uniforms.recon[0] == 1 {
+            match s.basis_groups.get(uniforms.recon[2] as usize) {
+                Some(Some(g)) => g,
+                // Not uploaded: draw nothing rather than a wrong table.
+                _ => return,
+            }
+        } else {
+            &s.bind_group
+        };
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &self.slots[slot as usize].bind_group, &[]);
+        pass.set_bind_group(0, group, &[]);
         pass.draw(0..3, 0..1);
     }
 
@@ -473,13 +671,16 @@ impl SphereRenderer {
         slot: Slot,
         params: &ShadeParams,
         size: u32,
+        eval: Option<(&BasisEvaluation, usize, f32)>,
     ) -> anyhow::Result<Vec<[f32; 4]>> {
         use anyhow::Context as _;
         let size = size.clamp(1, 4096);
         let format = offscreen_format(device);
         let half = format == OFFSCREEN_FORMAT_HALF;
         self.ensure_pipeline(device, format);
-        let uniforms = params.uniforms(self.slot_grid(slot), false);
+        let uniforms = params
+            .uniforms(self.slot_grid(slot), false)
+            .with_evaluation(eval);
         self.write_uniforms(queue, slot, &uniforms);
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("sphere offscreen"),
@@ -526,7 +727,7 @@ impl SphereRenderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            self.draw(&mut pass, slot, format);
+            self.draw(&mut pass, slot, format, &uniforms);
         }
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
@@ -586,10 +787,24 @@ impl SphereRenderer {
     }
 }
 
+fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
 fn empty_slot(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     env_view: &wgpu::TextureView,
+    placeholder: &wgpu::Buffer,
 ) -> SlotResources {
     let uniform_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("sphere uniforms"),
@@ -602,13 +817,22 @@ fn empty_slot(
         contents: bytemuck::cast_slice(&[-1.0f32; 4]),
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
     });
-    let bind_group = make_bind_group(device, layout, &uniform_buf, &table_buf, env_view);
+    let ph = placeholder;
+    let bind_group = make_bind_group(
+        device,
+        layout,
+        &uniform_buf,
+        &table_buf,
+        env_view,
+        [ph, ph, ph],
+    );
     SlotResources {
         uniform_buf,
         table_buf,
         table_len: 4,
         grid: None,
         bind_group,
+        basis_groups: [None, None],
         generation: 0,
     }
 }
@@ -619,6 +843,7 @@ fn make_bind_group(
     uniform_buf: &wgpu::Buffer,
     table_buf: &wgpu::Buffer,
     env_view: &wgpu::TextureView,
+    basis: [&wgpu::Buffer; 3],
 ) -> wgpu::BindGroup {
     device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("sphere bind group"),
@@ -635,6 +860,18 @@ fn make_bind_group(
             wgpu::BindGroupEntry {
                 binding: 2,
                 resource: wgpu::BindingResource::TextureView(env_view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: basis[0].as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 4,
+                resource: basis[1].as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 5,
+                resource: basis[2].as_entire_binding(),
             },
         ],
     })
@@ -707,7 +944,7 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
         callback_resources: &egui_wgpu::CallbackResources,
     ) {
         if let Some(r) = callback_resources.get::<SphereRenderer>() {
-            r.draw(render_pass, self.slot, r.target_format());
+            r.draw(render_pass, self.slot, r.target_format(), &self.uniforms);
         }
     }
 }

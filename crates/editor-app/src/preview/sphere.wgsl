@@ -9,6 +9,11 @@
 // - The table is MERL's channel-major f32 array (all R, all G, all B) in 1/sr; negative = invalid.
 //   Cells are found exactly as the reference MERL reader does (θh through a square root, θd and φd
 //   linearly, φd folded into [0, π) by reciprocity, each clamped).
+// - Basis mode (recon.x = 1): an edit is evaluated here from its PCA basis instead of being read
+//   from a table, so an edit uploads 17 numbers rather than a 17.5 MB table. The bound table is
+//   then the original (it says which cells are valid); a valid cell with stored row r gives
+//   channel c = scale · max((exp(offset[r] + w·res_c[r] + Σ_k a[k][c]·pc_k[r]) − ε)·inv_cos[r], 0),
+//   softpca's `StateEvaluation::Reconstruction` (the CPU table, up to exp's rounding).
 
 const PI: f32 = 3.14159265358979;
 const HALF_PI: f32 = 1.57079632679490;
@@ -31,12 +36,45 @@ struct Uniforms {
     params: vec4<f32>,
     // rgb: linear background colour (when no environment background); a unused.
     background: vec4<f32>,
+    // x: 1 = basis mode, y: rows of the basis, z: which basis (0 full, 1 soft; host side), w unused.
+    recon: vec4<u32>,
+    // x: residual weight w, y: energy scale, z: ε of the log mapping, w unused.
+    recon_params: vec4<f32>,
+    // a[k].rgb: the edit's coefficients.
+    coef: array<vec4<f32>, 5>,
     lights: array<Light, MAX_LIGHTS>,
 }
 
 @group(0) @binding(0) var<uniform> u: Uniforms;
 @group(0) @binding(1) var<storage, read> brdf_table: array<f32>;
 @group(0) @binding(2) var env_tex: texture_2d<f32>;
+// Basis mode: 8 floats per stored row (offset, inv_cos, pc0..pc4, 0), the flat-cell → row map
+// (0xffffffff: not stored) and the material's residual (3 × rows, channel-major).
+@group(0) @binding(3) var<storage, read> basis_rows: array<f32>;
+@group(0) @binding(4) var<storage, read> row_of_flat: array<u32>;
+@group(0) @binding(5) var<storage, read> residual: array<f32>;
+
+const NO_ROW: u32 = 0xffffffffu;
+
+// The edit's value at a valid cell, from the basis (basis mode); 0 where the basis stores nothing.
+fn basis_value(flat: u32) -> vec3<f32> {
+    let row = row_of_flat[flat];
+    if row == NO_ROW {
+        return vec3<f32>(0.0);
+    }
+    let rows = u.recon.y;
+    let b = row * 8u;
+    let w = u.recon_params.x;
+    var m = vec3<f32>(basis_rows[b])
+        + w * vec3<f32>(residual[row], residual[rows + row], residual[2u * rows + row]);
+    m = m + u.coef[0].rgb * basis_rows[b + 2u];
+    m = m + u.coef[1].rgb * basis_rows[b + 3u];
+    m = m + u.coef[2].rgb * basis_rows[b + 4u];
+    m = m + u.coef[3].rgb * basis_rows[b + 5u];
+    m = m + u.coef[4].rgb * basis_rows[b + 6u];
+    let v = (exp(m) - vec3<f32>(u.recon_params.z)) * basis_rows[b + 1u];
+    return max(v, vec3<f32>(0.0)) * u.recon_params.y;
+}
 
 struct VsOut {
     @builtin(position) position: vec4<f32>,
@@ -117,6 +155,9 @@ fn eval_brdf(wi_local: vec3<f32>, wo_local: vec3<f32>) -> vec3<f32> {
     let r = brdf_table[flat];
     if r < 0.0 {
         return vec3<f32>(0.0);
+    }
+    if u.recon.x == 1u {
+        return basis_value(flat);
     }
     return max(vec3<f32>(r, brdf_table[n + flat], brdf_table[2u * n + flat]), vec3<f32>(0.0));
 }

@@ -26,8 +26,10 @@ pub const DEFAULT_INCIDENT_DEG: [f64; 9] = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 6
 pub struct AlbedoQuadrature {
     grid: Grid,
     incident_deg: Vec<f64>,
-    /// Per incident angle: (flat cell, weight) with weights summing to the hemisphere's
-    /// projected solid angle reached through valid directions.
+    /// The distinct cells the samples read, sorted.
+    cells: Vec<u32>,
+    /// Per incident angle: (index into `cells`, weight) with weights summing to the
+    /// hemisphere's projected solid angle reached through valid directions.
     samples: Vec<Vec<(u32, f64)>>,
 }
 
@@ -104,9 +106,22 @@ impl AlbedoQuadrature {
                 v
             })
             .collect();
+        let samples: Vec<Vec<(u32, f64)>> = samples;
+        let mut cells: Vec<u32> = samples.iter().flatten().map(|p| p.0).collect();
+        cells.sort_unstable();
+        cells.dedup();
+        let samples = samples
+            .into_iter()
+            .map(|s| {
+                s.into_iter()
+                    .map(|(f, w)| (cells.partition_point(|&c| c < f) as u32, w))
+                    .collect()
+            })
+            .collect();
         AlbedoQuadrature {
             grid,
             incident_deg: incident_deg.to_vec(),
+            cells,
             samples,
         }
     }
@@ -134,27 +149,55 @@ impl AlbedoQuadrature {
             return None;
         }
         let ch = [table.channel(0), table.channel(1), table.channel(2)];
+        let values: Vec<[f32; 3]> = self
+            .cells
+            .iter()
+            .map(|&f| {
+                let f = f as usize;
+                [ch[0][f], ch[1][f], ch[2][f]]
+            })
+            .collect();
+        Some(self.albedo_of_cells(&values))
+    }
+
+    /// The distinct cells the quadrature reads (sorted): the cells whose values
+    /// [`AlbedoQuadrature::albedo_of_cells`] takes.
+    pub fn cells(&self) -> &[u32] {
+        &self.cells
+    }
+
+    /// Albedo from the BRDF's values at [`AlbedoQuadrature::cells`] (same order; RGB in 1/sr,
+    /// negative = invalid): for tables that are never built, such as an edit evaluated on the
+    /// GPU. The same sum as [`AlbedoQuadrature::albedo`].
+    ///
+    /// # Panics
+    /// If `values` is not as long as [`AlbedoQuadrature::cells`].
+    pub fn albedo_of_cells(&self, values: &[[f32; 3]]) -> AlbedoReport {
+        assert_eq!(
+            values.len(),
+            self.cells.len(),
+            "one value per quadrature cell"
+        );
         let albedo = self
             .samples
             .iter()
             .map(|s| {
                 let mut a = [0.0f64; 3];
-                for &(f, w) in s {
-                    let f = f as usize;
+                for &(i, w) in s {
+                    let v = values[i as usize];
                     for c in 0..3 {
-                        let v = ch[c][f];
-                        if v > 0.0 {
-                            a[c] += w * v as f64;
+                        if v[c] > 0.0 {
+                            a[c] += w * v[c] as f64;
                         }
                     }
                 }
                 a
             })
             .collect();
-        Some(AlbedoReport {
+        AlbedoReport {
             incident_deg: self.incident_deg.clone(),
             albedo,
-        })
+        }
     }
 }
 
@@ -170,7 +213,17 @@ pub struct EnergyFix {
 /// Scale `table` uniformly (all channels by the same factor, so hue is kept) so that its largest
 /// directional albedo is at most `limit`. Invalid cells stay invalid.
 pub fn enforce_energy(table: &mut BrdfTable, q: &AlbedoQuadrature, limit: f64) -> EnergyFix {
-    let Some(report) = q.albedo(table) else {
+    let fix = energy_fix(q.albedo(table).as_ref(), limit);
+    if fix.scale != 1.0 {
+        scale_table(table, fix.scale as f32);
+    }
+    fix
+}
+
+/// The uniform scale [`enforce_energy`] applies for an albedo report (`None`: nothing to check):
+/// 1 when the largest albedo is within `limit` (or not finite), else just below `limit / max`.
+pub fn energy_fix(report: Option<&AlbedoReport>, limit: f64) -> EnergyFix {
+    let Some(report) = report else {
         return EnergyFix {
             max_albedo_before: f64::NAN,
             scale: 1.0,
@@ -183,11 +236,9 @@ pub fn enforce_energy(table: &mut BrdfTable, q: &AlbedoQuadrature, limit: f64) -
             scale: 1.0,
         };
     }
-    let scale = limit / max * (1.0 - 1e-6);
-    scale_table(table, scale as f32);
     EnergyFix {
         max_albedo_before: max,
-        scale,
+        scale: limit / max * (1.0 - 1e-6),
     }
 }
 

@@ -43,7 +43,7 @@ pub mod switching;
 
 pub use session::{
     BasisExtras, EditError, EditModels, EditOptions, EditOutcome, EditSession, EditState,
-    PathPoint, SavedSession, StartBasis, StartInfo, SwitchEvent, SwitchReason,
+    PathPoint, SavedSession, StartBasis, StartInfo, StateEvaluation, SwitchEvent, SwitchReason,
 };
 pub use solver::{Polytope, Vec5};
 pub use switching::Hysteresis;

@@ -28,7 +28,7 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::energy::{AlbedoQuadrature, EnergyFix, enforce_energy};
+use super::energy::{AlbedoQuadrature, EnergyFix, energy_fix, enforce_energy};
 use super::history::History;
 use super::nets::FastNets;
 use super::request::EditRequest;
@@ -140,6 +140,29 @@ struct BasisData {
     msd_inv_c: f64,
 }
 
+/// How a state's table is evaluated cell by cell (see [`EditSession::evaluation_of`]): what a
+/// renderer needs to show an edit without the table being built (the editor's GPU preview uploads
+/// the basis and the residual once and then only these few numbers per edit).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StateEvaluation {
+    /// No edit in effect: the original table itself.
+    Original,
+    /// On the cells the original holds valid and `basis` stores (row `r`), channel `c` is
+    /// `scale · max((exp(offset[r] + w·res_c[r] + Σ_k a[k][c]·pc_k[r]) − ε)·inv_cos[r], 0)` with
+    /// the basis' [`crate::basis::RowArrays`], `res` = [`EditSession::residual`] and ε =
+    /// [`crate::mapping::LOG_EPS`]; invalid elsewhere.
+    Reconstruction {
+        /// The basis the state lives in.
+        basis: BasisKind,
+        /// `a[k][c]`: the state's coefficients ([`Coefficients::rgb_f32`]).
+        coefficients: [[f32; 3]; NUM_COORDS],
+        /// `w`: how much of the original's residual is added back (1 = all).
+        residual_weight: f32,
+        /// The energy check's uniform scale (1 = untouched).
+        scale: f32,
+    },
+}
+
 /// The models an editing session runs on: both bases (shared), their networks, hulls and
 /// frontiers, precomputed for the optimiser.
 pub struct EditModels {
@@ -147,6 +170,10 @@ pub struct EditModels {
     soft: Arc<Basis>,
     data: [BasisData; 2],
     quadrature: AlbedoQuadrature,
+    /// The quadrature's distinct cells (sorted) and, per basis, their stored rows
+    /// ([`crate::basis::ROW_NONE`] where the basis does not store the cell).
+    quad_cells: Vec<u32>,
+    quad_rows: [Vec<u32>; 2],
 }
 
 #[inline]
@@ -249,11 +276,24 @@ impl EditModels {
             basis_data(&soft, soft_extras)?,
         ];
         let quadrature = AlbedoQuadrature::for_grid(full.grid());
+        let quad_cells = quadrature.cells().to_vec();
+        let rows_of = |b: &Basis| {
+            quad_cells
+                .iter()
+                .map(|&f| {
+                    b.row_of_cell(f as usize)
+                        .map_or(crate::basis::ROW_NONE, |r| r as u32)
+                })
+                .collect::<Vec<u32>>()
+        };
+        let quad_rows = [rows_of(&full), rows_of(&soft)];
         Ok(EditModels {
             full,
             soft,
             data,
             quadrature,
+            quad_cells,
+            quad_rows,
         })
     }
 
@@ -531,6 +571,98 @@ struct Anchor {
     residual: LogResidual,
     res_msd: [f64; 3],
     error: f64,
+    /// The basis rows and residual at the albedo quadrature's cells, gathered for the
+    /// table-free energy check of [`EditSession::evaluation_of`].
+    quad: QuadSubset,
+}
+
+/// A basis' per-row arrays and one material's residual at the quadrature cells the original
+/// holds valid and the basis stores (structure of arrays, so the check streams like the
+/// reconstruction does).
+#[derive(Clone, Debug)]
+struct QuadSubset {
+    /// Index into the quadrature's cells.
+    at: Vec<u32>,
+    off: Vec<f32>,
+    inv_cos: Vec<f32>,
+    pcs: [Vec<f32>; NUM_COORDS],
+    res: [Vec<f32>; 3],
+}
+
+impl QuadSubset {
+    fn gather(
+        basis: &Basis,
+        residual: &LogResidual,
+        original: &BrdfTable,
+        rows: &[u32],
+        cells: &[u32],
+    ) -> Self {
+        let arrays = basis.row_arrays();
+        let n = basis.row_count();
+        let mut q = QuadSubset {
+            at: Vec::new(),
+            off: Vec::new(),
+            inv_cos: Vec::new(),
+            pcs: std::array::from_fn(|_| Vec::new()),
+            res: std::array::from_fn(|_| Vec::new()),
+        };
+        for (i, (&r, &f)) in rows.iter().zip(cells).enumerate() {
+            if r == crate::basis::ROW_NONE || original.cell_rgb(f as usize).is_none() {
+                continue;
+            }
+            let r = r as usize;
+            q.at.push(i as u32);
+            q.off.push(arrays.offset[r]);
+            q.inv_cos.push(arrays.inv_cos[r]);
+            for k in 0..NUM_COORDS {
+                q.pcs[k].push(arrays.pcs[k][r]);
+            }
+            for c in 0..3 {
+                q.res[c].push(residual.values[c * n + r]);
+            }
+        }
+        q
+    }
+
+    /// Values at every quadrature cell (−1 where invalid), with the arithmetic of
+    /// [`Basis::value_with_residual_at_row`] (the same bits).
+    fn values(&self, a: &[[f32; 3]; NUM_COORDS], w: f32, cells: usize) -> Vec<[f32; 3]> {
+        const CHUNK: usize = 16 * 1024;
+        let n = self.at.len();
+        let eps = LOG_EPS as f32;
+        let mut per_channel = [vec![0f32; n], vec![0f32; n], vec![0f32; n]];
+        // (channel, chunk) tasks; each is a straight loop the compiler vectorises.
+        let mut tasks = Vec::new();
+        for (ch, v) in per_channel.iter_mut().enumerate() {
+            for (c, out) in v.chunks_mut(CHUNK).enumerate() {
+                tasks.push((ch, c * CHUNK, out));
+            }
+        }
+        tasks.into_par_iter().for_each(|(ch, lo, out)| {
+            let len = out.len();
+            let off = &self.off[lo..lo + len];
+            let ic = &self.inv_cos[lo..lo + len];
+            let res = &self.res[ch][lo..lo + len];
+            let [q0, q1, q2, q3, q4] = std::array::from_fn(|k| &self.pcs[k][lo..lo + len]);
+            let (a0, a1, a2, a3, a4) = (a[0][ch], a[1][ch], a[2][ch], a[3][ch], a[4][ch]);
+            for j in 0..len {
+                // The order of `Basis::value_with_residual_at_row`.
+                let mut m = off[j] + w * res[j];
+                m += a0 * q0[j];
+                m += a1 * q1[j];
+                m += a2 * q2[j];
+                m += a3 * q3[j];
+                m += a4 * q4[j];
+                out[j] = ((crate::mapping::fast_exp(m) - eps) * ic[j]).max(0.0);
+            }
+        });
+        let mut out = vec![[-1.0f32; 3]; cells];
+        let vals = (0..n).map(|j| [per_channel[0][j], per_channel[1][j], per_channel[2][j]]);
+        for (&i, v) in self.at.iter().zip(vals) {
+            out[i as usize] = v;
+        }
+        out
+    }
 }
 
 /// Reconstruct-and-reproject from basis A to B in closed form. With the log mapping shared by both
@@ -928,11 +1060,19 @@ impl EditSession {
             let rows = basis.row_count();
             let res_msd = std::array::from_fn(|ch| residual.values[ch * rows + row] as f64);
             let error = basis.log_rms_error(&original, &basis.reconstruct(&origin))?;
+            let quad = QuadSubset::gather(
+                basis,
+                &residual,
+                &original,
+                &models.quad_rows[bi(kind)],
+                &models.quad_cells,
+            );
             anchors.push(Anchor {
                 origin,
                 residual,
                 res_msd,
                 error,
+                quad,
             });
         }
         let anchors: [Anchor; 2] = match anchors.try_into() {
@@ -1433,6 +1573,66 @@ impl EditSession {
         state.basis == init.basis && state.coefficients.rgb() == init.coefficients.rgb()
     }
 
+    /// How to evaluate `state`'s table cell by cell without building it (see
+    /// [`StateEvaluation`]); the energy check runs on the quadrature's cells only. Agrees with
+    /// [`EditSession::table_of`] bit for bit where the table is valid (same arithmetic, same scale).
+    pub fn evaluation_of(&self, state: &EditState) -> StateEvaluation {
+        if self.is_original(state) {
+            return StateEvaluation::Original;
+        }
+        let b = bi(state.basis);
+        let coefficients = state.coefficients.rgb_f32();
+        let residual_weight = self.residual_weight(state) as f32;
+        let values = self.anchors[b].quad.values(
+            &coefficients,
+            residual_weight,
+            self.models.quad_cells.len(),
+        );
+        let report = self.models.quadrature.albedo_of_cells(&values);
+        let fix = energy_fix(Some(&report), self.options.energy_limit);
+        StateEvaluation::Reconstruction {
+            basis: state.basis,
+            coefficients,
+            residual_weight,
+            scale: fix.scale as f32,
+        }
+    }
+
+    /// One cell of a state's table through its [`StateEvaluation`] (`None`: invalid there):
+    /// what [`EditSession::table_of`] holds at `flat`, without building the table.
+    pub fn value_at(&self, evaluation: &StateEvaluation, flat: usize) -> Option<[f32; 3]> {
+        let rgb = self.original.cell_rgb(flat)?;
+        match *evaluation {
+            StateEvaluation::Original => Some(rgb),
+            StateEvaluation::Reconstruction {
+                basis,
+                coefficients,
+                residual_weight,
+                scale,
+            } => {
+                let b = self.models.basis(basis);
+                let r = b.row_of_cell(flat)?;
+                let v = b.value_with_residual_at_row(
+                    r,
+                    &coefficients,
+                    &self.anchors[bi(basis)].residual,
+                    residual_weight,
+                );
+                Some(if scale == 1.0 {
+                    v
+                } else {
+                    v.map(|c| c * scale)
+                })
+            }
+        }
+    }
+
+    /// The log-space residual of the original in a basis (what an edit adds back, faded; see
+    /// [`StateEvaluation`]).
+    pub fn residual(&self, basis: BasisKind) -> &LogResidual {
+        &self.anchors[bi(basis)].residual
+    }
+
     /// The table of the current state (see [`EditSession::table_of`]).
     pub fn table(&self) -> (BrdfTable, EnergyFix) {
         self.table_of(self.current())
@@ -1638,6 +1838,54 @@ mod tests {
         let o = s.edit(a, v).unwrap();
         assert!((o.after[a.index()] - v).abs() < 1e-6);
         assert!(s.residual_weight(s.current()) > 0.999);
+    }
+
+    /// The cell-by-cell evaluation (what the editor's GPU preview computes) is the table: same
+    /// values bit for bit, same invalid cells, same energy scale, with and without the energy
+    /// check scaling, in both bases.
+    #[test]
+    fn evaluation_of_a_state_is_its_table_cell_by_cell() {
+        let (models, set) = synthetic_models();
+        let mut scaled_seen = false;
+        for (limit, material) in [(1.0, 4usize), (0.02, 4), (1.0, 9), (0.02, 13)] {
+            let t = Arc::new(set[material].1.clone());
+            let opts = EditOptions {
+                energy_limit: limit,
+                ..EditOptions::default()
+            };
+            let mut s = EditSession::new(models.clone(), t.clone(), opts).unwrap();
+            assert_eq!(s.evaluation_of(s.current()), StateEvaluation::Original);
+            for (a, v) in [(Attribute::Glossy, 0.9), (Attribute::Matte, 0.8)] {
+                s.edit(a, v).unwrap();
+                let st = s.current().clone();
+                let ev = s.evaluation_of(&st);
+                let StateEvaluation::Reconstruction {
+                    basis,
+                    residual_weight,
+                    scale,
+                    ..
+                } = ev
+                else {
+                    panic!("an edited state evaluates as the original");
+                };
+                assert_eq!(basis, st.basis);
+                assert!((0.0..=1.0).contains(&residual_weight));
+                let (table, fix) = s.table_of(&st);
+                assert_eq!(scale, fix.scale as f32, "energy scale");
+                scaled_seen |= scale < 1.0;
+                for f in 0..table.cell_count() {
+                    let got = s.value_at(&ev, f);
+                    match table.cell_rgb(f) {
+                        None => assert!(
+                            got.is_none(),
+                            "cell {f}: {got:?} where the table is invalid"
+                        ),
+                        Some(want) => assert_eq!(got, Some(want), "cell {f}"),
+                    }
+                }
+            }
+        }
+        assert!(scaled_seen, "no state exercised the energy scale");
     }
 
     #[test]
