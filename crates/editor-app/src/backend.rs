@@ -143,6 +143,13 @@ pub trait EditBackend: Send {
     fn hull_halfspaces(&self, _basis: BasisKind) -> Option<Arc<HalfSpaces>> {
         None
     }
+    /// The hull's shadow on the plane of `axes`: its projection along the other axes (the 2-D
+    /// convex hull of its vertices' `axes` coordinates, counter-clockwise). Unlike the section
+    /// through the current point it never collapses, also when an edit has pushed the point onto
+    /// the hull's boundary in the other three dimensions. `None` by default.
+    fn hull_shadow(&self, _basis: BasisKind, _axes: [usize; 2]) -> Option<Vec<[f64; 2]>> {
+        None
+    }
     /// The range of training coordinates on `axis` of `basis` (slice extents).
     fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64);
     /// The edit path so far in `basis`' space (points in order, including the start).

@@ -736,6 +736,27 @@ mod real_backend {
             prev_violation = viol;
             let s = Slice::compute(b.as_ref(), basis, Attribute::Glossy, [0, 1]);
             let poly = s.outline.as_ref().expect("exact outline");
+            // The hull's shadow on the plane contains its section and, inside the hull, the
+            // point; the view frames the shadow, so the section and point are in view.
+            let shadow = s.shadow.as_ref().expect("the real hull has a shadow");
+            assert!(shadow.len() >= 3, "degenerate shadow {shadow:?}");
+            let in_shadow = |q: [f64; 2]| {
+                (0..shadow.len()).all(|i| {
+                    let (a, c) = (shadow[i], shadow[(i + 1) % shadow.len()]);
+                    (c[0] - a[0]) * (q[1] - a[1]) - (c[1] - a[1]) * (q[0] - a[0]) >= -1e-9
+                })
+            };
+            for v in poly {
+                assert!(in_shadow(*v), "section vertex {v:?} outside the shadow");
+            }
+            if viol <= 1e-9 {
+                assert!(
+                    in_shadow([p[0], p[1]]),
+                    "point inside the hull, outside its shadow"
+                );
+            }
+            assert!(s.x_range.0 <= p[0] && p[0] <= s.x_range.1);
+            assert!(s.y_range.0 <= p[1] && p[1] <= s.y_range.1);
             let col =
                 ((p[0] - s.x_range.0) / (s.x_range.1 - s.x_range.0) * SLICE_RES as f64) as usize;
             let row =

@@ -74,6 +74,10 @@ pub fn load_models(
             Arc::new(halfspaces(&perceptual.hull_full)),
             Arc::new(halfspaces(&perceptual.hull_soft)),
         ],
+        vertices: [
+            hull_vertices(perceptual, softpca::basis::BasisKind::Full),
+            hull_vertices(perceptual, softpca::basis::BasisKind::Soft),
+        ],
     };
     Ok(Arc::new(SoftpcaFactory {
         models: Arc::new(models),
@@ -96,6 +100,32 @@ impl GpuBases {
     }
 }
 
+/// The vertices of a basis' hull: it is built from the attribute-training rows (the rated BRDFs
+/// with ratings, in order), and records which of them are vertices. Empty if the recorded point
+/// count does not match (then the views show no shadow).
+fn hull_vertices(
+    perceptual: &softpca::perceptual::PerceptualModels,
+    kind: softpca::basis::BasisKind,
+) -> Vec<Point> {
+    let hull = match kind {
+        softpca::basis::BasisKind::Full => &perceptual.hull_full,
+        softpca::basis::BasisKind::Soft => &perceptual.hull_soft,
+    };
+    let pts: Vec<Point> = perceptual
+        .rated
+        .iter()
+        .filter(|r| r.ratings.is_some())
+        .map(|r| r.x(kind))
+        .collect();
+    if pts.len() != hull.point_count() {
+        return Vec::new();
+    }
+    hull.vertices()
+        .iter()
+        .filter_map(|&i| pts.get(i).copied())
+        .collect()
+}
+
 /// A hull's `A·x ≤ b` as [`HalfSpaces`] (rows normalised to unit length, as the editor's
 /// optimiser uses them).
 fn halfspaces(hull: &softpca::hull::ConvexHull) -> HalfSpaces {
@@ -116,6 +146,8 @@ fn halfspaces(hull: &softpca::hull::ConvexHull) -> HalfSpaces {
 struct ViewModels {
     nets: [AttributeNetworks; 2],
     hulls: [Arc<HalfSpaces>; 2],
+    /// The hulls' vertices (for their shadows on a slice plane).
+    vertices: [Vec<Point>; 2],
 }
 
 fn bi(b: BasisKind) -> usize {
@@ -331,6 +363,15 @@ impl EditBackend for SoftpcaBackend {
 
     fn hull_halfspaces(&self, basis: BasisKind) -> Option<Arc<HalfSpaces>> {
         Some(self.views.hulls[bi(basis)].clone())
+    }
+
+    fn hull_shadow(&self, basis: BasisKind, axes: [usize; 2]) -> Option<Vec<[f64; 2]>> {
+        let v = &self.views.vertices[bi(basis)];
+        if v.is_empty() {
+            return None;
+        }
+        let pts: Vec<[f64; 2]> = v.iter().map(|p| [p[axes[0]], p[axes[1]]]).collect();
+        Some(crate::panels::slices::convex_hull_2d(&pts))
     }
 
     fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64) {

@@ -32,6 +32,72 @@ pub struct Slice {
     /// The hull's exact section by the slice plane (slice coordinates, counter-clockwise), when
     /// the backend gives its hull as half-spaces; `None` when membership was tested per cell.
     pub outline: Option<Vec<[f64; 2]>>,
+    /// The hull's shadow on the plane (see [`EditBackend::hull_shadow`]), drawn dashed; the view
+    /// is framed on it so it stays put while the point moves.
+    pub shadow: Option<Vec<[f64; 2]>>,
+}
+
+/// The 2-D convex hull of `points`, counter-clockwise, without collinear points (Andrew's
+/// monotone chain). Fewer than three distinct points come back as they are (deduplicated).
+pub fn convex_hull_2d(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut p: Vec<[f64; 2]> = points
+        .iter()
+        .copied()
+        .filter(|q| q[0].is_finite() && q[1].is_finite())
+        .collect();
+    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut hull: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The view framing a shadow and the current point, with a 10 % margin; `None` when the shadow
+/// is degenerate.
+pub fn shadow_extent(
+    shadow: &[[f64; 2]],
+    through: &Point,
+    axes: [usize; 2],
+) -> Option<((f64, f64), (f64, f64))> {
+    if shadow.len() < 3 {
+        return None;
+    }
+    let (px, py) = (through[axes[0]], through[axes[1]]);
+    let (mut x0, mut x1, mut y0, mut y1) = (px, px, py, py);
+    for v in shadow {
+        x0 = x0.min(v[0]);
+        x1 = x1.max(v[0]);
+        y0 = y0.min(v[1]);
+        y1 = y1.max(v[1]);
+    }
+    let (w, h) = (x1 - x0, y1 - y0);
+    if !(w > 1e-6 && h > 1e-6 && w.is_finite() && h.is_finite()) {
+        return None;
+    }
+    let (mx, my) = (0.1 * w, 0.1 * h);
+    Some(((x0 - mx, x1 + mx), (y0 - my, y1 + my)))
 }
 
 /// The 2-D half-planes `a·x + b·y ≤ c` that the half-spaces of `hull` cut in the plane through
@@ -229,9 +295,15 @@ impl Slice {
         let lines = backend
             .hull_halfspaces(basis)
             .map(|h| section_halfplanes(&h, &through, axes));
-        let (x_range, y_range) = lines
+        let shadow = backend.hull_shadow(basis, axes);
+        let (x_range, y_range) = shadow
             .as_ref()
-            .and_then(|l| section_extent(l, &through, axes))
+            .and_then(|s| shadow_extent(s, &through, axes))
+            .or_else(|| {
+                lines
+                    .as_ref()
+                    .and_then(|l| section_extent(l, &through, axes))
+            })
             .unwrap_or_else(|| {
                 (
                     backend.axis_range(basis, axes[0]),
@@ -276,6 +348,7 @@ impl Slice {
             values,
             inside,
             outline,
+            shadow,
         }
     }
 
@@ -440,6 +513,19 @@ impl SliceViews {
             );
         }
         let (xr, yr) = (slice.x_range, slice.y_range);
+        if let Some(shadow) = slice.shadow.as_ref().filter(|p| p.len() >= 3) {
+            let mut pts: Vec<Pos2> = shadow
+                .iter()
+                .map(|p| to_screen(rect, xr, yr, p[0], p[1]))
+                .collect();
+            pts.push(pts[0]);
+            painter.extend(egui::Shape::dashed_line(
+                &pts,
+                Stroke::new(1.0, Color32::from_gray(200)),
+                4.0,
+                3.0,
+            ));
+        }
         if let Some(poly) = slice.outline.as_ref().filter(|p| p.len() >= 3) {
             let pts: Vec<Pos2> = poly
                 .iter()
@@ -542,6 +628,46 @@ mod tests {
     use crate::backend::fake::FakeBackend;
     use brdf_core::{BrdfTable, Grid};
     use std::sync::Arc;
+
+    /// The monotone chain gives the counter-clockwise hull: every input point on or inside
+    /// every edge, only input points as vertices, interior and collinear points dropped.
+    #[test]
+    fn convex_hull_2d_contains_every_point() {
+        let square = [
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [1.0, 1.0],
+            [0.0, 1.0],
+            [0.5, 0.5],
+            [0.5, 0.0],
+            [0.2, 0.7],
+        ];
+        let h = convex_hull_2d(&square);
+        assert_eq!(h, vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+        let mut seed = 17u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let pts: Vec<[f64; 2]> = (0..300).map(|_| [rnd(), 0.3 * rnd()]).collect();
+        let h = convex_hull_2d(&pts);
+        assert!(h.len() >= 3);
+        let mut area2 = 0.0;
+        for i in 0..h.len() {
+            let (a, b) = (h[i], h[(i + 1) % h.len()]);
+            area2 += a[0] * b[1] - a[1] * b[0];
+            assert!(pts.contains(&a), "vertex {a:?} not an input point");
+            for q in &pts {
+                let c = (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]);
+                assert!(c >= -1e-12, "{q:?} outside edge {a:?} → {b:?}");
+            }
+        }
+        assert!(area2 > 0.0, "not counter-clockwise");
+        assert_eq!(convex_hull_2d(&[[1.0, 2.0], [1.0, 2.0]]), vec![[1.0, 2.0]]);
+        assert!(convex_hull_2d(&[]).is_empty());
+    }
 
     #[test]
     fn screen_mapping_round_trips() {
