@@ -213,6 +213,11 @@ struct Bench {
     /// Time to evaluate the edit for the GPU (coefficients, residual weight and the energy
     /// check over the albedo quadrature's cells). GPU reconstruction only.
     eval_ms: Vec<f64>,
+    /// When this frame's slider move was applied.
+    edit_at: Option<Instant>,
+    /// Slider move → the next frame's start, by which the frame showing the edit has been
+    /// rendered and presented (eframe presents before it runs the next frame).
+    latency_ms: Vec<f64>,
 }
 
 /// What [`EditorApp::upload_evaluation`] put in place.
@@ -326,6 +331,8 @@ impl EditorApp {
                 upload_ms: Vec::new(),
                 table_ms: Vec::new(),
                 eval_ms: Vec::new(),
+                edit_at: None,
+                latency_ms: Vec::new(),
             }),
             pending_window_size: options.window_size,
             ctx,
@@ -746,6 +753,11 @@ impl EditorApp {
         let frame_start = Instant::now();
         if let Some(b) = &mut self.bench {
             b.frame_start = Some(frame_start);
+            // The previous frame's edit has been drawn and presented by now.
+            if let Some(t) = b.edit_at.take() {
+                b.latency_ms
+                    .push(frame_start.duration_since(t).as_secs_f64() * 1e3);
+            }
         }
         if let Some([w, h]) = self.pending_window_size.take() {
             ui.ctx()
@@ -866,6 +878,8 @@ impl EditorApp {
             tb.sort_by(f64::total_cmp);
             let mut ev = b.eval_ms.clone();
             ev.sort_by(f64::total_cmp);
+            let mut lat = b.latency_ms.clone();
+            lat.sort_by(f64::total_cmp);
             let med = |v: &[f64]| v.get(v.len() / 2).copied();
             let adapter = self.render_state.as_ref().map(|r| {
                 format!(
@@ -889,6 +903,8 @@ impl EditorApp {
                 "table_build_ms_median": med(&tb),
                 "gpu_reconstruction": self.gpu_reconstruction,
                 "evaluation_ms_median": med(&ev),
+                "slider_to_sphere_ms_median": med(&lat),
+                "slider_to_sphere_ms_p90": lat.get(lat.len() * 9 / 10).copied(),
             });
             println!("{out}");
             self.bench = None;
@@ -901,10 +917,14 @@ impl EditorApp {
             ctx.request_repaint();
             return;
         }
+        let edit_at = Instant::now();
         self.apply(Action::Edit {
             attribute: Attribute::Glossy,
             target: v,
         });
+        if let Some(b) = &mut self.bench {
+            b.edit_at = Some(edit_at);
+        }
         if let (Some(b), Some(t)) = (&mut self.bench, self.session.last_edit_time) {
             b.edit_ms.push(t.as_secs_f64() * 1e3);
         }
