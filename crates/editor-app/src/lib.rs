@@ -363,6 +363,38 @@ impl EditorApp {
         }
     }
 
+    /// Block until the models are loaded or trained (tests and tools; the UI polls instead).
+    pub fn wait_for_models(&mut self) {
+        let models = std::mem::replace(&mut self.models, Models::Unavailable(String::new()));
+        self.models = match models {
+            Models::Loading(job) => match job.wait() {
+                Some(Ok(f)) => {
+                    self.session.attach(f.as_ref());
+                    Models::Ready(f)
+                }
+                Some(Err(e)) => {
+                    self.error(e.clone());
+                    Models::Unavailable(e)
+                }
+                None => Models::Unavailable("model training stopped unexpectedly".into()),
+            },
+            other => other,
+        };
+    }
+
+    /// Whether the preview currently evaluates the edit from the basis on the GPU (rather than
+    /// drawing a table built on the CPU).
+    pub fn preview_evaluates_on_gpu(&self) -> bool {
+        self.gpu_eval.is_some()
+    }
+
+    /// Switch between evaluating edits on the GPU (on, the default) and uploading CPU-built
+    /// tables; the preview is refreshed on the next frame.
+    pub fn set_gpu_reconstruction(&mut self, on: bool) {
+        self.gpu_reconstruction = on;
+        self.uploaded_versions[Slot::Edited as usize] = u64::MAX;
+    }
+
     fn info(&mut self, text: String) {
         tracing::info!("{text}");
         self.messages.push(Message {
@@ -513,15 +545,26 @@ impl EditorApp {
                         }
                     }
                 }
-                if slot == Slot::Edited {
-                    self.gpu_eval = None;
-                    self.edited_slot_original = None;
-                }
                 let t_build = Instant::now();
                 let table = match slot {
                     Slot::Original => self.session.original.clone(),
                     Slot::Edited => self.session.edited(),
                 };
+                if slot == Slot::Edited {
+                    self.gpu_eval = None;
+                    // An unedited state shows the original itself: when the slot already holds
+                    // it (basis mode keeps it there), there is nothing to upload.
+                    let is_original = matches!(
+                        (&table, &self.session.original),
+                        (Some(t), Some(o)) if Arc::ptr_eq(t, o)
+                    );
+                    let ov = self.session.original_version;
+                    if is_original && self.edited_slot_original == Some(ov) {
+                        self.uploaded_versions[k] = versions[k];
+                        continue;
+                    }
+                    self.edited_slot_original = is_original.then_some(ov);
+                }
                 if let Some(b) = &mut self.bench
                     && slot == Slot::Edited
                 {

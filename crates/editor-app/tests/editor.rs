@@ -285,6 +285,7 @@ mod ui {
         adjust(&mut options);
         let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
         app.wait_for_load();
+        app.wait_for_models();
         let mut h = Harness::builder()
             .with_size(egui::vec2(1280.0, 800.0))
             .with_pixels_per_point(1.0)
@@ -500,6 +501,65 @@ mod ui {
         );
     }
 
+    /// The whole app with softpca's models: a slider edit is previewed by evaluating the basis
+    /// on the GPU (nothing table-sized uploaded), and that preview renders what the CPU-built
+    /// table of the same edit renders.
+    #[test]
+    fn the_app_previews_a_real_edit_from_the_basis_like_its_table() {
+        // Trains or loads the shared test models once, so the app below finds them cached.
+        if super::real_backend::factory().is_none() {
+            return;
+        }
+        let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../target/softpca-test-cache");
+        let Some(mut h) = harness_with(
+            "the_app_previews_a_real_edit_from_the_basis_like_its_table",
+            |o| {
+                o.demo_backend = false;
+                o.grid = Some(Grid::MERL);
+                o.start_material = Some(MaterialSource::Reference("beige-fabric".into()));
+                o.cache_dir = Some(cache);
+            },
+        ) else {
+            return;
+        };
+        assert!(h.state().session.backend.is_some(), "real backend attached");
+        assert!(
+            !h.state().preview_evaluates_on_gpu(),
+            "unedited: the table itself"
+        );
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .set_value_accesskit(0.6);
+        h.run_steps(2);
+        assert!(
+            h.state().preview_evaluates_on_gpu(),
+            "edit evaluated on the GPU"
+        );
+        let from_basis = h
+            .state_mut()
+            .render_offscreen(softpca_editor::preview::sphere::Slot::Edited, 128)
+            .expect("render");
+        let original = h
+            .state_mut()
+            .render_offscreen(softpca_editor::preview::sphere::Slot::Original, 128)
+            .expect("render");
+        h.state_mut().set_gpu_reconstruction(false);
+        h.run_steps(1);
+        assert!(!h.state().preview_evaluates_on_gpu());
+        let from_table = h
+            .state_mut()
+            .render_offscreen(softpca_editor::preview::sphere::Slot::Edited, 128)
+            .expect("render");
+        let diff = super::real_backend::rel_mean_abs(&from_basis, &from_table);
+        let change = super::real_backend::rel_mean_abs(&from_table, &original);
+        println!("app preview: GPU basis vs CPU table {diff:.2e}, edit changed {change:.2e}");
+        assert!(
+            diff < 1e-4,
+            "GPU evaluation differs from the table: {diff:.3e}"
+        );
+        assert!(change > 1e-2, "the edit did not show: {change:.3e}");
+    }
+
     #[test]
     fn snapshot_of_the_editor() {
         let Some(mut h) = harness("snapshot_of_the_editor") else {
@@ -533,7 +593,7 @@ mod real_backend {
         }
     }
 
-    fn factory() -> Option<&'static Arc<dyn BackendFactory>> {
+    pub(super) fn factory() -> Option<&'static Arc<dyn BackendFactory>> {
         static F: OnceLock<Option<Arc<dyn BackendFactory>>> = OnceLock::new();
         F.get_or_init(|| {
             data_dir()?;
@@ -596,7 +656,7 @@ mod real_backend {
     }
 
     /// Mean |a − b| over the pixels and channels, relative to the mean of `b`.
-    fn rel_mean_abs(a: &[[f32; 4]], b: &[[f32; 4]]) -> f64 {
+    pub(super) fn rel_mean_abs(a: &[[f32; 4]], b: &[[f32; 4]]) -> f64 {
         let (mut d, mut m) = (0.0f64, 0.0f64);
         for (x, y) in a.iter().zip(b) {
             for c in 0..3 {
