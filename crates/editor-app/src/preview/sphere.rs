@@ -445,10 +445,7 @@ impl SphereRenderer {
         };
         let values = table.values();
         let bytes = std::mem::size_of_val(values) as u64;
-        let limit = device
-            .limits()
-            .max_storage_buffer_binding_size
-            .min(device.limits().max_buffer_size);
+        let limit = Self::storage_limit(device);
         if bytes > limit {
             return Err(UploadError::TooLarge {
                 bytes,
