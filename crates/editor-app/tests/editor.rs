@@ -669,8 +669,8 @@ mod real_backend {
 
     /// The GPU evaluation of an edit from the basis (what the preview draws while a slider
     /// moves: only 17 numbers uploaded per edit) renders the same sphere as the CPU-built table
-    /// of that edit, in the soft basis and, after the switch, in the full basis; and it is not
-    /// the original (the edit shows).
+    /// of that edit, in the soft basis and, for an edit that switches, in the full basis; and it
+    /// is not the original (the edit shows).
     #[test]
     fn gpu_reconstruction_renders_the_cpu_table_of_the_edit() {
         let Some(mut b) = open("beige-fabric") else {
@@ -691,8 +691,14 @@ mod real_backend {
             .expect("upload");
         let before = render_edited(&mut r, &device, &queue, None);
         let mut seen = Vec::new();
-        for target in [0.4, 0.75] {
-            b.edit(Attribute::Glossy, target, 0.1).expect("edit");
+        // From the loaded material each time: darker (stays soft), much glossier (switches to
+        // full).
+        for (attribute, target) in [(Attribute::Bright, 0.3), (Attribute::Glossy, 0.85)] {
+            let Some(fresh) = open("beige-fabric") else {
+                return;
+            };
+            b = fresh;
+            b.edit(attribute, target, 0.1).expect("edit");
             let eval = b
                 .evaluation()
                 .expect("an edited state evaluates from its basis");
@@ -720,7 +726,7 @@ mod real_backend {
             let change = rel_mean_abs(&from_table, &before);
             let info = adapter.get_info();
             println!(
-                "glossy → {target} ({:?}, scale {}): GPU basis vs CPU table {diff:.2e}, edit \
+                "{attribute:?} → {target} ({:?}, scale {}): GPU basis vs CPU table {diff:.2e}, edit \
                  changed the image by {change:.2e} ({:?} {})",
                 eval.basis, eval.scale, info.backend, info.name
             );

@@ -500,7 +500,12 @@ pub fn merl_files(dir: &Path) -> Result<Vec<PathBuf>, TrainError> {
     Ok(v)
 }
 
-/// Cache key of a source and parameters.
+/// Revision of what training computes: part of every cache key, so a model set cached by a build
+/// whose training gave other results is not reused. Bump it whenever the training code changes
+/// its output (not for speed-ups that reproduce it).
+pub const TRAINING_REVISION: u32 = 3;
+
+/// Cache key of a source and parameters (and [`TRAINING_REVISION`]).
 pub fn cache_key(source: &TrainingSource, params: &TrainParams) -> Result<CacheKey, TrainError> {
     let fp = source_fingerprint(source)?;
     let serrano_fp = match &params.serrano_projections {
@@ -513,7 +518,7 @@ pub fn cache_key(source: &TrainingSource, params: &TrainParams) -> Result<CacheK
     p.serrano_projections = None;
     let params_json = serde_json::to_string(&p).unwrap_or_default();
     Ok(CacheKey::of(&format!(
-        "{fp}\n{params_json}\nserrano:{serrano_fp}"
+        "{fp}\n{params_json}\nserrano:{serrano_fp}\nrevision:{TRAINING_REVISION}"
     )))
 }
 
