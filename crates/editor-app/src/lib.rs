@@ -909,20 +909,22 @@ impl EditorApp {
         }
         b.last = Some(now);
         if b.done >= b.frames {
-            let mut iv = b.intervals_ms.clone();
-            iv.sort_by(f64::total_cmp);
-            let mut ed = b.edit_ms.clone();
-            ed.sort_by(f64::total_cmp);
-            let mut ui_ms = b.ui_ms.clone();
-            ui_ms.sort_by(f64::total_cmp);
-            let mut up = b.upload_ms.clone();
-            up.sort_by(f64::total_cmp);
-            let mut tb = b.table_ms.clone();
-            tb.sort_by(f64::total_cmp);
-            let mut ev = b.eval_ms.clone();
-            ev.sort_by(f64::total_cmp);
-            let mut lat = b.latency_ms.clone();
-            lat.sort_by(f64::total_cmp);
+            let sorted = |v: &[f64]| {
+                let mut s = v.to_vec();
+                s.sort_by(f64::total_cmp);
+                s
+            };
+            let (iv, ed, ui_ms) = (
+                sorted(&b.intervals_ms),
+                sorted(&b.edit_ms),
+                sorted(&b.ui_ms),
+            );
+            let (up, tb, ev) = (
+                sorted(&b.upload_ms),
+                sorted(&b.table_ms),
+                sorted(&b.eval_ms),
+            );
+            let lat = sorted(&b.latency_ms);
             let med = |v: &[f64]| v.get(v.len() / 2).copied();
             let adapter = self.render_state.as_ref().map(|r| {
                 format!(
