@@ -40,6 +40,15 @@ fn rotate_vector(v: DVec3, axis: DVec3, angle_rad: f64) -> DVec3 {
     v * c + axis * (v.dot(axis) * (1.0 - c)) + axis.cross(v) * s
 }
 
+/// The isotropic angles a table lookup of the local-frame pair reads: `None` below either
+/// horizon (`z ≤ 0`) or for a degenerate pair, where a tabulated BRDF is 0.
+pub fn lookup_angles(wi_local: DVec3, wo_local: DVec3) -> Option<CellAngles> {
+    if wi_local.z <= 0.0 || wo_local.z <= 0.0 {
+        return None;
+    }
+    half_diff_from_dirs(wi_local, wo_local).map(|hd| hd.isotropic())
+}
+
 /// Half/difference coordinates of the local-frame direction pair (`wi_local`, `wo_local`).
 /// Inputs need not be normalised; they must be non-zero. Returns `None` when `wi + wo` vanishes
 /// (exactly opposite directions) or an input is not finite.

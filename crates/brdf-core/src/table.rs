@@ -5,7 +5,7 @@
 //! in MERL's flat cell order, so one channel of one material is one contiguous column — the layout
 //! the PCA pipeline works on.
 
-use crate::coords::half_diff_from_dirs;
+use crate::coords::{half_diff_from_dirs, lookup_angles};
 use crate::grid_trig::grid_trig;
 use crate::merl::{Cell, CellAngles, Grid, INVALID_VALUE};
 use glam::DVec3;
@@ -348,13 +348,10 @@ impl BrdfTable {
 
     /// BRDF value with the chosen interpolation (see [`BrdfTable::eval`]).
     pub fn eval_with(&self, wi_local: DVec3, wo_local: DVec3, interp: Interpolation) -> [f32; 3] {
-        if wi_local.z <= 0.0 || wo_local.z <= 0.0 {
-            return [0.0; 3];
+        match lookup_angles(wi_local, wo_local) {
+            Some(angles) => self.eval_angles_with(angles, interp),
+            None => [0.0; 3],
         }
-        let Some(hd) = half_diff_from_dirs(wi_local, wo_local) else {
-            return [0.0; 3];
-        };
-        self.eval_angles_with(hd.isotropic(), interp)
     }
 
     /// Value at Rusinkiewicz angles with the chosen interpolation; invalid cells give 0.

@@ -1333,12 +1333,16 @@ impl Basis {
         weight: f32,
     ) -> [f32; 3] {
         let rows = self.meta.row_count;
+        let q: [f32; NUM_COORDS] = std::array::from_fn(|k| self.pc(k)[r]);
         std::array::from_fn(|ch| {
-            let mut m = self.offset[r] + weight * residual.values[ch * rows + r];
-            for (k, ak) in a.iter().enumerate() {
-                m += ak[ch] * self.pc(k)[r];
-            }
-            ((fast_exp(m) - EPS32) * self.inv_cos[r]).max(0.0)
+            residual_channel_value(
+                self.offset[r],
+                weight,
+                residual.values[ch * rows + r],
+                &a.map(|ak| ak[ch]),
+                &q,
+                self.inv_cos[r],
+            )
         })
     }
 
@@ -2304,14 +2308,35 @@ fn reconstruct_span_residual(
     out: [&mut [MaybeUninit<f32>]; 3],
 ) {
     for (ch, o) in out.into_iter().enumerate() {
+        let a_ch = a.map(|ak| ak[ch]);
         for i in 0..off.len() {
-            let mut m = off[i] + weight * res[ch][i];
-            for k in 0..NUM_COORDS {
-                m += a[k][ch] * q[k][i];
-            }
-            o[i] = MaybeUninit::new(((fast_exp(m) - EPS32) * inv_c[i]).max(0.0));
+            let qi = [q[0][i], q[1][i], q[2][i], q[3][i], q[4][i]];
+            o[i] = MaybeUninit::new(residual_channel_value(
+                off[i], weight, res[ch][i], &a_ch, &qi, inv_c[i],
+            ));
         }
     }
+}
+
+/// One channel of one row of the reconstruction with residual:
+/// `max((exp(off + w·res + Σ_k a_k·q_k) − ε)·(1/c), 0)`. The one definition the table path
+/// ([`Basis::reconstruct_with_residual`]), the per-row evaluation
+/// ([`Basis::value_with_residual_at_row`]) and the edit's table-free energy check share, so they
+/// agree bit for bit.
+#[inline(always)]
+pub(crate) fn residual_channel_value(
+    off: f32,
+    weight: f32,
+    res: f32,
+    a: &[f32; NUM_COORDS],
+    q: &[f32; NUM_COORDS],
+    inv_c: f32,
+) -> f32 {
+    let mut m = off + weight * res;
+    for k in 0..NUM_COORDS {
+        m += a[k] * q[k];
+    }
+    ((fast_exp(m) - EPS32) * inv_c).max(0.0)
 }
 
 #[cfg(test)]

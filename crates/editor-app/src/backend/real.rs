@@ -466,14 +466,12 @@ impl EditBackend for SoftpcaBackend {
         if let Some(t) = &*self.table.borrow() {
             return t.eval(wi_local, wo_local);
         }
-        if wi_local.z <= 0.0 || wo_local.z <= 0.0 {
-            return [0.0; 3];
-        }
-        let Some(hd) = brdf_core::coords::half_diff_from_dirs(wi_local, wo_local) else {
+        // The cell `BrdfTable::eval` reads, without building the table.
+        let Some(angles) = brdf_core::coords::lookup_angles(wi_local, wo_local) else {
             return [0.0; 3];
         };
         let grid = self.original.grid();
-        let flat = grid.flat_index(grid.cell_of(hd.isotropic()));
+        let flat = grid.flat_index(grid.cell_of(angles));
         self.session
             .value_at(&self.state_evaluation(), flat)
             .unwrap_or([0.0; 3])

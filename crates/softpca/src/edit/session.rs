@@ -629,7 +629,6 @@ impl QuadSubset {
     fn values(&self, a: &[[f32; 3]; NUM_COORDS], w: f32, cells: usize) -> Vec<[f32; 3]> {
         const CHUNK: usize = 16 * 1024;
         let n = self.at.len();
-        let eps = LOG_EPS as f32;
         let mut per_channel = [vec![0f32; n], vec![0f32; n], vec![0f32; n]];
         // (channel, chunk) tasks; each is a straight loop the compiler vectorises.
         let mut tasks = Vec::new();
@@ -644,16 +643,10 @@ impl QuadSubset {
             let ic = &self.inv_cos[lo..lo + len];
             let res = &self.res[ch][lo..lo + len];
             let [q0, q1, q2, q3, q4] = std::array::from_fn(|k| &self.pcs[k][lo..lo + len]);
-            let (a0, a1, a2, a3, a4) = (a[0][ch], a[1][ch], a[2][ch], a[3][ch], a[4][ch]);
+            let a_ch = a.map(|ak| ak[ch]);
             for j in 0..len {
-                // The order of `Basis::value_with_residual_at_row`.
-                let mut m = off[j] + w * res[j];
-                m += a0 * q0[j];
-                m += a1 * q1[j];
-                m += a2 * q2[j];
-                m += a3 * q3[j];
-                m += a4 * q4[j];
-                out[j] = ((crate::mapping::fast_exp(m) - eps) * ic[j]).max(0.0);
+                let q = [q0[j], q1[j], q2[j], q3[j], q4[j]];
+                out[j] = crate::basis::residual_channel_value(off[j], w, res[j], &a_ch, &q, ic[j]);
             }
         });
         let mut out = vec![[-1.0f32; 3]; cells];
