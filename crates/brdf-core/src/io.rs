@@ -11,8 +11,9 @@
 //!
 //! The reader checks the header and the exact file size (`12 + 24·n` bytes) *before* allocating
 //! anything for the data, refuses dims above [`MAX_CELLS`], and reports NaN/Inf with the index of
-//! the offending value. Writing goes to a temporary file in the target directory that is renamed
-//! over the target only once complete.
+//! the offending value (or a finite value too large for the table's f32). Writing goes to a temporary
+//! file in the target directory that is synced to disk, renamed over the target only once complete,
+//! and the directory synced after the rename (a saved file survives a power cut).
 //!
 //! ```
 //! use brdf_core::{io, BrdfTable, Grid};
@@ -128,6 +129,25 @@ pub enum MerlError {
         /// The value.
         value: f64,
     },
+    /// A stored value is finite but its physical value (× [`CHANNEL_SCALE`]) does not fit the
+    /// table's 32-bit floats.
+    #[error(
+        "{path}: value {index} (channel {channel}, cell {cell}) is {value}, too large for a BRDF \
+         table (above {max:e} 1/sr after scaling)",
+        max = f32::MAX
+    )]
+    ValueTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Index of the value among the `3·n` stored doubles.
+        index: usize,
+        /// Channel 0 = R, 1 = G, 2 = B.
+        channel: usize,
+        /// Flat cell index.
+        cell: usize,
+        /// The value.
+        value: f64,
+    },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> MerlError + '_ {
@@ -189,6 +209,26 @@ pub fn read_merl(path: impl AsRef<Path>) -> Result<BrdfTable, MerlError> {
     }
     let mut file = std::fs::File::open(path).map_err(io_err(path))?;
     let size = file.metadata().map_err(io_err(path))?.len();
+    read_merl_from_reader(&mut file, size, path)
+}
+
+/// Decode the bytes of a whole MERL file held in memory (`name` only names it in errors), with
+/// the same checks as [`read_merl`].
+pub fn read_merl_from_bytes(bytes: &[u8], name: &Path) -> Result<BrdfTable, MerlError> {
+    let mut reader = bytes;
+    read_merl_from_reader(&mut reader, bytes.len() as u64, name)
+}
+
+/// Decode a MERL file from a reader that yields exactly `size` bytes (`name` only names it in
+/// errors). The header and `size` are checked against each other before anything is allocated for
+/// the data, so a header asking for more than [`MAX_CELLS`] cells, or for more bytes than `size`,
+/// is refused without allocating; a reader that ends early gives [`MerlError::Truncated`].
+pub fn read_merl_from_reader(
+    reader: &mut impl Read,
+    size: u64,
+    name: &Path,
+) -> Result<BrdfTable, MerlError> {
+    let path = name;
     if size == 0 {
         return Err(MerlError::Empty {
             path: path.to_path_buf(),
@@ -203,7 +243,17 @@ pub fn read_merl(path: impl AsRef<Path>) -> Result<BrdfTable, MerlError> {
             got: size,
         });
     }
-    file.read_exact(&mut header).map_err(io_err(path))?;
+    if let Err(e) = reader.read_exact(&mut header) {
+        if e.kind() == std::io::ErrorKind::UnexpectedEof {
+            return Err(MerlError::Truncated {
+                path: path.to_path_buf(),
+                dims: [0; 3],
+                expected: HEADER_BYTES,
+                got: 0,
+            });
+        }
+        return Err(io_err(path)(e));
+    }
     let dims = [0usize, 1, 2].map(|i| {
         i32::from_le_bytes([
             header[4 * i],
@@ -229,7 +279,7 @@ pub fn read_merl(path: impl AsRef<Path>) -> Result<BrdfTable, MerlError> {
             got: size,
         });
     }
-    decode_stream(path, grid, &mut file, dims, expected)
+    decode_stream(path, grid, reader, dims, expected)
 }
 
 /// Decode the data part (after the header) of a MERL file while reading it: the file is read in
@@ -238,14 +288,14 @@ pub fn read_merl(path: impl AsRef<Path>) -> Result<BrdfTable, MerlError> {
 fn decode_stream(
     path: &Path,
     grid: Grid,
-    file: &mut std::fs::File,
+    file: &mut impl Read,
     dims: [i32; 3],
     expected: u64,
 ) -> Result<BrdfTable, MerlError> {
     const BLOCK_VALUES: usize = 1 << 17; // 1 MiB of f64 per read
     let n = grid.cell_count();
     let mut values: Vec<f32> = Vec::with_capacity(3 * n);
-    let mut buf = vec![0u8; 8 * BLOCK_VALUES];
+    let mut buf = vec![0u8; 8 * BLOCK_VALUES.min(3 * n)];
     let mut done = 0usize; // values converted so far
     for (ch, &scale) in CHANNEL_SCALE.iter().enumerate() {
         let channel_end = (ch + 1) * n;
@@ -264,29 +314,45 @@ fn decode_stream(
                 }
                 return Err(io_err(path)(e));
             }
-            let mut all_finite = true;
+            let mut all_in_range = true;
             values.extend(bytes.chunks_exact(8).map(|b| {
                 let raw = f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
-                all_finite &= raw.is_finite();
                 if raw >= 0.0 {
-                    (raw * scale) as f32
+                    let v = (raw * scale) as f32;
+                    // Also catches NaN (never ≥ 0) below: a finite double whose physical value
+                    // overflows f32 would become +∞ in the table.
+                    all_in_range &= v.is_finite();
+                    v
                 } else {
+                    all_in_range &= raw.is_finite();
                     INVALID_VALUE
                 }
             }));
-            if !all_finite {
+            if !all_in_range {
                 let (i, value) = bytes
                     .chunks_exact(8)
                     .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
                     .enumerate()
-                    .find(|(_, v)| !v.is_finite())
+                    .find(|(_, v)| {
+                        !v.is_finite() || (*v >= 0.0 && !((v * scale) as f32).is_finite())
+                    })
                     .unwrap_or((0, f64::NAN));
                 let index = done + i;
+                let (channel, cell) = (index / n, index % n);
+                if value.is_finite() {
+                    return Err(MerlError::ValueTooLarge {
+                        path: path.to_path_buf(),
+                        index,
+                        channel,
+                        cell,
+                        value,
+                    });
+                }
                 return Err(MerlError::NotFinite {
                     path: path.to_path_buf(),
                     index,
-                    channel: index / n,
-                    cell: index % n,
+                    channel,
+                    cell,
                     value,
                 });
             }
@@ -314,40 +380,58 @@ fn decode_stream(
 
 /// Encode a table as the bytes of a MERL file (header + data).
 pub fn encode_merl(table: &BrdfTable) -> Vec<u8> {
-    const CHUNK: usize = 1 << 14;
+    let mut bytes = Vec::with_capacity(expected_file_size(table.grid()) as usize);
+    // Writing into a Vec cannot fail.
+    let _ = encode_merl_into(table, &mut bytes);
+    bytes
+}
+
+/// Values encoded per block by [`encode_merl_into`] (1 MiB of f64).
+const ENCODE_BLOCK_VALUES: usize = 1 << 17;
+
+/// Encode a table as a MERL file into a writer, block by block through one reused 1 MiB buffer
+/// (no file-sized buffer: its fresh pages cost as much as the write itself). The bytes are those of
+/// [`encode_merl`].
+pub fn encode_merl_into(table: &BrdfTable, out: &mut impl Write) -> std::io::Result<()> {
+    const CHUNK: usize = 1 << 13;
     let grid = table.grid();
     let n = grid.cell_count();
-    let mut bytes = vec![0u8; HEADER_BYTES as usize + 24 * n];
-    let (header, data) = bytes.split_at_mut(HEADER_BYTES as usize);
+    let mut header = [0u8; HEADER_BYTES as usize];
     for (i, d) in [grid.theta_h_res, grid.theta_d_res, grid.phi_d_res]
         .iter()
         .enumerate()
     {
         header[4 * i..4 * i + 4].copy_from_slice(&(*d as i32).to_le_bytes());
     }
-    let values = table.values();
-    for (ch, (out_ch, in_ch)) in data.chunks_mut(8 * n).zip(values.chunks(n)).enumerate() {
+    out.write_all(&header)?;
+    let mut buf = vec![0u8; 8 * ENCODE_BLOCK_VALUES.min(n)];
+    for (ch, in_ch) in table.values().chunks(n).enumerate() {
         let scale = CHANNEL_SCALE[ch];
-        out_ch
-            .par_chunks_mut(8 * CHUNK)
-            .zip(in_ch.par_chunks(CHUNK))
-            .for_each(|(out, inp)| {
-                for (o, v) in out.chunks_exact_mut(8).zip(inp) {
-                    let raw = if *v < 0.0 {
-                        -1.0f64
-                    } else {
-                        f64::from(*v) / scale
-                    };
-                    o.copy_from_slice(&raw.to_le_bytes());
-                }
-            });
+        for block in in_ch.chunks(ENCODE_BLOCK_VALUES) {
+            let bytes = &mut buf[..8 * block.len()];
+            bytes
+                .par_chunks_mut(8 * CHUNK)
+                .zip(block.par_chunks(CHUNK))
+                .for_each(|(o, inp)| {
+                    for (o, v) in o.chunks_exact_mut(8).zip(inp) {
+                        let raw = if *v < 0.0 {
+                            -1.0f64
+                        } else {
+                            f64::from(*v) / scale
+                        };
+                        o.copy_from_slice(&raw.to_le_bytes());
+                    }
+                });
+            out.write_all(bytes)?;
+        }
     }
-    bytes
+    Ok(())
 }
 
-/// Write `bytes` to `path` atomically: a temporary file in the same directory, flushed, then
-/// renamed over `path` (no fsync: a crash may lose the new file but never leaves a partial one
-/// under `path`). A new file gets mode 0644 (an existing one keeps its permissions).
+/// Write `bytes` to `path` atomically and durably: a temporary file in the same directory, synced
+/// to disk (`fsync`), renamed over `path`, then the directory synced, so once this returns the new
+/// contents survive a crash or power cut, and at no time is a partial file under `path`. A new
+/// file gets mode 0644 (an existing one keeps its permissions).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MerlError> {
     if path.is_dir() {
         return Err(MerlError::IsADirectory {
@@ -357,8 +441,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), MerlError> {
     persist_bytes(path, bytes).map_err(io_err(path))
 }
 
-/// The atomic write behind [`write_atomic`], with a plain I/O error.
+/// The atomic, durable write behind [`write_atomic`], with a plain I/O error.
 pub(crate) fn persist_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    persist_with(path, |f| f.write_all(bytes))
+}
+
+/// Atomic, durable write of whatever `write` puts into the temporary file (see [`write_atomic`]).
+pub(crate) fn persist_with(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     if path.is_dir() {
         return Err(std::io::Error::new(
             std::io::ErrorKind::IsADirectory,
@@ -373,13 +465,27 @@ pub(crate) fn persist_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .prefix(".softpca-")
         .suffix(".tmp")
         .tempfile_in(&dir)?;
-    tmp.write_all(bytes)?;
+    write(tmp.as_file_mut())?;
     let perms = match std::fs::metadata(path) {
         Ok(m) => m.permissions(),
         Err(_) => default_permissions(tmp.as_file())?,
     };
     tmp.as_file().set_permissions(perms)?;
+    // Data and size on disk before the name points at them...
+    tmp.as_file().sync_all()?;
     tmp.persist(path).map_err(|e| e.error)?;
+    // ...and the rename itself on disk before we report success.
+    sync_dir(&dir)
+}
+
+#[cfg(unix)]
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    std::fs::File::open(dir)?.sync_all()
+}
+
+#[cfg(not(unix))]
+fn sync_dir(_dir: &Path) -> std::io::Result<()> {
+    // Directories cannot be opened for syncing here; NTFS journals the rename itself.
     Ok(())
 }
 
@@ -394,11 +500,16 @@ fn default_permissions(f: &std::fs::File) -> std::io::Result<std::fs::Permission
     Ok(f.metadata()?.permissions())
 }
 
-/// Write a table as a MERL `.binary` file (atomically; invalid cells stored as −1).
+/// Write a table as a MERL `.binary` file, atomically and durably like [`write_atomic`] (invalid
+/// cells stored as −1), encoding straight into the temporary file.
 pub fn write_merl(path: impl AsRef<Path>, table: &BrdfTable) -> Result<(), MerlError> {
     let path = path.as_ref();
-    let bytes = encode_merl(table);
-    write_atomic(path, &bytes)
+    if path.is_dir() {
+        return Err(MerlError::IsADirectory {
+            path: path.to_path_buf(),
+        });
+    }
+    persist_with(path, |f| encode_merl_into(table, f)).map_err(io_err(path))
 }
 
 #[cfg(test)]
@@ -558,6 +669,73 @@ mod tests {
             let msg = read_merl(p).unwrap_err().to_string();
             assert!(msg.contains(&*p.to_string_lossy()), "{msg}");
         }
+    }
+
+    #[test]
+    fn bytes_and_reader_entries_match_the_file_reader() {
+        let dir = tempfile::tempdir().unwrap();
+        let t = random_table(Grid::new(3, 5, 7).unwrap(), 9);
+        let p = dir.path().join("t.binary");
+        write_merl(&p, &t).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        assert_eq!(bytes, encode_merl(&t), "streamed write = encode_merl");
+        let mut streamed = Vec::new();
+        encode_merl_into(&t, &mut streamed).unwrap();
+        assert_eq!(streamed, bytes);
+        let name = Path::new("mem.binary");
+        assert_eq!(read_merl_from_bytes(&bytes, name).unwrap(), t);
+        // Bad input in memory gives the same typed errors as on disk.
+        assert!(matches!(
+            read_merl_from_bytes(&[], name),
+            Err(MerlError::Empty { .. })
+        ));
+        assert!(matches!(
+            read_merl_from_bytes(&bytes[..bytes.len() - 1], name),
+            Err(MerlError::Truncated { .. })
+        ));
+        // A reader that yields less than the size it announced.
+        let mut short = &bytes[..40];
+        assert!(matches!(
+            read_merl_from_reader(&mut short, bytes.len() as u64, name),
+            Err(MerlError::Truncated { .. })
+        ));
+        let mut short = &bytes[..5];
+        assert!(matches!(
+            read_merl_from_reader(&mut short, bytes.len() as u64, name),
+            Err(MerlError::Truncated { .. })
+        ));
+    }
+
+    #[test]
+    fn finite_values_too_large_for_f32_are_refused() {
+        // 1e300 is a finite double, but 1e300/1500 does not fit an f32: it used to become +inf.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("big.binary");
+        let mut v = vec![1.0f64; 24];
+        v[9] = 1e300;
+        write_raw(&p, [2, 2, 2], &v);
+        match read_merl(&p) {
+            Err(MerlError::ValueTooLarge {
+                index,
+                channel,
+                cell,
+                ..
+            }) => assert_eq!((index, channel, cell), (9, 1, 1)),
+            other => panic!("{other:?}"),
+        }
+        // The largest value that fits is accepted (f32::MAX 1/sr in red = f32::MAX·1500 stored).
+        v[9] = 1.0;
+        v[0] = f64::from(f32::MAX) * 1500.0 * (1.0 - 1e-9);
+        write_raw(&p, [2, 2, 2], &v);
+        let t = read_merl(&p).unwrap();
+        assert!(t.values()[0].is_finite() && t.values()[0] > 3.0e38);
+        // Negative huge values are just invalid cells, negative infinity is not finite.
+        v[0] = -1e300;
+        write_raw(&p, [2, 2, 2], &v);
+        assert_eq!(read_merl(&p).unwrap().cell_rgb(0), None);
+        v[0] = f64::NEG_INFINITY;
+        write_raw(&p, [2, 2, 2], &v);
+        assert!(matches!(read_merl(&p), Err(MerlError::NotFinite { .. })));
     }
 
     #[test]

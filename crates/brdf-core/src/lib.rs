@@ -11,6 +11,7 @@
 //! - [`analytic`]: the SGD and ABC analytic fits of the same materials;
 //! - [`sources`]: [`sources::ReferenceSources`] — tabulate any reference material by name;
 //! - [`render`]: the CPU reference sphere renderer (linear EXR, sRGB PNG);
+//! - [`hdr_image`]: linear-RGB images from OpenEXR, size-checked before allocation;
 //! - [`grid_trig`]: cached per-grid trigonometry and the closed-form canonical cell directions;
 //! - [`data`]: where the reference data lives (`SOFTPCA_DATA`, else `../shared/data`).
 //!
@@ -31,6 +32,7 @@ pub mod analytic;
 pub mod coords;
 pub mod data;
 pub mod grid_trig;
+pub mod hdr_image;
 pub mod io;
 pub mod merl;
 pub mod nbrdf;

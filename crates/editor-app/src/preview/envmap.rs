@@ -6,7 +6,7 @@
 //! `w × h` map covers `u = (x + ½)/w`, `v = (y + ½)/h`, direction
 //! `φ = (u − ½)·2π`, `θ = v·π`, `dir = (sin θ sin φ, cos θ, −sin θ cos φ)`.
 
-use anyhow::{Context as _, bail};
+use anyhow::Context as _;
 use std::f32::consts::PI;
 use std::path::Path;
 
@@ -76,42 +76,20 @@ impl EnvMap {
         EnvMap { width, height, rgb }
     }
 
-    /// Read the first RGB(A) layer of an OpenEXR file. Sizes above [`MAX_ENV_SIDE`] are refused
-    /// before anything is allocated.
+    /// Read the first RGB(A) layer of an OpenEXR file (through
+    /// [`brdf_core::hdr_image::read_rgb_exr`], which the fuzz target `envmap_exr` exercises). A
+    /// layer with a side above [`MAX_ENV_SIDE`] is refused before any pixels are allocated.
     pub fn load_exr(path: &Path) -> anyhow::Result<EnvMap> {
-        use exr::prelude::*;
-        let meta = exr::meta::MetaData::read_from_file(path, false)
-            .with_context(|| format!("{}: not a readable OpenEXR file", path.display()))?;
-        let Some(header) = meta.headers.first() else {
-            bail!("{}: OpenEXR file has no layers", path.display());
-        };
-        let size = header.layer_size;
-        if size.width() == 0 || size.height() == 0 {
-            bail!("{}: empty image", path.display());
-        }
-        if size.width() > MAX_ENV_SIDE || size.height() > MAX_ENV_SIDE {
-            bail!(
-                "{}: {}×{} is larger than the {MAX_ENV_SIDE}-texel limit for environment maps",
-                path.display(),
-                size.width(),
-                size.height()
-            );
-        }
-        let image = read_first_rgba_layer_from_file(
-            path,
-            |resolution, _| EnvMap {
-                width: resolution.width(),
-                height: resolution.height(),
-                rgb: vec![[0.0; 3]; resolution.width() * resolution.height()],
-            },
-            |env: &mut EnvMap, position, (r, g, b, _a): (f32, f32, f32, f32)| {
-                let i = position.y() * env.width + position.x();
-                let clean = |v: f32| if v.is_finite() { v.max(0.0) } else { 0.0 };
-                env.rgb[i] = [clean(r), clean(g), clean(b)];
-            },
-        )
-        .with_context(|| format!("{}: could not decode RGB channels", path.display()))?;
-        Ok(image.layer_data.channel_data.pixels)
+        let file = std::fs::File::open(path)
+            .with_context(|| format!("{}: cannot open", path.display()))?;
+        let img =
+            brdf_core::hdr_image::read_rgb_exr(std::io::BufReader::new(file), MAX_ENV_SIDE, true)
+                .with_context(|| format!("{}: cannot load the environment map", path.display()))?;
+        Ok(EnvMap {
+            width: img.width,
+            height: img.height,
+            rgb: img.rgb,
+        })
     }
 
     /// Write as an RGB OpenEXR file (32-bit float), atomically (temp file + rename).
