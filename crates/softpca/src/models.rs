@@ -23,9 +23,10 @@
 //! Trained sets live in a cache directory outside git: the `--cache`-style argument if given, else
 //! `$SOFTPCA_CACHE`, else the user's cache dir (`directories`: e.g. `~/.cache/softpca`). File names
 //! carry a hash of the training inputs ([`CacheKey`]), so re-running training with unchanged inputs
-//! reuses the file.
+//! reuses the file. A [`CacheLock`] per entry makes concurrent processes train an entry once.
 
 use crate::basis::{Basis, BasisArrays, BasisKind, BasisMeta};
+use brdf_core::Grid;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -296,6 +297,9 @@ impl ModelSet {
         if header.bases.len() != 2 {
             return Err(corrupt(format!("{} bases, expected 2", header.bases.len())));
         }
+        for (tag, meta) in ["full", "soft"].into_iter().zip(header.bases.iter()) {
+            check_meta_sizes(tag, meta, &header.sections).map_err(corrupt)?;
+        }
         let mut bases = Vec::new();
         for (tag, meta) in ["full", "soft"].into_iter().zip(header.bases.iter()) {
             let runs32 = le_u32(find(&format!("{tag}.runs"), Dtype::U32)?);
@@ -326,6 +330,55 @@ impl ModelSet {
         }
         Ok(set)
     }
+}
+
+/// The sizes a basis' metadata claims, checked against the grid limit and the section table
+/// before anything is allocated from them: a header that lies about the grid (more cells than
+/// [`brdf_core::io::MAX_CELLS`], or dims whose product overflows), the row count or the number of
+/// components is refused here instead of sizing buffers later.
+fn check_meta_sizes(tag: &str, meta: &BasisMeta, sections: &[SectionDesc]) -> Result<(), String> {
+    let g = meta.grid;
+    let cells = Grid::new(g.theta_h_res, g.theta_d_res, g.phi_d_res)
+        .map(|g| g.cell_count() as u64)
+        .filter(|c| *c <= brdf_core::io::MAX_CELLS)
+        .ok_or_else(|| {
+            format!(
+                "{tag} basis: grid {}×{}×{} is empty or above the {} cells a table may have",
+                g.theta_h_res,
+                g.theta_d_res,
+                g.phi_d_res,
+                brdf_core::io::MAX_CELLS
+            )
+        })?;
+    let rows = meta.row_count as u64;
+    if rows > cells {
+        return Err(format!(
+            "{tag} basis: {rows} stored rows on a grid of {cells} cells"
+        ));
+    }
+    let len = |name: &str| {
+        sections
+            .iter()
+            .find(|s| s.name == format!("{tag}.{name}"))
+            .map(|s| s.len)
+    };
+    let k = meta.components as u64;
+    let want_pcs = k.checked_mul(rows);
+    if want_pcs.is_none() || len("pcs").is_some_and(|l| Some(l) != want_pcs) {
+        return Err(format!(
+            "{tag} basis: {k} components × {rows} rows do not match the pcs section"
+        ));
+    }
+    let want_coords = (meta.materials.len() as u64)
+        .checked_mul(3)
+        .and_then(|c| c.checked_mul(k));
+    if want_coords.is_none() || len("train_coords").is_some_and(|l| Some(l) != want_coords) {
+        return Err(format!(
+            "{tag} basis: {} materials × {k} components do not match the train_coords section",
+            meta.materials.len()
+        ));
+    }
+    Ok(())
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -484,6 +537,99 @@ pub fn cached_model_path(
     Ok(cache_dir(explicit_dir)?.join(key.file_name()))
 }
 
+/// An exclusive advisory lock on one cache entry: the file `<model file>.lock` beside it, locked
+/// with the operating system's file lock ([`std::fs::File::lock`]) and released on drop (also when
+/// the process dies). Held while an entry is checked, trained and written, so that two processes
+/// asking for the same model set at once train it once: the second waits, then loads the first's
+/// file. Readers never see a partial file either way (model files are written to a temporary file
+/// and renamed, and checked against their checksum on load). The lock file stays (removing it
+/// would let a third process lock a different inode).
+#[derive(Debug)]
+pub struct CacheLock {
+    file: Option<std::fs::File>,
+    waited: bool,
+}
+
+impl CacheLock {
+    /// Lock the entry of `model_path`, waiting for another holder to finish. Where no lock can be
+    /// taken (read-only folder, a file system without locks) this logs why and goes on unlocked:
+    /// the atomic write and the checksum still keep readers safe.
+    pub fn acquire(model_path: &Path) -> CacheLock {
+        let mut name = model_path.as_os_str().to_os_string();
+        name.push(".lock");
+        let lock_path = PathBuf::from(name);
+        if let Some(dir) = lock_path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        let file = match std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock_path)
+        {
+            Ok(f) => f,
+            Err(e) => {
+                tracing::warn!(
+                    "cannot create {}: {e}; going on unlocked",
+                    lock_path.display()
+                );
+                return CacheLock {
+                    file: None,
+                    waited: false,
+                };
+            }
+        };
+        match file.try_lock() {
+            Ok(()) => CacheLock {
+                file: Some(file),
+                waited: false,
+            },
+            Err(std::fs::TryLockError::WouldBlock) => {
+                tracing::info!(
+                    "another process holds {}: waiting for it to finish the same models",
+                    lock_path.display()
+                );
+                match file.lock() {
+                    Ok(()) => CacheLock {
+                        file: Some(file),
+                        waited: true,
+                    },
+                    Err(e) => {
+                        tracing::warn!(
+                            "cannot lock {}: {e}; going on unlocked",
+                            lock_path.display()
+                        );
+                        CacheLock {
+                            file: None,
+                            waited: true,
+                        }
+                    }
+                }
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                tracing::warn!(
+                    "cannot lock {}: {e}; going on unlocked",
+                    lock_path.display()
+                );
+                CacheLock {
+                    file: None,
+                    waited: false,
+                }
+            }
+        }
+    }
+
+    /// Whether the lock is held (false when locking was impossible).
+    pub fn is_locked(&self) -> bool {
+        self.file.is_some()
+    }
+
+    /// Whether another process held the entry when this one asked.
+    pub fn waited(&self) -> bool {
+        self.waited
+    }
+}
+
 /// The most recently written model file in a directory (for tools that just want "the models").
 pub fn latest_model_in(dir: &Path) -> Option<PathBuf> {
     let rd = std::fs::read_dir(dir).ok()?;
@@ -500,7 +646,6 @@ mod tests {
     use super::*;
     use crate::testutil::synthetic_set;
     use crate::train::{TrainParams, train_bases};
-    use brdf_core::Grid;
 
     fn small_set() -> ModelSet {
         let tables = synthetic_set(18, Grid::COARSE, 17);
@@ -585,6 +730,86 @@ mod tests {
             ModelSet::load(Path::new("/nonexistent/m.spca")),
             Err(ModelError::Io { .. })
         ));
+    }
+
+    /// Rebuild a model file with its JSON header changed by `f` (sections unchanged, checksum
+    /// recomputed), as a file that lies about its sizes would look.
+    fn with_header(bytes: &[u8], f: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+        let hl = u64::from_le_bytes(bytes[16..24].try_into().unwrap()) as usize;
+        let mut header: serde_json::Value = serde_json::from_slice(&bytes[24..24 + hl]).unwrap();
+        f(&mut header);
+        let data = &bytes[(24 + hl).div_ceil(8) * 8..bytes.len() - 8];
+        let json = serde_json::to_vec(&header).unwrap();
+        let mut out = bytes[..16].to_vec();
+        out.extend_from_slice(&(json.len() as u64).to_le_bytes());
+        out.extend_from_slice(&json);
+        pad8(&mut out);
+        out.extend_from_slice(data);
+        let h = checksum(&out);
+        out.extend_from_slice(&h.to_le_bytes());
+        out
+    }
+
+    #[test]
+    fn headers_that_lie_about_sizes_are_refused() {
+        let set = small_set();
+        let bytes = set.to_bytes().unwrap();
+        let p = Path::new("lie.spca");
+        // Unchanged, the rebuilt file loads (the helper itself is faithful).
+        assert!(ModelSet::from_bytes(&with_header(&bytes, |_| {}), p).is_ok());
+        let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+            // A grid far above the table limit, with the same few runs inside it: loading it
+            // would size per-cell maps by the grid.
+            (
+                "grid",
+                Box::new(|h| h["bases"][0]["grid"]["theta_h_res"] = 100_000.into()),
+            ),
+            // Dims whose product overflows 64 bits.
+            (
+                "grid",
+                Box::new(|h| {
+                    for d in ["theta_h_res", "theta_d_res", "phi_d_res"] {
+                        h["bases"][1]["grid"][d] = (1u64 << 40).into();
+                    }
+                }),
+            ),
+            (
+                "grid",
+                Box::new(|h| h["bases"][0]["grid"]["phi_d_res"] = 0.into()),
+            ),
+            // More rows than cells.
+            (
+                "rows",
+                Box::new(|h| h["bases"][1]["row_count"] = (1u64 << 30).into()),
+            ),
+            // components × rows that wraps around to the real pcs length.
+            (
+                "components",
+                Box::new(|h| {
+                    let rows = h["bases"][0]["row_count"].as_u64().unwrap();
+                    // k·rows ≡ real length (mod 2^64) only through overflow.
+                    h["bases"][0]["components"] = (u64::MAX / rows + 7).into();
+                }),
+            ),
+            (
+                "train_coords",
+                Box::new(|h| {
+                    let m = h["bases"][0]["materials"].as_array().unwrap().clone();
+                    let mut more = m.clone();
+                    more.extend(m);
+                    h["bases"][0]["materials"] = more.into();
+                }),
+            ),
+        ];
+        for (what, f) in cases {
+            let b = with_header(&bytes, f);
+            match ModelSet::from_bytes(&b, p) {
+                Err(ModelError::Corrupt { reason, .. }) => {
+                    assert!(reason.contains(what), "{what}: {reason}")
+                }
+                other => panic!("{what}: {other:?}"),
+            }
+        }
     }
 
     #[test]

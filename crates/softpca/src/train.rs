@@ -567,6 +567,9 @@ pub fn train_cached(
 ) -> Result<(ModelSet, PathBuf, bool), TrainError> {
     let key = cache_key(source, params)?;
     let path = cached_model_path(cache_dir, key)?;
+    // Held until the set is loaded or written: a second process asking for the same set waits
+    // here and then finds the first one's file.
+    let _lock = crate::models::CacheLock::acquire(&path);
     if path.is_file() {
         match ModelSet::load(&path) {
             Ok(mut set) => {

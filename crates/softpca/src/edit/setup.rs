@@ -132,6 +132,12 @@ pub fn load_model_file(
         if !allow_training {
             return Err(SetupError::NoPerceptual(path.to_path_buf()));
         }
+        // One process adds the perceptual stage; another one asking meanwhile waits and reloads.
+        let _lock = crate::models::CacheLock::acquire(path);
+        set = ModelSet::load(path)?;
+        if set.perceptual.is_some() {
+            return finish(set, path.to_path_buf(), false);
+        }
         let params = editor_train_params(data_dir);
         trained = crate::perceptual::attach_perceptual(&mut set, &params, &mut |p| {
             progress(format!("{p:?}"))
