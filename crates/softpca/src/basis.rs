@@ -46,6 +46,11 @@ pub const DEFAULT_ETA: f64 = 40.0;
 pub const DEFAULT_COMPONENTS: usize = 10;
 
 const EPS32: f32 = LOG_EPS as f32;
+/// Fewest parts the stored rows are split into for the parallel projections (a fixed partition:
+/// per-part sums combined in part order do not depend on the thread count).
+const PARTS_MIN: usize = 32;
+/// Number of Gram accumulators of a fit (fixed groups of blocks, summed in group order).
+const FIT_GROUPS: usize = 16;
 
 /// The component counts an error-vs-K table reports: those of 1, 2, 3, 5, 8, 12, 20, 30, 50, 80,
 /// 120, 200, 300 below `k_max`, then `k_max` itself.
@@ -573,12 +578,14 @@ impl CheckedBasisParams {
         let isa = Isa::detect();
         let shape = BlockShape::new(ncols);
         let stride = shape.stride();
-        let nthreads = rayon::current_num_threads().max(1);
-        let workers: Vec<std::sync::Mutex<FitWorker>> = (0..nthreads)
+        // One Gram accumulator per fixed group of blocks (not per thread): each group adds its
+        // blocks in row order, and the groups are summed in group order, so the Gram matrix —
+        // and everything fitted from it — is the same whatever the thread count (issue 17).
+        let workers: Vec<std::sync::Mutex<FitWorker>> = (0..FIT_GROUPS)
             .map(|_| std::sync::Mutex::new(FitWorker::new(shape, true)))
             .collect();
-        let worker = || {
-            workers[rayon::current_thread_index().unwrap_or(0) % nthreads]
+        let worker_at = |i: usize| {
+            workers[i % FIT_GROUPS]
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
         };
@@ -598,15 +605,22 @@ impl CheckedBasisParams {
             .enumerate()
         {
             let base = ci * chunk_rows;
+            let group_rows = med_c.len().div_ceil(BLOCK).div_ceil(FIT_GROUPS).max(1) * BLOCK;
             med_c
-                .par_chunks_mut(BLOCK)
-                .zip(mean_c.par_chunks_mut(BLOCK))
+                .par_chunks_mut(group_rows)
+                .zip(mean_c.par_chunks_mut(group_rows))
                 .enumerate()
-                .for_each(|(b, (medb, meanb))| {
-                    let mut w = worker();
+                .for_each(|(gi, (medg, meang))| {
+                    let mut w = worker_at(gi);
                     let w = &mut *w;
-                    let r0 = base + b * BLOCK;
-                    ctx.pass1(isa, w, r0, medb, meanb, p.median, p.gram);
+                    for (b, (medb, meanb)) in medg
+                        .chunks_mut(BLOCK)
+                        .zip(meang.chunks_mut(BLOCK))
+                        .enumerate()
+                    {
+                        let r0 = base + gi * group_rows + b * BLOCK;
+                        ctx.pass1(isa, w, r0, medb, meanb, p.median, p.gram);
+                    }
                 });
             progress(FitStage::Gram(
                 ((base + med_c.len()) as f64 / rows as f64) as f32,
@@ -657,7 +671,8 @@ impl CheckedBasisParams {
             .zip(median.par_chunks(BLOCK).zip(mean.par_chunks(BLOCK)))
             .enumerate()
             .for_each(|(b, (out, (medb, meanb)))| {
-                let mut w = worker();
+                // Scratch buffers only (pass 2 accumulates nothing across blocks).
+                let mut w = worker_at(rayon::current_thread_index().unwrap_or(0));
                 let w = &mut *w;
                 ctx.pass2(isa, w, b * BLOCK, medb, meanb, &vt, k, out);
             });
@@ -1117,8 +1132,10 @@ impl Basis {
         {
             return bad("non-finite or out-of-range values".into());
         }
-        // Parts: about 64k rows each, at least 2 per thread.
-        let target = (rows / (4 * rayon::current_num_threads().max(1))).clamp(1, 1 << 16);
+        // Parts: a fixed partition of the rows (at least 32 parts, at most 64k rows each), the
+        // same whatever the thread count, so that per-part sums combined in part order give the
+        // same bits on every machine (see `crate::ordered`).
+        let target = rows.div_ceil(PARTS_MIN).clamp(1, 1 << 16);
         let mut parts = Vec::new();
         let mut start_run = 0;
         let mut acc = 0usize;
@@ -1417,9 +1434,8 @@ impl Basis {
     fn project_sums(&self, table: &BrdfTable) -> ([[f64; 3]; NUM_COORDS], usize) {
         let chans = [table.channel(0), table.channel(1), table.channel(2)];
         let avx = has_avx2_fma();
-        self.parts
-            .par_iter()
-            .map(|part| {
+        crate::ordered::ordered_reduce(
+            self.parts.par_iter().map(|part| {
                 let mut acc = [[0f64; 3]; NUM_COORDS];
                 let mut invalid = 0usize;
                 for run in &self.runs[part.runs.clone()] {
@@ -1441,18 +1457,17 @@ impl Basis {
                     };
                 }
                 (acc, invalid)
-            })
-            .reduce(
-                || ([[0f64; 3]; NUM_COORDS], 0),
-                |(mut a, ia), (b, ib)| {
-                    for k in 0..NUM_COORDS {
-                        for c in 0..3 {
-                            a[k][c] += b[k][c];
-                        }
+            }),
+            ([[0f64; 3]; NUM_COORDS], 0),
+            |(mut a, ia), (b, ib)| {
+                for k in 0..NUM_COORDS {
+                    for c in 0..3 {
+                        a[k][c] += b[k][c];
                     }
-                    (a, ia + ib)
-                },
-            )
+                }
+                (a, ia + ib)
+            },
+        )
     }
 
     /// Project onto the first `k ≤ K` PCs (exact `f64` masked regularised least squares; slower
@@ -1466,10 +1481,8 @@ impl Basis {
                 got: k,
             });
         }
-        let (ata, atb, nvalid, full) = self
-            .parts
-            .par_iter()
-            .map(|part| {
+        let (ata, atb, nvalid, full) = crate::ordered::ordered_reduce(
+            self.parts.par_iter().map(|part| {
                 let mut ata = vec![0f64; k * k];
                 let mut atb = vec![[0f64; 3]; k];
                 let mut nvalid = 0usize;
@@ -1501,21 +1514,20 @@ impl Basis {
                     }
                 }
                 (ata, atb, nvalid, 0usize)
-            })
-            .reduce(
-                || (vec![0f64; k * k], vec![[0f64; 3]; k], 0, 0),
-                |(mut a, mut b, n, _), (a2, b2, n2, _)| {
-                    for (x, y) in a.iter_mut().zip(&a2) {
-                        *x += y;
+            }),
+            (vec![0f64; k * k], vec![[0f64; 3]; k], 0, 0),
+            |(mut a, mut b, n, _), (a2, b2, n2, _)| {
+                for (x, y) in a.iter_mut().zip(&a2) {
+                    *x += y;
+                }
+                for (x, y) in b.iter_mut().zip(&b2) {
+                    for c in 0..3 {
+                        x[c] += y[c];
                     }
-                    for (x, y) in b.iter_mut().zip(&b2) {
-                        for c in 0..3 {
-                            x[c] += y[c];
-                        }
-                    }
-                    (a, b, n + n2, 0)
-                },
-            );
+                }
+                (a, b, n + n2, 0)
+            },
+        );
         let _ = full;
         if nvalid == 0 {
             return Err(BasisError::NothingToProject);
@@ -1763,10 +1775,8 @@ impl Basis {
     ) -> Result<f64, BasisError> {
         self.check_grid(original)?;
         self.check_grid(reconstructed)?;
-        let (num, den) = self
-            .parts
-            .par_iter()
-            .map(|part| {
+        let (num, den) = crate::ordered::ordered_reduce(
+            self.parts.par_iter().map(|part| {
                 let (mut num, mut den) = (0f64, 0f64);
                 for run in &self.runs[part.runs.clone()] {
                     for i in 0..run.len as usize {
@@ -1788,8 +1798,10 @@ impl Basis {
                     }
                 }
                 (num, den)
-            })
-            .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+            }),
+            (0.0, 0.0),
+            |a, b| (a.0 + b.0, a.1 + b.1),
+        );
         if den <= 0.0 {
             return Err(BasisError::NothingToProject);
         }
@@ -1822,10 +1834,8 @@ impl Basis {
             return Err(BasisError::NothingToProject);
         }
         // QᵀQ over all stored rows (f64).
-        let qtq = self
-            .parts
-            .par_iter()
-            .map(|part| {
+        let qtq = crate::ordered::ordered_reduce(
+            self.parts.par_iter().map(|part| {
                 let mut a = vec![0f64; kmax * kmax];
                 for run in &self.runs[part.runs.clone()] {
                     let (r0, n) = (run.row as usize, run.len as usize);
@@ -1838,16 +1848,15 @@ impl Basis {
                     }
                 }
                 a
-            })
-            .reduce(
-                || vec![0f64; kmax * kmax],
-                |mut a, b| {
-                    for (x, y) in a.iter_mut().zip(&b) {
-                        *x += y;
-                    }
-                    a
-                },
-            );
+            }),
+            vec![0f64; kmax * kmax],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(&b) {
+                    *x += y;
+                }
+                a
+            },
+        );
         let mut out = Vec::with_capacity(tables.len());
         for t in tables {
             let complete = self.runs.iter().all(|r| {
@@ -1866,10 +1875,8 @@ impl Basis {
             }
             // Qᵀ(L − offset) per channel, L = ln(x·c + ε).
             let avx = has_avx2_fma();
-            let qtb = self
-                .parts
-                .par_iter()
-                .map(|part| {
+            let qtb = crate::ordered::ordered_reduce(
+                self.parts.par_iter().map(|part| {
                     let mut acc = vec![[0f64; 3]; kmax];
                     if avx {
                         // SAFETY: AVX2 and FMA are available (checked at run time).
@@ -1878,18 +1885,17 @@ impl Basis {
                         self.qtb_part(part, t, &mut acc)
                     }
                     acc
-                })
-                .reduce(
-                    || vec![[0f64; 3]; kmax],
-                    |mut a, b| {
-                        for (x, y) in a.iter_mut().zip(&b) {
-                            for c in 0..3 {
-                                x[c] += y[c];
-                            }
+                }),
+                vec![[0f64; 3]; kmax],
+                |mut a, b| {
+                    for (x, y) in a.iter_mut().zip(&b) {
+                        for c in 0..3 {
+                            x[c] += y[c];
                         }
-                        a
-                    },
-                );
+                    }
+                    a
+                },
+            );
             // Coefficients per K: (QᵀQ + ηI)_{K×K} α = (Qᵀb)_K, per channel (f32 for the pass).
             let mut alphas: Vec<Vec<[f32; 3]>> = Vec::with_capacity(ks.len());
             for &k in ks {
@@ -1908,10 +1914,8 @@ impl Basis {
                 }
                 alphas.push(al);
             }
-            let (num, den) = self
-                .parts
-                .par_iter()
-                .map(|part| {
+            let (num, den) = crate::ordered::ordered_reduce(
+                self.parts.par_iter().map(|part| {
                     let mut num = vec![0f64; ks.len()];
                     let den = if avx {
                         // SAFETY: AVX2 and FMA are available (checked at run time).
@@ -1920,16 +1924,15 @@ impl Basis {
                         self.error_part(part, t, &alphas, &mut num)
                     };
                     (num, den)
-                })
-                .reduce(
-                    || (vec![0f64; ks.len()], 0.0),
-                    |(mut a, da), (b, db)| {
-                        for (x, y) in a.iter_mut().zip(&b) {
-                            *x += y;
-                        }
-                        (a, da + db)
-                    },
-                );
+                }),
+                (vec![0f64; ks.len()], 0.0),
+                |(mut a, da), (b, db)| {
+                    for (x, y) in a.iter_mut().zip(&b) {
+                        *x += y;
+                    }
+                    (a, da + db)
+                },
+            );
             if den <= 0.0 {
                 return Err(BasisError::NothingToProject);
             }

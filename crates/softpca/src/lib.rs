@@ -42,6 +42,7 @@ pub mod lab;
 pub mod mapping;
 pub mod models;
 pub mod navigation;
+mod ordered;
 mod pca_kernels;
 pub mod perceptual;
 pub mod rbf;

@@ -179,6 +179,9 @@ pub fn run(args: Args) -> Result<()> {
                 t
             );
         }
+        for r in outcome.reach.iter().filter(|r| !r.is_reached()) {
+            println!("  {}", r.sentence());
+        }
         println!("  before: {}", fmt_attrs(&outcome.before));
         println!("  after:  {}", fmt_attrs(&outcome.after));
         println!(

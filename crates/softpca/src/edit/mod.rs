@@ -9,7 +9,8 @@
 //! - [`energy`] — directional albedo and the no-energy-gain fix;
 //! - [`nets`] — the 14 networks flattened for the inner loop;
 //! - [`session`] — [`EditSession`], [`EditModels`], states, outcomes, switch events;
-//! - [`setup`] — loading (or training and caching) the models a session needs.
+//! - [`setup`] — loading (or training and caching) the models a session needs;
+//! - [`sweep`] — the reach sweep (material × attribute × target; does a slider land?).
 //!
 //! ```no_run
 //! use softpca::attributes::Attribute;
@@ -39,11 +40,13 @@ pub mod request;
 pub mod session;
 pub mod setup;
 pub mod solver;
+pub mod sweep;
 pub mod switching;
 
 pub use session::{
     BasisExtras, EditError, EditModels, EditOptions, EditOutcome, EditSession, EditState,
-    PathPoint, SavedSession, StartBasis, StartInfo, StateEvaluation, SwitchEvent, SwitchReason,
+    PathPoint, ReachLimit, SavedSession, StartBasis, StartInfo, StateEvaluation, SwitchEvent,
+    SwitchReason, TargetReach,
 };
 pub use solver::{Polytope, Vec5};
 pub use switching::Hysteresis;

@@ -92,6 +92,10 @@ pub struct BasisExtras {
     pub hull: Polytope,
     /// The SVM frontier, recorded beside the trigger (never used as one).
     pub frontier: Option<FrontierFn>,
+    /// The rated materials' coordinates in this basis (pcL/100; the points the hull spans).
+    /// When a target is not reached from the start by local descent, the segments toward these
+    /// (inside the hull, which is convex) are searched for it. Empty: no such search.
+    pub points: Vec<Vec5>,
 }
 
 impl BasisExtras {
@@ -122,6 +126,7 @@ impl BasisExtras {
             networks,
             hull,
             frontier,
+            points: Vec::new(),
         })
     }
 }
@@ -131,6 +136,8 @@ struct BasisData {
     nets: FastNets,
     hull: Polytope,
     frontier: Option<FrontierFn>,
+    /// Rated materials' coordinates (see [`BasisExtras::points`]).
+    points: Vec<Vec5>,
     /// `s_k² / rows`: squared log-RMS change per unit coefficient change.
     s2n: [f64; NUM_COORDS],
     /// Most significant direction: stored row, offset, PCs, 1/c.
@@ -247,6 +254,7 @@ fn basis_data(basis: &Basis, extras: &BasisExtras) -> Result<BasisData, EditErro
         nets: FastNets::new(&extras.networks),
         hull: extras.hull.clone(),
         frontier: extras.frontier.clone(),
+        points: extras.points.clone(),
         s2n,
         msd_row: row,
         msd_off: mean as f64 + (median as f64 + LOG_EPS).ln(),
@@ -304,16 +312,25 @@ impl EditModels {
         soft: Arc<Basis>,
         p: &crate::perceptual::PerceptualModels,
     ) -> Result<EditModels, EditError> {
-        let fx = BasisExtras::from_models(
+        let points = |kind: BasisKind| -> Vec<Vec5> {
+            p.rated
+                .iter()
+                .filter(|r| r.ratings.is_some())
+                .map(|r| r.x(kind))
+                .collect()
+        };
+        let mut fx = BasisExtras::from_models(
             p.attributes.full.clone(),
             &p.hull_full,
             Some(p.frontier_full.clone()),
         )?;
-        let sx = BasisExtras::from_models(
+        fx.points = points(BasisKind::Full);
+        let mut sx = BasisExtras::from_models(
             p.attributes.soft.clone(),
             &p.hull_soft,
             Some(p.frontier_soft.clone()),
         )?;
+        sx.points = points(BasisKind::Soft);
         EditModels::new(full, soft, &fx, &sx)
     }
 
@@ -403,12 +420,43 @@ pub struct EditOptions {
     /// (soft → full: specularity ≥ down/reach; full → soft: ≤ up·reach).
     #[serde(default = "default_stall_reach")]
     pub stall_reach: f64,
+    /// A target counts as reached within this distance (attribute units). The reach phase
+    /// minimises the targets' error alone; the hold phase then keeps the reached targets within
+    /// this of their values (or stays at the reach phase's point).
+    #[serde(default = "default_reach_tolerance")]
+    pub reach_tolerance: f64,
+    /// Initial penalty weight ρ of the hold phase's augmented Lagrangian (raised tenfold when a
+    /// round does not shrink the targets' error fourfold).
+    #[serde(default = "default_hold_penalty")]
+    pub hold_penalty: f64,
+    /// Most augmented-Lagrangian rounds of the hold phase.
+    #[serde(default = "default_hold_rounds")]
+    pub hold_rounds: usize,
+    /// The hold phase stops once every target is within this of its level.
+    #[serde(default = "default_hold_tolerance")]
+    pub hold_tolerance: f64,
     /// Optimiser settings.
     pub solver: SolverOptions,
     /// Largest allowed directional albedo of a produced table.
     pub energy_limit: f64,
     /// How the start basis is chosen.
     pub start_basis: StartBasis,
+}
+
+fn default_reach_tolerance() -> f64 {
+    0.005
+}
+
+fn default_hold_penalty() -> f64 {
+    30.0
+}
+
+fn default_hold_rounds() -> usize {
+    6
+}
+
+fn default_hold_tolerance() -> f64 {
+    1e-3
 }
 
 fn default_stall_gap() -> f64 {
@@ -440,6 +488,10 @@ impl Default for EditOptions {
             stall_gain: default_stall_gain(),
             stall_hull_tol: default_stall_hull_tol(),
             stall_reach: default_stall_reach(),
+            reach_tolerance: default_reach_tolerance(),
+            hold_penalty: default_hold_penalty(),
+            hold_rounds: default_hold_rounds(),
+            hold_tolerance: default_hold_tolerance(),
             solver: SolverOptions::default(),
             energy_limit: 1.0,
             start_basis: StartBasis::Auto,
@@ -531,11 +583,85 @@ pub struct SwitchEvent {
     pub path_index: usize,
 }
 
+/// Why an edit ended short of a requested value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ReachLimit {
+    /// The nearest reachable value lies on the boundary of the rated materials' hull (in every
+    /// basis tried): going further would leave the space of real materials.
+    HullBoundary,
+    /// Inside the hull the attribute's network has an extremum here: no nearby real material
+    /// reads further.
+    NetworkRange,
+    /// The optimiser ran out of iterations before it got there.
+    Iterations,
+}
+
+impl ReachLimit {
+    /// A plain-words reason.
+    pub fn describe(&self) -> &'static str {
+        match self {
+            ReachLimit::HullBoundary => "the edge of the space of rated real materials",
+            ReachLimit::NetworkRange => "no nearby rated material reads further",
+            ReachLimit::Iterations => "the optimiser ran out of iterations",
+        }
+    }
+}
+
+/// How far one target of an edit got.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetReach {
+    /// The attribute.
+    pub attribute: Attribute,
+    /// The value asked for.
+    pub requested: f64,
+    /// The displayed value reached.
+    pub reached: f64,
+    /// `None` when reached (within [`EditOptions::reach_tolerance`]), else why it stopped short.
+    pub limit: Option<ReachLimit>,
+    /// The bases the reach phase ran in (the start basis first).
+    pub bases_tried: Vec<BasisKind>,
+}
+
+impl TargetReach {
+    /// Whether the requested value was reached.
+    pub fn is_reached(&self) -> bool {
+        self.limit.is_none()
+    }
+
+    /// One line for a user: `glossy 0.85 asked, 0.78 is the most reachable from here (…)`, or
+    /// `glossy 0.85 reached`.
+    pub fn sentence(&self) -> String {
+        let name = self.attribute.key();
+        match self.limit {
+            None => format!("{name} {:.2} reached", self.requested),
+            Some(l) => {
+                let bases = if self.bases_tried.len() > 1 {
+                    "both bases"
+                } else {
+                    match self.bases_tried.first() {
+                        Some(BasisKind::Full) => "the full basis",
+                        _ => "the soft basis",
+                    }
+                };
+                format!(
+                    "{name} {:.2} asked, {:.2} is the most reachable from here ({}; tried {bases})",
+                    self.requested,
+                    self.reached,
+                    l.describe()
+                )
+            }
+        }
+    }
+}
+
 /// What one edit did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EditOutcome {
     /// Resolved absolute targets.
     pub targets: Vec<(Attribute, f64)>,
+    /// Per target: requested, reached and, when short, why.
+    #[serde(default)]
+    pub reach: Vec<TargetReach>,
     /// Displayed attributes before.
     pub before: [f64; ATTRIBUTE_COUNT],
     /// Displayed attributes after.
@@ -689,10 +815,8 @@ impl LinearNav {
         };
         type Acc = ([[f64; 5]; 5], [[f64; 5]; 5], [f64; 5], [[f64; 3]; 5]);
         let zero: Acc = ([[0.0; 5]; 5], [[0.0; 5]; 5], [0.0; 5], [[0.0; 3]; 5]);
-        let (g, mq, tv, rv) = cells_b
-            .par_chunks(8192)
-            .enumerate()
-            .map(|(ci, chunk)| {
+        let (g, mq, tv, rv) = crate::ordered::ordered_reduce(
+            cells_b.par_chunks(8192).enumerate().map(|(ci, chunk)| {
                 let mut acc = zero;
                 for (i, &f) in chunk.iter().enumerate() {
                     let rb = ci * 8192 + i;
@@ -718,23 +842,22 @@ impl LinearNav {
                     }
                 }
                 acc
-            })
-            .reduce(
-                || zero,
-                |mut x, y| {
-                    for k in 0..5 {
-                        for j in 0..5 {
-                            x.0[k][j] += y.0[k][j];
-                            x.1[k][j] += y.1[k][j];
-                        }
-                        x.2[k] += y.2[k];
-                        for ch in 0..3 {
-                            x.3[k][ch] += y.3[k][ch];
-                        }
+            }),
+            zero,
+            |mut x, y| {
+                for k in 0..5 {
+                    for j in 0..5 {
+                        x.0[k][j] += y.0[k][j];
+                        x.1[k][j] += y.1[k][j];
                     }
-                    x
-                },
-            );
+                    x.2[k] += y.2[k];
+                    for ch in 0..3 {
+                        x.3[k][ch] += y.3[k][ch];
+                    }
+                }
+                x
+            },
+        );
         let eta = b.meta().eta;
         let mut gm = nalgebra::Matrix5::<f64>::zeros();
         for k in 0..5 {
@@ -852,7 +975,48 @@ struct Leg<'a> {
     is_target: [bool; ATTRIBUTE_COUNT],
     x0: Vec5,
     carry: CarriedOffset,
+    goal: Goal,
 }
+
+/// What a leg minimises: first the targets alone (reach), then, on the targets' level set, the
+/// drift of the other attributes and the distance from the start (hold).
+#[derive(Clone, Debug, PartialEq)]
+enum Goal {
+    /// `Σ_targets (v_a − t_a)² + λ_r‖x − x₀‖²` with a tiny `λ_r` (conditioning only): the
+    /// target is never traded against anything.
+    Reach,
+    /// The augmented Lagrangian of `min w_h·Σ_others (v_a − h_a)² + λ‖x − x₀‖²` subject to
+    /// `v_a = t_a` for every target: `… + Σ_targets (μ_a·c_a + ρ/2·c_a²)`, `c_a = v_a − t_a`.
+    Hold {
+        /// Multiplier estimates μ, one per target (the order of `targets`).
+        multipliers: Vec<f64>,
+        /// Penalty weight ρ.
+        rho: f64,
+    },
+}
+
+/// Weight of the pull toward the start during the reach phase: small enough never to hold the
+/// target back measurably (the pull's share of the gradient is ~1e-5 of the target's), large
+/// enough to make the flat directions of the objective well-posed.
+const REACH_PULL: f64 = 1e-5;
+
+/// The reach phase ends once every target is within this fraction of the reach tolerance.
+const REACHED_FRACTION: f64 = 0.2;
+
+/// Stopping tolerances of the hold phase's runs (objective decrease per iteration, gradient).
+const HOLD_TOL_COST: f64 = 1e-7;
+const HOLD_TOL_GRAD: f64 = 1e-5;
+
+/// A point within this of a facet (pcL/100) lies on the hull's boundary.
+const ON_FACET: f64 = 1e-4;
+
+/// How many of the nearest rated materials that read closer to the targets the segment search
+/// tries ([`EditSession::segment_reach`]).
+const SEGMENT_CANDIDATES: usize = 8;
+/// Samples along each segment before the bisection.
+const SEGMENT_SAMPLES: usize = 24;
+/// A rated material is a candidate only if it reads at least this much closer (RMS).
+const SEGMENT_MIN_GAIN: f64 = 1e-3;
 
 impl Leg<'_> {
     fn point(&self, x: &Vec5) -> Point {
@@ -958,10 +1122,26 @@ impl Leg<'_> {
     }
 
     fn want(&self) -> [bool; ATTRIBUTE_COUNT] {
-        if self.hold.is_some() {
+        if self.hold.is_some() && self.goal != Goal::Reach {
             [true; ATTRIBUTE_COUNT]
         } else {
             self.is_target
+        }
+    }
+
+    /// The same leg minimising `goal` toward the levels `targets` (same start, basis, carry).
+    fn with_goal<'b>(&'b self, goal: Goal, targets: &'b [(usize, f64)]) -> Leg<'b> {
+        Leg {
+            s: self.s,
+            basis: self.basis,
+            base: self.base,
+            base_y: self.base_y,
+            targets,
+            hold: self.hold,
+            is_target: self.is_target,
+            x0: self.x0,
+            carry: self.carry,
+            goal,
         }
     }
 
@@ -971,9 +1151,10 @@ impl Leg<'_> {
 }
 
 impl Objective for Leg<'_> {
-    /// `Σ_targets (v_a − t_a)² + w_h·Σ_others (v_a − h_a)² + λ‖x − x₀‖²` over the displayed values
-    /// `v_a = z_a(x) + fade(spec(x))·offset_a`; its gradient is `Σ_a c_a ∇v_a + 2λ(x − x₀)` with
-    /// `c_a = 2(v_a − t_a)` (or `2w_h(v_a − h_a)`), which the networks sum in one pass.
+    /// The leg's [`Goal`] over the displayed values `v_a = z_a(x) + fade(spec(x))·offset_a`; its
+    /// gradient is `Σ_a c_a ∇v_a + 2λ(x − x₀)` with `c_a = ∂f/∂v_a` (`2(v_a − t_a)` when
+    /// reaching; `μ_a + ρ·c_a` for a target and `2w_h(v_a − h_a)` for the others when holding),
+    /// which the networks sum in one pass.
     fn eval(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
         let p = self.point(x);
         let want = self.want();
@@ -989,12 +1170,25 @@ impl Objective for Leg<'_> {
             .nets
             .eval_weighted(x, &want, |z| {
                 let mut c = [0.0; ATTRIBUTE_COUNT];
-                for &(a, t) in self.targets {
-                    let e = z[a] + fw * off[a] - t;
-                    f += e * e;
-                    c[a] = 2.0 * e;
-                }
-                if let Some(h) = self.hold {
+                let hold = match &self.goal {
+                    Goal::Reach => {
+                        for &(a, t) in self.targets {
+                            let e = z[a] + fw * off[a] - t;
+                            f += e * e;
+                            c[a] = 2.0 * e;
+                        }
+                        None
+                    }
+                    Goal::Hold { multipliers, rho } => {
+                        for (&(a, t), &mu) in self.targets.iter().zip(multipliers) {
+                            let e = z[a] + fw * off[a] - t;
+                            f += mu * e + 0.5 * rho * e * e;
+                            c[a] = mu + rho * e;
+                        }
+                        self.hold
+                    }
+                };
+                if let Some(h) = hold {
                     for a in 0..ATTRIBUTE_COUNT {
                         if self.is_target[a] {
                             continue;
@@ -1015,7 +1209,10 @@ impl Objective for Leg<'_> {
                 grad[j] += c_off * dfw * p.dspec[j];
             }
         }
-        let lam = self.s.options.pull;
+        let lam = match self.goal {
+            Goal::Reach => REACH_PULL,
+            Goal::Hold { .. } => self.s.options.pull,
+        };
         for j in 0..DIM {
             let e = x[j] - self.x0[j];
             f += lam * e * e;
@@ -1174,6 +1371,7 @@ impl EditSession {
             is_target,
             x0: c.pcl().map(|l| l / 100.0),
             carry,
+            goal: Goal::Reach,
         }
     }
 
@@ -1294,8 +1492,12 @@ impl EditSession {
         let mut evaluations = 0usize;
         let mut svm_disagreements = 0usize;
         let mut stall_tried = false;
-        let stop;
-        loop {
+        let mut tried = vec![basis];
+        let tol = self.options.reach_tolerance;
+        // Phase 1, reach: legs minimising the targets' error alone, switching basis where the
+        // specularity crosses the active threshold (paper §5) or where the active basis ends
+        // short and the other basis, entered through navigation, gets measurably closer.
+        let (x_reach, x_leg_start, reach_stop) = 'legs: loop {
             let leg = self.leg(basis, &coeffs, carry, &tg, hold);
             let x_start = leg.x0;
             let hull = self.models.data[bi(basis)]
@@ -1303,96 +1505,150 @@ impl EditSession {
                 .relaxed_to_contain(&x_start);
             let can_switch = switches.len() < self.options.max_switches;
             let eff = carry.effective(&hyst, basis);
+            let crossing = |prev: &Vec5, cur: &Vec5| {
+                can_switch
+                    && eff
+                        .crossing(basis, leg.point(prev).spec, leg.point(cur).spec)
+                        .is_some()
+            };
+            // The reach phase is done once the targets are reached (well inside the tolerance):
+            // sliding along their level set is the hold phase's job.
             let mut monitor = |prev: &Vec5, cur: &Vec5| {
-                if !can_switch {
-                    return Control::Continue;
-                }
-                let sp = leg.point(prev).spec;
-                let sc = leg.point(cur).spec;
-                if eff.crossing(basis, sp, sc).is_some() {
+                if crossing(prev, cur) {
                     Control::Stop
+                } else if Self::target_gap(&leg, cur, &tg) <= REACHED_FRACTION * tol
+                    && hull.max_violation(cur) <= ON_FACET
+                {
+                    Control::Done
                 } else {
                     Control::Continue
                 }
             };
-            let report: SolveReport =
-                minimise(&leg, &hull, x_start, &self.options.solver, &mut monitor)?;
-            iterations += report.iterations;
-            evaluations += report.evaluations;
-            let frontier = self.models.data[bi(basis)].frontier.as_ref();
-            let mut record = |x: &Vec5, path: &mut Vec<PathPoint>| {
-                let p = leg.point(x);
-                let (y, _, _) = leg.other(&p);
-                let svm = frontier.map(|f| f(x));
-                if let Some(v) = svm
-                    && v != (p.spec >= hyst.up)
-                {
-                    svm_disagreements += 1;
+            let mut x_from = x_start;
+            let mut segment_tried = false;
+            let (x_end, gap, reason) = loop {
+                let report: SolveReport =
+                    minimise(&leg, &hull, x_from, &self.options.solver, &mut monitor)?;
+                iterations += report.iterations;
+                evaluations += report.evaluations;
+                let upto = match report.last_step {
+                    Some(_) => report.path.len().saturating_sub(1),
+                    None => report.path.len(),
+                };
+                // The first point of a refinement run is the segment point already recorded.
+                let skip = usize::from(x_from != x_start);
+                for x in report.path[..upto].iter().skip(skip) {
+                    self.record(&leg, x, &mut path, &mut svm_disagreements);
                 }
-                path.push(PathPoint {
-                    basis,
-                    x: *x,
-                    x_other: y,
-                    specularity: p.spec,
-                    svm_specular: svm,
-                });
+                if let (Some((prev, cur)), StopReason::Monitor) = (report.last_step, report.reason)
+                {
+                    let (ev, after) = self.threshold_switch(
+                        &leg,
+                        &eff,
+                        &prev,
+                        &cur,
+                        &mut path,
+                        &mut svm_disagreements,
+                    );
+                    switches.push(ev);
+                    basis = after.basis;
+                    coeffs = after.coefficients;
+                    carry = after.carry;
+                    basis_path.push(basis);
+                    continue 'legs;
+                }
+                let x_end = report.x;
+                if report.path.last() != Some(&x_end) {
+                    self.record(&leg, &x_end, &mut path, &mut svm_disagreements);
+                }
+                let gap = Self::target_gap(&leg, &x_end, &tg);
+                if gap > tol && !segment_tried {
+                    segment_tried = true;
+                    if let Some(xs) = self.segment_reach(&leg, &x_end, &tg) {
+                        // The move along the segment is a step of the edit like any other.
+                        if crossing(&x_end, &xs) {
+                            let (ev, after) = self.threshold_switch(
+                                &leg,
+                                &eff,
+                                &x_end,
+                                &xs,
+                                &mut path,
+                                &mut svm_disagreements,
+                            );
+                            switches.push(ev);
+                            basis = after.basis;
+                            coeffs = after.coefficients;
+                            carry = after.carry;
+                            basis_path.push(basis);
+                            continue 'legs;
+                        }
+                        self.record(&leg, &xs, &mut path, &mut svm_disagreements);
+                        x_from = xs;
+                        continue;
+                    }
+                }
+                break (x_end, gap, report.reason);
             };
-            let upto = match report.last_step {
-                Some(_) => report.path.len().saturating_sub(1),
-                None => report.path.len(),
-            };
-            for x in &report.path[..upto] {
-                record(x, &mut path);
-            }
-            match report.last_step {
-                Some((prev, cur)) if report.reason == StopReason::Monitor => {
-                    let level = eff.threshold(basis);
-                    let lerp = |t: f64| -> Vec5 {
-                        std::array::from_fn(|i| prev[i] + t * (cur[i] - prev[i]))
-                    };
-                    let t = bisect(|t| leg.point(&lerp(t)).spec, level, 1e-9, 60);
-                    let xc = lerp(t);
-                    record(&xc, &mut path);
-                    let (ev, after_state) =
-                        self.switch_at(&leg, &xc, SwitchReason::Threshold, path.len() - 1);
+            if gap > tol && can_switch && !stall_tried {
+                stall_tried = true;
+                tried.push(other(basis));
+                if let Some((mut ev, after_state)) =
+                    self.reach_switch(&leg, &x_end, gap, &tg, hold, path.len() - 1)
+                {
+                    ev.path_index = path.len() - 1;
                     switches.push(ev);
                     basis = after_state.basis;
                     coeffs = after_state.coefficients;
                     carry = after_state.carry;
                     basis_path.push(basis);
-                }
-                _ if can_switch && !stall_tried => {
-                    // Stall switch: the leg converged (or ran out of iterations) short of the
-                    // targets while its specularity moved toward this basis' threshold.
-                    stall_tried = true;
-                    let x_end = report.x;
-                    match self.stall_switch(&leg, &x_start, &x_end, &tg, hold, path.len()) {
-                        Some((ev, after_state)) => {
-                            if report.path.last() != Some(&x_end) {
-                                record(&x_end, &mut path);
-                            }
-                            let mut ev = ev;
-                            ev.path_index = path.len() - 1;
-                            switches.push(ev);
-                            basis = after_state.basis;
-                            coeffs = after_state.coefficients;
-                            carry = after_state.carry;
-                            basis_path.push(basis);
-                        }
-                        None => {
-                            coeffs = leg.coefficients(&x_end);
-                            stop = report.reason;
-                            break;
-                        }
-                    }
-                }
-                _ => {
-                    coeffs = leg.coefficients(&report.x);
-                    stop = report.reason;
-                    break;
+                    continue;
                 }
             }
-        }
+            break (x_end, x_start, reason);
+        };
+        // Phase 2, hold: on the level set the reach phase found (the targets where reached,
+        // else the nearest reachable values), keep the other attributes and the start.
+        let leg = self.leg(basis, &coeffs, carry, &tg, hold);
+        let reach_leg_values = leg.displayed(&x_reach, &leg.point(&x_reach), &leg.is_target);
+        let level: Vec<(usize, f64)> = tg
+            .iter()
+            .map(|&(a, t)| {
+                let v = reach_leg_values[a];
+                (a, if (v - t).abs() <= tol { t } else { v })
+            })
+            .collect();
+        let (x_final, stop) = if hold.is_some() || self.options.pull > 0.0 {
+            let hull = self.models.data[bi(basis)]
+                .hull
+                .relaxed_to_contain(&x_leg_start);
+            let (x_hold, hold_stop, it, ev) = self.hold_phase(&leg, &hull, x_reach, &level)?;
+            if std::env::var_os("SOFTPCA_EDIT_TRACE").is_some() {
+                eprintln!(
+                    "TRACE reach it {iterations} ev {evaluations} stop {reach_stop:?} | hold it {it} ev {ev} stop {hold_stop:?}"
+                );
+            }
+            iterations += it;
+            evaluations += ev;
+            // Reach first: the hold may never cost the targets more than the tolerance.
+            let g_reach = Self::target_gap(&leg, &x_reach, &tg);
+            let g_hold = Self::target_gap(&leg, &x_hold, &tg);
+            if g_hold <= g_reach.max(tol) + 1e-9 {
+                if x_hold != x_reach {
+                    self.record(&leg, &x_hold, &mut path, &mut svm_disagreements);
+                }
+                (x_hold, hold_stop.unwrap_or(reach_stop))
+            } else {
+                (x_reach, reach_stop)
+            }
+        } else {
+            (x_reach, reach_stop)
+        };
+        coeffs = leg.coefficients(&x_final);
+        let on_boundary = self.models.data[bi(basis)]
+            .hull
+            .relaxed_to_contain(&x_leg_start)
+            .max_violation(&x_reach)
+            > -ON_FACET;
         let label = targets
             .iter()
             .map(|(a, v)| format!("{}={v:.3}", a.key()))
@@ -1410,8 +1666,31 @@ impl EditSession {
             sum_d += d;
             n_d += 1;
         }
+        let reach = tg
+            .iter()
+            .map(|&(a, t)| {
+                let reached = after[a];
+                let limit = if (reached - t).abs() <= tol {
+                    None
+                } else if reach_stop == StopReason::MaxIters {
+                    Some(ReachLimit::Iterations)
+                } else if on_boundary {
+                    Some(ReachLimit::HullBoundary)
+                } else {
+                    Some(ReachLimit::NetworkRange)
+                };
+                TargetReach {
+                    attribute: Attribute::ALL[a],
+                    requested: t,
+                    reached,
+                    limit,
+                    bases_tried: tried.clone(),
+                }
+            })
+            .collect();
         Ok(EditOutcome {
             targets: targets.to_vec(),
+            reach,
             before,
             after,
             max_drift_others: max_d,
@@ -1426,6 +1705,197 @@ impl EditSession {
             elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
             state,
         })
+    }
+
+    /// The specularity crossed the effective threshold between `prev` and `cur` of `leg`:
+    /// bisect the crossing on the segment, record it and switch there.
+    fn threshold_switch(
+        &self,
+        leg: &Leg<'_>,
+        eff: &Hysteresis,
+        prev: &Vec5,
+        cur: &Vec5,
+        path: &mut Vec<PathPoint>,
+        svm_disagreements: &mut usize,
+    ) -> (SwitchEvent, EditState) {
+        let level = eff.threshold(leg.basis);
+        let lerp = |t: f64| -> Vec5 { std::array::from_fn(|i| prev[i] + t * (cur[i] - prev[i])) };
+        let t = bisect(|t| leg.point(&lerp(t)).spec, level, 1e-9, 60);
+        let xc = lerp(t);
+        self.record(leg, &xc, path, svm_disagreements);
+        self.switch_at(leg, &xc, SwitchReason::Threshold, path.len() - 1)
+    }
+
+    /// When local descent from `x_end` stalls short of the targets (a local extremum of the
+    /// networks, or a hull vertex that is extreme locally but not globally), search the segments
+    /// from `x_end` toward the rated materials of this basis that read closer to the targets:
+    /// they lie in the hull, which is convex, so every point of such a segment does too, and by
+    /// continuity a segment toward a material beyond the target crosses it. Of the
+    /// [`SEGMENT_CANDIDATES`] nearest such materials, returns the segment point closest to the
+    /// targets (ties: nearest to `x_end`), refined by bisection for a single target; `None` when
+    /// no rated material reads closer.
+    fn segment_reach(&self, leg: &Leg<'_>, x_end: &Vec5, tg: &[(usize, f64)]) -> Option<Vec5> {
+        let points = &self.models.data[bi(leg.basis)].points;
+        if points.is_empty() || tg.is_empty() {
+            return None;
+        }
+        let gap_end = Self::target_gap(leg, x_end, tg);
+        let d2 = |p: &Vec5| -> f64 { (0..DIM).map(|i| (p[i] - x_end[i]).powi(2)).sum() };
+        let mut cands: Vec<(f64, &Vec5)> = points
+            .iter()
+            .filter(|p| Self::target_gap(leg, p, tg) < gap_end - SEGMENT_MIN_GAIN)
+            .map(|p| (d2(p), p))
+            .collect();
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let lerp = |p: &Vec5, t: f64| -> Vec5 {
+            std::array::from_fn(|i| x_end[i] + t * (p[i] - x_end[i]))
+        };
+        let tol = self.options.reach_tolerance;
+        let mut best: Option<(f64, f64, Vec5)> = None;
+        for (_, p) in cands.into_iter().take(SEGMENT_CANDIDATES) {
+            // March along the segment; stop at the first sample that reaches.
+            let mut prev_t = 0.0;
+            let mut found = None;
+            let mut best_here = (gap_end, 0.0);
+            for i in 1..=SEGMENT_SAMPLES {
+                let t = i as f64 / SEGMENT_SAMPLES as f64;
+                let g = Self::target_gap(leg, &lerp(p, t), tg);
+                if g <= tol {
+                    found = Some((prev_t, t));
+                    break;
+                }
+                if g < best_here.0 {
+                    best_here = (g, t);
+                }
+                prev_t = t;
+            }
+            let (gap, t) = match found {
+                Some((lo, hi)) if tg.len() == 1 => {
+                    // The first crossing of the single target on [lo, hi].
+                    let (a, target) = tg[0];
+                    let v = |t: f64| {
+                        let x = lerp(p, t);
+                        leg.displayed(&x, &leg.point(&x), &leg.is_target)[a] - target
+                    };
+                    let s0 = v(lo).signum();
+                    let (mut lo, mut hi) = (lo, hi);
+                    for _ in 0..50 {
+                        let mid = 0.5 * (lo + hi);
+                        if v(mid).signum() == s0 {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    (Self::target_gap(leg, &lerp(p, hi), tg), hi)
+                }
+                Some((_, hi)) => (Self::target_gap(leg, &lerp(p, hi), tg), hi),
+                None => best_here,
+            };
+            if t == 0.0 {
+                continue;
+            }
+            let x = lerp(p, t);
+            let dist = d2(&x);
+            let better = match &best {
+                None => true,
+                Some((bg, bd, _)) => {
+                    let (g, bg) = (gap.max(tol), bg.max(tol));
+                    g < bg - 1e-12 || (g <= bg + 1e-12 && dist < *bd)
+                }
+            };
+            if better {
+                best = Some((gap, dist, x));
+            }
+        }
+        best.map(|(_, _, x)| x)
+    }
+
+    /// Record an accepted iterate of `leg` (both spaces, specularity, SVM verdict).
+    fn record(
+        &self,
+        leg: &Leg<'_>,
+        x: &Vec5,
+        path: &mut Vec<PathPoint>,
+        svm_disagreements: &mut usize,
+    ) {
+        let p = leg.point(x);
+        let (y, _, _) = leg.other(&p);
+        let svm = self.models.data[bi(leg.basis)]
+            .frontier
+            .as_ref()
+            .map(|f| f(x));
+        if let Some(v) = svm
+            && v != (p.spec >= self.options.hysteresis.up)
+        {
+            *svm_disagreements += 1;
+        }
+        path.push(PathPoint {
+            basis: leg.basis,
+            x: *x,
+            x_other: y,
+            specularity: p.spec,
+            svm_specular: svm,
+        });
+    }
+
+    /// Phase 2 of an edit: from `x` on the targets' level set, minimise the hold and the pull
+    /// subject to `v_a = level_a` by an augmented Lagrangian (multipliers updated after each
+    /// L-BFGS run, the penalty raised tenfold when a run does not shrink the constraint error
+    /// fourfold). Returns the point, the last run's stop reason, iterations and evaluations.
+    fn hold_phase(
+        &self,
+        leg: &Leg<'_>,
+        hull: &Polytope,
+        x: Vec5,
+        level: &[(usize, f64)],
+    ) -> Result<(Vec5, Option<StopReason>, u64, usize), EditError> {
+        let o = &self.options;
+        // The hold trades attribute drifts of ~0.01–0.1 against each other: a decrease of the
+        // objective below HOLD_TOL_COST per iteration changes no attribute visibly.
+        let solver = SolverOptions {
+            tol_cost: o.solver.tol_cost.max(HOLD_TOL_COST),
+            tol_grad: o.solver.tol_grad.max(HOLD_TOL_GRAD),
+            ..o.solver
+        };
+        let mut multipliers = vec![0.0; level.len()];
+        let mut rho = o.hold_penalty.max(1e-6);
+        let mut x = x;
+        let mut stop = None;
+        let (mut iterations, mut evaluations) = (0u64, 0usize);
+        let violation = |leg: &Leg<'_>, x: &Vec5| -> Vec<f64> {
+            let v = leg.displayed(x, &leg.point(x), &leg.is_target);
+            level.iter().map(|&(a, t)| v[a] - t).collect()
+        };
+        let mut c = violation(leg, &x);
+        let norm = |c: &[f64]| c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for _ in 0..o.hold_rounds.max(1) {
+            let run = leg.with_goal(
+                Goal::Hold {
+                    multipliers: multipliers.clone(),
+                    rho,
+                },
+                level,
+            );
+            let rep = minimise(&run, hull, x, &solver, &mut super::solver::NoMonitor)?;
+            iterations += rep.iterations;
+            evaluations += rep.evaluations;
+            stop = Some(rep.reason);
+            let before = norm(&c);
+            x = rep.x;
+            c = violation(leg, &x);
+            for (m, ci) in multipliers.iter_mut().zip(&c) {
+                *m += rho * ci;
+            }
+            let after = norm(&c);
+            if after <= o.hold_tolerance {
+                break;
+            }
+            if after > 0.25 * before {
+                rho *= 10.0;
+            }
+        }
+        Ok((x, stop, iterations, evaluations))
     }
 
     /// Navigate the point `xc` of `leg` to the other basis and build the switch event and the
@@ -1497,42 +1967,22 @@ impl EditSession {
         (ss / tg.len() as f64).sqrt()
     }
 
-    /// The stall switch (see [`SwitchReason::Stall`]): when the leg ended at `x_end` farther than
-    /// `stall_gap` from the targets, its specularity moved from `x_start` toward this basis'
-    /// threshold (up in soft, down in full: the hysteresis direction, so it never ping-pongs), the
-    /// navigated point lies inside the other basis' hull, and a trial edit there ends at least
-    /// `stall_gain` closer to the targets, switch at `x_end`.
-    fn stall_switch(
+    /// The reach switch (see [`SwitchReason::Stall`]): the leg ended at `x_end`, `gap` (RMS over
+    /// the targets) short of them. Navigate that point to the other basis and run the reach phase
+    /// there; switch when it ends at least `stall_gain` closer, whatever the specularity did,
+    /// unless the navigated point lies farther than `stall_hull_tol` outside that basis' hull
+    /// (there its networks extrapolate).
+    fn reach_switch(
         &self,
         leg: &Leg<'_>,
-        x_start: &Vec5,
         x_end: &Vec5,
+        gap: f64,
         tg: &[(usize, f64)],
         hold: Option<&[f64; ATTRIBUTE_COUNT]>,
         path_index: usize,
     ) -> Option<(SwitchEvent, EditState)> {
         let o = &self.options;
-        if o.stall_gap <= 0.0 || tg.is_empty() {
-            return None;
-        }
-        let gap = Self::target_gap(leg, x_end, tg);
-        if gap <= o.stall_gap {
-            return None;
-        }
-        let s0 = leg.point(x_start).spec;
-        let s1 = leg.point(x_end).spec;
-        let heading = match leg.basis {
-            BasisKind::Soft => s1 > s0,
-            BasisKind::Full => s1 < s0,
-        };
-        // Only near the other basis' side of the band: a factor `stall_reach` below `down` for
-        // soft → full, above `up` for full → soft (a spec-4 material is no job for the soft basis).
-        let h = &o.hysteresis;
-        let near = match leg.basis {
-            BasisKind::Soft => s1 * o.stall_reach >= h.down,
-            BasisKind::Full => s1 <= h.up * o.stall_reach,
-        };
-        if !heading || !near {
+        if o.stall_gap <= 0.0 || tg.is_empty() || gap <= o.stall_gap {
             return None;
         }
         let (ev, after_state) = self.switch_at(leg, x_end, SwitchReason::Stall, path_index);
@@ -1542,15 +1992,25 @@ impl EditSession {
         }
         let trial = self.leg(to, &after_state.coefficients, after_state.carry, tg, hold);
         let hull = self.models.data[bi(to)].hull.relaxed_to_contain(&trial.x0);
-        let rep = minimise(
-            &trial,
-            &hull,
-            trial.x0,
-            &o.solver,
-            &mut super::solver::NoMonitor,
-        )
-        .ok()?;
-        let gap_other = Self::target_gap(&trial, &rep.x, tg);
+        let local = |from: Vec5| {
+            minimise(
+                &trial,
+                &hull,
+                from,
+                &o.solver,
+                &mut super::solver::NoMonitor,
+            )
+            .ok()
+            .map(|r| r.x)
+        };
+        let mut x = local(trial.x0)?;
+        let mut gap_other = Self::target_gap(&trial, &x, tg);
+        if gap_other > o.reach_tolerance
+            && let Some(xs) = self.segment_reach(&trial, &x, tg)
+        {
+            x = local(xs)?;
+            gap_other = gap_other.min(Self::target_gap(&trial, &x, tg));
+        }
         (gap_other + o.stall_gain <= gap).then_some((ev, after_state))
     }
 
@@ -1898,26 +2358,38 @@ mod tests {
                     anchor: s.current().specularity,
                     return_level: None,
                 };
-                let leg = s.leg(basis, &c, carry, &tg, Some(&hold));
-                let mut x = leg.x0;
+                let reach_leg = s.leg(basis, &c, carry, &tg, Some(&hold));
+                let mut x = reach_leg.x0;
                 x[0] += 0.01;
                 x[2] -= 0.005;
-                let mut g = [0.0; DIM];
-                let _ = leg.eval(&x, &mut g);
-                for j in 0..DIM {
-                    let h = 1e-6;
-                    let mut xp = x;
-                    let mut xm = x;
-                    xp[j] += h;
-                    xm[j] -= h;
-                    let mut tmp = [0.0; DIM];
-                    let fd = (leg.eval(&xp, &mut tmp) - leg.eval(&xm, &mut tmp)) / (2.0 * h);
-                    assert!(
-                        (fd - g[j]).abs() < 1e-4 * (1.0 + fd.abs()),
-                        "material {i} {basis} d{j}: fd {fd} vs {}",
-                        g[j]
-                    );
+                // Both goals: the reach phase and the hold phase's augmented Lagrangian.
+                let hold_goal = Goal::Hold {
+                    multipliers: vec![0.3],
+                    rho: 7.0,
+                };
+                for leg in [
+                    reach_leg.with_goal(Goal::Reach, &tg),
+                    reach_leg.with_goal(hold_goal, &tg),
+                ] {
+                    let mut g = [0.0; DIM];
+                    let _ = leg.eval(&x, &mut g);
+                    for j in 0..DIM {
+                        let h = 1e-6;
+                        let mut xp = x;
+                        let mut xm = x;
+                        xp[j] += h;
+                        xm[j] -= h;
+                        let mut tmp = [0.0; DIM];
+                        let fd = (leg.eval(&xp, &mut tmp) - leg.eval(&xm, &mut tmp)) / (2.0 * h);
+                        assert!(
+                            (fd - g[j]).abs() < 1e-4 * (1.0 + fd.abs()),
+                            "material {i} {basis} {:?} d{j}: fd {fd} vs {}",
+                            leg.goal,
+                            g[j]
+                        );
+                    }
                 }
+                let leg = reach_leg;
                 // Specularity gradient too.
                 let p = leg.point(&x);
                 for j in 0..DIM {

@@ -259,6 +259,8 @@ pub enum Control {
     Continue,
     /// Stop here (the session found a basis crossing between the last two iterates).
     Stop,
+    /// The current iterate is good enough: end the run as converged.
+    Done,
 }
 
 /// Sees every accepted iterate (`previous` → `current`) and may stop the run.
@@ -673,12 +675,18 @@ where
             {
                 self.small_step = true;
             }
-            if self.monitor.step(&prev, &cur) == Control::Stop {
-                self.last_step = Some((prev, cur));
-                return Ok((
-                    state.terminate_with(TerminationReason::SolverExit("monitor".into())),
-                    kv,
-                ));
+            match self.monitor.step(&prev, &cur) {
+                Control::Continue => {}
+                Control::Stop => {
+                    self.last_step = Some((prev, cur));
+                    return Ok((
+                        state.terminate_with(TerminationReason::SolverExit("monitor".into())),
+                        kv,
+                    ));
+                }
+                Control::Done => {
+                    return Ok((state.terminate_with(TerminationReason::SolverConverged), kv));
+                }
             }
         }
         Ok((state, kv))

@@ -1,0 +1,138 @@
+//! The reach sweep (issue 10): every reference material × 14 attributes × targets 0.15 and 0.85
+//! (clipped to each attribute's 2nd–98th percentile over the materials; cases with less than 0.1
+//! to go skipped), one edit each from the start, with the hold on (default) and off.
+//!
+//! `cargo run --release -p softpca --example reach_sweep -- [--coarse] [--json] [--cases FILE.json]
+//! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N] [-v]`
+use brdf_core::sources::SourceKind;
+use brdf_core::{Grid, TabulateOptions};
+use softpca::edit::EditOptions;
+use softpca::edit::setup::{ModelRequest, ensure_models};
+use softpca::edit::sweep::{SweepParams, run_sweep, summarise};
+use std::sync::Arc;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let flag = |f: &str| args.iter().any(|a| a == f);
+    let value = |f: &str| {
+        args.iter()
+            .position(|a| a == f)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
+    let grid = if flag("--coarse") {
+        Grid::COARSE
+    } else {
+        Grid::MERL
+    };
+    let data = brdf_core::data::data_dir()?;
+    let ready = ensure_models(
+        &ModelRequest {
+            data_dir: data.clone(),
+            grid,
+            cache_dir: value("--cache").map(std::path::PathBuf::from),
+            allow_training: true,
+        },
+        &mut |m| eprintln!("  {m}"),
+    )?;
+    let sources = brdf_core::ReferenceSources::load(&data)?;
+    let only: Option<Vec<String>> =
+        value("--only").map(|s| s.split(',').map(str::to_string).collect());
+    let names: Vec<String> = sources
+        .names()
+        .iter()
+        .map(|s| s.to_string())
+        .filter(|n| only.as_ref().is_none_or(|o| o.contains(n)))
+        .collect();
+    let opts = TabulateOptions {
+        horizon_tolerance: 0.01,
+    };
+    let t0 = std::time::Instant::now();
+    let mut tables = Vec::with_capacity(names.len());
+    for n in &names {
+        tables.push((
+            n.clone(),
+            Arc::new(sources.tabulate_with(SourceKind::Nbrdf, n, grid, opts)?),
+        ));
+    }
+    eprintln!(
+        "tabulated {} materials in {:.1} s",
+        tables.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let mut report = serde_json::Map::new();
+    let mut base = EditOptions::default();
+    if let Some(w) = value("--hold").and_then(|v| v.parse().ok()) {
+        base.hold_others = w;
+    }
+    if let Some(w) = value("--pull").and_then(|v| v.parse().ok()) {
+        base.pull = w;
+    }
+    if let Some(w) = value("--max-iters").and_then(|v| v.parse().ok()) {
+        base.solver.max_iters = w;
+    }
+    let mut runs = vec![("hold", base)];
+    if !flag("--no-hold-off") {
+        runs.push((
+            "hold_off",
+            EditOptions {
+                hold_others: 0.0,
+                ..base
+            },
+        ));
+    }
+    let mut all_cases = serde_json::Map::new();
+    for (label, options) in runs {
+        let t = std::time::Instant::now();
+        let params = SweepParams {
+            options,
+            ..SweepParams::default()
+        };
+        let cases = run_sweep(&ready.edit, &tables, &params)?;
+        let sum = summarise(&cases);
+        eprintln!(
+            "{label}: {} edits in {:.1} s: median reach {:.3}, p10 {:.3}, ≥0.9 {:.1} %, MaxIters {:.1} %, \
+             soft below half {} (full further {}), median max drift {:.3}, switched {}, ms plain {:.3} switch {:.3}",
+            sum.edits,
+            t.elapsed().as_secs_f64(),
+            sum.median_reach,
+            sum.p10_reach,
+            100.0 * sum.frac_reach_90,
+            100.0 * sum.frac_max_iters,
+            sum.soft_below_half,
+            sum.soft_below_half_full_further,
+            sum.median_max_drift,
+            sum.switched,
+            sum.median_ms_plain,
+            sum.median_ms_switch
+        );
+        if flag("-v") {
+            let mut worst: Vec<_> = cases.iter().collect();
+            worst.sort_by(|a, b| a.reach.total_cmp(&b.reach));
+            for c in worst.iter().take(25) {
+                eprintln!(
+                    "  {:24} {:10} {:.3} → {:.3} (asked {:.3}) reach {:.2} {:?} {:?} {:?} full {:?}",
+                    c.material,
+                    c.attribute.key(),
+                    c.before,
+                    c.after,
+                    c.target,
+                    c.reach,
+                    c.basis_path,
+                    c.stop,
+                    c.limit,
+                    c.full_reach
+                );
+            }
+        }
+        report.insert(label.into(), serde_json::to_value(&sum)?);
+        all_cases.insert(label.into(), serde_json::to_value(&cases)?);
+    }
+    if let Some(path) = value("--cases") {
+        std::fs::write(&path, serde_json::to_string_pretty(&all_cases)?)?;
+    }
+    if flag("--json") {
+        println!("{}", serde_json::Value::Object(report));
+    }
+    Ok(())
+}

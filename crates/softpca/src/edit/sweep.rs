@@ -1,0 +1,259 @@
+//! The reach sweep: does a slider land where it is dragged?
+//!
+//! For every material × attribute × target (default 0.15 and 0.85) one edit is run from the
+//! material's start state, as one slider drag from its start is. A target beyond the 2nd–98th
+//! percentile of that attribute over the sweep's materials is clipped to that percentile (real
+//! materials have it, so the space can reach it); cases with less than `min_change` to go are
+//! skipped. The reach of an edit is `(after − before) / (target − before)`.
+//!
+//! `cargo run --release -p softpca --example reach_sweep` runs it over the 100 MERL materials and
+//! prints the summary (`--json` for one JSON object); `softpca bench --reach --json` does the same.
+
+use super::session::{EditError, EditModels, EditOptions, EditSession, ReachLimit};
+use super::solver::StopReason;
+use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
+use crate::basis::BasisKind;
+use brdf_core::BrdfTable;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// What to sweep.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SweepParams {
+    /// Attributes edited (default: all 14).
+    pub attributes: Vec<Attribute>,
+    /// Requested targets before clipping (default 0.15 and 0.85).
+    pub targets: Vec<f64>,
+    /// Percentiles the targets are clipped to, over the sweep's materials' start values.
+    pub clip_percentiles: (f64, f64),
+    /// Cases with less than this to go are skipped.
+    pub min_change: f64,
+    /// Session options of every edit.
+    pub options: EditOptions,
+    /// For edits that end in the soft basis below half way: also run the same edit from the
+    /// start navigated to the full basis, to tell whether the full basis reaches further.
+    pub compare_full: bool,
+}
+
+impl Default for SweepParams {
+    fn default() -> Self {
+        SweepParams {
+            attributes: Attribute::ALL.to_vec(),
+            targets: vec![0.15, 0.85],
+            clip_percentiles: (0.02, 0.98),
+            min_change: 0.1,
+            options: EditOptions::default(),
+            compare_full: true,
+        }
+    }
+}
+
+/// One edit of the sweep.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SweepCase {
+    /// Material name.
+    pub material: String,
+    /// Edited attribute.
+    pub attribute: Attribute,
+    /// The target asked for, before clipping.
+    pub asked: f64,
+    /// The target after clipping to the percentiles.
+    pub target: f64,
+    /// Displayed value before.
+    pub before: f64,
+    /// Displayed value after.
+    pub after: f64,
+    /// `(after − before) / (target − before)`.
+    pub reach: f64,
+    /// Largest change of the other 13 attributes.
+    pub max_drift_others: f64,
+    /// Bases visited.
+    pub basis_path: Vec<BasisKind>,
+    /// How the last optimiser run stopped.
+    pub stop: StopReason,
+    /// Why the edit stopped short (`None`: reached).
+    pub limit: Option<ReachLimit>,
+    /// Optimisation time, ms.
+    pub elapsed_ms: f64,
+    /// For an edit ending in soft below half way (with `compare_full`): the reach of the same
+    /// edit from the start navigated to the full basis.
+    pub full_reach: Option<f64>,
+}
+
+/// Figures over a sweep.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SweepSummary {
+    /// Edits run.
+    pub edits: usize,
+    /// Median reach.
+    pub median_reach: f64,
+    /// 10th percentile of reach.
+    pub p10_reach: f64,
+    /// Fraction of edits with reach ≥ 0.9.
+    pub frac_reach_90: f64,
+    /// Fraction of edits whose last optimiser run hit the iteration limit.
+    pub frac_max_iters: f64,
+    /// Edits that end in the soft basis below half way.
+    pub soft_below_half: usize,
+    /// Of those, how many the full basis reaches further (by more than 0.05 of reach).
+    pub soft_below_half_full_further: usize,
+    /// Median of the largest drift of the other attributes.
+    pub median_max_drift: f64,
+    /// Edits that switched basis.
+    pub switched: usize,
+    /// Median optimisation time of edits without a switch, ms.
+    pub median_ms_plain: f64,
+    /// Median optimisation time of edits with a switch, ms.
+    pub median_ms_switch: f64,
+}
+
+/// Quantile `q` in [0, 1] of `v` (linear interpolation between order statistics).
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let pos = q.clamp(0.0, 1.0) * (s.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    s[lo] + (pos - lo as f64) * (s[hi] - s[lo])
+}
+
+/// Per attribute, the `(lo, hi)` quantiles of the start values.
+pub fn clip_ranges(
+    starts: &[[f64; ATTRIBUTE_COUNT]],
+    (lo, hi): (f64, f64),
+) -> [(f64, f64); ATTRIBUTE_COUNT] {
+    std::array::from_fn(|a| {
+        let v: Vec<f64> = starts.iter().map(|s| s[a]).collect();
+        (quantile(&v, lo), quantile(&v, hi))
+    })
+}
+
+/// Run the sweep over named tables. Each material's edits run in order on one thread; materials
+/// run in parallel, and the cases come back in material order (each edit is deterministic).
+pub fn run_sweep(
+    models: &Arc<EditModels>,
+    tables: &[(String, Arc<BrdfTable>)],
+    params: &SweepParams,
+) -> Result<Vec<SweepCase>, EditError> {
+    let starts: Vec<[f64; ATTRIBUTE_COUNT]> = tables
+        .par_iter()
+        .map(|(_, t)| {
+            EditSession::new(models.clone(), t.clone(), params.options).map(|s| s.attributes())
+        })
+        .collect::<Result<_, _>>()?;
+    let ranges = clip_ranges(&starts, params.clip_percentiles);
+    let per_material: Vec<Result<Vec<SweepCase>, EditError>> = tables
+        .par_iter()
+        .map(|(name, t)| {
+            let s = EditSession::new(models.clone(), t.clone(), params.options)?;
+            let start = s.current().clone();
+            let mut cases = Vec::new();
+            for &attribute in &params.attributes {
+                let a = attribute.index();
+                let (lo, hi) = ranges[a];
+                for &asked in &params.targets {
+                    let target = asked.clamp(lo, hi);
+                    let before = start.attributes[a];
+                    if (target - before).abs() < params.min_change {
+                        continue;
+                    }
+                    let o = s.preview_from(&start, &[(attribute, target)])?;
+                    let after = o.after[a];
+                    let reach = (after - before) / (target - before);
+                    let full_reach =
+                        if params.compare_full && o.state.basis == BasisKind::Soft && reach < 0.5 {
+                            let nav = match start.basis {
+                                BasisKind::Full => start.clone(),
+                                BasisKind::Soft => s.navigate(&start),
+                            };
+                            let f = s.preview_from(&nav, &[(attribute, target)])?;
+                            Some((f.after[a] - before) / (target - before))
+                        } else {
+                            None
+                        };
+                    cases.push(SweepCase {
+                        material: name.clone(),
+                        attribute,
+                        asked,
+                        target,
+                        before,
+                        after,
+                        reach,
+                        max_drift_others: o.max_drift_others,
+                        basis_path: o.basis_path.clone(),
+                        stop: o.stop,
+                        limit: o.reach.first().and_then(|r| r.limit),
+                        elapsed_ms: o.elapsed_ms,
+                        full_reach,
+                    });
+                }
+            }
+            Ok(cases)
+        })
+        .collect();
+    let mut out = Vec::new();
+    for r in per_material {
+        out.extend(r?);
+    }
+    Ok(out)
+}
+
+/// The figures of a sweep.
+pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
+    let reach: Vec<f64> = cases.iter().map(|c| c.reach).collect();
+    let drift: Vec<f64> = cases.iter().map(|c| c.max_drift_others).collect();
+    let n = cases.len().max(1) as f64;
+    let soft_below: Vec<&SweepCase> = cases
+        .iter()
+        .filter(|c| c.basis_path.last() == Some(&BasisKind::Soft) && c.reach < 0.5)
+        .collect();
+    let plain: Vec<f64> = cases
+        .iter()
+        .filter(|c| c.basis_path.len() == 1)
+        .map(|c| c.elapsed_ms)
+        .collect();
+    let switch: Vec<f64> = cases
+        .iter()
+        .filter(|c| c.basis_path.len() > 1)
+        .map(|c| c.elapsed_ms)
+        .collect();
+    SweepSummary {
+        edits: cases.len(),
+        median_reach: quantile(&reach, 0.5),
+        p10_reach: quantile(&reach, 0.1),
+        frac_reach_90: reach.iter().filter(|&&r| r >= 0.9).count() as f64 / n,
+        frac_max_iters: cases
+            .iter()
+            .filter(|c| c.stop == StopReason::MaxIters)
+            .count() as f64
+            / n,
+        soft_below_half: soft_below.len(),
+        soft_below_half_full_further: soft_below
+            .iter()
+            .filter(|c| c.full_reach.is_some_and(|f| f > c.reach + 0.05))
+            .count(),
+        median_max_drift: quantile(&drift, 0.5),
+        switched: switch.len(),
+        median_ms_plain: quantile(&plain, 0.5),
+        median_ms_switch: quantile(&switch, 0.5),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_interpolate_order_statistics() {
+        let v = [5.0, 1.0, 3.0, 2.0, 4.0];
+        assert_eq!(quantile(&v, 0.0), 1.0);
+        assert_eq!(quantile(&v, 1.0), 5.0);
+        assert_eq!(quantile(&v, 0.5), 3.0);
+        assert!((quantile(&v, 0.1) - 1.4).abs() < 1e-12);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
+}
