@@ -122,7 +122,7 @@ pub struct AffineMap {
     /// `t[k][ch]`: target coefficients of the source's zero point (its mean material), per channel.
     pub t: [[f64; 3]; NUM_COORDS],
     /// Probe step used to measure A (0 for a map computed in closed form, e.g. the editor's
-    /// [`LinearNav`](crate::edit::session::LinearNav)).
+    /// [`LinearNav`](crate::edit::linear_nav::LinearNav)).
     pub probe: f64,
 }
 

@@ -8,7 +8,12 @@
 //! - [`request`] — `NAME=VALUE` / `NAME=±D` parsing;
 //! - [`energy`] — directional albedo and the no-energy-gain fix;
 //! - [`nets`] — the 14 networks flattened for the inner loop;
-//! - [`session`] — [`EditSession`], [`EditModels`], states, outcomes, switch events;
+//! - [`session`] — [`EditSession`]: the original, history, tables of states, save/resume;
+//! - `reach` — one edit: the reach phase (targets alone, basis switches, segment search) and
+//!   the hold phase (augmented Lagrangian on the targets' level set); `leg` — its objective;
+//! - [`models`] — [`EditModels`]: bases, networks, hulls, frontiers, rated materials;
+//! - [`options`] — [`EditOptions`]; [`outcome`] — states, [`EditOutcome`], [`TargetReach`];
+//! - [`linear_nav`] — closed-form navigation between the bases;
 //! - [`setup`] — loading (or training and caching) the models a session needs;
 //! - [`sweep`] — the reach sweep (material × attribute × target; does a slider land?).
 //!
@@ -35,7 +40,13 @@
 
 pub mod energy;
 pub mod history;
+mod leg;
+pub mod linear_nav;
+pub mod models;
 pub mod nets;
+pub mod options;
+pub mod outcome;
+mod reach;
 pub mod request;
 pub mod session;
 pub mod setup;
@@ -43,10 +54,13 @@ pub mod solver;
 pub mod sweep;
 pub mod switching;
 
-pub use session::{
-    BasisExtras, EditError, EditModels, EditOptions, EditOutcome, EditSession, EditState,
-    PathPoint, ReachLimit, SavedSession, StartBasis, StartInfo, StateEvaluation, SwitchEvent,
+pub use linear_nav::LinearNav;
+pub use models::{BasisExtras, EditModels, FrontierFn};
+pub use options::{EditOptions, StartBasis};
+pub use outcome::{
+    EditOutcome, EditState, PathPoint, ReachLimit, StartInfo, StateEvaluation, SwitchEvent,
     SwitchReason, TargetReach,
 };
+pub use session::{EditError, EditSession, SavedSession};
 pub use solver::{Polytope, Vec5};
 pub use switching::Hysteresis;

@@ -6,7 +6,7 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::session::{EditError, EditModels};
+use super::{EditError, EditModels};
 use crate::models::{ModelSet, cached_model_path};
 use crate::perceptual::PerceptualModels;
 use crate::serrano::SerranoPaths;

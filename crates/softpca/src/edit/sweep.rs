@@ -9,8 +9,8 @@
 //! `cargo run --release -p softpca --example reach_sweep` runs it over the 100 MERL materials and
 //! prints the summary (`--json` for one JSON object); `softpca bench --reach --json` does the same.
 
-use super::session::{EditError, EditModels, EditOptions, EditSession, ReachLimit};
 use super::solver::StopReason;
+use super::{EditError, EditModels, EditOptions, EditSession, ReachLimit};
 use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
 use crate::basis::BasisKind;
 use brdf_core::BrdfTable;

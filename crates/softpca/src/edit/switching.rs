@@ -16,15 +16,14 @@
 //!   the switch into the new basis' domain. The displayed value is continuous at the switch by
 //!   construction (numerically: ≤ 1e-9), the optimiser sees the same displayed value, and the
 //!   slope the fade adds is spread over a factor 4 of specularity instead of 0.05.
-//! - **Stall** (`SwitchReason::Stall` in the session): a threshold is not the only reason to switch.
+//! - **Reach** (`SwitchReason::Stall` in the session): a threshold is not the only reason to switch.
 //!   On the MERL grid the soft basis' networks cannot lift beige fabric past glossy ≈ 0.44: the
-//!   edit converges at specularity 0.24, short of 0.4, and would never switch. When a leg ends
-//!   short of its targets while its specularity moved toward the active threshold, near the other
-//!   basis' side of the band and inside (within a tolerance of) its hull, the session runs the edit
-//!   from the navigated point in the other basis and switches there if that ends measurably
-//!   closer. The carried offset keeps the displayed value continuous as for a threshold switch,
-//!   and the way back gets the band's relative hysteresis from the switch point
-//!   ([`CarriedOffset::return_level`]) so a stall switch below `down` does not ping-pong.
+//!   edit converges at specularity 0.24, short of 0.4, and would never switch. When the reach
+//!   phase ends short of its targets in the active basis, the session runs it from the navigated
+//!   point in the other basis and switches there if that ends measurably closer, whatever the
+//!   specularity did. The carried offset keeps the displayed value continuous as for a threshold
+//!   switch, and the way back gets the band's relative hysteresis from the switch point
+//!   ([`CarriedOffset::return_level`]) so such a switch below `down` does not ping-pong.
 
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]

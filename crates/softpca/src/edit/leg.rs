@@ -1,0 +1,293 @@
+//! One leg of an edit: the objective in one basis (the reach phase's targets, the hold phase's
+//! augmented Lagrangian), the specularity and the residual weight along it, and navigation of a
+//! point to the other basis.
+
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use super::models::bi;
+use super::session::EditSession;
+use super::solver::{DIM, Objective, Vec5};
+use super::switching::CarriedOffset;
+use crate::attributes::ATTRIBUTE_COUNT;
+use crate::basis::{BasisKind, Coefficients, NUM_COORDS};
+use crate::lab;
+use crate::mapping::LOG_EPS;
+
+pub(super) const Y_ROW: [f64; 3] = lab::RGB_TO_XYZ[1];
+
+pub(super) fn y_sum() -> f64 {
+    Y_ROW[0] + Y_ROW[1] + Y_ROW[2]
+}
+
+/// `dY/dL*` at L*.
+#[inline]
+pub(super) fn dy_dl(l: f64) -> f64 {
+    if l > 903.3 * lab::LAB_T {
+        let f = (l + 16.0) / 116.0;
+        3.0 * f * f / 116.0
+    } else {
+        1.0 / 903.3
+    }
+}
+
+/// `dL*/dY` at Y.
+#[inline]
+pub(super) fn dl_dy(y: f64) -> f64 {
+    if y > lab::LAB_T {
+        116.0 / 3.0 * y.cbrt().powi(-2)
+    } else {
+        903.3
+    }
+}
+
+/// Everything evaluated at one point of a leg.
+pub(super) struct Point {
+    pub(super) alpha: [[f64; 3]; NUM_COORDS],
+    /// ∂α_k,ch/∂x_k (same for all channels).
+    pub(super) g: [f64; NUM_COORDS],
+    pub(super) w: f64,
+    pub(super) dw: Vec5,
+    pub(super) spec: f64,
+    pub(super) dspec: Vec5,
+}
+
+/// One leg of an edit: the optimisation in one basis.
+pub(super) struct Leg<'a> {
+    pub(super) s: &'a EditSession,
+    pub(super) basis: BasisKind,
+    pub(super) base: [[f64; 3]; NUM_COORDS],
+    pub(super) base_y: [f64; NUM_COORDS],
+    pub(super) targets: &'a [(usize, f64)],
+    pub(super) hold: Option<&'a [f64; ATTRIBUTE_COUNT]>,
+    pub(super) is_target: [bool; ATTRIBUTE_COUNT],
+    pub(super) x0: Vec5,
+    pub(super) carry: CarriedOffset,
+    pub(super) goal: Goal,
+}
+
+/// What a leg minimises: first the targets alone (reach), then, on the targets' level set, the
+/// drift of the other attributes and the distance from the start (hold).
+#[derive(Clone, Debug, PartialEq)]
+pub(super) enum Goal {
+    /// `Σ_targets (v_a − t_a)² + λ_r‖x − x₀‖²` with a tiny `λ_r` (conditioning only): the
+    /// target is never traded against anything.
+    Reach,
+    /// The augmented Lagrangian of `min w_h·Σ_others (v_a − h_a)² + λ‖x − x₀‖²` subject to
+    /// `v_a = t_a` for every target: `… + Σ_targets (μ_a·c_a + ρ/2·c_a²)`, `c_a = v_a − t_a`.
+    Hold {
+        /// Multiplier estimates μ, one per target (the order of `targets`).
+        multipliers: Vec<f64>,
+        /// Penalty weight ρ.
+        rho: f64,
+    },
+}
+
+/// Weight of the pull toward the start during the reach phase: small enough never to hold the
+/// target back measurably (the pull's share of the gradient is ~1e-5 of the target's), large
+/// enough to make the flat directions of the objective well-posed.
+pub(super) const REACH_PULL: f64 = 1e-5;
+
+impl Leg<'_> {
+    pub(super) fn point(&self, x: &Vec5) -> Point {
+        let ys = y_sum();
+        let mut alpha = self.base;
+        let mut g = [0.0; NUM_COORDS];
+        for k in 0..NUM_COORDS {
+            let l = 100.0 * x[k];
+            let dy = (lab::y_from_l_star(l) - self.base_y[k]) / ys;
+            for ch in 0..3 {
+                alpha[k][ch] += dy;
+            }
+            g[k] = 100.0 * dy_dl(l) / ys;
+        }
+        let a = &self.s.anchors[bi(self.basis)];
+        let d = &self.s.models.data[bi(self.basis)];
+        let o = a.origin.rgb();
+        let sigma2 = self.s.options.residual_fade.max(1e-12).powi(2);
+        let mut d2 = 0.0;
+        let mut dd2 = [0.0; NUM_COORDS];
+        for k in 0..NUM_COORDS {
+            let mut sdiff = 0.0;
+            for ch in 0..3 {
+                let e = alpha[k][ch] - o[k][ch];
+                d2 += d.s2n[k] * e * e / 3.0;
+                sdiff += e;
+            }
+            dd2[k] = d.s2n[k] * 2.0 / 3.0 * sdiff * g[k];
+        }
+        let w = (-d2 / sigma2).exp();
+        let dw = dd2.map(|v| -w * v / sigma2);
+        let mut spec = 0.0;
+        let mut dspec = [0.0; NUM_COORDS];
+        for ch in 0..3 {
+            let mut m = d.msd_off + w * a.res_msd[ch];
+            for k in 0..NUM_COORDS {
+                m += d.msd_q[k] * alpha[k][ch];
+            }
+            let e = m.min(80.0).exp();
+            let v = (e - LOG_EPS) * d.msd_inv_c;
+            if v > 0.0 {
+                spec += v / 3.0;
+                for k in 0..NUM_COORDS {
+                    dspec[k] += e * d.msd_inv_c / 3.0 * (d.msd_q[k] * g[k] + a.res_msd[ch] * dw[k]);
+                }
+            }
+        }
+        Point {
+            alpha,
+            g,
+            w,
+            dw,
+            spec,
+            dspec,
+        }
+    }
+
+    /// pcL/100 in the other basis and its Jacobian `∂y/∂x`.
+    pub(super) fn other(
+        &self,
+        p: &Point,
+    ) -> (
+        Vec5,
+        [[f64; NUM_COORDS]; NUM_COORDS],
+        [[f64; 3]; NUM_COORDS],
+    ) {
+        let nav = &self.s.nav[bi(self.basis)];
+        let ab = nav.apply(&p.alpha, p.w);
+        let mut y = [0.0; NUM_COORDS];
+        let mut jac = [[0.0; NUM_COORDS]; NUM_COORDS];
+        let ys = y_sum();
+        for k in 0..NUM_COORDS {
+            let yb = Y_ROW[0] * ab[k][0] + Y_ROW[1] * ab[k][1] + Y_ROW[2] * ab[k][2];
+            y[k] = lab::l_star_from_y(yb) / 100.0;
+            let s = dl_dy(yb) / 100.0;
+            let rho_y =
+                Y_ROW[0] * nav.rho[k][0] + Y_ROW[1] * nav.rho[k][1] + Y_ROW[2] * nav.rho[k][2];
+            for j in 0..NUM_COORDS {
+                jac[k][j] = s * (nav.map.a[k][j] * p.g[j] * ys + rho_y * p.dw[j]);
+            }
+        }
+        (y, jac, ab)
+    }
+
+    /// Displayed attributes for the attributes in `want` (0 for the others): the active basis'
+    /// networks plus the offset carried across the last switch (faded with specularity).
+    pub(super) fn displayed(
+        &self,
+        x: &Vec5,
+        p: &Point,
+        want: &[bool; ATTRIBUTE_COUNT],
+    ) -> [f64; ATTRIBUTE_COUNT] {
+        let (fw, _) = self
+            .carry
+            .fade(self.basis, p.spec, self.s.options.offset_fade_factor);
+        let mut out = self.s.models.data[bi(self.basis)].nets.values(x, want);
+        for a in 0..ATTRIBUTE_COUNT {
+            if want[a] {
+                out[a] += fw * self.carry.offset[a];
+            }
+        }
+        out
+    }
+
+    pub(super) fn want(&self) -> [bool; ATTRIBUTE_COUNT] {
+        if self.hold.is_some() && self.goal != Goal::Reach {
+            [true; ATTRIBUTE_COUNT]
+        } else {
+            self.is_target
+        }
+    }
+
+    /// The same leg minimising `goal` toward the levels `targets` (same start, basis, carry).
+    pub(super) fn with_goal<'b>(&'b self, goal: Goal, targets: &'b [(usize, f64)]) -> Leg<'b> {
+        Leg {
+            s: self.s,
+            basis: self.basis,
+            base: self.base,
+            base_y: self.base_y,
+            targets,
+            hold: self.hold,
+            is_target: self.is_target,
+            x0: self.x0,
+            carry: self.carry,
+            goal,
+        }
+    }
+
+    pub(super) fn coefficients(&self, x: &Vec5) -> Coefficients {
+        Coefficients::from_rgb(self.point(x).alpha)
+    }
+}
+
+impl Objective for Leg<'_> {
+    /// The leg's [`Goal`] over the displayed values `v_a = z_a(x) + fade(spec(x))·offset_a`; its
+    /// gradient is `Σ_a c_a ∇v_a + 2λ(x − x₀)` with `c_a = ∂f/∂v_a` (`2(v_a − t_a)` when
+    /// reaching; `μ_a + ρ·c_a` for a target and `2w_h(v_a − h_a)` for the others when holding),
+    /// which the networks sum in one pass.
+    fn eval(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
+        let p = self.point(x);
+        let want = self.want();
+        let (fw, dfw) = self
+            .carry
+            .fade(self.basis, p.spec, self.s.options.offset_fade_factor);
+        let off = &self.carry.offset;
+        let wh = self.s.options.hold_others;
+        let mut f = 0.0;
+        // Σ_a c_a·offset_a: the carried offset's share of the gradient, along ∇spec.
+        let mut c_off = 0.0;
+        let (_, g) = self.s.models.data[bi(self.basis)]
+            .nets
+            .eval_weighted(x, &want, |z| {
+                let mut c = [0.0; ATTRIBUTE_COUNT];
+                let hold = match &self.goal {
+                    Goal::Reach => {
+                        for &(a, t) in self.targets {
+                            let e = z[a] + fw * off[a] - t;
+                            f += e * e;
+                            c[a] = 2.0 * e;
+                        }
+                        None
+                    }
+                    Goal::Hold { multipliers, rho } => {
+                        for (&(a, t), &mu) in self.targets.iter().zip(multipliers) {
+                            let e = z[a] + fw * off[a] - t;
+                            f += mu * e + 0.5 * rho * e * e;
+                            c[a] = mu + rho * e;
+                        }
+                        self.hold
+                    }
+                };
+                if let Some(h) = hold {
+                    for a in 0..ATTRIBUTE_COUNT {
+                        if self.is_target[a] {
+                            continue;
+                        }
+                        let e = z[a] + fw * off[a] - h[a];
+                        f += wh * e * e;
+                        c[a] = 2.0 * wh * e;
+                    }
+                }
+                for a in 0..ATTRIBUTE_COUNT {
+                    c_off += c[a] * off[a];
+                }
+                c
+            });
+        *grad = g;
+        if c_off != 0.0 && dfw != 0.0 {
+            for j in 0..DIM {
+                grad[j] += c_off * dfw * p.dspec[j];
+            }
+        }
+        let lam = match self.goal {
+            Goal::Reach => REACH_PULL,
+            Goal::Hold { .. } => self.s.options.pull,
+        };
+        for j in 0..DIM {
+            let e = x[j] - self.x0[j];
+            f += lam * e * e;
+            grad[j] += 2.0 * lam * e;
+        }
+        f
+    }
+}

@@ -1,0 +1,242 @@
+//! The models an editing session runs on: both bases, their attribute networks, hulls,
+//! frontiers and rated materials, precomputed for the optimiser ([`EditModels`]).
+
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use super::energy::AlbedoQuadrature;
+use super::nets::FastNets;
+use super::session::EditError;
+use super::solver::{DIM, Polytope, Vec5};
+use crate::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
+use crate::basis::{Basis, BasisKind, NUM_COORDS};
+use crate::mapping::LOG_EPS;
+use std::sync::Arc;
+
+/// An SVM verdict function of a basis: `true` when the point is predicted specular (≥ 0.4).
+pub type FrontierFn = Arc<dyn Fn(&Vec5) -> bool + Send + Sync>;
+
+/// What the editor needs about one basis besides the basis itself.
+#[derive(Clone)]
+pub struct BasisExtras {
+    /// The 14 attribute networks on this basis' pcL/100.
+    pub networks: AttributeNetworks,
+    /// The convex hull of the training coordinates, `A·x ≤ b`.
+    pub hull: Polytope,
+    /// The SVM frontier, recorded beside the trigger (never used as one).
+    pub frontier: Option<FrontierFn>,
+    /// The rated materials' coordinates in this basis (pcL/100; the points the hull spans).
+    /// When a target is not reached from the start by local descent, the segments toward these
+    /// (inside the hull, which is convex) are searched for it. Empty: no such search.
+    pub points: Vec<Vec5>,
+}
+
+impl BasisExtras {
+    /// From helper types: the networks, a [`ConvexHull`](crate::hull::ConvexHull) (its `A·x ≤ b`)
+    /// and an optional SVM [`Frontier`](crate::frontier::Frontier).
+    pub fn from_models(
+        networks: AttributeNetworks,
+        hull: &crate::hull::ConvexHull,
+        frontier: Option<crate::frontier::Frontier>,
+    ) -> Result<BasisExtras, EditError> {
+        if hull.dim() != DIM {
+            return Err(EditError::Models(format!(
+                "hull of dimension {}",
+                hull.dim()
+            )));
+        }
+        let (a, b) = hull.constraints();
+        let rows: Vec<Vec5> = a
+            .chunks_exact(DIM)
+            .map(|r| std::array::from_fn(|i| r[i]))
+            .collect();
+        let hull = Polytope::new(&rows, b)?;
+        let frontier = frontier.map(|f| {
+            let f: FrontierFn = Arc::new(move |x: &Vec5| f.is_specular(x));
+            f
+        });
+        Ok(BasisExtras {
+            networks,
+            hull,
+            frontier,
+            points: Vec::new(),
+        })
+    }
+}
+
+#[derive(Clone)]
+pub(super) struct BasisData {
+    pub(super) nets: FastNets,
+    pub(super) hull: Polytope,
+    pub(super) frontier: Option<FrontierFn>,
+    /// Rated materials' coordinates (see [`BasisExtras::points`]).
+    pub(super) points: Vec<Vec5>,
+    /// `s_k² / rows`: squared log-RMS change per unit coefficient change.
+    pub(super) s2n: [f64; NUM_COORDS],
+    /// Most significant direction: stored row, offset, PCs, 1/c.
+    pub(super) msd_row: usize,
+    pub(super) msd_off: f64,
+    pub(super) msd_q: [f64; NUM_COORDS],
+    pub(super) msd_inv_c: f64,
+}
+
+/// The models an editing session runs on: both bases (shared), their networks, hulls and
+/// frontiers, precomputed for the optimiser.
+pub struct EditModels {
+    pub(super) full: Arc<Basis>,
+    pub(super) soft: Arc<Basis>,
+    pub(super) data: [BasisData; 2],
+    pub(super) quadrature: AlbedoQuadrature,
+    /// The quadrature's distinct cells (sorted) and, per basis, their stored rows
+    /// ([`crate::basis::ROW_NONE`] where the basis does not store the cell).
+    pub(super) quad_cells: Vec<u32>,
+    pub(super) quad_rows: [Vec<u32>; 2],
+}
+
+#[inline]
+pub(super) fn bi(k: BasisKind) -> usize {
+    match k {
+        BasisKind::Full => 0,
+        BasisKind::Soft => 1,
+    }
+}
+
+#[inline]
+pub(super) fn other(k: BasisKind) -> BasisKind {
+    match k {
+        BasisKind::Full => BasisKind::Soft,
+        BasisKind::Soft => BasisKind::Full,
+    }
+}
+
+pub(super) fn basis_data(basis: &Basis, extras: &BasisExtras) -> Result<BasisData, EditError> {
+    if basis.components() < NUM_COORDS {
+        return Err(EditError::Models(format!(
+            "{} basis has {} components",
+            basis.kind(),
+            basis.components()
+        )));
+    }
+    let msd = basis.meta().most_significant.ok_or_else(|| {
+        EditError::Models(format!(
+            "{} basis has no most significant direction",
+            basis.kind()
+        ))
+    })?;
+    let row = basis.row_of_cell(msd.flat).ok_or_else(|| {
+        EditError::Models(format!(
+            "{} basis does not store the most significant cell",
+            basis.kind()
+        ))
+    })?;
+    let (cos, mean, median) = basis.row_mapping(row);
+    let rows = basis.row_count().max(1) as f64;
+    let ev = &basis.meta().eigenvalues;
+    let s2n = std::array::from_fn(|k| ev.get(k).copied().unwrap_or(0.0) / rows);
+    Ok(BasisData {
+        nets: FastNets::new(&extras.networks),
+        hull: extras.hull.clone(),
+        frontier: extras.frontier.clone(),
+        points: extras.points.clone(),
+        s2n,
+        msd_row: row,
+        msd_off: mean as f64 + (median as f64 + LOG_EPS).ln(),
+        msd_q: std::array::from_fn(|k| basis.pc(k)[row] as f64),
+        msd_inv_c: 1.0 / (cos as f64),
+    })
+}
+
+impl EditModels {
+    /// Assemble from both bases and their extras. Fails when a basis lacks the most significant
+    /// direction or the two bases live on different grids.
+    pub fn new(
+        full: Arc<Basis>,
+        soft: Arc<Basis>,
+        full_extras: &BasisExtras,
+        soft_extras: &BasisExtras,
+    ) -> Result<EditModels, EditError> {
+        if full.grid() != soft.grid() {
+            return Err(EditError::Models(format!(
+                "bases on different grids ({} and {})",
+                full.grid(),
+                soft.grid()
+            )));
+        }
+        let data = [
+            basis_data(&full, full_extras)?,
+            basis_data(&soft, soft_extras)?,
+        ];
+        let quadrature = AlbedoQuadrature::for_grid(full.grid());
+        let quad_cells = quadrature.cells().to_vec();
+        let rows_of = |b: &Basis| {
+            quad_cells
+                .iter()
+                .map(|&f| {
+                    b.row_of_cell(f as usize)
+                        .map_or(crate::basis::ROW_NONE, |r| r as u32)
+                })
+                .collect::<Vec<u32>>()
+        };
+        let quad_rows = [rows_of(&full), rows_of(&soft)];
+        Ok(EditModels {
+            full,
+            soft,
+            data,
+            quadrature,
+            quad_cells,
+            quad_rows,
+        })
+    }
+
+    /// From both bases and the perceptual models of the model set (issue 4: networks, SVM
+    /// frontiers, hulls).
+    pub fn from_perceptual(
+        full: Arc<Basis>,
+        soft: Arc<Basis>,
+        p: &crate::perceptual::PerceptualModels,
+    ) -> Result<EditModels, EditError> {
+        let points = |kind: BasisKind| -> Vec<Vec5> {
+            p.rated
+                .iter()
+                .filter(|r| r.ratings.is_some())
+                .map(|r| r.x(kind))
+                .collect()
+        };
+        let mut fx = BasisExtras::from_models(
+            p.attributes.full.clone(),
+            &p.hull_full,
+            Some(p.frontier_full.clone()),
+        )?;
+        fx.points = points(BasisKind::Full);
+        let mut sx = BasisExtras::from_models(
+            p.attributes.soft.clone(),
+            &p.hull_soft,
+            Some(p.frontier_soft.clone()),
+        )?;
+        sx.points = points(BasisKind::Soft);
+        EditModels::new(full, soft, &fx, &sx)
+    }
+
+    /// The basis of a kind.
+    pub fn basis(&self, k: BasisKind) -> &Basis {
+        match k {
+            BasisKind::Full => &self.full,
+            BasisKind::Soft => &self.soft,
+        }
+    }
+
+    /// The hull of a basis.
+    pub fn hull(&self, k: BasisKind) -> &Polytope {
+        &self.data[bi(k)].hull
+    }
+
+    /// All 14 networks of a basis at `x` (raw, not blended).
+    pub fn predict(&self, k: BasisKind, x: &Vec5) -> [f64; ATTRIBUTE_COUNT] {
+        self.data[bi(k)].nets.predict(x)
+    }
+
+    /// The albedo quadrature used for the energy check.
+    pub fn quadrature(&self) -> &AlbedoQuadrature {
+        &self.quadrature
+    }
+}
