@@ -15,3 +15,6 @@ cargo clippy --workspace --all-targets --release -- -D warnings
 
 echo "== tests (the README's test command)"
 cargo test --workspace --release
+
+echo "== fuzz smoke (each target briefly; only with nightly + cargo-fuzz, says so when it skips)"
+bash scripts/fuzz-smoke.sh "${FUZZ_SMOKE_SECONDS:-20}"

@@ -3,5 +3,7 @@
 mod attributes;
 mod brdf;
 mod common;
+mod concurrency;
 mod editing;
 mod pca;
+mod properties;
