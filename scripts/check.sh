@@ -10,11 +10,21 @@ cargo fmt --all --check
 echo "== layering: no GUI/GPU crates below the apps"
 bash scripts/check-layering.sh
 
+echo "== no libclang in the default build (nothing may pull in bindgen or clang-sys)"
+if cargo tree --workspace -e normal,build | grep -E 'bindgen|clang-sys'; then
+  echo "the default dependency graph needs libclang (see above)" >&2
+  exit 1
+fi
+
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --release -- -D warnings
+cargo clippy -p softpca -p softpca-tests --all-targets --release --features softpca-tests/qhull -- -D warnings
 
 echo "== tests (the README's test command)"
 cargo test --workspace --release
+
+echo "== convex hulls against Qhull (feature qhull: bundled C + bindgen, needs libclang-dev)"
+cargo test --release -p softpca-tests --features qhull hull
 
 echo "== fuzz smoke (each target briefly; only with nightly + cargo-fuzz, says so when it skips)"
 bash scripts/fuzz-smoke.sh "${FUZZ_SMOKE_SECONDS:-20}"

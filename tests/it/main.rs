@@ -5,5 +5,6 @@ mod brdf;
 mod common;
 mod concurrency;
 mod editing;
+mod hull;
 mod pca;
 mod properties;

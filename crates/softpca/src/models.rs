@@ -31,8 +31,9 @@ use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Version of the model file format.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the model file format. 2: hulls from the pure-Rust Quickhull (facet order and
+/// content differ from version 1's Qhull facets).
+pub const FORMAT_VERSION: u32 = 2;
 /// First 8 bytes of every model file.
 pub const MAGIC: &[u8; 8] = b"SOFTPCA\0";
 /// Environment variable overriding the cache directory.

@@ -502,8 +502,8 @@ pub fn merl_files(dir: &Path) -> Result<Vec<PathBuf>, TrainError> {
 
 /// Revision of what training computes: part of every cache key, so a model set cached by a build
 /// whose training gave other results is not reused. Bump it whenever the training code changes
-/// its output (not for speed-ups that reproduce it).
-pub const TRAINING_REVISION: u32 = 3;
+/// its output (not for speed-ups that reproduce it). 4: pure-Rust convex hulls.
+pub const TRAINING_REVISION: u32 = 4;
 
 /// Cache key of a source and parameters (and [`TRAINING_REVISION`]).
 pub fn cache_key(source: &TrainingSource, params: &TrainParams) -> Result<CacheKey, TrainError> {

@@ -18,7 +18,8 @@ use std::time::Instant;
 /// Time the pipeline's steps and print their medians.
 ///
 /// Keys (ms unless named otherwise): tabulate_one_ms, merl_read_ms, merl_write_ms, pca_train_s,
-/// project_ms, reconstruct_ms, rbf_eval_us (all 14 networks at one point), hull_build_ms,
+/// project_ms, reconstruct_ms, rbf_eval_us (all 14 networks at one point), hull_build_ms (one
+/// convex hull of a model's training rows, the slower basis),
 /// edit_ms (one attribute edit to convergence without a switch, median over ≥ 20 start
 /// points/attributes), edit_switch_ms (one edit that switches basis), edit_table_ms (building an
 /// edited state's table: reconstruction, residual, energy check), edit_evaluation_ms (what the
@@ -138,10 +139,21 @@ pub fn run(args: Args) -> Result<()> {
     let rated = &ready.perceptual.rated;
     let pts: Vec<[f64; 5]> = rated.iter().map(|r| r.x(BasisKind::Full)).collect();
     let spec: Vec<f64> = rated.iter().map(|r| r.specularity).collect();
-    let mut h = Vec::new();
-    for _ in 0..5.min(n) {
-        h.push(time_ms(|| ConvexHull::build5(&pts)).0);
+    // The model hulls: the attribute-training rows in each basis; the slower basis' median.
+    let mut h_by_basis = Vec::new();
+    for kind in [BasisKind::Full, BasisKind::Soft] {
+        let hp: Vec<[f64; 5]> = rated
+            .iter()
+            .filter(|r| r.ratings.is_some())
+            .map(|r| r.x(kind))
+            .collect();
+        let mut h = Vec::new();
+        for _ in 0..n.max(5) {
+            h.push(time_ms(|| ConvexHull::build5(&hp)).0);
+        }
+        h_by_basis.push(median(h));
     }
+    let hull_build_ms = h_by_basis.iter().copied().fold(0.0, f64::max);
     let fparams: FrontierParams = ready.perceptual.frontier_full.params().clone();
     let mut st = Vec::new();
     for _ in 0..3 {
@@ -203,7 +215,7 @@ pub fn run(args: Args) -> Result<()> {
         "project_ms": median(p),
         "reconstruct_ms": median(rc),
         "rbf_eval_us": median(e),
-        "hull_build_ms": median(h),
+        "hull_build_ms": hull_build_ms,
         "edit_ms": median(plain.clone()),
         "edit_switch_ms": if switching.is_empty() { None } else { Some(median(switching.clone())) },
         "edit_table_ms": median(table_ms),

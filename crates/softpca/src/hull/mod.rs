@@ -1,15 +1,22 @@
 //! The convex hull of the training coordinates of a basis as linear constraints `A·x ≤ b`
 //! (Serrano et al.'s editor keeps edits inside it; paper §6).
 //!
-//! The hull is computed by Qhull (the `qhull` crate, which bundles Qhull's C source) with
-//! triangulated output (`Qt`, as scipy's `ConvexHull`), and kept only as its facet hyperplanes:
-//! unit outward normals `a_i` and offsets `b_i`, so membership is `max_i (a_i·x − b_i) ≤ tol`.
+//! The hull is computed by a pure-Rust general-dimension Quickhull ([`quickhull`]: joggled input,
+//! facets refit to the unperturbed points and checked against all of them; its docs give the
+//! tolerance strategy) and kept as its facet hyperplanes: unit outward normals `a_i` and offsets
+//! `b_i`, one per distinct hyperplane, so membership is `max_i (a_i·x − b_i) ≤ tol`. On points in
+//! general position (the training sets) the facets are the simplicial facets Qhull's triangulated
+//! output (`Qt`) gives; with the optional cargo feature `qhull`, [`ConvexHull::build_qhull`] builds
+//! the same type with Qhull itself, for comparison (it needs libclang to build).
 //!
 //! Two ways back into the hull for a point outside it:
-//! - [`ConvexHull::project`]: the Euclidean projection (closest point of the hull), by Hildreth's
-//!   dual coordinate ascent (Dykstra's method specialised to half-spaces), finished by a short
-//!   retraction toward the centroid if a residual violation above the tolerance remains — so the
-//!   result is always inside;
+//! - [`ConvexHull::project`]: the Euclidean projection (closest point of the hull), by the dual
+//!   active-set method of Goldfarb & Idnani for `min ½‖y − x‖²` subject to `A·y ≤ b`: from `x`,
+//!   the most violated facet joins the working set (at most `dim` facets, dropping one whose
+//!   multiplier would turn negative) until none is violated; each step is one pass over the
+//!   facets and a `dim`-sized orthogonalisation, and the result is exact (KKT) to round-off. If
+//!   the iteration cap is reached or round-off leaves a violation above the tolerance, the result
+//!   is retracted toward the centroid — so it is always inside;
 //! - [`ConvexHull::retract`]: the exact intersection of the segment centroid → x with the boundary
 //!   (one pass over the facets), optionally a margin inside.
 //!
@@ -24,6 +31,10 @@
 //! assert!((p.point[0] - 1.0).abs() < 1e-6 && (p.point[1] - 0.5).abs() < 1e-6);
 //! ```
 
+#[cfg(test)]
+mod brute_force_tests;
+pub mod quickhull;
+
 use serde::{Deserialize, Serialize};
 
 /// Why a hull could not be built.
@@ -32,7 +43,23 @@ pub enum HullError {
     /// Too few points, ragged rows or non-finite coordinates.
     #[error("convex hull input: {0}")]
     Input(String),
-    /// Qhull reported an error (e.g. all points in a lower-dimensional subspace).
+    /// The points lie in a lower-dimensional affine subspace (within
+    /// [`quickhull::RANK_TOL`] of their coordinate range), so they have no full-dimensional hull.
+    #[error(
+        "convex hull: the points span only a {affine_dim}-dimensional affine subspace of \
+         {dim}-D space (a {dim}-D hull needs full dimension)"
+    )]
+    Degenerate {
+        /// Dimension of the points.
+        dim: usize,
+        /// Dimension of the affine subspace they span.
+        affine_dim: usize,
+    },
+    /// Round-off defeated every joggle (see [`quickhull`]); not seen on real inputs.
+    #[error("convex hull: numerical failure: {0}")]
+    Numerical(String),
+    /// Qhull reported an error (only with the `qhull` feature).
+    #[cfg(feature = "qhull")]
     #[error("qhull: {0}")]
     Qhull(String),
     /// The deserialised hull is inconsistent.
@@ -54,7 +81,7 @@ pub struct ConvexHull {
     vertices: Vec<usize>,
     /// Number of input points.
     n_points: usize,
-    /// Seconds Qhull took (computation only, excluding copying the facets).
+    /// Seconds the build took.
     #[serde(default)]
     build_seconds: f64,
 }
@@ -68,25 +95,48 @@ pub struct Projection {
     pub distance: f64,
     /// Whether the input was already inside (then `point` is the input).
     pub was_inside: bool,
-    /// Sweeps over the facets the projection took.
+    /// Steps of the active-set method.
     pub sweeps: usize,
     /// Whether the final centroid retraction was needed to remove a residual violation.
     pub retracted: bool,
 }
 
 impl ConvexHull {
-    /// Default membership tolerance (Qhull's round-off on these coordinates is ~1e-15).
+    /// Default membership tolerance. Every input point satisfies every facet within
+    /// [`quickhull::FACET_TOL`] times the coordinate range (≈ 1e-10 on the training sets).
     pub const TOLERANCE: f64 = 1e-9;
 
     /// Builds the hull of `points` (all rows the same dimension ≥ 2, at least dim + 1 points,
-    /// full-dimensional).
+    /// full-dimensional; duplicates and points on facets are fine).
     pub fn build(points: &[Vec<f64>]) -> Result<ConvexHull, HullError> {
+        let (dim, flat, centroid) = Self::check_input(points)?;
+        let t0 = std::time::Instant::now();
+        let f = quickhull::hull(&flat, points.len(), dim)?;
+        let build_seconds = t0.elapsed().as_secs_f64();
+        let hull = ConvexHull {
+            dim,
+            normals: f.normals,
+            offsets: f.offsets,
+            centroid,
+            vertices: f.vertices,
+            n_points: points.len(),
+            build_seconds,
+        };
+        hull.validate()?;
+        Ok(hull)
+    }
+
+    /// Dimension, row-major coordinates and centroid of valid input.
+    fn check_input(points: &[Vec<f64>]) -> Result<(usize, Vec<f64>, Vec<f64>), HullError> {
         let dim = points
             .first()
             .map(Vec::len)
             .ok_or_else(|| HullError::Input("no points".into()))?;
-        if dim < 2 {
-            return Err(HullError::Input(format!("dimension {dim} < 2")));
+        if !(2..=quickhull::MAX_DIM).contains(&dim) {
+            return Err(HullError::Input(format!(
+                "dimension {dim} outside 2..={}",
+                quickhull::MAX_DIM
+            )));
         }
         if points.len() <= dim {
             return Err(HullError::Input(format!(
@@ -113,6 +163,15 @@ impl ConvexHull {
                 centroid[d] += p[d] / points.len() as f64;
             }
         }
+        Ok((dim, flat, centroid))
+    }
+
+    /// Builds the hull with Qhull (`Qt`, triangulated, as before the pure-Rust Quickhull), for
+    /// comparison. Facets are Qhull's, one per simplicial facet (a face split into simplices
+    /// repeats its hyperplane); vertices are Qhull's vertex list.
+    #[cfg(feature = "qhull")]
+    pub fn build_qhull(points: &[Vec<f64>]) -> Result<ConvexHull, HullError> {
+        let (dim, flat, centroid) = Self::check_input(points)?;
         let t0 = std::time::Instant::now();
         let qh = qhull::Qh::builder()
             .compute(true)
@@ -200,7 +259,7 @@ impl ConvexHull {
     pub fn point_count(&self) -> usize {
         self.n_points
     }
-    /// Seconds Qhull took when the hull was built.
+    /// Seconds the build took (0 for a hull loaded from a file written before this was stored).
     pub fn build_seconds(&self) -> f64 {
         self.build_seconds
     }
@@ -278,9 +337,8 @@ impl ConvexHull {
         self.project_with(x, Self::TOLERANCE, 5000)
     }
 
-    /// [`ConvexHull::project`] with an explicit tolerance and sweep cap.
-    #[allow(clippy::needless_range_loop)] // dual variables and facets share the index
-    pub fn project_with(&self, x: &[f64], tol: f64, max_sweeps: usize) -> Projection {
+    /// [`ConvexHull::project`] with an explicit tolerance and iteration cap.
+    pub fn project_with(&self, x: &[f64], tol: f64, max_iterations: usize) -> Projection {
         if x.len() != self.dim {
             return Projection {
                 point: self.centroid.clone(),
@@ -299,34 +357,107 @@ impl ConvexHull {
                 retracted: false,
             };
         }
-        let m = self.facet_count();
-        let mut lambda = vec![0.0f64; m];
+        let d = self.dim;
+        let scale = x
+            .iter()
+            .chain(&self.centroid)
+            .fold(1.0f64, |m, v| m.max(v.abs()));
+        let stop = 1e-13 * scale;
+        // Dual active set (Goldfarb & Idnani 1983, Hessian = identity): y stays the minimiser of
+        // ½‖y − x‖² on the working facets' planes with multipliers λ ≥ 0, i.e.
+        // x − y = Σ λ_w a_w; the most violated facet is added until none is violated.
         let mut y = x.to_vec();
-        let mut sweeps = 0;
-        while sweeps < max_sweeps {
-            sweeps += 1;
-            let mut max_change = 0.0f64;
-            for i in 0..m {
-                let s = self.slack(i, &y);
-                // Normals are unit vectors: δ = slack / ‖a‖² = slack.
-                let new = (lambda[i] + s).max(0.0);
-                let d = new - lambda[i];
-                if d != 0.0 {
-                    let n = &self.normals[i * self.dim..(i + 1) * self.dim];
-                    for (yk, nk) in y.iter_mut().zip(n) {
-                        *yk -= d * nk;
-                    }
-                    lambda[i] = new;
-                    max_change = max_change.max(d.abs());
-                }
-            }
-            if max_change < tol * 1e-3 && self.max_violation(&y) <= tol {
+        let mut work: Vec<usize> = Vec::with_capacity(d);
+        let mut lambda: Vec<f64> = Vec::with_capacity(d);
+        let mut q: Vec<f64> = Vec::with_capacity(d * d);
+        let mut r_mat: Vec<f64> = Vec::with_capacity(d * d);
+        let mut iterations = 0;
+        'outer: loop {
+            let (p, viol) = (0..self.facet_count())
+                .map(|i| (i, self.slack(i, &y)))
+                .fold((usize::MAX, stop), |b, c| if c.1 > b.1 { c } else { b });
+            if p == usize::MAX || viol <= stop {
                 break;
             }
+            let ap = self.normal(p);
+            let mut lambda_p = 0.0;
+            loop {
+                iterations += 1;
+                if iterations > max_iterations {
+                    break 'outer;
+                }
+                // Orthonormal basis q of the working normals, a_w = Σ_i R[i][j] q_i.
+                let k = work.len();
+                q.clear();
+                r_mat.clear();
+                r_mat.resize(k * k, 0.0);
+                for (j, &w) in work.iter().enumerate() {
+                    let mut v = self.normal(w).to_vec();
+                    for _ in 0..2 {
+                        for (i, qi) in q.chunks_exact(d).enumerate() {
+                            let c: f64 = v.iter().zip(qi).map(|(a, b)| a * b).sum();
+                            r_mat[i * k + j] += c;
+                            v.iter_mut().zip(qi).for_each(|(a, b)| *a -= c * b);
+                        }
+                    }
+                    let len = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+                    r_mat[j * k + j] = len;
+                    q.extend(v.iter().map(|a| a / len));
+                }
+                // a_p = z + Σ_j r_j a_w_j with z orthogonal to the working normals.
+                let c: Vec<f64> = q
+                    .chunks_exact(d)
+                    .map(|qi| qi.iter().zip(ap).map(|(a, b)| a * b).sum())
+                    .collect();
+                let mut z = ap.to_vec();
+                for (ci, qi) in c.iter().zip(q.chunks_exact(d)) {
+                    z.iter_mut().zip(qi).for_each(|(a, b)| *a -= ci * b);
+                }
+                let mut r = c.clone();
+                for i in (0..k).rev() {
+                    let s: f64 = (i + 1..k).map(|j| r_mat[i * k + j] * r[j]).sum();
+                    r[i] = (r[i] - s) / r_mat[i * k + i];
+                }
+                let zz: f64 = z.iter().map(|a| a * a).sum();
+                // Partial step: the largest that keeps every working multiplier ≥ 0.
+                let mut t2 = f64::INFINITY;
+                let mut leave = None;
+                for (j, (&l, &rj)) in lambda.iter().zip(&r).enumerate() {
+                    if rj > 1e-14 && l / rj < t2 {
+                        t2 = l / rj;
+                        leave = Some(j);
+                    }
+                }
+                let t1 = if zz > 1e-24 {
+                    self.slack(p, &y) / zz
+                } else {
+                    f64::INFINITY
+                };
+                let t = t1.min(t2);
+                if !t.is_finite() {
+                    // a_p depends on the working normals with no multiplier to trade: cannot
+                    // happen for a non-empty polytope.
+                    break 'outer;
+                }
+                if t1.is_finite() {
+                    y.iter_mut().zip(&z).for_each(|(a, b)| *a -= t * b);
+                }
+                lambda.iter_mut().zip(&r).for_each(|(l, rj)| *l -= t * rj);
+                lambda_p += t;
+                if t1 <= t2 {
+                    work.push(p);
+                    lambda.push(lambda_p);
+                    break;
+                }
+                if let Some(j) = leave {
+                    work.remove(j);
+                    lambda.remove(j);
+                }
+            }
         }
+        // Round-off (or the iteration cap) may leave y just outside: pull it in.
         let mut retracted = false;
         if self.max_violation(&y) > tol {
-            // Residual violation after the sweep cap: move to the boundary along the centroid ray.
             y = self.retract(&y, 1e-9).0;
             retracted = true;
         }
@@ -340,7 +471,7 @@ impl ConvexHull {
             point: y,
             distance,
             was_inside: false,
-            sweeps,
+            sweeps: iterations,
             retracted,
         }
     }
@@ -397,8 +528,14 @@ mod tests {
                     .map(|(a, b)| (a - b) * (a - b))
                     .sum::<f64>()
                     .sqrt();
-                assert!(dq >= p.distance - 1e-6, "{dq} < {}", p.distance);
+                assert!(dq >= p.distance - 1e-9, "{dq} < {}", p.distance);
+                // Variational inequality of the projection onto a convex set: (x − y)·(q − y) ≤ 0.
+                let vi: f64 = (0..5)
+                    .map(|k| (x[k] - p.point[k]) * (q[k] - p.point[k]))
+                    .sum();
+                assert!(vi <= 1e-9, "not the closest point: (x − y)·(q − y) = {vi}");
             }
+            assert!(!p.retracted && p.sweeps < 50, "{} iterations", p.sweeps);
             // Retraction lands inside and is no closer than the projection.
             let (r, t) = h.retract(&x, 1e-9);
             assert!(t < 1.0 && h.contains(&r, 1e-9));
