@@ -1,0 +1,305 @@
+//! A Monte Carlo renderer of the [`crate::render`] sphere under an HDR environment
+//! ([`EnvMap`]), with multiple importance sampling of the BRDF ([`TableSampler`]) and of the
+//! environment ([`EnvSampler`]).
+//!
+//! The scene, camera and shading frame are those of [`crate::render`] (orthographic view of the
+//! unit sphere from `+z`, one ray through each pixel centre). The sphere is convex, so every
+//! direction above a point's tangent plane sees the environment: the image is direct lighting
+//! only, `L = ∫ f·cos θi·L_env dωi`, estimated per pixel from `spp` samples of the chosen
+//! [`Strategy`].
+//!
+//! **Reproducibility**: each pixel draws from its own [`SplitMix64`] stream seeded by
+//! `(seed, pixel index)` and sums its samples in order, so the image is bit-identical whatever
+//! the number of threads.
+//!
+//! ```
+//! use brdf_core::envmap::{EnvMap, EnvSampler};
+//! use brdf_core::pathtrace::{PathTraceOptions, render_env};
+//! use brdf_core::sampling::{SamplerOptions, TableSampler};
+//! use brdf_core::{BrdfTable, Grid};
+//! use std::sync::Arc;
+//! // White furnace: a Lambertian of albedo 0.5 under a uniform environment of radiance 1
+//! // reflects exactly 0.5 everywhere.
+//! let t = Arc::new(BrdfTable::constant(Grid::COARSE, [0.5 / std::f32::consts::PI; 3], None));
+//! let sampler = TableSampler::new(t, &SamplerOptions::default());
+//! let env = EnvMap::constant(32, 16, [1.0; 3]);
+//! let img = render_env(&sampler, &env, &EnvSampler::new(&env),
+//!     &PathTraceOptions { size: 16, spp: 64, ..Default::default() }, &|_| {});
+//! let centre = img.rgb[8 * 16 + 8][0];
+//! assert!((centre - 0.5).abs() < 0.02, "{centre}");
+//! ```
+
+use crate::envmap::{EnvMap, EnvSampler};
+use crate::render::{LinearImage, pixel_normal, shading_frame};
+use crate::sampling::TableSampler;
+use crate::sampling::rng::SplitMix64;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// How each sample is drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Strategy {
+    /// One BRDF sample and one environment sample per spp, weighted by the power heuristic
+    /// (β = 2; Veach 1997).
+    #[default]
+    MisPower,
+    /// As `MisPower` with the balance heuristic.
+    MisBalance,
+    /// BRDF sampling only (environment looked up in the sampled direction).
+    Brdf,
+    /// Environment sampling only (BRDF evaluated in the sampled direction).
+    Light,
+}
+
+/// Options of [`render_env`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathTraceOptions {
+    /// Image width and height in pixels.
+    pub size: usize,
+    /// Samples per pixel (each MIS sample is one BRDF and one environment sample).
+    pub spp: usize,
+    /// Seed of the per-pixel random streams.
+    pub seed: u64,
+    /// Sampling strategy.
+    pub strategy: Strategy,
+    /// Exposure in stops for the PNG.
+    pub exposure_ev: f64,
+}
+
+impl Default for PathTraceOptions {
+    fn default() -> Self {
+        PathTraceOptions {
+            size: 256,
+            spp: 64,
+            seed: 0,
+            strategy: Strategy::MisPower,
+            exposure_ev: 0.0,
+        }
+    }
+}
+
+#[inline]
+fn mis_weight(strategy: Strategy, p: f64, other: f64) -> f64 {
+    match strategy {
+        Strategy::MisPower => {
+            let (a, b) = (p * p, other * other);
+            if a + b > 0.0 { a / (a + b) } else { 0.0 }
+        }
+        Strategy::MisBalance => {
+            if p + other > 0.0 {
+                p / (p + other)
+            } else {
+                0.0
+            }
+        }
+        Strategy::Brdf | Strategy::Light => 1.0,
+    }
+}
+
+/// Radiance estimate of one pixel (linear RGB) from `spp` samples of its own stream.
+pub fn pixel_radiance(
+    sampler: &TableSampler,
+    env: &EnvMap,
+    env_sampler: &EnvSampler,
+    normal: DVec3,
+    options: &PathTraceOptions,
+    rng: &mut SplitMix64,
+) -> [f64; 3] {
+    let (t, b, n) = shading_frame(normal);
+    let to_local = |v: DVec3| DVec3::new(v.dot(t), v.dot(b), v.dot(n));
+    let to_world = |v: DVec3| t * v.x + b * v.y + n * v.z;
+    let wo = to_local(DVec3::Z);
+    let strategy = options.strategy;
+    let use_brdf = strategy != Strategy::Light;
+    let use_light = strategy != Strategy::Brdf;
+    let mut acc = [0.0f64; 3];
+    for _ in 0..options.spp {
+        if use_brdf {
+            if let Some(s) = sampler.sample(wo, rng.next_2d()) {
+                let wi_world = to_world(s.wi_local);
+                let le = env.radiance(wi_world);
+                let w = if use_light {
+                    mis_weight(strategy, s.pdf, env_sampler.pdf(wi_world))
+                } else {
+                    1.0
+                };
+                let k = w * s.wi_local.z / s.pdf;
+                for c in 0..3 {
+                    acc[c] += s.value_rgb[c] as f64 * le[c] as f64 * k;
+                }
+            }
+        } else {
+            // Keep the stream aligned between strategies.
+            rng.next_2d();
+        }
+        if use_light {
+            if let Some(l) = env_sampler.sample(env, rng.next_2d()) {
+                let wi = to_local(l.dir_world);
+                if wi.z > 0.0 {
+                    let f = sampler.eval(wi, wo);
+                    let w = if use_brdf {
+                        mis_weight(strategy, l.pdf, sampler.pdf(wo, wi))
+                    } else {
+                        1.0
+                    };
+                    let k = w * wi.z / l.pdf;
+                    for c in 0..3 {
+                        acc[c] += f[c] as f64 * l.radiance_rgb[c] as f64 * k;
+                    }
+                }
+            }
+        } else {
+            rng.next_2d();
+        }
+    }
+    let inv = 1.0 / options.spp.max(1) as f64;
+    acc.map(|v| v * inv)
+}
+
+/// Render the sphere under `env`; `progress(rows_done)` is called after each finished row (from
+/// worker threads).
+pub fn render_env(
+    sampler: &TableSampler,
+    env: &EnvMap,
+    env_sampler: &EnvSampler,
+    options: &PathTraceOptions,
+    progress: &(dyn Fn(usize) + Sync),
+) -> LinearImage {
+    let n = options.size.max(1);
+    let mut rgb = vec![[0.0f32; 3]; n * n];
+    let mut mask = vec![false; n * n];
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    rgb.par_chunks_mut(n)
+        .zip(mask.par_chunks_mut(n))
+        .enumerate()
+        .for_each(|(py, (row, mrow))| {
+            for px in 0..n {
+                let Some(normal) = pixel_normal(px, py, n) else {
+                    continue;
+                };
+                mrow[px] = true;
+                let mut rng = SplitMix64::for_stream(options.seed, (py * n + px) as u64);
+                let l = pixel_radiance(sampler, env, env_sampler, normal, options, &mut rng);
+                row[px] = [l[0] as f32, l[1] as f32, l[2] as f32];
+            }
+            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(d);
+        });
+    LinearImage {
+        width: n,
+        height: n,
+        rgb,
+        mask,
+        exposure_ev: options.exposure_ev,
+    }
+}
+
+/// Relative RMS difference of two images over the pixels both cover:
+/// `√(Σ|a − b|²) / √(Σ|b|²)` over all channels (`b` is the reference).
+pub fn relative_rms(a: &LinearImage, reference: &LinearImage) -> f64 {
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    for i in 0..a.rgb.len().min(reference.rgb.len()) {
+        if !(a.mask[i] && reference.mask[i]) {
+            continue;
+        }
+        for c in 0..3 {
+            let (x, y) = (a.rgb[i][c] as f64, reference.rgb[i][c] as f64);
+            num += (x - y) * (x - y);
+            den += y * y;
+        }
+    }
+    if den > 0.0 {
+        (num / den).sqrt()
+    } else {
+        f64::NAN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::render::{DirectionalLight, RenderOptions, render_table};
+    use crate::sampling::SamplerOptions;
+    use crate::{BrdfTable, Grid, Interpolation};
+    use std::sync::Arc;
+
+    fn glossy() -> Arc<BrdfTable> {
+        lobe_table(300, 20.0)
+    }
+
+    /// A diffuse base plus a θh lobe `a·cos^k θh` on the coarse grid.
+    fn lobe_table(k: i32, amp: f32) -> Arc<BrdfTable> {
+        let g = Grid::COARSE;
+        let cells: Vec<[f32; 3]> = (0..g.cell_count())
+            .map(|flat| {
+                let a = g.cell_angles(g.cell(flat));
+                let lobe = amp * a.theta_h_rad.cos().powi(k) as f32;
+                [0.1 + lobe, 0.06 + lobe, 0.03 + lobe]
+            })
+            .collect();
+        Arc::new(BrdfTable::from_rgb_cells(g, &cells))
+    }
+
+    #[test]
+    fn bit_reproducible_across_thread_counts() {
+        let s = TableSampler::new(glossy(), &SamplerOptions::default());
+        let env = EnvMap::synthetic_sky(64, DVec3::new(0.3, 0.8, 0.5), 4.0, 200.0);
+        let es = EnvSampler::new(&env);
+        let o = PathTraceOptions {
+            size: 24,
+            spp: 4,
+            seed: 7,
+            ..Default::default()
+        };
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| render_env(&s, &env, &es, &o, &|_| {}));
+        let many = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap()
+            .install(|| render_env(&s, &env, &es, &o, &|_| {}));
+        assert_eq!(one, many);
+    }
+
+    #[test]
+    fn disk_light_converges_to_the_directional_render() {
+        // A broad lobe: the nearest-cell table is then nearly constant over the disk.
+        let t = lobe_table(20, 2.0);
+        let s = TableSampler::new(t.clone(), &SamplerOptions::default());
+        let light = DirectionalLight::new(35.0, 50.0, std::f64::consts::PI);
+        let reference = render_table(
+            &t,
+            Interpolation::Nearest,
+            &RenderOptions {
+                size: 32,
+                lights: vec![light],
+                exposure_ev: 0.0,
+            },
+        );
+        let env = EnvMap::disk_light(2048, light.direction_world(), 0.25, light.irradiance);
+        let es = EnvSampler::new(&env);
+        let mut last = f64::INFINITY;
+        for spp in [4, 16, 64, 256] {
+            let img = render_env(
+                &s,
+                &env,
+                &es,
+                &PathTraceOptions {
+                    size: 32,
+                    spp,
+                    ..Default::default()
+                },
+                &|_| {},
+            );
+            let e = relative_rms(&img, &reference);
+            eprintln!("disk light, {spp} spp: relative RMS {e:.4}");
+            assert!(e < last, "{spp}: {e}");
+            last = e;
+        }
+        assert!(last < 0.05, "{last}");
+    }
+}

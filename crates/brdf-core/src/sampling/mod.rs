@@ -1,0 +1,758 @@
+//! Importance sampling of a tabulated isotropic BRDF, for renderers: draw an incident direction
+//! `wi` for a given outgoing `wo` with a density close to `luminance(f(wi, wo))·cos θi`, and
+//! evaluate that density exactly.
+//!
+//! # The scheme, and why
+//!
+//! The distribution is tabulated in **half-vector space relative to `wo`**:
+//! `h = normalize(wi + wo)` with polar angle θh from the normal and azimuth φh measured from
+//! `wo`'s azimuth. Per outgoing-elevation bin (θo, uniform bins over [0°, 90°)), a 2-D
+//! piecewise-constant distribution over (θh, φh) cells is stored as a marginal CDF over θh and
+//! conditional CDFs over φh.
+//!
+//! - **θh bins are the table's own θh bins** (MERL's square-root spacing, `θh = (i/n)²·90°`): the
+//!   first bins of the MERL grid are 0.011°, 0.044°, … wide, which resolves the specular peak of a
+//!   mirror-like metal (chrome) exactly where the measurement itself does, without a warping
+//!   heuristic. An incident-direction (θi, φi) grid would have to be re-centred on the mirror
+//!   direction and still could not follow a lobe much narrower than its cells.
+//! - **Why per-θo bins are enough**: in half-vector space the specular peak sits at θh = 0 for
+//!   every `wo`, so the shape of the distribution changes slowly with θo (Fresnel, shadowing,
+//!   the horizon); the bin of `wo` is used as is, never interpolated, so [`TableSampler::pdf`] is
+//!   the exact density [`TableSampler::sample`] draws from.
+//! - **Isotropy**: φh is measured from `wo`'s azimuth, and the distribution is symmetric under
+//!   φh → −φh, so only φh ∈ [0, π] is stored and the sign is drawn from the remapped sample.
+//! - **Inside a cell** h is uniform in solid angle (uniform in cos θh and φh), so the density of
+//!   h is the cell's probability over its solid angle and stays bounded at θh = 0. The density of
+//!   `wi = 2(wo·h)h − wo` follows with the reflection Jacobian `dωh/dωi = 1/(4 wo·h)`.
+//! - **Cell weights** are `∫cell Y(f)·cos θi·4(wo·h) dωh`, averaged over the θo bin (its edges
+//!   and centre, trapezoid weights) so that every `wo` of the bin finds mass in the cells valid
+//!   for it, estimated with `supersample²` stratified points per cell on the table's
+//!   nearest-cell lookup (`Y` = Rec. 709 luminance). Invalid cells evaluate to 0, so they get no
+//!   samples.
+//! - **Defensive mixture**: a fraction ([`SamplerOptions::defensive_fraction`], 5 % by default)
+//!   of the samples are cosine-weighted, so the density is positive wherever `f·cos θi` may be
+//!   (a cell whose sub-samples all missed a feature, a `wo` away from its bin's centre) and the
+//!   estimator's weight `f·cos θi/pdf` is bounded by `π·f/ε`.
+//!
+//! A sample whose reflected direction falls below the horizon (or behind h) for the actual `wo`
+//! is rejected (`None`): only cells next to the horizon, whose weight goes to 0 with cos θi, can
+//! do that, so the lost mass is tiny; `pdf` integrates to 1 minus that mass over the hemisphere.
+//!
+//! Building reads the table only through [`BrdfTable::eval`]; the distribution
+//! ([`SamplingDistribution`], serde-serializable) holds no table values, only the table's
+//! digest, so a renderer can cache it beside the table and re-attach it with
+//! [`TableSampler::with_distribution`].
+//!
+//! ```
+//! use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
+//! use brdf_core::{BrdfTable, Grid};
+//! use glam::DVec3;
+//! use std::sync::Arc;
+//! // A Lambertian table of albedo 0.5 (any MERL table read with `read_merl` works the same).
+//! let table = Arc::new(BrdfTable::constant(Grid::COARSE, [0.5 / std::f32::consts::PI; 3], Some(0.0)));
+//! let sampler = TableSampler::new(table, &SamplerOptions::default());
+//! let wo = DVec3::new(0.5, 0.0, 0.866);
+//! let mut rng = SplitMix64::new(1);
+//! let n = 20_000;
+//! let mut albedo = 0.0;
+//! for _ in 0..n {
+//!     if let Some(s) = sampler.sample(wo, rng.next_2d()) {
+//!         albedo += s.weight()[0] / n as f64; // f·cos θi / pdf
+//!         assert!((s.pdf - sampler.pdf(wo, s.wi_local)).abs() <= 1e-9 * s.pdf);
+//!     }
+//! }
+//! assert!((albedo - 0.5).abs() < 0.01, "{albedo}");
+//! ```
+
+pub mod chi2;
+pub mod rng;
+
+use crate::merl::Grid;
+use crate::table::BrdfTable;
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::sync::Arc;
+
+/// Version of the serialized [`SamplingDistribution`] layout.
+pub const DISTRIBUTION_VERSION: u32 = 1;
+
+/// Largest θo the weights are evaluated at (just above the horizon; radians).
+const THETA_O_MAX: f64 = FRAC_PI_2 - 1e-3;
+
+/// A valid cell's weight is at least this fraction of its θh ring's mean `Y·cos θi` density.
+const WEIGHT_FLOOR: f64 = 0.1;
+
+/// The largest f64 below 1 (samples are clamped into [0, 1)).
+const ONE_MINUS: f64 = 1.0 - f64::EPSILON / 2.0;
+
+/// Rec. 709 luminance weights of the table's RGB channels.
+pub const LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
+
+/// Parameters of [`SamplingDistribution::build`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SamplerOptions {
+    /// Bins of the outgoing elevation θo over [0°, 90°) (uniform in θo).
+    pub theta_o_bins: usize,
+    /// θh bins (square-root spacing like MERL); `None` uses the table grid's θh resolution.
+    pub theta_h_bins: Option<usize>,
+    /// φh bins over [0, π] (mirrored to [−π, 0]).
+    pub phi_h_bins: usize,
+    /// Stratified evaluation points per cell and axis when building the weights.
+    pub supersample: usize,
+    /// Fraction of cosine-weighted samples in the mixture, in (0, 1] (the minimum when
+    /// `adapt_defensive`).
+    pub defensive_fraction: f64,
+    /// Choose each θo bin's fraction (≥ `defensive_fraction`) to minimise the estimated
+    /// variance of `f·cos θi / pdf`.
+    pub adapt_defensive: bool,
+}
+
+impl Default for SamplerOptions {
+    fn default() -> Self {
+        SamplerOptions {
+            theta_o_bins: 32,
+            theta_h_bins: None,
+            phi_h_bins: 32,
+            supersample: 2,
+            defensive_fraction: 0.05,
+            adapt_defensive: true,
+        }
+    }
+}
+
+/// Why a distribution cannot be attached to a table.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SamplingError {
+    /// The distribution was built from a different table.
+    #[error(
+        "sampling distribution was built for another table (digest {expected:016x}, table has {got:016x})"
+    )]
+    TableMismatch {
+        /// Digest stored in the distribution.
+        expected: u64,
+        /// Digest of the given table.
+        got: u64,
+    },
+    /// The serialized layout is from another version or its arrays are inconsistent.
+    #[error("invalid sampling distribution: {0}")]
+    Invalid(String),
+}
+
+/// One sampled incident direction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrdfSample {
+    /// Unit incident direction in the local frame (z = normal), above the horizon.
+    pub wi_local: DVec3,
+    /// `f(wi, wo)` (RGB, 1/sr) by [`BrdfTable::eval`].
+    pub value_rgb: [f32; 3],
+    /// Density of `wi_local` in solid angle (1/sr), equal to [`TableSampler::pdf`].
+    pub pdf: f64,
+}
+
+impl BrdfSample {
+    /// The estimator weight `f·cos θi / pdf` per channel (the sample's contribution to the
+    /// directional albedo, or the factor on incident radiance in a path tracer).
+    #[inline]
+    pub fn weight(&self) -> [f64; 3] {
+        let k = self.wi_local.z / self.pdf;
+        self.value_rgb.map(|v| v as f64 * k)
+    }
+}
+
+/// The tabulated sampling density of one table (no table values; see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SamplingDistribution {
+    version: u32,
+    grid: Grid,
+    table_digest: u64,
+    options: SamplerOptions,
+    n_o: usize,
+    n_th: usize,
+    n_ph: usize,
+    /// cos of the θh bin edges, `n_th + 1` values, decreasing from 1.
+    cos_edges: Vec<f64>,
+    /// Per θo bin: marginal CDF over θh, `n_th + 1` values from 0 to 1.
+    marginal: Vec<f32>,
+    /// Per θo bin and θh bin: conditional CDF over φh, `n_ph + 1` values from 0 to 1.
+    conditional: Vec<f32>,
+    /// Per θo bin: whether the tabulated part has any mass (else sampling is cosine only).
+    has_mass: Vec<bool>,
+    /// Per θo bin: the fraction ε of cosine-weighted samples (1 without tabulated mass).
+    defensive: Vec<f64>,
+}
+
+/// A 64-bit digest of a table's grid and values (FNV-1a over the value bits), used to check that a
+/// cached distribution belongs to a table.
+pub fn table_digest(table: &BrdfTable) -> u64 {
+    let g = table.grid();
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut mix = |v: u64| {
+        h ^= v;
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    };
+    mix(g.theta_h_res as u64);
+    mix(g.theta_d_res as u64);
+    mix(g.phi_d_res as u64);
+    for pair in table.values().chunks(2) {
+        let a = pair[0].to_bits() as u64;
+        let b = pair.get(1).map_or(0, |v| v.to_bits() as u64);
+        mix(a | (b << 32));
+    }
+    h
+}
+
+/// Local-frame rotation about z taking azimuth 0 to `wo`'s azimuth: `(cos φo, sin φo)`.
+#[inline]
+fn azimuth_of(wo: DVec3) -> (f64, f64) {
+    let r = (wo.x * wo.x + wo.y * wo.y).sqrt();
+    if r > 1e-300 {
+        (wo.x / r, wo.y / r)
+    } else {
+        (1.0, 0.0)
+    }
+}
+
+/// Index of the last CDF entry ≤ `u` (so `cdf[i] ≤ u < cdf[i+1]` when `u < 1`).
+#[inline]
+fn find_interval(cdf: &[f32], u: f64) -> usize {
+    let n = cdf.len() - 1;
+    let i = cdf.partition_point(|&c| c as f64 <= u);
+    i.saturating_sub(1).min(n - 1)
+}
+
+/// Normalise non-negative weights into a CDF of `w.len() + 1` f32 values (0 … exactly 1); `None`
+/// when the total is 0.
+fn cdf_of(w: &[f64]) -> Option<Vec<f32>> {
+    let total: f64 = w.iter().sum();
+    if total.is_nan() || total <= 0.0 || !total.is_finite() {
+        return None;
+    }
+    let mut out = Vec::with_capacity(w.len() + 1);
+    out.push(0.0f32);
+    let mut acc = 0.0f64;
+    for v in w {
+        acc += v;
+        out.push((acc / total) as f32);
+    }
+    if let Some(last) = out.last_mut() {
+        *last = 1.0;
+    }
+    Some(out)
+}
+
+fn uniform_cdf(n: usize) -> Vec<f32> {
+    let mut c: Vec<f32> = (0..=n).map(|i| (i as f64 / n as f64) as f32).collect();
+    c[n] = 1.0;
+    c
+}
+
+#[inline]
+fn luminance(f: [f32; 3]) -> f64 {
+    LUMINANCE[0] * f[0] as f64 + LUMINANCE[1] * f[1] as f64 + LUMINANCE[2] * f[2] as f64
+}
+
+impl SamplingDistribution {
+    /// Build the distribution of `table` (in parallel over θo bins). Zero or degenerate option
+    /// values are raised to 1 (the defensive fraction is clamped into [1e-4, 1]).
+    pub fn build(table: &BrdfTable, options: &SamplerOptions) -> SamplingDistribution {
+        let grid = table.grid();
+        let n_o = options.theta_o_bins.max(1);
+        let n_th = options.theta_h_bins.unwrap_or(grid.theta_h_res).max(1);
+        let n_ph = options.phi_h_bins.max(1);
+        let ss = options.supersample.max(1);
+        let mut opts = *options;
+        opts.defensive_fraction = if options.defensive_fraction.is_finite() {
+            options.defensive_fraction.clamp(1e-4, 1.0)
+        } else {
+            SamplerOptions::default().defensive_fraction
+        };
+        let cos_edges: Vec<f64> = (0..=n_th)
+            .map(|i| {
+                let u = i as f64 / n_th as f64;
+                (u * u * FRAC_PI_2).cos()
+            })
+            .collect();
+        // φ of sub-sample points, shared by all cells.
+        let dphi = PI / n_ph as f64;
+        let per_bin: Vec<(Vec<f32>, Vec<f32>, bool)> = (0..n_o)
+            .into_par_iter()
+            .map(|k| {
+                // The bin's two edges and centre (trapezoid weights ¼, ½, ¼), so that every
+                // `wo` of the bin finds mass in the cells valid for it (the horizon in h-space
+                // moves with θo).
+                let wos: Vec<(DVec3, f64)> = [(0.0, 0.25), (0.5, 0.5), (1.0, 0.25)]
+                    .iter()
+                    .map(|&(x, w)| {
+                        let theta_o = ((k as f64 + x) / n_o as f64 * FRAC_PI_2).min(THETA_O_MAX);
+                        let (so, co) = theta_o.sin_cos();
+                        (DVec3::new(so, 0.0, co), w)
+                    })
+                    .collect();
+                let mut weights = vec![0.0f64; n_th * n_ph];
+                let mut cos_mass = vec![0.0f64; n_th * n_ph];
+                for i in 0..n_th {
+                    let (c0, c1) = (cos_edges[i], cos_edges[i + 1]);
+                    let omega = (c0 - c1) * dphi;
+                    for j in 0..n_ph {
+                        // (∫ Y·cos·4d, ∫ cos·4d, whether some points are zero and some not)
+                        let eval_cell = |m: usize| -> (f64, f64, bool) {
+                            let (mut acc, mut cos_acc) = (0.0f64, 0.0f64);
+                            let (mut zero, mut nonzero) = (false, false);
+                            for s in 0..m {
+                                let ct = c0 + (c1 - c0) * (s as f64 + 0.5) / m as f64;
+                                let st = (1.0 - ct * ct).max(0.0).sqrt();
+                                for t in 0..m {
+                                    let phi = (j as f64 + (t as f64 + 0.5) / m as f64) * dphi;
+                                    let (sp, cp) = phi.sin_cos();
+                                    let h = DVec3::new(st * cp, st * sp, ct);
+                                    for &(wo, w) in &wos {
+                                        let d = wo.dot(h);
+                                        let wi = 2.0 * d * h - wo;
+                                        if d <= 0.0 || wi.z <= 0.0 {
+                                            zero = true;
+                                            continue;
+                                        }
+                                        let y = luminance(table.eval(wi, wo));
+                                        if y > 0.0 {
+                                            nonzero = true;
+                                        } else {
+                                            zero = true;
+                                        }
+                                        acc += w * y * wi.z * 4.0 * d;
+                                        cos_acc += w * wi.z * 4.0 * d;
+                                    }
+                                }
+                            }
+                            let k = omega / (m * m) as f64;
+                            (acc * k, cos_acc * k, zero && nonzero)
+                        };
+                        // Whether the horizon (for some wo of the bin) crosses the cell: its
+                        // corners are valid for some wo and invalid for another.
+                        let (mut valid, mut invalid) = (false, false);
+                        for ct in [c0, c1] {
+                            let st = (1.0 - ct * ct).max(0.0).sqrt();
+                            for phi in [j as f64 * dphi, (j + 1) as f64 * dphi] {
+                                let (sp, cp) = phi.sin_cos();
+                                let h = DVec3::new(st * cp, st * sp, ct);
+                                for &(wo, _) in &wos {
+                                    let d = wo.dot(h);
+                                    if d > 0.0 && (2.0 * d * h - wo).z > 0.0 {
+                                        valid = true;
+                                    } else {
+                                        invalid = true;
+                                    }
+                                }
+                            }
+                        }
+                        let e = if valid && invalid {
+                            eval_cell(4 * ss)
+                        } else {
+                            let e = eval_cell(ss);
+                            if e.2 {
+                                // On the edge of invalid or zero cells: refine.
+                                eval_cell(2 * ss)
+                            } else {
+                                e
+                            }
+                        };
+                        weights[i * n_ph + j] = e.0;
+                        cos_mass[i * n_ph + j] = e.1;
+                    }
+                }
+                // Floor: a geometrically valid cell gets at least FLOOR × its θh ring's mean
+                // Y·cos density, so a feature the points missed next to the horizon or an
+                // invalid cell is not left to the defensive samples alone.
+                for (wr, cr) in weights.chunks_mut(n_ph).zip(cos_mass.chunks(n_ph)) {
+                    let (sw, sc): (f64, f64) = (wr.iter().sum(), cr.iter().sum());
+                    if sw > 0.0 && sc > 0.0 {
+                        let density = sw / sc;
+                        for (w, c) in wr.iter_mut().zip(cr) {
+                            *w = w.max(WEIGHT_FLOOR * density * c);
+                        }
+                    }
+                }
+                let rows: Vec<f64> = weights.chunks(n_ph).map(|r| r.iter().sum()).collect();
+                let (marginal, has) = match cdf_of(&rows) {
+                    Some(c) => (c, true),
+                    None => (uniform_cdf(n_th), false),
+                };
+                let mut conditional = Vec::with_capacity(n_th * (n_ph + 1));
+                for r in weights.chunks(n_ph) {
+                    conditional.extend(cdf_of(r).unwrap_or_else(|| uniform_cdf(n_ph)));
+                }
+                (marginal, conditional, has)
+            })
+            .collect();
+        let mut marginal = Vec::with_capacity(n_o * (n_th + 1));
+        let mut conditional = Vec::with_capacity(n_o * n_th * (n_ph + 1));
+        let mut has_mass = Vec::with_capacity(n_o);
+        for (m, c, h) in per_bin {
+            marginal.extend(m);
+            conditional.extend(c);
+            has_mass.push(h);
+        }
+        let defensive = has_mass
+            .iter()
+            .map(|h| if *h { opts.defensive_fraction } else { 1.0 })
+            .collect();
+        let mut dist = SamplingDistribution {
+            version: DISTRIBUTION_VERSION,
+            grid,
+            table_digest: table_digest(table),
+            options: opts,
+            n_o,
+            n_th,
+            n_ph,
+            cos_edges,
+            marginal,
+            conditional,
+            has_mass,
+            defensive,
+        };
+        if opts.adapt_defensive {
+            dist.choose_defensive(table);
+        }
+        dist
+    }
+
+    /// Check the layout after deserialising (array lengths, monotone CDFs ending at 1).
+    pub fn validate(&self) -> Result<(), SamplingError> {
+        let bad = |m: &str| Err(SamplingError::Invalid(m.to_string()));
+        if self.version != DISTRIBUTION_VERSION {
+            return bad("unsupported version");
+        }
+        if self.n_o == 0 || self.n_th == 0 || self.n_ph == 0 {
+            return bad("zero bins");
+        }
+        let lens_ok = self.cos_edges.len() == self.n_th + 1
+            && Some(self.marginal.len()) == self.n_o.checked_mul(self.n_th + 1)
+            && Some(self.conditional.len())
+                == self
+                    .n_o
+                    .checked_mul(self.n_th)
+                    .and_then(|v| v.checked_mul(self.n_ph + 1))
+            && self.has_mass.len() == self.n_o
+            && self.defensive.len() == self.n_o;
+        if !lens_ok {
+            return bad("array lengths do not match the bin counts");
+        }
+        let cdf_ok = |c: &[f32]| {
+            c.first() == Some(&0.0) && c.last() == Some(&1.0) && c.windows(2).all(|w| w[0] <= w[1])
+        };
+        if !self.marginal.chunks(self.n_th + 1).all(cdf_ok)
+            || !self.conditional.chunks(self.n_ph + 1).all(cdf_ok)
+        {
+            return bad("a CDF is not monotone from 0 to 1");
+        }
+        if !self
+            .defensive
+            .iter()
+            .zip(&self.has_mass)
+            .all(|(d, h)| *d > 0.0 && *d <= 1.0 && (*h || *d == 1.0))
+        {
+            return bad("defensive fraction outside (0, 1]");
+        }
+        Ok(())
+    }
+
+    /// The grid of the table it was built from.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// The digest of the table it was built from ([`table_digest`]).
+    pub fn digest(&self) -> u64 {
+        self.table_digest
+    }
+
+    /// The options it was built with (after clamping).
+    pub fn options(&self) -> &SamplerOptions {
+        &self.options
+    }
+
+    /// Heap and inline bytes of the distribution.
+    pub fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.cos_edges.len() * 8
+            + (self.marginal.len() + self.conditional.len()) * 4
+            + self.has_mass.len()
+            + self.defensive.len() * 8
+    }
+
+    /// The fraction of cosine-weighted samples used for `wo_local` (its θo bin's ε).
+    pub fn defensive_fraction(&self, wo_local: DVec3) -> f64 {
+        let z = wo_local.normalize_or_zero().z;
+        self.defensive[self.theta_o_bin(z)]
+    }
+
+    #[inline]
+    fn theta_o_bin(&self, cos_theta_o: f64) -> usize {
+        let t = cos_theta_o.clamp(-1.0, 1.0).acos() / FRAC_PI_2 * self.n_o as f64;
+        (t as usize).min(self.n_o - 1)
+    }
+
+    #[inline]
+    fn theta_h_bin(&self, cos_theta_h: f64) -> usize {
+        let th = cos_theta_h.clamp(-1.0, 1.0).acos();
+        let t = (th / FRAC_PI_2).sqrt() * self.n_th as f64;
+        (t as usize).min(self.n_th - 1)
+    }
+
+    /// Sample an incident direction for the unit-length or not `wo_local` from `u ∈ [0,1)²`:
+    /// the direction and its density (solid angle), or `None` when `wo` is at or below the
+    /// horizon or the reflected direction falls below it. Deterministic in `u`.
+    pub fn sample_direction(&self, wo_local: DVec3, u: [f64; 2]) -> Option<(DVec3, f64)> {
+        let wo = wo_local.try_normalize()?;
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let u0 = if u[0].is_finite() {
+            u[0].clamp(0.0, ONE_MINUS)
+        } else {
+            0.0
+        };
+        let u1 = if u[1].is_finite() {
+            u[1].clamp(0.0, ONE_MINUS)
+        } else {
+            0.0
+        };
+        let k = self.theta_o_bin(wo.z);
+        let eps = self.defensive[k];
+        if u0 < eps {
+            let (wi, _) = sample_cosine([(u0 / eps).min(ONE_MINUS), u1]);
+            if wi.z <= 0.0 {
+                return None;
+            }
+            return Some((wi, self.pdf_normalized(wo, wi, k)));
+        }
+        let u0 = ((u0 - eps) / (1.0 - eps)).min(ONE_MINUS);
+        let (wi, p_tab) = self.sample_tab(k, wo, [u0, u1])?;
+        Some((wi, (1.0 - eps) * p_tab + eps * wi.z / PI))
+    }
+
+    /// A sample of the tabulated component of θo bin `k` for the unit `wo`, with its density.
+    #[inline]
+    fn sample_tab(&self, k: usize, wo: DVec3, u: [f64; 2]) -> Option<(DVec3, f64)> {
+        let m = &self.marginal[k * (self.n_th + 1)..(k + 1) * (self.n_th + 1)];
+        let i = find_interval(m, u[0]);
+        let (m0, m1) = (m[i] as f64, m[i + 1] as f64);
+        let r0 = ((u[0] - m0) / (m1 - m0)).clamp(0.0, ONE_MINUS);
+        let row = (k * self.n_th + i) * (self.n_ph + 1);
+        let c = &self.conditional[row..row + self.n_ph + 1];
+        let j = find_interval(c, u[1]);
+        let (c0, c1) = (c[j] as f64, c[j + 1] as f64);
+        let r1 = ((u[1] - c0) / (c1 - c0)).clamp(0.0, ONE_MINUS);
+        // The remapped r1 picks the mirror side and the position inside the φ bin.
+        let (sign, r1) = if r1 < 0.5 {
+            (1.0, 2.0 * r1)
+        } else {
+            (-1.0, 2.0 * r1 - 1.0)
+        };
+        let (e0, e1) = (self.cos_edges[i], self.cos_edges[i + 1]);
+        let ct = e0 + (e1 - e0) * r0;
+        let st = (1.0 - ct * ct).max(0.0).sqrt();
+        let phi = sign * (j as f64 + r1) * (PI / self.n_ph as f64);
+        let (sp, cp) = phi.sin_cos();
+        let (ca, sa) = azimuth_of(wo);
+        // Rotate the relative azimuth by wo's azimuth.
+        let h = DVec3::new(st * (cp * ca - sp * sa), st * (sp * ca + cp * sa), ct);
+        let d = wo.dot(h);
+        if d <= 0.0 {
+            return None;
+        }
+        let wi = (2.0 * d * h - wo).normalize();
+        if wi.z <= 0.0 {
+            return None;
+        }
+        let cell_p = (m1 - m0) * (c1 - c0);
+        let omega = 2.0 * (e0 - e1) * (PI / self.n_ph as f64);
+        Some((wi, cell_p / (omega * 4.0 * d)))
+    }
+
+    /// The density (solid angle, 1/sr) with which [`SamplingDistribution::sample_direction`]
+    /// draws `wi_local` for `wo_local`; 0 below either horizon.
+    pub fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
+        let (Some(wo), Some(wi)) = (wo_local.try_normalize(), wi_local.try_normalize()) else {
+            return 0.0;
+        };
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return 0.0;
+        }
+        self.pdf_normalized(wo, wi, self.theta_o_bin(wo.z))
+    }
+
+    #[inline]
+    fn pdf_normalized(&self, wo: DVec3, wi: DVec3, k: usize) -> f64 {
+        let eps = self.defensive[k];
+        let cos_part = wi.z / PI;
+        if eps >= 1.0 {
+            return cos_part;
+        }
+        (1.0 - eps) * self.pdf_tab(k, wo, wi) + eps * cos_part
+    }
+
+    /// Density of the tabulated component of θo bin `k` (unit `wo`, `wi` above the horizon).
+    #[inline]
+    fn pdf_tab(&self, k: usize, wo: DVec3, wi: DVec3) -> f64 {
+        let Some(h) = (wi + wo).try_normalize() else {
+            return 0.0;
+        };
+        let d = wo.dot(h);
+        if d <= 0.0 {
+            return 0.0;
+        }
+        let i = self.theta_h_bin(h.z);
+        // Azimuth of h relative to wo's, folded to [0, π].
+        let (ca, sa) = azimuth_of(wo);
+        let x = h.x * ca + h.y * sa;
+        let y = h.y * ca - h.x * sa;
+        let phi = y.atan2(x).abs();
+        let j = ((phi / PI * self.n_ph as f64) as usize).min(self.n_ph - 1);
+        let m = k * (self.n_th + 1) + i;
+        let mp = self.marginal[m + 1] as f64 - self.marginal[m] as f64;
+        let row = (k * self.n_th + i) * (self.n_ph + 1) + j;
+        let cp = self.conditional[row + 1] as f64 - self.conditional[row] as f64;
+        let omega = 2.0 * (self.cos_edges[i] - self.cos_edges[i + 1]) * (PI / self.n_ph as f64);
+        mp * cp / (omega * 4.0 * d)
+    }
+
+    /// Pick each θo bin's defensive fraction: the candidate (≥ the option's minimum) with the
+    /// lowest estimated second moment `∫ (Y f cos)² / p_ε`, estimated for three `wo` inside the
+    /// bin from stratified samples of both components (one-sample MIS estimate of the integral
+    /// under the proposal ½·(p_tab + p_cos)).
+    fn choose_defensive(&mut self, table: &BrdfTable) {
+        let eps_min = self.options.defensive_fraction;
+        let candidates: Vec<f64> = [eps_min, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0]
+            .into_iter()
+            .filter(|e| *e >= eps_min)
+            .collect();
+        const STRATA: usize = 24;
+        let chosen: Vec<f64> = (0..self.n_o)
+            .into_par_iter()
+            .map(|k| {
+                if !self.has_mass[k] {
+                    return 1.0;
+                }
+                let mut second = vec![0.0f64; candidates.len()];
+                for x in [0.1, 0.5, 0.9] {
+                    let theta_o = ((k as f64 + x) / self.n_o as f64 * FRAC_PI_2).min(THETA_O_MAX);
+                    let wo = DVec3::new(theta_o.sin(), 0.0, theta_o.cos());
+                    for a in 0..STRATA {
+                        for b in 0..STRATA {
+                            let u = [
+                                (a as f64 + 0.5) / STRATA as f64,
+                                (b as f64 + 0.5) / STRATA as f64,
+                            ];
+                            let from_tab =
+                                self.sample_tab(k, wo, u).map(|(wi, p)| (wi, p, wi.z / PI));
+                            let (wc, pc) = sample_cosine(u);
+                            let from_cos = Some((wc, self.pdf_tab(k, wo, wc), pc));
+                            for (wi, pt, pc) in [from_tab, from_cos].into_iter().flatten() {
+                                let g = luminance(table.eval(wi, wo)) * wi.z;
+                                if g <= 0.0 {
+                                    continue;
+                                }
+                                let q = 0.5 * (pt + pc);
+                                for (s, e) in second.iter_mut().zip(&candidates) {
+                                    *s += g * g / (((1.0 - e) * pt + e * pc) * q);
+                                }
+                            }
+                        }
+                    }
+                }
+                second
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.total_cmp(b.1))
+                    .map_or(eps_min, |(i, _)| candidates[i])
+            })
+            .collect();
+        self.defensive = chosen;
+    }
+}
+
+/// A table with its sampling distribution: what a renderer holds per material.
+#[derive(Clone, Debug)]
+pub struct TableSampler {
+    table: Arc<BrdfTable>,
+    dist: SamplingDistribution,
+}
+
+impl TableSampler {
+    /// Build the distribution of `table`.
+    pub fn new(table: Arc<BrdfTable>, options: &SamplerOptions) -> TableSampler {
+        let dist = SamplingDistribution::build(&table, options);
+        TableSampler { table, dist }
+    }
+
+    /// Attach a cached distribution (checked against the table's digest and validated).
+    pub fn with_distribution(
+        table: Arc<BrdfTable>,
+        dist: SamplingDistribution,
+    ) -> Result<TableSampler, SamplingError> {
+        dist.validate()?;
+        let got = table_digest(&table);
+        if got != dist.table_digest {
+            return Err(SamplingError::TableMismatch {
+                expected: dist.table_digest,
+                got,
+            });
+        }
+        Ok(TableSampler { table, dist })
+    }
+
+    /// The table.
+    pub fn table(&self) -> &Arc<BrdfTable> {
+        &self.table
+    }
+
+    /// The distribution (serialize it to cache it).
+    pub fn distribution(&self) -> &SamplingDistribution {
+        &self.dist
+    }
+
+    /// Sample an incident direction for `wo_local` from `u ∈ [0,1)²` (see
+    /// [`SamplingDistribution::sample_direction`]), with the table's value there.
+    #[inline]
+    pub fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
+        let (wi, pdf) = self.dist.sample_direction(wo_local, u)?;
+        Some(BrdfSample {
+            wi_local: wi,
+            value_rgb: self.table.eval(wi, wo_local),
+            pdf,
+        })
+    }
+
+    /// The density (1/sr) [`TableSampler::sample`] draws `wi_local` with.
+    #[inline]
+    pub fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
+        self.dist.pdf(wo_local, wi_local)
+    }
+
+    /// `f(wi, wo)` (RGB, 1/sr), exactly [`BrdfTable::eval`].
+    #[inline]
+    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
+        self.table.eval(wi_local, wo_local)
+    }
+
+    /// Bytes held by the distribution (the table is shared, not counted).
+    pub fn memory_bytes(&self) -> usize {
+        self.dist.memory_bytes()
+    }
+}
+
+/// Cosine-weighted hemisphere sampling (the baseline a sampler is compared with): `wi` and its
+/// density `cos θi/π`.
+#[inline]
+pub fn sample_cosine(u: [f64; 2]) -> (DVec3, f64) {
+    let r2 = u[0].clamp(0.0, 1.0 - f64::EPSILON);
+    let r = r2.sqrt();
+    let (sp, cp) = (std::f64::consts::TAU * u[1]).sin_cos();
+    let z = (1.0 - r2).sqrt();
+    (DVec3::new(r * cp, r * sp, z), z / PI)
+}
+
+#[cfg(test)]
+mod tests;
