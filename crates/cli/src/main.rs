@@ -42,7 +42,8 @@ enum Command {
     Info(commands::info::Args),
     /// Look up the BRDF value of one direction pair, as the reference MERL reader does.
     Lookup(commands::lookup::Args),
-    /// Render a sphere lit by directional lights to PNG (and EXR).
+    /// Render a sphere lit by directional lights (or path traced under an HDR environment) to PNG
+    /// (and EXR).
     Render(commands::render::Args),
     /// Evaluate the 14 attribute networks at a point (pcL) of a basis.
     Attributes(commands::attributes::Args),

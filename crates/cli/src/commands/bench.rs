@@ -24,7 +24,9 @@ use std::time::Instant;
 /// points/attributes), edit_switch_ms (one edit that switches basis), edit_table_ms (building an
 /// edited state's table: reconstruction, residual, energy check), edit_evaluation_ms (what the
 /// GPU preview needs instead: coefficients, residual weight and the energy check on the
-/// quadrature's cells), svm_train_ms, svm_predict_us.
+/// quadrature's cells), svm_train_ms, svm_predict_us, sampler_build_ms (the importance sampler
+/// of one table, `brdf_core::sampling`), sample_ns and pdf_ns (one `TableSampler::sample` /
+/// `pdf` call, over θo = 0…85°), sampler_bytes (memory of one sampler's distribution).
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Print one JSON object.
@@ -83,6 +85,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     let tabulate_one_ms = median(v);
     let table = tab("blue-acrylic")?;
+
+    eprintln!("BRDF sampler…");
+    let (sampler_build_ms, sample_ns, pdf_ns, sampler_bytes) = bench_sampler(&table, n);
 
     eprintln!("MERL read/write…");
     let dir = tempfile::tempdir()?;
@@ -222,6 +227,10 @@ pub fn run(args: Args) -> Result<()> {
         "edit_evaluation_ms": median(eval_ms),
         "svm_train_ms": median(st),
         "svm_predict_us": median(sp),
+        "sampler_build_ms": sampler_build_ms,
+        "sample_ns": sample_ns,
+        "pdf_ns": pdf_ns,
+        "sampler_bytes": sampler_bytes,
     });
     eprintln!(
         "({} plain edits, {} switching edits timed; grid {grid})",
@@ -234,4 +243,58 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     }
     Ok(())
+}
+
+/// Median build time (ms) of one table's importance sampler, per-call sample and pdf times (ns)
+/// over outgoing directions θo = 0…85°, and the distribution's bytes.
+fn bench_sampler(table: &BrdfTable, repeats: usize) -> (f64, f64, f64, usize) {
+    use brdf_core::glam::DVec3;
+    use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
+    let shared = Arc::new(table.clone());
+    let opts = SamplerOptions::default();
+    let mut build = Vec::new();
+    for _ in 0..5.min(repeats) {
+        build.push(time_ms(|| TableSampler::new(shared.clone(), &opts)).0);
+    }
+    let sampler = TableSampler::new(shared, &opts);
+    let mut rng = SplitMix64::new(1);
+    const CALLS: usize = 20_000;
+    let wos: Vec<DVec3> = (0..CALLS)
+        .map(|_| {
+            let t = rng.next_f64() * 85f64.to_radians();
+            let p = rng.next_f64() * std::f64::consts::TAU;
+            DVec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
+        })
+        .collect();
+    let us: Vec<[f64; 2]> = (0..CALLS).map(|_| rng.next_2d()).collect();
+    let wis: Vec<DVec3> = wos
+        .iter()
+        .zip(&us)
+        .map(|(wo, u)| sampler.sample(*wo, *u).map_or(DVec3::Z, |s| s.wi_local))
+        .collect();
+    let (mut s_ns, mut p_ns) = (Vec::new(), Vec::new());
+    for _ in 0..repeats.min(20) {
+        let t = Instant::now();
+        let mut acc = 0.0;
+        for (wo, u) in wos.iter().zip(&us) {
+            if let Some(s) = sampler.sample(std::hint::black_box(*wo), *u) {
+                acc += s.pdf;
+            }
+        }
+        std::hint::black_box(acc);
+        s_ns.push(t.elapsed().as_secs_f64() * 1e9 / CALLS as f64);
+        let t = Instant::now();
+        let mut acc = 0.0;
+        for (wo, wi) in wos.iter().zip(&wis) {
+            acc += sampler.pdf(std::hint::black_box(*wo), *wi);
+        }
+        std::hint::black_box(acc);
+        p_ns.push(t.elapsed().as_secs_f64() * 1e9 / CALLS as f64);
+    }
+    (
+        median(build),
+        median(s_ns),
+        median(p_ns),
+        sampler.memory_bytes(),
+    )
 }

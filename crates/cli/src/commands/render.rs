@@ -25,6 +25,11 @@ pub enum InterpArg {
 /// (up). The key light has irradiance π (a white Lambertian facing it has radiance 1).
 ///
 ///   softpca render blue-acrylic.binary -o blue-acrylic.png --light 30,60 --fill 60,200
+///
+/// With --path-trace the sphere is rendered by Monte Carlo under an HDR environment (--env), with
+/// the table importance-sampled (brdf_core::sampling) and the environment too:
+///
+///   softpca render chrome.binary --path-trace --env sky.exr --spp 256 -o chrome.png
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The MERL .binary file.
@@ -63,6 +68,38 @@ pub struct Args {
     /// Model file for --reconstruct (default: the newest model file in the cache directory).
     #[arg(long, requires = "reconstruct")]
     pub models: Option<PathBuf>,
+    /// Path trace the sphere under an HDR environment instead (Monte Carlo with multiple
+    /// importance sampling of the BRDF and the environment; bit-reproducible for a --seed).
+    /// Without --env: the --light direction as a small disk light of the same irradiance if
+    /// given, else a synthetic sky with a sun.
+    #[arg(long)]
+    pub path_trace: bool,
+    /// HDR lat-long environment (OpenEXR) for --path-trace.
+    #[arg(long, value_name = "ENV.exr", requires = "path_trace")]
+    pub env: Option<PathBuf>,
+    /// Samples per pixel for --path-trace.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub spp: u32,
+    /// Seed of the per-pixel random streams for --path-trace.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Sampling strategy for --path-trace.
+    #[arg(long, value_enum, default_value_t = StrategyArg::Mis)]
+    pub strategy: StrategyArg,
+}
+
+/// Sampling strategy of `--path-trace`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum StrategyArg {
+    /// BRDF + environment sampling, power heuristic.
+    #[default]
+    Mis,
+    /// BRDF + environment sampling, balance heuristic.
+    MisBalance,
+    /// BRDF sampling only.
+    Brdf,
+    /// Environment sampling only.
+    Light,
 }
 
 fn parse_angles(s: &str) -> Result<(f64, f64, f64), String> {
@@ -106,6 +143,9 @@ pub fn run(args: Args) -> Result<()> {
             .with_context(|| format!("cannot project onto the {} basis", b.kind()))?;
         t = basis.reconstruct(&c);
     }
+    if args.path_trace {
+        return path_trace(&args, t);
+    }
     let mut key = DEFAULT_KEY_LIGHT;
     if let Some((th, ph, _)) = args.light {
         key.theta_deg = th;
@@ -132,6 +172,64 @@ pub fn run(args: Args) -> Result<()> {
     let t0 = std::time::Instant::now();
     let img = render_table(&t, interp, &options);
     tracing::info!("rendered {}² in {:.1?}", args.size, t0.elapsed());
+    img.write_png(&args.output)
+        .context("cannot write the PNG")?;
+    eprintln!("wrote {}", args.output.display());
+    if let Some(e) = &args.exr {
+        img.write_exr(e).context("cannot write the EXR")?;
+        eprintln!("wrote {}", e.display());
+    }
+    Ok(())
+}
+
+/// `--path-trace`: build the sampler, load or make the environment, render with a progress bar.
+fn path_trace(args: &Args, table: brdf_core::BrdfTable) -> Result<()> {
+    use brdf_core::envmap::{EnvMap, EnvSampler};
+    use brdf_core::pathtrace::{PathTraceOptions, Strategy, render_env};
+    use brdf_core::sampling::{SamplerOptions, TableSampler};
+    let env = match (&args.env, args.light) {
+        (Some(p), _) => EnvMap::load_exr(p)?,
+        (None, Some((th, ph, _))) => {
+            let l = DirectionalLight::new(th, ph, DEFAULT_KEY_LIGHT.irradiance[0]);
+            EnvMap::disk_light(2048, l.direction_world(), 0.25, l.irradiance)
+        }
+        (None, None) => EnvMap::synthetic_sky(1024, glam::DVec3::new(0.45, 0.65, 0.6), 1.5, 3000.0),
+    };
+    let t0 = std::time::Instant::now();
+    let sampler = TableSampler::new(std::sync::Arc::new(table), &SamplerOptions::default());
+    let env_sampler = EnvSampler::new(&env);
+    tracing::info!(
+        "sampler and environment tables built in {:.1?}",
+        t0.elapsed()
+    );
+    let options = PathTraceOptions {
+        size: args.size as usize,
+        spp: args.spp as usize,
+        seed: args.seed,
+        strategy: match args.strategy {
+            StrategyArg::Mis => Strategy::MisPower,
+            StrategyArg::MisBalance => Strategy::MisBalance,
+            StrategyArg::Brdf => Strategy::Brdf,
+            StrategyArg::Light => Strategy::Light,
+        },
+        exposure_ev: args.exposure,
+    };
+    let bar = indicatif::ProgressBar::new(args.size as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "path tracing [{bar:40}] {pos}/{len} rows {elapsed}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let t0 = std::time::Instant::now();
+    let img = render_env(&sampler, &env, &env_sampler, &options, &|_| bar.inc(1));
+    bar.finish_and_clear();
+    eprintln!(
+        "path traced {}² at {} spp in {:.1?}",
+        args.size,
+        args.spp,
+        t0.elapsed()
+    );
     img.write_png(&args.output)
         .context("cannot write the PNG")?;
     eprintln!("wrote {}", args.output.display());
