@@ -43,7 +43,8 @@ for t in "${targets[@]}"; do
   # makes a loader allocate past its documented bounds is one too.
   log="$(mktemp)"
   rc=0
-  nice -n 10 cargo +nightly fuzz run -O "$t" "fuzz/corpus/$t" -- \
+  # (cargo-fuzz's default corpus is fuzz/corpus/$t, where the seeds are.)
+  nice -n 10 cargo +nightly fuzz run -O "$t" -- \
     -max_total_time="$secs" -timeout=1 -rss_limit_mb=2048 -malloc_limit_mb=1024 \
     -print_final_stats=1 >"$log" 2>&1 || rc=$?
   grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|stat::peak_rss_mb|SUMMARY|==[0-9]+==)|panicked at" "$log" || true

@@ -7,7 +7,15 @@
 use libfuzzer_sys::fuzz_target;
 use softpca::edit::{EditSession, SavedSession};
 
-fuzz_target!(|data: &[u8]| {
+fuzz_target!(
+    // Load (or train) the models once, before libFuzzer starts timing units.
+    init: {
+        let _ = softpca_fuzz_common::resume_fixture();
+    },
+    |data: &[u8]| run(data)
+);
+
+fn run(data: &[u8]) {
     let Some(fx) = softpca_fuzz_common::resume_fixture() else {
         return;
     };
@@ -31,4 +39,4 @@ fuzz_target!(|data: &[u8]| {
     let json = serde_json::to_vec(&s.save()).expect("save");
     let again: SavedSession = serde_json::from_slice(&json).expect("re-read");
     EditSession::resume(fx.models.clone(), fx.table.clone(), again).expect("resume again");
-});
+}
