@@ -38,8 +38,13 @@ fn main() {
     } else {
         MaterialSource::Analytic("red plastic".into())
     };
+    let preview: f32 = std::env::var("MEASURE_PREVIEW")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(512.0);
     let options = AppOptions {
         demo_backend: !real,
+        preview_size: Some(preview),
         grid: None,
         start_material: Some(material),
         restore_state: false,
@@ -48,11 +53,6 @@ fn main() {
     };
     let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
     app.wait_for_load();
-    let preview: f32 = std::env::var("MEASURE_PREVIEW")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(512.0);
-    app.ui_state.preview_size = preview;
     // GPU cost of one 512×512 sphere alone (draw + readback of 4 MiB of float pixels).
     let mut sphere_ms = Vec::new();
     for _ in 0..8 {

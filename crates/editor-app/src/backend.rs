@@ -64,6 +64,24 @@ pub struct EditOutcome {
     pub basis: BasisKind,
     /// Whether the basis changed.
     pub switched: bool,
+    /// The value asked for (the slider's position).
+    pub requested: f64,
+    /// The value the edit reached.
+    pub reached: f64,
+    /// Why the edit stopped where it did, as a sentence for the user (`None` when it gave no
+    /// reason; the UI only shows it when `reached` falls short of `requested`).
+    pub stop_reason: Option<String>,
+}
+
+/// How far (attribute units) an edit may land from the requested value and still count as
+/// reached: the slider shows no ghost mark and no reason within it.
+pub const REACHED_TOLERANCE: f64 = 0.01;
+
+impl EditOutcome {
+    /// Whether the edit stopped short of the requested value (beyond [`REACHED_TOLERANCE`]).
+    pub fn stopped_short(&self) -> bool {
+        (self.reached - self.requested).abs() > REACHED_TOLERANCE
+    }
 }
 
 /// A convex polytope `{x : normals[i]·x ≤ offsets[i] ∀i}` (a basis' hull as half-spaces).

@@ -1,13 +1,32 @@
 //! The editing session as the app holds it: the loaded material, its editing backend (the method),
-//! change counters the preview uses to know when to re-upload, and timing of the last edit.
-//! No UI state and no GPU handles live here.
+//! change counters the preview uses to know when to re-upload, timing of the last edit, which
+//! attribute each undo step moved (so a reset can be exact), and the edited materials put aside
+//! when another one is opened (each keeps its undo history). No UI state and no GPU handles
+//! live here.
 
 use crate::backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, EditBackend, EditOutcome};
 use crate::material::LoadedMaterial;
 use crate::state::MaterialSource;
 use brdf_core::BrdfTable;
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+/// How many edited materials keep their undo history after another one is opened.
+pub const KEPT_MATERIALS: usize = 8;
+
+/// An edited material put aside, with its editing backend (and so its undo history).
+pub struct Kept {
+    /// Where it came from.
+    pub source: MaterialSource,
+    /// The table as loaded.
+    pub original: Arc<BrdfTable>,
+    /// Its backend, history included.
+    pub backend: Box<dyn EditBackend>,
+    /// Its step log (see [`Session::steps`]).
+    steps: Vec<Option<Attribute>>,
+    cursor: usize,
+}
 
 /// The material being edited.
 #[derive(Default)]
@@ -32,24 +51,136 @@ pub struct Session {
     gesture_start: Option<usize>,
     /// Steps pushed during the current gesture.
     gesture_steps: usize,
+    /// Per undo step, the attribute it moved (`None`: a pick or a reset of several); mirrors the
+    /// backend's history, the current state after `cursor` steps.
+    steps: Vec<Option<Attribute>>,
+    cursor: usize,
+    /// Edited materials put aside (most recent last).
+    kept: VecDeque<Kept>,
 }
 
 impl Session {
-    /// Replace the material; opens a backend with `factory` when given.
-    pub fn set_material(&mut self, loaded: LoadedMaterial, factory: Option<&dyn BackendFactory>) {
+    /// Replace the material; opens a backend with `factory` when given. The material shown so
+    /// far is kept with its history when it has edits; returns the source of a kept material
+    /// whose history had to be dropped to make room (more than [`KEPT_MATERIALS`]).
+    pub fn set_material(
+        &mut self,
+        loaded: LoadedMaterial,
+        factory: Option<&dyn BackendFactory>,
+    ) -> Option<MaterialSource> {
+        let dropped = self.keep_current();
         self.source = Some(loaded.source);
         self.original = Some(loaded.table.clone());
         self.backend = None;
         self.backend_note = None;
+        self.steps.clear();
+        self.cursor = 0;
         if let Some(f) = factory {
             self.attach(f);
         }
         self.original_version += 1;
         self.edited_version += 1;
+        dropped
+    }
+
+    /// Put the current material aside when it has edits (undo possible).
+    fn keep_current(&mut self) -> Option<MaterialSource> {
+        let edited = self.backend.as_ref().is_some_and(|b| b.can_undo());
+        let (Some(source), Some(original)) = (self.source.clone(), self.original.clone()) else {
+            return None;
+        };
+        let backend = self.backend.take()?;
+        if !edited {
+            return None;
+        }
+        self.kept.retain(|k| k.source != source);
+        self.kept.push_back(Kept {
+            source,
+            original,
+            backend,
+            steps: std::mem::take(&mut self.steps),
+            cursor: self.cursor,
+        });
+        (self.kept.len() > KEPT_MATERIALS)
+            .then(|| self.kept.pop_front().map(|k| k.source))
+            .flatten()
+    }
+
+    /// Whether `source` was put aside with edits (opening it again resumes them).
+    pub fn has_kept_edits(&self, source: &MaterialSource) -> bool {
+        self.kept.iter().any(|k| &k.source == source)
+    }
+
+    /// Whether the current material has edits (something to undo).
+    pub fn has_edits(&self) -> bool {
+        self.backend.as_ref().is_some_and(|b| b.can_undo())
+    }
+
+    /// Resume a material put aside: it becomes current with its history; the current one is put
+    /// aside in turn. False when `source` was not kept (load it instead).
+    pub fn resume_kept(&mut self, source: &MaterialSource) -> bool {
+        let Some(i) = self.kept.iter().position(|k| &k.source == source) else {
+            return false;
+        };
+        let Some(k) = self.kept.remove(i) else {
+            return false;
+        };
+        self.keep_current();
+        self.source = Some(k.source);
+        self.original = Some(k.original);
+        self.backend = Some(k.backend);
+        self.backend_note = None;
+        self.steps = k.steps;
+        self.cursor = k.cursor;
+        self.original_version += 1;
+        self.edited_version += 1;
+        true
+    }
+
+    /// The attribute each step up to the current state moved (`None`: several at once).
+    pub fn steps(&self) -> &[Option<Attribute>] {
+        &self.steps[..self.cursor.min(self.steps.len())]
+    }
+
+    fn push_step(&mut self, step: Option<Attribute>) {
+        self.steps.truncate(self.cursor);
+        self.steps.push(step);
+        self.cursor = self.steps.len();
+    }
+
+    /// Go back to the material as loaded, bit for bit (every step stays redoable); true when
+    /// something changed.
+    pub fn reset_all(&mut self) -> bool {
+        let mut any = false;
+        while self.undo() {
+            any = true;
+        }
+        any
+    }
+
+    /// Return `attribute` to the loaded material's value. When every step so far moved only
+    /// this attribute, that is the loaded material itself (exact, by undoing to the start);
+    /// otherwise an edit towards the original value (`hold_others` as for a slider edit).
+    /// `Ok(None)`: exact.
+    pub fn reset_attribute(
+        &mut self,
+        attribute: Attribute,
+        hold_others: f64,
+    ) -> Result<Option<EditOutcome>, String> {
+        let only_this = self.steps().iter().all(|s| *s == Some(attribute));
+        if only_this {
+            self.reset_all();
+            return Ok(None);
+        }
+        let b = self.backend.as_ref().ok_or("no editing backend")?;
+        let target = b.original_attributes()[attribute.index()];
+        self.edit(attribute, target, hold_others).map(Some)
     }
 
     /// Open a backend for the current material (models became ready after loading).
     pub fn attach(&mut self, factory: &dyn BackendFactory) {
+        self.steps.clear();
+        self.cursor = 0;
         if let Some(t) = &self.original {
             match factory.open(t.clone()) {
                 Ok(b) => {
@@ -86,10 +217,12 @@ impl Session {
         let t0 = Instant::now();
         // Inside a gesture every edit starts again from the gesture's start, so a whole drag is one
         // undo step and the result depends only on where the slider is, not on the drag's history.
-        if self.gesture_start.is_some() && self.gesture_steps > 0 {
-            b.undo();
+        let regesture = self.gesture_start.is_some() && self.gesture_steps > 0;
+        if regesture && b.undo() {
+            self.cursor = self.cursor.saturating_sub(1);
         }
         let out = b.edit(attribute, target, hold_others)?;
+        self.push_step(Some(attribute));
         self.last_edit_time = Some(t0.elapsed());
         self.last_edit_at = Some(Instant::now());
         self.edited_version += 1;
@@ -121,6 +254,7 @@ impl Session {
         let done = self.backend.as_mut().is_some_and(|b| b.undo());
         if done {
             self.edited_version += 1;
+            self.cursor = self.cursor.saturating_sub(1);
         }
         done
     }
@@ -130,6 +264,13 @@ impl Session {
         let done = self.backend.as_mut().is_some_and(|b| b.redo());
         if done {
             self.edited_version += 1;
+            if self.cursor < self.steps.len() {
+                self.cursor += 1;
+            } else {
+                // A step the log does not know (should not happen): treat it as a pick.
+                self.steps.push(None);
+                self.cursor = self.steps.len();
+            }
         }
         done
     }
@@ -142,6 +283,7 @@ impl Session {
     ) -> Result<(), String> {
         let b = self.backend.as_mut().ok_or("no editing backend")?;
         b.jump_to(basis, point)?;
+        self.push_step(None);
         self.edited_version += 1;
         Ok(())
     }

@@ -10,8 +10,20 @@ use std::path::PathBuf;
 pub enum CompareMode {
     /// Both spheres next to each other.
     SideBySide,
-    /// One sphere; a toggle switches between A (original) and B (edited).
-    AB,
+    /// One sphere split by a draggable wipe: original (A) left of it, edited (B) right.
+    #[serde(alias = "AB")]
+    Split,
+}
+
+/// Vertical scale of the lobe plot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PlotScale {
+    /// Logarithmic when a curve would be flattened on a linear scale (peak over median > 30).
+    Auto,
+    /// Linear.
+    Linear,
+    /// Logarithmic.
+    Log,
 }
 
 /// Where a material comes from.
@@ -37,6 +49,28 @@ impl MaterialSource {
             MaterialSource::Analytic(n) => format!("{n} (analytic)"),
         }
     }
+
+    /// A file-name stem for outputs derived from this material (`grey matte` → `grey-matte`).
+    pub fn file_stem(&self) -> String {
+        let raw = match self {
+            MaterialSource::Reference(n) | MaterialSource::Analytic(n) => n.clone(),
+            MaterialSource::File(p) => p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "material".into()),
+        };
+        let s: String = raw
+            .chars()
+            .map(|c| {
+                if c.is_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '-'
+                }
+            })
+            .collect();
+        if s.is_empty() { "material".into() } else { s }
+    }
 }
 
 /// Everything about the UI that survives a restart.
@@ -51,21 +85,23 @@ pub struct UiState {
     pub exposure_ev: f32,
     /// A dim fill light from the opposite side.
     pub fill_light: bool,
-    /// Light with the environment map (median-cut lights) and show it behind the sphere.
+    /// Light with the environment map (integrated over the sphere of directions, refined while
+    /// idle) and show it behind the sphere.
     pub env_enabled: bool,
     /// An EXR lat-long map to use instead of the built-in sky.
     pub env_path: Option<PathBuf>,
     /// Environment light multiplier.
     pub env_intensity: f32,
-    /// Side by side or A/B.
+    /// Side by side or split.
     pub compare: CompareMode,
-    /// In A/B mode: show the edited material (B).
-    pub show_edited: bool,
-    /// Preview sphere size in points.
-    pub preview_size: f32,
-    /// Polar plot on a log scale.
-    pub polar_log: bool,
-    /// Incidence angle of the polar plot, degrees.
+    /// Split mode: where the wipe divides the sphere (0 = all edited, 1 = all original),
+    /// as a fraction of its width from the left.
+    pub split: f32,
+    /// Vertical scale of the lobe plot.
+    pub plot_scale: PlotScale,
+    /// Show developer details (backend, timings) in the status bar.
+    pub show_details: bool,
+    /// Incidence angle of the lobe plot, degrees.
     pub polar_theta_in_deg: f32,
     /// "Hold other attributes" toggle.
     pub hold_others: bool,
@@ -77,9 +113,9 @@ pub struct UiState {
     pub slice_axes: [usize; 2],
     /// Text of the "Open…" path field.
     pub open_path: String,
-    /// Text of the "Save as MERL" path field.
+    /// The "Save MERL" path field (re-derived from the material's name when it changes).
     pub save_path: String,
-    /// Text of the export path field (without extension).
+    /// The export path field, without extension (re-derived like `save_path`).
     pub export_path: String,
     /// The material shown last.
     pub last_material: Option<MaterialSource>,
@@ -102,9 +138,9 @@ impl Default for UiState {
             env_path: None,
             env_intensity: 1.0,
             compare: CompareMode::SideBySide,
-            show_edited: true,
-            preview_size: 256.0,
-            polar_log: false,
+            split: 0.5,
+            plot_scale: PlotScale::Auto,
+            show_details: false,
             polar_theta_in_deg: 30.0,
             hold_others: true,
             hold_weight: 0.1,
@@ -130,7 +166,7 @@ mod tests {
     fn ui_state_round_trips_and_tolerates_missing_fields() {
         let mut s = UiState {
             exposure_ev: 1.5,
-            compare: CompareMode::AB,
+            compare: CompareMode::Split,
             ..UiState::default()
         };
         s.last_material = Some(MaterialSource::Reference("gold-metallic-paint".into()));
@@ -140,5 +176,16 @@ mod tests {
         let partial: UiState = serde_json::from_str(r#"{"exposure_ev": 2.0}"#).expect("partial");
         assert_eq!(partial.exposure_ev, 2.0);
         assert_eq!(partial.compare, CompareMode::SideBySide);
+        // The former "AB" toggle reads as the split view.
+        let old: UiState = serde_json::from_str(r#"{"compare": "AB"}"#).expect("old");
+        assert_eq!(old.compare, CompareMode::Split);
+        assert_eq!(
+            MaterialSource::Analytic("grey matte".into()).file_stem(),
+            "grey-matte"
+        );
+        assert_eq!(
+            MaterialSource::File("/x/blue acrylic.binary".into()).file_stem(),
+            "blue-acrylic"
+        );
     }
 }

@@ -59,7 +59,9 @@ mod shader {
         assert!(info.is_ok(), "{:?}", info.err());
         let entries: Vec<_> = m.entry_points.iter().map(|e| e.name.as_str()).collect();
         assert!(
-            entries.contains(&"vs_main") && entries.contains(&"fs_main"),
+            entries.contains(&"vs_main")
+                && entries.contains(&"fs_accum")
+                && entries.contains(&"fs_display"),
             "{entries:?}"
         );
     }
@@ -95,6 +97,11 @@ mod shader {
                         std::mem::offset_of!(SphereUniforms, recon_params),
                     ),
                     ("coef", std::mem::offset_of!(SphereUniforms, coef)),
+                    ("sampling", std::mem::offset_of!(SphereUniforms, sampling)),
+                    (
+                        "sampling_params",
+                        std::mem::offset_of!(SphereUniforms, sampling_params),
+                    ),
                     ("lights", std::mem::offset_of!(SphereUniforms, lights)),
                 ];
                 assert_eq!(names.len(), expect.len(), "{names:?}");
@@ -201,6 +208,134 @@ mod gpu_vs_cpu {
         ]
     }
 
+    /// Environment lighting (all batches accumulated, as an idle preview converges) against a
+    /// brute-force sum over every texel of the same map, `Σ f(wi, wo) cos θi L dω`, at pixels
+    /// across the sphere, for a diffuse and a glossy material. The old reduction to 16
+    /// median-cut lights is measured the same way for comparison.
+    #[test]
+    fn environment_lighting_matches_a_sum_over_the_map() {
+        use softpca_editor::preview::envmap::{EnvMap, dir_of_uv};
+        let Some((_adapter, device, queue)) =
+            device_or_skip("environment_lighting_matches_a_sum_over_the_map")
+        else {
+            return;
+        };
+        let env = EnvMap::procedural_sky(256);
+        // As the app does: the sun as lights, the rest integrated.
+        let split = softpca_editor::preview::env_light::split_environment(&env);
+        let mut r = SphereRenderer::new(&device, &queue, wgpu::TextureFormat::Rgba8Unorm);
+        r.set_environment(
+            &device,
+            &queue,
+            split.smooth.width as u32,
+            split.smooth.height as u32,
+            &split.smooth.to_rgba(),
+        );
+        let mut failures = Vec::new();
+        let size = 48usize;
+        let lum = |c: [f64; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+        for (name, m, bound) in [
+            (
+                "diffuse",
+                AnalyticMaterial {
+                    kd: [0.5, 0.4, 0.3],
+                    ks: 0.0,
+                    exponent: 1.0,
+                },
+                0.03,
+            ),
+            (
+                "glossy",
+                AnalyticMaterial {
+                    kd: [0.05, 0.05, 0.05],
+                    ks: 0.8,
+                    exponent: 120.0,
+                },
+                0.08,
+            ),
+        ] {
+            let t = tabulate_analytic(&m, Grid::MERL);
+            r.upload_table(&device, &queue, Slot::Edited, Some(&t))
+                .expect("upload");
+            let params = ShadeParams {
+                lights: split.lights.clone(),
+                env_lighting: true,
+                exposure: 1.0,
+                background_rgb: [0.0; 3],
+                radius: 1.0,
+                ..ShadeParams::default()
+            };
+            let gpu = r
+                .render_offscreen(&device, &queue, Slot::Edited, &params, size as u32, None)
+                .expect("render");
+            // The former preview: the whole map as 16 median-cut lights (the smooth part is
+            // not read without environment lighting).
+            let cut = ShadeParams {
+                lights: env.median_cut_lights(4, 1.0),
+                env_lighting: false,
+                ..params.clone()
+            };
+            let old = r
+                .render_offscreen(&device, &queue, Slot::Edited, &cut, size as u32, None)
+                .expect("render");
+            let (mut err, mut err_old, mut sum_ref, mut n) = (0.0, 0.0, 0.0, 0);
+            for py in (3..size).step_by(6) {
+                for px in (3..size).step_by(6) {
+                    let x = ((px as f64 + 0.5) / size as f64) * 2.0 - 1.0;
+                    let y = 1.0 - ((py as f64 + 0.5) / size as f64) * 2.0;
+                    if x * x + y * y > 0.9 {
+                        continue;
+                    }
+                    let nrm = glam::DVec3::new(x, y, (1.0 - x * x - y * y).sqrt());
+                    let up = glam::DVec3::Y;
+                    let tg = up.cross(nrm).normalize();
+                    let bt = nrm.cross(tg);
+                    let wo = glam::DVec3::new(tg.z, bt.z, nrm.z);
+                    let mut acc = [0.0f64; 3];
+                    for ty in 0..env.height {
+                        let v = (ty as f64 + 0.5) / env.height as f64;
+                        let theta = v * std::f64::consts::PI;
+                        let dw = (2.0 * std::f64::consts::PI / env.width as f64)
+                            * (std::f64::consts::PI / env.height as f64)
+                            * theta.sin();
+                        for tx in 0..env.width {
+                            let u = (tx as f64 + 0.5) / env.width as f64;
+                            let d = dir_of_uv(u as f32, v as f32);
+                            let d = glam::DVec3::new(d[0] as f64, d[1] as f64, d[2] as f64);
+                            let c = d.dot(nrm);
+                            if c <= 0.0 {
+                                continue;
+                            }
+                            let wi = glam::DVec3::new(d.dot(tg), d.dot(bt), c);
+                            let f = t.eval(wi, wo);
+                            let l = env.rgb[ty * env.width + tx];
+                            for k in 0..3 {
+                                acc[k] += f[k] as f64 * c * l[k] as f64 * dw;
+                            }
+                        }
+                    }
+                    let g = gpu[py * size + px];
+                    let o = old[py * size + px];
+                    let reference = lum(acc);
+                    err += (lum([g[0] as f64, g[1] as f64, g[2] as f64]) - reference).abs();
+                    err_old += (lum([o[0] as f64, o[1] as f64, o[2] as f64]) - reference).abs();
+                    sum_ref += reference;
+                    n += 1;
+                }
+            }
+            let (rel, rel_old) = (err / sum_ref, err_old / sum_ref);
+            println!(
+                "{name}: environment lighting vs a sum over the map's texels at {n} pixels: mean \
+                 |Δ| {rel:.3} of the mean (16 median-cut lights: {rel_old:.3})"
+            );
+            assert!(sum_ref / n as f64 > 1e-3, "{name}: reference is black");
+            if rel >= bound {
+                failures.push(format!("{name}: relative error {rel:.3} (bound {bound})"));
+            }
+        }
+        assert!(failures.is_empty(), "{failures:?}");
+    }
+
     #[test]
     fn analytic_materials_on_the_merl_grid() {
         for (name, m) in analytic_materials() {
@@ -266,6 +401,14 @@ mod ui {
         test: &str,
         adjust: impl FnOnce(&mut AppOptions),
     ) -> Option<Harness<'static, EditorApp>> {
+        harness_sized(test, adjust, egui::vec2(1280.0, 800.0))
+    }
+
+    fn harness_sized(
+        test: &str,
+        adjust: impl FnOnce(&mut AppOptions),
+        size: egui::Vec2,
+    ) -> Option<Harness<'static, EditorApp>> {
         device_or_skip(test)?;
         let mut setup = egui_kittest::wgpu::default_wgpu_setup();
         if let egui_wgpu::WgpuSetup::CreateNew(s) = &mut setup {
@@ -286,8 +429,11 @@ mod ui {
         let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
         app.wait_for_load();
         app.wait_for_models();
+        let work = std::env::temp_dir().join(format!("softpca-editor-work-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&work);
+        app.set_working_dir(work);
         let mut h = Harness::builder()
-            .with_size(egui::vec2(1280.0, 800.0))
+            .with_size(size)
             .with_pixels_per_point(1.0)
             .renderer(WgpuTestRenderer::from_render_state(rs))
             .build_ui_state(|ui, app: &mut EditorApp| app.ui_root(ui), app);
@@ -374,11 +520,58 @@ mod ui {
         h.get_by_role_and_label(Role::Slider, "glossy")
             .click_modifiers(egui::Modifiers::COMMAND);
         h.run_steps(2);
+        // Only glossy was edited: the reset is the loaded material itself, bit for bit.
+        assert_eq!(glossy(&h), g0, "ctrl-click reset");
+        let original = h.state().session.original.clone().expect("original");
+        assert_eq!(
+            h.state().session.edited().expect("t").values(),
+            original.values()
+        );
+        // After edits of two attributes, a reset returns that attribute to its loaded value
+        // (the fake lands within its tolerance) and "Reset all" returns the original exactly.
+        for (name, v) in [("glossy", 0.9), ("metallic", 0.2)] {
+            h.get_by_role_and_label(Role::Slider, name)
+                .set_value_accesskit(v);
+            h.run_steps(2);
+        }
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .click_modifiers(egui::Modifiers::COMMAND);
+        h.run_steps(2);
         assert!(
-            (glossy(&h) - g0).abs() < 0.02,
-            "ctrl-click reset: {} vs {g0}",
+            (glossy(&h) - g0).abs() < 0.05,
+            "ctrl-click reset after two edits: {} vs {g0}",
             glossy(&h)
         );
+        h.get_by_label("Reset all").click();
+        h.run_steps(2);
+        assert_eq!(glossy(&h), g0);
+        assert_eq!(
+            h.state().session.edited().expect("t").values(),
+            original.values(),
+            "reset all is the loaded material bit for bit"
+        );
+        assert!(h.state().session.backend.as_ref().expect("b").can_redo());
+    }
+
+    /// An edit that stops short leaves a ghost mark and its reason: the fake's box stops a
+    /// glossy edit to 1.0 short.
+    #[test]
+    fn an_edit_that_stops_short_says_why() {
+        let Some(mut h) = harness("an_edit_that_stops_short_says_why") else {
+            return;
+        };
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .set_value_accesskit(1.0);
+        h.run_steps(2);
+        let s = h.state().shortfall.clone().expect("shortfall recorded");
+        assert_eq!(s.attribute, Attribute::Glossy);
+        assert_eq!(s.requested, 1.0);
+        assert!(s.reached < 0.99, "{s:?}");
+        assert!(s.sentence().contains("stopped at"), "{}", s.sentence());
+        // Undo clears it.
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+        h.run_steps(2);
+        assert!(h.state().shortfall.is_none());
     }
 
     #[test]
@@ -403,6 +596,25 @@ mod ui {
             !s.backend.as_ref().expect("backend reopened").can_undo(),
             "fresh history"
         );
+        assert!(
+            s.has_kept_edits(&MaterialSource::Analytic("red plastic".into())),
+            "the edited material is kept"
+        );
+        // Going back resumes the edit, with its undo history.
+        h.get_by_label("red plastic  (edited)").click();
+        h.run_steps(2);
+        let s = &h.state().session;
+        assert_eq!(
+            s.source,
+            Some(MaterialSource::Analytic("red plastic".into()))
+        );
+        assert!(s.backend.as_ref().expect("b").can_undo(), "history kept");
+        let m = s.attributes().expect("attrs")[Attribute::Metallic.index()];
+        assert!((m - 0.9).abs() < 0.05, "metallic edit kept: {m}");
+        h.get_by_label("grey matte").click();
+        h.run_steps(2);
+        h.state_mut().wait_for_load();
+        h.run_steps(2);
         // A file that is not MERL (here: a missing one) ends as an in-app error.
         let dir = tempfile::tempdir().expect("tmp");
         let bad = dir.path().join("not-merl.binary");
@@ -415,7 +627,23 @@ mod ui {
         h.run_steps(2);
         let last = h.state().messages.last().expect("a message");
         assert_eq!(last.level, Level::Error);
-        assert!(last.text.contains("not-merl.binary"), "{}", last.text);
+        assert_eq!(
+            last.text.matches("not-merl.binary").count(),
+            1,
+            "one message, the file named once: {}",
+            last.text
+        );
+        // A missing file: the OS error said once.
+        h.state_mut().ui_state.open_path = dir.path().join("nope.binary").display().to_string();
+        h.run_steps(1);
+        h.get_by_label("Open").click();
+        h.run_steps(2);
+        h.state_mut().wait_for_load();
+        h.run_steps(2);
+        let last = h.state().messages.last().expect("a message");
+        assert_eq!(last.level, Level::Error);
+        assert_eq!(last.text.matches("nope.binary").count(), 1, "{}", last.text);
+        assert!(last.text.matches("os error").count() <= 1, "{}", last.text);
         assert_eq!(
             h.state().session.source,
             Some(MaterialSource::Analytic("grey matte".into())),
@@ -431,11 +659,11 @@ mod ui {
         };
         let before = h.state().ui_state.light_dir;
         let img = h.render().expect("render");
-        // Find the sphere: the brightest red pixel in the preview area must be clearly red.
-        let (w, hgt) = img.dimensions();
+        let sphere = h.state().sphere_rects[0];
+        // The brightest red pixel inside the first sphere must be clearly red.
         let mut reddest = 0i32;
-        for y in 0..hgt / 2 {
-            for x in 250..w / 2 {
+        for y in sphere.top() as u32..sphere.bottom() as u32 {
+            for x in sphere.left() as u32..sphere.right() as u32 {
                 let p = img.get_pixel(x, y).0;
                 reddest = reddest.max(p[0] as i32 - p[2] as i32);
             }
@@ -445,10 +673,11 @@ mod ui {
             "the red sphere is drawn by the paint callback (max r-b {reddest})"
         );
         // Drag in the upper-right of the first sphere.
-        let sphere_center = egui::pos2(256.0 + 128.0, 36.0 + 128.0);
-        h.drag_at(sphere_center + egui::vec2(60.0, -60.0));
+        let sphere_center = sphere.center();
+        let r = sphere.width() / 2.0;
+        h.drag_at(sphere_center + egui::vec2(0.45 * r, -0.45 * r));
         h.step();
-        h.drop_at(sphere_center + egui::vec2(70.0, -70.0));
+        h.drop_at(sphere_center + egui::vec2(0.5 * r, -0.5 * r));
         h.run_steps(2);
         let after = h.state().ui_state.light_dir;
         assert_ne!(before, after);
@@ -560,15 +789,165 @@ mod ui {
         assert!(change > 1e-2, "the edit did not show: {change:.3e}");
     }
 
+    /// The layout from the smallest supported window to a large one: the spheres and slices
+    /// scale, nothing is cut off (every slider, the slice views with their axis pickers and the
+    /// lobe plot lie inside the window), and the snapshots record how it looks.
     #[test]
-    fn snapshot_of_the_editor() {
-        let Some(mut h) = harness("snapshot_of_the_editor") else {
+    fn snapshots_at_three_window_sizes() {
+        let mut results = egui_kittest::SnapshotResults::new();
+        for (w, hgt) in [(1000.0, 650.0), (1280.0, 800.0), (2560.0, 1440.0)] {
+            let Some(mut h) = harness_sized(
+                "snapshots_at_three_window_sizes",
+                |_| {},
+                egui::vec2(w, hgt),
+            ) else {
+                return;
+            };
+            h.get_by_role_and_label(Role::Slider, "glossy")
+                .set_value_accesskit(0.8);
+            h.run_steps(3);
+            let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(w, hgt));
+            for a in Attribute::ALL {
+                let r = h.get_by_role_and_label(Role::Slider, a.label()).rect();
+                assert!(
+                    screen.contains_rect(r),
+                    "{w}×{hgt}: slider {} at {r:?}",
+                    a.label()
+                );
+            }
+            for label in ["x axis", "y axis", "Save", "PNG", "Help", "reset light"] {
+                let r = h.get_by_label(label).rect();
+                assert!(screen.contains_rect(r), "{w}×{hgt}: {label} at {r:?}");
+            }
+            let sizes = h.state().layout.expect("layout");
+            let sphere = h.state().sphere_rects[0];
+            assert!(screen.contains_rect(sphere), "{w}×{hgt}: sphere {sphere:?}");
+            eprintln!(
+                "{w}×{hgt}: sphere {} pt, slices {} pt",
+                sizes.sphere, sizes.slice
+            );
+            h.snapshot(&format!("editor_{}x{}", w as u32, hgt as u32));
+            results.extend(h.take_snapshot_results());
+        }
+    }
+
+    /// Every glyph the editor paints (and the help, tooltips and reason sentences) exists in
+    /// its fonts: no empty boxes.
+    #[test]
+    fn every_glyph_shown_is_in_the_fonts() {
+        let Some(mut h) = harness("every_glyph_shown_is_in_the_fonts") else {
             return;
         };
-        h.get_by_role_and_label(Role::Slider, "glossy")
-            .set_value_accesskit(0.8);
-        h.run_steps(3);
-        h.snapshot("editor_red_plastic_glossy");
+        h.state_mut().help_open = true;
+        h.run_steps(2);
+        fn texts(shape: &egui::Shape, out: &mut Vec<String>) {
+            match shape {
+                egui::Shape::Vec(v) => v.iter().for_each(|s| texts(s, out)),
+                egui::Shape::Text(t) => out.push(t.galley.job.text.clone()),
+                _ => {}
+            }
+        }
+        let mut all = Vec::new();
+        for c in &h.output().shapes {
+            texts(&c.shape, &mut all);
+        }
+        assert!(all.iter().any(|t| t.contains("Shortcuts")), "help drawn");
+        all.push(softpca_editor::panels::gauge::gauge_tooltip(
+            598.63,
+            (0.4, 0.35),
+        ));
+        for (k, v) in softpca_editor::panels::help::SHORTCUTS {
+            all.push(format!("{k} {v}"));
+        }
+        for (k, v) in softpca_editor::panels::help::VIEWS {
+            all.push(format!("{k} {v}"));
+        }
+        for a in Attribute::ALL {
+            all.push(softpca_editor::panels::sliders::describe(a).to_string());
+        }
+        let font = egui::FontId::proportional(12.0);
+        let missing: Vec<(char, String)> = h.ctx.fonts_mut(|f| {
+            all.iter()
+                .flat_map(|t| t.chars().map(move |c| (c, t.clone())))
+                .filter(|(c, _)| !c.is_control() && !f.has_glyph(&font, *c))
+                .collect()
+        });
+        assert!(missing.is_empty(), "glyphs missing: {missing:?}");
+    }
+
+    /// Saving writes to the path the field shows (derived in the working folder from the
+    /// material's name) and confirms it with an absolute path; the field follows the material.
+    #[test]
+    fn save_writes_the_shown_default_path() {
+        let Some(mut h) = harness("save_writes_the_shown_default_path") else {
+            return;
+        };
+        let work = tempfile::tempdir().expect("tmp");
+        h.state_mut().set_working_dir(work.path().to_path_buf());
+        let shown = h.state().ui_state.save_path.clone();
+        assert_eq!(
+            std::path::Path::new(&shown),
+            work.path().join("red-plastic-edited.binary")
+        );
+        h.get_by_label("Save").click();
+        h.run_steps(2);
+        assert!(std::path::Path::new(&shown).is_file(), "saved to {shown}");
+        let last = h.state().messages.last().expect("message");
+        assert_eq!(last.level, Level::Info, "{}", last.text);
+        assert!(last.text.contains(&shown), "{}", last.text);
+        h.get_by_label("grey matte").click();
+        h.run_steps(2);
+        h.state_mut().wait_for_load();
+        h.run_steps(2);
+        assert_eq!(
+            std::path::Path::new(&h.state().ui_state.save_path),
+            work.path().join("grey-matte-edited.binary")
+        );
+        assert_eq!(
+            std::path::Path::new(&h.state().ui_state.export_path),
+            work.path().join("grey-matte-render")
+        );
+    }
+
+    /// The split view: one sphere, original left of the line and edited right; dragging the
+    /// line moves it (the light stays), W switches views, F1 opens the help.
+    #[test]
+    fn split_view_wipes_and_keys_switch() {
+        let Some(mut h) = harness("split_view_wipes_and_keys_switch") else {
+            return;
+        };
+        h.key_press(egui::Key::W);
+        h.run_steps(2);
+        assert_eq!(
+            h.state().ui_state.compare,
+            softpca_editor::state::CompareMode::Split
+        );
+        assert_eq!(h.state().sphere_rects.len(), 1);
+        let light = h.state().ui_state.light_dir;
+        let r = h.state().sphere_rects[0];
+        let line = egui::pos2(
+            r.left() + r.width() * h.state().ui_state.split,
+            r.center().y,
+        );
+        h.drag_at(line);
+        h.step();
+        h.hover_at(line + egui::vec2(-0.2 * r.width(), 0.0));
+        h.step();
+        h.drop_at(line + egui::vec2(-0.25 * r.width(), 0.0));
+        h.run_steps(2);
+        let split = h.state().ui_state.split;
+        // It follows the pointer (the last move, or the drop).
+        assert!((0.22..=0.33).contains(&split), "split moved to {split}");
+        assert_eq!(h.state().ui_state.light_dir, light, "the light stayed");
+        h.key_press(egui::Key::F1);
+        h.run_steps(2);
+        assert!(h.state().help_open);
+        h.key_press(egui::Key::Escape);
+        h.run_steps(2);
+        assert!(!h.state().help_open);
+        h.key_press(egui::Key::W);
+        h.run_steps(2);
+        assert_eq!(h.state().sphere_rects.len(), 2);
     }
 }
 

@@ -172,11 +172,26 @@ impl EditBackend for FakeBackend {
             q[k] = (p[k] + t * w[k]).clamp(-1.0, 1.0);
         }
         let before = self.current.basis;
+        let clamped = (0..DIMS).any(|k| (p[k] + t * w[k]).abs() > 1.0);
         self.move_to(q);
+        let attributes = self.attributes();
+        let stop_reason = Some(
+            if clamped {
+                "it reached the edge of the fake's box of materials"
+            } else if hold_others > 0.0 {
+                "holding the other attributes shortened the step"
+            } else {
+                "the fake's step ended there"
+            }
+            .to_string(),
+        );
         Ok(EditOutcome {
-            attributes: self.attributes(),
+            attributes,
             basis: self.current.basis,
             switched: before != self.current.basis,
+            requested: target,
+            reached: attributes[a],
+            stop_reason,
         })
     }
 

@@ -195,6 +195,34 @@ impl BackendFactory for SoftpcaFactory {
     }
 }
 
+/// Within this distance (pcL/100) of a hull facet an edit counts as stopped by the hull.
+const HULL_EDGE_PCL: f64 = 1e-3;
+
+/// Why an edit stopped, in words a user can act on.
+fn stop_sentence(stop: softpca::edit::solver::StopReason, on_boundary: bool, hold: f64) -> String {
+    use softpca::edit::solver::StopReason;
+    if on_boundary {
+        return "it reached the edge of the measured materials (the hull of the training \
+                data); going further would leave the space of real materials"
+            .into();
+    }
+    let hold_note = if hold > 0.0 {
+        format!(
+            "; holding the other attributes (weight {hold:.2}) also pulls back: lower the \
+             weight or untick the hold to go further"
+        )
+    } else {
+        String::new()
+    };
+    let why = match stop {
+        StopReason::MaxIters => "the optimiser ran out of iterations",
+        StopReason::LineSearch => "the optimiser found no better point nearby",
+        StopReason::Monitor => "the edit was stopped at a basis switch",
+        StopReason::Converged => "this is as close as the attribute network gets from here",
+    };
+    format!("{why}{hold_note}")
+}
+
 /// softpca's editing session as an [`EditBackend`].
 pub struct SoftpcaBackend {
     session: EditSession,
@@ -269,10 +297,33 @@ impl EditBackend for SoftpcaBackend {
         self.path = out.path.clone();
         self.switches = out.switches.clone();
         self.refresh_table();
+        let basis = from_sp(out.state.basis);
+        // softpca says per target how far it got and, when short, why; older outcomes without
+        // it get a reason from the solver's stop and the hull.
+        let (requested, reached, stop_reason) =
+            match out.reach.iter().find(|r| r.attribute == attribute) {
+                Some(r) => (
+                    r.requested,
+                    r.reached,
+                    r.limit.as_ref().map(|_| r.sentence()),
+                ),
+                None => {
+                    let on_boundary =
+                        self.views.hulls[bi(basis)].max_violation(&out.state.x()) > -HULL_EDGE_PCL;
+                    (
+                        target,
+                        out.after[attribute.index()],
+                        Some(stop_sentence(out.stop, on_boundary, hold_others)),
+                    )
+                }
+            };
         Ok(EditOutcome {
             attributes: out.after,
-            basis: from_sp(out.state.basis),
+            basis,
             switched: out.state.basis != before,
+            requested,
+            reached,
+            stop_reason,
         })
     }
 

@@ -7,11 +7,14 @@ use crate::state::MaterialSource;
 use std::path::PathBuf;
 
 /// Draw the browser. `reference` is the list of reference names or why there is none;
-/// `is_cached` marks tabulated ones; `current` is highlighted.
+/// `is_cached` marks tabulated ones, `has_edits` those put aside with their edits; `current` is
+/// highlighted.
+#[allow(clippy::too_many_arguments)]
 pub fn browser(
     ui: &mut egui::Ui,
     reference: &Result<Vec<String>, String>,
     is_cached: &dyn Fn(&MaterialSource) -> bool,
+    has_edits: &dyn Fn(&MaterialSource) -> bool,
     current: Option<&MaterialSource>,
     filter: &mut String,
     open_path: &mut String,
@@ -20,14 +23,18 @@ pub fn browser(
     let mut actions = Vec::new();
     ui.heading("Materials");
     ui.horizontal(|ui| {
-        ui.label("Open…");
         let r = ui.add(
             egui::TextEdit::singleline(open_path)
                 .hint_text("path/to/material.binary")
                 .desired_width(120.0),
         );
+        let r = r.on_hover_text("Path of a MERL .binary file to open (Enter or Open)");
         let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-        if (ui.add_enabled(!busy, egui::Button::new("Open")).clicked() || enter)
+        if (ui
+            .add_enabled(!busy, egui::Button::new("Open"))
+            .on_hover_text("Open the MERL file named on the left")
+            .clicked()
+            || enter)
             && !open_path.trim().is_empty()
         {
             actions.push(Action::Load(MaterialSource::File(PathBuf::from(
@@ -35,7 +42,8 @@ pub fn browser(
             ))));
         }
     });
-    ui.add(egui::TextEdit::singleline(filter).hint_text("filter"));
+    ui.add(egui::TextEdit::singleline(filter).hint_text("filter by name"))
+        .on_hover_text("Show only materials whose name contains this text");
     ui.separator();
     let f = filter.to_lowercase();
     egui::ScrollArea::vertical()
@@ -48,8 +56,10 @@ pub fn browser(
                 }
                 let src = MaterialSource::Analytic(name.to_string());
                 let sel = current == Some(&src);
+                let (label, tip) = entry_label(name, has_edits(&src), true);
                 if ui
-                    .add_enabled(!busy, egui::Button::selectable(sel, name))
+                    .add_enabled(!busy, egui::Button::selectable(sel, label))
+                    .on_hover_text(format!("A simple built-in material (Blinn-Phong). {tip}"))
                     .clicked()
                 {
                     actions.push(Action::Load(src));
@@ -68,13 +78,10 @@ pub fn browser(
                         }
                         let src = MaterialSource::Reference(name.clone());
                         let sel = current == Some(&src);
-                        let label = if is_cached(&src) {
-                            format!("{name} (cached)")
-                        } else {
-                            name.clone()
-                        };
+                        let (label, tip) = entry_label(name, has_edits(&src), is_cached(&src));
                         if ui
                             .add_enabled(!busy, egui::Button::selectable(sel, label))
+                            .on_hover_text(format!("A measured MERL material. {tip}"))
                             .clicked()
                         {
                             actions.push(Action::Load(src));
@@ -91,4 +98,23 @@ pub fn browser(
             }
         });
     actions
+}
+
+/// A browser entry's label and tooltip: edited materials are marked; the tooltip says whether
+/// it opens at once (tabulated already) and that edits are kept.
+fn entry_label(name: &str, edited: bool, ready: bool) -> (String, String) {
+    let label = if edited {
+        format!("{name}  (edited)")
+    } else {
+        name.to_string()
+    };
+    let mut tip = String::from(if ready {
+        "Opens at once."
+    } else {
+        "Opens after tabulating its neural BRDF (a few seconds)."
+    });
+    if edited {
+        tip.push_str(" Has unsaved edits: opening it again resumes them, with their undo history.");
+    }
+    (label, tip)
 }

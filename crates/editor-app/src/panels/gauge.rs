@@ -1,4 +1,5 @@
-//! The specularity gauge (both hysteresis thresholds marked) and the active-basis badge.
+//! The specularity gauge, on a log scale with both hysteresis thresholds marked, and the
+//! active-basis badge.
 
 use crate::backend::BasisKind;
 use egui::{Color32, Stroke, vec2};
@@ -11,29 +12,64 @@ pub fn basis_color(b: BasisKind) -> Color32 {
     }
 }
 
-/// Draw the gauge: a 0..1 bar with the current specularity, the up threshold (soft → full) and the
-/// down threshold (full → soft), then the badge.
+/// The gauge's range, log10 of specularity: 10⁻³ … 10³ (diffuse materials sit near 10⁻²,
+/// chrome near 600).
+pub const LOG_RANGE: (f64, f64) = (-3.0, 3.0);
+
+/// Position of a specularity on the gauge, in [0, 1] (log scale, clamped).
+pub fn gauge_fraction(specularity: f64) -> f64 {
+    let l = specularity.max(1e-12).log10();
+    ((l - LOG_RANGE.0) / (LOG_RANGE.1 - LOG_RANGE.0)).clamp(0.0, 1.0)
+}
+
+/// The gauge's tooltip, in plain words.
+pub fn gauge_tooltip(specularity: f64, thresholds: (f64, f64)) -> String {
+    let (up, down) = thresholds;
+    format!(
+        "Specularity {specularity:.3} (how concentrated the reflected light is; log scale from \
+         0.001 to 1000). Above {up:.2} (orange mark) the edit works in the full PCA basis, \
+         built from all materials; below {down:.2} (blue mark) it works in the soft basis, \
+         built from diffuse materials, which represents matte ones better. In between it stays \
+         where it is."
+    )
+}
+
+/// Draw the gauge: a log-scale bar with the current specularity, the up threshold (soft to
+/// full) and the down threshold (full to soft), then the value and the badge.
 pub fn gauge(ui: &mut egui::Ui, specularity: f64, thresholds: (f64, f64), active: BasisKind) {
     ui.horizontal(|ui| {
-        ui.label("specularity");
-        let width = 220.0;
+        ui.label("specularity")
+            .on_hover_text(gauge_tooltip(specularity, thresholds));
+        let width = (ui.available_width() - 150.0).clamp(100.0, 260.0);
         let (rect, resp) = ui.allocate_exact_size(vec2(width, 22.0), egui::Sense::hover());
         let p = ui.painter_at(rect);
-        let bar = rect.shrink2(vec2(0.0, 5.0));
+        let bar = rect.shrink2(vec2(0.0, 6.0));
         p.rect_filled(bar, 3.0, Color32::from_gray(45));
-        let x_of = |v: f64| bar.left() + bar.width() * v.clamp(0.0, 1.0) as f32;
-        let s = specularity.clamp(0.0, 1.0);
-        let fill = egui::Rect::from_min_max(bar.min, egui::pos2(x_of(s), bar.max.y));
+        let x_of = |v: f64| bar.left() + bar.width() * gauge_fraction(v) as f32;
+        let fill = egui::Rect::from_min_max(bar.min, egui::pos2(x_of(specularity), bar.max.y));
         p.rect_filled(fill, 3.0, basis_color(active).gamma_multiply(0.8));
-        let (up, down) = thresholds;
-        for (v, c) in [(up, basis_color(BasisKind::Full)), (down, basis_color(BasisKind::Soft))] {
-            let x = x_of(v);
-            p.line_segment([egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())], Stroke::new(2.0, c));
+        // Decade ticks.
+        for d in (LOG_RANGE.0 as i32)..=(LOG_RANGE.1 as i32) {
+            let x = x_of(10f64.powi(d));
+            p.line_segment(
+                [egui::pos2(x, bar.bottom()), egui::pos2(x, rect.bottom())],
+                Stroke::new(1.0, Color32::from_gray(110)),
+            );
         }
-        resp.on_hover_text(format!(
-            "specularity {specularity:.3}; switches soft → full above {up:.2}, full → soft below {down:.2}"
-        ));
-        ui.label(format!("{specularity:.2}"));
+        let (up, down) = thresholds;
+        for (v, c) in [
+            (up, basis_color(BasisKind::Full)),
+            (down, basis_color(BasisKind::Soft)),
+        ] {
+            let x = x_of(v);
+            p.line_segment(
+                [egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())],
+                Stroke::new(2.0, c),
+            );
+        }
+        resp.on_hover_text(gauge_tooltip(specularity, thresholds));
+        ui.label(format!("{specularity:.2}"))
+            .on_hover_text(gauge_tooltip(specularity, thresholds));
         badge(ui, active);
     });
 }
@@ -44,5 +80,33 @@ pub fn badge(ui: &mut egui::Ui, active: BasisKind) {
         .strong()
         .color(Color32::BLACK)
         .background_color(basis_color(active));
-    ui.label(text);
+    ui.label(text).on_hover_text(match active {
+        BasisKind::Full => {
+            "Editing in the full PCA basis: a space built from all 100 measured materials, good \
+             at glossy and metallic ones"
+        }
+        BasisKind::Soft => {
+            "Editing in the soft PCA basis: a space built from the diffuse materials only, \
+             which keeps matte materials' detail"
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_gauge_orders_values_and_spans_the_examples() {
+        assert_eq!(gauge_fraction(1e-3), 0.0);
+        assert_eq!(gauge_fraction(1e3), 1.0);
+        assert!((gauge_fraction(1.0) - 0.5).abs() < 1e-12);
+        // Chrome (≈ 600) and the thresholds (0.40 / 0.35) are far apart but both on the bar.
+        let (c, up, down) = (
+            gauge_fraction(598.6),
+            gauge_fraction(0.4),
+            gauge_fraction(0.35),
+        );
+        assert!(c < 1.0 && c > 0.9 && up > down && up - down > 0.005);
+    }
 }

@@ -3,9 +3,13 @@
 
 pub mod browser;
 pub mod gauge;
+pub mod help;
 pub mod polar;
+pub mod preview;
 pub mod slices;
 pub mod sliders;
+pub mod status;
+pub mod toolbar;
 
 use crate::backend::{Attribute, BasisKind, Point};
 use crate::state::MaterialSource;
@@ -28,6 +32,25 @@ pub enum Action {
     EndGesture,
     /// Reset an attribute to the loaded material's value (ctrl-click).
     Reset(Attribute),
+    /// Back to the material as loaded, bit for bit (undo to the start; redo returns).
+    ResetAll,
+    /// Save the edited material as MERL to the save field's path.
+    Save,
+    /// Render the edited sphere to the export field's path (`.exr` when true, else `.png`).
+    Export {
+        /// OpenEXR (linear) rather than PNG (sRGB).
+        exr: bool,
+    },
+    /// Put the key light back where it starts.
+    ResetLight,
+    /// Show or hide the help overlay.
+    ToggleHelp,
+    /// Switch between the side-by-side and the split view.
+    ToggleSplit,
+    /// Dismiss the newest message.
+    DismissMessage,
+    /// Light with an OpenEXR lat-long environment from this file.
+    LoadEnvironment(std::path::PathBuf),
     /// Undo one step.
     Undo,
     /// Redo one step.

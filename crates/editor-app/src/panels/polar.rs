@@ -1,6 +1,7 @@
-//! Polar plot of the BRDF in the plane of incidence (BRDF Explorer's main plot): for a fixed θi,
-//! the luminance of f(θi, θo) for θo ∈ [−90°, 90°] in that plane, drawn as the curve
-//! r(θo)·(sin θo, cos θo); original and edited overlaid, optional log scale.
+//! The lobe plot (BRDF Explorer's plane-of-incidence view, drawn as a graph): for a fixed θi,
+//! the luminance of f(θi, θo) for θo ∈ [−90°, 90°] in that plane, against θo; original and
+//! edited overlaid, with a title, axis labels in units, and a log scale chosen automatically when
+//! a linear one would flatten a curve.
 
 use brdf_core::BrdfTable;
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints};
@@ -46,62 +47,176 @@ pub fn radius(f: f64, log: bool) -> f64 {
     }
 }
 
+/// Floor of the log scale (1/sr): values below are drawn at it.
+pub const LOG_FLOOR: f64 = 1e-4;
+
+/// Whether a linear plot would flatten one of `curves` (values, 1/sr): the median of a curve
+/// under 3 % of the largest value plotted, i.e. a peak that dwarfs the diffuse floor or an edit
+/// far darker than its original.
+pub fn would_flatten(curves: &[&[(f64, f64)]]) -> bool {
+    let max = curves
+        .iter()
+        .flat_map(|c| c.iter().map(|p| p.1))
+        .fold(0.0f64, f64::max);
+    if max <= 0.0 {
+        return false;
+    }
+    curves.iter().any(|c| {
+        let mut v: Vec<f64> = c
+            .iter()
+            .filter(|p| p.0.abs() <= 80.0)
+            .map(|p| p.1.max(0.0))
+            .collect();
+        if v.is_empty() {
+            return false;
+        }
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2] < 0.03 * max
+    })
+}
+
 fn to_points(curve: &[(f64, f64)], log: bool) -> Vec<[f64; 2]> {
     curve
         .iter()
         .map(|&(deg, f)| {
-            let r = radius(f, log);
-            let t = deg.to_radians();
-            [r * t.sin(), r * t.cos()]
+            let y = if log {
+                f.max(LOG_FLOOR).log10()
+            } else {
+                f.max(0.0)
+            };
+            [deg, y]
         })
         .collect()
 }
 
-/// Draw the plot.
+fn hover_point(p: &egui_plot::HoverPosition<'_>) -> egui_plot::PlotPoint {
+    match p {
+        egui_plot::HoverPosition::NearDataPoint { position, .. }
+        | egui_plot::HoverPosition::Elsewhere { position } => *position,
+    }
+}
+
+/// A tick value in plain notation (0.001, 0.5, 20, 3000).
+fn plain(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.abs() >= 100.0 {
+        format!("{v:.0}")
+    } else if v.abs() >= 1.0 {
+        format!("{v:.1}")
+    } else {
+        let digits = (-v.abs().log10() - 1e-9).ceil().max(1.0) as usize;
+        format!("{v:.digits$}")
+    }
+}
+
+/// Draw the lobe plot: the luminance of f in the plane of incidence against the outgoing angle,
+/// original dashed and edited solid, on a linear or log scale (`scale`: auto picks log when a
+/// linear plot would flatten a curve). `height` is the plot's height in points.
 pub fn polar_plot(
     ui: &mut egui::Ui,
     original: Option<BrdfEval<'_>>,
     edited: Option<BrdfEval<'_>>,
     theta_in_deg: &mut f32,
-    log: &mut bool,
+    scale: &mut crate::state::PlotScale,
     height: f32,
 ) {
-    ui.horizontal(|ui| {
-        ui.add(egui::Slider::new(theta_in_deg, 0.0..=85.0).text("θi (deg)"));
-        ui.checkbox(log, "log");
-    });
+    use crate::state::PlotScale;
     let ti = f64::from(*theta_in_deg);
-    let orig = original.map(|f| to_points(&incidence_plane_curve_with(f, ti), *log));
-    let edit = edited.map(|f| to_points(&incidence_plane_curve_with(f, ti), *log));
-    Plot::new("polar_plot")
-        .data_aspect(1.0)
+    let orig = original.map(|f| incidence_plane_curve_with(f, ti));
+    let edit = edited.map(|f| incidence_plane_curve_with(f, ti));
+    let curves: Vec<&[(f64, f64)]> = orig
+        .iter()
+        .chain(edit.iter())
+        .map(|c| c.as_slice())
+        .collect();
+    let log = match scale {
+        PlotScale::Auto => would_flatten(&curves),
+        PlotScale::Linear => false,
+        PlotScale::Log => true,
+    };
+    ui.label(
+        egui::RichText::new(format!(
+            "Reflected light in the plane of incidence (light at θi = {ti:.0}°)"
+        ))
+        .strong(),
+    )
+    .on_hover_text(
+        "The BRDF's luminance for light arriving at θi, seen from every angle θo in the same \
+         plane (negative: back towards the light, positive: the mirror side). The peak is the \
+         highlight, the floor the diffuse colour.",
+    );
+    ui.horizontal(|ui| {
+        ui.add(egui::Slider::new(theta_in_deg, 0.0..=85.0).text("θi (°)"))
+            .on_hover_text("Angle of the incoming light from the surface normal, degrees");
+        egui::ComboBox::from_id_salt("plot_scale")
+            .selected_text(match scale {
+                PlotScale::Auto => {
+                    if log {
+                        "auto (log)"
+                    } else {
+                        "auto (linear)"
+                    }
+                }
+                PlotScale::Linear => "linear",
+                PlotScale::Log => "log",
+            })
+            .show_ui(ui, |ui| {
+                ui.selectable_value(scale, PlotScale::Auto, "auto");
+                ui.selectable_value(scale, PlotScale::Linear, "linear");
+                ui.selectable_value(scale, PlotScale::Log, "log");
+            })
+            .response
+            .on_hover_text(
+                "Vertical scale. Auto switches to log when a linear plot would flatten a curve \
+                 (a strong highlight over a dim diffuse floor).",
+            );
+    });
+    let y_label = if log {
+        "luminance of f (1/sr, log)"
+    } else {
+        "luminance of f (1/sr)"
+    };
+    let mut plot = Plot::new("lobe_plot")
         .height(height)
         .legend(Legend::default())
         .allow_drag(false)
-        .show(ui, |plot_ui| {
-            if let Some(o) = orig {
-                plot_ui.line(
-                    Line::new("original", PlotPoints::from(o))
-                        .color(egui::Color32::from_gray(170))
-                        .style(LineStyle::dashed_loose()),
-                );
-            }
-            if let Some(e) = edit {
-                plot_ui.line(
-                    Line::new("edited", PlotPoints::from(e))
-                        .color(egui::Color32::from_rgb(240, 150, 40)),
-                );
-            }
-            // The incident direction, for reference.
-            let t = -ti.to_radians();
-            plot_ui.line(
-                Line::new(
-                    "incident",
-                    PlotPoints::from(vec![[0.0, 0.0], [t.sin() * 0.05, t.cos() * 0.05]]),
-                )
-                .color(egui::Color32::from_rgb(120, 200, 120)),
-            );
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .include_x(-90.0)
+        .include_x(90.0)
+        .x_axis_label("outgoing angle θo (°)")
+        .y_axis_label(y_label)
+        .x_axis_formatter(|m, _| format!("{:.0}", m.value));
+    if log {
+        plot = plot
+            .y_axis_formatter(|m, _| plain(10f64.powf(m.value)))
+            .y_grid_spacer(egui_plot::uniform_grid_spacer(|_| [1.0, 2.0, 4.0]))
+            .label_formatter(|p| {
+                let q = hover_point(p);
+                Some(format!("θo {:.0}°\nf {} /sr", q.x, plain(10f64.powf(q.y))))
+            });
+    } else {
+        plot = plot.include_y(0.0).label_formatter(|p| {
+            let q = hover_point(p);
+            Some(format!("θo {:.0}°\nf {} /sr", q.x, plain(q.y)))
         });
+    }
+    plot.show(ui, |plot_ui| {
+        if let Some(o) = &orig {
+            plot_ui.line(
+                Line::new("original", PlotPoints::from(to_points(o, log)))
+                    .color(egui::Color32::from_gray(170))
+                    .style(LineStyle::dashed_loose()),
+            );
+        }
+        if let Some(e) = &edit {
+            plot_ui.line(
+                Line::new("edited", PlotPoints::from(to_points(e, log)))
+                    .color(egui::Color32::from_rgb(240, 150, 40)),
+            );
+        }
+    });
 }
 
 #[cfg(test)]
@@ -139,5 +254,15 @@ mod tests {
         }
         assert_eq!(radius(0.0, true), 0.0);
         assert!(radius(1.0, true) > radius(0.1, true));
+        // A sharp highlight over a dim floor flattens on a linear scale; a Lambertian does not.
+        let glossy = incidence_plane_curve(&t, 30.0);
+        assert!(would_flatten(&[&glossy]));
+        assert!(!would_flatten(&[&c]));
+        // An edit far darker than its original is flattened next to it.
+        let dark: Vec<(f64, f64)> = c.iter().map(|&(d, f)| (d, f * 0.01)).collect();
+        assert!(would_flatten(&[&c, &dark]));
+        assert_eq!(plain(0.001), "0.001");
+        assert_eq!(plain(20.0), "20.0");
+        assert_eq!(plain(3000.0), "3000");
     }
 }

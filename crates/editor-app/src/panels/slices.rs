@@ -502,7 +502,26 @@ impl SliceViews {
             }
             self.dimmed[k] = dimmed;
         }
-        let (rect, response) = ui.allocate_exact_size(vec2(side, side), egui::Sense::click());
+        // Caption above, tick labels left and below: all outside the clickable image.
+        let title = format!(
+            "{}{}",
+            basis.label(),
+            if dimmed { " (not in use)" } else { " (in use)" }
+        );
+        ui.label(egui::RichText::new(title).small().strong())
+            .on_hover_text(match basis {
+                BasisKind::Full => "The full PCA space: built from all 100 measured materials",
+                BasisKind::Soft => {
+                    "The soft PCA space: built from the diffuse materials only (better for matte \
+                     ones)"
+                }
+            });
+        let (outer, _) = ui.allocate_exact_size(
+            vec2(side + TICK_MARGIN, side + TICK_MARGIN_BOTTOM),
+            egui::Sense::hover(),
+        );
+        let rect = Rect::from_min_size(outer.min + vec2(TICK_MARGIN, 0.0), vec2(side, side));
+        let response = ui.interact(rect, ui.scope_id().with(("slice", k)), egui::Sense::click());
         let painter = ui.painter_at(rect);
         if let Some(t) = &self.textures[k] {
             painter.image(
@@ -565,23 +584,13 @@ impl SliceViews {
         }
         let cur = to_screen(rect, xr, yr, through[axes[0]], through[axes[1]]);
         painter.circle(cur, 5.0, Color32::WHITE, Stroke::new(2.0, Color32::BLACK));
-        let title = format!(
-            "{}{}  ·  PC{} × PC{}",
-            basis.label(),
-            if dimmed { " (inactive)" } else { "" },
-            axes[0] + 1,
-            axes[1] + 1
-        );
-        painter.text(
-            rect.left_top() + vec2(4.0, 2.0),
-            egui::Align2::LEFT_TOP,
-            title,
-            egui::FontId::proportional(11.0),
-            Color32::WHITE,
-        );
+        draw_ticks(ui, outer, rect, xr, yr, axes);
         let response = response.on_hover_text(format!(
-            "{} in the {} space; click to move the material there",
+            "{} over PC{} × PC{} of the {} space through the current material (white dot). \
+             Click to move the material there.",
             attribute.label(),
+            axes[0] + 1,
+            axes[1] + 1,
             basis.label()
         ));
         if response.clicked()
@@ -604,21 +613,158 @@ fn basis_index(b: BasisKind) -> usize {
     }
 }
 
-/// Axis pickers for the slice views.
-pub fn axis_pickers(ui: &mut egui::Ui, axes: &mut [usize; 2]) {
-    ui.horizontal(|ui| {
-        for (k, name) in [(0usize, "x"), (1, "y")] {
-            egui::ComboBox::new(("slice_axis", k), format!("{name} axis"))
+/// Left margin of a slice view (tick labels), points.
+pub const TICK_MARGIN: f32 = 34.0;
+/// Bottom margin of a slice view (tick labels), points.
+pub const TICK_MARGIN_BOTTOM: f32 = 14.0;
+
+/// Round tick values covering `range` (2–6 of them, steps of 1, 2 or 5 × 10ᵏ).
+pub fn nice_ticks(range: (f64, f64)) -> Vec<f64> {
+    let (lo, hi) = (range.0.min(range.1), range.0.max(range.1));
+    let span = hi - lo;
+    if !(span > 0.0 && span.is_finite()) {
+        return Vec::new();
+    }
+    let raw = span / 4.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| span / s <= 5.0)
+        .unwrap_or(10.0 * mag);
+    let mut t = (lo / step).ceil() * step;
+    let mut out = Vec::new();
+    while t <= hi + 1e-9 * span && out.len() < 8 {
+        out.push(if t.abs() < 1e-9 * span { 0.0 } else { t });
+        t += step;
+    }
+    out
+}
+
+fn draw_ticks(
+    ui: &egui::Ui,
+    outer: Rect,
+    rect: Rect,
+    xr: (f64, f64),
+    yr: (f64, f64),
+    axes: [usize; 2],
+) {
+    let p = ui.painter_at(outer);
+    let font = egui::FontId::proportional(10.0);
+    let col = ui.visuals().weak_text_color();
+    let stroke = Stroke::new(1.0, col);
+    let fmt = |v: f64| {
+        format!("{v:.2}")
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    };
+    for x in nice_ticks(xr) {
+        let s = to_screen(rect, xr, yr, x, yr.0);
+        p.line_segment(
+            [pos2(s.x, rect.bottom()), pos2(s.x, rect.bottom() + 3.0)],
+            stroke,
+        );
+        p.text(
+            pos2(s.x, rect.bottom() + 2.0),
+            egui::Align2::CENTER_TOP,
+            fmt(x),
+            font.clone(),
+            col,
+        );
+    }
+    for y in nice_ticks(yr) {
+        let s = to_screen(rect, xr, yr, xr.0, y);
+        p.line_segment(
+            [pos2(rect.left() - 3.0, s.y), pos2(rect.left(), s.y)],
+            stroke,
+        );
+        p.text(
+            pos2(rect.left() - 4.0, s.y),
+            egui::Align2::RIGHT_CENTER,
+            fmt(y),
+            font.clone(),
+            col,
+        );
+    }
+    p.text(
+        pos2(rect.right(), rect.bottom() + 2.0),
+        egui::Align2::RIGHT_TOP,
+        format!("PC{}", axes[0] + 1),
+        font.clone(),
+        ui.visuals().text_color(),
+    );
+    p.text(
+        pos2(outer.left(), rect.top()),
+        egui::Align2::LEFT_TOP,
+        format!("PC{}", axes[1] + 1),
+        font,
+        ui.visuals().text_color(),
+    );
+}
+
+/// The slice header: which attribute the slices show and the axis pickers.
+pub fn slice_header(ui: &mut egui::Ui, attribute: Attribute, axes: &mut [usize; 2]) {
+    ui.horizontal_wrapped(|ui| {
+        ui.label(egui::RichText::new(format!("Slices of {}", attribute.label())).strong())
+            .on_hover_text(
+                "Each slice is a plane of a PCA space through the current material, coloured by \
+                 the selected attribute (pick it with the round buttons beside the sliders). \
+                 White line: where the measured materials end; dashed: their extent seen from \
+                 above; blue: the last edit's path; magenta squares: basis switches.",
+            );
+        for (k, name, tip) in [
+            (
+                0usize,
+                "x axis",
+                "The principal component along the slices' horizontal axis",
+            ),
+            (
+                1,
+                "y axis",
+                "The principal component along the slices' vertical axis",
+            ),
+        ] {
+            egui::ComboBox::new(("slice_axis", k), name)
                 .selected_text(format!("PC{}", axes[k] + 1))
                 .show_ui(ui, |ui| {
                     for d in 0..DIMS {
                         ui.selectable_value(&mut axes[k], d, format!("PC{}", d + 1));
                     }
-                });
+                })
+                .response
+                .on_hover_text(tip);
         }
         if axes[0] == axes[1] {
             axes[1] = (axes[0] + 1) % DIMS;
         }
+    });
+}
+
+/// The colour legend of the slices: the colour map over [0, 1] with labels, `width` points.
+pub fn colour_legend(ui: &mut egui::Ui, attribute: Attribute, width: f32) {
+    ui.horizontal(|ui| {
+        ui.label(egui::RichText::new(format!("{}:", attribute.label())).small());
+        let (rect, resp) =
+            ui.allocate_exact_size(vec2(width.max(60.0), 12.0), egui::Sense::hover());
+        let p = ui.painter_at(rect);
+        let n = 32;
+        for i in 0..n {
+            let x0 = rect.left() + rect.width() * i as f32 / n as f32;
+            let x1 = rect.left() + rect.width() * (i + 1) as f32 / n as f32;
+            p.rect_filled(
+                Rect::from_min_max(pos2(x0, rect.top()), pos2(x1 + 0.5, rect.bottom())),
+                0.0,
+                colormap((i as f64 + 0.5) / n as f64),
+            );
+        }
+        resp.on_hover_text("Colour of the attribute's predicted value, from 0 (left) to 1 (right)");
+        ui.label(egui::RichText::new("0 … 1").small());
+        ui.label(
+            egui::RichText::new("darker: outside the measured materials")
+                .small()
+                .weak(),
+        );
     });
 }
 
@@ -825,6 +971,21 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn nice_ticks_are_round_and_inside() {
+        let t = nice_ticks((0.0, 1.0));
+        let want = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
+        assert_eq!(t.len(), want.len(), "{t:?}");
+        assert!(
+            t.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+            "{t:?}"
+        );
+        let t = nice_ticks((-0.37, 1.23));
+        assert!(t.len() >= 2 && t.len() <= 6, "{t:?}");
+        assert!(t.iter().all(|v| (-0.37..=1.23).contains(v)));
+        assert!(nice_ticks((1.0, 1.0)).is_empty());
     }
 
     #[test]

@@ -4,7 +4,12 @@
 //!
 //! GPU resources follow egui's `custom3d_wgpu` pattern: one [`SphereRenderer`] lives in the egui
 //! renderer's `callback_resources`; the per-frame [`SphereCallback`] carries plain data only (which
-//! slot to draw and its [`SphereUniforms`]).
+//! slot to draw, its [`SphereUniforms`] and its size in pixels).
+//!
+//! Each slot keeps an accumulation image: `prepare` adds one batch of shading to it when what it
+//! depends on changed (a new batch 0) or it is not converged yet (the environment's samples,
+//! [`ENV_BATCHES`] batches), and `paint` only displays it. A drag re-renders one batch of the
+//! slot that changed; an idle preview refines itself and then costs one texture read per pixel.
 //!
 //! Camera and light conventions are documented at the top of `sphere.wgsl`.
 
@@ -20,6 +25,17 @@ pub const SPHERE_WGSL: &str = include_str!("sphere.wgsl");
 /// Lights the shader can take (key + fill + environment lights). Mirrors `MAX_LIGHTS` in WGSL.
 pub const MAX_LIGHTS: usize = 32;
 
+/// Environment rings (θh strata) per batch.
+pub const ENV_RINGS: u32 = 4;
+/// Environment samples (φh strata) per ring per batch.
+pub const ENV_PHIS: u32 = 8;
+/// Batches of `ENV_RINGS × ENV_PHIS` samples that make a converged environment-lit image
+/// (1,024 samples per pixel). Without the environment one batch is exact.
+pub const ENV_BATCHES: u32 = 32;
+
+/// Format of the per-slot accumulation images (blendable in core WebGPU).
+pub const ACCUM_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
 /// Format of offscreen renders (linear HDR radiance, read back for tests and EXR export).
 pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
@@ -33,6 +49,31 @@ pub fn offscreen_format(device: &wgpu::Device) -> wgpu::TextureFormat {
     } else {
         OFFSCREEN_FORMAT
     }
+}
+
+/// f32 → IEEE half (round to nearest; clamped to ±65504, NaN to 0, tiny values to 0).
+pub fn f32_to_f16(x: f32) -> u16 {
+    let x = if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-65504.0, 65504.0)
+    };
+    let bits = x.to_bits();
+    let sign = ((bits >> 16) & 0x8000) as u16;
+    let exp = ((bits >> 23) & 0xff) as i32 - 127 + 15;
+    let mant = bits & 0x7f_ffff;
+    if exp <= 0 {
+        if exp < -10 {
+            return sign;
+        }
+        let m = (mant | 0x80_0000) >> (14 - exp);
+        return sign | m as u16;
+    }
+    let mut h = ((exp as u32) << 10) | (mant >> 13);
+    if mant & 0x1000 != 0 {
+        h += 1;
+    }
+    sign | h.min(0x7bff) as u16
 }
 
 /// IEEE half → f32.
@@ -82,6 +123,11 @@ pub struct SphereUniforms {
     pub recon_params: [f32; 4],
     /// The evaluation's coefficients `a[k]` (rgb; w unused).
     pub coef: [[f32; 4]; 5],
+    /// x: batch index, y: environment rings per batch (0: no environment lighting), z: φ
+    /// samples per ring, w: the environment's mip levels (set by the renderer).
+    pub sampling: [u32; 4],
+    /// x: batches of a converged image, y: batches accumulated (display pass); z, w unused.
+    pub sampling_params: [f32; 4],
     /// The lights; only the first `flags[0]` are read.
     pub lights: [GpuLight; MAX_LIGHTS],
 }
@@ -93,6 +139,35 @@ impl Default for SphereUniforms {
 }
 
 impl SphereUniforms {
+    /// Batches that make a converged image of these uniforms.
+    pub fn batches(&self) -> u32 {
+        if self.sampling[1] == 0 {
+            1
+        } else {
+            (self.sampling_params[0] as u32).max(1)
+        }
+    }
+
+    /// What the accumulated image depends on (not exposure, background or encoding, which the
+    /// display pass applies), hashed.
+    fn accumulation_key(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut u = *self;
+        u.params[0] = 0.0;
+        u.flags[1] = 0;
+        u.flags[2] = 0;
+        u.background = [0.0; 4];
+        u.sampling[0] = 0;
+        u.sampling_params[1] = 0.0;
+        if u.sampling[1] == 0 {
+            // Without environment lighting its intensity does not reach the sphere.
+            u.params[2] = 0.0;
+        }
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        bytemuck::bytes_of(&u).hash(&mut h);
+        h.finish()
+    }
+
     /// Evaluate from a basis (`Some`, with that basis' stored row count and ε) or from the table.
     pub fn with_evaluation(mut self, eval: Option<(&BasisEvaluation, usize, f32)>) -> Self {
         match eval {
@@ -138,7 +213,9 @@ pub struct ShadeParams {
     pub exposure: f32,
     /// Draw the environment behind the sphere.
     pub env_background: bool,
-    /// Multiplier of the environment's radiance in the background.
+    /// Light the sphere with the environment (integrated over all directions).
+    pub env_lighting: bool,
+    /// Multiplier of the environment's radiance (lighting and background).
     pub env_intensity: f32,
     /// Flat background colour, linear.
     pub background_rgb: [f32; 3],
@@ -155,6 +232,7 @@ impl Default for ShadeParams {
             }],
             exposure: 1.0,
             env_background: false,
+            env_lighting: false,
             env_intensity: 1.0,
             background_rgb: [0.02; 3],
             radius: 1.0,
@@ -204,6 +282,12 @@ impl ShadeParams {
             self.background_rgb[2],
             1.0,
         ];
+        if self.env_lighting {
+            u.sampling = [0, ENV_RINGS, ENV_PHIS, 0];
+            u.sampling_params = [ENV_BATCHES as f32, 0.0, 0.0, 0.0];
+        } else {
+            u.sampling_params = [1.0, 0.0, 0.0, 0.0];
+        }
         u
     }
 }
@@ -231,8 +315,23 @@ struct SlotResources {
     bind_group: wgpu::BindGroup,
     /// Basis mode, per basis (full, soft): built when that basis and its residual are uploaded.
     basis_groups: [Option<wgpu::BindGroup>; 2],
-    /// Bumped on every upload (lets callers skip redundant uploads).
+    /// Bumped on every upload (lets callers skip redundant uploads, and resets accumulation).
     generation: u64,
+    /// Uniforms of the display pass (the accumulation pass uses `uniform_buf`).
+    display_buf: wgpu::Buffer,
+    /// The accumulation image and its display bind group.
+    accum: Option<Accum>,
+    /// What the accumulated image shows ([`SphereUniforms::accumulation_key`] with content
+    /// generations and size) and how many batches it holds of how many.
+    key: u64,
+    batches: u32,
+    target: u32,
+}
+
+struct Accum {
+    size: u32,
+    view: wgpu::TextureView,
+    display_group: wgpu::BindGroup,
 }
 
 /// Why a table could not be put on the GPU.
@@ -267,12 +366,20 @@ pub enum UploadError {
 /// GPU resources of the preview: stored in `egui_wgpu::Renderer::callback_resources`.
 pub struct SphereRenderer {
     module: wgpu::ShaderModule,
-    layout: wgpu::PipelineLayout,
     bind_group_layout: wgpu::BindGroupLayout,
+    display_layout: wgpu::PipelineLayout,
+    display_bind_group_layout: wgpu::BindGroupLayout,
+    accum_pipeline: wgpu::RenderPipeline,
+    /// Display pipelines per target format.
     pipelines: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
     target_format: wgpu::TextureFormat,
     env_view: wgpu::TextureView,
+    env_sampler: wgpu::Sampler,
     env_size: (u32, u32),
+    env_levels: u32,
+    env_generation: u64,
+    /// Woken when an image needs more batches (set by the app; tests leave it unset).
+    repaint: Option<egui::Context>,
     slots: [SlotResources; 2],
     /// A 16-byte storage buffer bound where a mode does not read (WGSL needs every binding).
     placeholder: wgpu::Buffer,
@@ -335,44 +442,93 @@ impl SphereRenderer {
                     },
                     count: None,
                 },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
+                texture_entry(2, true),
                 storage_entry(3),
                 storage_entry(4),
                 storage_entry(5),
+                sampler_entry(6),
             ],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("sphere pipeline layout"),
+            label: Some("sphere accumulation layout"),
             bind_group_layouts: &[Some(&bind_group_layout)],
             immediate_size: 0,
         });
-        let env_view = create_env_texture(device, queue, 1, 1, &[0.0; 4]);
+        let display_bind_group_layout =
+            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("sphere display bind group layout"),
+                entries: &[
+                    uniform_entry(0),
+                    texture_entry(2, true),
+                    sampler_entry(6),
+                    texture_entry(7, false),
+                ],
+            });
+        let display_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("sphere display layout"),
+            bind_group_layouts: &[Some(&display_bind_group_layout)],
+            immediate_size: 0,
+        });
+        let accum_pipeline = make_pipeline(
+            device,
+            &module,
+            &layout,
+            "fs_accum",
+            ACCUM_FORMAT,
+            Some(wgpu::BlendState {
+                color: wgpu::BlendComponent {
+                    src_factor: wgpu::BlendFactor::One,
+                    dst_factor: wgpu::BlendFactor::One,
+                    operation: wgpu::BlendOperation::Add,
+                },
+                alpha: wgpu::BlendComponent::REPLACE,
+            }),
+        );
+        let (env_view, env_levels) = create_env_texture(device, queue, 1, 1, &[0.0; 4]);
+        let env_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("sphere environment sampler"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
         let placeholder = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("sphere placeholder"),
             contents: bytemuck::cast_slice(&[0u32; 4]),
             usage: wgpu::BufferUsages::STORAGE,
         });
         let slots = [
-            empty_slot(device, &bind_group_layout, &env_view, &placeholder),
-            empty_slot(device, &bind_group_layout, &env_view, &placeholder),
+            empty_slot(
+                device,
+                &bind_group_layout,
+                &env_view,
+                &env_sampler,
+                &placeholder,
+            ),
+            empty_slot(
+                device,
+                &bind_group_layout,
+                &env_view,
+                &env_sampler,
+                &placeholder,
+            ),
         ];
         let mut r = SphereRenderer {
             module,
-            layout,
             bind_group_layout,
+            display_layout,
+            display_bind_group_layout,
+            accum_pipeline,
             pipelines: HashMap::new(),
             target_format,
             env_view,
+            env_sampler,
             env_size: (1, 1),
+            env_levels,
+            env_generation: 0,
+            repaint: None,
             slots,
             placeholder,
             bases: [None, None],
@@ -391,32 +547,33 @@ impl SphereRenderer {
         if self.pipelines.contains_key(&format) {
             return;
         }
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("sphere pipeline"),
-            layout: Some(&self.layout),
-            vertex: wgpu::VertexState {
-                module: &self.module,
-                entry_point: Some("vs_main"),
-                buffers: &[],
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &self.module,
-                entry_point: Some("fs_main"),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = make_pipeline(
+            device,
+            &self.module,
+            &self.display_layout,
+            "fs_display",
+            format,
+            None,
+        );
         self.pipelines.insert(format, pipeline);
+    }
+
+    /// Wake `ctx` when a preview image needs more batches (the app sets its context).
+    pub fn set_repaint_context(&mut self, ctx: Option<egui::Context>) {
+        self.repaint = ctx;
+    }
+
+    /// Whether a slot's image is still being refined (fewer batches than it converges with).
+    pub fn refining(&self) -> bool {
+        self.slots
+            .iter()
+            .any(|s| s.accum.is_some() && s.batches > 0 && s.batches < s.target)
+    }
+
+    /// Batches accumulated in `slot`'s image and the batches it converges with (tests).
+    pub fn accumulation(&self, slot: Slot) -> (u32, u32) {
+        let s = &self.slots[slot as usize];
+        (s.batches, s.target)
     }
 
     /// Grid of the table in `slot`, if one is uploaded.
@@ -481,8 +638,14 @@ impl SphereRenderer {
         height: u32,
         rgba: &[f32],
     ) {
-        self.env_view = create_env_texture(device, queue, width, height, rgba);
+        let (view, levels) = create_env_texture(device, queue, width, height, rgba);
+        self.env_view = view;
+        self.env_levels = levels;
         self.env_size = (width, height);
+        self.env_generation += 1;
+        for s in &mut self.slots {
+            s.accum = None;
+        }
         for slot in Slot::ALL {
             self.rebuild_groups(device, slot);
         }
@@ -498,6 +661,7 @@ impl SphereRenderer {
             &s.uniform_buf,
             &s.table_buf,
             &self.env_view,
+            &self.env_sampler,
             [ph, ph, ph],
         );
         let basis_groups = std::array::from_fn(|b| {
@@ -510,6 +674,7 @@ impl SphereRenderer {
                 &s.uniform_buf,
                 &s.table_buf,
                 &self.env_view,
+                &self.env_sampler,
                 [&basis.rows, &basis.row_of_flat, res],
             ))
         });
@@ -557,6 +722,7 @@ impl SphereRenderer {
             rows,
             row_of_flat,
         });
+        self.slots[Slot::Edited as usize].generation += 1;
         self.rebuild_groups(device, Slot::Edited);
         Ok(())
     }
@@ -583,6 +749,7 @@ impl SphereRenderer {
             Some((_, buf)) if buf.size() == bytes.max(16) => {
                 queue.write_buffer(buf, 0, bytemuck::cast_slice(residual));
                 self.residuals[b] = self.residuals[b].take().map(|(_, buf)| (key, buf));
+                self.slots[Slot::Edited as usize].generation += 1;
             }
             _ => {
                 let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -595,6 +762,7 @@ impl SphereRenderer {
                     usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
                 });
                 self.residuals[b] = Some((key, buf));
+                self.slots[Slot::Edited as usize].generation += 1;
                 self.rebuild_groups(device, Slot::Edited);
             }
         }
@@ -611,9 +779,9 @@ impl SphereRenderer {
         self.env_size
     }
 
-    /// Write the uniforms of `slot` (call before drawing it). The `grid` and `flags.w` fields are
-    /// overwritten from what the slot actually holds.
-    pub fn write_uniforms(&self, queue: &wgpu::Queue, slot: Slot, uniforms: &SphereUniforms) {
+    /// The uniforms as the shader gets them: the slot's grid and table flag, the environment's
+    /// mip count.
+    fn resolved(&self, slot: Slot, uniforms: &SphereUniforms) -> SphereUniforms {
         let s = &self.slots[slot as usize];
         let mut u = *uniforms;
         match s.grid {
@@ -628,39 +796,173 @@ impl SphereRenderer {
             }
             None => u.flags[3] = 0,
         }
-        queue.write_buffer(&s.uniform_buf, 0, bytemuck::bytes_of(&u));
+        u.sampling[3] = self.env_levels;
+        u
     }
 
-    /// Record the draw of `slot` with the pipeline of `format` (which must have been created:
-    /// the target format always is; offscreen formats by [`SphereRenderer::render_offscreen`]).
-    /// `uniforms` (the ones written for this draw) choose table or basis mode.
-    pub fn draw(
-        &self,
-        pass: &mut wgpu::RenderPass<'_>,
+    /// Write `slot`'s accumulation uniforms (batch 0).
+    pub fn write_uniforms(&self, queue: &wgpu::Queue, slot: Slot, uniforms: &SphereUniforms) {
+        let u = self.resolved(slot, uniforms);
+        queue.write_buffer(
+            &self.slots[slot as usize].uniform_buf,
+            0,
+            bytemuck::bytes_of(&u),
+        );
+    }
+
+    /// The bind group of the accumulation pass for `uniforms` (table or basis mode).
+    fn accum_group(&self, slot: Slot, uniforms: &SphereUniforms) -> Option<&wgpu::BindGroup> {
+        let s = &self.slots[slot as usize];
+        if uniforms.recon[0] == 1 {
+            s.basis_groups
+                .get(uniforms.recon[2] as usize)
+                .and_then(|g| g.as_ref())
+        } else {
+            Some(&s.bind_group)
+        }
+    }
+
+    /// Bring `slot`'s accumulation image of `size` pixels one batch further when `uniforms`
+    /// (or the slot's content) changed or it has not converged: writes the uniforms and records
+    /// the pass in `encoder`. Then writes the display uniforms. Returns whether the image is
+    /// converged.
+    pub fn prepare_slot(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
         slot: Slot,
-        format: wgpu::TextureFormat,
         uniforms: &SphereUniforms,
-    ) {
-        let Some(pipeline) = self.pipelines.get(&format) else {
+        size: u32,
+    ) -> bool {
+        use std::hash::{Hash, Hasher};
+        let size = size.clamp(1, 4096);
+        let k = slot as usize;
+        let mut u = self.resolved(slot, uniforms);
+        let key = {
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            (
+                u.accumulation_key(),
+                self.slots[k].generation,
+                self.env_generation,
+                size,
+            )
+                .hash(&mut h);
+            h.finish()
+        };
+        if self.slots[k].accum.as_ref().is_none_or(|a| a.size != size) {
+            let accum = self.create_accum(device, slot, size);
+            self.slots[k].accum = Some(accum);
+            self.slots[k].batches = 0;
+        }
+        if self.slots[k].key != key {
+            self.slots[k].key = key;
+            self.slots[k].batches = 0;
+        }
+        let target = u.batches();
+        self.slots[k].target = target;
+        let s = &self.slots[k];
+        if s.batches < target
+            && let (Some(group), Some(accum)) = (self.accum_group(slot, &u), &s.accum)
+        {
+            u.sampling[0] = s.batches;
+            queue.write_buffer(&s.uniform_buf, 0, bytemuck::bytes_of(&u));
+            let load = if s.batches == 0 {
+                wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+            } else {
+                wgpu::LoadOp::Load
+            };
+            {
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("sphere accumulation pass"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &accum.view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load,
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(&self.accum_pipeline);
+                pass.set_bind_group(0, group, &[]);
+                pass.draw(0..3, 0..1);
+            }
+            self.slots[k].batches += 1;
+        }
+        let s = &self.slots[k];
+        let mut d = u;
+        d.sampling_params[1] = s.batches as f32;
+        queue.write_buffer(&s.display_buf, 0, bytemuck::bytes_of(&d));
+        s.batches >= target
+    }
+
+    fn create_accum(&self, device: &wgpu::Device, slot: Slot, size: u32) -> Accum {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("sphere accumulation"),
+            size: wgpu::Extent3d {
+                width: size,
+                height: size,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: ACCUM_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let display_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sphere display bind group"),
+            layout: &self.display_bind_group_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.slots[slot as usize].display_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&self.env_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: wgpu::BindingResource::Sampler(&self.env_sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 7,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+            ],
+        });
+        Accum {
+            size,
+            view,
+            display_group,
+        }
+    }
+
+    /// Display `slot`'s accumulated image (after [`SphereRenderer::prepare_slot`]) into a pass
+    /// whose target has `format`.
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, slot: Slot, format: wgpu::TextureFormat) {
+        let (Some(pipeline), Some(accum)) = (
+            self.pipelines.get(&format),
+            &self.slots[slot as usize].accum,
+        ) else {
             return;
         };
-        let s = &self.slots[slot as usize];
-        let group = if uniforms.recon[0] == 1 {
-            match s.basis_groups.get(uniforms.recon[2] as usize) {
-                Some(Some(g)) => g,
-                // Not uploaded: draw nothing rather than a wrong table.
-                _ => return,
-            }
-        } else {
-            &s.bind_group
-        };
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, group, &[]);
+        pass.set_bind_group(0, &accum.display_group, &[]);
         pass.draw(0..3, 0..1);
     }
 
-    /// Render `slot` offscreen at `size × size` pixels into linear float radiance
-    /// (no gamma, exposure applied) and read it back: row-major RGBA, row 0 at the top.
+    /// Render `slot` offscreen at `size` pixels, converged (every batch), and read it back as
+    /// linear RGBA (tests, export). `eval`: evaluate the edited slot from the basis.
     pub fn render_offscreen(
         &mut self,
         device: &wgpu::Device,
@@ -678,7 +980,20 @@ impl SphereRenderer {
         let uniforms = params
             .uniforms(self.slot_grid(slot), false)
             .with_evaluation(eval);
-        self.write_uniforms(queue, slot, &uniforms);
+        // The on-screen image of this slot is replaced; force a fresh accumulation.
+        self.slots[slot as usize].key = 0;
+        loop {
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("sphere offscreen accumulation"),
+            });
+            let done = self.prepare_slot(device, queue, &mut encoder, slot, &uniforms, size);
+            queue.submit(Some(encoder.finish()));
+            if done {
+                break;
+            }
+        }
+        // The next on-screen frame re-accumulates at its own size.
+        self.slots[slot as usize].key = 0;
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("sphere offscreen"),
             size: wgpu::Extent3d {
@@ -724,7 +1039,7 @@ impl SphereRenderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            self.draw(&mut pass, slot, format, &uniforms);
+            self.draw(&mut pass, slot, format);
         }
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
@@ -797,14 +1112,90 @@ fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<SphereUniforms>() as u64),
+        },
+        count: None,
+    }
+}
+
+fn texture_entry(binding: u32, filterable: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+fn sampler_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+        count: None,
+    }
+}
+
+fn make_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    fragment: &str,
+    format: wgpu::TextureFormat,
+    blend: Option<wgpu::BlendState>,
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(fragment),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_main"),
+            buffers: &[],
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+        },
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(fragment),
+            targets: &[Some(wgpu::ColorTargetState {
+                format,
+                blend,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
 fn empty_slot(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     env_view: &wgpu::TextureView,
+    env_sampler: &wgpu::Sampler,
     placeholder: &wgpu::Buffer,
 ) -> SlotResources {
     let uniform_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("sphere uniforms"),
+        contents: bytemuck::bytes_of(&SphereUniforms::zeroed()),
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+    });
+    let display_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("sphere display uniforms"),
         contents: bytemuck::bytes_of(&SphereUniforms::zeroed()),
         usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
     });
@@ -821,6 +1212,7 @@ fn empty_slot(
         &uniform_buf,
         &table_buf,
         env_view,
+        env_sampler,
         [ph, ph, ph],
     );
     SlotResources {
@@ -831,6 +1223,11 @@ fn empty_slot(
         bind_group,
         basis_groups: [None, None],
         generation: 0,
+        display_buf,
+        accum: None,
+        key: 0,
+        batches: 0,
+        target: 1,
     }
 }
 
@@ -840,6 +1237,7 @@ fn make_bind_group(
     uniform_buf: &wgpu::Buffer,
     table_buf: &wgpu::Buffer,
     env_view: &wgpu::TextureView,
+    env_sampler: &wgpu::Sampler,
     basis: [&wgpu::Buffer; 3],
 ) -> wgpu::BindGroup {
     device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -870,23 +1268,66 @@ fn make_bind_group(
                 binding: 5,
                 resource: basis[2].as_entire_binding(),
             },
+            wgpu::BindGroupEntry {
+                binding: 6,
+                resource: wgpu::BindingResource::Sampler(env_sampler),
+            },
         ],
     })
 }
 
+/// The box-filtered mip chain of an RGBA lat-long image (`width × height`, row-major): each
+/// level halves both sides (at least 1), averaging 2×2 texels, wrapping in x. Level 0 first.
+pub fn env_mip_chain(width: usize, height: usize, rgba: &[f32]) -> Vec<(usize, usize, Vec<f32>)> {
+    let mut levels = vec![(width, height, rgba.to_vec())];
+    while let Some((w, h, px)) = levels.last() {
+        if *w == 1 && *h == 1 {
+            break;
+        }
+        let (w, h) = (*w, *h);
+        let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
+        let mut out = vec![0.0f32; nw * nh * 4];
+        for y in 0..nh {
+            for x in 0..nw {
+                let ys = [(2 * y).min(h - 1), (2 * y + 1).min(h - 1)];
+                let xs = [(2 * x) % w, (2 * x + 1) % w];
+                for c in 0..4 {
+                    let mut sum = 0.0;
+                    for yy in ys {
+                        for xx in xs {
+                            sum += px[(yy * w + xx) * 4 + c];
+                        }
+                    }
+                    out[(y * nw + x) * 4 + c] = sum * 0.25;
+                }
+            }
+        }
+        levels.push((nw, nh, out));
+    }
+    levels
+}
+
+/// The environment as an Rgba16Float texture with its mip chain; returns the view and the
+/// level count.
 fn create_env_texture(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     width: u32,
     height: u32,
     rgba: &[f32],
-) -> wgpu::TextureView {
+) -> (wgpu::TextureView, u32) {
     let (width, height, data): (u32, u32, &[f32]) =
         if width == 0 || height == 0 || rgba.len() != (width * height * 4) as usize {
             (1, 1, &[0.0; 4])
         } else {
             (width, height, rgba)
         };
+    let chain = env_mip_chain(width as usize, height as usize, data);
+    let halves: Vec<u16> = chain
+        .iter()
+        .flat_map(|(_, _, px)| px.iter().map(|&v| f32_to_f16(v.max(0.0))))
+        .collect();
+    let levels = chain.len() as u32;
     let texture = device.create_texture_with_data(
         queue,
         &wgpu::TextureDescriptor {
@@ -896,17 +1337,20 @@ fn create_env_texture(
                 height,
                 depth_or_array_layers: 1,
             },
-            mip_level_count: 1,
+            mip_level_count: levels,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba32Float,
+            format: wgpu::TextureFormat::Rgba16Float,
             usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         },
         wgpu::util::TextureDataOrder::LayerMajor,
-        bytemuck::cast_slice(data),
+        bytemuck::cast_slice(&halves),
     );
-    texture.create_view(&wgpu::TextureViewDescriptor::default())
+    (
+        texture.create_view(&wgpu::TextureViewDescriptor::default()),
+        levels,
+    )
 }
 
 /// The per-frame paint callback: plain data only; the resources are looked up in
@@ -917,19 +1361,31 @@ pub struct SphereCallback {
     pub slot: Slot,
     /// Uniforms for this draw.
     pub uniforms: SphereUniforms,
+    /// Side of the drawn square in physical pixels (the accumulation image's size).
+    pub size_px: u32,
 }
 
 impl egui_wgpu::CallbackTrait for SphereCallback {
     fn prepare(
         &self,
-        _device: &wgpu::Device,
+        device: &wgpu::Device,
         queue: &wgpu::Queue,
         _screen_descriptor: &egui_wgpu::ScreenDescriptor,
-        _egui_encoder: &mut wgpu::CommandEncoder,
+        egui_encoder: &mut wgpu::CommandEncoder,
         callback_resources: &mut egui_wgpu::CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
-        if let Some(r) = callback_resources.get::<SphereRenderer>() {
-            r.write_uniforms(queue, self.slot, &self.uniforms);
+        if let Some(r) = callback_resources.get_mut::<SphereRenderer>() {
+            let done = r.prepare_slot(
+                device,
+                queue,
+                egui_encoder,
+                self.slot,
+                &self.uniforms,
+                self.size_px,
+            );
+            if !done && let Some(ctx) = &r.repaint {
+                ctx.request_repaint();
+            }
         }
         Vec::new()
     }
@@ -941,7 +1397,7 @@ impl egui_wgpu::CallbackTrait for SphereCallback {
         callback_resources: &egui_wgpu::CallbackResources,
     ) {
         if let Some(r) = callback_resources.get::<SphereRenderer>() {
-            r.draw(render_pass, self.slot, r.target_format(), &self.uniforms);
+            r.draw(render_pass, self.slot, r.target_format());
         }
     }
 }
@@ -982,6 +1438,37 @@ pub fn headless_device() -> Result<(wgpu::Adapter, wgpu::Device, wgpu::Queue), S
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn halves_round_trip() {
+        for v in [0.0f32, 1.0, -2.0, 0.333, 400.0, 65504.0, 1e-3, 6e-5, 3e-7] {
+            let back = f16_to_f32(f32_to_f16(v));
+            assert!((back - v).abs() <= v.abs() * 1e-3 + 6e-8, "{v} -> {back}");
+        }
+        assert_eq!(f16_to_f32(f32_to_f16(1e6)), 65504.0);
+        assert_eq!(f32_to_f16(f32::NAN), 0);
+    }
+
+    /// Every level of the mip chain keeps the image's mean (box filter of an even-sized image),
+    /// and the chain ends at 1×1.
+    #[test]
+    fn mip_chain_preserves_the_mean() {
+        let (w, h) = (16usize, 8usize);
+        let px: Vec<f32> = (0..w * h * 4).map(|i| ((i * 37) % 11) as f32).collect();
+        let chain = env_mip_chain(w, h, &px);
+        assert_eq!(chain.last().map(|l| (l.0, l.1)), Some((1, 1)));
+        assert_eq!(chain.len(), 5);
+        let mean = |v: &[f32]| v.iter().step_by(4).sum::<f32>() / (v.len() / 4) as f32;
+        let m0 = mean(&chain[0].2);
+        for (lw, lh, l) in &chain {
+            assert_eq!(l.len(), lw * lh * 4);
+            assert!(
+                (mean(l) - m0).abs() < 1e-4,
+                "{lw}×{lh}: {} vs {m0}",
+                mean(l)
+            );
+        }
+    }
 
     #[test]
     fn half_floats_decode() {

@@ -14,6 +14,15 @@
 //   then the original (it says which cells are valid); a valid cell with stored row r gives
 //   channel c = scale · max((exp(offset[r] + w·res_c[r] + Σ_k a[k][c]·pc_k[r]) − ε)·inv_cos[r], 0),
 //   softpca's `StateEvaluation::Reconstruction` (the CPU table, up to exp's rounding).
+// - Two passes. `fs_accum` adds one batch of the shading integral to a per-slot Rgba16Float
+//   accumulation image (additive blending): the directional lights exactly, and, with the
+//   environment on, `rings × phis` half-vector samples of ∫ f(wi, wo) cos θi L_env(wi) dωi
+//   (θh = u²·π/2 as MERL spaces θh, u and φh jittered per batch by an R2 sequence; each sample
+//   reads the environment's mip level whose texel covers the sample's share of solid angle over
+//   all batches, so the sum is smooth rather than a few point lights). `fs_display` divides by
+//   the batches accumulated, applies exposure, draws the background and encodes sRGB. A batch is
+//   rendered only when what it depends on changed or the image is not yet converged, so an idle
+//   preview costs a texture read per pixel and a still one sharpens while the user looks.
 
 const PI: f32 = 3.14159265358979;
 const HALF_PI: f32 = 1.57079632679490;
@@ -42,12 +51,20 @@ struct Uniforms {
     recon_params: vec4<f32>,
     // a[k].rgb: the edit's coefficients.
     coef: array<vec4<f32>, 5>,
+    // x: batch index (accumulation), y: environment rings per batch (0: no environment
+    // lighting), z: φ samples per ring, w: mip levels of the environment.
+    sampling: vec4<u32>,
+    // x: batches that make a converged image, y: batches accumulated (display), z, w unused.
+    sampling_params: vec4<f32>,
     lights: array<Light, MAX_LIGHTS>,
 }
 
 @group(0) @binding(0) var<uniform> u: Uniforms;
 @group(0) @binding(1) var<storage, read> brdf_table: array<f32>;
 @group(0) @binding(2) var env_tex: texture_2d<f32>;
+@group(0) @binding(6) var env_sampler: sampler;
+// Display pass only: the slot's accumulated radiance (sum over batches).
+@group(0) @binding(7) var accum_tex: texture_2d<f32>;
 // Basis mode: 8 floats per stored row (offset, inv_cos, pc0..pc4, 0), the flat-cell → row map
 // (0xffffffff: not stored) and the material's residual (3 × rows, channel-major).
 @group(0) @binding(3) var<storage, read> basis_rows: array<f32>;
@@ -162,29 +179,61 @@ fn eval_brdf(wi_local: vec3<f32>, wo_local: vec3<f32>) -> vec3<f32> {
     return max(vec3<f32>(r, brdf_table[n + flat], brdf_table[2u * n + flat]), vec3<f32>(0.0));
 }
 
-// Lat-long environment lookup (bilinear through textureLoad; the texture is Rgba32Float).
-// Direction convention: y up; u = atan2(x, −z)/(2π) + 1/2, v = acos(y)/π.
-fn env_radiance(dir: vec3<f32>) -> vec3<f32> {
-    let dims = textureDimensions(env_tex);
-    let w = f32(dims.x);
-    let hgt = f32(dims.y);
+// Lat-long environment lookup at mip level `lod` (trilinear; the texture is Rgba16Float with a
+// box-filtered mip chain). Direction convention: y up; u = atan2(x, −z)/(2π) + 1/2, v = acos(y)/π.
+fn env_radiance(dir: vec3<f32>, lod: f32) -> vec3<f32> {
     let uu = atan2(dir.x, -dir.z) / (2.0 * PI) + 0.5;
     let vv = acos(clamp(dir.y, -1.0, 1.0)) / PI;
-    let x = uu * w - 0.5;
-    let y = clamp(vv * hgt - 0.5, 0.0, hgt - 1.0);
-    let x0 = floor(x);
-    let y0 = floor(y);
-    let fx = x - x0;
-    let fy = y - y0;
-    let ix0 = u32((i32(x0) % i32(dims.x) + i32(dims.x)) % i32(dims.x));
-    let ix1 = (ix0 + 1u) % dims.x;
-    let iy0 = u32(y0);
-    let iy1 = min(iy0 + 1u, dims.y - 1u);
-    let a = textureLoad(env_tex, vec2<u32>(ix0, iy0), 0).rgb;
-    let b = textureLoad(env_tex, vec2<u32>(ix1, iy0), 0).rgb;
-    let c = textureLoad(env_tex, vec2<u32>(ix0, iy1), 0).rgb;
-    let d = textureLoad(env_tex, vec2<u32>(ix1, iy1), 0).rgb;
-    return mix(mix(a, b, fx), mix(c, d, fx), fy);
+    return textureSampleLevel(env_tex, env_sampler, vec2<f32>(uu, vv), lod).rgb;
+}
+
+// Jittered half-vector quadrature of the environment's light reflected towards wo (local frame
+// t, b, n), one batch of `u.sampling.y × u.sampling.z` samples. Per sample the weight is its
+// solid angle of half vectors (u uniform per ring, θh = u²·π/2: dωh = sin θh · π u · du · dφ)
+// times the Jacobian 4 cos θd from half vector to incoming direction.
+fn env_batch(t: vec3<f32>, b: vec3<f32>, n: vec3<f32>, wo_local: vec3<f32>) -> vec3<f32> {
+    let rings = u.sampling.y;
+    let phis = u.sampling.z;
+    let batch = f32(u.sampling.x);
+    let batches = max(u.sampling_params.x, 1.0);
+    let j1 = fract(0.5 + batch * 0.7548776662);
+    let j2 = fract(0.5 + batch * 0.5698402910);
+    let dims = vec2<f32>(textureDimensions(env_tex, 0));
+    let texel0 = (2.0 * PI / dims.x) * (PI / dims.y);
+    let max_lod = f32(max(u.sampling.w, 1u) - 1u);
+    let nr = f32(rings);
+    let np = f32(phis);
+    var sum = vec3<f32>(0.0);
+    for (var i = 0u; i < rings; i = i + 1u) {
+        let uh = (f32(i) + j1) / nr;
+        let th = uh * uh * HALF_PI;
+        let sth = sin(th);
+        let cth = cos(th);
+        let dwh = sth * PI * uh / nr * (2.0 * PI / np);
+        let rot = fract(j2 + f32(i) * 0.6180339887);
+        for (var k = 0u; k < phis; k = k + 1u) {
+            let ph = 2.0 * PI * (f32(k) + rot) / np;
+            let h = vec3<f32>(sth * cos(ph), sth * sin(ph), cth);
+            let cd = dot(wo_local, h);
+            if cd <= 0.0 {
+                continue;
+            }
+            let wi = 2.0 * cd * h - wo_local;
+            if wi.z <= 0.0 {
+                continue;
+            }
+            let dwi = 4.0 * cd * dwh;
+            let f = eval_brdf(wi, wo_local);
+            if f.r + f.g + f.b <= 0.0 {
+                continue;
+            }
+            let wi_view = t * wi.x + b * wi.y + n * wi.z;
+            // The sample's share of solid angle over all batches, in level-0 texels.
+            let lod = clamp(0.5 * log2(max(dwi / batches, 1e-12) / texel0), 0.0, max_lod);
+            sum = sum + f * wi.z * env_radiance(wi_view, lod) * dwi;
+        }
+    }
+    return sum * u.params.z;
 }
 
 // sRGB opto-electronic transfer function of one linear value in [0, 1].
@@ -216,24 +265,43 @@ fn shade_sphere(p: vec2<f32>) -> vec3<f32> {
             rgb = rgb + eval_brdf(wi_local, wo_local) * wi_local.z * l.rgb.rgb;
         }
     }
+    if u.sampling.y > 0u {
+        rgb = rgb + env_batch(t, b, n, wo_local);
+    }
     return rgb;
 }
 
+// One batch of the sphere's radiance (before exposure), added to the accumulation image;
+// alpha 1 on the sphere.
 @fragment
-fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+fn fs_accum(in: VsOut) -> @location(0) vec4<f32> {
+    let p = in.ndc / u.params.y;
+    if dot(p, p) > 1.0 || u.flags.w != 1u {
+        return vec4<f32>(0.0);
+    }
+    return vec4<f32>(max(shade_sphere(p), vec3<f32>(0.0)), 1.0);
+}
+
+// The accumulated image divided by its batches, exposed, over the background, encoded.
+@fragment
+fn fs_display(in: VsOut) -> @location(0) vec4<f32> {
     let p = in.ndc / u.params.y;
     var rgb = vec3<f32>(0.0);
     if dot(p, p) > 1.0 {
         if u.flags.z == 1u {
             // A narrow perspective look into the environment behind the sphere.
             let dir = normalize(vec3<f32>(in.ndc.x * 0.5, in.ndc.y * 0.5, -1.0));
-            rgb = max(env_radiance(dir) * u.params.z * u.params.x, vec3<f32>(0.0));
+            rgb = max(env_radiance(dir, 0.0) * u.params.z * u.params.x, vec3<f32>(0.0));
         } else {
             // The flat background is a display colour: not exposed.
             rgb = u.background.rgb;
         }
     } else if u.flags.w == 1u {
-        rgb = max(shade_sphere(p) * u.params.x, vec3<f32>(0.0));
+        let dims = textureDimensions(accum_tex);
+        let uv = vec2<f32>(in.ndc.x * 0.5 + 0.5, 0.5 - in.ndc.y * 0.5);
+        let px = min(vec2<u32>(uv * vec2<f32>(dims)), dims - vec2<u32>(1u));
+        let acc = textureLoad(accum_tex, px, 0).rgb;
+        rgb = max(acc / max(u.sampling_params.y, 1.0) * u.params.x, vec3<f32>(0.0));
     }
     if u.flags.y == 1u {
         let c = clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0));

@@ -1,0 +1,1029 @@
+//! The [`EditorApp`]: its state, the actions the panels return and how they are applied, the
+//! frame (`ui_root`: layout and panels) and eframe's `App` glue. GPU uploads are in
+//! [`crate::gpu_sync`], the frame benchmark in [`crate::bench`].
+
+use crate::backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisEvaluation, BasisKind};
+use crate::bench::Bench;
+use crate::jobs::{Job, JobPoll};
+use crate::material::{LoadedMaterial, MaterialLibrary};
+use crate::panels::sliders::Shortfall;
+use crate::panels::{self, Action};
+use crate::preview::envmap::EnvMap;
+use crate::preview::sphere::{DirectionalLight, ShadeParams, Slot, needs_shader_srgb};
+use crate::session::Session;
+use crate::state::{CompareMode, MaterialSource, UiState};
+use crate::{AppOptions, Level, Message, backend, state};
+use anyhow::Context as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Where the editing models stand.
+pub enum Models {
+    /// Not available, with the reason.
+    Unavailable(String),
+    /// Being trained or loaded.
+    Loading(Job<Result<Arc<dyn BackendFactory>, String>>),
+    /// Ready.
+    Ready(Arc<dyn BackendFactory>),
+}
+
+pub(crate) struct EnvState {
+    /// The map split for lighting (its smooth part is what the GPU gets).
+    pub(crate) lighting: crate::preview::env_light::EnvLighting,
+    pub(crate) uploaded: bool,
+    pub(crate) path: Option<PathBuf>,
+    /// The path field's text.
+    pub(crate) text: String,
+}
+
+/// Frame timing statistics (ring buffer of frame-to-frame intervals).
+#[derive(Clone, Debug, Default)]
+pub struct FrameStats {
+    last: Option<Instant>,
+    intervals_ms: Vec<f32>,
+}
+
+impl FrameStats {
+    fn tick(&mut self) {
+        let now = Instant::now();
+        if let Some(l) = self.last {
+            if self.intervals_ms.len() >= 120 {
+                self.intervals_ms.remove(0);
+            }
+            self.intervals_ms
+                .push(now.duration_since(l).as_secs_f32() * 1000.0);
+        }
+        self.last = Some(now);
+    }
+
+    /// Median of the recent frame intervals, ms.
+    pub fn median_ms(&self) -> Option<f32> {
+        if self.intervals_ms.is_empty() {
+            return None;
+        }
+        let mut v = self.intervals_ms.clone();
+        v.sort_by(f32::total_cmp);
+        Some(v[v.len() / 2])
+    }
+}
+
+/// Sizes of the scaled views, points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LayoutSizes {
+    /// Side of a preview sphere.
+    pub sphere: f32,
+    /// Side of a slice image.
+    pub slice: f32,
+    /// Width of the right-hand edit panel (sliders and plot).
+    pub edit_panel: f32,
+}
+
+/// Space the preview's controls take below the spheres, points (labels and three control rows).
+const PREVIEW_CONTROLS_H: f32 = 118.0;
+/// Space the slice section takes besides the images (header, captions, ticks, legend), points.
+const SLICE_EXTRA_H: f32 = 84.0;
+
+/// The edit panel's width for a window `window_w` points wide: 28 % of it, 385 to 620 (the
+/// slider rows need about 385: button, slider, value, the longest label, the change column).
+pub fn edit_panel_width(window_w: f32) -> f32 {
+    (window_w * 0.28).clamp(385.0, 620.0)
+}
+
+/// The side of the spheres and slices in a central area of `central` points: they share its
+/// height (half each, after their controls) and fit its width two abreast.
+pub fn view_side(central: egui::Vec2) -> f32 {
+    let by_height = (central.y - PREVIEW_CONTROLS_H - SLICE_EXTRA_H) / 2.0;
+    let by_width = (central.x - 16.0) / 2.0 - panels::slices::TICK_MARGIN;
+    by_height.min(by_width).clamp(120.0, 720.0).floor()
+}
+
+/// The view sizes for a window of `window` points (toolbar, status bar and margins estimated;
+/// the app itself measures its central area).
+pub fn layout_sizes(window: egui::Vec2, browser_w: f32) -> LayoutSizes {
+    let edit_panel = edit_panel_width(window.x);
+    let central = egui::vec2(
+        window.x - browser_w - edit_panel - 40.0,
+        window.y - 34.0 - 30.0 - 24.0,
+    );
+    let side = view_side(central);
+    LayoutSizes {
+        sphere: side,
+        slice: side,
+        edit_panel,
+    }
+}
+
+/// The editor application.
+pub struct EditorApp {
+    /// Persisted UI state.
+    pub ui_state: UiState,
+    /// The material being edited.
+    pub session: Session,
+    /// Editing models.
+    pub models: Models,
+    /// In-app messages (newest last).
+    pub messages: Vec<Message>,
+    /// Frame timing.
+    pub frame_stats: FrameStats,
+    /// The last edit, when it stopped short of the requested value (the slider's ghost mark).
+    pub shortfall: Option<Shortfall>,
+    /// The help overlay is open.
+    pub help_open: bool,
+    /// The sizes the last frame laid out with.
+    pub layout: Option<LayoutSizes>,
+    /// Where the last frame drew the preview spheres (one in the split view).
+    pub sphere_rects: Vec<egui::Rect>,
+    pub(crate) render_state: Option<egui_wgpu::RenderState>,
+    library: MaterialLibrary,
+    reference_names: Result<Vec<String>, String>,
+    pub(crate) load_job: Option<Job<anyhow::Result<LoadedMaterial>>>,
+    pub(crate) uploaded_versions: [u64; 2],
+    /// The edit the preview evaluates from the basis on the GPU (with that basis' row count and
+    /// ε), or `None`: the edited slot holds the edited table.
+    pub(crate) gpu_eval: Option<(BasisEvaluation, usize, f32)>,
+    /// The original version whose table sits in the edited slot (for basis-mode validity).
+    pub(crate) edited_slot_original: Option<u64>,
+    /// Evaluate edits on the GPU from the basis (off: upload a table per edit).
+    pub(crate) gpu_reconstruction: bool,
+    pub(crate) env: EnvState,
+    slices: panels::slices::SliceViews,
+    overwrite_input: bool,
+    demo_backend: bool,
+    /// See [`AppOptions::host_clears_background`].
+    host_clears_background: bool,
+    /// A fixed sphere size (`--preview-size`), else scaled with the window.
+    fixed_preview: Option<f32>,
+    pub(crate) bench: Option<Bench>,
+    ctx: Option<egui::Context>,
+    /// `--window-size`: applied on the first frame (eframe restores the remembered geometry
+    /// over the initial size).
+    pending_window_size: Option<[f32; 2]>,
+    /// The working folder outputs default to.
+    working_dir: PathBuf,
+}
+
+/// An error as one line: the context chain joined by ": ", without a cause repeated when the
+/// message above it already contains it (an I/O error quoted by its MERL error, say).
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        // The cause may repeat what is already said in its own words ("path: x" under "opening
+        // path"): drop a leading part already shown.
+        let shown = text
+            .split_once(": ")
+            .filter(|(head, _)| out.contains(head))
+            .map(|(_, rest)| rest.to_string())
+            .unwrap_or(text);
+        if out.contains(&shown) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&shown);
+    }
+    out
+}
+
+impl EditorApp {
+    /// Build the app. `render_state` is eframe's (or a test harness's); the preview's GPU
+    /// resources are registered in its renderer. `ctx` is used by background jobs to wake the UI.
+    pub fn new(
+        options: AppOptions,
+        restored: Option<UiState>,
+        render_state: Option<egui_wgpu::RenderState>,
+        ctx: Option<egui::Context>,
+    ) -> EditorApp {
+        let mut ui_state = restored.unwrap_or_default();
+        if options.show_timings {
+            ui_state.show_details = true;
+        }
+        if let Some(rs) = &render_state {
+            let mut r = crate::preview::sphere::SphereRenderer::new(
+                &rs.device,
+                &rs.queue,
+                rs.target_format,
+            );
+            r.set_repaint_context(ctx.clone());
+            rs.renderer.write().callback_resources.insert(r);
+        }
+        let library = MaterialLibrary::new(options.grid);
+        let reference_names = library.reference_names().map_err(|e| one_line(&e));
+        let models = if options.demo_backend {
+            Models::Ready(Arc::new(backend::fake::FakeFactory))
+        } else {
+            let grid = library.grid();
+            let cache = options.cache_dir.clone();
+            Models::Loading(Job::spawn(
+                "loading the editing models (trained on first run, about 2 minutes)",
+                ctx.clone(),
+                move |p| backend::real::load_models(grid, cache.as_deref(), p),
+            ))
+        };
+        let mut app = EditorApp {
+            ui_state,
+            session: Session::default(),
+            models,
+            messages: Vec::new(),
+            frame_stats: FrameStats::default(),
+            shortfall: None,
+            help_open: false,
+            layout: None,
+            sphere_rects: Vec::new(),
+            render_state,
+            library,
+            reference_names,
+            load_job: None,
+            uploaded_versions: [u64::MAX; 2],
+            gpu_eval: None,
+            edited_slot_original: None,
+            gpu_reconstruction: options.gpu_reconstruction,
+            env: EnvState {
+                lighting: crate::preview::env_light::split_environment(&EnvMap::procedural_sky(
+                    256,
+                )),
+                uploaded: false,
+                path: None,
+                text: String::new(),
+            },
+            slices: Default::default(),
+            overwrite_input: false,
+            demo_backend: options.demo_backend,
+            host_clears_background: options.host_clears_background,
+            fixed_preview: options.preview_size.map(|p| p.clamp(64.0, 1024.0)),
+            bench: options.bench_frames.map(Bench::new),
+            pending_window_size: options.window_size,
+            ctx,
+            working_dir: std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")),
+        };
+        if let Some(p) = app.ui_state.env_path.clone() {
+            app.load_env(&p);
+        }
+        let start = options
+            .start_material
+            .or_else(|| app.ui_state.last_material.clone())
+            .unwrap_or_else(|| MaterialSource::Analytic("red plastic".into()));
+        app.request_load(start);
+        app
+    }
+
+    /// Whether a material load is running.
+    pub fn is_loading(&self) -> bool {
+        self.load_job.is_some()
+    }
+
+    /// Block until the running load (if any) ends and apply it (tests and tools).
+    pub fn wait_for_load(&mut self) {
+        if let Some(job) = self.load_job.take() {
+            match job.wait() {
+                Some(r) => self.finish_load(r),
+                None => self.error("the loading thread died".into()),
+            }
+        }
+    }
+
+    /// Block until the models are loaded or trained (tests and tools; the UI polls instead).
+    pub fn wait_for_models(&mut self) {
+        let models = std::mem::replace(&mut self.models, Models::Unavailable(String::new()));
+        self.models = match models {
+            Models::Loading(job) => match job.wait() {
+                Some(Ok(f)) => {
+                    self.session.attach(f.as_ref());
+                    Models::Ready(f)
+                }
+                Some(Err(e)) => {
+                    self.error(e.clone());
+                    Models::Unavailable(e)
+                }
+                None => Models::Unavailable("model training stopped unexpectedly".into()),
+            },
+            other => other,
+        };
+    }
+
+    /// Whether the preview currently evaluates the edit from the basis on the GPU (rather than
+    /// drawing a table built on the CPU).
+    pub fn preview_evaluates_on_gpu(&self) -> bool {
+        self.gpu_eval.is_some()
+    }
+
+    /// Switch between evaluating edits on the GPU (on, the default) and uploading CPU-built
+    /// tables; the preview is refreshed on the next frame.
+    pub fn set_gpu_reconstruction(&mut self, on: bool) {
+        self.gpu_reconstruction = on;
+        self.uploaded_versions[Slot::Edited as usize] = u64::MAX;
+    }
+
+    /// Set the working folder output paths default to (tests; the app uses the process's).
+    pub fn set_working_dir(&mut self, dir: PathBuf) {
+        self.working_dir = dir;
+        self.ui_state.save_path.clear();
+        self.ui_state.export_path.clear();
+        self.derive_output_paths();
+    }
+
+    pub(crate) fn info(&mut self, text: String) {
+        tracing::info!("{text}");
+        self.push_message(Level::Info, text);
+    }
+
+    pub(crate) fn error(&mut self, text: String) {
+        tracing::warn!("{text}");
+        self.push_message(Level::Error, text);
+    }
+
+    fn push_message(&mut self, level: Level, text: String) {
+        // One message per failure: the same text twice in a row is said once.
+        if self
+            .messages
+            .last()
+            .is_some_and(|m| m.level == level && m.text == text)
+        {
+            return;
+        }
+        self.messages.push(Message { level, text });
+    }
+
+    /// Start loading a material on a worker thread; a material put aside with edits is resumed
+    /// at once instead.
+    pub fn request_load(&mut self, source: MaterialSource) {
+        if self.session.source.as_ref() == Some(&source) && self.session.backend.is_some() {
+            return;
+        }
+        if self.session.has_kept_edits(&source) {
+            let had_edits = self.session.has_edits();
+            let from = self.session.source.as_ref().map(|s| s.display_name());
+            if self.session.resume_kept(&source) {
+                self.after_material_change();
+                let mut text = format!("resumed {} with its edits", source.display_name());
+                if let (true, Some(f)) = (had_edits, from) {
+                    text.push_str(&format!(" ({f} keeps its edits too)"));
+                }
+                self.info(text);
+                return;
+            }
+        }
+        if self.load_job.is_some() {
+            self.error("a material is already loading".into());
+            return;
+        }
+        let lib = self.library.clone();
+        let label = format!("loading {}", source.display_name());
+        self.load_job = Some(Job::spawn(label, self.ctx.clone(), move |p| {
+            lib.load(&source, p)
+        }));
+    }
+
+    fn after_material_change(&mut self) {
+        self.ui_state.last_material = self.session.source.clone();
+        self.shortfall = None;
+        self.derive_output_paths();
+    }
+
+    /// Save and export paths for the current material (see
+    /// [`panels::toolbar::derived_output_paths`]).
+    fn derive_output_paths(&mut self) {
+        let Some(src) = &self.session.source else {
+            return;
+        };
+        let (save, export) = panels::toolbar::derived_output_paths(
+            &src.file_stem(),
+            &self.ui_state.save_path,
+            &self.ui_state.export_path,
+            &self.working_dir,
+        );
+        self.ui_state.save_path = save;
+        self.ui_state.export_path = export;
+    }
+
+    fn finish_load(&mut self, result: anyhow::Result<LoadedMaterial>) {
+        match result {
+            Ok(m) => {
+                let name = m.source.display_name();
+                let factory = match &self.models {
+                    Models::Ready(f) => Some(f.clone()),
+                    _ => None,
+                };
+                let leaving = self
+                    .session
+                    .has_edits()
+                    .then(|| self.session.source.as_ref().map(|s| s.display_name()))
+                    .flatten();
+                let dropped = self.session.set_material(m, factory.as_deref());
+                self.after_material_change();
+                if let Some(note) = self.session.backend_note.clone() {
+                    self.error(note);
+                }
+                let mut text = format!("loaded {name}");
+                if let Some(l) = leaving {
+                    text.push_str(&format!(" ({l} keeps its edits: open it again to resume)"));
+                }
+                self.info(text);
+                if let Some(d) = dropped {
+                    self.error(format!(
+                        "the edits of {} were let go: the editor keeps those of the last {} \
+                         materials",
+                        d.display_name(),
+                        crate::session::KEPT_MATERIALS
+                    ));
+                }
+            }
+            Err(e) => self.error(one_line(&e)),
+        }
+    }
+
+    fn poll_jobs(&mut self) {
+        if let Some(job) = &mut self.load_job {
+            match job.poll() {
+                JobPoll::Running => {}
+                JobPoll::Done(r) => {
+                    self.load_job = None;
+                    self.finish_load(r);
+                }
+                JobPoll::Died => {
+                    self.load_job = None;
+                    self.error("the loading thread stopped unexpectedly".into());
+                }
+            }
+        }
+        let mut ready = None;
+        if let Models::Loading(job) = &mut self.models {
+            match job.poll() {
+                JobPoll::Running => {}
+                JobPoll::Done(Ok(f)) => ready = Some(Ok(f)),
+                JobPoll::Done(Err(e)) => ready = Some(Err(e)),
+                JobPoll::Died => ready = Some(Err("model training stopped unexpectedly".into())),
+            }
+        }
+        match ready {
+            Some(Ok(f)) => {
+                self.session.attach(f.as_ref());
+                self.models = Models::Ready(f);
+            }
+            Some(Err(e)) => {
+                self.error(e.clone());
+                self.models = Models::Unavailable(e);
+            }
+            None => {}
+        }
+    }
+
+    fn load_env(&mut self, path: &Path) {
+        match EnvMap::load_exr(path) {
+            Ok(m) => {
+                self.env.lighting = crate::preview::env_light::split_environment(&m);
+                self.env.uploaded = false;
+                self.env.path = Some(path.to_path_buf());
+                self.env.text = path.display().to_string();
+                self.ui_state.env_path = Some(path.to_path_buf());
+            }
+            Err(e) => {
+                self.error(one_line(&e));
+                self.ui_state.env_path = None;
+            }
+        }
+    }
+
+    /// Shading parameters from the UI state.
+    pub fn shade_params(&self) -> ShadeParams {
+        let s = &self.ui_state;
+        let mut lights = vec![DirectionalLight {
+            dir_view: s.light_dir,
+            irradiance_rgb: [s.light_intensity; 3],
+        }];
+        if s.fill_light {
+            let d = glam::Vec3::new(
+                -s.light_dir[0],
+                -0.3 * s.light_dir[1],
+                s.light_dir[2].abs().max(0.4),
+            )
+            .normalize();
+            lights.push(DirectionalLight {
+                dir_view: [d.x, d.y, d.z],
+                irradiance_rgb: [brdf_core::render::DEFAULT_FILL_RATIO as f32 * s.light_intensity;
+                    3],
+            });
+        }
+        if s.env_enabled {
+            // The environment's compact bright sources as lights; the rest is integrated.
+            lights.extend(self.env.lighting.lights.iter().map(|l| DirectionalLight {
+                dir_view: l.dir_view,
+                irradiance_rgb: l.irradiance_rgb.map(|c| c * s.env_intensity),
+            }));
+        }
+        ShadeParams {
+            lights,
+            exposure: 2f32.powf(s.exposure_ev),
+            env_background: s.env_enabled,
+            env_lighting: s.env_enabled,
+            env_intensity: s.env_intensity,
+            // A dark grey so the limb of dark materials stays visible (exports use black).
+            background_rgb: [0.045; 3],
+            // The unit sphere fills the view, as in brdf-core's CPU renderer.
+            radius: 1.0,
+        }
+    }
+
+    fn hold_weight(&self) -> f64 {
+        if self.ui_state.hold_others {
+            f64::from(self.ui_state.hold_weight)
+        } else {
+            0.0
+        }
+    }
+
+    fn note_outcome(&mut self, attribute: Attribute, out: &backend::EditOutcome) {
+        self.shortfall = match &out.stop_reason {
+            Some(reason) if out.stopped_short() => Some(Shortfall {
+                attribute,
+                requested: out.requested,
+                reached: out.reached,
+                reason: reason.clone(),
+            }),
+            _ => None,
+        };
+    }
+
+    pub(crate) fn apply(&mut self, action: Action) {
+        match action {
+            Action::Load(src) => self.request_load(src),
+            Action::Edit { attribute, target } => {
+                let hold = self.hold_weight();
+                match self.session.edit(attribute, target, hold) {
+                    Ok(out) => self.note_outcome(attribute, &out),
+                    Err(e) => self.error(format!("edit {}: {e}", attribute.label())),
+                }
+            }
+            Action::BeginGesture => self.session.begin_gesture(),
+            Action::EndGesture => self.session.end_gesture(),
+            Action::Reset(attr) => {
+                let hold = self.hold_weight();
+                match self.session.reset_attribute(attr, hold) {
+                    Ok(Some(out)) => self.note_outcome(attr, &out),
+                    Ok(None) => self.shortfall = None,
+                    Err(e) => self.error(format!("reset {}: {e}", attr.label())),
+                }
+            }
+            Action::ResetAll => {
+                if self.session.reset_all() {
+                    self.shortfall = None;
+                    self.info("back to the material as loaded (Redo brings the edits back)".into());
+                }
+            }
+            Action::Undo => {
+                if self.session.undo() {
+                    self.shortfall = None;
+                }
+            }
+            Action::Redo => {
+                if self.session.redo() {
+                    self.shortfall = None;
+                }
+            }
+            Action::JumpTo { basis, point } => {
+                self.shortfall = None;
+                if let Err(e) = self.session.jump_to(basis, point) {
+                    self.error(format!("pick: {e}"));
+                }
+            }
+            Action::Save => {
+                let p = PathBuf::from(self.ui_state.save_path.trim());
+                if p.as_os_str().is_empty() {
+                    self.error("the Save MERL field is empty: enter a file name".into());
+                } else {
+                    match self.save_merl(p.clone()) {
+                        Ok(()) => {
+                            self.info(format!("saved {}", panels::toolbar::absolute(&p).display()))
+                        }
+                        Err(e) => self.error(one_line(&e)),
+                    }
+                }
+            }
+            Action::Export { exr } => match self.export_render(exr) {
+                Ok(p) => self.info(format!("wrote {}", panels::toolbar::absolute(&p).display())),
+                Err(e) => self.error(format!("export: {}", one_line(&e))),
+            },
+            Action::ResetLight => {
+                self.ui_state.light_dir = UiState::default().light_dir;
+            }
+            Action::ToggleHelp => self.help_open = !self.help_open,
+            Action::ToggleSplit => {
+                self.ui_state.compare = match self.ui_state.compare {
+                    CompareMode::SideBySide => CompareMode::Split,
+                    CompareMode::Split => CompareMode::SideBySide,
+                }
+            }
+            Action::DismissMessage => {
+                self.messages.pop();
+            }
+            Action::LoadEnvironment(p) => self.load_env(&p),
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) -> Vec<Action> {
+        use egui::{Key, KeyboardShortcut, Modifiers};
+        let mut out = Vec::new();
+        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+        if ctx.input_mut(|i| i.consume_shortcut(&redo)) {
+            out.push(Action::Redo);
+        } else if ctx.input_mut(|i| i.consume_shortcut(&undo)) {
+            out.push(Action::Undo);
+        }
+        if ctx.input_mut(|i| i.consume_shortcut(&save)) {
+            out.push(Action::Save);
+        }
+        if ctx.input(|i| i.key_pressed(Key::F1)) {
+            out.push(Action::ToggleHelp);
+        }
+        // Plain keys only when no text field has the keyboard.
+        if !ctx.egui_wants_keyboard_input() {
+            let plain = |k: Key| {
+                ctx.input(|i| i.key_pressed(k) && !i.modifiers.ctrl && !i.modifiers.command)
+            };
+            let question = ctx.input(|i| {
+                i.events
+                    .iter()
+                    .any(|e| matches!(e, egui::Event::Text(t) if t == "?"))
+            });
+            if question {
+                out.push(Action::ToggleHelp);
+            }
+            if plain(Key::W) {
+                out.push(Action::ToggleSplit);
+            }
+            if plain(Key::L) {
+                out.push(Action::ResetLight);
+            }
+        }
+        out
+    }
+
+    /// Save the edited table as MERL (atomic; refuses to overwrite the opened file unasked).
+    pub fn save_merl(&mut self, path: PathBuf) -> anyhow::Result<()> {
+        let protected = match &self.session.source {
+            Some(MaterialSource::File(p)) => Some(p.clone()),
+            _ => None,
+        };
+        crate::export::check_not_input(&path, protected.as_deref(), self.overwrite_input)?;
+        let table = self.session.edited().context("no material loaded")?;
+        crate::export::save_merl(&path, &table)
+    }
+
+    fn export_render(&mut self, exr: bool) -> anyhow::Result<PathBuf> {
+        let base = self.ui_state.export_path.trim();
+        if base.is_empty() {
+            anyhow::bail!("the Render field is empty: enter a file name");
+        }
+        let path = PathBuf::from(base).with_extension(if exr { "exr" } else { "png" });
+        let size = 512;
+        let mut params = self.shade_params();
+        params.background_rgb = [0.0; 3];
+        let px = self.render_offscreen_with(Slot::Edited, &params, size)?;
+        if exr {
+            crate::export::write_exr_linear(&path, size as usize, size as usize, &px)?;
+        } else {
+            crate::export::write_png_srgb(&path, size as usize, size as usize, &px)?;
+        }
+        Ok(path)
+    }
+
+    fn sphere_side(&self, sizes: &LayoutSizes) -> f32 {
+        self.fixed_preview.unwrap_or(sizes.sphere)
+    }
+
+    /// The whole UI (eframe calls this through [`eframe::App::ui`]; tests call it directly).
+    pub fn ui_root(&mut self, ui: &mut egui::Ui) {
+        let frame_start = Instant::now();
+        self.bench_frame_start(frame_start);
+        if let Some([w, h]) = self.pending_window_size.take() {
+            ui.ctx()
+                .send_viewport_cmd(egui::ViewportCommand::InnerSize(egui::vec2(w, h)));
+        }
+        self.frame_stats.tick();
+        self.poll_jobs();
+        let ctx = ui.ctx().clone();
+        let mut actions = self.shortcuts(&ctx);
+        self.sync_gpu();
+
+        // Panels draw no background of their own: eframe clears the frame to the same colour
+        // (`clear_color`). A full-window fill is the single largest cost on software
+        // rasterizers (an empty 1280×800 window: 48 ms a frame with panel fills, 4.5 ms without).
+        let style = ui.style().clone();
+        if !self.host_clears_background {
+            ui.painter()
+                .rect_filled(ctx.content_rect(), 0.0, style.visuals.panel_fill);
+        }
+        let browser_w = 190.0;
+        let edit_w = edit_panel_width(ctx.content_rect().width());
+        let bar = egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT);
+        egui::Panel::top("toolbar").frame(bar).show(ui, |ui| {
+            let b = self.session.backend.as_ref();
+            let inputs = panels::toolbar::ToolbarInputs {
+                can_undo: b.is_some_and(|b| b.can_undo()),
+                can_redo: b.is_some_and(|b| b.can_redo()),
+                has_material: self.session.original.is_some(),
+            };
+            actions.extend(panels::toolbar::toolbar(
+                ui,
+                &inputs,
+                &mut self.ui_state.save_path,
+                &mut self.overwrite_input,
+                &mut self.ui_state.export_path,
+            ));
+        });
+        egui::Panel::bottom("status").frame(bar).show(ui, |ui| {
+            actions.extend(self.status_bar(ui));
+        });
+        egui::Panel::left("browser")
+            .frame(bar)
+            .default_size(browser_w)
+            .show(ui, |ui| {
+                let lib = self.library.clone();
+                let busy = self.load_job.is_some();
+                let session = &self.session;
+                actions.extend(panels::browser::browser(
+                    ui,
+                    &self.reference_names,
+                    &|s| lib.is_cached(s),
+                    &|s| session.has_kept_edits(s),
+                    self.session.source.as_ref(),
+                    &mut self.ui_state.browser_filter,
+                    &mut self.ui_state.open_path,
+                    busy,
+                ));
+            });
+        egui::Panel::right("edit")
+            .frame(bar)
+            .exact_size(edit_w)
+            .resizable(false)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .auto_shrink([false, false])
+                    .show(ui, |ui| self.edit_panel(ui, &mut actions, edit_w));
+            });
+        let central = egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT);
+        egui::CentralPanel::default().frame(central).show(ui, |ui| {
+            // Spheres and slices scale with the central area that is left.
+            let side = view_side(ui.available_size());
+            let sizes = LayoutSizes {
+                sphere: side,
+                slice: side,
+                edit_panel: edit_w,
+            };
+            self.layout = Some(sizes);
+            egui::ScrollArea::both()
+                .auto_shrink([false, false])
+                .show(ui, |ui| {
+                    let side = self.sphere_side(&sizes);
+                    actions.extend(self.preview_section(ui, side));
+                    ui.separator();
+                    self.slice_section(ui, &mut actions, sizes.slice);
+                });
+        });
+        panels::help::help_window(&ctx, &mut self.help_open);
+        for a in actions {
+            self.apply(a);
+        }
+        self.bench_step(&ctx);
+        // Upload what the actions changed now, so this frame's paint shows the edit.
+        self.sync_gpu();
+        self.bench_frame_end(frame_start);
+        if self.load_job.is_some() || matches!(self.models, Models::Loading(_)) {
+            ctx.request_repaint_after(Duration::from_millis(100));
+        }
+        if self.preview_refining() {
+            // The environment lighting is refined a batch of samples per frame while idle.
+            ctx.request_repaint();
+        }
+    }
+
+    fn status_bar(&mut self, ui: &mut egui::Ui) -> Vec<Action> {
+        let mut jobs = Vec::new();
+        if let Some(job) = &self.load_job {
+            jobs.push(panels::status::JobView {
+                label: job.label.clone(),
+                progress: job.progress.get(),
+            });
+        }
+        let mut details = Vec::new();
+        let unavailable = match &self.models {
+            Models::Loading(job) => {
+                jobs.push(panels::status::JobView {
+                    label: job.label.clone(),
+                    progress: job.progress.get(),
+                });
+                None
+            }
+            Models::Ready(f) => {
+                details.push(format!("backend: {}", f.name()));
+                self.session.backend_note.as_deref()
+            }
+            Models::Unavailable(why) => Some(why.as_str()),
+        };
+        if let Some(t) = self.session.last_edit_time {
+            details.push(format!("last edit {:.1} ms", t.as_secs_f64() * 1e3));
+        }
+        if let Some(ms) = self.frame_stats.median_ms() {
+            details.push(format!("frame {ms:.1} ms"));
+        }
+        let inputs = panels::status::StatusInputs {
+            jobs,
+            editing_unavailable: unavailable,
+            demo_backend: self.demo_backend,
+            message: self.messages.last().map(|m| (m.level, m.text.as_str())),
+            details,
+        };
+        panels::status::status_bar(ui, &inputs, &mut self.ui_state.show_details)
+    }
+
+    fn preview_section(&mut self, ui: &mut egui::Ui, side: f32) -> Vec<Action> {
+        let params = self.shade_params();
+        let fmt = self
+            .render_state
+            .as_ref()
+            .map(|r| r.target_format)
+            .unwrap_or(wgpu::TextureFormat::Rgba8Unorm);
+        let encode = needs_shader_srgb(fmt);
+        let grid = self.session.original.as_ref().map(|t| t.grid());
+        let original_u = params.uniforms(grid, encode);
+        // The edited slot's grid is the original's (write_uniforms takes it from the slot); the
+        // edit itself is either in the slot's table or evaluated from the basis.
+        let edited_u = params
+            .uniforms(grid, encode)
+            .with_evaluation(self.gpu_eval_binding());
+        let inputs = panels::preview::PreviewInputs {
+            uniforms: [original_u, edited_u],
+            gpu: self.render_state.is_some(),
+            side,
+            refining: self.preview_refining(),
+        };
+        let (actions, rects) =
+            panels::preview::preview_panel(ui, &inputs, &mut self.ui_state, &mut self.env.text);
+        self.sphere_rects = rects;
+        actions
+    }
+
+    fn edit_panel(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>, width: f32) {
+        ui.spacing_mut().slider_width = (width - 285.0).clamp(90.0, 330.0);
+        let zeros = [0.0; ATTRIBUTE_COUNT];
+        match self.session.backend.as_deref() {
+            Some(backend) => {
+                panels::gauge::gauge(
+                    ui,
+                    backend.specularity(),
+                    backend.thresholds(),
+                    backend.active_basis(),
+                );
+            }
+            None => {
+                let why = match &self.models {
+                    Models::Unavailable(w) => w.clone(),
+                    Models::Loading(_) => "the editing models are loading…".into(),
+                    Models::Ready(_) => self
+                        .session
+                        .backend_note
+                        .clone()
+                        .unwrap_or_else(|| "no material loaded".into()),
+                };
+                ui.label(egui::RichText::new(why).color(panels::status::WARN));
+            }
+        }
+        ui.horizontal(|ui| {
+            let hold_tip = "While you drag one slider, pull the others back towards their values \
+                            at the start of the drag, so only what you drag changes much. The \
+                            numbers beside the sliders show how far each moved.";
+            ui.checkbox(&mut self.ui_state.hold_others, "hold other attributes")
+                .on_hover_text(hold_tip);
+            if self.ui_state.hold_others {
+                let l = ui.label("weight").on_hover_text(
+                    "How strongly the others are held: 0 = free, 1 = strongly. A strong hold can \
+                     stop the dragged attribute short of where you drag it.",
+                );
+                ui.add(
+                    egui::DragValue::new(&mut self.ui_state.hold_weight)
+                        .range(0.0..=1.0)
+                        .speed(0.01),
+                )
+                .labelled_by(l.id)
+                .on_hover_text("Hold weight, 0 to 1 (drag or type)");
+            }
+        });
+        let (values, original, enabled) = match self.session.backend.as_deref() {
+            Some(b) => (b.attributes(), b.original_attributes(), true),
+            None => (zeros, zeros, false),
+        };
+        actions.extend(panels::sliders::sliders(
+            ui,
+            &panels::sliders::SliderInputs {
+                values: &values,
+                original: &original,
+                enabled,
+                shortfall: self.shortfall.as_ref(),
+            },
+            &mut self.ui_state.slice_attribute,
+        ));
+        ui.separator();
+        let orig = self.session.original.clone();
+        let orig_eval = orig
+            .as_deref()
+            .map(|t| move |wi, wo| brdf_core::BrdfTable::eval(t, wi, wo));
+        // The edit through the backend: no table is built for the plot.
+        let backend = self.session.backend.as_deref();
+        let edit_eval = backend.map(|b| move |wi, wo| b.eval(wi, wo));
+        let height = (ui.available_height() - 70.0).clamp(140.0, 420.0);
+        panels::polar::polar_plot(
+            ui,
+            orig_eval.as_ref().map(|f| f as panels::polar::BrdfEval<'_>),
+            match &edit_eval {
+                Some(f) => Some(f as panels::polar::BrdfEval<'_>),
+                None => orig_eval.as_ref().map(|f| f as _),
+            },
+            &mut self.ui_state.polar_theta_in_deg,
+            &mut self.ui_state.plot_scale,
+            height,
+        );
+    }
+
+    fn slice_section(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>, side: f32) {
+        let attribute = Attribute::ALL[self.ui_state.slice_attribute.min(ATTRIBUTE_COUNT - 1)];
+        panels::slices::slice_header(ui, attribute, &mut self.ui_state.slice_axes);
+        let Some(backend) = self.session.backend.as_deref() else {
+            return;
+        };
+        let axes = self.ui_state.slice_axes;
+        ui.horizontal_top(|ui| {
+            for basis in BasisKind::BOTH {
+                ui.vertical(|ui| {
+                    if let Some(a) = self.slices.view(ui, backend, basis, attribute, axes, side) {
+                        actions.push(a);
+                    }
+                });
+            }
+        });
+        panels::slices::colour_legend(ui, attribute, side * 0.6);
+    }
+}
+
+impl eframe::App for EditorApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.ui_root(ui);
+    }
+
+    /// The panels' own colour: they are drawn without a fill (see [`EditorApp::ui_root`]).
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, state::STORAGE_KEY, &self.ui_state);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_line_says_each_cause_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file (os error 2)");
+        let inner = anyhow::Error::new(io).context("/x/nope.binary: No such file (os error 2)");
+        let e = inner.context("opening /x/nope.binary");
+        let s = one_line(&e);
+        assert_eq!(s.matches("No such file").count(), 1, "{s}");
+        assert_eq!(s.matches("nope.binary").count(), 1, "{s}");
+        let plain = anyhow::anyhow!("plain");
+        assert_eq!(one_line(&plain), "plain");
+    }
+
+    #[test]
+    fn views_scale_with_the_window_and_fit() {
+        let sizes: Vec<LayoutSizes> = [(1000.0, 650.0), (1280.0, 800.0), (2560.0, 1440.0)]
+            .iter()
+            .map(|&(w, h)| layout_sizes(egui::vec2(w, h), 190.0))
+            .collect();
+        assert!(sizes[0].sphere < sizes[1].sphere && sizes[1].sphere < sizes[2].sphere);
+        for (s, (w, h)) in sizes
+            .iter()
+            .zip([(1000.0, 650.0), (1280.0, 800.0), (2560.0, 1440.0)])
+        {
+            // Two spheres and two slices (with tick margins) fit the central width; spheres,
+            // slices and their controls fit the height.
+            let central_w = w - 190.0 - s.edit_panel;
+            assert!(
+                2.0 * (s.slice + panels::slices::TICK_MARGIN) < central_w,
+                "{s:?}"
+            );
+            assert!(
+                s.sphere + s.slice + PREVIEW_CONTROLS_H + SLICE_EXTRA_H < h - 64.0,
+                "{s:?} at {w}×{h}"
+            );
+        }
+    }
+}
