@@ -7,4 +7,5 @@ mod concurrency;
 mod editing;
 mod hull;
 mod pca;
+mod sampling;
 mod properties;
