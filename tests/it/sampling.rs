@@ -39,8 +39,12 @@ fn edited_table_sampler_passes_chi2_and_albedo() {
             },
         )
         .expect("tabulate");
-    let mut s =
-        EditSession::new(models.edit.clone(), Arc::new(original), EditOptions::default()).unwrap();
+    let mut s = EditSession::new(
+        models.edit.clone(),
+        Arc::new(original),
+        EditOptions::default(),
+    )
+    .unwrap();
     let g0 = s.attributes()[Attribute::Glossy.index()];
     s.edit(Attribute::Glossy, (g0 - 0.25).clamp(0.0, 1.0))
         .expect("edit");
@@ -90,6 +94,9 @@ fn edited_table_sampler_passes_chi2_and_albedo() {
             }
         }
         eprintln!("  albedo (luminance): sampled {est:.5}, quadrature {reference:.5}");
-        assert!((est - reference).abs() <= 0.01 * reference, "θo {theta_deg}");
+        assert!(
+            (est - reference).abs() <= 0.01 * reference,
+            "θo {theta_deg}"
+        );
     }
 }
