@@ -196,6 +196,37 @@ mod tests {
                 max_side: 8
             })
         ));
+        // Every layer is checked, not only the first: a small non-RGB first layer must not let
+        // a large RGB layer behind it through (the editor's loader checked only the first).
+        use exr::prelude::*;
+        let small = Layer::new(
+            (2, 2),
+            LayerAttributes::named("depth"),
+            Encoding::UNCOMPRESSED,
+            AnyChannels::sort(SmallVec::from_vec(vec![AnyChannel::new(
+                "Z",
+                FlatSamples::F32(vec![0.5; 4]),
+            )])),
+        );
+        let big = Layer::new(
+            (9, 2),
+            LayerAttributes::named("rgb"),
+            Encoding::UNCOMPRESSED,
+            SpecificChannels::rgb(|_p: Vec2<usize>| (1.0f32, 1.0f32, 1.0f32)),
+        );
+        let mut c = Cursor::new(Vec::new());
+        Image::empty(ImageAttributes::new(IntegerBounds::from_dimensions((9, 2))))
+            .with_layer(small)
+            .with_layer(big)
+            .write()
+            .non_parallel()
+            .to_buffered(&mut c)
+            .unwrap();
+        c.set_position(0);
+        assert!(matches!(
+            read_rgb_exr(c, 8, false),
+            Err(ExrReadError::TooLarge { width: 9, .. })
+        ));
         assert!(matches!(
             read_rgb_exr(Cursor::new(b"not an exr file".to_vec()), 8, false),
             Err(ExrReadError::NotExr(_))
