@@ -336,6 +336,18 @@ fn hulls_match_qhull_on_the_training_sets() {
             ConvexHull::build5(&pts).unwrap().build_seconds() * 1e3,
             qh.build_seconds() * 1e3
         );
+        // Build times on the same machine at the same time (alternating, min and median of 21).
+        let (mut t_ours, mut t_qh) = (Vec::new(), Vec::new());
+        for _ in 0..21 {
+            t_ours.push(ConvexHull::build5(&pts).unwrap().build_seconds() * 1e3);
+            t_qh.push(ConvexHull::build_qhull(&rows).unwrap().build_seconds() * 1e3);
+        }
+        t_ours.sort_by(f64::total_cmp);
+        t_qh.sort_by(f64::total_cmp);
+        eprintln!(
+            "{kind}: build ms (min / median of 21): ours {:.2} / {:.2}, qhull {:.2} / {:.2}",
+            t_ours[0], t_ours[10], t_qh[0], t_qh[10]
+        );
         assert_eq!(matched, po.len(), "{kind}: facets without a Qhull match");
         assert_eq!(po.len(), pq.len(), "{kind}: Qhull has facets we lack");
         assert_eq!(ours.vertices(), qh.vertices(), "{kind}: vertices");
