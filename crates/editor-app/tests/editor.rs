@@ -826,7 +826,7 @@ mod ui {
                 "{w}×{hgt}: sphere {} pt, slices {} pt",
                 sizes.sphere, sizes.slice
             );
-            h.snapshot(&format!("editor_{}x{}", w as u32, hgt as u32));
+            h.snapshot(format!("editor_{}x{}", w as u32, hgt as u32));
             results.extend(h.take_snapshot_results());
         }
     }

@@ -105,8 +105,8 @@ mod tests {
                     * (std::f64::consts::PI / h as f64)
                     * theta.sin();
                 for x in 0..w {
-                    for c in 0..3 {
-                        p[c] += f64::from(m.rgb[y * w + x][c]) * sa;
+                    for (pc, v) in p.iter_mut().zip(m.rgb[y * w + x]) {
+                        *pc += f64::from(v) * sa;
                     }
                 }
             }
