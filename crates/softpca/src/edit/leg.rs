@@ -191,6 +191,23 @@ impl Leg<'_> {
         out
     }
 
+    /// What the hold phase minimises besides the targets' constraint: `w_h·Σ_others (v_a − h_a)²
+    /// + λ‖x − x₀‖²` (the pull alone when the hold is off).
+    pub(super) fn hold_cost(&self, x: &Vec5) -> f64 {
+        let lam = self.s.options.pull;
+        let mut f: f64 = (0..DIM).map(|j| lam * (x[j] - self.x0[j]).powi(2)).sum();
+        if let Some(h) = self.hold {
+            let v = self.displayed(x, &self.point(x), &[true; ATTRIBUTE_COUNT]);
+            let wh = self.s.options.hold_others;
+            for a in 0..ATTRIBUTE_COUNT {
+                if !self.is_target[a] {
+                    f += wh * (v[a] - h[a]).powi(2);
+                }
+            }
+        }
+        f
+    }
+
     pub(super) fn want(&self) -> [bool; ATTRIBUTE_COUNT] {
         if self.hold.is_some() && self.goal != Goal::Reach {
             [true; ATTRIBUTE_COUNT]

@@ -36,6 +36,18 @@ const SEGMENT_SAMPLES: usize = 24;
 /// A rated material is a candidate only if it reads at least this much closer (RMS).
 const SEGMENT_MIN_GAIN: f64 = 1e-3;
 
+/// How a hold phase ended.
+struct HoldEnd {
+    /// The point reached.
+    x: Vec5,
+    /// The last run's stop reason.
+    stop: Option<StopReason>,
+    iterations: u64,
+    evaluations: usize,
+    /// The step on which the monitor found a specularity crossing (then `x` is its end).
+    crossed: Option<(Vec5, Vec5)>,
+}
+
 impl EditSession {
     /// Compute an edit from any state without recording it (a slider drag previews from the state
     /// at the start of the drag on every frame, then [`EditSession::apply`]s the last outcome).
@@ -76,7 +88,7 @@ impl EditSession {
         // Phase 1, reach: legs minimising the targets' error alone, switching basis where the
         // specularity crosses the active threshold (paper §5) or where the active basis ends
         // short and the other basis, entered through navigation, gets measurably closer.
-        let (x_reach, x_leg_start, reach_stop) = 'legs: loop {
+        let (x_final, x_reach, x_leg_start, stop, reach_stop) = 'legs: loop {
             let leg = self.leg(basis, &coeffs, carry, &tg, hold);
             let x_start = leg.x0;
             let hull = self.models.data[bi(basis)]
@@ -183,40 +195,57 @@ impl EditSession {
                     continue;
                 }
             }
-            break (x_end, x_start, reason);
-        };
-        // Phase 2, hold: on the level set the reach phase found (the targets where reached,
-        // else the nearest reachable values), keep the other attributes and the start.
-        let leg = self.leg(basis, &coeffs, carry, &tg, hold);
-        let reach_leg_values = leg.displayed(&x_reach, &leg.point(&x_reach), &leg.is_target);
-        let level: Vec<(usize, f64)> = tg
-            .iter()
-            .map(|&(a, t)| {
-                let v = reach_leg_values[a];
-                (a, if (v - t).abs() <= tol { t } else { v })
-            })
-            .collect();
-        let (x_final, stop) = if hold.is_some() || self.options.pull > 0.0 {
-            let hull = self.models.data[bi(basis)]
-                .hull
-                .relaxed_to_contain(&x_leg_start);
-            let (x_hold, hold_stop, it, ev) = self.hold_phase(&leg, &hull, x_reach, &level)?;
-            iterations += it;
-            evaluations += ev;
-            // Reach first: the hold may never cost the targets more than the tolerance.
-            let g_reach = Self::target_gap(&leg, &x_reach, &tg);
-            let g_hold = Self::target_gap(&leg, &x_hold, &tg);
-            if g_hold <= g_reach.max(tol) + 1e-9 {
-                if x_hold != x_reach {
-                    self.record(&leg, &x_hold, &mut path, &mut svm_disagreements);
-                }
-                (x_hold, hold_stop.unwrap_or(reach_stop))
-            } else {
-                (x_reach, reach_stop)
+            // Phase 2, hold: on the level set the reach phase found (the targets where reached,
+            // else the nearest reachable values), keep the other attributes and the start. A
+            // specularity crossing on the way switches basis as in the reach phase (paper §5).
+            let values = leg.displayed(&x_end, &leg.point(&x_end), &leg.is_target);
+            let level: Vec<(usize, f64)> = tg
+                .iter()
+                .map(|&(a, t)| {
+                    let v = values[a];
+                    (a, if (v - t).abs() <= tol { t } else { v })
+                })
+                .collect();
+            if hold.is_none() && self.options.pull <= 0.0 {
+                break (x_end, x_end, x_start, reason, reason);
             }
-        } else {
-            (x_reach, reach_stop)
+            let mut hold_monitor = |prev: &Vec5, cur: &Vec5| {
+                if crossing(prev, cur) {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            };
+            let end = self.hold_phase(&leg, &hull, x_end, &level, &mut hold_monitor)?;
+            iterations += end.iterations;
+            evaluations += end.evaluations;
+            if let Some((prev, cur)) = end.crossed {
+                let (ev, after) = self.threshold_switch(
+                    &leg,
+                    &eff,
+                    &prev,
+                    &cur,
+                    &mut path,
+                    &mut svm_disagreements,
+                );
+                switches.push(ev);
+                basis = after.basis;
+                coeffs = after.coefficients;
+                carry = after.carry;
+                basis_path.push(basis);
+                continue;
+            }
+            // Reach first: the hold may never cost the targets more than the tolerance.
+            let g_hold = Self::target_gap(&leg, &end.x, &tg);
+            if g_hold <= gap.max(tol) + 1e-9 {
+                if end.x != x_end {
+                    self.record(&leg, &end.x, &mut path, &mut svm_disagreements);
+                }
+                break (end.x, x_end, x_start, end.stop.unwrap_or(reason), reason);
+            }
+            break (x_end, x_end, x_start, reason, reason);
         };
+        let leg = self.leg(basis, &coeffs, carry, &tg, hold);
         coeffs = leg.coefficients(&x_final);
         let on_boundary = self.models.data[bi(basis)]
             .hull
@@ -306,7 +335,8 @@ impl EditSession {
     /// they lie in the hull, which is convex, so every point of such a segment does too, and by
     /// continuity a segment toward a material beyond the target crosses it. Of the
     /// [`SEGMENT_CANDIDATES`] nearest such materials, returns the segment point closest to the
-    /// targets (ties: nearest to `x_end`), refined by bisection for a single target; `None` when
+    /// targets (ties: the lowest hold cost, [`Leg::hold_cost`]), refined by bisection for a
+    /// single target; `None` when
     /// no rated material reads closer.
     fn segment_reach(&self, leg: &Leg<'_>, x_end: &Vec5, tg: &[(usize, f64)]) -> Option<Vec5> {
         let points = &self.models.data[bi(leg.basis)].points;
@@ -370,7 +400,8 @@ impl EditSession {
                 continue;
             }
             let x = lerp(p, t);
-            let dist = d2(&x);
+            // Among reaching points, the one the hold phase prefers (reach first, hold second).
+            let dist = leg.hold_cost(&x);
             let better = match &best {
                 None => true,
                 Some((bg, bd, _)) => {
@@ -416,14 +447,16 @@ impl EditSession {
     /// Phase 2 of an edit: from `x` on the targets' level set, minimise the hold and the pull
     /// subject to `v_a = level_a` by an augmented Lagrangian (multipliers updated after each
     /// L-BFGS run, the penalty raised tenfold when a run does not shrink the constraint error
-    /// fourfold). Returns the point, the last run's stop reason, iterations and evaluations.
-    fn hold_phase(
+    /// fourfold). `monitor` sees every accepted iterate and may stop the phase at a specularity
+    /// crossing ([`HoldEnd::crossed`]).
+    fn hold_phase<M: super::solver::Monitor>(
         &self,
         leg: &Leg<'_>,
         hull: &Polytope,
         x: Vec5,
         level: &[(usize, f64)],
-    ) -> Result<(Vec5, Option<StopReason>, u64, usize), EditError> {
+        monitor: &mut M,
+    ) -> Result<HoldEnd, EditError> {
         let o = &self.options;
         // The hold trades attribute drifts of ~0.01–0.1 against each other: a decrease of the
         // objective below HOLD_TOL_COST per iteration changes no attribute visibly.
@@ -451,9 +484,18 @@ impl EditSession {
                 },
                 level,
             );
-            let rep = minimise(&run, hull, x, &solver, &mut super::solver::NoMonitor)?;
+            let rep = minimise(&run, hull, x, &solver, monitor)?;
             iterations += rep.iterations;
             evaluations += rep.evaluations;
+            if let (Some(step), StopReason::Monitor) = (rep.last_step, rep.reason) {
+                return Ok(HoldEnd {
+                    x: step.1,
+                    stop: Some(rep.reason),
+                    iterations,
+                    evaluations,
+                    crossed: Some(step),
+                });
+            }
             stop = Some(rep.reason);
             let before = norm(&c);
             x = rep.x;
@@ -469,7 +511,13 @@ impl EditSession {
                 rho *= 10.0;
             }
         }
-        Ok((x, stop, iterations, evaluations))
+        Ok(HoldEnd {
+            x,
+            stop,
+            iterations,
+            evaluations,
+            crossed: None,
+        })
     }
 
     /// Navigate the point `xc` of `leg` to the other basis and build the switch event and the

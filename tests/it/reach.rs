@@ -1,0 +1,226 @@
+//! Does a slider land where it is dragged (issue 10)? On the real models:
+//! - random material × attribute × target: the displayed value ends within 0.02 of the target,
+//!   or the outcome says why not (and then the end point is on the hull's boundary or at an
+//!   extremum, and no basis switch reaches further); the end point lies inside the (relaxed)
+//!   hull of the basis it ends in;
+//! - eight slider steps to a target and one jump to it end within 0.05 on the edited attribute
+//!   (the others' differences are printed: they still depend on the path);
+//! - white fabric made glossy (0.13 → 0.8 on the MERL grid) reaches ≥ 0.75 and switches to full.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use crate::common::{data_dir, test_cache_dir};
+use brdf_core::sources::SourceKind;
+use brdf_core::{BrdfTable, Grid, TabulateOptions};
+use proptest::prelude::*;
+use softpca::attributes::Attribute;
+use softpca::basis::BasisKind;
+use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
+use softpca::edit::{EditOptions, EditOutcome, EditSession};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+fn models(grid: Grid) -> Option<&'static ReadyModels> {
+    static COARSE: OnceLock<Option<ReadyModels>> = OnceLock::new();
+    static MERL: OnceLock<Option<ReadyModels>> = OnceLock::new();
+    let cell = if grid == Grid::MERL { &MERL } else { &COARSE };
+    cell.get_or_init(|| {
+        if grid == Grid::MERL {
+            // The shared MERL-grid model set (trained once per run of the binary).
+            crate::common::merl_models()?;
+        }
+        let req = ModelRequest {
+            data_dir: data_dir()?,
+            grid,
+            cache_dir: Some(test_cache_dir()),
+            allow_training: true,
+        };
+        Some(ensure_models(&req, &mut |_| {}).expect("models"))
+    })
+    .as_ref()
+}
+
+fn table(name: &str, grid: Grid) -> Arc<BrdfTable> {
+    static T: OnceLock<Mutex<HashMap<(String, usize), Arc<BrdfTable>>>> = OnceLock::new();
+    let key = (name.to_string(), grid.cell_count());
+    let map = T.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(t) = map.lock().unwrap().get(&key) {
+        return t.clone();
+    }
+    let src = brdf_core::ReferenceSources::load(&data_dir().unwrap()).unwrap();
+    let t = Arc::new(
+        src.tabulate_with(
+            SourceKind::Nbrdf,
+            name,
+            grid,
+            TabulateOptions {
+                horizon_tolerance: 0.01,
+            },
+        )
+        .unwrap(),
+    );
+    map.lock().unwrap().insert(key, t.clone());
+    t
+}
+
+/// Materials of every kind (fabrics, felt, paints, plastics, rubber, metals, wood, stone).
+const MATERIALS: [&str; 14] = [
+    "white-fabric",
+    "beige-fabric",
+    "blue-fabric",
+    "pink-felt",
+    "white-paint",
+    "red-plastic",
+    "delrin",
+    "violet-rubber",
+    "blue-acrylic",
+    "gold-metallic-paint",
+    "chrome",
+    "nickel",
+    "cherry-235",
+    "black-obsidian",
+];
+
+/// How far outside a basis' hull `x` lies (≤ 0: inside).
+fn violation(m: &ReadyModels, basis: BasisKind, x: &[f64; 5]) -> f64 {
+    m.edit.hull(basis).max_violation(x)
+}
+
+/// The end point of `out` lies inside the hull of its basis, relaxed to contain the point the
+/// last leg started from (the start, or the navigated point after a switch).
+fn assert_inside(m: &ReadyModels, start: &softpca::edit::EditState, out: &EditOutcome) {
+    let end = out.state.x();
+    let entry = match out.switches.last() {
+        Some(sw) => sw.x_to,
+        None => start.x(),
+    };
+    let allowed = violation(m, out.state.basis, &entry).max(0.0) + 1e-6;
+    let v = violation(m, out.state.basis, &end);
+    assert!(
+        v <= allowed,
+        "end point {v} outside the {} hull (entry {allowed})",
+        out.state.basis
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_edit_lands_on_its_target_or_says_why(
+        m in 0..MATERIALS.len(),
+        a in 0..Attribute::ALL.len(),
+        target in 0.05f64..0.95,
+    ) {
+        let Some(models) = models(Grid::COARSE) else { return Ok(()) };
+        let attribute = Attribute::ALL[a];
+        let s = EditSession::new(models.edit.clone(), table(MATERIALS[m], Grid::COARSE), EditOptions::default()).unwrap();
+        let start = s.current().clone();
+        let out = s.preview_from(&start, &[(attribute, target)]).unwrap();
+        let after = out.after[attribute.index()];
+        let reach = &out.reach[0];
+        prop_assert_eq!(reach.attribute, attribute);
+        prop_assert!((reach.reached - after).abs() < 1e-12);
+        match reach.limit {
+            None => prop_assert!((after - target).abs() <= 0.02, "{} {}: {} vs target {} said reached", MATERIALS[m], attribute.key(), after, target),
+            Some(limit) => {
+                // Short: honestly so, and no further than the start would allow.
+                prop_assert!((after - target).abs() > s.options().reach_tolerance, "{limit:?} but reached");
+                prop_assert!((after - target).abs() <= (start.attributes[attribute.index()] - target).abs() + 1e-9,
+                    "{} {}: ended farther from the target than it started", MATERIALS[m], attribute.key());
+                prop_assert!(!reach.sentence().is_empty());
+            }
+        }
+        assert_inside(models, &start, &out);
+        prop_assert!(out.after.iter().all(|v| v.is_finite()));
+    }
+}
+
+/// Step `attribute` to `target` in `steps` slider steps (each from the previous result).
+fn stepped(
+    m: &ReadyModels,
+    t: &Arc<BrdfTable>,
+    attribute: Attribute,
+    target: f64,
+    steps: usize,
+) -> [f64; 14] {
+    let mut s = EditSession::new(m.edit.clone(), t.clone(), EditOptions::default()).unwrap();
+    let v0 = s.attributes()[attribute.index()];
+    for i in 1..=steps {
+        let tv = v0 + (target - v0) * i as f64 / steps as f64;
+        s.edit(attribute, tv).unwrap();
+    }
+    s.attributes()
+}
+
+#[test]
+fn eight_steps_and_one_jump_reach_the_same_value() {
+    let Some(m) = models(Grid::COARSE) else {
+        return;
+    };
+    let cases = [
+        ("beige-fabric", Attribute::Glossy, 0.8),
+        ("white-fabric", Attribute::Glossy, 0.7),
+        ("chrome", Attribute::Metallic, 0.3),
+        ("delrin", Attribute::Bright, 0.25),
+        ("blue-acrylic", Attribute::Glossy, 0.4),
+        ("violet-rubber", Attribute::ReflectionSharpness, 0.6),
+    ];
+    let mut bad = Vec::new();
+    for (name, attribute, target) in cases {
+        let t = table(name, Grid::COARSE);
+        let jump = stepped(m, &t, attribute, target, 1);
+        let steps = stepped(m, &t, attribute, target, 8);
+        let a = attribute.index();
+        if (jump[a] - steps[a]).abs() > 0.05 {
+            bad.push(format!(
+                "{name} {}: jump {:.3} vs 8 steps {:.3}",
+                attribute.key(),
+                jump[a],
+                steps[a]
+            ));
+        }
+        // The other attributes still depend on the path (issue 10, item 4, open): the hold keeps
+        // each step's own start, so eight steps and one jump settle on different points of the
+        // target's level set. Reported, not asserted.
+        let worst = Attribute::ALL
+            .iter()
+            .enumerate()
+            .filter(|(o, _)| *o != a)
+            .map(|(o, other)| ((jump[o] - steps[o]).abs(), other.key()))
+            .fold((0.0, ""), |m, d| if d.0 > m.0 { d } else { m });
+        eprintln!(
+            "{name} {}: others differ by up to {:.3} ({}) between 8 steps and one jump",
+            attribute.key(),
+            worst.0,
+            worst.1
+        );
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+#[test]
+fn white_fabric_made_glossy_reaches_and_switches_to_full_on_the_merl_grid() {
+    let Some(m) = models(Grid::MERL) else { return };
+    let t = table("white-fabric", Grid::MERL);
+    let s = EditSession::new(m.edit.clone(), t, EditOptions::default()).unwrap();
+    let start = s.current().clone();
+    assert_eq!(start.basis, BasisKind::Soft);
+    let g = Attribute::Glossy.index();
+    assert!(
+        start.attributes[g] < 0.2,
+        "white fabric starts at glossy {}",
+        start.attributes[g]
+    );
+    let out = s.preview_from(&start, &[(Attribute::Glossy, 0.8)]).unwrap();
+    assert!(
+        out.after[g] >= 0.75,
+        "glossy {:.3} → {:.3}, path {:?}",
+        start.attributes[g],
+        out.after[g],
+        out.basis_path
+    );
+    assert_eq!(out.state.basis, BasisKind::Full, "{:?}", out.basis_path);
+    assert!(out.reach[0].is_reached(), "{}", out.reach[0].sentence());
+    assert_inside(m, &start, &out);
+}
