@@ -3,11 +3,11 @@
 mod attributes;
 mod brdf;
 mod common;
-mod determinism;
 mod concurrency;
+mod determinism;
 mod editing;
 mod hull;
 mod pca;
-mod sampling;
 mod properties;
 mod reach;
+mod sampling;

@@ -40,8 +40,11 @@ fn models(grid: Grid) -> Option<&'static ReadyModels> {
     .as_ref()
 }
 
+/// Tabulated tables by (material, cell count).
+type TableCache = Mutex<HashMap<(String, usize), Arc<BrdfTable>>>;
+
 fn table(name: &str, grid: Grid) -> Arc<BrdfTable> {
-    static T: OnceLock<Mutex<HashMap<(String, usize), Arc<BrdfTable>>>> = OnceLock::new();
+    static T: OnceLock<TableCache> = OnceLock::new();
     let key = (name.to_string(), grid.cell_count());
     let map = T.get_or_init(|| Mutex::new(HashMap::new()));
     if let Some(t) = map.lock().unwrap().get(&key) {
