@@ -758,7 +758,8 @@ mod tests {
         let p = Path::new("lie.spca");
         // Unchanged, the rebuilt file loads (the helper itself is faithful).
         assert!(ModelSet::from_bytes(&with_header(&bytes, |_| {}), p).is_ok());
-        let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+        type Lie = Box<dyn Fn(&mut serde_json::Value)>;
+        let cases: Vec<(&str, Lie)> = vec![
             // A grid far above the table limit, with the same few runs inside it: loading it
             // would size per-cell maps by the grid.
             (
