@@ -429,7 +429,8 @@ mod ui {
         let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
         app.wait_for_load();
         app.wait_for_models();
-        let work = std::env::temp_dir().join(format!("softpca-editor-work-{}", std::process::id()));
+        // A fixed folder: the default output paths it gives are drawn in the snapshots.
+        let work = std::env::temp_dir().join("softpca-editor-work");
         let _ = std::fs::create_dir_all(&work);
         app.set_working_dir(work);
         let mut h = Harness::builder()
