@@ -88,7 +88,16 @@ impl EditSession {
         // Phase 1, reach: legs minimising the targets' error alone, switching basis where the
         // specularity crosses the active threshold (paper §5) or where the active basis ends
         // short and the other basis, entered through navigation, gets measurably closer.
+        // A switch found anywhere in a leg is applied here, before the next leg starts.
+        let mut pending: Option<(SwitchEvent, EditState)> = None;
         let (x_final, x_reach, x_leg_start, stop, reach_stop) = 'legs: loop {
+            if let Some((ev, after)) = pending.take() {
+                switches.push(ev);
+                basis = after.basis;
+                coeffs = after.coefficients;
+                carry = after.carry;
+                basis_path.push(basis);
+            }
             let leg = self.leg(basis, &coeffs, carry, &tg, hold);
             let x_start = leg.x0;
             let hull = self.models.data[bi(basis)]
@@ -141,11 +150,7 @@ impl EditSession {
                         &mut path,
                         &mut svm_disagreements,
                     );
-                    switches.push(ev);
-                    basis = after.basis;
-                    coeffs = after.coefficients;
-                    carry = after.carry;
-                    basis_path.push(basis);
+                    pending = Some((ev, after));
                     continue 'legs;
                 }
                 let x_end = report.x;
@@ -166,11 +171,7 @@ impl EditSession {
                                 &mut path,
                                 &mut svm_disagreements,
                             );
-                            switches.push(ev);
-                            basis = after.basis;
-                            coeffs = after.coefficients;
-                            carry = after.carry;
-                            basis_path.push(basis);
+                            pending = Some((ev, after));
                             continue 'legs;
                         }
                         self.record(&leg, &xs, &mut path, &mut svm_disagreements);
@@ -187,12 +188,8 @@ impl EditSession {
                     self.reach_switch(&leg, &x_end, gap, &tg, hold, path.len() - 1)
                 {
                     ev.path_index = path.len() - 1;
-                    switches.push(ev);
-                    basis = after_state.basis;
-                    coeffs = after_state.coefficients;
-                    carry = after_state.carry;
-                    basis_path.push(basis);
-                    continue;
+                    pending = Some((ev, after_state));
+                    continue 'legs;
                 }
             }
             // Phase 2, hold: on the level set the reach phase found (the targets where reached,
@@ -228,12 +225,8 @@ impl EditSession {
                     &mut path,
                     &mut svm_disagreements,
                 );
-                switches.push(ev);
-                basis = after.basis;
-                coeffs = after.coefficients;
-                carry = after.carry;
-                basis_path.push(basis);
-                continue;
+                pending = Some((ev, after));
+                continue 'legs;
             }
             // Reach first: the hold may never cost the targets more than the tolerance.
             let g_hold = Self::target_gap(&leg, &end.x, &tg);
