@@ -5,11 +5,14 @@
 
 #![allow(clippy::expect_used)]
 
-use brdf_core::Grid;
+use brdf_core::sources::SourceKind;
+use brdf_core::{BrdfTable, Grid, TabulateOptions};
+use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
 use softpca::models::ModelSet;
 use softpca::train::train_cached;
+use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::OnceLock;
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// The reference data folder; panics under `CI` when it is missing, else prints and returns `None`.
 pub fn data_dir() -> Option<PathBuf> {
@@ -57,4 +60,59 @@ pub fn merl_models() -> Option<&'static MerlModels> {
         Some(MerlModels { set, path })
     })
     .as_ref()
+}
+
+/// The editor's models on `grid` (the coarse grid or MERL's), opened for editing: trained once
+/// per run of the binary into the tests' cache and shared by every module.
+pub fn edit_models(grid: Grid) -> Option<&'static ReadyModels> {
+    static COARSE: OnceLock<Option<ReadyModels>> = OnceLock::new();
+    static MERL: OnceLock<Option<ReadyModels>> = OnceLock::new();
+    let cell = if grid == Grid::MERL { &MERL } else { &COARSE };
+    cell.get_or_init(|| {
+        if grid == Grid::MERL {
+            // The shared MERL-grid model set (trained once per run of the binary).
+            merl_models()?;
+        }
+        let req = ModelRequest {
+            data_dir: data_dir()?,
+            grid,
+            cache_dir: Some(test_cache_dir()),
+            allow_training: true,
+        };
+        Some(ensure_models(&req, &mut |m| eprintln!("models: {m}")).expect("models"))
+    })
+    .as_ref()
+}
+
+/// Tabulated tables by (material, cell count).
+type TableCache = Mutex<HashMap<(String, usize), Arc<BrdfTable>>>;
+
+/// A reference material tabulated from its neural BRDF on `grid` (once per run of the binary).
+pub fn reference_table(name: &str, grid: Grid) -> Arc<BrdfTable> {
+    static T: OnceLock<TableCache> = OnceLock::new();
+    let key = (name.to_string(), grid.cell_count());
+    let map = T.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(t) = map
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .get(&key)
+    {
+        return t.clone();
+    }
+    let src = brdf_core::ReferenceSources::load(&data_dir().expect("data")).expect("sources");
+    let t = Arc::new(
+        src.tabulate_with(
+            SourceKind::Nbrdf,
+            name,
+            grid,
+            TabulateOptions {
+                horizon_tolerance: 0.01,
+            },
+        )
+        .expect("tabulate"),
+    );
+    map.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .insert(key, t.clone());
+    t
 }

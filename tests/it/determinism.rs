@@ -9,13 +9,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use crate::common::data_dir;
-use brdf_core::sources::SourceKind;
-use brdf_core::{BrdfTable, Grid, TabulateOptions};
+use crate::common::{data_dir, edit_models, reference_table};
+use brdf_core::{BrdfTable, Grid};
 use softpca::attributes::Attribute;
 use softpca::edit::EditSession;
-use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
-use std::sync::{Arc, OnceLock};
+use softpca::edit::setup::ReadyModels;
+use std::sync::Arc;
 
 const GRID: Grid = Grid::COARSE;
 const CHILD_ENV: &str = "SOFTPCA_DETERMINISM_CHILD";
@@ -25,35 +24,6 @@ fn fnv(h: &mut u64, bytes: &[u8]) {
         *h ^= *b as u64;
         *h = h.wrapping_mul(0x0100_0000_01b3);
     }
-}
-
-fn models() -> Option<&'static ReadyModels> {
-    static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
-    M.get_or_init(|| {
-        let req = ModelRequest {
-            data_dir: data_dir()?,
-            grid: GRID,
-            cache_dir: Some(crate::common::test_cache_dir()),
-            allow_training: true,
-        };
-        Some(ensure_models(&req, &mut |_| {}).expect("coarse models"))
-    })
-    .as_ref()
-}
-
-fn table(name: &str) -> Arc<BrdfTable> {
-    let src = brdf_core::ReferenceSources::load(&data_dir().expect("data")).expect("sources");
-    Arc::new(
-        src.tabulate_with(
-            SourceKind::Nbrdf,
-            name,
-            GRID,
-            TabulateOptions {
-                horizon_tolerance: 0.01,
-            },
-        )
-        .expect("tabulate"),
-    )
 }
 
 /// Digest of two edits on fresh sessions (beige fabric glossy 0.7, a switching edit; chrome
@@ -216,4 +186,12 @@ fn training_gives_the_same_models_at_every_thread_count() {
         digests.push((threads, model_digest(&set)));
     }
     assert_eq!(digests[0].1, digests[1].1, "{digests:?}");
+}
+
+fn models() -> Option<&'static ReadyModels> {
+    edit_models(GRID)
+}
+
+fn table(name: &str) -> Arc<BrdfTable> {
+    reference_table(name, GRID)
 }

@@ -14,46 +14,13 @@ use brdf_core::{BrdfTable, Grid, TabulateOptions};
 use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
 use softpca::edit::energy::AlbedoQuadrature;
-use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
+use softpca::edit::setup::ReadyModels;
 use softpca::edit::{EditOptions, EditOutcome, EditSession, SwitchReason};
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
 const GRID: Grid = Grid::COARSE;
 
 use crate::common::data_dir;
-
-use crate::common::test_cache_dir as cache_dir;
-
-fn models() -> Option<&'static ReadyModels> {
-    static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
-    M.get_or_init(|| {
-        let data = data_dir()?;
-        let req = ModelRequest {
-            data_dir: data,
-            grid: GRID,
-            cache_dir: Some(cache_dir()),
-            allow_training: true,
-        };
-        Some(ensure_models(&req, &mut |m| eprintln!("models: {m}")).expect("models"))
-    })
-    .as_ref()
-}
-
-fn table(name: &str) -> Arc<BrdfTable> {
-    let data = data_dir().expect("data");
-    let src = brdf_core::ReferenceSources::load(&data).expect("sources");
-    Arc::new(
-        src.tabulate_with(
-            SourceKind::Nbrdf,
-            name,
-            GRID,
-            TabulateOptions {
-                horizon_tolerance: 0.01,
-            },
-        )
-        .expect("tabulate"),
-    )
-}
 
 /// Hue angle (degrees) and chroma of the mean directional albedo's colour.
 fn hue(t: &BrdfTable) -> (f64, f64) {
@@ -237,24 +204,6 @@ fn beige_fabric_glossy_up_switches_to_full_and_stays_beige() {
         (h1 - h0).abs() < 10.0 && c1 > 0.3 * c0,
         "hue {h0:.1}° → {h1:.1}°, chroma {c0:.1} → {c1:.1}"
     );
-}
-
-/// Models on the full MERL grid: the shared test model set (trained once and cached under
-/// `target/softpca-test-cache`), opened for editing.
-fn merl_models() -> Option<&'static ReadyModels> {
-    static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
-    M.get_or_init(|| {
-        crate::common::merl_models()?;
-        let data = data_dir()?;
-        let req = ModelRequest {
-            data_dir: data,
-            grid: Grid::MERL,
-            cache_dir: Some(cache_dir()),
-            allow_training: true,
-        };
-        Some(ensure_models(&req, &mut |m| eprintln!("models: {m}")).expect("MERL-grid models"))
-    })
-    .as_ref()
 }
 
 /// On the MERL grid the soft basis' glossy network cannot lift beige fabric past glossy ≈ 0.44
@@ -586,4 +535,17 @@ fn diag_hold_weight_beige_max_glossy() {
                 .fold(0.0, f64::max)
         );
     }
+}
+
+fn models() -> Option<&'static ReadyModels> {
+    crate::common::edit_models(GRID)
+}
+
+fn table(name: &str) -> Arc<BrdfTable> {
+    crate::common::reference_table(name, GRID)
+}
+
+/// Models on the full MERL grid (the shared test model set), opened for editing.
+fn merl_models() -> Option<&'static ReadyModels> {
+    crate::common::edit_models(Grid::MERL)
 }

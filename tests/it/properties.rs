@@ -17,14 +17,13 @@ use brdf_core::{BrdfTable, Grid, Interpolation, TabulateOptions};
 use proptest::prelude::*;
 use softpca::attributes::Attribute;
 use softpca::basis::{BasisKind, Coefficients, NUM_COORDS};
-use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
+use softpca::edit::setup::ReadyModels;
 use softpca::edit::{EditOptions, EditSession};
 use softpca::models::ModelSet;
-use std::collections::HashMap;
 use std::path::Path;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::Arc;
 
-use crate::common::{data_dir, test_cache_dir};
+use crate::common::data_dir;
 
 fn config(cases: u32) -> ProptestConfig {
     ProptestConfig {
@@ -149,43 +148,6 @@ const EDIT_MATERIALS: [&str; 4] = [
     "gold-metallic-paint",
     "violet-rubber",
 ];
-
-fn coarse_models() -> Option<&'static ReadyModels> {
-    static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
-    M.get_or_init(|| {
-        let req = ModelRequest {
-            data_dir: data_dir()?,
-            grid: GRID,
-            cache_dir: Some(test_cache_dir()),
-            allow_training: true,
-        };
-        Some(ensure_models(&req, &mut |_| {}).expect("coarse models"))
-    })
-    .as_ref()
-}
-
-/// A material on the coarse grid, tabulated once per test run.
-fn coarse_table(name: &str) -> Arc<BrdfTable> {
-    static T: OnceLock<Mutex<HashMap<String, Arc<BrdfTable>>>> = OnceLock::new();
-    let map = T.get_or_init(|| Mutex::new(HashMap::new()));
-    if let Some(t) = map.lock().unwrap().get(name) {
-        return t.clone();
-    }
-    let src = brdf_core::ReferenceSources::load(&data_dir().unwrap()).unwrap();
-    let t = Arc::new(
-        src.tabulate_with(
-            SourceKind::Nbrdf,
-            name,
-            GRID,
-            TabulateOptions {
-                horizon_tolerance: 0.01,
-            },
-        )
-        .unwrap(),
-    );
-    map.lock().unwrap().insert(name.to_string(), t.clone());
-    t
-}
 
 fn edit_case() -> impl Strategy<Value = (usize, Vec<(usize, f64)>, f64)> {
     (
@@ -368,4 +330,12 @@ proptest! {
             }
         }
     }
+}
+
+fn coarse_models() -> Option<&'static ReadyModels> {
+    crate::common::edit_models(GRID)
+}
+
+fn coarse_table(name: &str) -> Arc<BrdfTable> {
+    crate::common::reference_table(name, GRID)
 }

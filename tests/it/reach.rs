@@ -9,62 +9,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use crate::common::{data_dir, test_cache_dir};
-use brdf_core::sources::SourceKind;
-use brdf_core::{BrdfTable, Grid, TabulateOptions};
+use crate::common::{edit_models as models, reference_table as table};
+use brdf_core::{BrdfTable, Grid};
 use proptest::prelude::*;
 use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
-use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
+use softpca::edit::setup::ReadyModels;
 use softpca::edit::{EditOptions, EditOutcome, EditSession};
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
-
-fn models(grid: Grid) -> Option<&'static ReadyModels> {
-    static COARSE: OnceLock<Option<ReadyModels>> = OnceLock::new();
-    static MERL: OnceLock<Option<ReadyModels>> = OnceLock::new();
-    let cell = if grid == Grid::MERL { &MERL } else { &COARSE };
-    cell.get_or_init(|| {
-        if grid == Grid::MERL {
-            // The shared MERL-grid model set (trained once per run of the binary).
-            crate::common::merl_models()?;
-        }
-        let req = ModelRequest {
-            data_dir: data_dir()?,
-            grid,
-            cache_dir: Some(test_cache_dir()),
-            allow_training: true,
-        };
-        Some(ensure_models(&req, &mut |_| {}).expect("models"))
-    })
-    .as_ref()
-}
-
-/// Tabulated tables by (material, cell count).
-type TableCache = Mutex<HashMap<(String, usize), Arc<BrdfTable>>>;
-
-fn table(name: &str, grid: Grid) -> Arc<BrdfTable> {
-    static T: OnceLock<TableCache> = OnceLock::new();
-    let key = (name.to_string(), grid.cell_count());
-    let map = T.get_or_init(|| Mutex::new(HashMap::new()));
-    if let Some(t) = map.lock().unwrap().get(&key) {
-        return t.clone();
-    }
-    let src = brdf_core::ReferenceSources::load(&data_dir().unwrap()).unwrap();
-    let t = Arc::new(
-        src.tabulate_with(
-            SourceKind::Nbrdf,
-            name,
-            grid,
-            TabulateOptions {
-                horizon_tolerance: 0.01,
-            },
-        )
-        .unwrap(),
-    );
-    map.lock().unwrap().insert(key, t.clone());
-    t
-}
+use std::sync::Arc;
 
 /// Materials of every kind (fabrics, felt, paints, plastics, rubber, metals, wood, stone).
 const MATERIALS: [&str; 14] = [
