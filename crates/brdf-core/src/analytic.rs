@@ -355,16 +355,8 @@ mod tests {
     use crate::coords::{dir_from_spherical, half_diff_from_dirs};
 
     fn fits() -> Option<AnalyticFits> {
-        match AnalyticFits::load_default() {
-            Ok(f) => Some(f),
-            Err(e) => {
-                if std::env::var_os("CI").is_some() {
-                    panic!("reference data missing under CI: {e}");
-                }
-                eprintln!("skipping: {e}");
-                None
-            }
-        }
+        let d = crate::skip::data_or_skip()?;
+        Some(AnalyticFits::load(d.join(crate::data::ANALYTIC_FITS_JSON)).unwrap())
     }
 
     #[test]
@@ -426,14 +418,108 @@ mod tests {
         }
     }
 
+    /// Unpolarised Fresnel reflectance from the s and p amplitudes (Snell's law), not dj_brdf's
+    /// closed form.
+    fn fresnel_sp(cos_i: f64, n: f64) -> f64 {
+        let sin_t = (1.0 - cos_i * cos_i).max(0.0).sqrt() / n;
+        if sin_t >= 1.0 {
+            return 1.0;
+        }
+        let cos_t = (1.0 - sin_t * sin_t).sqrt();
+        let rs = (cos_i - n * cos_t) / (cos_i + n * cos_t);
+        let rp = (n * cos_i - cos_t) / (n * cos_i + cos_t);
+        0.5 * (rs * rs + rp * rp)
+    }
+
+    /// Every SGD and ABC fit equals an f64 re-implementation of the formulas written in the
+    /// file's own `sgd_model` / `abc_model` header fields, with the parameters read from the JSON
+    /// by name (serde_json values, not the crate's structs), at random direction pairs away from
+    /// the horizon (where the crate clamps cosines at `MIN_COS`). The one documented deviation:
+    /// a negative specular term (a fit's Fresnel factor can go below 0) is clamped to 0.
     #[test]
-    fn diffuse_limit_is_rho_over_pi() {
-        let Some(f) = fits() else { return };
-        // Far from the specular peak, a rough-free diffuse-dominated fit tends to ρD/π from above.
-        let sgd = f.sgd("white-fabric").unwrap();
-        let v = sgd.eval_dirs(DVec3::Z, DVec3::Z);
+    fn sgd_and_abc_match_the_header_formulas() {
+        let Some(dir) = crate::skip::data_or_skip() else {
+            return;
+        };
+        let path = dir.join(crate::data::ANALYTIC_FITS_JSON);
+        let f = AnalyticFits::load(&path).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let header = |k: &str| v[k].as_str().unwrap().to_string();
+        // The formulas implemented below are the ones the file states.
+        assert!(header("sgd_model").starts_with("f = (rhoD + rhoS * F*D*G/(wi.z*wo.z))/pi"));
+        assert!(header("abc_model").starts_with("f = kD/pi + F*D*G/(pi*wi.z*wo.z)"));
+        let rgb = |m: &serde_json::Value, k: &str, c: usize| m[k][c].as_f64().unwrap();
+        let num = |m: &serde_json::Value, k: &str| m[k].as_f64().unwrap();
+        let mut s = 11u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let names = f.sgd_names();
+        assert_eq!(names.len(), 100);
+        let (mut checked, mut worst) = (0usize, 0.0f64);
+        for name in names {
+            let ms = &v["sgd"][name];
+            let ma = &v["abc"][name];
+            let (sgd, abc) = (f.sgd(name).unwrap(), f.abc(name).unwrap());
+            for _ in 0..40 {
+                // θ up to 75° (cos ≥ 0.26, far above MIN_COS).
+                let wi = dir_from_spherical(rnd() * 1.31, rnd() * std::f64::consts::TAU);
+                let wo = dir_from_spherical(rnd() * 1.31, rnd() * std::f64::consts::TAU);
+                let h = (wi + wo).normalize();
+                let cd = wi.dot(h);
+                let th = h.z.acos();
+                let (ti, to) = (wi.z.acos(), wo.z.acos());
+                let got_s = sgd.eval_dirs(wi, wo);
+                let got_a = abc.eval_dirs(wi, wo);
+                for c in 0..3 {
+                    // SGD, term by term from the header.
+                    let fr = rgb(ms, "f0", c) - cd * rgb(ms, "f1", c)
+                        + (1.0 - cd).powi(5) * (1.0 - rgb(ms, "f0", c));
+                    let alpha = rgb(ms, "alpha", c);
+                    let ax = alpha + th.tan().powi(2) / alpha;
+                    let d = rgb(ms, "kap", c) * (-ax).exp()
+                        / PI
+                        / (ax.powf(rgb(ms, "p", c)) * th.cos().powi(4));
+                    let g1 = |t: f64| {
+                        let x = (t - rgb(ms, "theta0", c)).max(0.0);
+                        (1.0 + rgb(ms, "lambda", c)
+                            * (1.0 - (rgb(ms, "c", c) * x.powf(rgb(ms, "k", c))).exp()))
+                        .clamp(0.0, 1.0)
+                    };
+                    let spec = (fr * d * g1(ti) * g1(to) / (wi.z * wo.z)).max(0.0);
+                    let want_s = (rgb(ms, "rhoD", c) + rgb(ms, "rhoS", c) * spec) / PI;
+                    // ABC.
+                    let da =
+                        rgb(ma, "A", c) / (1.0 + num(ma, "B") * (1.0 - h.z)).powf(num(ma, "C"));
+                    let ga = 1.0f64
+                        .min(2.0 * h.z * wi.z / h.dot(wi))
+                        .min(2.0 * h.z * wo.z / h.dot(wo));
+                    let want_a = rgb(ma, "kD", c) / PI
+                        + fresnel_sp(cd, num(ma, "ior")) * da * ga / (PI * wi.z * wo.z);
+                    for (got, want) in [(got_s[c] as f64, want_s), (got_a[c] as f64, want_a)] {
+                        let rel = (got - want).abs() / want.abs().max(1e-6);
+                        worst = worst.max(rel);
+                        assert!(
+                            rel < 1e-5,
+                            "{name} channel {c}: crate {got} vs header formula {want}"
+                        );
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        eprintln!("{checked} channel values of both models; worst relative error {worst:.2e}");
+        // f ≥ ρD/π everywhere and → ρD/π far from the peak, for the diffuse-dominated fit.
+        let w = f.sgd("white-fabric").unwrap();
+        let far = w.eval_dirs(dir_from_spherical(0.2, 0.0), dir_from_spherical(1.2, 0.3));
+        let near = w.eval_dirs(dir_from_spherical(0.3, 0.0), dir_from_spherical(0.3, PI));
         for c in 0..3 {
-            assert!(v[c] as f64 >= sgd.params.rho_d[c] / PI - 1e-7);
+            let diffuse = w.params.rho_d[c] / PI;
+            assert!(far[c] as f64 >= diffuse * (1.0 - 1e-6) && near[c] as f64 >= far[c] as f64);
         }
     }
 }

@@ -18,7 +18,8 @@
 //! - [`hdr_image`]: linear-RGB images from OpenEXR, size-checked before allocation;
 //! - [`grid_trig`]: cached per-grid trigonometry and the closed-form canonical cell directions;
 //! - [`envmap`]: HDR lat-long environment maps (EXR, synthetic skies) and their importance sampling;
-//! - [`data`]: where the reference data lives (`SOFTPCA_DATA`, else `../shared/data`).
+//! - [`data`]: where the reference data lives (`SOFTPCA_DATA`, else `../shared/data`);
+//! - [`skip`]: visible test skips (missing data fails unless `SOFTPCA_ALLOW_SKIP=1`).
 //!
 //! ```
 //! use brdf_core::{BrdfTable, Grid};
@@ -76,6 +77,7 @@ pub mod nbrdf;
 pub mod pathtrace;
 pub mod render;
 pub mod sampling;
+pub mod skip;
 pub mod sources;
 pub mod table;
 

@@ -569,16 +569,8 @@ mod tests {
     use crate::{TabulateOptions, tabulate};
 
     fn set() -> Option<NbrdfSet> {
-        match crate::data::data_dir() {
-            Ok(d) => Some(NbrdfSet::load(d.join(crate::data::NBRDF_JSON)).unwrap()),
-            Err(e) => {
-                if std::env::var_os("CI").is_some() {
-                    panic!("reference data missing under CI: {e}");
-                }
-                eprintln!("skipping: {e}");
-                None
-            }
-        }
+        let d = crate::skip::data_or_skip()?;
+        Some(NbrdfSet::load(d.join(crate::data::NBRDF_JSON)).unwrap())
     }
 
     #[test]
@@ -668,7 +660,7 @@ mod tests {
     #[test]
     fn avx2_kernel_is_bit_identical_to_the_generic_fma_kernel() {
         if !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")) {
-            eprintln!("skipping: no AVX2/FMA");
+            crate::skip::announce("this CPU has no AVX2/FMA (the AVX2 kernel is not used here)");
             return;
         }
         let Some(s) = set() else { return };

@@ -288,15 +288,8 @@ mod tests {
     /// bound is 2× the worst measured diffuse value.
     #[test]
     fn nbrdf_and_sgd_agree_on_diffuse_materials() {
-        let dir = match crate::data::data_dir() {
-            Ok(d) => d,
-            Err(e) => {
-                if std::env::var_os("CI").is_some() {
-                    panic!("reference data missing under CI: {e}");
-                }
-                eprintln!("skipping: {e}");
-                return;
-            }
+        let Some(dir) = crate::skip::data_or_skip() else {
+            return;
         };
         let refs = ReferenceSources::load(&dir).unwrap();
         let g = if std::env::var_os("SOFTPCA_FULL_GRID").is_some() {

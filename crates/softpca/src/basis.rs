@@ -2675,14 +2675,37 @@ mod tests {
         ));
     }
 
+    /// The eigenvalues behind `explained_variance_ratio` (from the Gram matrix `XᵀX`) against
+    /// the stored scaled PCs (pass 2: `Q = X·V`, rebuilt from the tables): `‖Q_k‖² = λ_k` and
+    /// `Q_jᵀQ_k = 0`, two computations that share only `X`; and the ratios are over *all*
+    /// components, so the five kept ones explain less than the whole of a 24-column set.
     #[test]
-    fn explained_variance_sums_to_one_and_is_sorted() {
+    fn explained_variance_matches_the_stored_components() {
         let set = synthetic_set(8, Grid::COARSE, 9);
         let b = fit(&set, 5);
         let ev = b.explained_variance_ratio();
-        assert!((ev.iter().sum::<f64>() - 1.0).abs() < 1e-9);
-        assert!(ev.windows(2).all(|w| w[0] >= w[1]));
         let s = b.singular_values();
-        assert!(s[0] > 0.0);
+        assert_eq!(ev.len(), 24, "one eigenvalue per column (8 materials × 3 channels)");
+        let total: f64 = s.iter().map(|v| v * v).sum();
+        let q: Vec<Vec<f64>> = (0..5)
+            .map(|k| b.pc(k).iter().map(|v| *v as f64).collect())
+            .collect();
+        let dot = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| x * y).sum::<f64>();
+        for k in 0..5 {
+            let n2 = dot(&q[k], &q[k]);
+            assert!(
+                (n2 - s[k] * s[k]).abs() < 1e-4 * s[k] * s[k],
+                "PC {k}: ‖Q‖² {n2} vs λ {}",
+                s[k] * s[k]
+            );
+            assert!((ev[k] - n2 / total).abs() < 1e-4 * ev[k], "ratio {k}");
+            for j in 0..k {
+                let c = dot(&q[j], &q[k]) / (s[j] * s[k]);
+                assert!(c.abs() < 1e-4, "PCs {j} and {k} not orthogonal: {c}");
+            }
+        }
+        let kept: f64 = ev[..5].iter().sum();
+        assert!(kept < 1.0 - 1e-6 && kept > 0.5, "five of 24 explain {kept}");
+        assert!(ev.windows(2).all(|w| w[0] >= w[1]));
     }
 }

@@ -609,17 +609,7 @@ mod data_tests {
     use super::*;
 
     fn serrano_dir() -> Option<SerranoPaths> {
-        match brdf_core::data::data_dir() {
-            Ok(d) => Some(SerranoPaths::new(&d)),
-            Err(e) => {
-                assert!(
-                    std::env::var_os("CI").is_none(),
-                    "CI: reference data missing: {e}"
-                );
-                eprintln!("skipping: reference data not found ({e})");
-                None
-            }
-        }
+        brdf_core::skip::data_or_skip().map(|d| SerranoPaths::new(&d))
     }
 
     #[test]

@@ -161,7 +161,7 @@ const _: () = assert!(NUM_COORDS == 5);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::{Lcg, Lobe, as_refs, random_lobe, synthetic_set};
+    use crate::testutil::{Lobe, as_refs, synthetic_set};
     use crate::train::{TrainParams, train_bases};
     use brdf_core::{TabulateOptions, tabulate};
 
@@ -205,32 +205,81 @@ mod tests {
         }
     }
 
+    /// A direction found on the coarse grid, measured on finer grids: the value is the source
+    /// material at the lower corner of the finer grid's cell that holds the direction, with that
+    /// cell found here from MERL's index formulas (θh index = ⌊√(θh/90°)·n⌋, θd and φd linear),
+    /// and the analytic lobe evaluated there, not read from a table. Cells away from cell 0 (which
+    /// is cell 0 on every grid): on the 60×60×120 grid the corners coincide with the coarse ones,
+    /// on 45×45×90 they do not.
     #[test]
     fn specularity_works_on_other_grids() {
+        use brdf_core::IsotropicBrdf;
         let lobe = Lobe {
-            diffuse: [0.2; 3],
+            diffuse: [0.2, 0.25, 0.3],
             spec: [0.3; 3],
             exponent: 50.0,
         };
         let coarse = tabulate(&lobe, Grid::COARSE, TabulateOptions::default());
-        let fine = tabulate(
-            &lobe,
-            Grid::new(60, 60, 120).unwrap(),
-            TabulateOptions::default(),
-        );
-        let msd = MostSignificantDirection {
-            grid: Grid::COARSE,
-            flat: 0,
-            cell: Grid::COARSE.cell(0),
-            angles: Grid::COARSE.cell_angles(Grid::COARSE.cell(0)),
-            row_norm: 1.0,
-            pcs: 5,
+        let lobe_mean = |a: CellAngles| {
+            let v = lobe.eval_angles(a);
+            v.iter().map(|x| *x as f64).sum::<f64>() / 3.0
         };
-        let a = specularity(&coarse, &msd).unwrap();
-        let b = specularity(&fine, &msd).unwrap();
-        assert!((a - b).abs() < 1e-6, "{a} {b}");
-        let mut rng = Lcg(1);
-        let _ = random_lobe(&mut rng, true);
+        for cell in [
+            Cell {
+                theta_h_idx: 3,
+                theta_d_idx: 10,
+                phi_d_idx: 30,
+            },
+            Cell {
+                theta_h_idx: 7,
+                theta_d_idx: 25,
+                phi_d_idx: 59,
+            },
+        ] {
+            let g0 = Grid::COARSE;
+            let msd = MostSignificantDirection {
+                grid: g0,
+                flat: g0.flat_index(cell),
+                cell,
+                angles: g0.cell_angles(cell),
+                row_norm: 1.0,
+                pcs: 5,
+            };
+            let want0 = lobe_mean(msd.angles);
+            let a = specularity(&coarse, &msd).unwrap();
+            assert!((a - want0).abs() < 1e-6 * want0, "{a} vs {want0}");
+            for (n_h, n_d, n_p) in [(60, 60, 120), (45, 45, 90)] {
+                let g = Grid::new(n_h, n_d, n_p).unwrap();
+                let fine = tabulate(&lobe, g, TabulateOptions::default());
+                // The cell holding msd.angles, by the index formulas (a little slack upward so an
+                // exact shared corner lands in the cell it starts).
+                let ang = msd.angles;
+                let ih = ((ang.theta_h_rad / std::f64::consts::FRAC_PI_2).sqrt() * n_h as f64
+                    + 1e-9)
+                    .floor() as usize;
+                let id = (ang.theta_d_rad / std::f64::consts::FRAC_PI_2 * n_d as f64 + 1e-9).floor()
+                    as usize;
+                let ip =
+                    (ang.phi_d_rad / std::f64::consts::PI * n_p as f64 + 1e-9).floor() as usize;
+                let corner = CellAngles {
+                    theta_h_rad: (ih as f64 / n_h as f64).powi(2) * std::f64::consts::FRAC_PI_2,
+                    theta_d_rad: id as f64 / n_d as f64 * std::f64::consts::FRAC_PI_2,
+                    phi_d_rad: ip as f64 / n_p as f64 * std::f64::consts::PI,
+                };
+                let want = lobe_mean(corner);
+                let b = specularity(&fine, &msd).unwrap();
+                assert!(
+                    (b - want).abs() < 1e-5 * want,
+                    "{g}: {b} vs the lobe at cell ({ih}, {id}, {ip}): {want}"
+                );
+                if n_h == 60 {
+                    assert!(
+                        (b - want0).abs() < 1e-5 * want0,
+                        "shared corner: {b} vs {want0}"
+                    );
+                }
+            }
+        }
         assert_eq!(
             classify(0.39, SPECULARITY_THRESHOLD),
             SpecularityClass::Diffuse
@@ -239,8 +288,19 @@ mod tests {
             classify(0.4, SPECULARITY_THRESHOLD),
             SpecularityClass::Specular
         );
+        // An invalid cell at the direction is an error, not a value.
+        let cell = Grid::COARSE.cell(4321);
+        let msd = MostSignificantDirection {
+            grid: Grid::COARSE,
+            flat: 4321,
+            cell,
+            angles: Grid::COARSE.cell_angles(cell),
+            row_norm: 1.0,
+            pcs: 5,
+        };
         let mut t = coarse.clone();
-        t.set_cell(0, None);
+        assert!(specularity(&t, &msd).is_ok());
+        t.set_cell(4321, None);
         assert!(specularity(&t, &msd).is_err());
     }
 }

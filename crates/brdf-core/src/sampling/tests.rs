@@ -8,16 +8,8 @@ use crate::nbrdf::NbrdfSet;
 use crate::{TabulateOptions, tabulate};
 
 fn nets() -> Option<NbrdfSet> {
-    match crate::data::data_dir() {
-        Ok(d) => Some(NbrdfSet::load(d.join(crate::data::NBRDF_JSON)).unwrap()),
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("reference data missing under CI: {e}");
-            }
-            eprintln!("skipping: {e}");
-            None
-        }
-    }
+    let d = crate::skip::data_or_skip()?;
+    Some(NbrdfSet::load(d.join(crate::data::NBRDF_JSON)).unwrap())
 }
 
 fn table(set: &NbrdfSet, name: &str, grid: Grid) -> Arc<BrdfTable> {
@@ -277,5 +269,31 @@ fn reference_materials_chi2_albedo_and_variance() {
                 assert!(var_cos >= 10.0 * var_ours, "{name} θo {theta}");
             }
         }
+    }
+}
+
+/// `sample`'s value is `BrdfTable::eval` of its direction bit for bit (the sampler finds the cell
+/// from the half vector it drew, `TableSampler::eval` by the cheaper frame), on the MERL grid
+/// and a coarse one, for a sharp lobe and a broad one, at many outgoing directions.
+#[test]
+fn sampled_value_is_the_tables_eval_bit_for_bit() {
+    let tables = [
+        Arc::new(analytic_table(Grid::MERL)),
+        Arc::new(analytic_table(Grid::COARSE)),
+    ];
+    for t in tables {
+        let s = TableSampler::new(t.clone(), &SamplerOptions::default());
+        let mut rng = SplitMix64::new(21);
+        let mut n = 0;
+        for _ in 0..400_000 {
+            let wo = dir_from_spherical(rng.next_f64() * 1.55, rng.next_f64() * 6.3);
+            if let Some(x) = s.sample(wo, rng.next_2d()) {
+                assert_eq!(x.value_rgb, t.eval(x.wi_local, wo), "{wo} {:?}", x.wi_local);
+                n += 1;
+            }
+            let wi = dir_from_spherical(rng.next_f64() * 1.55, rng.next_f64() * 6.3);
+            assert_eq!(s.eval(wi, wo), t.eval(wi, wo), "{wi} {wo}");
+        }
+        assert!(n > 390_000, "{n}");
     }
 }
