@@ -1,4 +1,5 @@
-//! `EditSession::resume` on session JSON, against the coarse-grid models and a real table. The
+//! `EditSession::resume` on session JSON, against small-grid models and a real table
+//! (`softpca_fuzz_common::SESSION_GRID`, so that opening a session is cheap). The
 //! JSON is resumed as given (digest checks), then with the fixture's digests put in so the fuzzer
 //! explores histories and options. A resumed session must not panic when it is displayed, undone,
 //! redone, evaluated and saved again.
@@ -22,7 +23,12 @@ fn run(data: &[u8]) {
     let Ok(mut saved) = serde_json::from_slice::<SavedSession>(data) else {
         return;
     };
-    let _ = EditSession::resume(fx.models.clone(), fx.table.clone(), saved.clone());
+    // As given (the digest checks), unless its digests are the fixture's: then it is the resume
+    // below.
+    if saved.table_digest != fx.saved.table_digest || saved.models_digest != fx.saved.models_digest
+    {
+        let _ = EditSession::resume(fx.models.clone(), fx.table.clone(), saved.clone());
+    }
     saved.table_digest = fx.saved.table_digest;
     saved.models_digest = fx.saved.models_digest;
     let Ok(mut s) = EditSession::resume(fx.models.clone(), fx.table.clone(), saved) else {

@@ -90,7 +90,7 @@ fn run() -> Result<(), String> {
         put(&dir, "model_set", name, &b)?;
     }
 
-    // Session resume: a real saved session (two edits, one undone) on the coarse grid models.
+    // Session resume: a real saved session (two edits, one undone) on the session fixture's grid.
     let fx = common::resume_fixture().ok_or("no session fixture")?;
     let json = serde_json::to_vec_pretty(&fx.saved).map_err(|e| e.to_string())?;
     put(

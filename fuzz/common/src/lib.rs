@@ -1,5 +1,5 @@
 //! Fixtures shared by the fuzz targets (`fuzz/fuzz_targets/`) and the seed generator
-//! (`make-seeds`): the reference data, the coarse-grid editing models (trained once and cached like
+//! (`make-seeds`): the reference data, the session fixture's editing models (trained once and cached like
 //! the integration tests'), a tiny model set for seeds, and the checksum fix-up that lets the
 //! fuzzer get past a model file's checksum.
 
@@ -13,6 +13,18 @@ use std::sync::{Arc, OnceLock};
 
 /// The material every session fixture edits.
 pub const SESSION_MATERIAL: &str = "blue-acrylic";
+
+/// Grid of the session fixture's models and table: 10×10×20 (2,000 cells). Opening a session
+/// (`EditSession::new`: the closed-form navigation, the anchors) costs time in proportion to the
+/// cells; on the coarse grid (54,000 cells) it took about 200 ms per call in the instrumented fuzz
+/// build, so an input that resumes three times neared libFuzzer's 1 s timeout and the target ran
+/// 42 inputs/s. On this grid it is under 1 ms (uninstrumented), and the session JSON being fuzzed
+/// does not depend on the grid. Training these models once takes about 100 s.
+pub const SESSION_GRID: Grid = Grid {
+    theta_h_res: 10,
+    theta_d_res: 10,
+    phi_d_res: 20,
+};
 
 /// The reference data folder, if present (`SOFTPCA_DATA`, else `../shared/data`).
 pub fn data_dir() -> Option<PathBuf> {
@@ -57,31 +69,33 @@ pub fn tabulate(data: &Path, name: &str, grid: Grid) -> Result<BrdfTable, String
     .map_err(|e| e.to_string())
 }
 
-/// The models and table a resumed session needs, and the digests a real save records.
+/// The models and table a resumed session needs (on [`SESSION_GRID`]), and the digests a real
+/// save records.
 pub struct ResumeFixture {
-    /// Coarse-grid editing models.
+    /// Editing models on [`SESSION_GRID`].
     pub models: Arc<softpca::edit::EditModels>,
-    /// [`SESSION_MATERIAL`] on the coarse grid.
+    /// [`SESSION_MATERIAL`] on [`SESSION_GRID`].
     pub table: Arc<BrdfTable>,
     /// A real saved session on them (two edits, one undone).
     pub saved: SavedSession,
 }
 
-/// The coarse-grid models (trained on first use, then loaded from [`cache_dir`]).
-pub fn coarse_models() -> Option<&'static ReadyModels> {
+/// The session fixture's models on [`SESSION_GRID`] (trained on first use, then loaded from
+/// [`cache_dir`]).
+pub fn session_models() -> Option<&'static ReadyModels> {
     static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
     M.get_or_init(|| {
         let data = data_dir()?;
         let req = ModelRequest {
             data_dir: data,
-            grid: Grid::COARSE,
+            grid: SESSION_GRID,
             cache_dir: Some(cache_dir()),
             allow_training: true,
         };
         match ensure_models(&req, &mut |_| {}) {
             Ok(m) => Some(m),
             Err(e) => {
-                eprintln!("no coarse models: {e}");
+                eprintln!("no session models: {e}");
                 None
             }
         }
@@ -93,9 +107,9 @@ pub fn coarse_models() -> Option<&'static ReadyModels> {
 pub fn resume_fixture() -> Option<&'static ResumeFixture> {
     static F: OnceLock<Option<ResumeFixture>> = OnceLock::new();
     F.get_or_init(|| {
-        let models = coarse_models()?;
+        let models = session_models()?;
         let data = data_dir()?;
-        let table = Arc::new(tabulate(&data, SESSION_MATERIAL, Grid::COARSE).ok()?);
+        let table = Arc::new(tabulate(&data, SESSION_MATERIAL, SESSION_GRID).ok()?);
         let mut s =
             EditSession::new(models.edit.clone(), table.clone(), EditOptions::default()).ok()?;
         let g = s.attributes()[softpca::attributes::Attribute::Glossy.index()];
