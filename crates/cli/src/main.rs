@@ -57,6 +57,8 @@ enum Command {
     Demo(commands::demo::Args),
     /// Time the pipeline's steps (medians; --json for one object).
     Bench(commands::bench::Args),
+    /// Write the paper's figures and tables from our models as an offline HTML page (+ PNG, JSON).
+    Report(commands::report::Args),
 }
 
 fn dispatch(command: Command) -> anyhow::Result<()> {
@@ -72,6 +74,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Edit(a) => commands::edit::run(a),
         Command::Demo(a) => commands::demo::run(a),
         Command::Bench(a) => commands::bench::run(a),
+        Command::Report(a) => commands::report::run(a),
     }
 }
 

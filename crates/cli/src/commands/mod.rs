@@ -10,5 +10,6 @@ pub mod inspect;
 pub mod lookup;
 pub mod materials;
 pub mod render;
+pub mod report;
 pub mod tabulate;
 pub mod train;
