@@ -8,7 +8,11 @@
 //! `h = normalize(wi + wo)` with polar angle θh from the normal and azimuth φh measured from
 //! `wo`'s azimuth. Per outgoing-elevation bin (θo, uniform bins over [0°, 90°)), a 2-D
 //! piecewise-constant distribution over (θh, φh) cells is stored as a marginal CDF over θh and
-//! conditional CDFs over φh.
+//! conditional CDFs over φh, in fixed point (the interior breakpoints only: u32 for the
+//! marginal, u16 for the conditionals, so one θo bin's conditionals are 5.6 KB on the MERL grid
+//! and a row is one cache line). A CDF is searched by counting the breakpoints at or below
+//! `⌊u·2^b⌋` (a branch-free, vectorised scan), so the probability of interval `i` is exactly
+//! `(b[i] − b[i−1])/2^b`, the value `pdf` uses.
 //!
 //! - **θh bins are the table's own θh bins** (MERL's square-root spacing, `θh = (i/n)²·90°`): the
 //!   first bins of the MERL grid are 0.011°, 0.044°, … wide, which resolves the specular peak of a
@@ -65,6 +69,8 @@
 //! ```
 
 pub mod chi2;
+mod fastmath;
+mod lookup;
 pub mod rng;
 
 use crate::merl::Grid;
@@ -72,11 +78,11 @@ use crate::table::BrdfTable;
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::{FRAC_1_PI, FRAC_PI_2, PI};
 use std::sync::Arc;
 
 /// Version of the serialized [`SamplingDistribution`] layout.
-pub const DISTRIBUTION_VERSION: u32 = 1;
+pub const DISTRIBUTION_VERSION: u32 = 2;
 
 /// Largest θo the weights are evaluated at (just above the horizon; radians).
 const THETA_O_MAX: f64 = FRAC_PI_2 - 1e-3;
@@ -161,6 +167,23 @@ impl BrdfSample {
     }
 }
 
+/// Where a tabulated sample's half vector lies, in `wo`'s azimuthal frame (`wo = (so, 0, co)`,
+/// `h = (st·cp, st·sp, ct)`): enough to find its table cell without the reference rotations.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct HalfGeometry {
+    /// The sampler's θh bin of h.
+    pub theta_h_bin: usize,
+    pub cos_theta_h: f64,
+    pub sin_theta_h: f64,
+    /// Of h's azimuth relative to wo's.
+    pub cos_phi: f64,
+    pub sin_phi: f64,
+    pub sin_theta_o: f64,
+    pub cos_theta_o: f64,
+    /// `wo·h = wi·h = cos θd`.
+    pub wo_dot_h: f64,
+}
+
 /// The tabulated sampling density of one table (no table values; see the module docs).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SamplingDistribution {
@@ -173,10 +196,14 @@ pub struct SamplingDistribution {
     n_ph: usize,
     /// cos of the θh bin edges, `n_th + 1` values, decreasing from 1.
     cos_edges: Vec<f64>,
-    /// Per θo bin: marginal CDF over θh, `n_th + 1` values from 0 to 1.
-    marginal: Vec<f32>,
-    /// Per θo bin and θh bin: conditional CDF over φh, `n_ph + 1` values from 0 to 1.
-    conditional: Vec<f32>,
+    /// (sin, cos) of the φh bin edges `j·π/n_ph`, `n_ph + 1` pairs.
+    phi_edges: Vec<(f64, f64)>,
+    /// Per θo bin: marginal CDF over θh as `n_th − 1` interior breakpoints in units of 2⁻³²
+    /// (non-decreasing; 0 and 2³² implied).
+    marginal: Vec<u32>,
+    /// Per θo bin and θh bin: conditional CDF over φh as `n_ph − 1` interior breakpoints in
+    /// units of 2⁻¹⁶.
+    conditional: Vec<u16>,
     /// Per θo bin: whether the tabulated part has any mass (else sampling is cosine only).
     has_mass: Vec<bool>,
     /// Per θo bin: the fraction ε of cosine-weighted samples (1 without tabulated mass).
@@ -214,38 +241,86 @@ fn azimuth_of(wo: DVec3) -> (f64, f64) {
     }
 }
 
-/// Index of the last CDF entry ≤ `u` (so `cdf[i] ≤ u < cdf[i+1]` when `u < 1`).
-#[inline]
-fn find_interval(cdf: &[f32], u: f64) -> usize {
-    let n = cdf.len() - 1;
-    let i = cdf.partition_point(|&c| c as f64 <= u);
-    i.saturating_sub(1).min(n - 1)
+/// (sin, cos) of `j·π/n` for `j = 0..=n`.
+fn phi_edges(n: usize) -> Vec<(f64, f64)> {
+    (0..=n)
+        .map(|j| (j as f64 * PI / n as f64).sin_cos())
+        .collect()
 }
 
-/// Normalise non-negative weights into a CDF of `w.len() + 1` f32 values (0 … exactly 1); `None`
-/// when the total is 0.
-fn cdf_of(w: &[f64]) -> Option<Vec<f32>> {
+/// Fixed-point CDFs: interior breakpoints of type `T` in units of `2^-BITS`.
+trait Breakpoint: Copy + Into<u32> {
+    const SCALE: f64;
+    fn from_scaled(x: f64) -> Self;
+}
+
+impl Breakpoint for u32 {
+    const SCALE: f64 = 4_294_967_296.0;
+    #[inline]
+    fn from_scaled(x: f64) -> Self {
+        x.round().clamp(0.0, u32::MAX as f64) as u32
+    }
+}
+
+impl Breakpoint for u16 {
+    const SCALE: f64 = 65_536.0;
+    #[inline]
+    fn from_scaled(x: f64) -> Self {
+        x.round().clamp(0.0, u16::MAX as f64) as u16
+    }
+}
+
+/// The interval `i` of `u ∈ [0, 1)` (`b[i−1] ≤ ⌊u·2^b⌋ < b[i]`, with `b[−1] = 0` and
+/// `b[n−1] = 2^b`), the position of `u` inside it in [0, 1), and its probability.
+#[inline]
+fn pick<T: Breakpoint>(b: &[T], u: f64) -> (usize, f64, f64) {
+    let x = u * T::SCALE;
+    let xq = x as u32; // u < 1, so x < 2^b ≤ 2^32
+    let i = b.iter().map(|&c| (c.into() <= xq) as u32).sum::<u32>() as usize;
+    let (lo, hi) = interval(b, i);
+    let r = ((x - lo) / (hi - lo)).clamp(0.0, ONE_MINUS);
+    (i, r, (hi - lo) / T::SCALE)
+}
+
+/// Bounds of interval `i` (scaled).
+#[inline]
+fn interval<T: Breakpoint>(b: &[T], i: usize) -> (f64, f64) {
+    let lo = if i == 0 { 0.0 } else { b[i - 1].into() as f64 };
+    let hi = if i >= b.len() {
+        T::SCALE
+    } else {
+        b[i].into() as f64
+    };
+    (lo, hi)
+}
+
+/// Probability of interval `i`.
+#[inline]
+fn interval_probability<T: Breakpoint>(b: &[T], i: usize) -> f64 {
+    let (lo, hi) = interval(b, i);
+    (hi - lo) / T::SCALE
+}
+
+/// Interior breakpoints of the CDF of non-negative weights (`w.len() − 1` values); `None` when
+/// the total is 0.
+fn breakpoints_of<T: Breakpoint>(w: &[f64]) -> Option<Vec<T>> {
     let total: f64 = w.iter().sum();
     if total.is_nan() || total <= 0.0 || !total.is_finite() {
         return None;
     }
-    let mut out = Vec::with_capacity(w.len() + 1);
-    out.push(0.0f32);
     let mut acc = 0.0f64;
-    for v in w {
+    let mut out = Vec::with_capacity(w.len().saturating_sub(1));
+    for v in &w[..w.len().saturating_sub(1)] {
         acc += v;
-        out.push((acc / total) as f32);
-    }
-    if let Some(last) = out.last_mut() {
-        *last = 1.0;
+        out.push(T::from_scaled(acc / total * T::SCALE));
     }
     Some(out)
 }
 
-fn uniform_cdf(n: usize) -> Vec<f32> {
-    let mut c: Vec<f32> = (0..=n).map(|i| (i as f64 / n as f64) as f32).collect();
-    c[n] = 1.0;
-    c
+fn uniform_breakpoints<T: Breakpoint>(n: usize) -> Vec<T> {
+    (1..n)
+        .map(|i| T::from_scaled(i as f64 / n as f64 * T::SCALE))
+        .collect()
 }
 
 #[inline]
@@ -274,9 +349,24 @@ impl SamplingDistribution {
                 (u * u * FRAC_PI_2).cos()
             })
             .collect();
-        // φ of sub-sample points, shared by all cells.
+        // φ of sub-sample points, shared by all cells: (sin, cos) of
+        // `(j + (t + ½)/m)·Δφ` for the three point counts m a cell may use, and of the edges.
         let dphi = PI / n_ph as f64;
-        let per_bin: Vec<(Vec<f32>, Vec<f32>, bool)> = (0..n_o)
+        let point_trig: Vec<(usize, Vec<(f64, f64)>)> = [ss, 2 * ss, 4 * ss]
+            .into_iter()
+            .map(|m| {
+                let v = (0..n_ph)
+                    .flat_map(|j| {
+                        (0..m).map(move |t| {
+                            ((j as f64 + (t as f64 + 0.5) / m as f64) * dphi).sin_cos()
+                        })
+                    })
+                    .collect();
+                (m, v)
+            })
+            .collect();
+        let edge_trig: Vec<(f64, f64)> = (0..=n_ph).map(|j| (j as f64 * dphi).sin_cos()).collect();
+        let per_bin: Vec<(Vec<u32>, Vec<u16>, bool)> = (0..n_o)
             .into_par_iter()
             .map(|k| {
                 // The bin's two edges and centre (trapezoid weights ¼, ½, ¼), so that every
@@ -298,14 +388,21 @@ impl SamplingDistribution {
                     for j in 0..n_ph {
                         // (∫ Y·cos·4d, ∫ cos·4d, whether some points are zero and some not)
                         let eval_cell = |m: usize| -> (f64, f64, bool) {
+                            let trig = point_trig
+                                .iter()
+                                .find(|(mm, _)| *mm == m)
+                                .map(|(_, v)| &v[j * m..(j + 1) * m]);
                             let (mut acc, mut cos_acc) = (0.0f64, 0.0f64);
                             let (mut zero, mut nonzero) = (false, false);
                             for s in 0..m {
                                 let ct = c0 + (c1 - c0) * (s as f64 + 0.5) / m as f64;
                                 let st = (1.0 - ct * ct).max(0.0).sqrt();
                                 for t in 0..m {
-                                    let phi = (j as f64 + (t as f64 + 0.5) / m as f64) * dphi;
-                                    let (sp, cp) = phi.sin_cos();
+                                    let (sp, cp) = match trig {
+                                        Some(v) => v[t],
+                                        None => ((j as f64 + (t as f64 + 0.5) / m as f64) * dphi)
+                                            .sin_cos(),
+                                    };
                                     let h = DVec3::new(st * cp, st * sp, ct);
                                     for &(wo, w) in &wos {
                                         let d = wo.dot(h);
@@ -314,7 +411,7 @@ impl SamplingDistribution {
                                             zero = true;
                                             continue;
                                         }
-                                        let y = luminance(table.eval(wi, wo));
+                                        let y = luminance(lookup::eval_nearest(table, wi, wo));
                                         if y > 0.0 {
                                             nonzero = true;
                                         } else {
@@ -333,8 +430,7 @@ impl SamplingDistribution {
                         let (mut valid, mut invalid) = (false, false);
                         for ct in [c0, c1] {
                             let st = (1.0 - ct * ct).max(0.0).sqrt();
-                            for phi in [j as f64 * dphi, (j + 1) as f64 * dphi] {
-                                let (sp, cp) = phi.sin_cos();
+                            for (sp, cp) in [edge_trig[j], edge_trig[j + 1]] {
                                 let h = DVec3::new(st * cp, st * sp, ct);
                                 for &(wo, _) in &wos {
                                     let d = wo.dot(h);
@@ -374,19 +470,21 @@ impl SamplingDistribution {
                     }
                 }
                 let rows: Vec<f64> = weights.chunks(n_ph).map(|r| r.iter().sum()).collect();
-                let (marginal, has) = match cdf_of(&rows) {
+                let (marginal, has) = match breakpoints_of::<u32>(&rows) {
                     Some(c) => (c, true),
-                    None => (uniform_cdf(n_th), false),
+                    None => (uniform_breakpoints(n_th), false),
                 };
-                let mut conditional = Vec::with_capacity(n_th * (n_ph + 1));
+                let mut conditional = Vec::with_capacity(n_th * (n_ph - 1));
                 for r in weights.chunks(n_ph) {
-                    conditional.extend(cdf_of(r).unwrap_or_else(|| uniform_cdf(n_ph)));
+                    conditional.extend(
+                        breakpoints_of::<u16>(r).unwrap_or_else(|| uniform_breakpoints(n_ph)),
+                    );
                 }
                 (marginal, conditional, has)
             })
             .collect();
-        let mut marginal = Vec::with_capacity(n_o * (n_th + 1));
-        let mut conditional = Vec::with_capacity(n_o * n_th * (n_ph + 1));
+        let mut marginal = Vec::with_capacity(n_o * (n_th - 1));
+        let mut conditional = Vec::with_capacity(n_o * n_th * (n_ph - 1));
         let mut has_mass = Vec::with_capacity(n_o);
         for (m, c, h) in per_bin {
             marginal.extend(m);
@@ -406,6 +504,7 @@ impl SamplingDistribution {
             n_th,
             n_ph,
             cos_edges,
+            phi_edges: phi_edges(n_ph),
             marginal,
             conditional,
             has_mass,
@@ -427,24 +526,40 @@ impl SamplingDistribution {
             return bad("zero bins");
         }
         let lens_ok = self.cos_edges.len() == self.n_th + 1
-            && Some(self.marginal.len()) == self.n_o.checked_mul(self.n_th + 1)
+            && self.phi_edges.len() == self.n_ph + 1
+            && Some(self.marginal.len()) == self.n_o.checked_mul(self.n_th - 1)
             && Some(self.conditional.len())
                 == self
                     .n_o
                     .checked_mul(self.n_th)
-                    .and_then(|v| v.checked_mul(self.n_ph + 1))
+                    .and_then(|v| v.checked_mul(self.n_ph - 1))
             && self.has_mass.len() == self.n_o
             && self.defensive.len() == self.n_o;
         if !lens_ok {
             return bad("array lengths do not match the bin counts");
         }
-        let cdf_ok = |c: &[f32]| {
-            c.first() == Some(&0.0) && c.last() == Some(&1.0) && c.windows(2).all(|w| w[0] <= w[1])
-        };
-        if !self.marginal.chunks(self.n_th + 1).all(cdf_ok)
-            || !self.conditional.chunks(self.n_ph + 1).all(cdf_ok)
+        // The bin edges are the formulas' (a sample's cell is found from them; a few ulps of
+        // another libm are allowed).
+        if (0..=self.n_th).any(|i| {
+            let u = i as f64 / self.n_th as f64;
+            (self.cos_edges[i] - (u * u * FRAC_PI_2).cos()).abs() > 1e-14
+        }) {
+            return bad("θh bin edges are not the square-root spacing");
+        }
+        if self
+            .phi_edges
+            .iter()
+            .zip(phi_edges(self.n_ph))
+            .any(|(a, b)| (a.0 - b.0).abs() > 1e-14 || (a.1 - b.1).abs() > 1e-14)
         {
-            return bad("a CDF is not monotone from 0 to 1");
+            return bad("φh bin edges are not uniform");
+        }
+        let monotone_u32 = |c: &[u32]| c.windows(2).all(|w| w[0] <= w[1]);
+        let monotone_u16 = |c: &[u16]| c.windows(2).all(|w| w[0] <= w[1]);
+        if (self.n_th > 1 && !self.marginal.chunks(self.n_th - 1).all(monotone_u32))
+            || (self.n_ph > 1 && !self.conditional.chunks(self.n_ph - 1).all(monotone_u16))
+        {
+            return bad("a CDF is not monotone");
         }
         if !self
             .defensive
@@ -476,7 +591,9 @@ impl SamplingDistribution {
     pub fn memory_bytes(&self) -> usize {
         std::mem::size_of::<Self>()
             + self.cos_edges.len() * 8
-            + (self.marginal.len() + self.conditional.len()) * 4
+            + self.phi_edges.len() * 16
+            + self.marginal.len() * 4
+            + self.conditional.len() * 2
             + self.has_mass.len()
             + self.defensive.len() * 8
     }
@@ -489,21 +606,62 @@ impl SamplingDistribution {
 
     #[inline]
     fn theta_o_bin(&self, cos_theta_o: f64) -> usize {
-        let t = cos_theta_o.clamp(-1.0, 1.0).acos() / FRAC_PI_2 * self.n_o as f64;
+        // The bins' edges are those of the polynomial acos (within 5e-8 rad of uniform):
+        // sampling and pdf use this same function.
+        let t = fastmath::acos_approx(cos_theta_o) / FRAC_PI_2 * self.n_o as f64;
         (t as usize).min(self.n_o - 1)
     }
 
+    /// The θh bin `i` with `cos_edges[i+1] < cos θh ≤ cos_edges[i]` (the cells `sample_tab`
+    /// draws from): a polynomial guess, corrected against the edges.
     #[inline]
     fn theta_h_bin(&self, cos_theta_h: f64) -> usize {
-        let th = cos_theta_h.clamp(-1.0, 1.0).acos();
+        let th = fastmath::acos_approx(cos_theta_h);
         let t = (th / FRAC_PI_2).sqrt() * self.n_th as f64;
-        (t as usize).min(self.n_th - 1)
+        let mut i = (t as usize).min(self.n_th - 1);
+        while i > 0 && cos_theta_h > self.cos_edges[i] {
+            i -= 1;
+        }
+        while i + 1 < self.n_th && cos_theta_h <= self.cos_edges[i + 1] {
+            i += 1;
+        }
+        i
+    }
+
+    /// The φh bin `j` of the point `(x, y)`, `y ≥ 0` (angle in [jπ/n, (j+1)π/n)): a polynomial
+    /// guess, corrected against the edges by cross products.
+    #[inline]
+    fn phi_h_bin(&self, x: f64, y: f64) -> usize {
+        let phi = fastmath::angle_approx(x, y);
+        let mut j = ((phi / PI * self.n_ph as f64) as usize).min(self.n_ph - 1);
+        // angle ≥ edge ⇔ cos(edge)·y − sin(edge)·x ≥ 0 in the upper half plane.
+        let above = |e: (f64, f64)| e.1 * y - e.0 * x >= 0.0;
+        while j > 0 && !above(self.phi_edges[j]) {
+            j -= 1;
+        }
+        while j + 1 < self.n_ph && above(self.phi_edges[j + 1]) {
+            j += 1;
+        }
+        j
     }
 
     /// Sample an incident direction for the unit-length or not `wo_local` from `u ∈ [0,1)²`:
     /// the direction and its density (solid angle), or `None` when `wo` is at or below the
     /// horizon or the reflected direction falls below it. Deterministic in `u`.
+    #[inline]
     pub fn sample_direction(&self, wo_local: DVec3, u: [f64; 2]) -> Option<(DVec3, f64)> {
+        self.sample_with_geometry(wo_local, u)
+            .map(|(wi, pdf, _)| (wi, pdf))
+    }
+
+    /// [`SamplingDistribution::sample_direction`], with the half-vector geometry of a tabulated
+    /// sample (`None` for a cosine-weighted one).
+    #[inline]
+    fn sample_with_geometry(
+        &self,
+        wo_local: DVec3,
+        u: [f64; 2],
+    ) -> Option<(DVec3, f64, Option<HalfGeometry>)> {
         let wo = wo_local.try_normalize()?;
         if wo.z <= 0.0 {
             return None;
@@ -525,25 +683,21 @@ impl SamplingDistribution {
             if wi.z <= 0.0 {
                 return None;
             }
-            return Some((wi, self.pdf_normalized(wo, wi, k)));
+            return Some((wi, self.pdf_normalized(wo, wi, k), None));
         }
         let u0 = ((u0 - eps) / (1.0 - eps)).min(ONE_MINUS);
-        let (wi, p_tab) = self.sample_tab(k, wo, [u0, u1])?;
-        Some((wi, (1.0 - eps) * p_tab + eps * wi.z / PI))
+        let (wi, p_tab, geom) = self.sample_tab(k, wo, [u0, u1])?;
+        Some((wi, (1.0 - eps) * p_tab + eps * wi.z * FRAC_1_PI, Some(geom)))
     }
 
-    /// A sample of the tabulated component of θo bin `k` for the unit `wo`, with its density.
+    /// A sample of the tabulated component of θo bin `k` for the unit `wo`, with its density
+    /// and its half vector's geometry.
     #[inline]
-    fn sample_tab(&self, k: usize, wo: DVec3, u: [f64; 2]) -> Option<(DVec3, f64)> {
-        let m = &self.marginal[k * (self.n_th + 1)..(k + 1) * (self.n_th + 1)];
-        let i = find_interval(m, u[0]);
-        let (m0, m1) = (m[i] as f64, m[i + 1] as f64);
-        let r0 = ((u[0] - m0) / (m1 - m0)).clamp(0.0, ONE_MINUS);
-        let row = (k * self.n_th + i) * (self.n_ph + 1);
-        let c = &self.conditional[row..row + self.n_ph + 1];
-        let j = find_interval(c, u[1]);
-        let (c0, c1) = (c[j] as f64, c[j + 1] as f64);
-        let r1 = ((u[1] - c0) / (c1 - c0)).clamp(0.0, ONE_MINUS);
+    fn sample_tab(&self, k: usize, wo: DVec3, u: [f64; 2]) -> Option<(DVec3, f64, HalfGeometry)> {
+        let (nm, nc) = (self.n_th - 1, self.n_ph - 1);
+        let (i, r0, p_theta) = pick(&self.marginal[k * nm..(k + 1) * nm], u[0]);
+        let row = (k * self.n_th + i) * nc;
+        let (j, r1, p_phi) = pick(&self.conditional[row..row + nc], u[1]);
         // The remapped r1 picks the mirror side and the position inside the φ bin.
         let (sign, r1) = if r1 < 0.5 {
             (1.0, 2.0 * r1)
@@ -552,23 +706,47 @@ impl SamplingDistribution {
         };
         let (e0, e1) = (self.cos_edges[i], self.cos_edges[i + 1]);
         let ct = e0 + (e1 - e0) * r0;
-        let st = (1.0 - ct * ct).max(0.0).sqrt();
-        let phi = sign * (j as f64 + r1) * (PI / self.n_ph as f64);
-        let (sp, cp) = phi.sin_cos();
-        let (ca, sa) = azimuth_of(wo);
-        // Rotate the relative azimuth by wo's azimuth.
-        let h = DVec3::new(st * (cp * ca - sp * sa), st * (sp * ca + cp * sa), ct);
-        let d = wo.dot(h);
+        let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
+        // φ = sign·(jΔ + r1·Δ) by the edge's (sin, cos) and the small angle's.
+        let dphi = PI / self.n_ph as f64;
+        let (sj, cj) = self.phi_edges[j];
+        let (sr, cr) = if dphi <= 0.2 {
+            fastmath::sin_cos_small(r1 * dphi)
+        } else {
+            (r1 * dphi).sin_cos()
+        };
+        let cp = cj * cr - sj * sr;
+        let sp = sign * (sj * cr + cj * sr);
+        let so = (wo.x * wo.x + wo.y * wo.y).sqrt();
+        let (ca, sa) = if so > 1e-300 {
+            (wo.x / so, wo.y / so)
+        } else {
+            (1.0, 0.0)
+        };
+        // In wo's azimuthal frame h = (st·cp, st·sp, ct) and wo = (so, 0, co).
+        let d = so * st * cp + wo.z * ct;
         if d <= 0.0 {
             return None;
         }
+        // Rotate the relative azimuth by wo's azimuth.
+        let h = DVec3::new(st * (cp * ca - sp * sa), st * (sp * ca + cp * sa), ct);
         let wi = (2.0 * d * h - wo).normalize();
         if wi.z <= 0.0 {
             return None;
         }
-        let cell_p = (m1 - m0) * (c1 - c0);
+        let cell_p = p_theta * p_phi;
         let omega = 2.0 * (e0 - e1) * (PI / self.n_ph as f64);
-        Some((wi, cell_p / (omega * 4.0 * d)))
+        let geom = HalfGeometry {
+            theta_h_bin: i,
+            cos_theta_h: ct,
+            sin_theta_h: st,
+            cos_phi: cp,
+            sin_phi: sp,
+            sin_theta_o: so,
+            cos_theta_o: wo.z,
+            wo_dot_h: d,
+        };
+        Some((wi, cell_p / (omega * 4.0 * d), geom))
     }
 
     /// The density (solid angle, 1/sr) with which [`SamplingDistribution::sample_direction`]
@@ -586,7 +764,7 @@ impl SamplingDistribution {
     #[inline]
     fn pdf_normalized(&self, wo: DVec3, wi: DVec3, k: usize) -> f64 {
         let eps = self.defensive[k];
-        let cos_part = wi.z / PI;
+        let cos_part = wi.z * FRAC_1_PI;
         if eps >= 1.0 {
             return cos_part;
         }
@@ -607,13 +785,12 @@ impl SamplingDistribution {
         // Azimuth of h relative to wo's, folded to [0, π].
         let (ca, sa) = azimuth_of(wo);
         let x = h.x * ca + h.y * sa;
-        let y = h.y * ca - h.x * sa;
-        let phi = y.atan2(x).abs();
-        let j = ((phi / PI * self.n_ph as f64) as usize).min(self.n_ph - 1);
-        let m = k * (self.n_th + 1) + i;
-        let mp = self.marginal[m + 1] as f64 - self.marginal[m] as f64;
-        let row = (k * self.n_th + i) * (self.n_ph + 1) + j;
-        let cp = self.conditional[row + 1] as f64 - self.conditional[row] as f64;
+        let y = (h.y * ca - h.x * sa).abs();
+        let j = self.phi_h_bin(x, y);
+        let (nm, nc) = (self.n_th - 1, self.n_ph - 1);
+        let mp = interval_probability(&self.marginal[k * nm..(k + 1) * nm], i);
+        let row = (k * self.n_th + i) * nc;
+        let cp = interval_probability(&self.conditional[row..row + nc], j);
         let omega = 2.0 * (self.cos_edges[i] - self.cos_edges[i + 1]) * (PI / self.n_ph as f64);
         mp * cp / (omega * 4.0 * d)
     }
@@ -645,12 +822,13 @@ impl SamplingDistribution {
                                 (a as f64 + 0.5) / STRATA as f64,
                                 (b as f64 + 0.5) / STRATA as f64,
                             ];
-                            let from_tab =
-                                self.sample_tab(k, wo, u).map(|(wi, p)| (wi, p, wi.z / PI));
+                            let from_tab = self
+                                .sample_tab(k, wo, u)
+                                .map(|(wi, p, _)| (wi, p, wi.z / PI));
                             let (wc, pc) = sample_cosine(u);
                             let from_cos = Some((wc, self.pdf_tab(k, wo, wc), pc));
                             for (wi, pt, pc) in [from_tab, from_cos].into_iter().flatten() {
-                                let g = luminance(table.eval(wi, wo)) * wi.z;
+                                let g = luminance(lookup::eval_nearest(table, wi, wo)) * wi.z;
                                 if g <= 0.0 {
                                     continue;
                                 }
@@ -717,10 +895,24 @@ impl TableSampler {
     /// [`SamplingDistribution::sample_direction`]), with the table's value there.
     #[inline]
     pub fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
-        let (wi, pdf) = self.dist.sample_direction(wo_local, u)?;
+        let (wi, pdf, geom) = self.dist.sample_with_geometry(wo_local, u)?;
+        // A tabulated sample on the table's own θh bins knows its cell from its half vector.
+        let fast = match geom {
+            Some(g) if self.dist.n_th == self.dist.grid.theta_h_res => {
+                let i = g.theta_h_bin;
+                let (hi, lo) = (self.dist.cos_edges[i], self.dist.cos_edges[i + 1]);
+                lookup::sampled_cell(self.table.grid(), &g, hi, lo)
+            }
+            _ => lookup::FastCell::Ambiguous,
+        };
+        let value_rgb = match fast {
+            lookup::FastCell::Cell(flat) => self.table.cell_rgb(flat).unwrap_or([0.0; 3]),
+            lookup::FastCell::Zero => [0.0; 3],
+            lookup::FastCell::Ambiguous => lookup::eval_nearest(&self.table, wi, wo_local),
+        };
         Some(BrdfSample {
             wi_local: wi,
-            value_rgb: self.table.eval(wi, wo_local),
+            value_rgb,
             pdf,
         })
     }
@@ -734,7 +926,7 @@ impl TableSampler {
     /// `f(wi, wo)` (RGB, 1/sr), exactly [`BrdfTable::eval`].
     #[inline]
     pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        self.table.eval(wi_local, wo_local)
+        lookup::eval_nearest(&self.table, wi_local, wo_local)
     }
 
     /// Bytes held by the distribution (the table is shared, not counted).
