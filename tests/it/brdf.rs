@@ -15,7 +15,7 @@ use std::process::{Command, Output};
 // Helpers
 
 /// The `softpca` binary next to this test executable's parent (target/<profile>/softpca).
-fn softpca_bin() -> PathBuf {
+pub(crate) fn softpca_bin() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let dir = exe.parent().unwrap().parent().unwrap();
     let bin = dir.join(format!("softpca{}", std::env::consts::EXE_SUFFIX));
@@ -46,7 +46,7 @@ fn lcg(s: &mut u64) -> f64 {
 }
 
 /// Parse a MERL file's bytes independently of brdf-core: (dims, raw stored doubles).
-fn parse_merl_bytes(bytes: &[u8]) -> ([usize; 3], Vec<f64>) {
+pub(crate) fn parse_merl_bytes(bytes: &[u8]) -> ([usize; 3], Vec<f64>) {
     let d = |i: usize| i32::from_le_bytes(bytes[4 * i..4 * i + 4].try_into().unwrap()) as usize;
     let dims = [d(0), d(1), d(2)];
     let n = dims[0] * dims[1] * dims[2];
@@ -59,6 +59,11 @@ fn parse_merl_bytes(bytes: &[u8]) -> ([usize; 3], Vec<f64>) {
 }
 
 const SCALE: [f64; 3] = [1.0 / 1500.0, 1.15 / 1500.0, 1.66 / 1500.0];
+
+/// MERL's scale factor of channel `c` (stored double × scale = BRDF value in 1/sr).
+pub(crate) fn merl_scale(c: usize) -> f64 {
+    SCALE[c]
+}
 
 /// An f64 forward pass of one NBRDF net, straight from the JSON and the README formula.
 struct RefNet {

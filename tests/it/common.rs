@@ -1,5 +1,5 @@
 //! Fixtures shared by the modules of the integration binary: the data folder (missing data is a
-//! failure under `CI`, a printed skip otherwise) and the one full-grid model set every MERL-grid
+//! failure unless `SOFTPCA_ALLOW_SKIP=1`, then a skip printed past libtest's capture) and the one full-grid model set every MERL-grid
 //! test uses, trained once per test binary run with the editor's own parameters and cached under
 //! `target/softpca-test-cache` (later runs load it in well under a second).
 
@@ -14,18 +14,10 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 
-/// The reference data folder; panics under `CI` when it is missing, else prints and returns `None`.
+/// The reference data folder. Missing data fails the test unless `SOFTPCA_ALLOW_SKIP=1`, and
+/// then the skip is printed past libtest's capture (`brdf_core::skip`).
 pub fn data_dir() -> Option<PathBuf> {
-    match brdf_core::data::data_dir() {
-        Ok(d) => Some(d),
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("reference data missing under CI: {e}");
-            }
-            eprintln!("skipping: reference data not found ({e})");
-            None
-        }
-    }
+    brdf_core::skip::data_or_skip()
 }
 
 /// The tests' model cache (inside target/, outside git).

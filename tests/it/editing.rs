@@ -3,8 +3,12 @@
 //!
 //! Models are trained once on the coarse grid (30×30×60) and cached under `target/`; every case
 //! steps its target the way a slider does (each edit from the previous result) and checks:
-//! monotone attribute, valid tables (finite, ≥ 0 or −1, directional albedo ≤ 1), no ring or dark
-//! halo around the highlight (θh profile at small θd, φd = 90°), the basis path, and hue.
+//! monotone attribute, arrival (within 0.02 of the target, or the outcome's stated reason with
+//! the end point on a hull facet whose outward normal the attribute's gradient points along),
+//! valid tables (finite, ≥ 0 or −1, directional albedo ≤ 1 by an integrator of its own, not the
+//! energy clamp's quadrature), no ring or dark halo around the highlight (θh profile at small θd,
+//! φd = 90°), the basis path, and hue. `softpca edit` and `softpca demo` run end to end in
+//! `cli.rs`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -15,7 +19,9 @@ use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
 use softpca::edit::energy::AlbedoQuadrature;
 use softpca::edit::setup::ReadyModels;
-use softpca::edit::{EditOptions, EditOutcome, EditSession, SwitchReason};
+use softpca::edit::{
+    EditOptions, EditOutcome, EditSession, EditState, ReachLimit, SwitchReason, Vec5,
+};
 use std::sync::Arc;
 
 const GRID: Grid = Grid::COARSE;
@@ -66,21 +72,200 @@ fn ring_rise(t: &BrdfTable) -> f64 {
     worst
 }
 
-fn assert_valid(t: &BrdfTable, q: &AlbedoQuadrature, what: &str) {
+/// Incident angles (degrees) of the energy check: the ones the clamp enforces.
+const INCIDENT_DEG: [f64; 9] = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0];
+
+/// Directional albedo `ρ(ωi) = ∫ f(ωi, ωo) cos θo dωo` per channel at [`INCIDENT_DEG`], by an
+/// integrator that shares nothing with `AlbedoQuadrature` (the clamp's own): jittered strata
+/// (seeded) over the half vector with a *cubic* map `θh = v³·π/2` (finer still near the peak than
+/// the tables' √ axis), φh over the whole circle (no mirror symmetry assumed), and every value read
+/// through `BrdfTable::eval` on the direction pair (invalid cells and below-horizon pairs give 0).
+/// `dωo = 4(ωi·h) dωh`, `dωh = sin θh · (3π/2) v² dv dφh`.
+fn albedo_independent(t: &BrdfTable) -> Vec<[f64; 3]> {
+    use rayon::prelude::*;
+    const NV: usize = 320;
+    const NPHI: usize = 256;
+    INCIDENT_DEG
+        .par_iter()
+        .enumerate()
+        .map(|(k, deg)| {
+            let ti = deg.to_radians();
+            let wi = brdf_core::glam::DVec3::new(ti.sin(), 0.0, ti.cos());
+            let mut seed = 0x9E37_79B9_7F4A_7C15u64 ^ (k as u64 + 1);
+            let mut rnd = || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let mut sum = [0.0f64; 3];
+            for a in 0..NV {
+                for b in 0..NPHI {
+                    let v = (a as f64 + rnd()) / NV as f64;
+                    let phi = (b as f64 + rnd()) / NPHI as f64 * std::f64::consts::TAU;
+                    let th = v * v * v * std::f64::consts::FRAC_PI_2;
+                    let h = brdf_core::glam::DVec3::new(
+                        th.sin() * phi.cos(),
+                        th.sin() * phi.sin(),
+                        th.cos(),
+                    );
+                    let c = wi.dot(h);
+                    if c <= 0.0 {
+                        continue;
+                    }
+                    let wo = 2.0 * c * h - wi;
+                    if wo.z <= 0.0 {
+                        continue;
+                    }
+                    let w = wo.z
+                        * 4.0
+                        * c
+                        * th.sin()
+                        * 1.5
+                        * std::f64::consts::PI
+                        * v
+                        * v
+                        * (1.0 / NV as f64)
+                        * (std::f64::consts::TAU / NPHI as f64);
+                    let f = t.eval(wi, wo);
+                    for ch in 0..3 {
+                        sum[ch] += f[ch] as f64 * w;
+                    }
+                }
+            }
+            sum
+        })
+        .collect()
+}
+
+/// Slack of the independent energy check over the clamp's bound of 1: the two integrators of the
+/// same piecewise-constant table differ by their discretisation (measured on the unedited
+/// reference tables of this module by `independent_albedo_agrees_with_the_clamps_quadrature`).
+const ALBEDO_SLACK: f64 = 0.03;
+
+fn assert_valid(t: &BrdfTable, what: &str) {
     for v in t.values() {
         assert!(
             v.is_finite() && (*v >= 0.0 || *v == -1.0),
             "{what}: bad value {v}"
         );
     }
-    let a = q.albedo(t).unwrap().max();
-    assert!(a <= 1.0 + 1e-6, "{what}: directional albedo {a} > 1");
+    let a = albedo_independent(t)
+        .iter()
+        .flat_map(|c| c.iter().copied())
+        .fold(0.0, f64::max);
+    assert!(
+        a <= 1.0 + ALBEDO_SLACK,
+        "{what}: directional albedo {a} > 1 (independent integrator)"
+    );
+}
+
+/// Did the edit of `attr` arrive? Within 0.02 of the target when the outcome says it reached;
+/// otherwise the outcome must give a reason, and for the hull's boundary the end point must lie on
+/// a facet of the hull it was confined to (relaxed to contain the leg's entry point) whose
+/// outward normal the attribute's gradient (central differences of the basis' network) points
+/// along, in the direction of the target — the first-order condition of a boundary optimum.
+/// Returns the reached value.
+fn assert_arrival(
+    m: &ReadyModels,
+    entry_state: &EditState,
+    o: &EditOutcome,
+    attr: Attribute,
+    what: &str,
+) -> f64 {
+    let r = o
+        .reach
+        .iter()
+        .find(|r| r.attribute == attr)
+        .expect("reach record");
+    let after = o.after[attr.index()];
+    assert!((r.reached - after).abs() < 1e-12, "{what}: reach record");
+    match r.limit {
+        None => assert!(
+            (after - r.requested).abs() <= 0.02,
+            "{what}: {attr} {after:.3} said reached, asked {:.3}",
+            r.requested
+        ),
+        Some(ReachLimit::HullBoundary) => {
+            let basis = o.state.basis;
+            let entry = match o.switches.last() {
+                Some(sw) => sw.x_to,
+                None => entry_state.x(),
+            };
+            let hull = m.edit.hull(basis).relaxed_to_contain(&entry);
+            let x = o.state.x();
+            let grad = gradient(m, basis, attr, &x);
+            let up = if r.requested > after { 1.0 } else { -1.0 };
+            let active: Vec<f64> = hull
+                .normals()
+                .iter()
+                .zip(hull.offsets())
+                .filter(|(n, d)| dot5(n, &x) - **d >= -1e-5)
+                .map(|(n, _)| up * dot5(n, &grad))
+                .collect();
+            assert!(
+                !active.is_empty(),
+                "{what}: {attr} stopped at {after:.3} ({}) on no facet (violation {:.2e})",
+                r.sentence(),
+                hull.max_violation(&x)
+            );
+            let best = active.iter().cloned().fold(f64::MIN, f64::max);
+            assert!(
+                best > 0.0,
+                "{what}: {attr} stopped at {after:.3} on {} facets, none facing the gradient                  (best n·∇ {best:.3e})",
+                active.len()
+            );
+            eprintln!(
+                "{what}: {attr} {after:.3} of {:.3} on the hull's boundary ({} active facets,                  n·∇ up to {best:.3})",
+                r.requested,
+                active.len()
+            );
+        }
+        Some(limit) => panic!(
+            "{what}: {attr} stopped at {after:.3} of {:.3}: {limit:?} ({})",
+            r.requested,
+            r.sentence()
+        ),
+    }
+    after
+}
+
+fn dot5(a: &Vec5, b: &Vec5) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Central-difference gradient of `attr`'s network in `basis` at `x` (pcL/100).
+fn gradient(m: &ReadyModels, basis: BasisKind, attr: Attribute, x: &Vec5) -> Vec5 {
+    let h = 1e-5;
+    std::array::from_fn(|j| {
+        let (mut p, mut q) = (*x, *x);
+        p[j] += h;
+        q[j] -= h;
+        (m.edit.predict(basis, &p)[attr.index()] - m.edit.predict(basis, &q)[attr.index()])
+            / (2.0 * h)
+    })
 }
 
 struct Run {
     outcomes: Vec<EditOutcome>,
     tables: Vec<BrdfTable>,
+    /// The state each edit started from.
+    starts: Vec<EditState>,
     session: EditSession,
+}
+
+impl Run {
+    /// The last step's arrival (see [`assert_arrival`]).
+    fn last_arrival(&self, attr: Attribute, what: &str) -> f64 {
+        let m = models().expect("models");
+        assert_arrival(
+            m,
+            self.starts.last().expect("steps"),
+            self.outcomes.last().expect("steps"),
+            attr,
+            what,
+        )
+    }
 }
 
 /// Step `attr` from its current value towards `target` in `steps` slider steps.
@@ -91,8 +276,10 @@ fn step_edit(name: &str, attr: Attribute, target: f64, steps: usize) -> Option<R
     let v0 = s.attributes()[attr.index()];
     let mut outcomes = Vec::new();
     let mut tables = Vec::new();
+    let mut starts = Vec::new();
     for i in 1..=steps {
         let tv = v0 + (target - v0) * i as f64 / steps as f64;
+        starts.push(s.current().clone());
         let o = s.edit(attr, tv.clamp(0.0, 1.0)).expect("edit");
         tables.push(s.table().0);
         outcomes.push(o);
@@ -100,6 +287,7 @@ fn step_edit(name: &str, attr: Attribute, target: f64, steps: usize) -> Option<R
     Some(Run {
         outcomes,
         tables,
+        starts,
         session: s,
     })
 }
@@ -148,7 +336,6 @@ fn check_run(
     increasing: bool,
 ) -> (BasisKind, Vec<BasisKind>, f64) {
     describe(name, attr, r);
-    let q = AlbedoQuadrature::for_grid(GRID);
     let original = r.session.original().clone();
     let base_rise = ring_rise(&original);
     let mut last = r.outcomes[0].before[attr.index()];
@@ -167,7 +354,7 @@ fn check_run(
             );
         }
         last = v;
-        assert_valid(t, &q, &format!("{name} step {i}"));
+        assert_valid(t, &format!("{name} step {i}"));
         let rise = ring_rise(t);
         assert!(
             rise <= base_rise.max(0.0) + 0.2,
@@ -192,6 +379,7 @@ fn beige_fabric_glossy_up_switches_to_full_and_stays_beige() {
     let Some(r) = step_edit("beige-fabric", Attribute::Glossy, 1.0, 12) else {
         return;
     };
+    r.last_arrival(Attribute::Glossy, "beige-fabric");
     let (start, visited, _) = check_run("beige-fabric", Attribute::Glossy, &r, true);
     assert_eq!(start, BasisKind::Soft);
     assert!(
@@ -272,11 +460,7 @@ fn merl_grid_stall_case(name: &str, a: Attribute, target: f64, reach: f64) {
         s.current().specularity
     );
     let (edited, _) = s.table();
-    assert_valid(
-        &edited,
-        &AlbedoQuadrature::for_grid(Grid::MERL),
-        "merl beige",
-    );
+    assert_valid(&edited, &format!("merl {name}"));
     let (h0, c0) = hue(s.original());
     let (h1, c1) = hue(&edited);
     assert!(
@@ -301,6 +485,7 @@ fn blue_fabric_metallic_up_stays_blue() {
     let Some(r) = step_edit("blue-fabric", Attribute::Metallic, 0.8, 10) else {
         return;
     };
+    r.last_arrival(Attribute::Metallic, "blue-fabric");
     let (start, visited, _) = check_run("blue-fabric", Attribute::Metallic, &r, true);
     assert_eq!(start, BasisKind::Soft);
     eprintln!("blue-fabric visited {visited:?}");
@@ -318,10 +503,19 @@ fn chrome_metallic_to_lowest() {
     assert_eq!(start, BasisKind::Full);
     let first = r.outcomes[0].before[Attribute::Metallic.index()];
     assert!(last < first - 0.1, "metallic {first} → {last}");
-    // Switches full → soft only below the lower threshold.
+    r.last_arrival(Attribute::Metallic, "chrome");
+    // The paper's switches full → soft happen only below the lower threshold (a reach switch,
+    // `SwitchReason::Stall`, goes wherever the other basis reaches further, whatever the
+    // specularity).
     for o in &r.outcomes {
         for e in &o.switches {
-            assert!(e.from != BasisKind::Full || e.specularity < 0.35 + 1e-6);
+            assert!(
+                e.reason != SwitchReason::Threshold
+                    || e.from != BasisKind::Full
+                    || e.specularity < 0.35 + 1e-6,
+                "chrome: threshold switch at specularity {}",
+                e.specularity
+            );
         }
     }
     eprintln!("chrome visited {visited:?}");
@@ -356,7 +550,7 @@ fn violet_rubber_sharpness_up_reaches_the_target_in_full() {
         );
     }
     assert!(
-        (last - target).abs() < 0.03,
+        (last - target).abs() <= 0.02,
         "sharpness {v0:.3} → {last:.3}, target {target:.3}"
     );
 }
@@ -366,10 +560,14 @@ fn delrin_bright_down_lowers_albedo_keeps_character() {
     let Some(r) = step_edit("delrin", Attribute::Bright, 0.0, 6) else {
         return;
     };
+    r.last_arrival(Attribute::Bright, "delrin");
     let (start, visited, _) = check_run("delrin", Attribute::Bright, &r, false);
-    let q = AlbedoQuadrature::for_grid(GRID);
-    let a0 = q.albedo(r.session.original()).unwrap().mean_rgb();
-    let a1 = q.albedo(r.tables.last().unwrap()).unwrap().mean_rgb();
+    let mean = |t: &BrdfTable| {
+        let a = albedo_independent(t);
+        [0, 1, 2].map(|c| a.iter().map(|x| x[c]).sum::<f64>() / a.len() as f64)
+    };
+    let a0 = mean(r.session.original());
+    let a1 = mean(r.tables.last().unwrap());
     let y = |c: [f64; 3]| softpca::lab::y_of_rgb(c);
     assert!(y(a1) < 0.9 * y(a0), "albedo {:.3} → {:.3}", y(a0), y(a1));
     // Darker is less specular: a switch to soft may follow, but only by the paper's rule (the
@@ -398,11 +596,43 @@ fn delrin_bright_down_lowers_albedo_keeps_character() {
     }
 }
 
+/// Largest rise of the θh profile allowed beyond the original's own: ln 1.1. An isotropic
+/// material's highlight falls off monotonically away from the specular direction (the microfacet
+/// distribution decreases with θh), so a rise after a dip is a ring; the original's own rise is
+/// the measurement's noise, and 10 % more is the stated tolerance.
+const RING_TOLERANCE: f64 = 0.0953;
+
+/// Delrin made darker in three steps with the original's residual faded fast, at the default
+/// rate and slowly: whatever the fade, no ring or dark halo appears around the highlight (the θh
+/// profile outside the peak rises by no more than [`RING_TOLERANCE`] beyond the original's own),
+/// and every step lands (the fade changes the table, not the attributes).
+///
+/// It fails today, which is what it is for: once the residual has faded, the table is the full
+/// basis' 5-PC reconstruction, whose own θh profile for delrin rises by 0.20 (the paper's "dark
+/// halo" of the full basis; the soft basis' reconstruction rises by 0.005), and the darker edits
+/// rise by 0.19–0.30 (fade 0.1); with the residual kept (fade 10) by 0.04–0.14. Measured on the
+/// coarse grid; run it with `--ignored`.
 #[test]
-#[ignore = "diagnostic"]
-fn diag_delrin_ring_source() {
+#[ignore = "fails: darker delrin rises 0.19-0.30 in the θh profile once the residual fades (the full basis' own halo, 0.20); see the doc comment"]
+fn delrin_darker_has_no_ring_whatever_the_residual_fade() {
     let Some(m) = models() else { return };
-    for fade in [1e-6, 0.05, 0.1, 0.3, 10.0] {
+    let original = table("delrin");
+    // The 5-PC reconstructions of the original (no residual), whose own rings the paper
+    // attributes to the basis (the full basis' "dark halo"); printed beside the edits.
+    let recon: Vec<f64> = [BasisKind::Full, BasisKind::Soft]
+        .iter()
+        .map(|b| {
+            let basis = m.edit.basis(*b);
+            ring_rise(&basis.reconstruct(&basis.project(&original).unwrap()))
+        })
+        .collect();
+    let base = ring_rise(&original).max(0.0);
+    eprintln!(
+        "delrin: θh-profile rise of the original {base:.3}, of its 5-PC reconstructions full {:.3} soft {:.3}",
+        recon[0], recon[1]
+    );
+    let mut bad = Vec::new();
+    for fade in [0.1, 1.0, 10.0] {
         let mut s = EditSession::new(
             m.edit.clone(),
             table("delrin"),
@@ -415,15 +645,27 @@ fn diag_delrin_ring_source() {
         let v0 = s.attributes()[Attribute::Bright.index()];
         let mut rises = Vec::new();
         for i in 1..=3 {
-            s.edit(Attribute::Bright, v0 * (1.0 - i as f64 / 6.0))
+            let start = s.current().clone();
+            let o = s
+                .edit(Attribute::Bright, v0 * (1.0 - i as f64 / 6.0))
                 .unwrap();
-            rises.push(ring_rise(&s.table().0));
+            assert_arrival(m, &start, &o, Attribute::Bright, &format!("fade {fade}"));
+            let rise = ring_rise(&s.table().0);
+            if rise > base + RING_TOLERANCE {
+                bad.push(format!("fade {fade} step {i}: rise {rise:.3}"));
+            }
+            rises.push(rise);
         }
         eprintln!(
-            "fade {fade}: rises {rises:?} w {:.3}",
+            "fade {fade}: rises {rises:.3?} (original {base:.3}), residual weight {:.3}",
             s.residual_weight(s.current())
         );
     }
+    assert!(
+        bad.is_empty(),
+        "ring around the highlight: {}",
+        bad.join("; ")
+    );
 }
 
 #[test]
@@ -493,12 +735,19 @@ fn start_rules_on_the_training_materials() {
     }
 }
 
+/// The hold's trade-off: beige fabric made glossy (to 0.7, reachable) in one edit with the hold
+/// off (weight 0), at the default (0.1) and strong (1). The hold works on the level set the reach
+/// phase found, so every weight reaches the same glossy (within 0.02); and on that level set it
+/// minimises `w·D + 0.01·P` (D: the squared drift of the other 13 attributes, P: the squared
+/// distance to the start) where the unheld edit minimises P alone, so `w·D(x_w) ≤ w·D(x_0) +
+/// 0.01·(P(x_0) − P(x_w)) ≤ w·D(x_0)`: the RMS drift of the 13 with the hold is at most the
+/// unheld one's (1e-3 slack for the optimisers' tolerances).
 #[test]
-#[ignore = "diagnostic: hold-others weight on beige fabric, max glossy"]
-fn diag_hold_weight_beige_max_glossy() {
+fn holding_the_other_attributes_lowers_drift_at_equal_reach() {
     let Some(m) = models() else { return };
-    let q = AlbedoQuadrature::for_grid(GRID);
-    for w in [0.0, 0.03, 0.1, 0.3, 1.0] {
+    let g = Attribute::Glossy.index();
+    let mut rows = Vec::new();
+    for w in [0.0, 0.1, 1.0] {
         let mut s = EditSession::new(
             m.edit.clone(),
             table("beige-fabric"),
@@ -508,33 +757,78 @@ fn diag_hold_weight_beige_max_glossy() {
             },
         )
         .unwrap();
-        let v0 = s.attributes()[Attribute::Glossy.index()];
-        let mut o = None;
-        for i in 1..=12 {
-            o = Some(
-                s.edit(Attribute::Glossy, v0 + (1.0 - v0) * i as f64 / 12.0)
-                    .unwrap(),
-            );
-        }
-        let o = o.unwrap();
-        let t = s.table().0;
-        let y = softpca::lab::y_of_rgb(q.albedo(&t).unwrap().mean_rgb());
-        let y0 = softpca::lab::y_of_rgb(q.albedo(s.original()).unwrap().mean_rgb());
+        let v0 = s.attributes()[g];
+        let start = s.current().clone();
+        let o = s.edit(Attribute::Glossy, 0.7).unwrap();
+        let reached = assert_arrival(m, &start, &o, Attribute::Glossy, &format!("hold {w}"));
+        let initial = &s.history().initial().attributes;
+        let drifts: Vec<f64> = (0..14)
+            .filter(|i| *i != g)
+            .map(|i| (s.attributes()[i] - initial[i]).abs())
+            .collect();
+        let rms = (drifts.iter().map(|d| d * d).sum::<f64>() / drifts.len() as f64).sqrt();
+        let max = drifts.iter().cloned().fold(0.0, f64::max);
         eprintln!(
-            "hold {w}: glossy {v0:.3} → {:.3}, basis {}, albedo Y {y0:.3} → {y:.3}, hue {:?} → {:?}, drift max {:.3}",
-            o.after[Attribute::Glossy.index()],
-            s.basis(),
-            hue(s.original()),
-            hue(&t),
-            s.attributes()
-                .iter()
-                .zip(&s.history().initial().attributes)
-                .enumerate()
-                .filter(|(i, _)| *i != Attribute::Glossy.index())
-                .map(|(_, (a, b))| (a - b).abs())
-                .fold(0.0, f64::max)
+            "hold {w}: glossy {v0:.3} → {reached:.3} in {}, drift of the others RMS {rms:.4} \
+             max {max:.4}",
+            s.basis()
+        );
+        assert_valid(&s.table().0, &format!("hold {w}"));
+        rows.push((w, reached, rms));
+    }
+    let (_, reach_off, drift_off) = rows[0];
+    for &(w, reached, drift) in &rows[1..] {
+        assert!(
+            (reached - reach_off).abs() <= 0.02,
+            "hold {w}: reached {reached:.3}, without the hold {reach_off:.3}"
+        );
+        assert!(
+            drift <= drift_off + 1e-3,
+            "hold {w}: RMS drift {drift:.4} above the unheld {drift_off:.4}"
         );
     }
+}
+
+/// The energy check's integrator against the clamp's quadrature on unedited tables (two
+/// integrations of the same table sharing no code): they agree within [`ALBEDO_SLACK`] at every
+/// incident angle and channel, which makes the slack of `assert_valid` a measured bound on the
+/// integrators' difference.
+#[test]
+fn independent_albedo_agrees_with_the_clamps_quadrature() {
+    if models().is_none() {
+        return;
+    }
+    let q = AlbedoQuadrature::for_grid(GRID);
+    let mut worst = (0.0f64, String::new());
+    for name in [
+        "beige-fabric",
+        "blue-fabric",
+        "chrome",
+        "delrin",
+        "violet-rubber",
+        "gold-metallic-paint",
+    ] {
+        let t = table(name);
+        let mine = albedo_independent(&t);
+        let theirs = q.albedo(&t).unwrap();
+        assert_eq!(theirs.incident_deg, INCIDENT_DEG.to_vec());
+        for (k, (a, b)) in mine.iter().zip(&theirs.albedo).enumerate() {
+            for c in 0..3 {
+                let d = (a[c] - b[c]).abs();
+                if d > worst.0 {
+                    worst = (
+                        d,
+                        format!(
+                            "{name} at {}° channel {c}: {:.4} vs {:.4}",
+                            INCIDENT_DEG[k], a[c], b[c]
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    eprintln!("largest albedo difference: {:.4} ({})", worst.0, worst.1);
+    assert!(worst.0 <= ALBEDO_SLACK, "{}", worst.1);
 }
 
 fn models() -> Option<&'static ReadyModels> {

@@ -2,6 +2,7 @@
 
 mod attributes;
 mod brdf;
+mod cli;
 mod common;
 mod concurrency;
 mod determinism;

@@ -148,7 +148,13 @@ pub fn run(args: Args) -> Result<()> {
         let mut steps = Vec::new();
         let mut total_ms = 0.0;
         for i in 1..=args.steps {
-            let t = v0 + (target - v0) * i as f64 / args.steps as f64;
+            // The last step is the target itself (v0 + (target − v0)·i/n can round outside
+            // [0, 1], e.g. to −1e−16 for a target of 0 in 3 steps).
+            let t = if i == args.steps {
+                target
+            } else {
+                (v0 + (target - v0) * i as f64 / args.steps as f64).clamp(0.0, 1.0)
+            };
             let o = s.edit(a, t)?;
             total_ms += o.elapsed_ms;
             steps.push(serde_json::json!({
