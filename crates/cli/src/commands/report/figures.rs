@@ -56,6 +56,21 @@ fn draw_png(path: &Path, w: u32, h: u32, draw: impl FnOnce(&Area<'_>) -> DrawRes
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Tick labels without trailing ".0" noise: integers above 10, else up to three significant
+/// decimals.
+fn tick(v: &f64) -> String {
+    let a = v.abs();
+    if a >= 10.0 || a == 0.0 {
+        format!("{v:.0}")
+    } else if a >= 1.0 {
+        format!("{v:.1}")
+    } else if a >= 0.01 {
+        format!("{v:.2}")
+    } else {
+        format!("{v:.0e}")
+    }
+}
+
 fn font(size: u32) -> TextStyle<'static> {
     (FAMILY, size).into_font().into()
 }
@@ -128,6 +143,8 @@ fn colorbar(
         .build_cartesian_2d(0.0..1.0, lo..hi)?;
     chart
         .configure_mesh()
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .disable_mesh()
         .disable_x_axis()
         .y_labels(5)
@@ -186,6 +203,8 @@ pub fn heat_panels(
                 .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
             chart
                 .configure_mesh()
+                .x_label_formatter(&tick)
+                .y_label_formatter(&tick)
                 .disable_mesh()
                 .x_labels(4)
                 .y_labels(4)
@@ -235,6 +254,7 @@ pub fn log_plot(
     series: &[Series],
     vlines: &[(f64, &str)],
     hlines: &[(f64, &str)],
+    legend: SeriesLabelPosition,
 ) -> Result<()> {
     let pts = || series.iter().flat_map(|s| s.points.iter());
     let (mut x0, mut x1) = pts().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
@@ -260,6 +280,8 @@ pub fn log_plot(
             .build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
         chart
             .configure_mesh()
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .x_desc(x_desc)
             .y_desc(y_desc)
             .label_style(font(12))
@@ -307,7 +329,7 @@ pub fn log_plot(
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
             .label_font(font(12))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend)
             .draw()?;
         Ok(())
     })
@@ -354,6 +376,9 @@ pub fn scatter_panels(path: &Path, panels: &[ScatterPanel], cols: usize, bar: &s
                 .build_cartesian_2d(x0..x1, y0..y1)?;
             chart
                 .configure_mesh()
+                .x_label_formatter(&tick)
+                .y_label_formatter(&tick)
+                .x_labels(6)
                 .x_desc(p.x_desc.as_str())
                 .y_desc(p.y_desc.as_str())
                 .label_style(font(11))
@@ -390,6 +415,8 @@ pub struct SlicePlot {
     pub field: Vec<Vec<(f64, bool)>>,
     /// The edit path (in this plane).
     pub path: Vec<(f64, f64)>,
+    /// The rated materials projected onto the plane (context: the hull's shadow).
+    pub dots: Vec<(f64, f64)>,
     /// Marked points (x, y, label).
     pub marks: Vec<(f64, f64, String)>,
     /// Colour bar label.
@@ -397,7 +424,8 @@ pub struct SlicePlot {
 }
 
 /// Draw a [`SlicePlot`]: the attribute through the sequential map (outside the hull section
-/// washed out), the path as a blue line, marks as labelled dots.
+/// washed out), the rated materials' projections as grey dots, the path as a blue line, marks
+/// as labelled dots.
 pub fn slice_plot(path: &Path, s: &SlicePlot) -> Result<()> {
     let (w, h) = (440u32, 360u32);
     draw_png(path, w, h, |root| {
@@ -410,6 +438,8 @@ pub fn slice_plot(path: &Path, s: &SlicePlot) -> Result<()> {
             .build_cartesian_2d(s.x_range.0..s.x_range.1, s.y_range.0..s.y_range.1)?;
         chart
             .configure_mesh()
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .disable_mesh()
             .x_desc(s.x_desc.as_str())
             .y_desc(s.y_desc.as_str())
@@ -433,15 +463,38 @@ pub fn slice_plot(path: &Path, s: &SlicePlot) -> Result<()> {
                 Rectangle::new([(x0, y0), (x0 + dx, y0 + dy)], color.filled())
             })
         }))?;
+        let (xr, yr) = (s.x_range, s.y_range);
+        let shown = |p: &&(f64, f64)| p.0 >= xr.0 && p.0 <= xr.1 && p.1 >= yr.0 && p.1 <= yr.1;
+        chart.draw_series(
+            s.dots
+                .iter()
+                .filter(shown)
+                .map(|p| Circle::new(*p, 2, RGBColor(90, 90, 90).filled())),
+        )?;
         let blue = RGBColor(20, 60, 230);
-        chart.draw_series(LineSeries::new(
-            s.path.iter().copied(),
-            blue.stroke_width(3),
-        ))?;
+        // Consecutive duplicates dropped (a zero-length wide segment has no direction).
+        let min_step = 1e-6 * ((xr.1 - xr.0).abs() + (yr.1 - yr.0).abs());
+        let mut path: Vec<(f64, f64)> = Vec::with_capacity(s.path.len());
+        for p in &s.path {
+            if path
+                .last()
+                .is_none_or(|q| (p.0 - q.0).abs() + (p.1 - q.1).abs() > min_step)
+            {
+                path.push(*p);
+            }
+        }
+        // One element per segment, so no mitre joins (a turn back on itself would draw a
+        // long mitre spike).
+        chart.draw_series(
+            path.windows(2)
+                .map(|w| PathElement::new([w[0], w[1]], blue.stroke_width(3))),
+        )?;
         for (x, y, label) in &s.marks {
             chart.draw_series([Circle::new((*x, *y), 5, WHITE.filled())])?;
             chart.draw_series([Circle::new((*x, *y), 5, BLACK.stroke_width(2))])?;
-            chart.draw_series([Text::new(label.clone(), (*x, *y), font(13))])?;
+            chart.draw_series([
+                EmptyElement::at((*x, *y)) + Text::new(label.clone(), (8, -6), font(13))
+            ])?;
         }
         colorbar(&right, 0.0, 1.0, sequential, &s.bar)?;
         Ok(())
@@ -472,6 +525,8 @@ pub fn line_plot(
             .build_cartesian_2d(0.0..x1 + 0.5, 0.0..y1.max(1e-9))?;
         chart
             .configure_mesh()
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .x_desc(x_desc)
             .y_desc(y_desc)
             .label_style(font(12))
@@ -526,6 +581,8 @@ pub fn histogram(
             .build_cartesian_2d(lo..hi, 0.0..top)?;
         chart
             .configure_mesh()
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .x_desc(x_desc)
             .y_desc("edits")
             .label_style(font(12))

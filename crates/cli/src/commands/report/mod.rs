@@ -45,7 +45,7 @@ pub struct Args {
     pub size: u32,
     /// Materials of the edit-reach sweep run here (spread over the specularity range; 0 skips
     /// it; 100 is the full sweep, minutes on the MERL grid).
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(0..=100))]
+    #[arg(long, default_value_t = 6, value_parser = clap::value_parser!(u32).range(0..=100))]
     pub sweep_materials: u32,
     /// Use a saved sweep instead of running one: the JSON that
     /// `cargo run --release -p softpca --example reach_sweep -- --cases FILE` writes.

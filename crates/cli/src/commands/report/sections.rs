@@ -212,6 +212,7 @@ pub fn significant_direction(ctx: &mut Ctx) -> Result<(Section, Value)> {
         &series,
         &[(dh, "most significant cell")],
         &[],
+        plotters::chart::SeriesLabelPosition::UpperRight,
     )?;
     let report = &ctx.ready.set.report;
     let thr = report.specularity_threshold;
@@ -249,6 +250,7 @@ pub fn significant_direction(ctx: &mut Ctx) -> Result<(Section, Value)> {
         ],
         &[],
         &[(thr, "threshold 0.4")],
+        plotters::chart::SeriesLabelPosition::UpperLeft,
     )?;
     let numbers = json!({
         "direction": {
@@ -529,6 +531,7 @@ fn slice(
             .filter(|p| p.0 == kind)
             .map(|p| p2(&p.1))
             .collect(),
+        dots: rated.iter().map(|r| p2(&r.x(kind))).collect(),
         marks: marks
             .iter()
             .map(|(x, l)| {
@@ -544,6 +547,9 @@ fn slice(
         "centre_pcl": centre.map(|v| num(v * 100.0)),
         "attribute_min": num(lo_v), "attribute_max": num(hi_v),
         "inside_hull_fraction": num(inside_n as f64 / (nx * ny) as f64),
+        "path_pcl": scaled.path.iter().map(|(a, b)| [num(*a), num(*b)]).collect::<Vec<_>>(),
+        "x_range_pcl": [num(scaled.x_range.0), num(scaled.x_range.1)],
+        "y_range_pcl": [num(scaled.y_range.0), num(scaled.y_range.1)],
     }))
 }
 
@@ -586,7 +592,7 @@ pub fn chrome_strength(ctx: &mut Ctx) -> Result<(Section, Value)> {
         },
         axes,
         &path,
-        &[(start.1, " start".into())],
+        &[(start.1, "start".into()), (last.x(), "end".into())],
     )?;
     let v1 = last.attributes[a.index()];
     let ms: f64 = outcomes.iter().map(|o| o.elapsed_ms).sum();
@@ -674,7 +680,8 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
                     .iter()
                     .flat_map(|o| o.switches.iter())
                     .filter(|e| e.to == cur.basis)
-                    .map(|e| (e.x_to, format!(" switch {}→{}", e.from, e.to)))
+                    .map(|e| (e.x_to, format!("switch {}→{}", e.from, e.to)))
+                    .chain([(cur.x(), format!("step {i}"))])
                     .collect();
                 let axes = (0, 1);
                 let sf = format!("fig11-{}-step{i}-slice.png", case.id);
