@@ -1,7 +1,8 @@
 //! Integration tests of the editor: the WGSL validates with naga and matches the Rust uniform
 //! mirrors, the GPU sphere agrees with a CPU render of the same table, and egui_kittest drives the
 //! app (slider, undo/redo, material switch, light drag) and takes snapshots rendered by wgpu on the
-//! software rasterizer. GPU tests skip with a message when no adapter exists (unless `CI` is set).
+//! software rasterizer. GPU tests skip with a printed `SKIPPED` line when no adapter exists (unless
+//! `CI` is set); tests that need the reference data fail without it unless `SOFTPCA_ALLOW_SKIP=1`.
 //! Nothing here opens a window.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -12,6 +13,12 @@ use softpca_editor::preview::sphere::{
     DirectionalLight, MAX_LIGHTS, SPHERE_WGSL, ShadeParams, Slot, SphereRenderer, SphereUniforms,
     headless_device,
 };
+
+/// Largest mean relative difference allowed between the preview evaluated on the GPU from the
+/// basis and the same edit's CPU-built table rendered on the GPU (ARCHITECTURE.md, "The editor
+/// app"): both read the same f32 inputs, so only rounding differs; measured 1.5–3.0e-7 on lavapipe
+/// (beige fabric: brighter in the soft basis, glossier in the full basis, and through the app).
+const GPU_CPU_BOUND: f64 = 1e-6;
 
 fn private_runtime_dir() {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
@@ -27,14 +34,15 @@ fn private_runtime_dir() {
     }
 }
 
-/// A device, or `None` after printing why the test is skipped (panics under `CI`).
+/// A device, or `None` after printing why the test is skipped (panics under `CI`, which installs
+/// a software Vulkan). The skip line goes past libtest's capture (`brdf_core::skip::announce`).
 fn device_or_skip(test: &str) -> Option<(wgpu::Adapter, wgpu::Device, wgpu::Queue)> {
     private_runtime_dir();
     match headless_device() {
         Ok(d) => Some(d),
         Err(e) if std::env::var_os("CI").is_some() => panic!("{test}: {e} (CI is set)"),
         Err(e) => {
-            println!("SKIP {test}: {e}");
+            brdf_core::skip::announce(&format!("{test}: no GPU adapter ({e})"));
             None
         }
     }
@@ -359,16 +367,11 @@ mod gpu_vs_cpu {
 
     #[test]
     fn reference_materials_from_their_neural_brdfs() {
-        let set = match brdf_core::nbrdf::NbrdfSet::load_default() {
-            Ok(s) => s,
-            Err(e) if std::env::var_os("CI").is_some() => {
-                panic!("reference data missing under CI: {e}")
-            }
-            Err(e) => {
-                println!("SKIP reference_materials_from_their_neural_brdfs: {e}");
-                return;
-            }
+        let Some(data) = brdf_core::skip::data_or_skip() else {
+            return;
         };
+        let set = brdf_core::nbrdf::NbrdfSet::load(data.join(brdf_core::data::NBRDF_JSON))
+            .expect("neural BRDFs");
         for name in ["gold-metallic-paint", "beige-fabric", "chrome"] {
             let net = set.get(name).expect("material");
             let t = brdf_core::tabulate(net, Grid::MERL, brdf_core::TabulateOptions::default());
@@ -762,6 +765,11 @@ mod ui {
             .set_value_accesskit(0.6);
         h.run_steps(2);
         assert!(
+            (glossy(&h) - 0.6).abs() <= 0.02,
+            "glossy ended at {:.3}, slider at 0.6",
+            glossy(&h)
+        );
+        assert!(
             h.state().preview_evaluates_on_gpu(),
             "edit evaluated on the GPU"
         );
@@ -784,10 +792,77 @@ mod ui {
         let change = super::real_backend::rel_mean_abs(&from_table, &original);
         println!("app preview: GPU basis vs CPU table {diff:.2e}, edit changed {change:.2e}");
         assert!(
-            diff < 1e-4,
+            diff < GPU_CPU_BOUND,
             "GPU evaluation differs from the table: {diff:.3e}"
         );
         assert!(change > 1e-2, "the edit did not show: {change:.3e}");
+    }
+
+    /// The app on the real backend (softpca's models on the coarse grid, from the tests' cache),
+    /// beside the fake-backend tests above: a slider edit lands where it is set (glossy within
+    /// 0.02 of the slider, no shortfall shown), Ctrl+Z gives the loaded table back bit for bit and
+    /// Ctrl+Shift+Z the edited one (value and table), and a snapshot records the real edit.
+    #[test]
+    fn real_backend_edit_lands_undoes_redoes_and_looks_right() {
+        if brdf_core::skip::data_or_skip().is_none() {
+            return;
+        }
+        let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../target/softpca-test-cache");
+        let Some(mut h) = harness_with(
+            "real_backend_edit_lands_undoes_redoes_and_looks_right",
+            |o| {
+                o.demo_backend = false;
+                o.grid = Some(Grid::COARSE);
+                o.start_material = Some(MaterialSource::Reference("beige-fabric".into()));
+                o.cache_dir = Some(cache);
+            },
+        ) else {
+            return;
+        };
+        assert!(h.state().session.backend.is_some(), "real backend attached");
+        let g0 = glossy(&h);
+        let table0 = h.state().session.edited().expect("table");
+        let target = 0.5;
+        h.get_by_role_and_label(Role::Slider, "glossy")
+            .set_value_accesskit(target);
+        h.run_steps(3);
+        let g1 = glossy(&h);
+        assert!(
+            (g1 - target).abs() <= 0.02,
+            "glossy {g0:.3} → {g1:.3}, slider at {target}"
+        );
+        assert!(
+            h.state().shortfall.is_none(),
+            "a reached edit shows no shortfall: {:?}",
+            h.state().shortfall
+        );
+        let table1 = h.state().session.edited().expect("table");
+        assert_ne!(
+            table0.values(),
+            table1.values(),
+            "the edit reached the table"
+        );
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+        h.run_steps(2);
+        assert_eq!(glossy(&h), g0, "undo");
+        assert_eq!(
+            h.state().session.edited().expect("t").values(),
+            table0.values(),
+            "undo gives the loaded table back bit for bit"
+        );
+        h.key_press_modifiers(
+            egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+            egui::Key::Z,
+        );
+        h.run_steps(3);
+        assert_eq!(glossy(&h), g1, "redo");
+        assert_eq!(
+            h.state().session.edited().expect("t").values(),
+            table1.values(),
+            "redo gives the edited table back"
+        );
+        h.snapshot("editor_real_beige_fabric_glossy");
     }
 
     /// The layout from the smallest supported window to a large one: the spheres and slices
@@ -962,15 +1037,9 @@ mod real_backend {
     use softpca_editor::panels::slices::{SLICE_RES, Slice};
     use std::sync::{Arc, OnceLock};
 
+    /// The reference data (missing: a failure unless `SOFTPCA_ALLOW_SKIP=1`).
     fn data_dir() -> Option<std::path::PathBuf> {
-        match brdf_core::data::data_dir() {
-            Ok(d) => Some(d),
-            Err(e) if std::env::var_os("CI").is_some() => panic!("reference data missing: {e}"),
-            Err(e) => {
-                println!("SKIP: reference data missing: {e}");
-                None
-            }
-        }
+        brdf_core::skip::data_or_skip()
     }
 
     pub(super) fn factory() -> Option<&'static Arc<dyn BackendFactory>> {
@@ -1078,7 +1147,12 @@ mod real_backend {
                 return;
             };
             b = fresh;
-            b.edit(attribute, target, 0.1).expect("edit");
+            let out = b.edit(attribute, target, 0.1).expect("edit");
+            let got = out.attributes[attribute.index()];
+            assert!(
+                (got - target).abs() <= 0.02,
+                "{attribute:?} → {target}: the edit ended at {got:.3}"
+            );
             let eval = b
                 .evaluation()
                 .expect("an edited state evaluates from its basis");
@@ -1111,7 +1185,7 @@ mod real_backend {
                 eval.basis, eval.scale, info.backend, info.name
             );
             assert!(
-                diff < 1e-4,
+                diff < GPU_CPU_BOUND,
                 "GPU evaluation differs from the table: {diff:.3e}"
             );
             assert!(

@@ -891,18 +891,47 @@ mod tests {
         let a = Attribute::Metallic;
         let v0 = s.attributes()[a.index()];
         let target = (v0 + 0.08).min(1.0);
+        let x0 = s.current().x();
         let o = s.edit(a, target).unwrap();
-        let hull = s.models().hull(s.basis()).clone();
-        let viol = hull.max_violation(&s.current().x());
-        assert!(
-            (o.after[a.index()] - target).abs() < 0.02 || viol > -1e-6,
-            "{} -> {} (target {target}); stop {:?}, iters {}, switches {}, violation {viol}",
-            v0,
-            o.after[a.index()],
-            o.stop,
-            o.iterations,
-            o.switches.len()
-        );
+        let after = o.after[a.index()];
+        // Arrival: within 0.02 when the outcome says reached; short only at the hull's boundary,
+        // on a facet (of the hull relaxed to contain the leg's entry point) whose outward normal
+        // the attribute's gradient (central differences of the network) points along — the
+        // first-order condition of a boundary maximum.
+        match o.reach[0].limit {
+            None => assert!(
+                (after - target).abs() <= 0.02,
+                "{v0} -> {after} (target {target}) said reached"
+            ),
+            Some(crate::edit::ReachLimit::HullBoundary) => {
+                let basis = o.state.basis;
+                let entry = o.switches.last().map_or(x0, |e| e.x_to);
+                let hull = s.models().hull(basis).relaxed_to_contain(&entry);
+                let x = s.current().x();
+                let grad: Vec5 = std::array::from_fn(|j| {
+                    let (mut p, mut q) = (x, x);
+                    p[j] += 1e-6;
+                    q[j] -= 1e-6;
+                    (s.models().predict(basis, &p)[a.index()]
+                        - s.models().predict(basis, &q)[a.index()])
+                        / 2e-6
+                });
+                let dot = |u: &Vec5, v: &Vec5| u.iter().zip(v).map(|(p, q)| p * q).sum::<f64>();
+                let best = hull
+                    .normals()
+                    .iter()
+                    .zip(hull.offsets())
+                    .filter(|(n, d)| dot(n, &x) - **d >= -1e-6)
+                    .map(|(n, _)| dot(n, &grad))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                assert!(
+                    best > 0.0,
+                    "{v0} -> {after} (target {target}) stopped at the hull's boundary, but on no \
+                     facet facing the gradient (best n·∇ {best})"
+                );
+            }
+            Some(limit) => panic!("{v0} -> {after} (target {target}): {limit:?}"),
+        }
         let (tab, _) = s.table();
         // Chromaticity of (x·c + ε) is exactly kept by the equal-RGB rule in the same basis when
         // the residual is not in play: compare channel ratios of the 5-PC parts.
