@@ -2685,7 +2685,11 @@ mod tests {
         let b = fit(&set, 5);
         let ev = b.explained_variance_ratio();
         let s = b.singular_values();
-        assert_eq!(ev.len(), 24, "one eigenvalue per column (8 materials × 3 channels)");
+        assert_eq!(
+            ev.len(),
+            24,
+            "one eigenvalue per column (8 materials × 3 channels)"
+        );
         let total: f64 = s.iter().map(|v| v * v).sum();
         let q: Vec<Vec<f64>> = (0..5)
             .map(|k| b.pc(k).iter().map(|v| *v as f64).collect())
