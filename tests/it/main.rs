@@ -11,4 +11,5 @@ mod hull;
 mod pca;
 mod properties;
 mod reach;
+mod report;
 mod sampling;

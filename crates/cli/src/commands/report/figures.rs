@@ -56,11 +56,11 @@ fn draw_png(path: &Path, w: u32, h: u32, draw: impl FnOnce(&Area<'_>) -> DrawRes
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Tick labels without trailing ".0" noise: integers above 10, else up to three significant
-/// decimals.
+/// Tick labels without trailing ".0" noise: integers as integers, else one or two decimals
+/// (an exponent below 0.01).
 fn tick(v: &f64) -> String {
     let a = v.abs();
-    if a >= 10.0 || a == 0.0 {
+    if a >= 10.0 || (v - v.round()).abs() < 1e-9 {
         format!("{v:.0}")
     } else if a >= 1.0 {
         format!("{v:.1}")

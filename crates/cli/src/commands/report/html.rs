@@ -80,8 +80,18 @@ figure{margin:0;text-align:center}figure img{border:1px solid #ccc;background:#f
 figcaption{font-size:.85em;color:#444;max-width:560px;margin:2px auto 0}\
 table{border-collapse:collapse;margin:8px 0 18px;font-size:.88em}\
 caption{text-align:left;font-weight:600;padding:4px 0}\
-th,td{border:1px solid #d6d6d6;padding:3px 8px;text-align:right}th{background:#f2f2f2}\
-td:first-child,th:first-child{text-align:left}tbody tr:nth-child(even){background:#fafafa}";
+th,td{border:1px solid #d6d6d6;padding:3px 8px;text-align:left}th{background:#f2f2f2}\
+td.num{text-align:right;font-variant-numeric:tabular-nums}tbody tr:nth-child(even){background:#fafafa}";
+
+/// Whether a cell is a number (with an optional unit), to right-align it.
+fn is_number(c: &str) -> bool {
+    let t = c.trim();
+    let t = [" ms", " µs", " s", " %"]
+        .iter()
+        .find_map(|u| t.strip_suffix(u))
+        .unwrap_or(t);
+    t.parse::<f64>().is_ok() || t == "n/a"
+}
 
 /// Write the page to `path`.
 pub fn write_page(path: &Path, title: &str, intro: &[String], sections: &[Section]) -> Result<()> {
@@ -132,9 +142,13 @@ pub fn write_page(path: &Path, title: &str, intro: &[String], sections: &[Sectio
                     .width_px
                     .map(|w| format!(" width=\"{w}\""))
                     .unwrap_or_default();
+                let fw = f
+                    .width_px
+                    .map(|w| format!(" style=\"width:{}px\"", w.max(150)))
+                    .unwrap_or_default();
                 let _ = writeln!(
                     h,
-                    "<figure><img src=\"{}\" alt=\"{}\"{w}><figcaption>{}</figcaption></figure>",
+                    "<figure{fw}><img src=\"{}\" alt=\"{}\"{w}><figcaption>{}</figcaption></figure>",
                     esc(&f.file),
                     esc(&f.caption),
                     esc(&f.caption)
@@ -155,7 +169,8 @@ pub fn write_page(path: &Path, title: &str, intro: &[String], sections: &[Sectio
             for r in &t.rows {
                 let _ = write!(h, "<tr>");
                 for c in r {
-                    let _ = write!(h, "<td>{}</td>", esc(c));
+                    let class = if is_number(c) { " class=\"num\"" } else { "" };
+                    let _ = write!(h, "<td{class}>{}</td>", esc(c));
                 }
                 let _ = writeln!(h, "</tr>");
             }

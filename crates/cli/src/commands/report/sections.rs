@@ -649,6 +649,9 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
     let mut rows = Vec::new();
     let mut table_rows = Vec::new();
     let mut cases = Vec::new();
+    // The edits shown as before/after pairs, in one wrapping row.
+    let mut pairs = Vec::new();
+    let mut path_differs = Vec::new();
     for case in &super::super::demo::CASES {
         let t = ctx.table(case.material)?;
         let before = ctx.render_png(&t, &format!("fig10-12-{}-before.png", case.id))?;
@@ -725,6 +728,23 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
             .collect::<Vec<_>>()
             .join(" → ");
         let ms: f64 = outcomes.iter().map(|o| o.elapsed_ms).sum();
+        // The switch each figure names (Fig. 12 gives violet-rubber's in the caption).
+        let paper_path = match case.material {
+            "beige-fabric" | "blue-fabric" | "violet-rubber" => Some("soft → full"),
+            "chrome" => Some("full → soft"),
+            _ => None,
+        };
+        if let Some(paper_path) = paper_path
+            && path_text != paper_path
+        {
+            path_differs.push(format!(
+                "{} goes {path_text} here where the paper's goes {paper_path} (start \
+                 specularity {}, so it starts in the {} basis)",
+                case.material,
+                fmt(s.start_info().specularity, 3),
+                start.0
+            ));
+        }
         table_rows.push(vec![
             case.material.to_string(),
             a.label().to_string(),
@@ -777,7 +797,7 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
             rows.push(r);
             rows.push(srow);
         } else {
-            rows.push(vec![
+            pairs.extend([
                 Figure::new(
                     before,
                     format!("{}: original, {} {}", case.material, a.key(), fmt(v0, 2)),
@@ -791,6 +811,7 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
             ]);
         }
     }
+    rows.push(pairs);
     let section = Section {
         id: "fig10-12".into(),
         title: "Fig. 10–12: the paper's edits".into(),
@@ -804,11 +825,15 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
                over PC1 × PC2 at every step, in the basis active after it, with the switch \
                marked."
             .into(),
-        differ: "The paper reports appearance only; we add the attribute values, the bases \
-                 visited and the specularity. Where our start rule or reach differs from the \
-                 paper's path (e.g. a material that starts in the other basis, or an edit that \
-                 reaches its target without switching), the basis path column says so."
-            .into(),
+        differ: format!(
+            "The paper reports appearance only; we add the attribute values, the bases visited \
+             and the specularity. {}",
+            if path_differs.is_empty() {
+                "Every switch the paper names happens here too.".to_string()
+            } else {
+                format!("{}.", path_differs.join("; "))
+            }
+        ),
         figure_rows: rows,
         tables: vec![Table {
             caption: "The paper's edits: attribute before → after and the bases visited".into(),

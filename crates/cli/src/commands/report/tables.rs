@@ -153,7 +153,7 @@ fn rbf_rmse(ctx: &Ctx) -> (Section, Value) {
     let chosen = |r: Option<&softpca::perceptual::AttributeReport>| {
         r.map_or("n/a".to_string(), |r| {
             format!(
-                "{} centres, σ {}, ridge {}",
+                "{} centres, σ {}, ridge {:e}",
                 r.n_centres,
                 fmt(r.sigma, 2),
                 r.ridge
@@ -199,6 +199,7 @@ fn rbf_rmse(ctx: &Ctx) -> (Section, Value) {
         json!({"per_attribute": nums,
                "mean": {"full_kfold": num(mf[0]), "full_holdout": num(mf[1]),
                         "soft_kfold": num(ms[0]), "soft_holdout": num(ms[1]),
+                        "serrano_recipe_kfold": num(full.map_or(f64::NAN, |r| r.serrano_recipe_kfold.mean_rmse)),
                         "serrano_nets_in_sample": num(rep.serrano_nets_on_our_coords)}}),
     )
 }
