@@ -2,16 +2,20 @@
 //!
 //! 1. convergence to the deterministic renderer (`brdf_core::render`) for a directional light,
 //!    modelled as a 0.25° disk of the same irradiance: relative RMS against spp;
-//! 2. under a synthetic sky with a sun, relative RMS against a high-spp MIS reference of
-//!    BRDF-only, light-only and MIS sampling at equal render time.
+//! 2. under a synthetic sky with a sun, relative RMS against a high-spp reference of BRDF-only,
+//!    light-only, two-sample MIS (balance, power) and one-sample mixture MIS at equal render
+//!    time (each strategy's time per spp is the minimum of three 16-spp runs, so a loaded
+//!    machine skews it less).
 //!
 //! ```sh
-//! cargo run --release -p brdf-core --example mis_study -- [MATERIAL] [coarse|merl]
+//! cargo run --release -p brdf-core --example mis_study -- [MATERIAL,...] [coarse|merl] [SECONDS]
 //! ```
 
 use brdf_core::envmap::{EnvMap, EnvSampler};
 use brdf_core::glam::DVec3;
-use brdf_core::pathtrace::{PathTraceOptions, Strategy, relative_rms, render_env};
+use brdf_core::pathtrace::{
+    PathTraceOptions, Strategy, choose_brdf_fraction, relative_rms, render_env,
+};
 use brdf_core::render::{DirectionalLight, RenderOptions, render_table};
 use brdf_core::sampling::{SamplerOptions, TableSampler};
 use brdf_core::{Grid, Interpolation, ReferenceSources, SourceKind, TabulateOptions};
@@ -19,89 +23,116 @@ use std::sync::Arc;
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let name = std::env::args()
+    let names = std::env::args()
         .nth(1)
-        .unwrap_or_else(|| "blue-acrylic".into());
+        .unwrap_or_else(|| "chrome,blue-acrylic,beige-fabric".into());
     let grid = match std::env::args().nth(2).as_deref() {
-        Some("merl") => Grid::MERL,
-        _ => Grid::COARSE,
+        Some("coarse") => Grid::COARSE,
+        _ => Grid::MERL,
     };
+    let budget_s: f64 = std::env::args()
+        .nth(3)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2.0);
     let size = 64;
-    let table = Arc::new(ReferenceSources::load_default()?.tabulate_with(
-        SourceKind::Nbrdf,
-        &name,
-        grid,
-        TabulateOptions {
-            horizon_tolerance: 0.01,
-        },
-    )?);
-    let sampler = TableSampler::new(table.clone(), &SamplerOptions::default());
-    println!("{name} on the {grid} grid, {size}² pixels");
-
-    let light = DirectionalLight::new(35.0, 50.0, std::f64::consts::PI);
-    let det = render_table(
-        &table,
-        Interpolation::Nearest,
-        &RenderOptions {
-            size,
-            lights: vec![light],
-            exposure_ev: 0.0,
-        },
-    );
-    let disk = EnvMap::disk_light(2048, light.direction_world(), 0.25, light.irradiance);
-    let disk_s = EnvSampler::new(&disk);
-    println!("directional light (0.25° disk), MIS: relative RMS vs the deterministic render");
-    for spp in [1, 4, 16, 64, 256] {
-        let img = render_env(
-            &sampler,
-            &disk,
-            &disk_s,
-            &PathTraceOptions {
-                size,
-                spp,
-                ..Default::default()
-            },
-            &|_| {},
-        );
-        println!("  {spp:>4} spp: {:.4}", relative_rms(&img, &det));
-    }
-
+    let sources = ReferenceSources::load_default()?;
     let sky = EnvMap::synthetic_sky(1024, DVec3::new(0.45, 0.65, 0.6), 1.5, 3000.0);
     let sky_s = EnvSampler::new(&sky);
-    let run = |strategy, spp, seed| {
-        let t = Instant::now();
-        let img = render_env(
-            &sampler,
-            &sky,
-            &sky_s,
-            &PathTraceOptions {
+    for name in names.split(',') {
+        let table = Arc::new(sources.tabulate_with(
+            SourceKind::Nbrdf,
+            name,
+            grid,
+            TabulateOptions {
+                horizon_tolerance: 0.01,
+            },
+        )?);
+        let sampler = TableSampler::new(table.clone(), &SamplerOptions::default());
+        println!("{name} on the {grid} grid, {size}² pixels");
+
+        let light = DirectionalLight::new(35.0, 50.0, std::f64::consts::PI);
+        let det = render_table(
+            &table,
+            Interpolation::Nearest,
+            &RenderOptions {
                 size,
-                spp,
-                seed,
-                strategy,
+                lights: vec![light],
                 exposure_ev: 0.0,
             },
-            &|_| {},
         );
-        (img, t.elapsed().as_secs_f64())
-    };
-    let (reference, t_ref) = run(Strategy::MisPower, 4096, 999);
-    println!("sky with sun: reference 4096 spp MIS in {t_ref:.1} s");
-    // Time per spp of each strategy, then equal-time renders.
-    let budget_s = 2.0;
-    for strategy in [
-        Strategy::Brdf,
-        Strategy::Light,
-        Strategy::MisBalance,
-        Strategy::MisPower,
-    ] {
-        let (_, t16) = run(strategy, 16, 1);
-        let spp = ((budget_s / (t16 / 16.0)) as usize).max(1);
-        let (img, t) = run(strategy, spp, 2);
+        let disk = EnvMap::disk_light(2048, light.direction_world(), 0.25, light.irradiance);
+        let disk_s = EnvSampler::new(&disk);
+        print!(
+            "  directional light (0.25° disk), mixture MIS, relative RMS vs the deterministic render:"
+        );
+        for spp in [1, 4, 16, 64, 256, 1024] {
+            let img = render_env(
+                &sampler,
+                &disk,
+                &disk_s,
+                &PathTraceOptions {
+                    size,
+                    spp,
+                    ..Default::default()
+                },
+                &|_| {},
+            );
+            print!(" {spp} spp {:.4};", relative_rms(&img, &det));
+        }
+        println!();
+
+        let c = choose_brdf_fraction(&sampler, &sky, &sky_s, size, 0);
+        let run = |strategy, spp, seed| {
+            let t = Instant::now();
+            let img = render_env(
+                &sampler,
+                &sky,
+                &sky_s,
+                &PathTraceOptions {
+                    size,
+                    spp,
+                    seed,
+                    strategy,
+                    exposure_ev: 0.0,
+                    brdf_fraction: Some(c),
+                },
+                &|_| {},
+            );
+            (img, t.elapsed().as_secs_f64())
+        };
+        let (reference, t_ref) = run(Strategy::MisBalance, 4096, 999);
         println!(
-            "  {strategy:?}: {spp} spp in {t:.2} s, relative RMS {:.4}",
-            relative_rms(&img, &reference)
+            "  sky with sun: reference 4096 spp two-sample MIS (balance) in {t_ref:.1} s; mixture BRDF fraction c = {c}"
         );
+        for strategy in [
+            Strategy::Brdf,
+            Strategy::Light,
+            Strategy::MisBalance,
+            Strategy::MisPower,
+            Strategy::MisMixture,
+        ] {
+            let t16 = (0..3)
+                .map(|k| run(strategy, 16, 10 + k).1)
+                .fold(f64::INFINITY, f64::min);
+            let spp = ((budget_s / (t16 / 16.0)) as usize).max(1);
+            // Three independent renders: the RMS of a heavy-tailed estimator varies from one
+            // render to the next; their root-mean-square is reported with the spread.
+            let errs: Vec<(f64, f64)> = (0..3)
+                .map(|k| {
+                    let (img, t) = run(strategy, spp, 2 + k);
+                    (relative_rms(&img, &reference), t)
+                })
+                .collect();
+            let rms = (errs.iter().map(|e| e.0 * e.0).sum::<f64>() / 3.0).sqrt();
+            let (lo, hi) = errs.iter().fold((f64::INFINITY, 0.0f64), |(a, b), e| {
+                (a.min(e.0), b.max(e.0))
+            });
+            let t = errs.iter().map(|e| e.1).sum::<f64>() / 3.0;
+            println!(
+                "    {strategy:?}: {:.0} µs/spp/image, {spp} spp in {t:.2} s, relative RMS {rms:.4} (renders {lo:.4}…{hi:.4})",
+                t16 / 16.0 * 1e6,
+            );
+        }
     }
     Ok(())
 }

@@ -39,9 +39,17 @@ use rayon::prelude::*;
 /// How each sample is drawn.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Strategy {
+    /// One-sample MIS (Veach 1997, §9.2.4): each sample comes from the BRDF sampler with
+    /// probability `c` and from the environment otherwise, and is weighted by the balance
+    /// heuristic, i.e. divided by the mixture density `c·p_brdf + (1−c)·p_env`. `c` is chosen
+    /// per image by a deterministic pilot ([`choose_brdf_fraction`]) that minimises the
+    /// estimated second moment, so a near-specular material spends almost all samples on its
+    /// lobe (where an environment sample is wasted) and a diffuse one under a sun almost all on
+    /// the environment, at the cost of one sample each, not two.
+    #[default]
+    MisMixture,
     /// One BRDF sample and one environment sample per spp, weighted by the power heuristic
     /// (β = 2; Veach 1997).
-    #[default]
     MisPower,
     /// As `MisPower` with the balance heuristic.
     MisBalance,
@@ -64,6 +72,8 @@ pub struct PathTraceOptions {
     pub strategy: Strategy,
     /// Exposure in stops for the PNG.
     pub exposure_ev: f64,
+    /// [`Strategy::MisMixture`]'s probability of a BRDF sample; `None` chooses it by the pilot.
+    pub brdf_fraction: Option<f64>,
 }
 
 impl Default for PathTraceOptions {
@@ -72,8 +82,9 @@ impl Default for PathTraceOptions {
             size: 256,
             spp: 64,
             seed: 0,
-            strategy: Strategy::MisPower,
+            strategy: Strategy::MisMixture,
             exposure_ev: 0.0,
+            brdf_fraction: None,
         }
     }
 }
@@ -92,11 +103,109 @@ fn mis_weight(strategy: Strategy, p: f64, other: f64) -> f64 {
                 0.0
             }
         }
-        Strategy::Brdf | Strategy::Light => 1.0,
+        Strategy::Brdf | Strategy::Light | Strategy::MisMixture => 1.0,
     }
 }
 
-/// Radiance estimate of one pixel (linear RGB) from `spp` samples of its own stream.
+/// Rec. 709 luminance of a product of RGB values.
+#[inline]
+fn luminance3(v: [f64; 3]) -> f64 {
+    crate::sampling::LUMINANCE[0] * v[0]
+        + crate::sampling::LUMINANCE[1] * v[1]
+        + crate::sampling::LUMINANCE[2] * v[2]
+}
+
+/// The candidates of [`choose_brdf_fraction`] (kept inside [0.05, 0.95], so neither technique
+/// is ever switched off: the mixture stays defensive).
+pub const BRDF_FRACTIONS: [f64; 11] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95];
+
+/// [`Strategy::MisMixture`]'s BRDF-sample probability for this sphere, material and
+/// environment: on a 12×12 grid of pilot pixels, 16 stratified samples of each technique
+/// estimate `∫ g²/p_c` (`g` = luminance of `f·L·cos θi`, `p_c = c·p_brdf + (1−c)·p_env`) by
+/// importance weights against `½(p_brdf + p_env)` for every candidate `c` at once; the `c`
+/// with the lowest sum over the pixels (the image's squared error per sample, both techniques
+/// costing about the same) wins. Deterministic in `seed`.
+pub fn choose_brdf_fraction(
+    sampler: &TableSampler,
+    env: &EnvMap,
+    env_sampler: &EnvSampler,
+    size: usize,
+    seed: u64,
+) -> f64 {
+    const GRID: usize = 12;
+    const STRATA: usize = 4; // 4×4 per technique
+    let n = size.max(1);
+    let sums: Vec<[f64; BRDF_FRACTIONS.len()]> = (0..GRID * GRID)
+        .into_par_iter()
+        .map(|k| {
+            let mut second = [0.0f64; BRDF_FRACTIONS.len()];
+            let (gx, gy) = (k % GRID, k / GRID);
+            let px = ((gx as f64 + 0.5) / GRID as f64 * n as f64) as usize;
+            let py = ((gy as f64 + 0.5) / GRID as f64 * n as f64) as usize;
+            let Some(normal) = pixel_normal(px.min(n - 1), py.min(n - 1), n) else {
+                return second;
+            };
+            let (t, b, nn) = shading_frame(normal);
+            let to_local = |v: DVec3| DVec3::new(v.dot(t), v.dot(b), v.dot(nn));
+            let to_world = |v: DVec3| t * v.x + b * v.y + nn * v.z;
+            let wo = to_local(DVec3::Z);
+            let mut rng = SplitMix64::for_stream(seed ^ 0x9e37_79b9_7f4a_7c15, k as u64);
+            let mut add = |g: f64, pb: f64, pe: f64| {
+                if g <= 0.0 {
+                    return;
+                }
+                let q = 0.5 * (pb + pe);
+                for (s, c) in second.iter_mut().zip(BRDF_FRACTIONS) {
+                    *s += g * g / ((c * pb + (1.0 - c) * pe) * q);
+                }
+            };
+            for a in 0..STRATA {
+                for bb in 0..STRATA {
+                    let j = rng.next_2d();
+                    let u = [
+                        (a as f64 + j[0]) / STRATA as f64,
+                        (bb as f64 + j[1]) / STRATA as f64,
+                    ];
+                    if let Some(s) = sampler.sample(wo, u) {
+                        let wi_world = to_world(s.wi_local);
+                        let le = env.radiance(wi_world);
+                        let g = luminance3(std::array::from_fn(|c| {
+                            s.value_rgb[c] as f64 * le[c] as f64 * s.wi_local.z
+                        }));
+                        add(g, s.pdf, env_sampler.pdf(wi_world));
+                    }
+                    if let Some(l) = env_sampler.sample(env, u) {
+                        let wi = to_local(l.dir_world);
+                        if wi.z > 0.0 {
+                            let f = sampler.eval(wi, wo);
+                            let g = luminance3(std::array::from_fn(|c| {
+                                f[c] as f64 * l.radiance_rgb[c] as f64 * wi.z
+                            }));
+                            add(g, sampler.pdf(wo, wi), l.pdf);
+                        }
+                    }
+                }
+            }
+            second
+        })
+        .collect();
+    let mut total = [0.0f64; BRDF_FRACTIONS.len()];
+    for s in &sums {
+        for (t, v) in total.iter_mut().zip(s) {
+            *t += v;
+        }
+    }
+    total
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0.5, |(i, _)| BRDF_FRACTIONS[i])
+}
+
+/// Radiance estimate of one pixel (linear RGB) from `spp` samples of its own stream
+/// ([`Strategy::MisMixture`] uses `options.brdf_fraction`, 0.5 when `None`: [`render_env`]
+/// resolves it first).
 pub fn pixel_radiance(
     sampler: &TableSampler,
     env: &EnvMap,
@@ -110,6 +219,40 @@ pub fn pixel_radiance(
     let to_world = |v: DVec3| t * v.x + b * v.y + n * v.z;
     let wo = to_local(DVec3::Z);
     let strategy = options.strategy;
+    if strategy == Strategy::MisMixture {
+        let c = options.brdf_fraction.unwrap_or(0.5).clamp(0.0, 1.0);
+        let mut acc = [0.0f64; 3];
+        for _ in 0..options.spp {
+            let u = rng.next_2d();
+            if u[0] < c {
+                let u = [(u[0] / c).min(1.0 - f64::EPSILON / 2.0), u[1]];
+                if let Some(s) = sampler.sample(wo, u) {
+                    let wi_world = to_world(s.wi_local);
+                    let le = env.radiance(wi_world);
+                    let p = c * s.pdf + (1.0 - c) * env_sampler.pdf(wi_world);
+                    let k = s.wi_local.z / p;
+                    for c in 0..3 {
+                        acc[c] += s.value_rgb[c] as f64 * le[c] as f64 * k;
+                    }
+                }
+            } else {
+                let u = [((u[0] - c) / (1.0 - c)).min(1.0 - f64::EPSILON / 2.0), u[1]];
+                if let Some(l) = env_sampler.sample(env, u) {
+                    let wi = to_local(l.dir_world);
+                    if wi.z > 0.0 {
+                        let f = sampler.eval(wi, wo);
+                        let p = c * sampler.pdf(wo, wi) + (1.0 - c) * l.pdf;
+                        let k = wi.z / p;
+                        for c in 0..3 {
+                            acc[c] += f[c] as f64 * l.radiance_rgb[c] as f64 * k;
+                        }
+                    }
+                }
+            }
+        }
+        let inv = 1.0 / options.spp.max(1) as f64;
+        return acc.map(|v| v * inv);
+    }
     let use_brdf = strategy != Strategy::Light;
     let use_light = strategy != Strategy::Brdf;
     let mut acc = [0.0f64; 3];
@@ -166,6 +309,17 @@ pub fn render_env(
     progress: &(dyn Fn(usize) + Sync),
 ) -> LinearImage {
     let n = options.size.max(1);
+    let mut options = *options;
+    if options.strategy == Strategy::MisMixture && options.brdf_fraction.is_none() {
+        options.brdf_fraction = Some(choose_brdf_fraction(
+            sampler,
+            env,
+            env_sampler,
+            n,
+            options.seed,
+        ));
+    }
+    let options = &options;
     let mut rgb = vec![[0.0f32; 3]; n * n];
     let mut mask = vec![false; n * n];
     let done = std::sync::atomic::AtomicUsize::new(0);

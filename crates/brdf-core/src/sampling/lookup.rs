@@ -159,6 +159,31 @@ pub(crate) fn sampled_cell(grid: Grid, g: &HalfGeometry, cos_hi: f64, cos_lo: f6
     FastCell::Cell(phi_d_idx + grid.phi_d_res * (theta_d_idx + grid.theta_d_res * i))
 }
 
+/// `table.eval(wi_local, wo_local)` of a pair whose half vector's geometry `g` is known (a
+/// tabulated sample, a build point): [`sampled_cell`] when the θh bins `cos_edges` are the
+/// table grid's, else (and when ambiguous) [`eval_nearest`].
+#[inline]
+pub(crate) fn eval_with_geometry(
+    table: &BrdfTable,
+    g: &HalfGeometry,
+    cos_edges: &[f64],
+    wi_local: DVec3,
+    wo_local: DVec3,
+) -> [f32; 3] {
+    let grid = table.grid();
+    let i = g.theta_h_bin;
+    let fast = if cos_edges.len() == grid.theta_h_res + 1 && i + 1 < cos_edges.len() {
+        sampled_cell(grid, g, cos_edges[i], cos_edges[i + 1])
+    } else {
+        FastCell::Ambiguous
+    };
+    match fast {
+        FastCell::Cell(flat) => table.cell_rgb(flat).unwrap_or([0.0; 3]),
+        FastCell::Zero => [0.0; 3],
+        FastCell::Ambiguous => eval_nearest(table, wi_local, wo_local),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -396,7 +396,7 @@ impl SamplingDistribution {
                             let (mut zero, mut nonzero) = (false, false);
                             for s in 0..m {
                                 let ct = c0 + (c1 - c0) * (s as f64 + 0.5) / m as f64;
-                                let st = (1.0 - ct * ct).max(0.0).sqrt();
+                                let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
                                 for t in 0..m {
                                     let (sp, cp) = match trig {
                                         Some(v) => v[t],
@@ -411,7 +411,20 @@ impl SamplingDistribution {
                                             zero = true;
                                             continue;
                                         }
-                                        let y = luminance(lookup::eval_nearest(table, wi, wo));
+                                        // wo = (so, 0, co): the cell from h's geometry.
+                                        let g = HalfGeometry {
+                                            theta_h_bin: i,
+                                            cos_theta_h: ct,
+                                            sin_theta_h: st,
+                                            cos_phi: cp,
+                                            sin_phi: sp,
+                                            sin_theta_o: wo.x,
+                                            cos_theta_o: wo.z,
+                                            wo_dot_h: d,
+                                        };
+                                        let y = luminance(lookup::eval_with_geometry(
+                                            table, &g, &cos_edges, wi, wo,
+                                        ));
                                         if y > 0.0 {
                                             nonzero = true;
                                         } else {
@@ -897,18 +910,11 @@ impl TableSampler {
     pub fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
         let (wi, pdf, geom) = self.dist.sample_with_geometry(wo_local, u)?;
         // A tabulated sample on the table's own θh bins knows its cell from its half vector.
-        let fast = match geom {
-            Some(g) if self.dist.n_th == self.dist.grid.theta_h_res => {
-                let i = g.theta_h_bin;
-                let (hi, lo) = (self.dist.cos_edges[i], self.dist.cos_edges[i + 1]);
-                lookup::sampled_cell(self.table.grid(), &g, hi, lo)
+        let value_rgb = match geom {
+            Some(g) => {
+                lookup::eval_with_geometry(&self.table, &g, &self.dist.cos_edges, wi, wo_local)
             }
-            _ => lookup::FastCell::Ambiguous,
-        };
-        let value_rgb = match fast {
-            lookup::FastCell::Cell(flat) => self.table.cell_rgb(flat).unwrap_or([0.0; 3]),
-            lookup::FastCell::Zero => [0.0; 3],
-            lookup::FastCell::Ambiguous => lookup::eval_nearest(&self.table, wi, wo_local),
+            None => lookup::eval_nearest(&self.table, wi, wo_local),
         };
         Some(BrdfSample {
             wi_local: wi,

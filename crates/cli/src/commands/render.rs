@@ -91,10 +91,13 @@ pub struct Args {
 /// Sampling strategy of `--path-trace`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum StrategyArg {
-    /// BRDF + environment sampling, power heuristic.
+    /// One sample per spp from the BRDF or the environment (probability chosen by a pilot),
+    /// balance heuristic (one-sample MIS).
     #[default]
     Mis,
-    /// BRDF + environment sampling, balance heuristic.
+    /// One BRDF and one environment sample per spp, power heuristic.
+    MisPower,
+    /// One BRDF and one environment sample per spp, balance heuristic.
     MisBalance,
     /// BRDF sampling only.
     Brdf,
@@ -207,12 +210,14 @@ fn path_trace(args: &Args, table: brdf_core::BrdfTable) -> Result<()> {
         spp: args.spp as usize,
         seed: args.seed,
         strategy: match args.strategy {
-            StrategyArg::Mis => Strategy::MisPower,
+            StrategyArg::Mis => Strategy::MisMixture,
+            StrategyArg::MisPower => Strategy::MisPower,
             StrategyArg::MisBalance => Strategy::MisBalance,
             StrategyArg::Brdf => Strategy::Brdf,
             StrategyArg::Light => Strategy::Light,
         },
         exposure_ev: args.exposure,
+        brdf_fraction: None,
     };
     let bar = indicatif::ProgressBar::new(args.size as u64);
     bar.set_style(
