@@ -133,8 +133,23 @@ pub fn hull(x: &[f64], n: usize, d: usize) -> Result<Facets, HullError> {
     )))
 }
 
+/// `Σ a_k·b_k` in index order (the same floating-point operations at every length; lengths 4–6
+/// are unrolled, the hull's dimensions in practice).
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(u, v)| u * v).sum()
+    #[inline(always)]
+    fn fixed<const N: usize>(a: &[f64], b: &[f64]) -> Option<f64> {
+        let a: &[f64; N] = a.try_into().ok()?;
+        let b: &[f64; N] = b.try_into().ok()?;
+        Some(a.iter().zip(b).map(|(u, v)| u * v).sum())
+    }
+    let fast = match a.len() {
+        5 => fixed::<5>(a, b),
+        4 => fixed::<4>(a, b),
+        6 => fixed::<6>(a, b),
+        _ => None,
+    };
+    fast.unwrap_or_else(|| a.iter().zip(b).map(|(u, v)| u * v).sum())
 }
 
 /// Centre of the bounding box and the largest deviation from it.
@@ -307,17 +322,25 @@ const PAIRED: u32 = 1 << 31;
 fn quickhull(z: &[f64], n: usize, d: usize, simplex: &[usize]) -> Result<RawFacets, String> {
     let mut qh = Qh::new(z, n, d, simplex)?;
     qh.run()?;
-    let mut verts = Vec::new();
-    for f in 0..qh.alive.len() {
-        if qh.alive[f] {
-            verts.extend_from_slice(&qh.verts[f * d..(f + 1) * d]);
-        }
+    // In the order the facets were created (slots are reused, so not in slot order).
+    let mut order: Vec<(u32, u32)> = (0..qh.alive.len())
+        .filter(|&f| qh.alive[f])
+        .map(|f| (qh.seq[f], f as u32))
+        .collect();
+    order.sort_unstable();
+    let mut verts = Vec::with_capacity(order.len() * d);
+    for &(_, f) in &order {
+        let f = f as usize;
+        verts.extend_from_slice(&qh.verts[f * d..(f + 1) * d]);
     }
     Ok(RawFacets { verts })
 }
 
 /// The Quickhull state: facets in struct-of-arrays form; facet `f`'s neighbour `neigh[f·d + k]`
-/// shares the ridge without vertex `verts[f·d + k]`.
+/// shares the ridge without vertex `verts[f·d + k]`. The slots of deleted facets are reused
+/// (Quickhull creates several times as many facets as it keeps: about 30 per point against 4 on
+/// the 5-D training sets), so that the arrays stay small; `seq` numbers the facets in the order
+/// they were created.
 struct Qh<'a> {
     z: &'a [f64],
     d: usize,
@@ -327,6 +350,10 @@ struct Qh<'a> {
     normal: Vec<f64>,
     offset: Vec<f64>,
     alive: Vec<bool>,
+    seq: Vec<u32>,
+    created: u32,
+    /// Slots of deleted facets, free for new ones.
+    free: Vec<u32>,
     outside: Vec<Vec<u32>>,
     furthest: Vec<(u32, f64)>,
     visible_mark: Vec<u32>,
@@ -344,19 +371,24 @@ impl<'a> Qh<'a> {
                 interior[k] += z[s * d + k] / simplex.len() as f64;
             }
         }
+        // The hull's facets (about 4 per point on the 5-D training sets) and a cone's worth.
+        let cap = 8 * n;
         let mut qh = Qh {
             z,
             d,
             interior,
-            verts: Vec::new(),
-            neigh: Vec::new(),
-            normal: Vec::new(),
-            offset: Vec::new(),
-            alive: Vec::new(),
-            outside: Vec::new(),
-            furthest: Vec::new(),
-            visible_mark: Vec::new(),
-            horizon_mark: Vec::new(),
+            verts: Vec::with_capacity(cap * d),
+            neigh: Vec::with_capacity(cap * d),
+            normal: Vec::with_capacity(cap * d),
+            offset: Vec::with_capacity(cap),
+            alive: Vec::with_capacity(cap),
+            seq: Vec::with_capacity(cap),
+            created: 0,
+            free: Vec::new(),
+            outside: Vec::with_capacity(cap),
+            furthest: Vec::with_capacity(cap),
+            visible_mark: Vec::with_capacity(cap),
+            horizon_mark: Vec::with_capacity(cap),
             epoch: 0,
             q: Vec::with_capacity(d * d),
             scratch: vec![0.0; d],
@@ -385,8 +417,13 @@ impl<'a> Qh<'a> {
         for &s in simplex {
             in_simplex[s] = true;
         }
+        let normals: Vec<f64> = ids
+            .iter()
+            .flat_map(|&f| qh.normal[f * d..(f + 1) * d].iter().copied())
+            .collect();
+        let offsets: Vec<f64> = ids.iter().map(|&f| qh.offset[f]).collect();
         for (p, _) in in_simplex.iter().enumerate().filter(|(_, s)| !**s) {
-            qh.assign(p as u32, &ids);
+            qh.assign(p as u32, &ids, &normals, &offsets);
         }
         Ok(qh)
     }
@@ -406,7 +443,6 @@ impl<'a> Qh<'a> {
         pencil: Option<(usize, usize, u32)>,
     ) -> Result<usize, String> {
         let d = self.d;
-        let id = self.alive.len();
         let mut nrm = std::mem::take(&mut self.scratch);
         let mut b = f64::NAN;
         if let Some((v, h, p)) = pencil {
@@ -448,24 +484,45 @@ impl<'a> Qh<'a> {
             nrm.iter_mut().for_each(|a| *a = -*a);
             b = -b;
         }
-        self.verts.extend_from_slice(vs);
-        self.neigh.extend(std::iter::repeat_n(NONE, d));
-        self.normal.extend_from_slice(&nrm);
+        let seq = self.created;
+        self.created += 1;
+        let id = if let Some(id) = self.free.pop() {
+            // A deleted facet's slot: its outside list was emptied, its marks are of past rounds.
+            let id = id as usize;
+            self.verts[id * d..(id + 1) * d].copy_from_slice(vs);
+            self.neigh[id * d..(id + 1) * d].fill(NONE);
+            self.normal[id * d..(id + 1) * d].copy_from_slice(&nrm);
+            self.offset[id] = b;
+            self.alive[id] = true;
+            self.seq[id] = seq;
+            self.furthest[id] = (NONE, 0.0);
+            id
+        } else {
+            self.verts.extend_from_slice(vs);
+            self.neigh.extend(std::iter::repeat_n(NONE, d));
+            self.normal.extend_from_slice(&nrm);
+            self.offset.push(b);
+            self.alive.push(true);
+            self.seq.push(seq);
+            self.outside.push(Vec::new());
+            self.furthest.push((NONE, 0.0));
+            self.visible_mark.push(0);
+            self.horizon_mark.push(0);
+            self.alive.len() - 1
+        };
         self.scratch = nrm;
-        self.offset.push(b);
-        self.alive.push(true);
-        self.outside.push(Vec::new());
-        self.furthest.push((NONE, 0.0));
-        self.visible_mark.push(0);
-        self.horizon_mark.push(0);
         Ok(id)
     }
 
-    /// Puts `p` in the outside set of the candidate it is farthest above (if any).
-    fn assign(&mut self, p: u32, candidates: &[usize]) {
+    /// Puts `p` in the outside set of the candidate facet it is farthest above (if any; of equal
+    /// distances the first). `normals` and `offsets` are the candidates' hyperplanes, copied
+    /// together.
+    fn assign(&mut self, p: u32, candidates: &[usize], normals: &[f64], offsets: &[f64]) {
+        let d = self.d;
+        let zp = &self.z[p as usize * d..(p as usize + 1) * d];
         let mut best = (usize::MAX, VISIBLE_EPS);
-        for &f in candidates {
-            let dist = self.dist(f, p);
+        for ((&f, nr), b) in candidates.iter().zip(normals.chunks_exact(d)).zip(offsets) {
+            let dist = dot(nr, zp) - b;
             if dist > best.1 {
                 best = (f, dist);
             }
@@ -481,18 +538,23 @@ impl<'a> Qh<'a> {
 
     fn run(&mut self) -> Result<(), String> {
         let d = self.d;
-        let mut pending: Vec<usize> = (0..self.alive.len())
+        // Facets with outside points, with their `seq` (a slot reused since is another facet).
+        let mut pending: Vec<(usize, u32)> = (0..self.alive.len())
             .filter(|&f| !self.outside[f].is_empty())
+            .map(|f| (f, self.seq[f]))
             .collect();
         let mut visible = Vec::new();
         let mut horizon: Vec<(usize, usize)> = Vec::new();
         let mut new_facets = Vec::new();
         let mut keys: Vec<u32> = Vec::new();
+        let mut hashes: Vec<u64> = Vec::new();
         let mut entries: Vec<(usize, usize)> = Vec::new();
         let mut table: Vec<u32> = Vec::new();
         let mut vs = vec![0u32; d];
-        while let Some(start) = pending.pop() {
-            if !self.alive[start] || self.outside[start].is_empty() {
+        let mut orphans: Vec<u32> = Vec::new();
+        let (mut cone_n, mut cone_b) = (Vec::new(), Vec::new());
+        while let Some((start, seq)) = pending.pop() {
+            if !self.alive[start] || self.seq[start] != seq || self.outside[start].is_empty() {
                 continue;
             }
             let p = self.furthest[start].0;
@@ -551,38 +613,45 @@ impl<'a> Qh<'a> {
                 self.neigh[nb * d + back] = f as u32;
                 new_facets.push(f);
             }
-            // Link the new facets to each other across the ridges through p.
+            // Link the new facets to each other across the ridges through p. A ridge's key is
+            // its vertices other than p (sorted, as the facet's), with their hash.
             keys.clear();
             entries.clear();
+            hashes.clear();
             for &f in &new_facets {
                 for k in 0..d {
                     if self.verts[f * d + k] == p {
                         continue;
                     }
+                    let mut h = 0xcbf2_9ce4_8422_2325u64;
                     for s in 0..d {
-                        if s != k {
-                            keys.push(self.verts[f * d + s]);
+                        let u = self.verts[f * d + s];
+                        if s != k && u != p {
+                            keys.push(u);
+                            h = (h ^ u64::from(u)).wrapping_mul(0x0000_0100_0000_01b3);
                         }
                     }
                     entries.push((f, k));
+                    hashes.push(h ^ (h >> 29));
                 }
             }
             if !entries.len().is_multiple_of(2) {
                 return Err("odd number of cone ridges".into());
             }
-            let kl = d - 1;
+            let kl = d - 2;
             // Pair equal keys in an open-addressing hash table (a third equal key, or one left
             // unpaired, means the cone is not a closed ring of ridges).
             let key = |e: u32| &keys[e as usize * kl..(e as usize + 1) * kl];
+            let same = |a: u32, b: u32| {
+                hashes[a as usize] == hashes[b as usize]
+                    && key(a).iter().zip(key(b)).all(|(u, v)| u == v)
+            };
             let cap = (2 * entries.len()).next_power_of_two().max(4);
             table.clear();
             table.resize(cap, NONE);
             let mut paired = 0;
             for e in 0..entries.len() as u32 {
-                let h = key(e).iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &v| {
-                    (h ^ u64::from(v)).wrapping_mul(0x0000_0100_0000_01b3)
-                });
-                let mut slot = (h ^ (h >> 29)) as usize & (cap - 1);
+                let mut slot = hashes[e as usize] as usize & (cap - 1);
                 loop {
                     let t = table[slot];
                     if t == NONE {
@@ -590,7 +659,7 @@ impl<'a> Qh<'a> {
                         break;
                     }
                     let other = t & !PAIRED;
-                    if key(other) == key(e) {
+                    if same(other, e) {
                         if t & PAIRED != 0 {
                             return Err("cone ridge shared by more than two facets".into());
                         }
@@ -609,21 +678,30 @@ impl<'a> Qh<'a> {
                 return Err("cone ridge not shared by exactly two facets".into());
             }
             // Reassign the outside points of the visible facets.
-            let mut orphans = Vec::new();
+            orphans.clear();
             for &v in &visible {
                 self.alive[v] = false;
                 orphans.append(&mut self.outside[v]);
             }
+            cone_n.clear();
+            cone_b.clear();
+            for &f in &new_facets {
+                cone_n.extend_from_slice(&self.normal[f * d..(f + 1) * d]);
+                cone_b.push(self.offset[f]);
+            }
             for &q in &orphans {
                 if q != p {
-                    self.assign(q, &new_facets);
+                    self.assign(q, &new_facets, &cone_n, &cone_b);
                 }
             }
             for &f in &new_facets {
                 if !self.outside[f].is_empty() {
-                    pending.push(f);
+                    pending.push((f, self.seq[f]));
                 }
             }
+            // The visible facets' slots are free for the next cone (in reverse, so that the
+            // first visible slot is reused first).
+            self.free.extend(visible.iter().rev().map(|&v| v as u32));
         }
         Ok(())
     }
@@ -694,11 +772,15 @@ fn refit(
                 *s += c * v;
             }
         }
+        // The largest slack (a plain reduction, kept apart from the pushes so that it stays in a
+        // register), then the points on the facet.
         let mut w = f64::NEG_INFINITY;
-        for (c, &s) in slack.iter().enumerate() {
+        for &s in &slack {
             if s > w {
                 w = s;
             }
+        }
+        for (c, &s) in slack.iter().enumerate() {
             if s >= -FACET_TOL {
                 near.push((f as u32, check[c] as u32));
             }
