@@ -46,8 +46,9 @@ common=(--headless --no-sandbox --disable-gpu --hide-scrollbars --disable-extens
     >/dev/null 2>&1
 # The whole page: a window as tall as the document (Chromium has no full-page flag in headless
 # screenshot mode); the height comes from the page's own layout via --dump-dom is not possible,
-# so use a generous fixed height (the report is about 9000 CSS px at 1280 wide).
-full_h=${REPORT_SCREENSHOT_HEIGHT:-9600}
+# so use a generous fixed height (the MERL report is about 11000 CSS px at 1280 wide;
+# REPORT_SCREENSHOT_HEIGHT overrides).
+full_h=${REPORT_SCREENSHOT_HEIGHT:-14000}
 "$browser" "${common[@]}" --window-size="$w,$full_h" --screenshot="$prefix-full.png" "$url" \
     >/dev/null 2>&1
 

@@ -112,7 +112,11 @@ fn report_on_the_coarse_grid_is_a_complete_offline_page() {
         doc.errors
     );
     let sel = |s: &str| Selector::parse(s).unwrap();
-    assert_eq!(doc.select(&sel("script")).count(), 0, "the page has a script");
+    assert_eq!(
+        doc.select(&sel("script")).count(),
+        0,
+        "the page has a script"
+    );
     for (tag, attr) in [("img", "src"), ("link", "href"), ("a", "href")] {
         for e in doc.select(&sel(tag)) {
             if let Some(u) = e.value().attr(attr) {
@@ -186,5 +190,8 @@ fn report_on_the_coarse_grid_is_a_complete_offline_page() {
         .filter(|s| s["specularity"].as_f64().unwrap() < thr)
         .count();
     assert_eq!(spec.len(), 100);
-    assert_eq!(json["fig4-6"]["diffuse_count"].as_u64(), Some(diffuse as u64));
+    assert_eq!(
+        json["fig4-6"]["diffuse_count"].as_u64(),
+        Some(diffuse as u64)
+    );
 }

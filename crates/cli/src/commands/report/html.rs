@@ -81,7 +81,7 @@ figcaption{font-size:.85em;color:#444;max-width:560px;margin:2px auto 0}\
 table{border-collapse:collapse;margin:8px 0 18px;font-size:.88em}\
 caption{text-align:left;font-weight:600;padding:4px 0}\
 th,td{border:1px solid #d6d6d6;padding:3px 8px;text-align:left}th{background:#f2f2f2}\
-td.num{text-align:right;font-variant-numeric:tabular-nums}tbody tr:nth-child(even){background:#fafafa}";
+td.num,th.num{text-align:right;font-variant-numeric:tabular-nums}tbody tr:nth-child(even){background:#fafafa}";
 
 /// Whether a cell is a number (with an optional unit), to right-align it.
 fn is_number(c: &str) -> bool {
@@ -162,8 +162,12 @@ pub fn write_page(path: &Path, title: &str, intro: &[String], sections: &[Sectio
                 "<table>\n<caption>{}</caption>\n<thead><tr>",
                 esc(&t.caption)
             );
-            for c in &t.header {
-                let _ = write!(h, "<th>{}</th>", esc(c));
+            for (i, c) in t.header.iter().enumerate() {
+                // A column of numbers gets a right-aligned header too.
+                let numeric = !t.rows.is_empty()
+                    && t.rows.iter().all(|r| r.get(i).is_none_or(|c| is_number(c)));
+                let class = if numeric { " class=\"num\"" } else { "" };
+                let _ = write!(h, "<th{class}>{}</th>", esc(c));
             }
             let _ = writeln!(h, "</tr></thead>\n<tbody>");
             for r in &t.rows {

@@ -791,7 +791,7 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
                 srow.push(Figure::new(
                     sf,
                     format!("step {} slice ({b} basis)", i + 1),
-                    290,
+                    360,
                 ));
             }
             rows.push(r);
