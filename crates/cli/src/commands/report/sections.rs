@@ -683,7 +683,7 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
                     .iter()
                     .flat_map(|o| o.switches.iter())
                     .filter(|e| e.to == cur.basis)
-                    .map(|e| (e.x_to, format!("switch {}→{}", e.from, e.to)))
+                    .map(|e| (e.x_to, format!("switch {} to {}", e.from, e.to)))
                     .chain([(cur.x(), format!("step {i}"))])
                     .collect();
                 let axes = (0, 1);
