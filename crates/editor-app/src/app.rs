@@ -31,6 +31,10 @@ pub enum Models {
 pub(crate) struct EnvState {
     /// The map split for lighting (its smooth part is what the GPU gets).
     pub(crate) lighting: crate::preview::env_light::EnvLighting,
+    /// The whole map (what the path-traced preview integrates).
+    pub(crate) map: Arc<EnvMap>,
+    /// Bumped when the map changes.
+    pub(crate) generation: u64,
     pub(crate) uploaded: bool,
     pub(crate) path: Option<PathBuf>,
     /// The path field's text.
@@ -67,6 +71,9 @@ impl FrameStats {
         Some(v[v.len() / 2])
     }
 }
+
+/// How long a changed scene must stay unchanged before the path-traced preview restarts.
+pub const PATH_TRACE_SETTLE: Duration = Duration::from_millis(150);
 
 /// Sizes of the scaled views, points.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -161,6 +168,13 @@ pub struct EditorApp {
     pending_window_size: Option<[f32; 2]>,
     /// The working folder outputs default to.
     working_dir: PathBuf,
+    /// The path-traced preview (refined in the background when [`UiState::path_traced`]).
+    pub path_traced: crate::preview::path_trace::PathTracedPreview,
+    /// Pixels of the path-traced image's side (the sphere's, capped).
+    path_traced_px: usize,
+    /// A changed scene and since when it has not changed again (the path-traced preview
+    /// restarts once it has settled).
+    path_traced_pending: Option<(u64, Instant)>,
 }
 
 /// An error as one line: the context chain joined by ": ", without a cause repeated when the
@@ -203,6 +217,12 @@ impl EditorApp {
         if options.show_timings {
             ui_state.show_details = true;
         }
+        if options.environment {
+            ui_state.env_enabled = true;
+        }
+        if options.path_traced {
+            ui_state.path_traced = true;
+        }
         if let Some(rs) = &render_state {
             let mut r = crate::preview::sphere::SphereRenderer::new(
                 &rs.device,
@@ -225,6 +245,7 @@ impl EditorApp {
                 move |p| backend::real::load_models(grid, cache.as_deref(), p),
             ))
         };
+        let sky = EnvMap::procedural_sky(256);
         let mut app = EditorApp {
             ui_state,
             session: Session::default(),
@@ -244,9 +265,9 @@ impl EditorApp {
             edited_slot_original: None,
             gpu_reconstruction: options.gpu_reconstruction,
             env: EnvState {
-                lighting: crate::preview::env_light::split_environment(&EnvMap::procedural_sky(
-                    256,
-                )),
+                lighting: crate::preview::env_light::split_environment(&sky),
+                map: Arc::new(sky),
+                generation: 0,
                 uploaded: false,
                 path: None,
                 text: String::new(),
@@ -260,6 +281,9 @@ impl EditorApp {
             pending_window_size: options.window_size,
             ctx,
             working_dir: std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")),
+            path_traced: Default::default(),
+            path_traced_px: 0,
+            path_traced_pending: None,
         };
         if let Some(p) = app.ui_state.env_path.clone() {
             app.load_env(&p);
@@ -477,6 +501,8 @@ impl EditorApp {
         match EnvMap::load_exr(path) {
             Ok(m) => {
                 self.env.lighting = crate::preview::env_light::split_environment(&m);
+                self.env.map = Arc::new(m);
+                self.env.generation += 1;
                 self.env.uploaded = false;
                 self.env.path = Some(path.to_path_buf());
                 self.env.text = path.display().to_string();
@@ -792,6 +818,7 @@ impl EditorApp {
             self.apply(a);
         }
         self.bench_step(&ctx);
+        self.update_path_trace(&ctx);
         // Upload what the actions changed now, so this frame's paint shows the edit.
         self.sync_gpu();
         self.bench_frame_end(frame_start);
@@ -843,7 +870,93 @@ impl EditorApp {
         panels::status::status_bar(ui, &inputs, &mut self.ui_state.show_details)
     }
 
+    /// The scene the path-traced preview shows now: its key and how to build it.
+    fn path_trace_key(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let s = &self.ui_state;
+        let mut h = std::hash::DefaultHasher::new();
+        (
+            self.session.original_version,
+            self.session.edited_version,
+            s.light_dir.map(f32::to_bits),
+            s.light_intensity.to_bits(),
+            s.fill_light,
+            s.env_enabled,
+            s.env_intensity.to_bits(),
+            self.env.generation,
+            self.path_traced_px,
+        )
+            .hash(&mut h);
+        h.finish()
+    }
+
+    /// Restart, pause or poll the path-traced preview: a new scene starts a background
+    /// refinement once it has not changed for [`PATH_TRACE_SETTLE`] and no pointer button is
+    /// down (a drag, or edits from keys or the benchmark every frame, pause it: the last image
+    /// stays); the frame itself only uploads the newest estimate. The one cost left on a frame
+    /// is the edited table itself, built once per settled edit when the backend has not built
+    /// it yet (`edit_table_ms`); sampler and rendering are on the worker.
+    pub fn update_path_trace(&mut self, ctx: &egui::Context) {
+        if !self.ui_state.path_traced || self.path_traced_px == 0 {
+            self.path_traced.refinement = None;
+            return;
+        }
+        let key = self.path_trace_key();
+        let current = self.path_traced.refinement.as_ref().map(|r| r.key);
+        if current != Some(key) {
+            // Cancel the stale refinement at once (it would compete with the drag).
+            self.path_traced.refinement = None;
+            let now = Instant::now();
+            let since = match self.path_traced_pending {
+                Some((k, t)) if k == key => t,
+                _ => {
+                    self.path_traced_pending = Some((key, now));
+                    now
+                }
+            };
+            let dragging = ctx.input(|i| i.pointer.any_down());
+            let settled = now.duration_since(since) >= PATH_TRACE_SETTLE;
+            if !settled || dragging {
+                ctx.request_repaint_after(PATH_TRACE_SETTLE);
+            } else if let Some(table) = self.session.edited() {
+                self.path_traced_pending = None;
+                let s = &self.ui_state;
+                let mut lights = vec![(s.light_dir, [s.light_intensity; 3])];
+                let params = self.shade_params();
+                if s.fill_light
+                    && let Some(fill) = params.lights.get(1)
+                {
+                    lights.push((fill.dir_view, fill.irradiance_rgb));
+                }
+                let env = s.env_enabled.then(|| {
+                    let k = s.env_intensity;
+                    let m = &self.env.map;
+                    Arc::new(brdf_core::envmap::EnvMap {
+                        width: m.width,
+                        height: m.height,
+                        rgb: m.rgb.iter().map(|c| c.map(|v| v * k)).collect(),
+                    })
+                });
+                let scene = crate::preview::path_trace::Scene {
+                    table,
+                    env,
+                    lights,
+                    size: self.path_traced_px,
+                };
+                self.path_traced.refinement = Some(crate::preview::path_trace::Refinement::start(
+                    key,
+                    scene,
+                    self.ctx.clone(),
+                ));
+            }
+        }
+        self.path_traced
+            .update_texture(ctx, self.ui_state.exposure_ev);
+    }
+
     fn preview_section(&mut self, ui: &mut egui::Ui, side: f32) -> Vec<Action> {
+        self.path_traced_px =
+            ((side * ui.ctx().pixels_per_point()).round() as usize).clamp(16, 256);
         let params = self.shade_params();
         let fmt = self
             .render_state
@@ -863,6 +976,21 @@ impl EditorApp {
             gpu: self.render_state.is_some(),
             side,
             refining: self.preview_refining(),
+            path_traced: self
+                .ui_state
+                .path_traced
+                .then(|| {
+                    self.path_traced.texture.as_ref().map(|t| {
+                        let current = self.path_traced.shown_key == Some(self.path_trace_key());
+                        panels::preview::PathTracedView {
+                            texture: t.id(),
+                            spp: self.path_traced.shown_spp,
+                            refining: self.path_traced.refining(),
+                            stale: !current,
+                        }
+                    })
+                })
+                .flatten(),
         };
         let (actions, rects) =
             panels::preview::preview_panel(ui, &inputs, &mut self.ui_state, &mut self.env.text);

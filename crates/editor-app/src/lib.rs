@@ -70,6 +70,10 @@ pub struct AppOptions {
     /// (default). Off, every edit builds the table on the CPU and uploads it (17.5 MB on the
     /// MERL grid).
     pub gpu_reconstruction: bool,
+    /// Start with the environment lighting on (`--environment`).
+    pub environment: bool,
+    /// Start with the path-traced preview on (`--path-traced`).
+    pub path_traced: bool,
 }
 
 impl Default for AppOptions {
@@ -86,6 +90,8 @@ impl Default for AppOptions {
             cache_dir: None,
             host_clears_background: false,
             gpu_reconstruction: true,
+            environment: false,
+            path_traced: false,
         }
     }
 }

@@ -4,7 +4,9 @@
 //! `--open PATH` (MERL file to open), `--fresh` (ignore the saved UI state),
 //! `--preview-size POINTS`, `--window-size WxH`, `--bench-frames N` (move a slider for N frames, print timings, quit;
 //! with `SOFTPCA_BENCH_REPAINT_ONLY=1` it only repaints, the baseline without edits),
-//! `--cpu-tables` (preview edits from CPU-built tables instead of evaluating the basis on the GPU).
+//! `--cpu-tables` (preview edits from CPU-built tables instead of evaluating the basis on the GPU),
+//! `--environment` (start with the environment lighting on), `--path-traced` (start with the
+//! edited sphere path traced on the CPU, refined in the background).
 
 use anyhow::bail;
 use softpca_editor::{AppOptions, run_native, state::MaterialSource};
@@ -24,6 +26,8 @@ fn main() -> anyhow::Result<()> {
             "--coarse" => options.grid = Some(brdf_core::Grid::COARSE),
             "--fresh" => options.restore_state = false,
             "--cpu-tables" => options.gpu_reconstruction = false,
+            "--environment" => options.environment = true,
+            "--path-traced" => options.path_traced = true,
             "--bench-frames" => match args.next().and_then(|n| n.parse().ok()) {
                 Some(n) => options.bench_frames = Some(n),
                 None => bail!("--bench-frames needs a frame count"),
@@ -55,7 +59,8 @@ fn main() -> anyhow::Result<()> {
                 println!(
                     "softpca-editor [--demo-backend] [--coarse] [--fresh] \
                      [--material NAME | --analytic NAME | --open PATH] [--preview-size POINTS] \
-                     [--window-size WxH] [--bench-frames N] [--cpu-tables]"
+                     [--window-size WxH] [--bench-frames N] [--cpu-tables] [--environment] \
+                     [--path-traced]"
                 );
                 return Ok(());
             }

@@ -92,6 +92,9 @@ pub struct UiState {
     pub env_path: Option<PathBuf>,
     /// Environment light multiplier.
     pub env_intensity: f32,
+    /// Show the edited sphere path traced on the CPU (refined in the background while idle)
+    /// instead of the GPU preview.
+    pub path_traced: bool,
     /// Side by side or split.
     pub compare: CompareMode,
     /// Split mode: where the wipe divides the sphere (0 = all edited, 1 = all original),
@@ -137,6 +140,7 @@ impl Default for UiState {
             env_enabled: false,
             env_path: None,
             env_intensity: 1.0,
+            path_traced: false,
             compare: CompareMode::SideBySide,
             split: 0.5,
             plot_scale: PlotScale::Auto,

@@ -19,6 +19,50 @@ pub struct PreviewInputs {
     pub side: f32,
     /// The environment is still being refined (more samples on the next frames).
     pub refining: bool,
+    /// The path-traced image to show for the edited sphere (when that view is on and an
+    /// estimate exists).
+    pub path_traced: Option<PathTracedView>,
+}
+
+/// The path-traced image of the edited sphere.
+#[derive(Clone, Copy, Debug)]
+pub struct PathTracedView {
+    /// Its texture.
+    pub texture: egui::TextureId,
+    /// Environment samples per pixel so far.
+    pub spp: usize,
+    /// More samples are coming.
+    pub refining: bool,
+    /// It shows an earlier state (the scene changed; it restarts when the pointer is released).
+    pub stale: bool,
+}
+
+/// The path-traced image in a `side`-point square that, like a sphere, moves the light when
+/// dragged.
+fn path_traced_widget(
+    ui: &mut egui::Ui,
+    side: f32,
+    view: &PathTracedView,
+) -> (egui::Response, Option<[f32; 2]>) {
+    let (rect, response) =
+        ui.allocate_exact_size(egui::vec2(side, side), egui::Sense::click_and_drag());
+    ui.painter().image(
+        view.texture,
+        rect,
+        egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+        egui::Color32::WHITE,
+    );
+    let mut ndc = None;
+    if (response.dragged() || response.clicked() || response.is_pointer_button_down_on())
+        && let Some(pos) = response.interact_pointer_pos()
+    {
+        let half = rect.width() * 0.5;
+        ndc = Some([
+            (pos.x - rect.center().x) / half,
+            -(pos.y - rect.center().y) / half,
+        ]);
+    }
+    (response, ndc)
 }
 
 /// Draw the preview panel; `env_text` is the environment path field's text. Returns the actions
@@ -41,17 +85,38 @@ pub fn preview_panel(
                     (Slot::Edited, "B edited", "The material after your edits"),
                 ] {
                     ui.vertical(|ui| {
-                        let (r, ndc) = sphere_widget(
-                            ui,
-                            side,
-                            slot,
-                            inputs.uniforms[slot as usize],
-                            inputs.gpu,
-                        );
+                        let traced = inputs.path_traced.filter(|_| slot == Slot::Edited);
+                        let (r, ndc) = match &traced {
+                            Some(v) => path_traced_widget(ui, side, v),
+                            None => sphere_widget(
+                                ui,
+                                side,
+                                slot,
+                                inputs.uniforms[slot as usize],
+                                inputs.gpu,
+                            ),
+                        };
                         rects.push(r.rect);
                         r.on_hover_text(format!("{tip}. Drag to move the light."));
                         drag = drag.or(ndc);
-                        ui.label(label);
+                        match traced {
+                            Some(v) => {
+                                let state = if v.stale {
+                                    "waiting for the drag to end"
+                                } else if v.refining {
+                                    "refining"
+                                } else {
+                                    "done"
+                                };
+                                ui.label(format!("{label}, path traced: {} spp, {state}", v.spp))
+                                    .on_hover_text(
+                                        "Monte Carlo rendering on the CPU (importance sampling                                          of the table and of the environment), refined in the                                          background while you are not dragging",
+                                    );
+                            }
+                            None => {
+                                ui.label(label);
+                            }
+                        }
                     });
                 }
             });
@@ -95,6 +160,11 @@ pub fn preview_panel(
             .on_hover_text("Add a dim second light from the opposite side");
     });
     ui.horizontal_wrapped(|ui| {
+        ui.checkbox(&mut s.path_traced, "path traced")
+            .on_hover_text(
+                "Show the edited sphere (B) rendered by Monte Carlo path tracing on the CPU, which \
+             sharpens in the background while you are not dragging (side by side view)",
+            );
         ui.checkbox(&mut s.env_enabled, "environment")
             .on_hover_text(
                 "Light the spheres with a whole sky (all directions, not just the key light) and \

@@ -3,6 +3,7 @@
 
 pub mod env_light;
 pub mod envmap;
+pub mod path_trace;
 pub mod sphere;
 
 use sphere::{Slot, SphereCallback, SphereUniforms};
