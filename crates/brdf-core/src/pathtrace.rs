@@ -119,12 +119,18 @@ fn luminance3(v: [f64; 3]) -> f64 {
 /// is ever switched off: the mixture stays defensive).
 pub const BRDF_FRACTIONS: [f64; 11] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95];
 
+/// Cost of an environment sample relative to a BRDF sample in the mixture (its CDF searches
+/// over the map's rows and columns and its trigonometry, plus the BRDF's eval and pdf, against
+/// the BRDF sample, an environment lookup and pdf): measured 1.75–2 on the MERL grid with a
+/// 1024×512 map (`mis_study`'s light-only vs BRDF-only CPU time per spp).
+pub const ENV_COST: f64 = 2.0;
+
 /// [`Strategy::MisMixture`]'s BRDF-sample probability for this sphere, material and
-/// environment: on a 12×12 grid of pilot pixels, 16 stratified samples of each technique
+/// environment: on a 12×12 grid of pilot pixels, 64 stratified samples of each technique
 /// estimate `∫ g²/p_c` (`g` = luminance of `f·L·cos θi`, `p_c = c·p_brdf + (1−c)·p_env`) by
 /// importance weights against `½(p_brdf + p_env)` for every candidate `c` at once; the `c`
-/// with the lowest sum over the pixels (the image's squared error per sample, both techniques
-/// costing about the same) wins. Deterministic in `seed`.
+/// with the lowest sum over the pixels times the cost of a sample, `c + ENV_COST·(1−c)` (the
+/// squared error at equal time), wins. Deterministic in `seed`.
 pub fn choose_brdf_fraction(
     sampler: &TableSampler,
     env: &EnvMap,
@@ -133,7 +139,7 @@ pub fn choose_brdf_fraction(
     seed: u64,
 ) -> f64 {
     const GRID: usize = 12;
-    const STRATA: usize = 4; // 4×4 per technique
+    const STRATA: usize = 8; // 8×8 per technique
     let n = size.max(1);
     let sums: Vec<[f64; BRDF_FRACTIONS.len()]> = (0..GRID * GRID)
         .into_par_iter()
@@ -194,6 +200,9 @@ pub fn choose_brdf_fraction(
         for (t, v) in total.iter_mut().zip(s) {
             *t += v;
         }
+    }
+    for (t, c) in total.iter_mut().zip(BRDF_FRACTIONS) {
+        *t *= c + ENV_COST * (1.0 - c);
     }
     total
         .iter()
