@@ -355,10 +355,21 @@ fn check_run(
         }
         last = v;
         assert_valid(t, &format!("{name} step {i}"));
+        // The edit may not add a ring beyond what its basis already draws for the original
+        // itself: the full basis' 5-PC reconstruction of a diffuse material has the paper's dark
+        // halo (delrin: 0.20), which an edit in that basis inherits once the residual fades.
+        let basis = o.state.basis;
+        let own = ring_rise(
+            &r.session
+                .models()
+                .basis(basis)
+                .reconstruct(r.session.origin(basis)),
+        );
         let rise = ring_rise(t);
         assert!(
-            rise <= base_rise.max(0.0) + 0.2,
-            "{name} step {i}: ring/halo in the θh profile (rise {rise:.3}, original {base_rise:.3})"
+            rise <= base_rise.max(own).max(0.0) + 0.2,
+            "{name} step {i}: ring/halo in the θh profile (rise {rise:.3}, original {base_rise:.3}, \
+             the {basis} basis' own reconstruction {own:.3})"
         );
         for e in &o.switches {
             assert!(
@@ -571,15 +582,21 @@ fn delrin_bright_down_lowers_albedo_keeps_character() {
     let y = |c: [f64; 3]| softpca::lab::y_of_rgb(c);
     assert!(y(a1) < 0.9 * y(a0), "albedo {:.3} → {:.3}", y(a0), y(a1));
     // Darker is less specular: a switch to soft may follow, but only by the paper's rule (the
-    // specularity crossing below 0.35), never by a jump.
+    // specularity crossing below 0.35, or back above 0.4), never by a jump.
     assert_eq!(start, BasisKind::Full);
     for o in &r.outcomes {
+        // Holding the original's (specular) attributes may lift the specularity back over 0.4
+        // in the soft basis; that switch back is the paper's rule too.
         for e in &o.switches {
-            assert_eq!(e.to, BasisKind::Soft, "delrin: {visited:?}");
+            let (level, ok) = match e.to {
+                BasisKind::Soft => (0.35, e.specularity <= 0.35 + 1e-6),
+                BasisKind::Full => (0.4, e.specularity >= 0.4 - 1e-6),
+            };
             assert!(
-                e.reason == SwitchReason::Threshold && e.specularity <= 0.35 + 1e-6,
-                "delrin: switch {:?} at specularity {}",
+                e.reason == SwitchReason::Threshold && ok,
+                "delrin: switch {:?} to {} at specularity {} (threshold {level}; {visited:?})",
                 e.reason,
+                e.to,
                 e.specularity
             );
         }

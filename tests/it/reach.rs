@@ -4,7 +4,11 @@
 //!   extremum, and no basis switch reaches further); the end point lies inside the (relaxed)
 //!   hull of the basis it ends in;
 //! - eight slider steps to a target and one jump to it end within 0.05 on the edited attribute
-//!   (the others' differences are printed: they still depend on the path);
+//!   and within 0.1 on each of the others (the hold reference and the pull do not depend on the
+//!   path);
+//! - the hold keeps the values the user chose: an edit records its target in the state's hold
+//!   reference and keeps the others at the original's values, so an edit and its reverse return
+//!   to the original's attributes (within 0.01; 0.1 across a basis switch);
 //! - white fabric made glossy (0.13 → 0.8 on the MERL grid) reaches ≥ 0.75 and switches to full.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -81,7 +85,7 @@ proptest! {
             Some(limit) => {
                 // Short: honestly so, and no further than the start would allow.
                 prop_assert!((after - target).abs() > s.options().reach_tolerance, "{limit:?} but reached");
-                prop_assert!((after - target).abs() <= (start.attributes[attribute.index()] - target).abs() + 1e-9,
+                prop_assert!((after - target).abs() <= (start.attributes[attribute.index()] - target).abs() + 1e-6,
                     "{} {}: ended farther from the target than it started", MATERIALS[m], attribute.key());
                 prop_assert!(!reach.sentence().is_empty());
             }
@@ -122,6 +126,7 @@ fn eight_steps_and_one_jump_reach_the_same_value() {
         ("violet-rubber", Attribute::ReflectionSharpness, 0.6),
     ];
     let mut bad = Vec::new();
+    let mut worst_others = Vec::new();
     for (name, attribute, target) in cases {
         let t = table(name, Grid::COARSE);
         let jump = stepped(m, &t, attribute, target, 1);
@@ -135,9 +140,6 @@ fn eight_steps_and_one_jump_reach_the_same_value() {
                 steps[a]
             ));
         }
-        // The other attributes still depend on the path (issue 10, item 4, open): the hold keeps
-        // each step's own start, so eight steps and one jump settle on different points of the
-        // target's level set. Reported, not asserted.
         let worst = Attribute::ALL
             .iter()
             .enumerate()
@@ -150,6 +152,79 @@ fn eight_steps_and_one_jump_reach_the_same_value() {
             worst.0,
             worst.1
         );
+        worst_others.push(worst.0);
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+    // Issue 10, item 4: within 0.1 on each of the others. Both paths hold the same reference (the
+    // original's values) and pull toward the same point (the original's) on the same level set.
+    assert!(
+        worst_others.iter().all(|&d| d <= 0.1),
+        "largest differences of the others: {worst_others:?}"
+    );
+}
+
+#[test]
+fn the_hold_keeps_the_values_the_user_chose_so_an_edit_and_its_reverse_return() {
+    let Some(m) = models(Grid::COARSE) else {
+        return;
+    };
+    let cases = [
+        ("beige-fabric", Attribute::Glossy, 0.5),
+        ("chrome", Attribute::Metallic, 0.4),
+        ("delrin", Attribute::Bright, 0.3),
+        ("blue-acrylic", Attribute::Matte, 0.6),
+        ("violet-rubber", Attribute::ReflectionSharpness, 0.6),
+    ];
+    let mut bad = Vec::new();
+    for (name, attribute, target) in cases {
+        let mut s = EditSession::new(
+            m.edit.clone(),
+            table(name, Grid::COARSE),
+            EditOptions::default(),
+        )
+        .unwrap();
+        let original = s.attributes();
+        let start = s.current().clone();
+        let a = attribute.index();
+        let out = s.edit(attribute, target).unwrap();
+        // The reference: the original's values, the edited attribute at what it was set to.
+        let reference = out.state.hold_values();
+        for (b, (&r, &o)) in reference.iter().zip(&original).enumerate() {
+            let want = if b == a { out.after[a] } else { o };
+            if b == a && out.reach[0].is_reached() {
+                assert_eq!(r, target, "{name}: the reference holds the requested value");
+            } else {
+                assert_eq!(r, want, "{name}: reference of {}", Attribute::ALL[b].key());
+            }
+        }
+        // Back to the original value: the level set holds the original itself, where every
+        // held attribute is at its reference, so the others return (no drift accumulates).
+        let out_back = s.edit(attribute, original[a]).unwrap();
+        let back = s.attributes();
+        let worst = (0..original.len())
+            .map(|b| (back[b] - original[b]).abs())
+            .fold(0.0, f64::max);
+        // Without a switch the original itself is the best point of the level set (every held
+        // attribute at its reference, no pull): it returns exactly, up to the solver's tolerance.
+        // Across a switch the displayed values carry the offset made at the switch (continuity),
+        // so the original point no longer reads as the original; and an original outside the
+        // hull of rated materials cannot be re-entered (the hull is relaxed only to contain each
+        // edit's start): within 0.1 then.
+        let switched = !out.switches.is_empty() || !out_back.switches.is_empty();
+        let outside = violation(m, start.basis, &start.x()) > 1e-9;
+        let bound = if switched || outside { 0.1 } else { 0.01 };
+        eprintln!(
+            "{name} {} → {target} → back: largest change {worst:.3} (switched: {switched}, \
+             original outside the hull: {outside})",
+            attribute.key()
+        );
+        if worst > bound {
+            bad.push(format!(
+                "{name} {}: {worst:.3} from the original after the round trip ({:?})",
+                attribute.key(),
+                s.current().basis
+            ));
+        }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }

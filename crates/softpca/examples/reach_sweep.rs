@@ -3,7 +3,9 @@
 //! to go skipped), one edit each from the start, with the hold on (default) and off.
 //!
 //! `cargo run --release -p softpca --example reach_sweep -- [--coarse] [--json] [--cases FILE.json]
-//! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N] [-v]`
+//! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N]
+//! [--paths N] [--global-hold-start] [-v]`; `--paths 8` also reaches every target in 8 steps and compares the end with
+//! the one jump (issue 10, item 4).
 use brdf_core::sources::SourceKind;
 use brdf_core::{Grid, TabulateOptions};
 use softpca::edit::EditOptions;
@@ -68,6 +70,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(w) = value("--pull").and_then(|v| v.parse().ok()) {
         base.pull = w;
     }
+    base.global_hold_start = flag("--global-hold-start");
     if let Some(w) = value("--max-iters").and_then(|v| v.parse().ok()) {
         base.solver.max_iters = w;
     }
@@ -86,6 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = std::time::Instant::now();
         let params = SweepParams {
             options,
+            path_steps: value("--paths").and_then(|v| v.parse().ok()).unwrap_or(0),
             ..SweepParams::default()
         };
         let cases = run_sweep(&ready.edit, &tables, &params)?;
@@ -106,6 +110,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             sum.median_ms_plain,
             sum.median_ms_switch
         );
+        if let (Some(f), Some(m), Some(p90)) = (
+            sum.frac_path_independent,
+            sum.median_steps_vs_jump_others,
+            sum.p90_steps_vs_jump_others,
+        ) {
+            eprintln!(
+                "{label}: {} steps vs one jump: {:.1} % within 0.05 (edited) and 0.1 (others); largest other difference median {m:.3}, p90 {p90:.3}",
+                params.path_steps,
+                100.0 * f
+            );
+        }
         if flag("-v") {
             let mut worst: Vec<_> = cases.iter().collect();
             worst.sort_by(|a, b| a.reach.total_cmp(&b.reach));

@@ -62,6 +62,10 @@ pub(super) struct Leg<'a> {
     pub(super) hold: Option<&'a [f64; ATTRIBUTE_COUNT]>,
     pub(super) is_target: [bool; ATTRIBUTE_COUNT],
     pub(super) x0: Vec5,
+    /// Where the hold phase's pull draws (the tie-breaker among equally held points): the
+    /// original material's point in this basis, so that the result does not depend on the path
+    /// (the reach phase's conditioning pull draws toward `x0`).
+    pub(super) pull_to: Vec5,
     pub(super) carry: CarriedOffset,
     pub(super) goal: Goal,
 }
@@ -73,7 +77,8 @@ pub(super) enum Goal {
     /// `Σ_targets (v_a − t_a)² + λ_r‖x − x₀‖²` with a tiny `λ_r` (conditioning only): the
     /// target is never traded against anything.
     Reach,
-    /// The augmented Lagrangian of `min w_h·Σ_others (v_a − h_a)² + λ‖x − x₀‖²` subject to
+    /// The augmented Lagrangian of `min w_h·Σ_others (v_a − h_a)² + λ‖x − x_o‖²` (`x_o` the
+    /// original's point, [`Leg::pull_to`]) subject to
     /// `v_a = t_a` for every target: `… + Σ_targets (μ_a·c_a + ρ/2·c_a²)`, `c_a = v_a − t_a`.
     Hold {
         /// Multiplier estimates μ, one per target (the order of `targets`).
@@ -192,12 +197,37 @@ impl Leg<'_> {
     }
 
     /// What the hold phase minimises besides the targets' constraint: `w_h·Σ_others (v_a − h_a)²
-    /// + λ‖x − x₀‖²` (the pull alone when the hold is off).
+    /// + λ‖x − x_o‖²` (the pull alone when the hold is off).
     pub(super) fn hold_cost(&self, x: &Vec5) -> f64 {
+        let v = if self.hold.is_some() {
+            self.displayed(x, &self.point(x), &[true; ATTRIBUTE_COUNT])
+        } else {
+            [0.0; ATTRIBUTE_COUNT]
+        };
+        self.hold_cost_of(x, &v)
+    }
+
+    /// The displayed values at `x` from the networks' raw values `raw` there (all 14).
+    pub(super) fn displayed_from_raw(
+        &self,
+        x: &Vec5,
+        raw: &[f64; ATTRIBUTE_COUNT],
+    ) -> [f64; ATTRIBUTE_COUNT] {
+        let (fw, _) = self.carry.fade(
+            self.basis,
+            self.point(x).spec,
+            self.s.options.offset_fade_factor,
+        );
+        std::array::from_fn(|a| raw[a] + fw * self.carry.offset[a])
+    }
+
+    /// [`Leg::hold_cost`] at `x` whose displayed values are `v` (all 14).
+    pub(super) fn hold_cost_of(&self, x: &Vec5, v: &[f64; ATTRIBUTE_COUNT]) -> f64 {
         let lam = self.s.options.pull;
-        let mut f: f64 = (0..DIM).map(|j| lam * (x[j] - self.x0[j]).powi(2)).sum();
+        let mut f: f64 = (0..DIM)
+            .map(|j| lam * (x[j] - self.pull_to[j]).powi(2))
+            .sum();
         if let Some(h) = self.hold {
-            let v = self.displayed(x, &self.point(x), &[true; ATTRIBUTE_COUNT]);
             let wh = self.s.options.hold_others;
             for a in 0..ATTRIBUTE_COUNT {
                 if !self.is_target[a] {
@@ -227,6 +257,7 @@ impl Leg<'_> {
             hold: self.hold,
             is_target: self.is_target,
             x0: self.x0,
+            pull_to: self.pull_to,
             carry: self.carry,
             goal,
         }
@@ -296,12 +327,12 @@ impl Objective for Leg<'_> {
                 grad[j] += c_off * dfw * p.dspec[j];
             }
         }
-        let lam = match self.goal {
-            Goal::Reach => REACH_PULL,
-            Goal::Hold { .. } => self.s.options.pull,
+        let (lam, to) = match self.goal {
+            Goal::Reach => (REACH_PULL, &self.x0),
+            Goal::Hold { .. } => (self.s.options.pull, &self.pull_to),
         };
         for j in 0..DIM {
-            let e = x[j] - self.x0[j];
+            let e = x[j] - to[j];
             f += lam * e * e;
             grad[j] += 2.0 * lam * e;
         }

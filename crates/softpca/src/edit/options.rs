@@ -35,10 +35,14 @@ impl std::str::FromStr for StartBasis {
 /// Options of a session.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EditOptions {
-    /// Weight of keeping the other attributes at their values before the edit (sum of squared
-    /// changes). 0 = Serrano's pure objective.
+    /// Weight of keeping the other attributes at their held values (sum of squared changes): the
+    /// original material's values, or the value each was last set to
+    /// ([`super::EditState::hold_reference`]). 0 = Serrano's pure objective.
     pub hold_others: f64,
-    /// Weight of the pull toward the start point, `λ‖x − x₀‖²` (pcL/100 units).
+    /// Weight of the hold phase's pull toward the original material's point in the active basis,
+    /// `λ‖x − x_o‖²` (pcL/100 units): the tie-breaker among points that hold the others equally
+    /// well. Toward the original rather than each edit's start, so that the result does not
+    /// depend on the path (eight steps and one jump end at the same material).
     pub pull: f64,
     /// Switching thresholds.
     pub hysteresis: Hysteresis,
@@ -77,6 +81,15 @@ pub struct EditOptions {
     /// The hold phase stops once every target is within this of its level.
     #[serde(default = "default_hold_tolerance")]
     pub hold_tolerance: f64,
+    /// Start the hold phase from the best point of the targets' level set between rated
+    /// materials (and the original) when it holds better than the reach point, rather than only
+    /// descending from the reach point. Off by default: it finds much lower drift where the
+    /// level set has a better region elsewhere (MERL beige fabric made glossy 0.85 stays a
+    /// plastic, metallic 0.11 → 0.41, instead of turning metallic, 0.88), but it lands near rated
+    /// materials whose θh profile may carry a ring (coarse beige fabric at glossy 0.92: a rise
+    /// of 0.46 in log), and the pull toward the original already makes edits path-independent.
+    #[serde(default)]
+    pub global_hold_start: bool,
     /// Optimiser settings.
     pub solver: SolverOptions,
     /// Largest allowed directional albedo of a produced table.
@@ -132,6 +145,7 @@ impl Default for EditOptions {
             hold_penalty: default_hold_penalty(),
             hold_rounds: default_hold_rounds(),
             hold_tolerance: default_hold_tolerance(),
+            global_hold_start: false,
             solver: SolverOptions::default(),
             energy_limit: 1.0,
             start_basis: StartBasis::Auto,

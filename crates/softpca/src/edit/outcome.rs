@@ -47,9 +47,23 @@ pub struct EditState {
     pub carry: CarriedOffset,
     /// What produced this state (`start`, `glossy=0.8`, …).
     pub label: String,
+    /// The values the hold keeps the attributes an edit does not target at: the original
+    /// material's values, except that each attribute the user has set since keeps the value it
+    /// was set to (the reached value when a request fell short). Holding these rather than the
+    /// values at the start of each edit makes the result independent of how the user got there
+    /// (eight small steps and one jump to the same value end at the same material), and drift
+    /// never accumulates over a series of edits. `None` (sessions saved before this field):
+    /// [`EditState::attributes`].
+    #[serde(default)]
+    pub hold_reference: Option<[f64; ATTRIBUTE_COUNT]>,
 }
 
 impl EditState {
+    /// See [`EditState::hold_reference`].
+    pub fn hold_values(&self) -> [f64; ATTRIBUTE_COUNT] {
+        self.hold_reference.unwrap_or(self.attributes)
+    }
+
     /// pcL/100 in the active basis.
     pub fn x(&self) -> Vec5 {
         self.coefficients.pcl().map(|l| l / 100.0)

@@ -35,6 +35,12 @@ const SEGMENT_CANDIDATES: usize = 8;
 const SEGMENT_SAMPLES: usize = 24;
 /// A rated material is a candidate only if it reads at least this much closer (RMS).
 const SEGMENT_MIN_GAIN: f64 = 1e-3;
+/// How many rated materials on each side of the targets' level set the hold phase's global
+/// search pairs ([`EditSession::level_set_start`]).
+const LEVEL_CANDIDATES: usize = 3;
+/// Samples along each of its segments, and bisection steps of a crossing.
+const LEVEL_SAMPLES: usize = 8;
+const LEVEL_BISECTIONS: usize = 14;
 
 /// How a hold phase ended.
 struct HoldEnd {
@@ -71,7 +77,9 @@ impl EditSession {
             tg.push((a.index(), v));
         }
         let before = from.attributes;
-        let hold = (self.options.hold_others > 0.0).then_some(&before);
+        // The others are held at the values the user chose (path-independent), not at `before`.
+        let reference = from.hold_values();
+        let hold = (self.options.hold_others > 0.0).then_some(&reference);
         let hyst = self.options.hysteresis;
         let mut basis = from.basis;
         let mut coeffs = from.coefficients;
@@ -213,10 +221,28 @@ impl EditSession {
                     Control::Continue
                 }
             };
-            let end = self.hold_phase(&leg, &hull, x_end, &level, &mut hold_monitor)?;
+            // The hold phase descends locally, so it finds the hold cost's local minimum on the
+            // level set near where it starts; the level set may hold a much better point
+            // elsewhere (a glossy plastic rather than the glossy metal the reach phase found).
+            // With `global_hold_start` it starts from the best level-set point between rated
+            // materials when that point is better than the reach point (and on the same side of
+            // the switching threshold).
+            let mut x_hold = x_end;
+            if hold.is_some() && self.options.global_hold_start {
+                let same_side = |c: &Vec5| !crossing(&x_end, c);
+                if let Some((h_c, c)) = self.level_set_start(&leg, &x_start, &level, same_side)
+                    && h_c < leg.hold_cost(&x_end)
+                {
+                    x_hold = c;
+                }
+            }
+            let end = self.hold_phase(&leg, &hull, x_hold, &level, &mut hold_monitor)?;
             iterations += end.iterations;
             evaluations += end.evaluations;
             if let Some((prev, cur)) = end.crossed {
+                if x_hold != x_end {
+                    self.record(&leg, &x_hold, &mut path, &mut svm_disagreements);
+                }
                 let (ev, after) = self.threshold_switch(
                     &leg,
                     &eff,
@@ -229,10 +255,11 @@ impl EditSession {
                 continue 'legs;
             }
             // Reach first: the hold may never cost the targets more than the tolerance.
-            let g_hold = Self::target_gap(&leg, &end.x, &tg);
-            if g_hold <= gap.max(tol) + 1e-9 {
-                if end.x != x_end {
-                    self.record(&leg, &end.x, &mut path, &mut svm_disagreements);
+            if Self::target_gap(&leg, &end.x, &tg) <= gap.max(tol) + 1e-9 {
+                for x in [x_hold, end.x] {
+                    if path.last().map(|p| p.x) != Some(x) {
+                        self.record(&leg, &x, &mut path, &mut svm_disagreements);
+                    }
                 }
                 break (end.x, x_end, x_start, end.stop.unwrap_or(reason), reason);
             }
@@ -250,8 +277,17 @@ impl EditSession {
             .map(|(a, v)| format!("{}={v:.3}", a.key()))
             .collect::<Vec<_>>()
             .join(",");
-        let state = self.state_at(basis, *coeffs.rgb(), carry, &label);
+        let mut state = self.state_at(basis, *coeffs.rgb(), carry, &label);
         let after = state.attributes;
+        let mut held = reference;
+        for &(a, t) in &tg {
+            held[a] = if (after[a] - t).abs() <= tol {
+                t
+            } else {
+                after[a]
+            };
+        }
+        state.hold_reference = Some(held);
         let (mut max_d, mut sum_d, mut n_d) = (0.0f64, 0.0, 0usize);
         for a in 0..ATTRIBUTE_COUNT {
             if tg.iter().any(|(i, _)| *i == a) {
@@ -407,6 +443,99 @@ impl EditSession {
             }
         }
         best.map(|(_, _, x)| x)
+    }
+
+    /// The hold phase's global start: for a single target level `(a, t)`, the point of the
+    /// level set `v_a = t` with the lowest hold cost ([`Leg::hold_cost`]) among the crossings of
+    /// the segments from the [`LEVEL_CANDIDATES`] rated materials beyond the level (those of
+    /// lowest hold cost) to the leg's start and to the [`LEVEL_CANDIDATES`] rated materials short
+    /// of it. Every such segment lies in the (relaxed) hull, which is convex, and crosses the
+    /// level by continuity; of several crossings the one nearest the material beyond is taken.
+    /// The original material's own point joins the rated materials.
+    /// `accept` filters the crossings (no specularity crossing on the way there). Returns the
+    /// hold cost and the point; `None` for several targets or when no segment crosses.
+    fn level_set_start(
+        &self,
+        leg: &Leg<'_>,
+        x_start: &Vec5,
+        level: &[(usize, f64)],
+        accept: impl Fn(&Vec5) -> bool,
+    ) -> Option<(f64, Vec5)> {
+        let &[(a, t)] = level else {
+            return None;
+        };
+        let d = &self.models.data[bi(leg.basis)];
+        let value = |x: &Vec5| leg.displayed(x, &leg.point(x), &leg.is_target)[a] - t;
+        let s0 = value(x_start);
+        if s0 == 0.0 || d.points.is_empty() {
+            return None;
+        }
+        let near_side = |v: f64| (v < 0.0) == (s0 < 0.0);
+        // The rated materials, and the original material itself (index `n`): where the level
+        // set passes near it, the held attributes can all return (an edit and its reverse).
+        let n = d.points.len();
+        let origin: Vec5 = self.anchors[bi(leg.basis)].origin.pcl().map(|l| l / 100.0);
+        let origin_raw = d.nets.predict(&origin);
+        let pt = |i: usize| -> &Vec5 { if i < n { &d.points[i] } else { &origin } };
+        let mut far: Vec<(f64, usize)> = Vec::new();
+        let mut near: Vec<(f64, usize)> = Vec::new();
+        for i in 0..=n {
+            let (x, raw) = if i < n {
+                (&d.points[i], &d.point_values[i])
+            } else {
+                (&origin, &origin_raw)
+            };
+            let v = leg.displayed_from_raw(x, raw);
+            let h = leg.hold_cost_of(x, &v);
+            if near_side(v[a] - t) {
+                near.push((h, i));
+            } else {
+                far.push((h, i));
+            }
+        }
+        let by_cost = |u: &(f64, usize), w: &(f64, usize)| u.0.total_cmp(&w.0).then(u.1.cmp(&w.1));
+        far.sort_by(by_cost);
+        near.sort_by(by_cost);
+        let mut best: Option<(f64, Vec5)> = None;
+        for &(_, i) in far.iter().take(LEVEL_CANDIDATES) {
+            let p = pt(i);
+            let from = std::iter::once(x_start)
+                .chain(near.iter().take(LEVEL_CANDIDATES - 1).map(|&(_, j)| pt(j)));
+            for q in from {
+                // x(s) = p + s·(q − p): march from the material beyond toward the near end.
+                let at = |s: f64| -> Vec5 { std::array::from_fn(|k| p[k] + s * (q[k] - p[k])) };
+                let mut lo = 0.0;
+                let mut crossed = None;
+                for n in 1..=LEVEL_SAMPLES {
+                    let s = n as f64 / LEVEL_SAMPLES as f64;
+                    if near_side(value(&at(s))) {
+                        crossed = Some((lo, s));
+                        break;
+                    }
+                    lo = s;
+                }
+                let Some((mut lo, mut hi)) = crossed else {
+                    continue;
+                };
+                for _ in 0..LEVEL_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    if near_side(value(&at(mid))) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                let c = at(0.5 * (lo + hi));
+                if !accept(&c) {
+                    continue;
+                }
+                let h = leg.hold_cost(&c);
+                if best.as_ref().is_none_or(|(hb, _)| h < *hb) {
+                    best = Some((h, c));
+                }
+            }
+        }
+        best
     }
 
     /// Record an accepted iterate of `leg` (both spaces, specularity, SVM verdict).

@@ -290,6 +290,7 @@ impl EditSession {
                 specularity: spec,
                 carry: CarriedOffset::default(),
                 label: "start".into(),
+                hold_reference: None,
             }),
             start,
         };
@@ -323,6 +324,7 @@ impl EditSession {
             specularity: p.spec,
             carry,
             label: label.to_string(),
+            hold_reference: None,
         }
     }
 
@@ -347,6 +349,7 @@ impl EditSession {
             hold,
             is_target,
             x0: c.pcl().map(|l| l / 100.0),
+            pull_to: self.anchors[bi(basis)].origin.pcl().map(|l| l / 100.0),
             carry,
             goal: Goal::Reach,
         }
@@ -591,12 +594,15 @@ impl EditSession {
         let leg = self.leg(state.basis, &state.coefficients, state.carry, &[], None);
         let p = leg.point(&leg.x0);
         let (_, _, ab) = leg.other(&p);
-        self.state_at(
-            other(state.basis),
-            ab,
-            CarriedOffset::default(),
-            &state.label,
-        )
+        EditState {
+            hold_reference: Some(state.hold_values()),
+            ..self.state_at(
+                other(state.basis),
+                ab,
+                CarriedOffset::default(),
+                &state.label,
+            )
+        }
     }
 
     /// The closed-form navigation from `from` to the other basis.

@@ -34,6 +34,11 @@ pub struct SweepParams {
     /// For edits that end in the soft basis below half way: also run the same edit from the
     /// start navigated to the full basis, to tell whether the full basis reaches further.
     pub compare_full: bool,
+    /// Also reach every target in this many equal steps (each step an edit from the previous
+    /// step's state, as a user dragging in short moves does) and compare the end with the one
+    /// jump (issue 10, item 4). 0: skip (the sweep then runs one edit per case).
+    #[serde(default)]
+    pub path_steps: usize,
 }
 
 impl Default for SweepParams {
@@ -45,6 +50,7 @@ impl Default for SweepParams {
             min_change: 0.1,
             options: EditOptions::default(),
             compare_full: true,
+            path_steps: 0,
         }
     }
 }
@@ -79,6 +85,19 @@ pub struct SweepCase {
     /// For an edit ending in soft below half way (with `compare_full`): the reach of the same
     /// edit from the start navigated to the full basis.
     pub full_reach: Option<f64>,
+    /// With [`SweepParams::path_steps`]: how the end of the stepped path differs from the jump's,
+    /// on the edited attribute and the largest over the other 13.
+    #[serde(default)]
+    pub steps_vs_jump: Option<StepsVsJump>,
+}
+
+/// How the end of `n` steps to a target differs from one jump to it.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct StepsVsJump {
+    /// |steps − jump| of the edited attribute.
+    pub edited: f64,
+    /// Largest |steps − jump| over the other 13 attributes.
+    pub others: f64,
 }
 
 /// Figures over a sweep.
@@ -106,6 +125,16 @@ pub struct SweepSummary {
     pub median_ms_plain: f64,
     /// Median optimisation time of edits with a switch, ms.
     pub median_ms_switch: f64,
+    /// With [`SweepParams::path_steps`]: fraction of the cases whose stepped end is within 0.05
+    /// of the jump's on the edited attribute and within 0.1 on each of the others.
+    #[serde(default)]
+    pub frac_path_independent: Option<f64>,
+    /// Median of [`StepsVsJump::others`].
+    #[serde(default)]
+    pub median_steps_vs_jump_others: Option<f64>,
+    /// 90th percentile of [`StepsVsJump::others`].
+    #[serde(default)]
+    pub p90_steps_vs_jump_others: Option<f64>,
 }
 
 /// Quantile `q` in [0, 1] of `v` (linear interpolation between order statistics).
@@ -175,6 +204,25 @@ pub fn run_sweep(
                         } else {
                             None
                         };
+                    let steps_vs_jump = if params.path_steps > 0 {
+                        let n = params.path_steps;
+                        let mut state = start.clone();
+                        for i in 1..=n {
+                            let t_i =
+                                (before + (target - before) * i as f64 / n as f64).clamp(0.0, 1.0);
+                            state = s.preview_from(&state, &[(attribute, t_i)])?.state;
+                        }
+                        let d = |b: usize| (state.attributes[b] - o.after[b]).abs();
+                        Some(StepsVsJump {
+                            edited: d(a),
+                            others: (0..ATTRIBUTE_COUNT)
+                                .filter(|&b| b != a)
+                                .map(d)
+                                .fold(0.0, f64::max),
+                        })
+                    } else {
+                        None
+                    };
                     cases.push(SweepCase {
                         material: name.clone(),
                         attribute,
@@ -189,6 +237,7 @@ pub fn run_sweep(
                         limit: o.reach.first().and_then(|r| r.limit),
                         elapsed_ms: o.elapsed_ms,
                         full_reach,
+                        steps_vs_jump,
                     });
                 }
             }
@@ -221,6 +270,8 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
         .filter(|c| c.basis_path.len() > 1)
         .map(|c| c.elapsed_ms)
         .collect();
+    let paths: Vec<StepsVsJump> = cases.iter().filter_map(|c| c.steps_vs_jump).collect();
+    let others: Vec<f64> = paths.iter().map(|p| p.others).collect();
     SweepSummary {
         edits: cases.len(),
         median_reach: quantile(&reach, 0.5),
@@ -240,6 +291,15 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
         switched: switch.len(),
         median_ms_plain: quantile(&plain, 0.5),
         median_ms_switch: quantile(&switch, 0.5),
+        frac_path_independent: (!paths.is_empty()).then(|| {
+            paths
+                .iter()
+                .filter(|p| p.edited <= 0.05 && p.others <= 0.1)
+                .count() as f64
+                / paths.len() as f64
+        }),
+        median_steps_vs_jump_others: (!paths.is_empty()).then(|| quantile(&others, 0.5)),
+        p90_steps_vs_jump_others: (!paths.is_empty()).then(|| quantile(&others, 0.9)),
     }
 }
 
