@@ -349,7 +349,14 @@ impl EditSession {
             hold,
             is_target,
             x0: c.pcl().map(|l| l / 100.0),
-            pull_to: self.anchors[bi(basis)].origin.pcl().map(|l| l / 100.0),
+            // Toward the original in the basis it starts in; after a switch toward the leg's
+            // start (the original's projection onto the other basis lies far from where edits
+            // enter it, and pulling there costs the hold phase its iterations).
+            pull_to: if basis == self.start.basis {
+                self.anchors[bi(basis)].origin.pcl().map(|l| l / 100.0)
+            } else {
+                c.pcl().map(|l| l / 100.0)
+            },
             carry,
             goal: Goal::Reach,
         }
