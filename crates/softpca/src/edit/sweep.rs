@@ -7,7 +7,8 @@
 //! skipped. The reach of an edit is `(after − before) / (target − before)`.
 //!
 //! `cargo run --release -p softpca --example reach_sweep` runs it over the 100 MERL materials and
-//! prints the summary (`--json` for one JSON object); `softpca bench --reach --json` does the same.
+//! prints the summary (`--json` for one JSON object; `--paths 8` also compares 8 steps with one
+//! jump).
 
 use super::solver::StopReason;
 use super::{EditError, EditModels, EditOptions, EditSession, ReachLimit};
