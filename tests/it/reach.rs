@@ -3,12 +3,12 @@
 //!   or the outcome says why not (and then the end point is on the hull's boundary or at an
 //!   extremum, and no basis switch reaches further); the end point lies inside the (relaxed)
 //!   hull of the basis it ends in;
-//! - eight slider steps to a target and one jump to it end within 0.05 on the edited attribute
-//!   and, where neither path switches basis, within 0.1 on each of the others (the hold
-//!   reference and the pull do not depend on the path);
+//! - eight slider steps to a target, eight steps past it and back, and one jump to it end at
+//!   the same material bit for bit, across basis switches too (a run of edits of the same
+//!   attribute is solved from the run's start); an edit of another attribute starts a new run;
 //! - the hold keeps the values the user chose: an edit records its target in the state's hold
-//!   reference and keeps the others at the original's values, so an edit and its reverse return
-//!   to the original's attributes (within 0.01; 0.1 across a basis switch);
+//!   reference and keeps the others at the original's values, and an edit and its reverse
+//!   return to the original (within 1e-6 on every attribute, across switches too);
 //! - white fabric made glossy (0.13 → 0.8 on the MERL grid) reaches ≥ 0.75 and switches to full.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -95,26 +95,37 @@ proptest! {
     }
 }
 
-/// Step `attribute` to `target` in `steps` slider steps (each from the previous result).
+/// Step `attribute` to `target` in `steps` slider steps (each from the previous result), by way
+/// of `detour` (reached first, when given).
 fn stepped(
     m: &ReadyModels,
     t: &Arc<BrdfTable>,
     attribute: Attribute,
     target: f64,
     steps: usize,
-) -> ([f64; 14], bool) {
+    detour: Option<f64>,
+) -> (softpca::edit::EditState, bool) {
     let mut s = EditSession::new(m.edit.clone(), t.clone(), EditOptions::default()).unwrap();
     let v0 = s.attributes()[attribute.index()];
     let mut switched = false;
-    for i in 1..=steps {
-        let tv = v0 + (target - v0) * i as f64 / steps as f64;
-        switched |= !s.edit(attribute, tv).unwrap().switches.is_empty();
+    let mut from = v0;
+    for goal in detour.into_iter().chain([target]) {
+        for i in 1..=steps {
+            // The last step asks for the goal itself (`from + (goal − from)` need not round to it).
+            let tv = if i == steps {
+                goal
+            } else {
+                from + (goal - from) * i as f64 / steps as f64
+            };
+            switched |= !s.edit(attribute, tv).unwrap().switches.is_empty();
+        }
+        from = goal;
     }
-    (s.attributes(), switched)
+    (s.current().clone(), switched)
 }
 
 #[test]
-fn eight_steps_and_one_jump_reach_the_same_value() {
+fn eight_steps_and_one_jump_reach_the_same_material() {
     let Some(m) = models(Grid::COARSE) else {
         return;
     };
@@ -126,47 +137,96 @@ fn eight_steps_and_one_jump_reach_the_same_value() {
         ("blue-acrylic", Attribute::Glossy, 0.4),
         ("violet-rubber", Attribute::ReflectionSharpness, 0.6),
     ];
-    let mut bad = Vec::new();
-    let mut worst_others = Vec::new();
+    let mut switched_any = 0;
     for (name, attribute, target) in cases {
         let t = table(name, Grid::COARSE);
-        let (jump, switched_jump) = stepped(m, &t, attribute, target, 1);
-        let (steps, switched_steps) = stepped(m, &t, attribute, target, 8);
-        let a = attribute.index();
-        if (jump[a] - steps[a]).abs() > 0.05 {
-            bad.push(format!(
-                "{name} {}: jump {:.3} vs 8 steps {:.3}",
-                attribute.key(),
-                jump[a],
-                steps[a]
-            ));
+        let (jump, switched_jump) = stepped(m, &t, attribute, target, 1, None);
+        // Eight steps, and eight steps by way of an overshoot past the target and back.
+        let (steps, switched_steps) = stepped(m, &t, attribute, target, 8, None);
+        let overshoot = if target > 0.5 { 0.1 } else { 0.95 };
+        let (detour, _) = stepped(m, &t, attribute, target, 8, Some(overshoot));
+        switched_any += usize::from(switched_jump || switched_steps);
+        // Issue 10, item 4 asks for 0.05 on the edited attribute and 0.1 on the others. Each
+        // step of a run of edits of the same attribute is solved from the run's start, so the
+        // paths end at the same material exactly: basis, coefficients and carried offset.
+        for (label, other) in [
+            ("8 steps", &steps),
+            ("8 steps past the target and back", &detour),
+        ] {
+            assert_eq!(jump.basis, other.basis, "{name}: basis, jump vs {label}");
+            assert_eq!(
+                jump.coefficients,
+                other.coefficients,
+                "{name} {}: coefficients, jump vs {label}",
+                attribute.key()
+            );
+            assert_eq!(
+                jump.carry, other.carry,
+                "{name}: carried offset, jump vs {label}"
+            );
+            assert_eq!(
+                jump.attributes, other.attributes,
+                "{name}: attributes, jump vs {label}"
+            );
         }
-        let worst = Attribute::ALL
-            .iter()
-            .enumerate()
-            .filter(|(o, _)| *o != a)
-            .map(|(o, other)| ((jump[o] - steps[o]).abs(), other.key()))
-            .fold((0.0, ""), |m, d| if d.0 > m.0 { d } else { m });
         eprintln!(
-            "{name} {}: others differ by up to {:.3} ({}) between 8 steps and one jump",
+            "{name} {} → {target}: {:.3} in one jump and in 8 steps (basis {:?}, switched: {})",
             attribute.key(),
-            worst.0,
-            worst.1
+            jump.attributes[attribute.index()],
+            jump.basis,
+            switched_jump || switched_steps
         );
-        if !(switched_jump || switched_steps) {
-            worst_others.push(worst.0);
-        }
     }
-    assert!(bad.is_empty(), "{}", bad.join("\n"));
-    // Issue 10, item 4: within 0.1 on each of the others. Both paths hold the same reference (the
-    // original's values) and pull toward the same point (the original's) on the same level set.
-    // Where a path switches basis the carried offset depends on where it switched, and the pull
-    // draws toward the switch point: those cases are printed, not asserted.
-    assert!(worst_others.len() >= 3, "too few cases without a switch");
+    // The cases include paths that switch basis (where the carried offset used to depend on
+    // where the path switched).
+    assert!(switched_any >= 1, "no case switches basis");
+}
+
+#[test]
+fn an_edit_of_another_attribute_starts_a_new_run() {
+    let Some(m) = models(Grid::COARSE) else {
+        return;
+    };
+    let mut s = EditSession::new(
+        m.edit.clone(),
+        table("beige-fabric", Grid::COARSE),
+        EditOptions::default(),
+    )
+    .unwrap();
+    let original = s.current().clone();
+    s.edit(Attribute::Glossy, 0.4).unwrap();
+    let after_glossy = s.current().clone();
+    let run = after_glossy.run.as_ref().expect("an edit ends a run");
+    assert_eq!(run.attributes, vec![Attribute::Glossy]);
+    assert_eq!(run.start.coefficients, original.coefficients);
+    // Another attribute: a new run from the glossy result, which keeps glossy where it was set.
+    s.edit(Attribute::Bright, 0.6).unwrap();
+    let after_bright = s.current().clone();
+    let run = after_bright.run.as_ref().expect("an edit ends a run");
+    assert_eq!(run.attributes, vec![Attribute::Bright]);
+    assert_eq!(run.start.coefficients, after_glossy.coefficients);
     assert!(
-        worst_others.iter().all(|&d| d <= 0.1),
-        "largest differences of the others: {worst_others:?}"
+        run.start.run.is_none(),
+        "a run's start keeps no run of its own"
     );
+    let g = Attribute::Glossy.index();
+    assert_eq!(
+        after_bright.hold_values()[g],
+        after_glossy.hold_values()[g],
+        "glossy stays held at the value it was set to"
+    );
+    // Both at once is a run of its own.
+    let both = s
+        .preview_from(
+            &after_bright,
+            &[(Attribute::Bright, 0.6), (Attribute::Glossy, 0.4)],
+        )
+        .unwrap();
+    let run = both.state.run.as_ref().expect("an edit ends a run");
+    assert_eq!(run.attributes, vec![Attribute::Glossy, Attribute::Bright]);
+    // Undo returns the glossy state bit for bit, run included.
+    s.undo();
+    assert_eq!(s.current(), &after_glossy);
 }
 
 #[test]
@@ -210,23 +270,27 @@ fn the_hold_keeps_the_values_the_user_chose_so_an_edit_and_its_reverse_return() 
         let worst = (0..original.len())
             .map(|b| (back[b] - original[b]).abs())
             .fold(0.0, f64::max);
-        // Without a switch the original itself is the best point of the level set (every held
-        // attribute at its reference, no pull): it returns exactly, up to the solver's tolerance.
-        // Across a switch the displayed values carry the offset made at the switch (continuity),
-        // so the original point no longer reads as the original; and an original outside the
-        // hull of rated materials cannot be re-entered (the hull is relaxed only to contain each
-        // edit's start): within 0.1 then.
+        // The reverse edit continues the run the first began, so it is solved from the
+        // original: the reach phase finds the target already met there, and the hold phase
+        // starts at the hold's minimum (every held attribute at its reference, no pull), so the
+        // session returns to the original whatever the first edit did (switches, a start
+        // outside the hull of rated materials).
         let switched = !out.switches.is_empty() || !out_back.switches.is_empty();
         let outside = violation(m, start.basis, &start.x()) > 1e-9;
-        let bound = if switched || outside { 0.1 } else { 0.01 };
+        let bound = 1e-6;
+        assert_eq!(
+            s.current().basis,
+            start.basis,
+            "{name}: back in the original's basis"
+        );
         eprintln!(
-            "{name} {} → {target} → back: largest change {worst:.3} (switched: {switched}, \
+            "{name} {} → {target} → back: largest change {worst:.2e} (switched: {switched}, \
              original outside the hull: {outside})",
             attribute.key()
         );
         if worst > bound {
             bad.push(format!(
-                "{name} {}: {worst:.3} from the original after the round trip ({:?})",
+                "{name} {}: {worst:.2e} from the original after the round trip ({:?})",
                 attribute.key(),
                 s.current().basis
             ));

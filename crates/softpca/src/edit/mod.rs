@@ -58,8 +58,8 @@ pub use linear_nav::LinearNav;
 pub use models::{BasisExtras, EditModels, FrontierFn};
 pub use options::{EditOptions, StartBasis};
 pub use outcome::{
-    EditOutcome, EditState, PathPoint, ReachLimit, StartInfo, StateEvaluation, SwitchEvent,
-    SwitchReason, TargetReach,
+    EditOutcome, EditRun, EditState, PathPoint, ReachLimit, StartInfo, StateEvaluation,
+    SwitchEvent, SwitchReason, TargetReach,
 };
 pub use session::{EditError, EditSession, SavedSession};
 pub use solver::{Polytope, Vec5};

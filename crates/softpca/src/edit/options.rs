@@ -41,8 +41,9 @@ pub struct EditOptions {
     pub hold_others: f64,
     /// Weight of the hold phase's pull toward the original material's point in the active basis,
     /// `λ‖x − x_o‖²` (pcL/100 units): the tie-breaker among points that hold the others equally
-    /// well. Toward the original rather than each edit's start, so that the result does not
-    /// depend on the path (eight steps and one jump end at the same material).
+    /// well. Toward the original rather than each edit's start, so that edits of different
+    /// attributes in turn do not drift (a run of edits of the same attribute is path-independent
+    /// by construction: [`super::EditState::run`]).
     pub pull: f64,
     /// Switching thresholds.
     pub hysteresis: Hysteresis,
@@ -87,7 +88,7 @@ pub struct EditOptions {
     /// level set has a better region elsewhere (MERL beige fabric made glossy 0.85 stays a
     /// plastic, metallic 0.11 → 0.41, instead of turning metallic, 0.88), but it lands near rated
     /// materials whose θh profile may carry a ring (coarse beige fabric at glossy 0.92: a rise
-    /// of 0.46 in log), and the pull toward the original already makes edits path-independent.
+    /// of 0.46 in log).
     #[serde(default)]
     pub global_hold_start: bool,
     /// Optimiser settings.

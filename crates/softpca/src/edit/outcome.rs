@@ -56,6 +56,22 @@ pub struct EditState {
     /// [`EditState::attributes`].
     #[serde(default)]
     pub hold_reference: Option<[f64; ATTRIBUTE_COUNT]>,
+    /// The run of edits this state ends: consecutive edits of the same attributes (a slider
+    /// dragged in several motions, eight small steps) are each solved from the state the run
+    /// began at, so the material depends only on the values asked, never on the steps taken to
+    /// them. `None`: the state starts no run (the original, a navigated state, sessions saved
+    /// before this field).
+    #[serde(default)]
+    pub run: Option<EditRun>,
+}
+
+/// Where a run of edits of the same attributes began ([`EditState::run`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EditRun {
+    /// The attributes the run edits, sorted.
+    pub attributes: Vec<Attribute>,
+    /// The state the run's first edit started from (its own `run` is `None`).
+    pub start: Box<EditState>,
 }
 
 impl EditState {

@@ -10,7 +10,7 @@
 use super::leg::{Goal, Leg};
 use super::models::{bi, other};
 use super::outcome::{
-    EditOutcome, EditState, PathPoint, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
+    EditOutcome, EditRun, EditState, PathPoint, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
 };
 use super::session::{EditError, EditSession};
 use super::solver::{
@@ -77,6 +77,22 @@ impl EditSession {
             tg.push((a.index(), v));
         }
         let before = from.attributes;
+        // An edit of the attributes the run ending at `from` edits continues that run: it is
+        // solved from the run's start, so the result depends only on the values asked (eight
+        // steps and one jump to a value end at the same material, bit for bit).
+        let mut run_attributes: Vec<Attribute> = targets.iter().map(|(a, _)| *a).collect();
+        run_attributes.sort();
+        let run = match &from.run {
+            Some(r) if r.attributes == run_attributes => r.clone(),
+            _ => EditRun {
+                attributes: run_attributes,
+                start: Box::new(EditState {
+                    run: None,
+                    ..from.clone()
+                }),
+            },
+        };
+        let from: &EditState = &run.start;
         // The others are held at the values the user chose (path-independent), not at `before`.
         let reference = from.hold_values();
         let hold = (self.options.hold_others > 0.0).then_some(&reference);
@@ -288,6 +304,7 @@ impl EditSession {
             };
         }
         state.hold_reference = Some(held);
+        state.run = Some(run);
         let (mut max_d, mut sum_d, mut n_d) = (0.0f64, 0.0, 0usize);
         for a in 0..ATTRIBUTE_COUNT {
             if tg.iter().any(|(i, _)| *i == a) {

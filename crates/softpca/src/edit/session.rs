@@ -291,6 +291,7 @@ impl EditSession {
                 carry: CarriedOffset::default(),
                 label: "start".into(),
                 hold_reference: None,
+                run: None,
             }),
             start,
         };
@@ -325,6 +326,7 @@ impl EditSession {
             carry,
             label: label.to_string(),
             hold_reference: None,
+            run: None,
         }
     }
 
@@ -601,8 +603,10 @@ impl EditSession {
         let leg = self.leg(state.basis, &state.coefficients, state.carry, &[], None);
         let p = leg.point(&leg.x0);
         let (_, _, ab) = leg.other(&p);
+        // A navigated state is a new point: the next edit starts a run from it.
         EditState {
             hold_reference: Some(state.hold_values()),
+            run: None,
             ..self.state_at(
                 other(state.basis),
                 ab,

@@ -209,8 +209,13 @@ pub fn run_sweep(
                         let n = params.path_steps;
                         let mut state = start.clone();
                         for i in 1..=n {
-                            let t_i =
-                                (before + (target - before) * i as f64 / n as f64).clamp(0.0, 1.0);
+                            // The last step asks for the target itself, as a slider released on
+                            // it does (`before + (target − before)` need not round to `target`).
+                            let t_i = if i == n {
+                                target
+                            } else {
+                                (before + (target - before) * i as f64 / n as f64).clamp(0.0, 1.0)
+                            };
                             state = s.preview_from(&state, &[(attribute, t_i)])?.state;
                         }
                         let d = |b: usize| (state.attributes[b] - o.after[b]).abs();
