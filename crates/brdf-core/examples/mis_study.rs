@@ -2,11 +2,16 @@
 //!
 //! 1. convergence to the deterministic renderer (`brdf_core::render`) for a directional light,
 //!    modelled as a 0.25° disk of the same irradiance: relative RMS against spp;
-//! 2. under a synthetic sky with a sun, relative RMS against a high-spp reference of BRDF-only,
+//! 2. under a synthetic sky with a sun, relative RMS against a high-spp reference (two
+//!    independent two-sample balance renders averaged; their difference gives the reference's
+//!    own noise, also removed from each error in quadrature) of BRDF-only,
 //!    light-only, two-sample MIS (balance, power) and one-sample mixture MIS at equal render
-//!    CPU time (process CPU seconds, all threads; each strategy's cost per spp is the minimum of three 32-spp runs, so a loaded
-//!    machine skews it less; `RENDERS` renders per strategy, 3 by default, their RMS and
-//!    spread printed; `MIXTURE_C=0.5,0.95` adds the mixture at fixed BRDF fractions).
+//!    CPU time (process CPU seconds, all threads; each strategy's cost per spp is the minimum of
+//!    three 32-spp runs, so a loaded machine skews it less; `RENDERS` renders per strategy, 3 by
+//!    default, their RMS and spread printed). The mixture runs twice: with the image-wide
+//!    fraction of `choose_brdf_fraction` and with the per-pixel fractions of
+//!    `BrdfFractionMap` (the default of `render_env`), whose pilot's CPU time is taken out of
+//!    its budget; `MIXTURE_C=0.5,0.95` adds the mixture at fixed fractions.
 //!
 //! ```sh
 //! cargo run --release -p brdf-core --example mis_study -- [MATERIAL,...] [coarse|merl] [SECONDS]
@@ -15,7 +20,8 @@
 use brdf_core::envmap::{EnvMap, EnvSampler};
 use brdf_core::glam::DVec3;
 use brdf_core::pathtrace::{
-    PathTraceOptions, Strategy, choose_brdf_fraction, relative_rms, render_env,
+    BrdfFractionMap, PathTraceOptions, Strategy, choose_brdf_fraction, relative_rms, render_env,
+    render_env_with_fractions,
 };
 use brdf_core::render::{DirectionalLight, RenderOptions, render_table};
 use brdf_core::sampling::{SamplerOptions, TableSampler};
@@ -23,14 +29,17 @@ use brdf_core::{Grid, Interpolation, ReferenceSources, SourceKind, TabulateOptio
 use std::sync::Arc;
 use std::time::Instant;
 
-/// CPU seconds used by this process so far (all threads; Linux `/proc/self/stat`, 100 Hz ticks),
-/// or `None` elsewhere: on a machine shared with other work this is steadier than wall time.
+/// CPU seconds used by this process so far (all threads: the sum of the on-CPU nanoseconds in
+/// `/proc/self/task/*/schedstat`, Linux), or `None` elsewhere: on a machine shared with other
+/// work this is steadier than wall time, and unlike `/proc/self/stat`'s 10 ms ticks it resolves
+/// a short render.
 fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let rest = stat.rsplit_once(')')?.1;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
+    let mut ns = 0u64;
+    for entry in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(entry.ok()?.path().join("schedstat")).ok()?;
+        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(ns as f64 * 1e-9)
 }
 
 /// Elapsed CPU seconds (wall seconds where CPU time is unavailable) of `f`.
@@ -104,9 +113,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!();
 
         let c = choose_brdf_fraction(&sampler, &sky, &sky_s, size, 0);
+        // The per-pixel fractions' pilot, timed: its cost is charged to the mixture's budget.
+        let (map, t_pilot) = (0..3)
+            .map(|_| timed(|| BrdfFractionMap::new(&sampler, &sky, &sky_s, size, 0)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .ok_or("no pilot")?;
+        // c < 0: the per-pixel map.
         let run_c = |strategy, spp, seed, c: f64| {
             timed(|| {
-                render_env(
+                render_env_with_fractions(
                     &sampler,
                     &sky,
                     &sky_s,
@@ -116,16 +131,33 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         seed,
                         strategy,
                         exposure_ev: 0.0,
-                        brdf_fraction: Some(c),
+                        brdf_fraction: Some(c.max(0.0)),
                     },
+                    (c < 0.0).then_some(&map),
                     &|_| {},
                 )
             })
         };
         let run = |strategy, spp, seed| run_c(strategy, spp, seed, c);
-        let (reference, t_ref) = run(Strategy::MisBalance, 4096, 999);
+        // The reference: two independent 2048-spp two-sample balance renders (no compensation,
+        // image-wide c unused), averaged. Their difference estimates the reference's own
+        // relative noise σ_ref = RMS(a − b)/2, which adds in quadrature to every error below
+        // (independent errors): each error is also printed with it removed,
+        // √(rms² − σ_ref²).
+        let (ref_a, ta) = run(Strategy::MisBalance, 2048, 999);
+        let (ref_b, tb) = run(Strategy::MisBalance, 2048, 1999);
+        let sigma_ref = 0.5 * relative_rms(&ref_a, &ref_b);
+        let mut reference = ref_a.clone();
+        for (r, b) in reference.rgb.iter_mut().zip(&ref_b.rgb) {
+            for c in 0..3 {
+                r[c] = 0.5 * (r[c] + b[c]);
+            }
+        }
         println!(
-            "  sky with sun: reference 4096 spp two-sample MIS (balance) in {t_ref:.1} s; mixture BRDF fraction c = {c}"
+            "  sky with sun: reference 2×2048 spp two-sample MIS (balance) in {:.1} s, its relative noise {sigma_ref:.4}; mixture BRDF fraction: image-wide c = {c}, per pixel mean {:.2} (pilot {:.0} ms, charged to the per-pixel mixture)",
+            ta + tb,
+            map.mean_on_sphere(),
+            t_pilot * 1e3
         );
         // The pilot's c, then fixed fractions for comparison (MIXTURE_C=0.5,0.95).
         let extra: Vec<f64> = std::env::var("MIXTURE_C")
@@ -142,6 +174,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .into_iter()
         .map(|s| (s, c))
         .collect();
+        // The default: per-pixel fractions (the row above is the image-wide c).
+        rows.push((Strategy::MisMixture, -1.0));
         rows.extend(extra.iter().map(|&x| (Strategy::MisMixture, x)));
         let renders: u64 = std::env::var("RENDERS")
             .ok()
@@ -152,13 +186,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let t16 = (0..3)
                 .map(|k| run(strategy, 32, 10 + k).1 / 2.0)
                 .fold(f64::INFINITY, f64::min);
-            let spp = ((budget_s / (t16 / 16.0)) as usize).max(1);
+            // The per-pixel mixture's pilot comes out of its budget.
+            let pilot = if c < 0.0 { t_pilot } else { 0.0 };
+            let spp = (((budget_s - pilot) / (t16 / 16.0)) as usize).max(1);
             // Three independent renders: the RMS of a heavy-tailed estimator varies from one
             // render to the next; their root-mean-square is reported with the spread.
             let errs: Vec<(f64, f64)> = (0..renders)
                 .map(|k| {
                     let (img, t) = run(strategy, spp, 2 + k);
-                    (relative_rms(&img, &reference), t)
+                    (relative_rms(&img, &reference), t + pilot)
                 })
                 .collect();
             let nr = errs.len() as f64;
@@ -167,8 +203,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 (a.min(e.0), b.max(e.0))
             });
             let t = errs.iter().map(|e| e.1).sum::<f64>() / nr;
+            let label = if c < 0.0 {
+                "per pixel".to_string()
+            } else {
+                format!("{c}")
+            };
+            let net = (rms * rms - sigma_ref * sigma_ref).max(0.0).sqrt();
+            // The spp came from a timing on a shared machine; the renders' own CPU time says
+            // what they cost. The error of an unbiased estimator goes as 1/√time, so the error
+            // at exactly the budget is rms·√(t/budget): the equal-time figure.
+            let at_budget = net * (t / budget_s).sqrt();
             println!(
-                "    {strategy:?} (c {c}): {:.0} µs/spp/image, {spp} spp in {t:.2} s, relative RMS {rms:.4} (renders {lo:.4}…{hi:.4})",
+                "    {strategy:?} (c {label}): {:.0} µs/spp/image, {spp} spp in {t:.2} s, relative RMS {rms:.4} (renders {lo:.4}…{hi:.4}; without the reference's noise {net:.4}; at {budget_s} s: {at_budget:.4})",
                 t16 / 16.0 * 1e6,
             );
         }

@@ -5,7 +5,8 @@
 //! ```sh
 //! cargo run --release -p brdf-core --example sampler_speed -- [MATERIAL]   # MERL grid
 //! COARSE=1 …                      # the coarse grid
-//! ONLY=sample|pdf|eval|fasteval|build|none PASSES=200 …  # one loop only, for `perf stat -e task-clock`
+//! ONLY=sample|dir|pdf|eval|fasteval|build|none PASSES=200 …  # one loop only (dir: the
+//!                                  # direction without the value), for `perf stat -e task-clock`
 //! HOT=1 …                         # with ONLY: 16 pairs repeated (all in cache)
 //! ```
 //!
@@ -83,6 +84,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let wo = std::hint::black_box(*wo);
                 acc += match mode.as_str() {
                     "sample" => sampler.sample(wo, *u).map_or(0.0, |s| s.pdf),
+                    "dir" => sampler
+                        .distribution()
+                        .sample_direction(wo, *u)
+                        .map_or(0.0, |s| s.1),
                     "pdf" => sampler.pdf(wo, wis[k]),
                     "eval" => shared.eval(wis[k], wo)[0] as f64,
                     "fasteval" => sampler.eval(wis[k], wo)[0] as f64,
@@ -139,6 +144,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         f_ns.push(t.elapsed().as_secs_f64() * 1e9 / CALLS as f64);
     }
     let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+    let eps_mean = wos
+        .iter()
+        .map(|wo| sampler.distribution().defensive_fraction(*wo))
+        .sum::<f64>()
+        / CALLS as f64;
+    eprintln!("mean defensive (cosine) fraction over the wo: {eps_mean:.3}");
     println!(
         "{name}: median/min build_ms {:.1}/{:.1} sample_ns {:.1}/{:.1} pdf_ns {:.1}/{:.1} table.eval_ns {:.1}/{:.1} sampler.eval_ns {:.1}/{:.1} bytes {}",
         median(build.clone()),

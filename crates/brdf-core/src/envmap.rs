@@ -230,17 +230,40 @@ impl EnvMap {
 }
 
 /// Importance sampling of an [`EnvMap`]: marginal CDF over rows, conditional CDF per row, on
-/// luminance × texel solid angle.
+/// luminance × texel solid angle; and, for multiple importance sampling, the same on the
+/// *compensated* luminance `max(0, Y − Ȳ)` (Karlík et al. 2019, "MIS compensation": Ȳ is the
+/// solid-angle mean of the map's luminance) — the environment technique then spends its
+/// samples on what stands out of the mean (a sun), and leaves the smooth rest to the other
+/// technique, whose density is positive there. The compensated density is zero on the dim
+/// part of the sphere, so it is only for use inside a combination whose other technique covers
+/// that part (never alone).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvSampler {
     width: usize,
     height: usize,
+    full: EnvTables,
+    compensated: EnvTables,
+}
+
+/// The CDFs of one environment density.
+#[derive(Clone, Debug, PartialEq)]
+struct EnvTables {
     /// Row CDF, `height + 1` values.
     marginal: Vec<f64>,
     /// Per row, column CDF, `width + 1` values.
     conditional: Vec<f64>,
-    /// Whether the map has any energy (else `sample` returns `None` and `pdf` is 0).
+    /// Whether the weights have any mass (else `sample` returns `None` and `pdf` is 0).
     has_energy: bool,
+}
+
+/// Which density of an [`EnvSampler`] to draw from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EnvDensity {
+    /// ∝ luminance × solid angle (positive wherever the map is).
+    Full,
+    /// ∝ max(0, luminance − mean) × solid angle: MIS compensation (see [`EnvSampler`]); falls
+    /// back to `Full` for a map without anything above its mean (a constant map).
+    Compensated,
 }
 
 /// One sampled environment direction.
@@ -285,40 +308,77 @@ fn find(cdf: &[f64], u: f64) -> usize {
         .min(n - 1)
 }
 
-impl EnvSampler {
-    /// Build the sampling tables of `env`.
-    pub fn new(env: &EnvMap) -> EnvSampler {
+impl EnvTables {
+    fn new(env: &EnvMap, weight: impl Fn(&[f32; 3]) -> f64) -> EnvTables {
         let (w, h) = (env.width, env.height);
         let mut conditional = Vec::with_capacity(h * (w + 1));
         let mut rows = Vec::with_capacity(h);
         for y in 0..h {
             let sa = env.texel_solid_angle(y);
             let row = &env.rgb[y * w..(y + 1) * w];
-            let (c, total) = cdf_f64(row.iter().map(|p| luminance(*p)), w);
+            let (c, total) = cdf_f64(row.iter().map(&weight), w);
             conditional.extend(c);
             rows.push(total * sa);
         }
         let (marginal, total) = cdf_f64(rows.into_iter(), h);
-        EnvSampler {
-            width: w,
-            height: h,
+        EnvTables {
             marginal,
             conditional,
             has_energy: total > 0.0,
         }
     }
+}
 
-    /// Draw a direction from `u ∈ [0,1)²`.
+impl EnvSampler {
+    /// Build the sampling tables of `env` (both densities).
+    pub fn new(env: &EnvMap) -> EnvSampler {
+        let (w, h) = (env.width, env.height);
+        let full = EnvTables::new(env, |p| luminance(*p));
+        // The solid-angle mean of the luminance.
+        let mean = (0..h)
+            .map(|y| {
+                env.rgb[y * w..(y + 1) * w]
+                    .iter()
+                    .map(|p| luminance(*p))
+                    .sum::<f64>()
+                    * env.texel_solid_angle(y)
+            })
+            .sum::<f64>()
+            / (4.0 * PI);
+        let comp = EnvTables::new(env, |p| (luminance(*p) - mean).max(0.0));
+        let compensated = if comp.has_energy { comp } else { full.clone() };
+        EnvSampler {
+            width: w,
+            height: h,
+            full,
+            compensated,
+        }
+    }
+
+    fn tables(&self, density: EnvDensity) -> &EnvTables {
+        match density {
+            EnvDensity::Full => &self.full,
+            EnvDensity::Compensated => &self.compensated,
+        }
+    }
+
+    /// Draw a direction from `u ∈ [0,1)²` (the full density).
     pub fn sample(&self, env: &EnvMap, u: [f64; 2]) -> Option<EnvSample> {
-        if !self.has_energy {
+        self.sample_from(EnvDensity::Full, env, u)
+    }
+
+    /// Draw a direction from `u ∈ [0,1)²` with the chosen density.
+    pub fn sample_from(&self, density: EnvDensity, env: &EnvMap, u: [f64; 2]) -> Option<EnvSample> {
+        let t = self.tables(density);
+        if !t.has_energy {
             return None;
         }
         let one = 1.0 - f64::EPSILON / 2.0;
         let (u0, u1) = (u[0].clamp(0.0, one), u[1].clamp(0.0, one));
-        let y = find(&self.marginal, u0);
-        let (m0, m1) = (self.marginal[y], self.marginal[y + 1]);
+        let y = find(&t.marginal, u0);
+        let (m0, m1) = (t.marginal[y], t.marginal[y + 1]);
         let rv = ((u0 - m0) / (m1 - m0)).clamp(0.0, one);
-        let row = &self.conditional[y * (self.width + 1)..(y + 1) * (self.width + 1)];
+        let row = &t.conditional[y * (self.width + 1)..(y + 1) * (self.width + 1)];
         let x = find(row, u1);
         let (c0, c1) = (row[x], row[x + 1]);
         let ru = ((u1 - c0) / (c1 - c0)).clamp(0.0, one);
@@ -339,10 +399,36 @@ impl EnvSampler {
 
     /// The density (1/sr) with which [`EnvSampler::sample`] draws the unit world direction `dir`.
     pub fn pdf(&self, dir: DVec3) -> f64 {
-        if !self.has_energy {
+        self.pdf_of(EnvDensity::Full, dir)
+    }
+
+    /// The density (1/sr) with which [`EnvSampler::sample_from`] draws `dir` with `density`.
+    pub fn pdf_of(&self, density: EnvDensity, dir: DVec3) -> f64 {
+        let (u, v) = uv_of_dir(dir);
+        self.pdf_uv(self.tables(density), u, v)
+    }
+
+    /// `(env.radiance(dir), self.pdf_of(density, dir))` with one direction-to-texel conversion
+    /// (a BRDF sample in MIS needs both). `env` must be the map the sampler was built from.
+    #[inline]
+    pub fn radiance_and_pdf(
+        &self,
+        density: EnvDensity,
+        env: &EnvMap,
+        dir: DVec3,
+    ) -> ([f32; 3], f64) {
+        let (u, v) = uv_of_dir(dir);
+        (
+            env.rgb[env.texel_of(u, v)],
+            self.pdf_uv(self.tables(density), u, v),
+        )
+    }
+
+    #[inline]
+    fn pdf_uv(&self, t: &EnvTables, u: f64, v: f64) -> f64 {
+        if !t.has_energy {
             return 0.0;
         }
-        let (u, v) = uv_of_dir(dir);
         let x = ((u.rem_euclid(1.0) * self.width as f64) as usize).min(self.width - 1);
         let y = ((v * self.height as f64).max(0.0) as usize).min(self.height - 1);
         let st = (v * PI).sin();
@@ -350,14 +436,16 @@ impl EnvSampler {
             return 0.0;
         }
         let row = y * (self.width + 1) + x;
-        let p = (self.marginal[y + 1] - self.marginal[y])
-            * (self.conditional[row + 1] - self.conditional[row]);
+        let p = (t.marginal[y + 1] - t.marginal[y]) * (t.conditional[row + 1] - t.conditional[row]);
         p * (self.width * self.height) as f64 / (2.0 * PI * PI * st)
     }
 
     /// Bytes held by the tables.
     pub fn memory_bytes(&self) -> usize {
-        (self.marginal.len() + self.conditional.len()) * 8
+        [&self.full, &self.compensated]
+            .iter()
+            .map(|t| (t.marginal.len() + t.conditional.len()) * 8)
+            .sum()
     }
 }
 
@@ -443,6 +531,37 @@ mod tests {
             est += luminance(x.radiance_rgb) / x.pdf / n as f64;
         }
         assert!((est - exact).abs() < 0.01 * exact, "{est} vs {exact}");
+        // The compensated density: χ² against its pdf, and zero exactly on the texels at or
+        // below the mean luminance (the ground, the sky away from the horizon).
+        let mean = exact / (4.0 * PI);
+        let c = EnvDensity::Compensated;
+        for _ in 0..1000 {
+            let x = s.sample_from(c, &env, r.next_2d()).unwrap();
+            assert!((s.pdf_of(c, x.dir_world) - x.pdf).abs() <= 1e-9 * x.pdf);
+            assert!(luminance(x.radiance_rgb) > mean);
+        }
+        let ground = dir_of_uv(0.1, 0.9);
+        assert!(luminance(env.radiance(ground)) < mean);
+        assert_eq!(s.pdf_of(c, ground), 0.0);
+        assert!(s.pdf(ground) > 0.0);
+        for sign in [1.0, -1.0] {
+            let to_test = |d: DVec3| DVec3::new(d.x, d.z, sign * d.y);
+            let from_test = |t: DVec3| DVec3::new(t.x, sign * t.z, t.y);
+            let r = chi2_test(
+                &|u| s.sample_from(c, &env, u).map(|x| to_test(x.dir_world)),
+                &|t| s.pdf_of(c, from_test(t)),
+                &Chi2Options {
+                    samples: 200_000,
+                    ..Default::default()
+                },
+            );
+            assert!(r.p_value > 0.005, "{r:?}");
+        }
+        // A constant map has nothing above its mean: the compensated density is the full one.
+        let flat = EnvMap::constant(16, 8, [1.0; 3]);
+        let fs = EnvSampler::new(&flat);
+        let d = DVec3::new(0.3, 0.4, 0.5).normalize();
+        assert_eq!(fs.pdf_of(c, d), fs.pdf(d));
     }
 
     #[test]

@@ -29,7 +29,7 @@
 //! assert!((centre - 0.5).abs() < 0.02, "{centre}");
 //! ```
 
-use crate::envmap::{EnvMap, EnvSampler};
+use crate::envmap::{EnvDensity, EnvMap, EnvSampler};
 use crate::render::{LinearImage, pixel_normal, shading_frame};
 use crate::sampling::TableSampler;
 use crate::sampling::rng::SplitMix64;
@@ -41,11 +41,12 @@ use rayon::prelude::*;
 pub enum Strategy {
     /// One-sample MIS (Veach 1997, §9.2.4): each sample comes from the BRDF sampler with
     /// probability `c` and from the environment otherwise, and is weighted by the balance
-    /// heuristic, i.e. divided by the mixture density `c·p_brdf + (1−c)·p_env`. `c` is chosen
-    /// per image by a deterministic pilot ([`choose_brdf_fraction`]) that minimises the
-    /// estimated second moment, so a near-specular material spends almost all samples on its
-    /// lobe (where an environment sample is wasted) and a diffuse one under a sun almost all on
-    /// the environment, at the cost of one sample each, not two.
+    /// heuristic, i.e. divided by the mixture density `c·p_brdf + (1−c)·p_env`, at the cost of
+    /// one sample, not two. `c` varies per pixel ([`BrdfFractionMap`]: a deterministic pilot
+    /// minimising the estimated second moment times the cost of a sample), so a near-specular
+    /// material spends almost all samples on its lobe (where an environment sample is wasted),
+    /// and a diffuse one under a sun almost all on the environment where the sun is above the
+    /// horizon and on its own lobe where it is not.
     #[default]
     MisMixture,
     /// One BRDF sample and one environment sample per spp, weighted by the power heuristic
@@ -72,7 +73,8 @@ pub struct PathTraceOptions {
     pub strategy: Strategy,
     /// Exposure in stops for the PNG.
     pub exposure_ev: f64,
-    /// [`Strategy::MisMixture`]'s probability of a BRDF sample; `None` chooses it by the pilot.
+    /// [`Strategy::MisMixture`]'s probability of a BRDF sample in every pixel; `None` chooses
+    /// it per pixel by the pilot ([`BrdfFractionMap`]).
     pub brdf_fraction: Option<f64>,
 }
 
@@ -115,9 +117,11 @@ fn luminance3(v: [f64; 3]) -> f64 {
         + crate::sampling::LUMINANCE[2] * v[2]
 }
 
-/// The candidates of [`choose_brdf_fraction`] (kept inside [0.05, 0.95], so neither technique
-/// is ever switched off: the mixture stays defensive).
-pub const BRDF_FRACTIONS: [f64; 11] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95];
+/// The candidates of [`choose_brdf_fraction`] and [`BrdfFractionMap`] (kept inside
+/// [0.02, 0.98], so neither technique is ever switched off: the mixture stays defensive).
+pub const BRDF_FRACTIONS: [f64; 13] = [
+    0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.98,
+];
 
 /// Cost of an environment sample relative to a BRDF sample in the mixture (its CDF searches
 /// over the map's rows and columns and its trigonometry, plus the BRDF's eval and pdf, against
@@ -125,29 +129,42 @@ pub const BRDF_FRACTIONS: [f64; 11] = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 
 /// 1024×512 map (`mis_study`'s light-only vs BRDF-only CPU time per spp).
 pub const ENV_COST: f64 = 2.0;
 
-/// [`Strategy::MisMixture`]'s BRDF-sample probability for this sphere, material and
-/// environment: on a 12×12 grid of pilot pixels, 64 stratified samples of each technique
-/// estimate `∫ g²/p_c` (`g` = luminance of `f·L·cos θi`, `p_c = c·p_brdf + (1−c)·p_env`) by
-/// importance weights against `½(p_brdf + p_env)` for every candidate `c` at once; the `c`
-/// with the lowest sum over the pixels times the cost of a sample, `c + ENV_COST·(1−c)` (the
-/// squared error at equal time), wins. Deterministic in `seed`.
-pub fn choose_brdf_fraction(
+/// The environment density of [`Strategy::MisMixture`]: MIS compensation (Karlík et al. 2019;
+/// see [`EnvSampler`]): the environment technique samples what stands above the map's mean
+/// (the sun), the BRDF technique — positive over the whole hemisphere thanks to its defensive
+/// cosine part — covers the rest, so the mixture stays unbiased for any `c > 0`.
+pub const MIXTURE_ENV: EnvDensity = EnvDensity::Compensated;
+
+/// Pilot pixels per image axis of [`BrdfFractionMap`] for a `size²` image: one every other
+/// pixel row and column (so a highlight's rim, where the best fraction changes fastest, is
+/// resolved), between 8 and 64; with 16 + 16 samples per pilot pixel the pilot costs about
+/// 2 samples per pixel whatever the size.
+fn pilot_grid(size: usize) -> usize {
+    (size / 2).clamp(8, 64)
+}
+
+/// Estimated second moments `∫ g²/p_c` of the one-sample mixture for each candidate `c` of
+/// [`BRDF_FRACTIONS`], on a `pilot_grid(size)²` grid of pilot pixels (`g` = luminance of
+/// `f·L·cos θi`, `p_c = c·p_brdf + (1−c)·p_env`): 16 stratified samples of each technique per
+/// pilot pixel, importance-weighted against `½(p_brdf + p_env)` so that one set of samples
+/// serves every `c`. Pixels off the sphere hold zeros. Deterministic in `seed`.
+fn pilot_second_moments(
     sampler: &TableSampler,
     env: &EnvMap,
     env_sampler: &EnvSampler,
     size: usize,
     seed: u64,
-) -> f64 {
-    const GRID: usize = 12;
-    const STRATA: usize = 8; // 8×8 per technique
+) -> Vec<[f64; BRDF_FRACTIONS.len()]> {
+    const STRATA: usize = 4; // 4×4 per technique
     let n = size.max(1);
-    let sums: Vec<[f64; BRDF_FRACTIONS.len()]> = (0..GRID * GRID)
+    let grid = pilot_grid(n);
+    (0..grid * grid)
         .into_par_iter()
         .map(|k| {
             let mut second = [0.0f64; BRDF_FRACTIONS.len()];
-            let (gx, gy) = (k % GRID, k / GRID);
-            let px = ((gx as f64 + 0.5) / GRID as f64 * n as f64) as usize;
-            let py = ((gy as f64 + 0.5) / GRID as f64 * n as f64) as usize;
+            let (gx, gy) = (k % grid, k / grid);
+            let px = ((gx as f64 + 0.5) / grid as f64 * n as f64) as usize;
+            let py = ((gy as f64 + 0.5) / grid as f64 * n as f64) as usize;
             let Some(normal) = pixel_normal(px.min(n - 1), py.min(n - 1), n) else {
                 return second;
             };
@@ -174,13 +191,13 @@ pub fn choose_brdf_fraction(
                     ];
                     if let Some(s) = sampler.sample(wo, u) {
                         let wi_world = to_world(s.wi_local);
-                        let le = env.radiance(wi_world);
+                        let (le, pe) = env_sampler.radiance_and_pdf(MIXTURE_ENV, env, wi_world);
                         let g = luminance3(std::array::from_fn(|c| {
                             s.value_rgb[c] as f64 * le[c] as f64 * s.wi_local.z
                         }));
-                        add(g, s.pdf, env_sampler.pdf(wi_world));
+                        add(g, s.pdf, pe);
                     }
-                    if let Some(l) = env_sampler.sample(env, u) {
+                    if let Some(l) = env_sampler.sample_from(MIXTURE_ENV, env, u) {
                         let wi = to_local(l.dir_world);
                         if wi.z > 0.0 {
                             let f = sampler.eval(wi, wo);
@@ -194,22 +211,125 @@ pub fn choose_brdf_fraction(
             }
             second
         })
-        .collect();
+        .collect()
+}
+
+/// The candidate `c` minimising `second[c] × cost(c)`, the squared error at equal time with
+/// `cost(c) = c + ENV_COST·(1−c)` (in BRDF samples); `None` without a finite positive total.
+fn best_fraction(second: &[f64; BRDF_FRACTIONS.len()]) -> Option<f64> {
+    second
+        .iter()
+        .zip(BRDF_FRACTIONS)
+        .map(|(v, c)| (v * (c + ENV_COST * (1.0 - c)), c))
+        .filter(|(v, _)| v.is_finite() && *v > 0.0)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, c)| c)
+}
+
+/// [`Strategy::MisMixture`]'s BRDF-sample probability for the whole image: the candidate of
+/// [`BRDF_FRACTIONS`] whose pilot second moment ([`BrdfFractionMap`]'s pilot), summed over the
+/// pilot pixels, times the cost of a sample is lowest (0.5 when nothing reflects light).
+/// Deterministic in `seed`.
+pub fn choose_brdf_fraction(
+    sampler: &TableSampler,
+    env: &EnvMap,
+    env_sampler: &EnvSampler,
+    size: usize,
+    seed: u64,
+) -> f64 {
+    let sums = pilot_second_moments(sampler, env, env_sampler, size, seed);
     let mut total = [0.0f64; BRDF_FRACTIONS.len()];
     for s in &sums {
         for (t, v) in total.iter_mut().zip(s) {
             *t += v;
         }
     }
-    for (t, c) in total.iter_mut().zip(BRDF_FRACTIONS) {
-        *t *= c + ENV_COST * (1.0 - c);
+    best_fraction(&total).unwrap_or(0.5)
+}
+
+/// Per-pixel BRDF-sample probabilities of [`Strategy::MisMixture`] (one-sample MIS with a
+/// spatially varying selection probability): where the sphere faces away from the sun only the
+/// BRDF sampler finds the light that reaches the pixel, where it faces it the environment
+/// sampler does, and a sharp lobe wants its own samples wherever it looks. Each pixel takes the
+/// candidate `c` minimising (second moment × cost) of the pilot's moments interpolated
+/// bilinearly from the four nearest pilot pixels on the sphere (the moments vary smoothly with
+/// the normal; interpolating them, not the choices, also smooths the pilot's noise), with the
+/// image-wide choice where no pilot pixel is near.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BrdfFractionMap {
+    size: usize,
+    /// Per pixel (row-major), the probability of a BRDF sample.
+    fractions: Vec<f64>,
+}
+
+impl BrdfFractionMap {
+    /// Run the pilot for a `size × size` image and choose each pixel's fraction. Deterministic
+    /// in `seed`.
+    pub fn new(
+        sampler: &TableSampler,
+        env: &EnvMap,
+        env_sampler: &EnvSampler,
+        size: usize,
+        seed: u64,
+    ) -> BrdfFractionMap {
+        let n = size.max(1);
+        let pilot = pilot_second_moments(sampler, env, env_sampler, n, seed);
+        let mut total = [0.0f64; BRDF_FRACTIONS.len()];
+        for s in &pilot {
+            for (t, v) in total.iter_mut().zip(s) {
+                *t += v;
+            }
+        }
+        let global = best_fraction(&total).unwrap_or(0.5);
+        let grid = pilot_grid(n);
+        let g = grid as f64;
+        let fractions = (0..n * n)
+            .into_par_iter()
+            .map(|i| {
+                let (px, py) = (i % n, i / n);
+                // Pilot pixel k sits at ((k + ½)/G)·n in image coordinates.
+                let fx = ((px as f64 + 0.5) / n as f64 * g - 0.5).clamp(0.0, g - 1.0);
+                let fy = ((py as f64 + 0.5) / n as f64 * g - 0.5).clamp(0.0, g - 1.0);
+                let (x0, y0) = (fx as usize, fy as usize);
+                let (x1, y1) = ((x0 + 1).min(grid - 1), (y0 + 1).min(grid - 1));
+                let (tx, ty) = (fx - x0 as f64, fy - y0 as f64);
+                let mut m = [0.0f64; BRDF_FRACTIONS.len()];
+                for (x, y, w) in [
+                    (x0, y0, (1.0 - tx) * (1.0 - ty)),
+                    (x1, y0, tx * (1.0 - ty)),
+                    (x0, y1, (1.0 - tx) * ty),
+                    (x1, y1, tx * ty),
+                ] {
+                    for (a, v) in m.iter_mut().zip(&pilot[y * grid + x]) {
+                        *a += w * v;
+                    }
+                }
+                best_fraction(&m).unwrap_or(global)
+            })
+            .collect();
+        BrdfFractionMap { size: n, fractions }
     }
-    total
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.is_finite())
-        .min_by(|a, b| a.1.total_cmp(b.1))
-        .map_or(0.5, |(i, _)| BRDF_FRACTIONS[i])
+
+    /// The BRDF-sample probability of pixel `(px, py)` (clamped into the image).
+    pub fn at(&self, px: usize, py: usize) -> f64 {
+        let n = self.size;
+        self.fractions[py.min(n - 1) * n + px.min(n - 1)]
+    }
+
+    /// The mean fraction over the pixels on the sphere (for reports).
+    pub fn mean_on_sphere(&self) -> f64 {
+        let n = self.size;
+        let (mut s, mut k) = (0.0, 0usize);
+        for py in 0..n {
+            for px in 0..n {
+                if pixel_normal(px, py, n).is_some() {
+                    s += self.at(px, py);
+                    k += 1;
+                }
+            }
+        }
+        if k > 0 { s / k as f64 } else { f64::NAN }
+    }
 }
 
 /// Radiance estimate of one pixel (linear RGB) from `spp` samples of its own stream
@@ -229,7 +349,8 @@ pub fn pixel_radiance(
     let wo = to_local(DVec3::Z);
     let strategy = options.strategy;
     if strategy == Strategy::MisMixture {
-        let c = options.brdf_fraction.unwrap_or(0.5).clamp(0.0, 1.0);
+        // c > 0 keeps the mixture unbiased with the compensated environment density.
+        let c = options.brdf_fraction.unwrap_or(0.5).clamp(1e-3, 1.0);
         let mut acc = [0.0f64; 3];
         for _ in 0..options.spp {
             let u = rng.next_2d();
@@ -237,8 +358,8 @@ pub fn pixel_radiance(
                 let u = [(u[0] / c).min(1.0 - f64::EPSILON / 2.0), u[1]];
                 if let Some(s) = sampler.sample(wo, u) {
                     let wi_world = to_world(s.wi_local);
-                    let le = env.radiance(wi_world);
-                    let p = c * s.pdf + (1.0 - c) * env_sampler.pdf(wi_world);
+                    let (le, pe) = env_sampler.radiance_and_pdf(MIXTURE_ENV, env, wi_world);
+                    let p = c * s.pdf + (1.0 - c) * pe;
                     let k = s.wi_local.z / p;
                     for c in 0..3 {
                         acc[c] += s.value_rgb[c] as f64 * le[c] as f64 * k;
@@ -246,7 +367,7 @@ pub fn pixel_radiance(
                 }
             } else {
                 let u = [((u[0] - c) / (1.0 - c)).min(1.0 - f64::EPSILON / 2.0), u[1]];
-                if let Some(l) = env_sampler.sample(env, u) {
+                if let Some(l) = env_sampler.sample_from(MIXTURE_ENV, env, u) {
                     let wi = to_local(l.dir_world);
                     if wi.z > 0.0 {
                         let f = sampler.eval(wi, wo);
@@ -269,11 +390,11 @@ pub fn pixel_radiance(
         if use_brdf {
             if let Some(s) = sampler.sample(wo, rng.next_2d()) {
                 let wi_world = to_world(s.wi_local);
-                let le = env.radiance(wi_world);
-                let w = if use_light {
-                    mis_weight(strategy, s.pdf, env_sampler.pdf(wi_world))
+                let (le, w) = if use_light {
+                    let (le, pe) = env_sampler.radiance_and_pdf(EnvDensity::Full, env, wi_world);
+                    (le, mis_weight(strategy, s.pdf, pe))
                 } else {
-                    1.0
+                    (env.radiance(wi_world), 1.0)
                 };
                 let k = w * s.wi_local.z / s.pdf;
                 for c in 0..3 {
@@ -309,7 +430,8 @@ pub fn pixel_radiance(
 }
 
 /// Render the sphere under `env`; `progress(rows_done)` is called after each finished row (from
-/// worker threads).
+/// worker threads). [`Strategy::MisMixture`] without a fixed `brdf_fraction` runs the pilot of
+/// [`BrdfFractionMap`] first.
 pub fn render_env(
     sampler: &TableSampler,
     env: &EnvMap,
@@ -318,17 +440,24 @@ pub fn render_env(
     progress: &(dyn Fn(usize) + Sync),
 ) -> LinearImage {
     let n = options.size.max(1);
-    let mut options = *options;
-    if options.strategy == Strategy::MisMixture && options.brdf_fraction.is_none() {
-        options.brdf_fraction = Some(choose_brdf_fraction(
-            sampler,
-            env,
-            env_sampler,
-            n,
-            options.seed,
-        ));
-    }
-    let options = &options;
+    let map = (options.strategy == Strategy::MisMixture && options.brdf_fraction.is_none())
+        .then(|| BrdfFractionMap::new(sampler, env, env_sampler, n, options.seed));
+    render_env_with_fractions(sampler, env, env_sampler, options, map.as_ref(), progress)
+}
+
+/// [`render_env`] with the mixture's per-pixel fractions given (`fractions`, built for this
+/// image size, overrides `options.brdf_fraction`; `None`: the options' fraction, 0.5 when
+/// unset).
+pub fn render_env_with_fractions(
+    sampler: &TableSampler,
+    env: &EnvMap,
+    env_sampler: &EnvSampler,
+    options: &PathTraceOptions,
+    fractions: Option<&BrdfFractionMap>,
+    progress: &(dyn Fn(usize) + Sync),
+) -> LinearImage {
+    let n = options.size.max(1);
+    let map = fractions;
     let mut rgb = vec![[0.0f32; 3]; n * n];
     let mut mask = vec![false; n * n];
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -342,7 +471,11 @@ pub fn render_env(
                 };
                 mrow[px] = true;
                 let mut rng = SplitMix64::for_stream(options.seed, (py * n + px) as u64);
-                let l = pixel_radiance(sampler, env, env_sampler, normal, options, &mut rng);
+                let mut o = *options;
+                if let Some(m) = &map {
+                    o.brdf_fraction = Some(m.at(px, py));
+                }
+                let l = pixel_radiance(sampler, env, env_sampler, normal, &o, &mut rng);
                 row[px] = [l[0] as f32, l[1] as f32, l[2] as f32];
             }
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;

@@ -107,11 +107,75 @@ pub(crate) fn fast_cell(grid: Grid, wi_local: DVec3, wo_local: DVec3) -> FastCel
     FastCell::Cell(phi_d_idx + grid.phi_d_res * (theta_d_idx + grid.theta_d_res * theta_h_idx))
 }
 
+/// The RGB of cell `flat` (0 for an invalid cell), from `rgb` (the table's values interleaved
+/// per cell, one cache line instead of three) when given, else from the table.
+#[inline]
+fn read_cell(table: &BrdfTable, rgb: Option<&[[f32; 3]]>, flat: usize) -> [f32; 3] {
+    match rgb {
+        Some(v) => {
+            let c = v[flat];
+            if c[0] < 0.0 { [0.0; 3] } else { c }
+        }
+        None => table.cell_rgb(flat).unwrap_or([0.0; 3]),
+    }
+}
+
+/// The table's values interleaved per cell (`[r, g, b]`, an invalid cell's `r` negative).
+///
+/// On Linux the buffer is advised to transparent huge pages before it is filled: a sample
+/// reads one random cell of a 17.5 MB array, and with 4 KB pages most such reads also miss the
+/// TLB (measured on this project's machine: a dependent random read took ~500 ns with 4 KB
+/// pages, ~400 ns with 2 MB ones). Where the kernel has no huge pages it is a no-op.
+pub(crate) fn interleave(table: &BrdfTable) -> Vec<[f32; 3]> {
+    let v = table.values();
+    let n = v.len() / 3;
+    let mut out: Vec<[f32; 3]> = Vec::with_capacity(n);
+    advise_huge_pages(&mut out);
+    out.extend((0..n).map(|i| [v[i], v[n + i], v[2 * n + i]]));
+    out
+}
+
+/// Ask the kernel to back the 2 MB-aligned part of `v`'s allocation with huge pages (a hint:
+/// the result is ignored).
+#[cfg(target_os = "linux")]
+fn advise_huge_pages<T>(v: &mut Vec<T>) {
+    const HUGE: usize = 1 << 21;
+    const MADV_HUGEPAGE: i32 = 14;
+    unsafe extern "C" {
+        fn madvise(addr: *mut std::ffi::c_void, len: usize, advice: i32) -> i32;
+    }
+    let start = v.as_mut_ptr() as usize;
+    let len = v.capacity() * std::mem::size_of::<T>();
+    let first = start.div_ceil(HUGE) * HUGE;
+    let end = (start + len) / HUGE * HUGE;
+    if end > first {
+        // SAFETY: the range lies inside `v`'s own allocation (rounded inwards to whole huge
+        // pages), and MADV_HUGEPAGE changes neither its contents nor its validity.
+        unsafe {
+            madvise(first as *mut std::ffi::c_void, end - first, MADV_HUGEPAGE);
+        }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn advise_huge_pages<T>(_v: &mut Vec<T>) {}
+
 /// Exactly `table.eval(wi_local, wo_local)` (nearest cell, invalid cells 0), faster.
 #[inline]
 pub(crate) fn eval_nearest(table: &BrdfTable, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
+    eval_nearest_in(table, None, wi_local, wo_local)
+}
+
+/// [`eval_nearest`], reading the values from `rgb` ([`interleave`]) when given.
+#[inline]
+pub(crate) fn eval_nearest_in(
+    table: &BrdfTable,
+    rgb: Option<&[[f32; 3]]>,
+    wi_local: DVec3,
+    wo_local: DVec3,
+) -> [f32; 3] {
     match fast_cell(table.grid(), wi_local, wo_local) {
-        FastCell::Cell(flat) => table.cell_rgb(flat).unwrap_or([0.0; 3]),
+        FastCell::Cell(flat) => read_cell(table, rgb, flat),
         FastCell::Zero => [0.0; 3],
         FastCell::Ambiguous => table.eval(wi_local, wo_local),
     }
@@ -145,13 +209,20 @@ pub(crate) fn sampled_cell(grid: Grid, g: &HalfGeometry, cos_hi: f64, cos_lo: f6
     }
     let err_rad = 1e-13 * (st + 1.0) / (st * sin_d);
     let scale_d = grid.theta_d_res as f64 / FRAC_PI_2;
-    let td = fastmath::acos_approx(g.wo_dot_h) * scale_d;
-    let (fx, fy) = if dy < 0.0 { (-dx, -dy) } else { (dx, dy) };
+    let td = fastmath::acos_coarse(g.wo_dot_h) * scale_d;
+    // φd < 0 → φd + π, the angle of −(dx, dy) (no branch: the sign is a coin flip).
+    let (fx, fy) = (dx * 1f64.copysign(dy), dy.abs());
     let scale_p = grid.phi_d_res as f64 / PI;
-    let tp = fastmath::angle_approx(fx, fy) * scale_p;
-    if near_integer(td, (err_rad + fastmath::ACOS_ERR) * scale_d + EDGE_GUARD)
-        || near_integer(tp, (err_rad + fastmath::ANGLE_ERR) * scale_p + EDGE_GUARD)
-    {
+    let tp = fastmath::angle_coarse(fx, fy) * scale_p;
+    // The coarse polynomials' errors widen the guard: about 1 % of the pairs (those within
+    // 1e-4 rad of a θd edge or 2e-5 rad of a φd edge) go to the reference computation.
+    if near_integer(
+        td,
+        (err_rad + fastmath::ACOS_COARSE_ERR) * scale_d + EDGE_GUARD,
+    ) || near_integer(
+        tp,
+        (err_rad + fastmath::ANGLE_COARSE_ERR) * scale_p + EDGE_GUARD,
+    ) {
         return FastCell::Ambiguous;
     }
     let theta_d_idx = clamp_floor(td, grid.theta_d_res);
@@ -165,6 +236,7 @@ pub(crate) fn sampled_cell(grid: Grid, g: &HalfGeometry, cos_hi: f64, cos_lo: f6
 #[inline]
 pub(crate) fn eval_with_geometry(
     table: &BrdfTable,
+    rgb: Option<&[[f32; 3]]>,
     g: &HalfGeometry,
     cos_edges: &[f64],
     wi_local: DVec3,
@@ -178,9 +250,9 @@ pub(crate) fn eval_with_geometry(
         FastCell::Ambiguous
     };
     match fast {
-        FastCell::Cell(flat) => table.cell_rgb(flat).unwrap_or([0.0; 3]),
+        FastCell::Cell(flat) => read_cell(table, rgb, flat),
         FastCell::Zero => [0.0; 3],
-        FastCell::Ambiguous => eval_nearest(table, wi_local, wo_local),
+        FastCell::Ambiguous => eval_nearest_in(table, rgb, wi_local, wo_local),
     }
 }
 

@@ -10,9 +10,19 @@
 //! piecewise-constant distribution over (θh, φh) cells is stored as a marginal CDF over θh and
 //! conditional CDFs over φh, in fixed point (the interior breakpoints only: u32 for the
 //! marginal, u16 for the conditionals, so one θo bin's conditionals are 5.6 KB on the MERL grid
-//! and a row is one cache line). A CDF is searched by counting the breakpoints at or below
-//! `⌊u·2^b⌋` (a branch-free, vectorised scan), so the probability of interval `i` is exactly
+//! and a row is one cache line). A CDF is searched for the count of breakpoints at or below
+//! `⌊u·2^b⌋` (a branch-free binary search), so the probability of interval `i` is exactly
 //! `(b[i] − b[i−1])/2^b`, the value `pdf` uses.
+//!
+//! **Finding a direction's cell without trigonometry** (`pdf`, and the cell of a sample): a bin
+//! is *defined* by exact comparisons with its edges — θo by `cos θo` against `cos(kπ/2n)`, θh by
+//! `q = 1 − cos θh = ρ²/(|s|(|s| + s_z))` of the unnormalised `s = wi + wo` against
+//! `1 − cos_edges`, φh by cross products of the unnormalised relative `(x, y)` with the edges'
+//! `(sin, cos)` — and a guide table (over `1 − cos θo`, over the exponent and top mantissa bits
+//! of `q`, over the "diamond" pseudo-angle `y/(|x| + y)`) gives a bin at or just below it, from
+//! which at most a step or two of comparisons remain. `sample` and `pdf` use the same functions,
+//! so `pdf` is the density `sample` draws from whatever the rounding. The guide tables are
+//! derived data, rebuilt when a distribution is deserialised.
 //!
 //! - **θh bins are the table's own θh bins** (MERL's square-root spacing, `θh = (i/n)²·90°`): the
 //!   first bins of the MERL grid are 0.011°, 0.044°, … wide, which resolves the specular peak of a
@@ -45,7 +55,10 @@
 //! Building reads the table only through [`BrdfTable::eval`]; the distribution
 //! ([`SamplingDistribution`], serde-serializable) holds no table values, only the table's
 //! digest, so a renderer can cache it beside the table and re-attach it with
-//! [`TableSampler::with_distribution`].
+//! [`TableSampler::with_distribution`]. [`TableSampler`] keeps a copy of the table's values
+//! interleaved per cell (12 bytes a cell, 17.5 MB on the MERL grid): a sample's value is then
+//! one cache line away instead of three (the table's planar channels), which is most of the
+//! cost of a sample when the table does not fit the caches.
 //!
 //! ```
 //! use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
@@ -82,7 +95,7 @@ use std::f64::consts::{FRAC_1_PI, FRAC_PI_2, PI};
 use std::sync::Arc;
 
 /// Version of the serialized [`SamplingDistribution`] layout.
-pub const DISTRIBUTION_VERSION: u32 = 2;
+pub const DISTRIBUTION_VERSION: u32 = 3;
 
 /// Largest θo the weights are evaluated at (just above the horizon; radians).
 const THETA_O_MAX: f64 = FRAC_PI_2 - 1e-3;
@@ -186,6 +199,7 @@ pub(crate) struct HalfGeometry {
 
 /// The tabulated sampling density of one table (no table values; see the module docs).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(from = "StoredDistribution")]
 pub struct SamplingDistribution {
     version: u32,
     grid: Grid,
@@ -208,6 +222,211 @@ pub struct SamplingDistribution {
     has_mass: Vec<bool>,
     /// Per θo bin: the fraction ε of cosine-weighted samples (1 without tabulated mass).
     defensive: Vec<f64>,
+    /// Lookup tables derived from the above (not serialized: rebuilt on deserialising).
+    #[serde(skip)]
+    accel: Accel,
+}
+
+/// The serialized fields of [`SamplingDistribution`] (deserialised, then completed by
+/// [`Accel::new`]).
+#[derive(Deserialize)]
+struct StoredDistribution {
+    version: u32,
+    grid: Grid,
+    table_digest: u64,
+    options: SamplerOptions,
+    n_o: usize,
+    n_th: usize,
+    n_ph: usize,
+    cos_edges: Vec<f64>,
+    phi_edges: Vec<(f64, f64)>,
+    marginal: Vec<u32>,
+    conditional: Vec<u16>,
+    has_mass: Vec<bool>,
+    defensive: Vec<f64>,
+}
+
+impl From<StoredDistribution> for SamplingDistribution {
+    fn from(d: StoredDistribution) -> Self {
+        let mut dist = SamplingDistribution {
+            version: d.version,
+            grid: d.grid,
+            table_digest: d.table_digest,
+            options: d.options,
+            n_o: d.n_o,
+            n_th: d.n_th,
+            n_ph: d.n_ph,
+            cos_edges: d.cos_edges,
+            phi_edges: d.phi_edges,
+            marginal: d.marginal,
+            conditional: d.conditional,
+            has_mass: d.has_mass,
+            defensive: d.defensive,
+            accel: Accel::default(),
+        };
+        dist.accel = Accel::new(&dist);
+        dist
+    }
+}
+
+/// Mantissa bits of `q = 1 − cos θh` that the θh guide table resolves per octave (2^4 = 16
+/// cells per octave of q).
+const Q_GUIDE_BITS: u32 = 4;
+/// The smallest `q` the θh guide table resolves (2^-40; smaller `q` share its first cell).
+const Q_GUIDE_MIN: f64 = 9.094_947_017_729_282e-13;
+/// Guide cells per θo bin (over `1 − cos θo`).
+const O_GUIDE_PER_BIN: usize = 32;
+/// Guide cells per φh bin (over the pseudo-angle).
+const P_GUIDE_PER_BIN: usize = 4;
+
+/// Guide tables that replace the bin searches' trigonometry (each gives a bin at or below the
+/// point's, which exact comparisons with the bin edges then correct; a bin is therefore decided
+/// by the edge comparisons alone, in `sample` and `pdf` alike).
+#[derive(Clone, PartialEq, Default)]
+struct Accel {
+    /// `cos(k·π/(2 n_o))`, `n_o + 1` values: θo bin `k` is `cos_o[k+1] < cos θo ≤ cos_o[k]`.
+    cos_o: Vec<f64>,
+    /// The θo bin of `1 − cos θo = c/len` for guide cell `c`.
+    guide_o: Vec<u16>,
+    /// `1 − cos_edges[i]` (exact, as the samples are drawn between the `cos_edges`).
+    q_edges: Vec<f64>,
+    /// The θh bin of the smallest `q` of each guide cell (cells by the bits of `q`).
+    guide_h: Vec<u16>,
+    /// The φh bin at the smallest pseudo-angle of each of `P_GUIDE_PER_BIN·n_ph` cells of [0, 2].
+    guide_p: Vec<u16>,
+    /// `1/(4·Ω)` per θh bin, Ω the solid angle of one (θh, ±φh) cell.
+    inv_4omega: Vec<f64>,
+    /// The φh edges' (sin, cos), `n_ph + 1` of them, then two that no point is above.
+    phi_pad: Vec<(f64, f64)>,
+    /// `1/(1 − ε)` per θo bin (0 where ε = 1), to remap a tabulated sample's first number.
+    inv_tab_fraction: Vec<f64>,
+}
+
+impl Accel {
+    fn memory_bytes(&self) -> usize {
+        (self.cos_o.len()
+            + self.q_edges.len()
+            + self.inv_4omega.len()
+            + self.inv_tab_fraction.len())
+            * 8
+            + self.phi_pad.len() * 16
+            + (self.guide_o.len() + self.guide_h.len() + self.guide_p.len()) * 2
+    }
+}
+
+impl std::fmt::Debug for Accel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "Accel({} θo, {} θh, {} φh guide cells)",
+            self.guide_o.len(),
+            self.guide_h.len(),
+            self.guide_p.len()
+        )
+    }
+}
+
+/// Index of `q`'s guide cell: its exponent and top mantissa bits above those of
+/// [`Q_GUIDE_MIN`], clamped into the table.
+#[inline]
+fn q_key(q: f64, len: usize) -> usize {
+    let shift = 52 - Q_GUIDE_BITS;
+    let k = (q.to_bits() >> shift) as i64 - (Q_GUIDE_MIN.to_bits() >> shift) as i64;
+    (k.max(0) as usize).min(len - 1)
+}
+
+impl Accel {
+    fn new(d: &SamplingDistribution) -> Accel {
+        let (cos_edges, phi_edges, defensive) = (&d.cos_edges, &d.phi_edges, &d.defensive);
+        let n_o = d.n_o.max(1);
+        let n_th = cos_edges.len().saturating_sub(1).max(1);
+        let n_ph = phi_edges.len().saturating_sub(1).max(1);
+        // Padded at the end by values no bin search steps past (branch-free steps, see
+        // `theta_o_bin`).
+        let mut cos_o: Vec<f64> = (0..=n_o)
+            .map(|k| (k as f64 / n_o as f64 * FRAC_PI_2).cos())
+            .collect();
+        let bin_o = |z: f64| (1..n_o).filter(|&k| z <= cos_o[k]).count();
+        let len_o = O_GUIDE_PER_BIN * n_o;
+        // The bin at the cell's largest cos θo, one lower for rounding in the cell index.
+        let guide_o = (0..len_o)
+            .map(|c| bin_o(1.0 - c as f64 / len_o as f64).saturating_sub(1) as u16)
+            .collect();
+        cos_o.extend([f64::NEG_INFINITY; 3]);
+        let mut q_edges: Vec<f64> = cos_edges.iter().map(|c| 1.0 - c).collect();
+        let bin_h = |q: f64| {
+            (1..n_th)
+                .filter(|&i| q_edges.get(i).is_some_and(|e| q >= *e))
+                .count()
+        };
+        let len_h = q_key(1.0, usize::MAX) + 2;
+        let shift = 52 - Q_GUIDE_BITS;
+        let guide_h = (0..len_h)
+            .map(|c| {
+                if c == 0 {
+                    return 0;
+                }
+                let lo = f64::from_bits(((Q_GUIDE_MIN.to_bits() >> shift) + c as u64) << shift);
+                bin_h(lo) as u16
+            })
+            .collect();
+        q_edges.extend([f64::INFINITY; 3]);
+        let above = |e: (f64, f64), x: f64, y: f64| e.1 * y - e.0 * x >= 0.0;
+        let len_p = P_GUIDE_PER_BIN * n_ph;
+        let guide_p = (0..len_p)
+            .map(|c| {
+                // The point of pseudo-angle p = 2c/len on the unit diamond.
+                let p = 2.0 * c as f64 / len_p as f64;
+                let (x, y) = if p <= 1.0 {
+                    (1.0 - p, p)
+                } else {
+                    (1.0 - p, 2.0 - p)
+                };
+                (1..n_ph)
+                    .filter(|&j| phi_edges.get(j).is_some_and(|e| above(*e, x, y)))
+                    .count()
+                    .saturating_sub(1) as u16
+            })
+            .collect();
+        let dphi = PI / n_ph as f64;
+        let inv_4omega = cos_edges
+            .windows(2)
+            .map(|w| 1.0 / (4.0 * (2.0 * (w[0] - w[1]) * dphi)))
+            .collect();
+        // Edges (sin, cos) = (0, −∞): no point is "above" them (−∞·y − 0·x ≥ 0 is false, NaN for
+        // y = 0 is too).
+        let mut phi_pad = phi_edges.clone();
+        phi_pad.extend([(0.0, f64::NEG_INFINITY); 3]);
+        let inv_tab_fraction = defensive
+            .iter()
+            .map(|e| if *e < 1.0 { 1.0 / (1.0 - e) } else { 0.0 })
+            .collect();
+        Accel {
+            cos_o,
+            guide_o,
+            q_edges,
+            guide_h,
+            guide_p,
+            inv_4omega,
+            phi_pad,
+            inv_tab_fraction,
+        }
+    }
+}
+
+/// `v` itself when its squared length is within 1e-12 of 1 (a renderer's unit vectors, the
+/// sampler's own `wi`), else `v` normalised; `None` for zero or non-finite lengths.
+#[inline]
+fn unitize(v: DVec3) -> Option<DVec3> {
+    let l2 = v.length_squared();
+    if (l2 - 1.0).abs() <= 1e-12 {
+        return Some(v);
+    }
+    let usable = l2 > 0.0 && l2.is_finite(); // false for NaN too
+    if !usable {
+        return None;
+    }
+    Some(v / l2.sqrt())
 }
 
 /// A 64-bit digest of a table's grid and values (FNV-1a over the value bits), used to check that a
@@ -228,17 +447,6 @@ pub fn table_digest(table: &BrdfTable) -> u64 {
         mix(a | (b << 32));
     }
     h
-}
-
-/// Local-frame rotation about z taking azimuth 0 to `wo`'s azimuth: `(cos φo, sin φo)`.
-#[inline]
-fn azimuth_of(wo: DVec3) -> (f64, f64) {
-    let r = (wo.x * wo.x + wo.y * wo.y).sqrt();
-    if r > 1e-300 {
-        (wo.x / r, wo.y / r)
-    } else {
-        (1.0, 0.0)
-    }
 }
 
 /// (sin, cos) of `j·π/n` for `j = 0..=n`.
@@ -276,7 +484,9 @@ impl Breakpoint for u16 {
 fn pick<T: Breakpoint>(b: &[T], u: f64) -> (usize, f64, f64) {
     let x = u * T::SCALE;
     let xq = x as u32; // u < 1, so x < 2^b ≤ 2^32
-    let i = b.iter().map(|&c| (c.into() <= xq) as u32).sum::<u32>() as usize;
+    // The count of breakpoints ≤ xq, by the standard library's branch-free binary search
+    // (measured as fast as a SIMD count over the whole CDF).
+    let i = b.partition_point(|&c| c.into() <= xq);
     let (lo, hi) = interval(b, i);
     let r = ((x - lo) / (hi - lo)).clamp(0.0, ONE_MINUS);
     (i, r, (hi - lo) / T::SCALE)
@@ -285,13 +495,16 @@ fn pick<T: Breakpoint>(b: &[T], u: f64) -> (usize, f64, f64) {
 /// Bounds of interval `i` (scaled).
 #[inline]
 fn interval<T: Breakpoint>(b: &[T], i: usize) -> (f64, f64) {
-    let lo = if i == 0 { 0.0 } else { b[i - 1].into() as f64 };
-    let hi = if i >= b.len() {
-        T::SCALE
-    } else {
-        b[i].into() as f64
-    };
-    (lo, hi)
+    let n = b.len();
+    if n == 0 {
+        return (0.0, T::SCALE);
+    }
+    // Both loads always (clamped indices) and integer selects: no branch on the drawn interval.
+    let lo_v = b[i.saturating_sub(1).min(n - 1)].into() as u64;
+    let hi_v = b[i.min(n - 1)].into() as u64;
+    let lo = if i == 0 { 0 } else { lo_v };
+    let hi = if i >= n { T::SCALE as u64 } else { hi_v };
+    (lo as f64, hi as f64)
 }
 
 /// Probability of interval `i`.
@@ -423,7 +636,7 @@ impl SamplingDistribution {
                                             wo_dot_h: d,
                                         };
                                         let y = luminance(lookup::eval_with_geometry(
-                                            table, &g, &cos_edges, wi, wo,
+                                            table, None, &g, &cos_edges, wi, wo,
                                         ));
                                         if y > 0.0 {
                                             nonzero = true;
@@ -504,10 +717,11 @@ impl SamplingDistribution {
             conditional.extend(c);
             has_mass.push(h);
         }
-        let defensive = has_mass
+        let defensive: Vec<f64> = has_mass
             .iter()
             .map(|h| if *h { opts.defensive_fraction } else { 1.0 })
             .collect();
+        let pe = phi_edges(n_ph);
         let mut dist = SamplingDistribution {
             version: DISTRIBUTION_VERSION,
             grid,
@@ -517,14 +731,17 @@ impl SamplingDistribution {
             n_th,
             n_ph,
             cos_edges,
-            phi_edges: phi_edges(n_ph),
+            phi_edges: pe,
             marginal,
             conditional,
             has_mass,
             defensive,
+            accel: Accel::default(),
         };
+        dist.accel = Accel::new(&dist);
         if opts.adapt_defensive {
             dist.choose_defensive(table);
+            dist.accel = Accel::new(&dist);
         }
         dist
     }
@@ -609,6 +826,7 @@ impl SamplingDistribution {
             + self.conditional.len() * 2
             + self.has_mass.len()
             + self.defensive.len() * 8
+            + self.accel.memory_bytes()
     }
 
     /// The fraction of cosine-weighted samples used for `wo_local` (its θo bin's ε).
@@ -617,43 +835,66 @@ impl SamplingDistribution {
         self.defensive[self.theta_o_bin(z)]
     }
 
+    /// The θo bin `k` with `cos_o[k+1] < cos θo ≤ cos_o[k]` (uniform in θo): a guide-table
+    /// guess over `1 − cos θo`, corrected against the edges.
     #[inline]
     fn theta_o_bin(&self, cos_theta_o: f64) -> usize {
-        // The bins' edges are those of the polynomial acos (within 5e-8 rad of uniform):
-        // sampling and pdf use this same function.
-        let t = fastmath::acos_approx(cos_theta_o) / FRAC_PI_2 * self.n_o as f64;
-        (t as usize).min(self.n_o - 1)
+        let a = &self.accel;
+        let len = a.guide_o.len();
+        let c = (((1.0 - cos_theta_o) * len as f64) as usize).min(len - 1);
+        let mut k = a.guide_o[c] as usize;
+        // Two steps without a branch (cos_o ends in −∞ padding), then any left.
+        k += (cos_theta_o <= a.cos_o[k + 1]) as usize;
+        k += (cos_theta_o <= a.cos_o[k + 1]) as usize;
+        while k + 1 < self.n_o && cos_theta_o <= a.cos_o[k + 1] {
+            k += 1;
+        }
+        k = k.min(self.n_o - 1);
+        while k > 0 && cos_theta_o > a.cos_o[k] {
+            k -= 1;
+        }
+        k
     }
 
-    /// The θh bin `i` with `cos_edges[i+1] < cos θh ≤ cos_edges[i]` (the cells `sample_tab`
-    /// draws from): a polynomial guess, corrected against the edges.
+    /// The θh bin `i` with `q_edges[i] ≤ q < q_edges[i+1]` for `q = 1 − cos θh` (the cells
+    /// `sample_tab` draws from: `cos_edges[i+1] < cos θh ≤ cos_edges[i]`): a guide-table guess
+    /// from the bits of `q`, corrected against the edges.
     #[inline]
-    fn theta_h_bin(&self, cos_theta_h: f64) -> usize {
-        let th = fastmath::acos_approx(cos_theta_h);
-        let t = (th / FRAC_PI_2).sqrt() * self.n_th as f64;
-        let mut i = (t as usize).min(self.n_th - 1);
-        while i > 0 && cos_theta_h > self.cos_edges[i] {
-            i -= 1;
-        }
-        while i + 1 < self.n_th && cos_theta_h <= self.cos_edges[i + 1] {
+    fn theta_h_bin(&self, q: f64) -> usize {
+        let a = &self.accel;
+        let mut i = a.guide_h[q_key(q, a.guide_h.len())] as usize;
+        // Two steps without a branch (q_edges ends in +∞ padding), then any left.
+        i += (q >= a.q_edges[i + 1]) as usize;
+        i += (q >= a.q_edges[i + 1]) as usize;
+        while i + 1 < self.n_th && q >= a.q_edges[i + 1] {
             i += 1;
+        }
+        i = i.min(self.n_th - 1);
+        while i > 0 && q < a.q_edges[i] {
+            i -= 1;
         }
         i
     }
 
-    /// The φh bin `j` of the point `(x, y)`, `y ≥ 0` (angle in [jπ/n, (j+1)π/n)): a polynomial
-    /// guess, corrected against the edges by cross products.
+    /// The φh bin `j` of the point `(x, y)`, `y ≥ 0` (angle in [jπ/n, (j+1)π/n)): a guide-table
+    /// guess by the pseudo-angle, corrected against the edges by cross products.
     #[inline]
     fn phi_h_bin(&self, x: f64, y: f64) -> usize {
-        let phi = fastmath::angle_approx(x, y);
-        let mut j = ((phi / PI * self.n_ph as f64) as usize).min(self.n_ph - 1);
+        let len = self.accel.guide_p.len();
+        let c = ((fastmath::pseudo_angle(x, y) * (0.5 * len as f64)) as usize).min(len - 1);
+        let mut j = self.accel.guide_p[c] as usize;
         // angle ≥ edge ⇔ cos(edge)·y − sin(edge)·x ≥ 0 in the upper half plane.
         let above = |e: (f64, f64)| e.1 * y - e.0 * x >= 0.0;
-        while j > 0 && !above(self.phi_edges[j]) {
-            j -= 1;
-        }
+        // Two steps without a branch (phi_pad ends in edges no point is above), then any
+        // left.
+        j += above(self.accel.phi_pad[j + 1]) as usize;
+        j += above(self.accel.phi_pad[j + 1]) as usize;
+        j = j.min(self.n_ph - 1);
         while j + 1 < self.n_ph && above(self.phi_edges[j + 1]) {
             j += 1;
+        }
+        while j > 0 && !above(self.phi_edges[j]) {
+            j -= 1;
         }
         j
     }
@@ -675,7 +916,7 @@ impl SamplingDistribution {
         wo_local: DVec3,
         u: [f64; 2],
     ) -> Option<(DVec3, f64, Option<HalfGeometry>)> {
-        let wo = wo_local.try_normalize()?;
+        let wo = unitize(wo_local)?;
         if wo.z <= 0.0 {
             return None;
         }
@@ -698,7 +939,7 @@ impl SamplingDistribution {
             }
             return Some((wi, self.pdf_normalized(wo, wi, k), None));
         }
-        let u0 = ((u0 - eps) / (1.0 - eps)).min(ONE_MINUS);
+        let u0 = ((u0 - eps) * self.accel.inv_tab_fraction[k]).min(ONE_MINUS);
         let (wi, p_tab, geom) = self.sample_tab(k, wo, [u0, u1])?;
         Some((wi, (1.0 - eps) * p_tab + eps * wi.z * FRAC_1_PI, Some(geom)))
     }
@@ -711,28 +952,29 @@ impl SamplingDistribution {
         let (i, r0, p_theta) = pick(&self.marginal[k * nm..(k + 1) * nm], u[0]);
         let row = (k * self.n_th + i) * nc;
         let (j, r1, p_phi) = pick(&self.conditional[row..row + nc], u[1]);
-        // The remapped r1 picks the mirror side and the position inside the φ bin.
-        let (sign, r1) = if r1 < 0.5 {
-            (1.0, 2.0 * r1)
-        } else {
-            (-1.0, 2.0 * r1 - 1.0)
-        };
+        // The remapped r1 picks the mirror side and the position inside the φ bin (no branch:
+        // the side is a coin flip).
+        let upper = (r1 >= 0.5) as u8 as f64;
+        let sign = 1.0 - 2.0 * upper;
+        let r1 = 2.0 * r1 - upper;
         let (e0, e1) = (self.cos_edges[i], self.cos_edges[i + 1]);
         let ct = e0 + (e1 - e0) * r0;
         let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
         // φ = sign·(jΔ + r1·Δ) by the edge's (sin, cos) and the small angle's.
         let dphi = PI / self.n_ph as f64;
         let (sj, cj) = self.phi_edges[j];
-        let (sr, cr) = if dphi <= 0.2 {
+        let (sr, cr) = if dphi <= 0.1 {
             fastmath::sin_cos_small(r1 * dphi)
         } else {
             (r1 * dphi).sin_cos()
         };
         let cp = cj * cr - sj * sr;
         let sp = sign * (sj * cr + cj * sr);
-        let so = (wo.x * wo.x + wo.y * wo.y).sqrt();
-        let (ca, sa) = if so > 1e-300 {
-            (wo.x / so, wo.y / so)
+        let rho2 = wo.x * wo.x + wo.y * wo.y;
+        let so = rho2.sqrt();
+        let (ca, sa) = if rho2 > 0.0 {
+            let inv = 1.0 / so;
+            (wo.x * inv, wo.y * inv)
         } else {
             (1.0, 0.0)
         };
@@ -741,14 +983,13 @@ impl SamplingDistribution {
         if d <= 0.0 {
             return None;
         }
-        // Rotate the relative azimuth by wo's azimuth.
+        // Rotate the relative azimuth by wo's azimuth. |2(wo·h)h − wo| = 1 for unit wo and h,
+        // so wi is unit to rounding (within 1e-15) without a normalisation.
         let h = DVec3::new(st * (cp * ca - sp * sa), st * (sp * ca + cp * sa), ct);
-        let wi = (2.0 * d * h - wo).normalize();
+        let wi = 2.0 * d * h - wo;
         if wi.z <= 0.0 {
             return None;
         }
-        let cell_p = p_theta * p_phi;
-        let omega = 2.0 * (e0 - e1) * (PI / self.n_ph as f64);
         let geom = HalfGeometry {
             theta_h_bin: i,
             cos_theta_h: ct,
@@ -759,13 +1000,13 @@ impl SamplingDistribution {
             cos_theta_o: wo.z,
             wo_dot_h: d,
         };
-        Some((wi, cell_p / (omega * 4.0 * d), geom))
+        Some((wi, p_theta * p_phi * self.accel.inv_4omega[i] / d, geom))
     }
 
     /// The density (solid angle, 1/sr) with which [`SamplingDistribution::sample_direction`]
     /// draws `wi_local` for `wo_local`; 0 below either horizon.
     pub fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
-        let (Some(wo), Some(wi)) = (wo_local.try_normalize(), wi_local.try_normalize()) else {
+        let (Some(wo), Some(wi)) = (unitize(wo_local), unitize(wi_local)) else {
             return 0.0;
         };
         if wo.z <= 0.0 || wi.z <= 0.0 {
@@ -784,28 +1025,36 @@ impl SamplingDistribution {
         (1.0 - eps) * self.pdf_tab(k, wo, wi) + eps * cos_part
     }
 
-    /// Density of the tabulated component of θo bin `k` (unit `wo`, `wi` above the horizon).
+    /// Density of the tabulated component of θo bin `k` (unit `wo`, `wi` above the horizon),
+    /// from `s = wi + wo = |s|·h` without normalising: `wo·h = wo·s/|s|`,
+    /// `1 − cos θh = ρ²/(|s|(|s| + s_z))` (no cancellation near the normal) and h's azimuth
+    /// relative to wo's from the unnormalised `(s_x, s_y)` against `(wo_x, wo_y)`.
     #[inline]
     fn pdf_tab(&self, k: usize, wo: DVec3, wi: DVec3) -> f64 {
-        let Some(h) = (wi + wo).try_normalize() else {
-            return 0.0;
-        };
-        let d = wo.dot(h);
-        if d <= 0.0 {
+        let s = wi + wo;
+        let rho2 = s.x * s.x + s.y * s.y;
+        let r = (rho2 + s.z * s.z).sqrt();
+        let ws = wo.dot(s);
+        let above = ws > 0.0 && s.z > 0.0; // false for NaN too
+        if !above {
             return 0.0;
         }
-        let i = self.theta_h_bin(h.z);
-        // Azimuth of h relative to wo's, folded to [0, π].
-        let (ca, sa) = azimuth_of(wo);
-        let x = h.x * ca + h.y * sa;
-        let y = (h.y * ca - h.x * sa).abs();
+        let i = self.theta_h_bin(rho2 / (r * (r + s.z)));
+        // Azimuth of h relative to wo's (the frame sample_tab uses), folded to [0, π].
+        let (ax, ay) = if wo.x * wo.x + wo.y * wo.y > 0.0 {
+            (wo.x, wo.y)
+        } else {
+            (1.0, 0.0)
+        };
+        let x = s.x * ax + s.y * ay;
+        let y = (s.y * ax - s.x * ay).abs();
         let j = self.phi_h_bin(x, y);
         let (nm, nc) = (self.n_th - 1, self.n_ph - 1);
         let mp = interval_probability(&self.marginal[k * nm..(k + 1) * nm], i);
         let row = (k * self.n_th + i) * nc;
         let cp = interval_probability(&self.conditional[row..row + nc], j);
-        let omega = 2.0 * (self.cos_edges[i] - self.cos_edges[i + 1]) * (PI / self.n_ph as f64);
-        mp * cp / (omega * 4.0 * d)
+        // 1/(4 wo·h) = |s|/(4 wo·s).
+        mp * cp * self.accel.inv_4omega[i] * r / ws
     }
 
     /// Pick each θo bin's defensive fraction: the candidate (≥ the option's minimum) with the
@@ -869,13 +1118,27 @@ impl SamplingDistribution {
 pub struct TableSampler {
     table: Arc<BrdfTable>,
     dist: SamplingDistribution,
+    rgb: Interleaved,
+}
+
+/// The table's values interleaved per cell, so that a lookup reads one cache line, not three
+/// (a random lookup in a MERL table misses the caches; the table's planar layout stays the
+/// editor's). 12 bytes per cell: 17.5 MB on the MERL grid.
+#[derive(Clone)]
+struct Interleaved(Arc<[[f32; 3]]>);
+
+impl std::fmt::Debug for Interleaved {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Interleaved({} cells)", self.0.len())
+    }
 }
 
 impl TableSampler {
     /// Build the distribution of `table`.
     pub fn new(table: Arc<BrdfTable>, options: &SamplerOptions) -> TableSampler {
         let dist = SamplingDistribution::build(&table, options);
-        TableSampler { table, dist }
+        let rgb = Interleaved(lookup::interleave(&table).into());
+        TableSampler { table, dist, rgb }
     }
 
     /// Attach a cached distribution (checked against the table's digest and validated).
@@ -891,7 +1154,8 @@ impl TableSampler {
                 got,
             });
         }
-        Ok(TableSampler { table, dist })
+        let rgb = Interleaved(lookup::interleave(&table).into());
+        Ok(TableSampler { table, dist, rgb })
     }
 
     /// The table.
@@ -911,10 +1175,15 @@ impl TableSampler {
         let (wi, pdf, geom) = self.dist.sample_with_geometry(wo_local, u)?;
         // A tabulated sample on the table's own θh bins knows its cell from its half vector.
         let value_rgb = match geom {
-            Some(g) => {
-                lookup::eval_with_geometry(&self.table, &g, &self.dist.cos_edges, wi, wo_local)
-            }
-            None => lookup::eval_nearest(&self.table, wi, wo_local),
+            Some(g) => lookup::eval_with_geometry(
+                &self.table,
+                Some(&self.rgb.0),
+                &g,
+                &self.dist.cos_edges,
+                wi,
+                wo_local,
+            ),
+            None => lookup::eval_nearest_in(&self.table, Some(&self.rgb.0), wi, wo_local),
         };
         Some(BrdfSample {
             wi_local: wi,
@@ -932,12 +1201,13 @@ impl TableSampler {
     /// `f(wi, wo)` (RGB, 1/sr), exactly [`BrdfTable::eval`].
     #[inline]
     pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        lookup::eval_nearest(&self.table, wi_local, wo_local)
+        lookup::eval_nearest_in(&self.table, Some(&self.rgb.0), wi_local, wo_local)
     }
 
-    /// Bytes held by the distribution (the table is shared, not counted).
+    /// Bytes held by the sampler: the distribution and the interleaved copy of the table's values
+    /// (12 bytes per cell; the table itself is shared, not counted).
     pub fn memory_bytes(&self) -> usize {
-        self.dist.memory_bytes()
+        self.dist.memory_bytes() + self.rgb.0.len() * std::mem::size_of::<[f32; 3]>()
     }
 }
 
