@@ -358,3 +358,69 @@ fn lower_dimensional_sets_are_a_typed_error() {
         "{e}"
     );
 }
+
+/// FNV-1a over the bits of every normal component and offset, the vertex indices and the facet
+/// count: equal hashes mean the same facets in the same order, bit for bit.
+fn facet_hash(h: &ConvexHull) -> u64 {
+    let mut x = 0xcbf2_9ce4_8422_2325u64;
+    let mut eat = |v: u64| x = (x ^ v).wrapping_mul(0x0000_0100_0000_01b3);
+    let (a, b) = h.constraints();
+    a.iter().chain(b).for_each(|v| eat(v.to_bits()));
+    h.vertices().iter().for_each(|&v| eat(v as u64));
+    eat(b.len() as u64);
+    x
+}
+
+/// The faster Quickhull (issue 11: the d-specialised code, ridge keys hashed as sums, blocked
+/// distance kernels) gives the previous implementation's facets bit for bit — the model files
+/// store them (format version 2), so they must not change without a version bump. The hashes
+/// were recorded with the implementation of commit 8c1f97f on sets larger than the brute-force
+/// ones (so Quickhull's cone, linking and reassignment run many times), in 2–8 D (7 and 8 take
+/// the run-time-dimension path), with duplicates and with points on facets (merged facets).
+#[test]
+fn facets_are_those_of_the_previous_implementation_bit_for_bit() {
+    let mut rng = Xoshiro256Plus::seed_from_u64(20_261_218);
+    let mut sets: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
+    for (d, n) in [
+        (2, 300),
+        (3, 300),
+        (4, 250),
+        (5, 200),
+        (6, 120),
+        (7, 45),
+        (8, 30),
+    ] {
+        sets.push((format!("cloud d={d} n={n}"), cloud(&mut rng, n, d)));
+    }
+    let mut dup = cloud(&mut rng, 150, 5);
+    dup.extend(dup[..40].to_vec());
+    sets.push(("5-D with 40 duplicates".into(), dup));
+    let lattice: Vec<Vec<f64>> = (0..125)
+        .map(|i| vec![(i % 5) as f64, (i / 5 % 5) as f64, (i / 25) as f64])
+        .collect();
+    sets.push(("3-D 5×5×5 lattice".into(), lattice));
+    let expected: [u64; 9] = [
+        0xe2f8_a209_7f86_dbb1,
+        0x7c53_41ca_bfb8_3572,
+        0x3ced_2b33_04a7_abb4,
+        0x215c_bffe_0fcb_6cb6,
+        0x763f_2562_add7_f034,
+        0x2fb6_2c64_52ff_0b89,
+        0x1625_ee88_dc9e_ca1e,
+        0xd0ff_46bf_ef8d_dc1e,
+        0xab37_fc37_4cf6_3b29,
+    ];
+    let got: Vec<u64> = sets
+        .iter()
+        .map(|(what, pts)| {
+            facet_hash(&ConvexHull::build(pts).unwrap_or_else(|e| panic!("{what}: {e}")))
+        })
+        .collect();
+    let listing: Vec<String> = got.iter().map(|h| format!("{h:#018x}")).collect();
+    assert_eq!(
+        got,
+        expected,
+        "facet hashes changed: [{}]",
+        listing.join(", ")
+    );
+}

@@ -97,24 +97,71 @@ pub fn hull(x: &[f64], n: usize, d: usize) -> Result<Facets, HullError> {
         .flat_map(|p| p.iter().zip(&centre).map(|(v, c)| (v - c) / scale))
         .collect();
     let simplex = initial_simplex(&y, n, d)?;
+    // The dimensions met in practice get code with `d` a constant (loops unrolled, no bounds
+    // checks); the arithmetic is the same for every `d`.
+    match d {
+        2 => attempts(Fixed::<2>, &y, n, &simplex, &centre, scale),
+        3 => attempts(Fixed::<3>, &y, n, &simplex, &centre, scale),
+        4 => attempts(Fixed::<4>, &y, n, &simplex, &centre, scale),
+        5 => attempts(Fixed::<5>, &y, n, &simplex, &centre, scale),
+        6 => attempts(Fixed::<6>, &y, n, &simplex, &centre, scale),
+        _ => attempts(Dynamic(d), &y, n, &simplex, &centre, scale),
+    }
+}
+
+/// The dimension `d`: a constant ([`Fixed`]) or a run-time value ([`Dynamic`]).
+trait Dim: Copy {
+    fn get(self) -> usize;
+}
+
+#[derive(Clone, Copy)]
+struct Fixed<const D: usize>;
+
+impl<const D: usize> Dim for Fixed<D> {
+    #[inline(always)]
+    fn get(self) -> usize {
+        D
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Dynamic(usize);
+
+impl Dim for Dynamic {
+    #[inline(always)]
+    fn get(self) -> usize {
+        self.0
+    }
+}
+
+/// Steps 2–5 of the module docs, joggle after joggle, on the normalised points `y`.
+fn attempts<Dm: Dim>(
+    dm: Dm,
+    y: &[f64],
+    n: usize,
+    simplex: &[usize],
+    centre: &[f64],
+    scale: f64,
+) -> Result<Facets, HullError> {
+    let d = dm.get();
     let mut last = String::new();
     for (attempt, &amp) in JOGGLE.iter().enumerate() {
-        let z = joggle(&y, amp, 0x5eed_0000 + attempt as u64);
-        let raw = match quickhull(&z, n, d, &simplex) {
+        let z = joggle(y, amp, 0x5eed_0000 + attempt as u64);
+        let raw = match quickhull(&z, n, dm, simplex) {
             Ok(f) => f,
             Err(e) => {
                 last = e;
                 continue;
             }
         };
-        let rr = refit(&y, n, d, &simplex, &raw, amp);
+        let rr = refit(y, n, dm, simplex, &raw, amp);
         match rr {
             Ok((normals, offsets, vertices)) => {
                 // Back to the caller's frame: n·(x − m)/s ≤ b  ⇔  n·x ≤ s·b + n·m.
                 let offsets = offsets
                     .iter()
                     .zip(normals.chunks_exact(d))
-                    .map(|(b, nr)| scale * b + dot(nr, &centre))
+                    .map(|(b, nr)| scale * b + dot(nr, centre))
                     .collect();
                 return Ok(Facets {
                     normals,
@@ -246,13 +293,14 @@ fn initial_simplex(y: &[f64], n: usize, d: usize) -> Result<Vec<usize>, HullErro
 /// elimination with complete pivoting on the edge vectors `v_k − v_0`: writes the unit normal
 /// (either orientation) and returns the offset (mean of `normal · v`) and the width, the smallest
 /// pivot (≈ the smallest height of the simplex; 0 if degenerate).
-fn hyperplane(
+fn hyperplane<Dm: Dim>(
     pts: &[f64],
-    d: usize,
+    dm: Dm,
     verts: &[u32],
     normal: &mut [f64],
     m: &mut Vec<f64>,
 ) -> (f64, f64) {
+    let d = dm.get();
     let pt = |i: u32| &pts[i as usize * d..(i as usize + 1) * d];
     let rows = d - 1;
     m.clear();
@@ -314,13 +362,25 @@ struct RawFacets {
 }
 
 const NONE: u32 = u32::MAX;
+/// Facets per block in [`Qh::assign`].
+const LANES: usize = 4;
+
+/// SplitMix64's output function: a well-mixed 64-bit hash of `i`.
+fn splitmix(i: u64) -> u64 {
+    let mut x = i.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^ (x >> 31)
+}
+
 /// Flag on a hash-table slot whose ridge has found its second facet.
 const PAIRED: u32 = 1 << 31;
 
 /// Quickhull on the joggled points `z` from the given initial simplex. Errors (a message) when the
 /// facet structure comes out inconsistent.
-fn quickhull(z: &[f64], n: usize, d: usize, simplex: &[usize]) -> Result<RawFacets, String> {
-    let mut qh = Qh::new(z, n, d, simplex)?;
+fn quickhull<Dm: Dim>(z: &[f64], n: usize, dm: Dm, simplex: &[usize]) -> Result<RawFacets, String> {
+    let d = dm.get();
+    let mut qh = Qh::new(z, n, dm, simplex)?;
     qh.run()?;
     // In the order the facets were created (slots are reused, so not in slot order).
     let mut order: Vec<(u32, u32)> = (0..qh.alive.len())
@@ -341,9 +401,9 @@ fn quickhull(z: &[f64], n: usize, d: usize, simplex: &[usize]) -> Result<RawFace
 /// (Quickhull creates several times as many facets as it keeps: about 30 per point against 4 on
 /// the 5-D training sets), so that the arrays stay small; `seq` numbers the facets in the order
 /// they were created.
-struct Qh<'a> {
+struct Qh<'a, Dm: Dim> {
     z: &'a [f64],
-    d: usize,
+    dm: Dm,
     interior: Vec<f64>,
     verts: Vec<u32>,
     neigh: Vec<u32>,
@@ -358,13 +418,18 @@ struct Qh<'a> {
     furthest: Vec<(u32, f64)>,
     visible_mark: Vec<u32>,
     horizon_mark: Vec<u32>,
+    /// The current apex's distance above the facet (set where the visible search computed it).
+    apex_dist: Vec<f64>,
+    /// A 64-bit hash of each point index (for the cone's ridge keys).
+    mix: Vec<u64>,
     epoch: u32,
     q: Vec<f64>,
     scratch: Vec<f64>,
 }
 
-impl<'a> Qh<'a> {
-    fn new(z: &'a [f64], n: usize, d: usize, simplex: &[usize]) -> Result<Self, String> {
+impl<'a, Dm: Dim> Qh<'a, Dm> {
+    fn new(z: &'a [f64], n: usize, dm: Dm, simplex: &[usize]) -> Result<Self, String> {
+        let d = dm.get();
         let mut interior = vec![0.0; d];
         for &s in simplex {
             for k in 0..d {
@@ -375,7 +440,7 @@ impl<'a> Qh<'a> {
         let cap = 8 * n;
         let mut qh = Qh {
             z,
-            d,
+            dm,
             interior,
             verts: Vec::with_capacity(cap * d),
             neigh: Vec::with_capacity(cap * d),
@@ -389,6 +454,8 @@ impl<'a> Qh<'a> {
             furthest: Vec::with_capacity(cap),
             visible_mark: Vec::with_capacity(cap),
             horizon_mark: Vec::with_capacity(cap),
+            apex_dist: Vec::with_capacity(cap),
+            mix: (0..n as u64).map(splitmix).collect(),
             epoch: 0,
             q: Vec::with_capacity(d * d),
             scratch: vec![0.0; d],
@@ -417,19 +484,16 @@ impl<'a> Qh<'a> {
         for &s in simplex {
             in_simplex[s] = true;
         }
-        let normals: Vec<f64> = ids
-            .iter()
-            .flat_map(|&f| qh.normal[f * d..(f + 1) * d].iter().copied())
-            .collect();
-        let offsets: Vec<f64> = ids.iter().map(|&f| qh.offset[f]).collect();
+        let (mut normals_t, mut offsets, mut dist) = (Vec::new(), Vec::new(), Vec::new());
+        qh.gather(&ids, &mut normals_t, &mut offsets);
         for (p, _) in in_simplex.iter().enumerate().filter(|(_, s)| !**s) {
-            qh.assign(p as u32, &ids, &normals, &offsets);
+            qh.assign(p as u32, &ids, &normals_t, &offsets, &mut dist);
         }
         Ok(qh)
     }
 
     fn dist(&self, f: usize, p: u32) -> f64 {
-        let d = self.d;
+        let d = self.dm.get();
         dot(
             &self.normal[f * d..(f + 1) * d],
             &self.z[p as usize * d..(p as usize + 1) * d],
@@ -442,14 +506,16 @@ impl<'a> Qh<'a> {
         vs: &[u32],
         pencil: Option<(usize, usize, u32)>,
     ) -> Result<usize, String> {
-        let d = self.d;
+        let d = self.dm.get();
         let mut nrm = std::mem::take(&mut self.scratch);
         let mut b = f64::NAN;
         if let Some((v, h, p)) = pencil {
             // The facet's hyperplane contains the ridge shared by the visible facet v and the
             // horizon facet h, so it is in their pencil: s_v·(a_h, b_h) − s_h·(a_v, b_v), with
             // s = the apex's distances, vanishes at the apex and is outward (s_v > 0 ≥ s_h).
-            let (sv, sh) = (self.dist(v, p), self.dist(h, p));
+            debug_assert_eq!(self.apex_dist[v].to_bits(), self.dist(v, p).to_bits());
+            debug_assert_eq!(self.apex_dist[h].to_bits(), self.dist(h, p).to_bits());
+            let (sv, sh) = (self.apex_dist[v], self.apex_dist[h]);
             let (nh, nv) = (
                 &self.normal[h * d..(h + 1) * d],
                 &self.normal[v * d..(v + 1) * d],
@@ -473,7 +539,7 @@ impl<'a> Qh<'a> {
             }
         }
         if b.is_nan() {
-            let (off, width) = hyperplane(self.z, d, vs, &mut nrm, &mut self.q);
+            let (off, width) = hyperplane(self.z, self.dm, vs, &mut nrm, &mut self.q);
             if width == 0.0 {
                 self.scratch = nrm;
                 return Err(format!("degenerate joggled facet {vs:?}"));
@@ -508,6 +574,7 @@ impl<'a> Qh<'a> {
             self.furthest.push((NONE, 0.0));
             self.visible_mark.push(0);
             self.horizon_mark.push(0);
+            self.apex_dist.push(0.0);
             self.alive.len() - 1
         };
         self.scratch = nrm;
@@ -515,29 +582,77 @@ impl<'a> Qh<'a> {
     }
 
     /// Puts `p` in the outside set of the candidate facet it is farthest above (if any; of equal
-    /// distances the first). `normals` and `offsets` are the candidates' hyperplanes, copied
-    /// together.
-    fn assign(&mut self, p: u32, candidates: &[usize], normals: &[f64], offsets: &[f64]) {
-        let d = self.d;
+    /// distances the first). `normals_t` (blocks of [`LANES`] candidates, each `d` rows of their
+    /// k-th normal components) and `offsets` are the candidates' hyperplanes, padded with
+    /// never-chosen ones (see [`Qh::gather`]); `dist` is scratch.
+    fn assign(
+        &mut self,
+        p: u32,
+        candidates: &[usize],
+        normals_t: &[f64],
+        offsets: &[f64],
+        dist: &mut Vec<f64>,
+    ) {
+        let d = self.dm.get();
+        let m = offsets.len();
         let zp = &self.z[p as usize * d..(p as usize + 1) * d];
-        let mut best = (usize::MAX, VISIBLE_EPS);
-        for ((&f, nr), b) in candidates.iter().zip(normals.chunks_exact(d)).zip(offsets) {
-            let dist = dot(nr, zp) - b;
-            if dist > best.1 {
-                best = (f, dist);
+        // dist_j = ((n_j0·z0 + n_j1·z1) + …) − b_j (the operations of `dot`), LANES facets at a
+        // time in registers; the largest without a branch per facet.
+        dist.clear();
+        dist.resize(m, 0.0);
+        let mut top = [f64::NEG_INFINITY; LANES];
+        for ((out, b), block) in dist
+            .chunks_exact_mut(LANES)
+            .zip(offsets.chunks_exact(LANES))
+            .zip(normals_t.chunks_exact(d * LANES))
+        {
+            let mut acc = [0.0; LANES];
+            for l in 0..LANES {
+                acc[l] = block[l] * zp[0];
+            }
+            for (k, &zk) in zp.iter().enumerate().skip(1) {
+                let row = &block[k * LANES..(k + 1) * LANES];
+                for l in 0..LANES {
+                    acc[l] += row[l] * zk;
+                }
+            }
+            for l in 0..LANES {
+                let v = acc[l] - b[l];
+                out[l] = v;
+                top[l] = top[l].max(v);
             }
         }
-        if best.0 != usize::MAX {
-            let f = best.0;
+        let max = top.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        if max > VISIBLE_EPS {
+            let Some(j) = dist.iter().position(|&v| v == max) else {
+                return;
+            };
+            let f = candidates[j];
             self.outside[f].push(p);
-            if self.furthest[f].0 == NONE || best.1 > self.furthest[f].1 {
-                self.furthest[f] = (p, best.1);
+            if self.furthest[f].0 == NONE || max > self.furthest[f].1 {
+                self.furthest[f] = (p, max);
             }
         }
     }
 
+    /// The candidates' normals coordinate-major and their offsets, for [`Qh::assign`].
+    /// Padded to a multiple of [`LANES`] with zero normals and infinite offsets (distance −∞).
+    fn gather(&self, candidates: &[usize], normals_t: &mut Vec<f64>, offsets: &mut Vec<f64>) {
+        let d = self.dm.get();
+        normals_t.clear();
+        offsets.clear();
+        for block in candidates.chunks(LANES) {
+            for k in 0..d {
+                normals_t.extend(block.iter().map(|&f| self.normal[f * d + k]));
+                normals_t.extend(std::iter::repeat_n(0.0, LANES - block.len()));
+            }
+            offsets.extend(block.iter().map(|&f| self.offset[f]));
+            offsets.extend(std::iter::repeat_n(f64::INFINITY, LANES - block.len()));
+        }
+    }
+
     fn run(&mut self) -> Result<(), String> {
-        let d = self.d;
+        let d = self.dm.get();
         // Facets with outside points, with their `seq` (a slot reused since is another facet).
         let mut pending: Vec<(usize, u32)> = (0..self.alive.len())
             .filter(|&f| !self.outside[f].is_empty())
@@ -546,13 +661,13 @@ impl<'a> Qh<'a> {
         let mut visible = Vec::new();
         let mut horizon: Vec<(usize, usize)> = Vec::new();
         let mut new_facets = Vec::new();
-        let mut keys: Vec<u32> = Vec::new();
         let mut hashes: Vec<u64> = Vec::new();
-        let mut entries: Vec<(usize, usize)> = Vec::new();
+        let mut entries: Vec<(u32, u32)> = Vec::new();
         let mut table: Vec<u32> = Vec::new();
-        let mut vs = vec![0u32; d];
+        let mut vs_buf = [0u32; MAX_DIM];
+        let mut apex_slot: Vec<usize> = Vec::new();
         let mut orphans: Vec<u32> = Vec::new();
-        let (mut cone_n, mut cone_b) = (Vec::new(), Vec::new());
+        let (mut cone_n, mut cone_b, mut dist) = (Vec::new(), Vec::new(), Vec::new());
         while let Some((start, seq)) = pending.pop() {
             if !self.alive[start] || self.seq[start] != seq || self.outside[start].is_empty() {
                 continue;
@@ -565,6 +680,7 @@ impl<'a> Qh<'a> {
             horizon.clear();
             visible.push(start);
             self.visible_mark[start] = epoch;
+            self.apex_dist[start] = self.dist(start, p);
             let mut i = 0;
             while i < visible.len() {
                 let v = visible[i];
@@ -574,7 +690,12 @@ impl<'a> Qh<'a> {
                     if self.visible_mark[nb] == epoch {
                         continue;
                     }
-                    if self.horizon_mark[nb] != epoch && self.dist(nb, p) > VISIBLE_EPS {
+                    let seen = self.horizon_mark[nb] == epoch;
+                    if !seen && {
+                        let dist = self.dist(nb, p);
+                        self.apex_dist[nb] = dist;
+                        dist > VISIBLE_EPS
+                    } {
                         self.visible_mark[nb] = epoch;
                         visible.push(nb);
                     } else {
@@ -585,93 +706,105 @@ impl<'a> Qh<'a> {
             }
             // The cone from p over the horizon.
             new_facets.clear();
+            apex_slot.clear();
             for &(v, k) in &horizon {
-                let mut j = 0;
-                let mut placed = false;
-                for (slot, &u) in self.verts[v * d..(v + 1) * d].iter().enumerate() {
-                    if slot == k {
-                        continue;
-                    }
-                    if !placed && p < u {
-                        vs[j] = p;
-                        j += 1;
-                        placed = true;
-                    }
-                    vs[j] = u;
-                    j += 1;
-                }
-                if !placed {
-                    vs[j] = p;
+                // The ridge (v's vertices but the k-th) with p inserted in order, without branches
+                // on the data (they would be mispredicted): p goes after the `at` ridge vertices
+                // below it.
+                let fv = &self.verts[v * d..(v + 1) * d];
+                let at = (0..d)
+                    .map(|i| usize::from((i != k) & (fv[i] < p)))
+                    .sum::<usize>();
+                let ridge = |i: usize| fv[i + usize::from(i >= k)];
+                let vs = &mut vs_buf[..d];
+                for (i, slot) in vs.iter_mut().enumerate() {
+                    let below = ridge(i.min(d - 2));
+                    let above = ridge(i.saturating_sub(1));
+                    *slot = if i < at {
+                        below
+                    } else if i == at {
+                        p
+                    } else {
+                        above
+                    };
                 }
                 let nb = self.neigh[v * d + k] as usize;
-                let f = self.add_facet(&vs, Some((v, nb, p)))?;
-                let p_slot = vs.iter().position(|&u| u == p).ok_or("apex")?;
-                self.neigh[f * d + p_slot] = nb as u32;
-                let back = (0..d)
-                    .find(|&s| self.neigh[nb * d + s] as usize == v)
-                    .ok_or("horizon facet does not point back")?;
+                let f = self.add_facet(vs, Some((v, nb, p)))?;
+                self.neigh[f * d + at] = nb as u32;
+                // The slot of nb pointing back to v (exactly one).
+                let back = (0..d).rev().fold(d, |b, s| {
+                    if self.neigh[nb * d + s] as usize == v {
+                        s
+                    } else {
+                        b
+                    }
+                });
+                if back == d {
+                    return Err("horizon facet does not point back".into());
+                }
                 self.neigh[nb * d + back] = f as u32;
                 new_facets.push(f);
+                apex_slot.push(at);
             }
-            // Link the new facets to each other across the ridges through p. A ridge's key is
-            // its vertices other than p (sorted, as the facet's), with their hash.
-            keys.clear();
-            entries.clear();
-            hashes.clear();
-            for &f in &new_facets {
-                for k in 0..d {
-                    if self.verts[f * d + k] == p {
-                        continue;
-                    }
-                    let mut h = 0xcbf2_9ce4_8422_2325u64;
-                    for s in 0..d {
-                        let u = self.verts[f * d + s];
-                        if s != k && u != p {
-                            keys.push(u);
-                            h = (h ^ u64::from(u)).wrapping_mul(0x0000_0100_0000_01b3);
-                        }
-                    }
-                    entries.push((f, k));
-                    hashes.push(h ^ (h >> 29));
-                }
-            }
-            if !entries.len().is_multiple_of(2) {
+            // Link the new facets to each other across the ridges through p. A ridge's key is its
+            // vertices other than p; its hash is the sum of the vertices' hashes (the facet's sum
+            // minus the two left out), equal keys are then compared vertex by vertex.
+            let ridges = new_facets.len() * (d - 1);
+            if !ridges.is_multiple_of(2) {
                 return Err("odd number of cone ridges".into());
             }
-            let kl = d - 2;
-            // Pair equal keys in an open-addressing hash table (a third equal key, or one left
-            // unpaired, means the cone is not a closed ring of ridges).
-            let key = |e: u32| &keys[e as usize * kl..(e as usize + 1) * kl];
-            let same = |a: u32, b: u32| {
-                hashes[a as usize] == hashes[b as usize]
-                    && key(a).iter().zip(key(b)).all(|(u, v)| u == v)
-            };
-            let cap = (2 * entries.len()).next_power_of_two().max(4);
+            entries.clear();
+            hashes.clear();
+            let cap = (2 * ridges).next_power_of_two().max(4);
+            let shift = 64 - cap.trailing_zeros();
             table.clear();
             table.resize(cap, NONE);
+            let mix_p = self.mix[p as usize];
             let mut paired = 0;
-            for e in 0..entries.len() as u32 {
-                let mut slot = hashes[e as usize] as usize & (cap - 1);
-                loop {
-                    let t = table[slot];
-                    if t == NONE {
-                        table[slot] = e;
-                        break;
-                    }
-                    let other = t & !PAIRED;
-                    if same(other, e) {
-                        if t & PAIRED != 0 {
-                            return Err("cone ridge shared by more than two facets".into());
+            for (&f, &at) in new_facets.iter().zip(&apex_slot) {
+                let fv = &self.verts[f * d..(f + 1) * d];
+                let sum = fv
+                    .iter()
+                    .fold(0u64, |h, &u| h.wrapping_add(self.mix[u as usize]));
+                for i in 0..d - 1 {
+                    // The slots other than the apex's.
+                    let k = i + usize::from(i >= at);
+                    let h = sum
+                        .wrapping_sub(self.mix[fv[k] as usize])
+                        .wrapping_sub(mix_p);
+                    let e = entries.len() as u32;
+                    entries.push((f as u32, k as u32));
+                    hashes.push(h);
+                    let mut slot = (h >> shift) as usize;
+                    loop {
+                        let t = table[slot];
+                        if t == NONE {
+                            table[slot] = e;
+                            break;
                         }
-                        table[slot] = t | PAIRED;
-                        let (fa, ka) = entries[other as usize];
-                        let (fb, kb) = entries[e as usize];
-                        self.neigh[fa * d + ka] = fb as u32;
-                        self.neigh[fb * d + kb] = fa as u32;
-                        paired += 2;
-                        break;
+                        let other = t & !PAIRED;
+                        let (fo, ko) = entries[other as usize];
+                        let (fo, ko) = (fo as usize, ko as usize);
+                        // Both facets hold p: the ridges are equal when the facets' sorted vertices
+                        // without the left-out one are.
+                        let same = hashes[other as usize] == h && {
+                            let ov = &self.verts[fo * d..(fo + 1) * d];
+                            (0..d - 1).fold(0u32, |acc, i| {
+                                acc | (fv[i + usize::from(i >= k)] ^ ov[i + usize::from(i >= ko)])
+                            }) == 0
+                        };
+                        if same {
+                            if t & PAIRED != 0 {
+                                return Err("cone ridge shared by more than two facets".into());
+                            }
+                            table[slot] = t | PAIRED;
+                            self.neigh[fo * d + ko] = f as u32;
+                            self.neigh[f * d + k] = fo as u32;
+                            paired += 2;
+                            break;
+                        }
+                        slot = (slot + 1) & (cap - 1);
                     }
-                    slot = (slot + 1) & (cap - 1);
                 }
             }
             if paired != entries.len() {
@@ -683,15 +816,10 @@ impl<'a> Qh<'a> {
                 self.alive[v] = false;
                 orphans.append(&mut self.outside[v]);
             }
-            cone_n.clear();
-            cone_b.clear();
-            for &f in &new_facets {
-                cone_n.extend_from_slice(&self.normal[f * d..(f + 1) * d]);
-                cone_b.push(self.offset[f]);
-            }
+            self.gather(&new_facets, &mut cone_n, &mut cone_b);
             for &q in &orphans {
                 if q != p {
-                    self.assign(q, &new_facets, &cone_n, &cone_b);
+                    self.assign(q, &new_facets, &cone_n, &cone_b, &mut dist);
                 }
             }
             for &f in &new_facets {
@@ -710,14 +838,15 @@ impl<'a> Qh<'a> {
 type Refit = (Vec<f64>, Vec<f64>, Vec<usize>);
 
 /// Step 3–5 of the module docs on the unperturbed normalised points `y`.
-fn refit(
+fn refit<Dm: Dim>(
     y: &[f64],
     n: usize,
-    d: usize,
+    dm: Dm,
     simplex: &[usize],
     raw: &RawFacets,
     joggle: f64,
 ) -> Result<Refit, String> {
+    let d = dm.get();
     let mut interior = vec![0.0; d];
     for &s in simplex {
         for k in 0..d {
@@ -731,7 +860,7 @@ fn refit(
     let mut cand_w: Vec<f64> = Vec::new();
     let mut nrm = vec![0.0; d];
     for vs in raw.verts.chunks_exact(d) {
-        let (mut b, width) = hyperplane(y, d, vs, &mut nrm, &mut q);
+        let (mut b, width) = hyperplane(y, dm, vs, &mut nrm, &mut q);
         if width < MIN_WIDTH {
             continue;
         }
@@ -752,40 +881,52 @@ fn refit(
     } else {
         ((0..n).collect(), FACET_TOL)
     };
+    // The points in blocks of LANES, each block `d` rows of LANES coordinates (padding NaN: its
+    // slack is never the largest nor near).
     let nc = check.len();
-    let mut cols = vec![0.0; nc * d];
+    let mut cols = vec![f64::NAN; nc.div_ceil(LANES) * d * LANES];
     for (c, &i) in check.iter().enumerate() {
+        let (block, lane) = (c / LANES, c % LANES);
         for k in 0..d {
-            cols[k * nc + c] = y[i * d + k];
+            cols[(block * d + k) * LANES + lane] = y[i * d + k];
         }
     }
     let mc = cand_b.len();
     let mut worst = vec![f64::NEG_INFINITY; mc];
     let mut near: Vec<(u32, u32)> = Vec::new();
-    let mut slack = vec![0.0; nc];
+    let mut slack = vec![0.0; cols.len() / d];
+    let mut hits = vec![0u32; nc];
     for f in 0..mc {
         let b = cand_b[f];
-        slack.iter_mut().for_each(|s| *s = -b);
-        for k in 0..d {
-            let c = cand_n[f * d + k];
-            for (s, v) in slack.iter_mut().zip(&cols[k * nc..(k + 1) * nc]) {
-                *s += c * v;
+        let nf = &cand_n[f * d..(f + 1) * d];
+        // slack = ((−b + n_0·x_0) + n_1·x_1) + …, LANES points at a time in registers, and the
+        // largest.
+        let mut top = [f64::NEG_INFINITY; LANES];
+        for (out, block) in slack
+            .chunks_exact_mut(LANES)
+            .zip(cols.chunks_exact(d * LANES))
+        {
+            let mut s = [-b; LANES];
+            for (k, &c) in nf.iter().enumerate() {
+                let row = &block[k * LANES..(k + 1) * LANES];
+                for l in 0..LANES {
+                    s[l] += c * row[l];
+                }
+            }
+            for l in 0..LANES {
+                top[l] = top[l].max(s[l]);
+                out[l] = s[l];
             }
         }
-        // The largest slack (a plain reduction, kept apart from the pushes so that it stays in a
-        // register), then the points on the facet.
-        let mut w = f64::NEG_INFINITY;
-        for &s in &slack {
-            if s > w {
-                w = s;
-            }
+        worst[f] = top.iter().fold(f64::NEG_INFINITY, |a, &v| a.max(v));
+        // The points on the facet: written unconditionally and counted (a branch would be
+        // mispredicted at each of them).
+        let mut on = 0;
+        for (&s, &i) in slack.iter().zip(&check) {
+            hits[on] = i as u32;
+            on += usize::from(s >= -FACET_TOL);
         }
-        for (c, &s) in slack.iter().enumerate() {
-            if s >= -FACET_TOL {
-                near.push((f as u32, check[c] as u32));
-            }
-        }
-        worst[f] = w;
+        near.extend(hits[..on].iter().map(|&i| (f as u32, i)));
     }
     let mut normals: Vec<f64> = Vec::new();
     let mut offsets: Vec<f64> = Vec::new();
