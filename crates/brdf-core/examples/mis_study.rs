@@ -9,9 +9,9 @@
 //!    CPU time (process CPU seconds, all threads; each strategy's cost per spp is the minimum of
 //!    three 32-spp runs, so a loaded machine skews it less; `RENDERS` renders per strategy, 3 by
 //!    default, their RMS and spread printed). The mixture runs twice: with the image-wide
-//!    fraction of `choose_brdf_fraction` and with the per-pixel fractions of
-//!    `BrdfFractionMap` (the default of `render_env`), whose pilot's CPU time is taken out of
-//!    its budget; `MIXTURE_C=0.5,0.95` adds the mixture at fixed fractions.
+//!    fraction of `choose_brdf_fraction` (the default of `render_env`) and with the per-pixel
+//!    fractions of `BrdfFractionMap`, whose pilot's CPU time is taken out of its budget;
+//!    `MIXTURE_C=0.5,0.95` adds the mixture at fixed fractions.
 //!
 //! ```sh
 //! cargo run --release -p brdf-core --example mis_study -- [MATERIAL,...] [coarse|merl] [SECONDS]

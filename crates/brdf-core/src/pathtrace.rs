@@ -42,11 +42,12 @@ pub enum Strategy {
     /// One-sample MIS (Veach 1997, §9.2.4): each sample comes from the BRDF sampler with
     /// probability `c` and from the environment otherwise, and is weighted by the balance
     /// heuristic, i.e. divided by the mixture density `c·p_brdf + (1−c)·p_env`, at the cost of
-    /// one sample, not two. `c` varies per pixel ([`BrdfFractionMap`]: a deterministic pilot
-    /// minimising the estimated second moment times the cost of a sample), so a near-specular
-    /// material spends almost all samples on its lobe (where an environment sample is wasted),
-    /// and a diffuse one under a sun almost all on the environment where the sun is above the
-    /// horizon and on its own lobe where it is not.
+    /// one sample, not two. The environment technique uses the compensated density
+    /// ([`MIXTURE_ENV`]: the sun, not the sky the BRDF sampler covers). `c` is chosen per image
+    /// by a deterministic pilot ([`choose_brdf_fraction`]) minimising the estimated second
+    /// moment times the cost of a sample, so a near-specular material spends almost all
+    /// samples on its lobe and a diffuse one under a sun most on the environment; per-pixel
+    /// fractions ([`BrdfFractionMap`]) are an option of [`render_env_with_fractions`].
     #[default]
     MisMixture,
     /// One BRDF sample and one environment sample per spp, weighted by the power heuristic
@@ -74,7 +75,7 @@ pub struct PathTraceOptions {
     /// Exposure in stops for the PNG.
     pub exposure_ev: f64,
     /// [`Strategy::MisMixture`]'s probability of a BRDF sample in every pixel; `None` chooses
-    /// it per pixel by the pilot ([`BrdfFractionMap`]).
+    /// it by the pilot ([`choose_brdf_fraction`]).
     pub brdf_fraction: Option<f64>,
 }
 
@@ -125,9 +126,11 @@ pub const BRDF_FRACTIONS: [f64; 13] = [
 
 /// Cost of an environment sample relative to a BRDF sample in the mixture (its CDF searches
 /// over the map's rows and columns and its trigonometry, plus the BRDF's eval and pdf, against
-/// the BRDF sample, an environment lookup and pdf): measured 1.75–2 on the MERL grid with a
-/// 1024×512 map (`mis_study`'s light-only vs BRDF-only CPU time per spp).
-pub const ENV_COST: f64 = 2.0;
+/// the BRDF sample, an environment lookup and pdf): `mis_study`'s light-only vs BRDF-only CPU
+/// time per spp on the MERL grid with a 1024×512 map was 0.7–1.4 and 1.2–2.0 in two runs over
+/// four materials once the BRDF sample and pdf lost their trigonometry (1.75–2 before), and
+/// the mixture's environment sample also pays the BRDF pdf.
+pub const ENV_COST: f64 = 1.25;
 
 /// The environment density of [`Strategy::MisMixture`]: MIS compensation (Karlík et al. 2019;
 /// see [`EnvSampler`]): the environment technique samples what stands above the map's mean
@@ -135,17 +138,18 @@ pub const ENV_COST: f64 = 2.0;
 /// cosine part — covers the rest, so the mixture stays unbiased for any `c > 0`.
 pub const MIXTURE_ENV: EnvDensity = EnvDensity::Compensated;
 
-/// Pilot pixels per image axis of [`BrdfFractionMap`] for a `size²` image: one every other
-/// pixel row and column (so a highlight's rim, where the best fraction changes fastest, is
-/// resolved), between 8 and 64; with 16 + 16 samples per pilot pixel the pilot costs about
-/// 2 samples per pixel whatever the size.
+/// Pilot pixels per image axis of [`BrdfFractionMap`] for a `size²` image: one every fourth
+/// pixel row and column, between 8 and 64; with 64 + 64 samples per pilot pixel the pilot
+/// costs about 8 samples per pixel whatever the size. (Fewer samples on a finer grid, 16 + 16
+/// every other pixel, underestimated the heavy-tailed moments of small fractions on chrome and
+/// chose them: worse than BRDF-only there.)
 fn pilot_grid(size: usize) -> usize {
-    (size / 2).clamp(8, 64)
+    (size / 4).clamp(8, 64)
 }
 
 /// Estimated second moments `∫ g²/p_c` of the one-sample mixture for each candidate `c` of
 /// [`BRDF_FRACTIONS`], on a `pilot_grid(size)²` grid of pilot pixels (`g` = luminance of
-/// `f·L·cos θi`, `p_c = c·p_brdf + (1−c)·p_env`): 16 stratified samples of each technique per
+/// `f·L·cos θi`, `p_c = c·p_brdf + (1−c)·p_env`): 64 stratified samples of each technique per
 /// pilot pixel, importance-weighted against `½(p_brdf + p_env)` so that one set of samples
 /// serves every `c`. Pixels off the sphere hold zeros. Deterministic in `seed`.
 fn pilot_second_moments(
@@ -155,7 +159,7 @@ fn pilot_second_moments(
     size: usize,
     seed: u64,
 ) -> Vec<[f64; BRDF_FRACTIONS.len()]> {
-    const STRATA: usize = 4; // 4×4 per technique
+    const STRATA: usize = 8; // 8×8 per technique
     let n = size.max(1);
     let grid = pilot_grid(n);
     (0..grid * grid)
@@ -226,6 +230,31 @@ fn best_fraction(second: &[f64; BRDF_FRACTIONS.len()]) -> Option<f64> {
         .map(|(_, c)| c)
 }
 
+/// The cost-weighted moments `second[c]·cost(c)` divided by their minimum (1 at the best `c`);
+/// `None` without a finite positive value. Non-finite entries become +∞.
+fn relative_curve(second: &[f64; BRDF_FRACTIONS.len()]) -> Option<[f64; BRDF_FRACTIONS.len()]> {
+    let costed: [f64; BRDF_FRACTIONS.len()] = std::array::from_fn(|i| {
+        let (v, c) = (second[i], BRDF_FRACTIONS[i]);
+        let x = v * (c + ENV_COST * (1.0 - c));
+        if x.is_finite() && x > 0.0 {
+            x
+        } else {
+            f64::INFINITY
+        }
+    });
+    let min = costed.iter().cloned().fold(f64::INFINITY, f64::min);
+    (min.is_finite() && min > 0.0).then(|| costed.map(|x| x / min))
+}
+
+/// The candidate with the smallest (already cost-weighted) value.
+fn best_fraction_of_costed(v: &[f64; BRDF_FRACTIONS.len()]) -> Option<f64> {
+    v.iter()
+        .zip(BRDF_FRACTIONS)
+        .filter(|(x, _)| x.is_finite())
+        .min_by(|a, b| a.0.total_cmp(b.0))
+        .map(|(_, c)| c)
+}
+
 /// [`Strategy::MisMixture`]'s BRDF-sample probability for the whole image: the candidate of
 /// [`BRDF_FRACTIONS`] whose pilot second moment ([`BrdfFractionMap`]'s pilot), summed over the
 /// pilot pixels, times the cost of a sample is lowest (0.5 when nothing reflects light).
@@ -250,11 +279,14 @@ pub fn choose_brdf_fraction(
 /// Per-pixel BRDF-sample probabilities of [`Strategy::MisMixture`] (one-sample MIS with a
 /// spatially varying selection probability): where the sphere faces away from the sun only the
 /// BRDF sampler finds the light that reaches the pixel, where it faces it the environment
-/// sampler does, and a sharp lobe wants its own samples wherever it looks. Each pixel takes the
-/// candidate `c` minimising (second moment × cost) of the pilot's moments interpolated
-/// bilinearly from the four nearest pilot pixels on the sphere (the moments vary smoothly with
-/// the normal; interpolating them, not the choices, also smooths the pilot's noise), with the
-/// image-wide choice where no pilot pixel is near.
+/// sampler does, and a sharp lobe wants its own samples wherever it looks. Each pixel
+/// interpolates the pilot's moments bilinearly from the four nearest pilot pixels (the moments
+/// vary smoothly with the normal; interpolating them, not the choices, also smooths the
+/// pilot's noise) and turns them into a relative efficiency curve (second moment × cost over
+/// its minimum); that curve is shrunk toward the image-wide one (their sum is minimised): a
+/// pilot pixel estimates the heavy-tailed moments of small `c` from 64 samples and can
+/// underestimate them, which on chrome chose fractions worse than BRDF-only. Pixels without a
+/// pilot pixel near take the image-wide choice.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BrdfFractionMap {
     size: usize,
@@ -281,6 +313,7 @@ impl BrdfFractionMap {
             }
         }
         let global = best_fraction(&total).unwrap_or(0.5);
+        let global_curve = relative_curve(&total);
         let grid = pilot_grid(n);
         let g = grid as f64;
         let fractions = (0..n * n)
@@ -304,7 +337,17 @@ impl BrdfFractionMap {
                         *a += w * v;
                     }
                 }
-                best_fraction(&m).unwrap_or(global)
+                // Shrink the pixel's relative efficiency curve toward the image's: each is the
+                // cost-weighted moment over its minimum (≥ 1, 1 at its best c), and the pixel
+                // takes the c minimising their sum.
+                let (Some(local), Some(image)) = (relative_curve(&m), global_curve.as_ref()) else {
+                    return global;
+                };
+                let mut both = [0.0f64; BRDF_FRACTIONS.len()];
+                for ((b, l), g) in both.iter_mut().zip(&local).zip(image) {
+                    *b = l + g;
+                }
+                best_fraction_of_costed(&both).unwrap_or(global)
             })
             .collect();
         BrdfFractionMap { size: n, fractions }
@@ -431,7 +474,9 @@ pub fn pixel_radiance(
 
 /// Render the sphere under `env`; `progress(rows_done)` is called after each finished row (from
 /// worker threads). [`Strategy::MisMixture`] without a fixed `brdf_fraction` runs the pilot of
-/// [`BrdfFractionMap`] first.
+/// [`choose_brdf_fraction`] first (one fraction for the image: on chrome the per-pixel
+/// fractions of [`BrdfFractionMap`], available through [`render_env_with_fractions`], were
+/// worse than it; see the README).
 pub fn render_env(
     sampler: &TableSampler,
     env: &EnvMap,
@@ -440,9 +485,17 @@ pub fn render_env(
     progress: &(dyn Fn(usize) + Sync),
 ) -> LinearImage {
     let n = options.size.max(1);
-    let map = (options.strategy == Strategy::MisMixture && options.brdf_fraction.is_none())
-        .then(|| BrdfFractionMap::new(sampler, env, env_sampler, n, options.seed));
-    render_env_with_fractions(sampler, env, env_sampler, options, map.as_ref(), progress)
+    let mut options = *options;
+    if options.strategy == Strategy::MisMixture && options.brdf_fraction.is_none() {
+        options.brdf_fraction = Some(choose_brdf_fraction(
+            sampler,
+            env,
+            env_sampler,
+            n,
+            options.seed,
+        ));
+    }
+    render_env_with_fractions(sampler, env, env_sampler, &options, None, progress)
 }
 
 /// [`render_env`] with the mixture's per-pixel fractions given (`fractions`, built for this
