@@ -4,8 +4,9 @@
 //!
 //! `cargo run --release -p softpca --example reach_sweep -- [--coarse] [--json] [--cases FILE.json]
 //! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N]
-//! [--paths N] [--global-hold-start] [-v]`; `--paths 8` also reaches every target in 8 steps and compares the end with
-//! the one jump (issue 10, item 4).
+//! [--paths N] [--continuity D] [--global-hold-start] [-v]`; `--paths 8` also reaches every target in 8 steps and
+//! compares the end with the one jump (issue 10, item 4); `--continuity 0.002` also reaches every
+//! target moved 0.002 back toward the start and compares the two ends.
 use brdf_core::sources::SourceKind;
 use brdf_core::{Grid, TabulateOptions};
 use softpca::edit::EditOptions;
@@ -90,6 +91,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let params = SweepParams {
             options,
             path_steps: value("--paths").and_then(|v| v.parse().ok()).unwrap_or(0),
+            continuity_delta: value("--continuity")
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(0.0),
             ..SweepParams::default()
         };
         let cases = run_sweep(&ready.edit, &tables, &params)?;
@@ -118,6 +122,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             eprintln!(
                 "{label}: {} steps vs one jump: {:.1} % within 0.05 (edited) and 0.1 (others); largest other difference median {m:.3}, p90 {p90:.3}",
                 params.path_steps,
+                100.0 * f
+            );
+        }
+        if let (Some(f), Some(p90)) = (sum.frac_continuous, sum.p90_nearby_others) {
+            eprintln!(
+                "{label}: target vs target − {}: {:.1} % within 0.05 (edited, beyond the delta) and 0.1 (others); largest other difference p90 {p90:.3}",
+                params.continuity_delta,
                 100.0 * f
             );
         }

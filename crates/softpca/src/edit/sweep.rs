@@ -40,6 +40,11 @@ pub struct SweepParams {
     /// jump (issue 10, item 4). 0: skip (the sweep then runs one edit per case).
     #[serde(default)]
     pub path_steps: usize,
+    /// Also reach every target moved this much back toward the start (a slider released a hair
+    /// short) and compare the two ends: how continuous the material is in the value asked.
+    /// 0: skip.
+    #[serde(default)]
+    pub continuity_delta: f64,
 }
 
 impl Default for SweepParams {
@@ -52,6 +57,7 @@ impl Default for SweepParams {
             options: EditOptions::default(),
             compare_full: true,
             path_steps: 0,
+            continuity_delta: 0.0,
         }
     }
 }
@@ -90,6 +96,10 @@ pub struct SweepCase {
     /// on the edited attribute and the largest over the other 13.
     #[serde(default)]
     pub steps_vs_jump: Option<StepsVsJump>,
+    /// With [`SweepParams::continuity_delta`]: how the end for the target moved back by the delta
+    /// differs from the end for the target (edited attribute: beyond the delta itself).
+    #[serde(default)]
+    pub nearby: Option<StepsVsJump>,
 }
 
 /// How the end of `n` steps to a target differs from one jump to it.
@@ -136,6 +146,14 @@ pub struct SweepSummary {
     /// 90th percentile of [`StepsVsJump::others`].
     #[serde(default)]
     pub p90_steps_vs_jump_others: Option<f64>,
+    /// With [`SweepParams::continuity_delta`]: fraction of the cases whose end for the nearby
+    /// target is within 0.05 (beyond the delta) on the edited attribute and within 0.1 on each
+    /// of the others.
+    #[serde(default)]
+    pub frac_continuous: Option<f64>,
+    /// 90th percentile of the nearby comparison's largest other difference.
+    #[serde(default)]
+    pub p90_nearby_others: Option<f64>,
 }
 
 /// Quantile `q` in [0, 1] of `v` (linear interpolation between order statistics).
@@ -229,6 +247,21 @@ pub fn run_sweep(
                     } else {
                         None
                     };
+                    let nearby = if params.continuity_delta > 0.0 {
+                        let d = params.continuity_delta * (target - before).signum();
+                        let t_near = (target - d).clamp(0.0, 1.0);
+                        let near = s.preview_from(&start, &[(attribute, t_near)])?;
+                        let diff = |b: usize| (near.after[b] - o.after[b]).abs();
+                        Some(StepsVsJump {
+                            edited: (diff(a) - (target - t_near).abs()).max(0.0),
+                            others: (0..ATTRIBUTE_COUNT)
+                                .filter(|&b| b != a)
+                                .map(diff)
+                                .fold(0.0, f64::max),
+                        })
+                    } else {
+                        None
+                    };
                     cases.push(SweepCase {
                         material: name.clone(),
                         attribute,
@@ -244,6 +277,7 @@ pub fn run_sweep(
                         elapsed_ms: o.elapsed_ms,
                         full_reach,
                         steps_vs_jump,
+                        nearby,
                     });
                 }
             }
@@ -277,6 +311,8 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
         .map(|c| c.elapsed_ms)
         .collect();
     let paths: Vec<StepsVsJump> = cases.iter().filter_map(|c| c.steps_vs_jump).collect();
+    let near: Vec<StepsVsJump> = cases.iter().filter_map(|c| c.nearby).collect();
+    let near_others: Vec<f64> = near.iter().map(|p| p.others).collect();
     let others: Vec<f64> = paths.iter().map(|p| p.others).collect();
     SweepSummary {
         edits: cases.len(),
@@ -306,6 +342,13 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
         }),
         median_steps_vs_jump_others: (!paths.is_empty()).then(|| quantile(&others, 0.5)),
         p90_steps_vs_jump_others: (!paths.is_empty()).then(|| quantile(&others, 0.9)),
+        frac_continuous: (!near.is_empty()).then(|| {
+            near.iter()
+                .filter(|p| p.edited <= 0.05 && p.others <= 0.1)
+                .count() as f64
+                / near.len() as f64
+        }),
+        p90_nearby_others: (!near.is_empty()).then(|| quantile(&near_others, 0.9)),
     }
 }
 
