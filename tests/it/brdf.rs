@@ -14,20 +14,6 @@ use std::process::{Command, Output};
 // ---------------------------------------------------------------------------------------------
 // Helpers
 
-/// The `softpca` binary next to this test executable's parent (target/<profile>/softpca).
-pub(crate) fn softpca_bin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir.join(format!("softpca{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.is_file(),
-        "{} not found: `cargo test --workspace --release` builds it (or cargo build --release -p \
-         softpca-cli first when running -p softpca-tests alone)",
-        bin.display()
-    );
-    bin
-}
-
 fn softpca(args: &[&str]) -> Output {
     Command::new(softpca_bin()).args(args).output().unwrap()
 }
@@ -36,7 +22,7 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-use crate::common::data_dir;
+use crate::common::{data_dir, softpca_bin};
 
 fn lcg(s: &mut u64) -> f64 {
     *s = s

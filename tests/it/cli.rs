@@ -10,8 +10,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use crate::brdf::{merl_scale, parse_merl_bytes, softpca_bin};
-use crate::common::{edit_models, test_cache_dir};
+use crate::brdf::{merl_scale, parse_merl_bytes};
+use crate::common::{edit_models, softpca_bin, test_cache_dir};
 use brdf_core::{BrdfTable, Grid};
 use serde_json::Value;
 use softpca::attributes::Attribute;

@@ -3,7 +3,7 @@
 //! test uses, trained once per test binary run with the editor's own parameters and cached under
 //! `target/softpca-test-cache` (later runs load it in well under a second).
 
-#![allow(clippy::expect_used)]
+#![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use brdf_core::sources::SourceKind;
 use brdf_core::{BrdfTable, Grid, TabulateOptions};
@@ -13,6 +13,20 @@ use softpca::train::train_cached;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
+
+/// The `softpca` binary next to this test executable's parent (target/<profile>/softpca).
+pub fn softpca_bin() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let bin = dir.join(format!("softpca{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.is_file(),
+        "{} not found: `cargo test --workspace --release` builds it (or cargo build --release -p \
+         softpca-cli first when running -p softpca-tests alone)",
+        bin.display()
+    );
+    bin
+}
 
 /// The reference data folder. Missing data fails the test unless `SOFTPCA_ALLOW_SKIP=1`, and
 /// then the skip is printed past libtest's capture (`brdf_core::skip`).

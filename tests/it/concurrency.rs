@@ -10,19 +10,7 @@ use softpca::models::{MODEL_EXTENSION, ModelSet};
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
-use crate::common::data_dir;
-
-fn softpca_bin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir.join(format!("softpca{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.is_file(),
-        "{} not found: `cargo test --workspace --release` builds it",
-        bin.display()
-    );
-    bin
-}
+use crate::common::{data_dir, softpca_bin};
 
 #[test]
 fn two_processes_training_the_same_models_train_once_and_leave_one_valid_file() {

@@ -7,26 +7,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use crate::common::{data_dir, edit_models, reference_table, test_cache_dir};
+use crate::common::{data_dir, edit_models, reference_table, softpca_bin, test_cache_dir};
 use brdf_core::Grid;
 use scraper::{Html, Selector};
 use serde_json::Value;
 use softpca::basis::BasisKind;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-
-/// The `softpca` binary next to this test executable's parent (target/<profile>/softpca).
-fn softpca_bin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir.join(format!("softpca{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.is_file(),
-        "{} not found: build it with cargo build --release -p softpca-cli",
-        bin.display()
-    );
-    bin
-}
 
 /// Every number in a JSON value; panics on null or a non-number where a number is expected.
 fn numbers(v: &Value, at: &str, out: &mut Vec<f64>) {

@@ -11,7 +11,6 @@ use brdf_core::{BrdfTable, Grid};
 use softpca_editor::material::{AnalyticMaterial, analytic_materials, tabulate_analytic};
 use softpca_editor::preview::sphere::{
     DirectionalLight, MAX_LIGHTS, SPHERE_WGSL, ShadeParams, Slot, SphereRenderer, SphereUniforms,
-    headless_device,
 };
 
 /// Largest mean relative difference allowed between the preview evaluated on the GPU from the
@@ -20,33 +19,8 @@ use softpca_editor::preview::sphere::{
 /// (beige fabric: brighter in the soft basis, glossier in the full basis, and through the app).
 const GPU_CPU_BOUND: f64 = 1e-6;
 
-fn private_runtime_dir() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("softpca-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
-        }
-        // SAFETY-free: tests set this before any thread reads it (set_var is unsafe in 2024).
-        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-    }
-}
-
-/// A device, or `None` after printing why the test is skipped (panics under `CI`, which installs
-/// a software Vulkan). The skip line goes past libtest's capture (`brdf_core::skip::announce`).
-fn device_or_skip(test: &str) -> Option<(wgpu::Adapter, wgpu::Device, wgpu::Queue)> {
-    private_runtime_dir();
-    match headless_device() {
-        Ok(d) => Some(d),
-        Err(e) if std::env::var_os("CI").is_some() => panic!("{test}: {e} (CI is set)"),
-        Err(e) => {
-            brdf_core::skip::announce(&format!("{test}: no GPU adapter ({e})"));
-            None
-        }
-    }
-}
+mod common;
+use common::device_or_skip;
 
 mod shader {
     use super::*;

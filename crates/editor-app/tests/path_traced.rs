@@ -13,30 +13,11 @@ use brdf_core::pathtrace::{PathTraceOptions, relative_rms, render_env};
 use brdf_core::render::{LinearImage, pixel_normal};
 use brdf_core::sampling::{SamplerOptions, TableSampler};
 use softpca_editor::material::{AnalyticMaterial, tabulate_analytic};
-use softpca_editor::preview::sphere::{ShadeParams, Slot, SphereRenderer, headless_device};
+use softpca_editor::preview::sphere::{ShadeParams, Slot, SphereRenderer};
 use std::sync::Arc;
 
-fn device_or_skip(test: &str) -> Option<(wgpu::Adapter, wgpu::Device, wgpu::Queue)> {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("softpca-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
-        }
-        // Set before any thread reads it (set_var is unsafe in 2024).
-        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-    }
-    match headless_device() {
-        Ok(d) => Some(d),
-        Err(e) if std::env::var_os("CI").is_some() => panic!("{test}: {e} (CI is set)"),
-        Err(e) => {
-            brdf_core::skip::announce(&format!("{test}: no GPU adapter ({e})"));
-            None
-        }
-    }
-}
+mod common;
+use common::device_or_skip;
 
 /// Keep the pixels well inside the disc (the silhouette's sub-pixel coverage differs).
 fn inner(size: usize, rgb: Vec<[f32; 3]>) -> LinearImage {

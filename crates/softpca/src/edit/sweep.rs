@@ -111,6 +111,32 @@ pub struct StepsVsJump {
     pub others: f64,
 }
 
+impl StepsVsJump {
+    /// How `end` differs from `reference` when attribute `a` was edited: on `a` beyond
+    /// `asked_apart` (how far apart the two ends were asked to be), and the largest over the
+    /// others.
+    fn between(
+        a: usize,
+        end: &[f64; ATTRIBUTE_COUNT],
+        reference: &[f64; ATTRIBUTE_COUNT],
+        asked_apart: f64,
+    ) -> StepsVsJump {
+        let d = |b: usize| (end[b] - reference[b]).abs();
+        StepsVsJump {
+            edited: (d(a) - asked_apart).max(0.0),
+            others: (0..ATTRIBUTE_COUNT)
+                .filter(|&b| b != a)
+                .map(d)
+                .fold(0.0, f64::max),
+        }
+    }
+
+    /// Within 0.05 on the edited attribute and 0.1 on each of the others (issue 10, item 4).
+    fn agrees(&self) -> bool {
+        self.edited <= 0.05 && self.others <= 0.1
+    }
+}
+
 /// Figures over a sweep.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SweepSummary {
@@ -236,14 +262,7 @@ pub fn run_sweep(
                             };
                             state = s.preview_from(&state, &[(attribute, t_i)])?.state;
                         }
-                        let d = |b: usize| (state.attributes[b] - o.after[b]).abs();
-                        Some(StepsVsJump {
-                            edited: d(a),
-                            others: (0..ATTRIBUTE_COUNT)
-                                .filter(|&b| b != a)
-                                .map(d)
-                                .fold(0.0, f64::max),
-                        })
+                        Some(StepsVsJump::between(a, &state.attributes, &o.after, 0.0))
                     } else {
                         None
                     };
@@ -251,14 +270,8 @@ pub fn run_sweep(
                         let d = params.continuity_delta * (target - before).signum();
                         let t_near = (target - d).clamp(0.0, 1.0);
                         let near = s.preview_from(&start, &[(attribute, t_near)])?;
-                        let diff = |b: usize| (near.after[b] - o.after[b]).abs();
-                        Some(StepsVsJump {
-                            edited: (diff(a) - (target - t_near).abs()).max(0.0),
-                            others: (0..ATTRIBUTE_COUNT)
-                                .filter(|&b| b != a)
-                                .map(diff)
-                                .fold(0.0, f64::max),
-                        })
+                        let asked_apart = (target - t_near).abs();
+                        Some(StepsVsJump::between(a, &near.after, &o.after, asked_apart))
                     } else {
                         None
                     };
@@ -333,23 +346,17 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
         switched: switch.len(),
         median_ms_plain: quantile(&plain, 0.5),
         median_ms_switch: quantile(&switch, 0.5),
-        frac_path_independent: (!paths.is_empty()).then(|| {
-            paths
-                .iter()
-                .filter(|p| p.edited <= 0.05 && p.others <= 0.1)
-                .count() as f64
-                / paths.len() as f64
-        }),
+        frac_path_independent: frac_agreeing(&paths),
         median_steps_vs_jump_others: (!paths.is_empty()).then(|| quantile(&others, 0.5)),
         p90_steps_vs_jump_others: (!paths.is_empty()).then(|| quantile(&others, 0.9)),
-        frac_continuous: (!near.is_empty()).then(|| {
-            near.iter()
-                .filter(|p| p.edited <= 0.05 && p.others <= 0.1)
-                .count() as f64
-                / near.len() as f64
-        }),
+        frac_continuous: frac_agreeing(&near),
         p90_nearby_others: (!near.is_empty()).then(|| quantile(&near_others, 0.9)),
     }
+}
+
+/// Fraction of the comparisons that agree ([`StepsVsJump::agrees`]); `None` when there are none.
+fn frac_agreeing(cmp: &[StepsVsJump]) -> Option<f64> {
+    (!cmp.is_empty()).then(|| cmp.iter().filter(|c| c.agrees()).count() as f64 / cmp.len() as f64)
 }
 
 #[cfg(test)]
