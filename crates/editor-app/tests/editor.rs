@@ -196,23 +196,14 @@ mod gpu_vs_cpu {
     /// median-cut lights is measured the same way for comparison.
     #[test]
     fn environment_lighting_matches_a_sum_over_the_map() {
-        use softpca_editor::preview::envmap::{EnvMap, dir_of_uv};
+        use softpca_editor::preview::envmap::dir_of_uv;
         let Some((_adapter, device, queue)) =
             device_or_skip("environment_lighting_matches_a_sum_over_the_map")
         else {
             return;
         };
-        let env = EnvMap::procedural_sky(256);
         // As the app does: the sun as lights, the rest integrated.
-        let split = softpca_editor::preview::env_light::split_environment(&env);
-        let mut r = SphereRenderer::new(&device, &queue, wgpu::TextureFormat::Rgba8Unorm);
-        r.set_environment(
-            &device,
-            &queue,
-            split.smooth.width as u32,
-            split.smooth.height as u32,
-            &split.smooth.to_rgba(),
-        );
+        let (env, split, mut r) = crate::common::sky_renderer(&device, &queue);
         let mut failures = Vec::new();
         let size = 48usize;
         let lum = |c: [f64; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];

@@ -13,11 +13,11 @@ use brdf_core::pathtrace::{PathTraceOptions, relative_rms, render_env};
 use brdf_core::render::{LinearImage, pixel_normal};
 use brdf_core::sampling::{SamplerOptions, TableSampler};
 use softpca_editor::material::{AnalyticMaterial, tabulate_analytic};
-use softpca_editor::preview::sphere::{ShadeParams, Slot, SphereRenderer};
+use softpca_editor::preview::sphere::{ShadeParams, Slot};
 use std::sync::Arc;
 
 mod common;
-use common::device_or_skip;
+use common::{device_or_skip, sky_renderer};
 
 /// Keep the pixels well inside the disc (the silhouette's sub-pixel coverage differs).
 fn inner(size: usize, rgb: Vec<[f32; 3]>) -> LinearImage {
@@ -37,22 +37,12 @@ fn inner(size: usize, rgb: Vec<[f32; 3]>) -> LinearImage {
 
 #[test]
 fn gpu_environment_lighting_matches_the_path_tracer() {
-    use softpca_editor::preview::envmap::EnvMap;
     let Some((_adapter, device, queue)) =
         device_or_skip("gpu_environment_lighting_matches_the_path_tracer")
     else {
         return;
     };
-    let env = EnvMap::procedural_sky(256);
-    let split = softpca_editor::preview::env_light::split_environment(&env);
-    let mut r = SphereRenderer::new(&device, &queue, wgpu::TextureFormat::Rgba8Unorm);
-    r.set_environment(
-        &device,
-        &queue,
-        split.smooth.width as u32,
-        split.smooth.height as u32,
-        &split.smooth.to_rgba(),
-    );
+    let (env, split, mut r) = sky_renderer(&device, &queue);
     let whole = brdf_core::envmap::EnvMap {
         width: env.width,
         height: env.height,

@@ -28,3 +28,30 @@ pub fn device_or_skip(test: &str) -> Option<(wgpu::Adapter, wgpu::Device, wgpu::
         }
     }
 }
+
+/// The procedural sky (256 wide), split as the app splits it (the sun as lights, the rest
+/// integrated), and a sphere renderer with the smooth part uploaded as its environment.
+pub fn sky_renderer(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+) -> (
+    softpca_editor::preview::envmap::EnvMap,
+    softpca_editor::preview::env_light::EnvLighting,
+    softpca_editor::preview::sphere::SphereRenderer,
+) {
+    let env = softpca_editor::preview::envmap::EnvMap::procedural_sky(256);
+    let split = softpca_editor::preview::env_light::split_environment(&env);
+    let mut r = softpca_editor::preview::sphere::SphereRenderer::new(
+        device,
+        queue,
+        wgpu::TextureFormat::Rgba8Unorm,
+    );
+    r.set_environment(
+        device,
+        queue,
+        split.smooth.width as u32,
+        split.smooth.height as u32,
+        &split.smooth.to_rgba(),
+    );
+    (env, split, r)
+}
