@@ -486,9 +486,10 @@ struct Part {
     runs: std::ops::Range<usize>,
 }
 
-/// The stored arrays of a basis (all per-row arrays have `row_count` entries).
+/// The stored arrays of a basis (all per-row arrays have `row_count` entries): what the model file
+/// writes beside [`BasisMeta`], and what [`Basis::from_parts`] checks and assembles.
 #[derive(Clone, Debug, PartialEq, Default)]
-pub(crate) struct BasisArrays {
+pub struct BasisArrays {
     /// (flat start, length) of each run of valid cells.
     pub runs: Vec<[u32; 2]>,
     /// Cosine map per row.
@@ -555,7 +556,7 @@ impl LogResidual {
 }
 
 impl Default for Basis {
-    /// An empty basis (no stored cells) on a 1×1×1 grid: what a deserialized [`crate::models::ModelSet`]
+    /// An empty basis (no stored cells) on a 1×1×1 grid: what a deserialized `softpca::models::ModelSet`
     /// holds before its arrays are attached. Projecting with it fails; reconstructing gives an
     /// all-invalid table.
     fn default() -> Self {
@@ -1140,17 +1141,15 @@ fn row_segment(xb: &mut [f32], sh: BlockShape, i: usize, p: usize) -> &mut [f32]
 
 /// Why stored arrays do not form a basis.
 #[derive(Debug, thiserror::Error, PartialEq)]
-pub(crate) enum LayoutError {
+pub enum LayoutError {
+    /// A length or an index of the arrays disagrees with the metadata (the message says which).
     #[error("{0}")]
     Inconsistent(String),
 }
 
 impl Basis {
     /// Assemble from metadata and arrays, checking every length and index.
-    pub(crate) fn from_parts(
-        mut meta: BasisMeta,
-        arrays: BasisArrays,
-    ) -> Result<Basis, LayoutError> {
+    pub fn from_parts(mut meta: BasisMeta, arrays: BasisArrays) -> Result<Basis, LayoutError> {
         let bad = |s: String| Err(LayoutError::Inconsistent(s));
         if meta.pc_gram.is_empty() {
             meta.pc_gram = meta
@@ -1279,12 +1278,20 @@ impl Basis {
         })
     }
 
-    pub(crate) fn arrays(&self) -> &BasisArrays {
+    /// The stored arrays (what the model file writes).
+    pub fn arrays(&self) -> &BasisArrays {
         &self.arrays
     }
 
     pub(crate) fn meta_mut(&mut self) -> &mut BasisMeta {
         &mut self.meta
+    }
+
+    /// Records the most significant direction (found on the full basis) and the specularity
+    /// threshold the training used, so the basis can measure specularity on its own.
+    pub fn set_specularity_reference(&mut self, msd: MostSignificantDirection, threshold: f64) {
+        self.meta.most_significant = Some(msd);
+        self.meta.specularity_threshold = threshold;
     }
 
     /// Flip the sign of PC `k` (its scaled PC and training coordinates), recording it.
@@ -2424,7 +2431,7 @@ fn reconstruct_span_residual(
 /// ([`Basis::value_with_residual_at_row`]) and the edit's table-free energy check share, so they
 /// agree bit for bit.
 #[inline(always)]
-pub(crate) fn residual_channel_value(
+pub fn residual_channel_value(
     off: f32,
     weight: f32,
     res: f32,

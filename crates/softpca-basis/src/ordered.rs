@@ -11,7 +11,7 @@ use rayon::prelude::*;
 /// Combine the items of an indexed parallel iterator in index order: each item is produced in
 /// parallel, the combination `op(op(op(identity, p0), p1), …)` runs on the calling thread. The
 /// result is a deterministic function of the items, whatever the thread count.
-pub(crate) fn ordered_reduce<T, I, F>(iter: I, identity: T, op: F) -> T
+pub fn ordered_reduce<T, I, F>(iter: I, identity: T, op: F) -> T
 where
     T: Send,
     I: IndexedParallelIterator<Item = T>,

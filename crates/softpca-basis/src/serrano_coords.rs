@@ -1,5 +1,5 @@
 //! Our coordinates against Serrano et al.'s published pcL (`serrano2016_projections_Lab_L.csv`,
-//! loaded by [`crate::serrano::load_projections`]): PC sign alignment and per-PC agreement.
+//! loaded by [`crate::serrano_data::load_projections`]): PC sign alignment and per-PC agreement.
 //!
 //! SVD signs are arbitrary. The alignment happens in coefficient space, on luminance Y, *before*
 //! L*: L* is not an odd function (every negative Y falls on its linear branch), so flipping a PC
@@ -11,7 +11,7 @@
 
 use crate::basis::{Basis, Coefficients, NUM_COORDS, SignReference};
 use crate::lab;
-use crate::serrano::{self, SerranoError};
+use crate::serrano_data::{self as serrano, SerranoError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

@@ -161,23 +161,25 @@ const _: () = assert!(NUM_COORDS == 5);
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::basis::{Basis, BasisKind, BasisParams};
     use crate::testutil::{Lobe, as_refs, synthetic_set};
-    use crate::train::{TrainParams, train_bases};
     use brdf_core::{TabulateOptions, tabulate};
 
     #[test]
     fn direction_and_measure_separate_diffuse_from_specular() {
         let tables = synthetic_set(24, Grid::COARSE, 31);
-        let set = train_bases(
-            &tables,
-            &TrainParams {
-                components: 6,
-                ..Default::default()
-            },
-            &mut |_| {},
-        )
-        .unwrap();
-        let msd = set.full.meta().most_significant.unwrap();
+        // The two bases as training fits them: the full one on all materials, the soft one on
+        // those whose specularity at the full basis' most significant direction is below 0.4.
+        let fit = |kind: BasisKind, set: &[(&str, &BrdfTable)]| -> Basis {
+            BasisParams::new(kind)
+                .components(6)
+                .check()
+                .unwrap()
+                .fit(set)
+                .unwrap()
+        };
+        let full = fit(BasisKind::Full, &as_refs(&tables));
+        let msd = most_significant_direction(&full, NUM_COORDS);
         // The lobes differ most at the specular peak: the direction lies at small θh.
         assert!(msd.angles.theta_h_rad < 0.2, "{msd}");
         let spec = sorted_specularities(&as_refs(&tables), &msd);
@@ -191,9 +193,19 @@ mod tests {
         let max_diffuse = diffuse.iter().cloned().fold(0.0, f64::max);
         let n_above = spec.iter().filter(|(_, s)| *s > max_diffuse).count();
         assert_eq!(n_above, tables.len() - diffuse.len(), "{spec:?}");
+        let soft_set: Vec<(&str, &BrdfTable)> = as_refs(&tables)
+            .into_iter()
+            .filter(|(_, t)| specularity(t, &msd).unwrap() < SPECULARITY_THRESHOLD)
+            .collect();
+        assert!(
+            soft_set.len() >= diffuse.len(),
+            "{} soft members",
+            soft_set.len()
+        );
+        let soft = fit(BasisKind::Soft, &soft_set);
         // Exact specularity from coefficients = specularity of the reconstructed table.
         for (_, t) in &tables[..6] {
-            for b in [&set.full, &set.soft] {
+            for b in [&full, &soft] {
                 let c = b.project(t).unwrap();
                 let exact = specularity_from_coefficients(b, &c).unwrap();
                 let via_table = specularity(&b.reconstruct(&c), &msd).unwrap();

@@ -24,6 +24,8 @@ impl IsotropicBrdf for Lobe {
 /// Deterministic pseudo-random numbers in [0, 1).
 pub struct Lcg(pub u64);
 impl Lcg {
+    /// The next number.
+    #[allow(clippy::should_implement_trait)]
     pub fn next(&mut self) -> f32 {
         self.0 = self
             .0

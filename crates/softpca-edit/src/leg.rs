@@ -9,10 +9,10 @@ use super::models::bi;
 use super::session::EditSession;
 use super::solver::{DIM, Objective, Vec5};
 use super::switching::CarriedOffset;
-use crate::attributes::ATTRIBUTE_COUNT;
-use crate::basis::{BasisKind, Coefficients, NUM_COORDS};
-use crate::lab;
-use crate::mapping::LOG_EPS;
+use softpca_basis::basis::{BasisKind, Coefficients, NUM_COORDS};
+use softpca_basis::lab;
+use softpca_basis::mapping::LOG_EPS;
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 
 pub(super) const Y_ROW: [f64; 3] = lab::RGB_TO_XYZ[1];
 

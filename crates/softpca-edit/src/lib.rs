@@ -1,4 +1,6 @@
-//! Attribute editing (paper §5): an [`EditSession`](session::EditSession) moves a material's
+//! # softpca-edit
+//!
+//! The editing layer of softpca. Attribute editing (paper §5): an [`EditSession`](session::EditSession) moves a material's
 //! coordinates so that a perceptual attribute reaches a target, with argmin inside the active
 //! basis' convex hull, switching between the full and soft bases with hysteresis.
 //!
@@ -14,29 +16,23 @@
 //! - [`models`] — [`EditModels`]: bases, networks, hulls, frontiers, rated materials;
 //! - [`options`] — [`EditOptions`]; [`outcome`] — states, [`EditOutcome`], [`TargetReach`];
 //! - [`linear_nav`] — closed-form navigation between the bases;
-//! - [`setup`] — loading (or training and caching) the models a session needs;
 //! - [`sweep`] — the reach sweep (material × attribute × target; does a slider land?).
 //!
-//! ```no_run
-//! use softpca::attributes::Attribute;
-//! use softpca::edit::setup::{ModelRequest, ensure_models};
-//! use softpca::edit::{EditOptions, EditSession};
-//! use std::sync::Arc;
-//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-//! let data = brdf_core::data::data_dir()?;
-//! let models = ensure_models(
-//!     &ModelRequest { data_dir: data, grid: brdf_core::Grid::MERL, cache_dir: None, allow_training: true },
-//!     &mut |m| eprintln!("{m}"),
-//! )?;
-//! let table = Arc::new(brdf_core::read_merl("beige-fabric.binary")?);
-//! let mut s = EditSession::new(models.edit.clone(), table, EditOptions::default())?;
-//! let out = s.edit(Attribute::Glossy, 0.8)?;
-//! println!("glossy {:.2} → {:.2} via {:?}", out.before[8], out.after[8], out.basis_path);
-//! let (edited, _energy) = s.table();
-//! brdf_core::write_merl("glossy-beige.binary", &edited)?;
-//! s.undo();
-//! # Ok(()) }
 //! ```
+//! use softpca_edit::request::{EditRequest, Target};
+//! use softpca_perceptual::attributes::Attribute;
+//! // What a user types after `--set`: an absolute target or a change of the current value.
+//! let r = EditRequest::parse("glossy=+0.2").unwrap();
+//! assert_eq!(r.attribute, Attribute::Glossy);
+//! assert!(matches!(r.target, Target::Relative(d) if (d - 0.2).abs() < 1e-12));
+//! let mut current = [0.5; 14];
+//! current[Attribute::Glossy.index()] = 0.3;
+//! assert!((r.resolve(&current) - 0.5).abs() < 1e-12);
+//! assert!(EditRequest::parse("shiny=0.5").is_err());
+//! ```
+//!
+//! Loading the models a session needs (from the cache, or by training) is `softpca::edit::setup`,
+//! in the crate above this one.
 
 pub mod energy;
 pub mod history;
@@ -49,7 +45,6 @@ pub mod outcome;
 mod reach;
 pub mod request;
 pub mod session;
-pub mod setup;
 pub mod solver;
 pub mod sweep;
 pub mod switching;

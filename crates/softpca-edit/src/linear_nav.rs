@@ -4,11 +4,11 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::basis::{Basis, LogResidual, NUM_COORDS};
-use crate::mapping::LOG_EPS;
-use crate::navigation::AffineMap;
 use brdf_core::BrdfTable;
 use rayon::prelude::*;
+use softpca_basis::basis::{Basis, LogResidual, NUM_COORDS};
+use softpca_basis::mapping::LOG_EPS;
+use softpca_perceptual::navigation::AffineMap;
 
 /// Reconstruct-and-reproject from basis A to B in closed form. With the log mapping shared by both
 /// bases, `ln(x·c + ε)` of A's displayed table is `off_A + Σ Q_A α + w·r_A`, and B's projection is
@@ -46,7 +46,7 @@ impl LinearNav {
         };
         type Acc = ([[f64; 5]; 5], [[f64; 5]; 5], [f64; 5], [[f64; 3]; 5]);
         let zero: Acc = ([[0.0; 5]; 5], [[0.0; 5]; 5], [0.0; 5], [[0.0; 3]; 5]);
-        let (g, mq, tv, rv) = crate::ordered::ordered_reduce(
+        let (g, mq, tv, rv) = softpca_basis::ordered::ordered_reduce(
             cells_b.par_chunks(8192).enumerate().map(|(ci, chunk)| {
                 let mut acc = zero;
                 for (i, &f) in chunk.iter().enumerate() {

@@ -8,9 +8,9 @@ use super::energy::AlbedoQuadrature;
 use super::nets::FastNets;
 use super::session::EditError;
 use super::solver::{DIM, Polytope, Vec5};
-use crate::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
-use crate::basis::{Basis, BasisKind, NUM_COORDS};
-use crate::mapping::LOG_EPS;
+use softpca_basis::basis::{Basis, BasisKind, NUM_COORDS};
+use softpca_basis::mapping::LOG_EPS;
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
 use std::sync::Arc;
 
 /// An SVM verdict function of a basis: `true` when the point is predicted specular (≥ 0.4).
@@ -32,12 +32,12 @@ pub struct BasisExtras {
 }
 
 impl BasisExtras {
-    /// From helper types: the networks, a [`ConvexHull`](crate::hull::ConvexHull) (its `A·x ≤ b`)
-    /// and an optional SVM [`Frontier`](crate::frontier::Frontier).
+    /// From helper types: the networks, a [`ConvexHull`](softpca_perceptual::hull::ConvexHull) (its `A·x ≤ b`)
+    /// and an optional SVM [`Frontier`](softpca_perceptual::frontier::Frontier).
     pub fn from_models(
         networks: AttributeNetworks,
-        hull: &crate::hull::ConvexHull,
-        frontier: Option<crate::frontier::Frontier>,
+        hull: &softpca_perceptual::hull::ConvexHull,
+        frontier: Option<softpca_perceptual::frontier::Frontier>,
     ) -> Result<BasisExtras, EditError> {
         if hull.dim() != DIM {
             return Err(EditError::Models(format!(
@@ -91,7 +91,7 @@ pub struct EditModels {
     pub(super) data: [BasisData; 2],
     pub(super) quadrature: AlbedoQuadrature,
     /// The quadrature's distinct cells (sorted) and, per basis, their stored rows
-    /// ([`crate::basis::ROW_NONE`] where the basis does not store the cell).
+    /// ([`softpca_basis::basis::ROW_NONE`] where the basis does not store the cell).
     pub(super) quad_cells: Vec<u32>,
     pub(super) quad_rows: [Vec<u32>; 2],
 }
@@ -179,7 +179,7 @@ impl EditModels {
                 .iter()
                 .map(|&f| {
                     b.row_of_cell(f as usize)
-                        .map_or(crate::basis::ROW_NONE, |r| r as u32)
+                        .map_or(softpca_basis::basis::ROW_NONE, |r| r as u32)
                 })
                 .collect::<Vec<u32>>()
         };
@@ -199,7 +199,7 @@ impl EditModels {
     pub fn from_perceptual(
         full: Arc<Basis>,
         soft: Arc<Basis>,
-        p: &crate::perceptual::PerceptualModels,
+        p: &softpca_perceptual::perceptual::PerceptualModels,
     ) -> Result<EditModels, EditError> {
         let points = |kind: BasisKind| -> Vec<Vec5> {
             p.rated

@@ -1,7 +1,7 @@
 //! A flat, allocation-free copy of the 14 attribute networks of one basis for the optimiser's inner
 //! loop: value and gradient of every network in one pass (the crate's
-//! [`AttributeNetworks`](crate::attributes::AttributeNetworks) API evaluates them one call at a
-//! time, allocating for gradients). Same formula as [`crate::rbf`]: normalised Gaussian RBF with
+//! [`AttributeNetworks`](softpca_perceptual::attributes::AttributeNetworks) API evaluates them one call at a
+//! time, allocating for gradients). Same formula as [`softpca_perceptual::rbf`]: normalised Gaussian RBF with
 //! bias, `z = Θ0 + Σ Θk ψk`, `ψk = φk/Σφ`, `φk = exp(−βk‖x − ck‖²)`.
 //!
 //! # Shared centres
@@ -18,7 +18,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::solver::{DIM, Vec5};
-use crate::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
 
 #[derive(Clone, Debug)]
 struct Net {
@@ -278,8 +278,8 @@ impl FastNets {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::attributes::Attribute;
-    use crate::rbf::RbfNetwork;
+    use softpca_perceptual::attributes::Attribute;
+    use softpca_perceptual::rbf::RbfNetwork;
 
     /// 14 smooth synthetic networks with different centres and widths.
     pub(crate) fn synthetic_networks(seed: u64) -> AttributeNetworks {

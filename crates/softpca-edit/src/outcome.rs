@@ -4,9 +4,9 @@
 use super::options::StartBasis;
 use super::solver::{StopReason, Vec5};
 use super::switching::CarriedOffset;
-use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
-use crate::basis::{BasisKind, Coefficients, NUM_COORDS};
 use serde::{Deserialize, Serialize};
+use softpca_basis::basis::{BasisKind, Coefficients, NUM_COORDS};
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 
 /// How a state's table is evaluated cell by cell (see [`EditSession::evaluation_of`]): what a
 /// renderer needs to show an edit without the table being built (the editor's GPU preview uploads
@@ -17,8 +17,8 @@ pub enum StateEvaluation {
     Original,
     /// On the cells the original holds valid and `basis` stores (row `r`), channel `c` is
     /// `scale · max((exp(offset[r] + w·res_c[r] + Σ_k a[k][c]·pc_k[r]) − ε)·inv_cos[r], 0)` with
-    /// the basis' [`crate::basis::RowArrays`], `res` = [`EditSession::residual`] and ε =
-    /// [`crate::mapping::LOG_EPS`]; invalid elsewhere.
+    /// the basis' [`softpca_basis::basis::RowArrays`], `res` = [`EditSession::residual`] and ε =
+    /// [`softpca_basis::mapping::LOG_EPS`]; invalid elsewhere.
     Reconstruction {
         /// The basis the state lives in.
         basis: BasisKind,

@@ -17,8 +17,8 @@ use super::solver::{
     Control, DIM, Polytope, SolveReport, SolverOptions, StopReason, Vec5, minimise,
 };
 use super::switching::{CarriedOffset, Hysteresis, bisect};
-use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
-use crate::basis::BasisKind;
+use softpca_basis::basis::BasisKind;
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use std::time::Instant;
 
 /// The reach phase ends once every target is within this fraction of the reach tolerance.

@@ -6,8 +6,8 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
 use serde::{Deserialize, Serialize};
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 
 /// What a request asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

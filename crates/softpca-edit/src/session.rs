@@ -24,7 +24,7 @@
 //! displayed table (the single most significant cell, with the faded residual); a crossing is
 //! bisected, the point navigated to the other basis and the edit continues there. Navigation is
 //! reconstruct-and-reproject of the displayed table, computed in closed form (see [`LinearNav`]:
-//! a [`crate::navigation::AffineMap`] plus the residual's term).
+//! a [`softpca_perceptual::navigation::AffineMap`] plus the residual's term).
 
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
@@ -39,12 +39,12 @@ use super::outcome::{EditOutcome, EditState, StartInfo, StateEvaluation};
 use super::request::EditRequest;
 use super::solver::SolverError;
 use super::switching::CarriedOffset;
-use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
-use crate::basis::{Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS};
-use crate::specularity;
 use brdf_core::BrdfTable;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use softpca_basis::basis::{Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS};
+use softpca_basis::specularity;
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use std::sync::Arc;
 
 /// Format version of a saved session.
@@ -55,7 +55,7 @@ pub const SESSION_FORMAT_VERSION: u32 = 1;
 pub enum EditError {
     /// A basis problem (grid mismatch, nothing to project…).
     #[error(transparent)]
-    Basis(#[from] crate::basis::BasisError),
+    Basis(#[from] softpca_basis::basis::BasisError),
     /// The optimiser failed.
     #[error(transparent)]
     Solver(#[from] SolverError),
@@ -121,7 +121,7 @@ impl QuadSubset {
             res: std::array::from_fn(|_| Vec::new()),
         };
         for (i, (&r, &f)) in rows.iter().zip(cells).enumerate() {
-            if r == crate::basis::ROW_NONE || original.cell_rgb(f as usize).is_none() {
+            if r == softpca_basis::basis::ROW_NONE || original.cell_rgb(f as usize).is_none() {
                 continue;
             }
             let r = r as usize;
@@ -160,7 +160,9 @@ impl QuadSubset {
             let a_ch = a.map(|ak| ak[ch]);
             for j in 0..len {
                 let q = [q0[j], q1[j], q2[j], q3[j], q4[j]];
-                out[j] = crate::basis::residual_channel_value(off[j], w, res[j], &a_ch, &q, ic[j]);
+                out[j] = softpca_basis::basis::residual_channel_value(
+                    off[j], w, res[j], &a_ch, &q, ic[j],
+                );
             }
         });
         let mut out = vec![[-1.0f32; 3]; cells];
@@ -629,15 +631,15 @@ impl EditSession {
 
 #[cfg(test)]
 mod tests {
-    use super::super::models::BasisExtras;
-    use super::super::solver::{DIM, Objective, Polytope, Vec5};
     use super::*;
-    use crate::basis::BasisParams;
-    use crate::edit::nets::tests::{synthetic_networks, synthetic_shared_networks};
-    use crate::mapping::LOG_EPS;
-    use crate::specularity::most_significant_direction;
-    use crate::testutil::{as_refs, synthetic_set};
+    use crate::models::BasisExtras;
+    use crate::nets::tests::{synthetic_networks, synthetic_shared_networks};
+    use crate::solver::{DIM, Objective, Polytope, Vec5};
     use brdf_core::Grid;
+    use softpca_basis::basis::BasisParams;
+    use softpca_basis::mapping::LOG_EPS;
+    use softpca_basis::specularity::most_significant_direction;
+    use softpca_basis::testutil::{as_refs, synthetic_set};
 
     fn box_hull(points: &[Vec5], margin: f64) -> Polytope {
         let mut a = Vec::new();
@@ -670,7 +672,7 @@ mod tests {
             .fit(&refs)
             .unwrap();
         let msd = most_significant_direction(&full, 5);
-        full.meta_mut().most_significant = Some(msd);
+        full.set_specularity_reference(msd, softpca_basis::specularity::SPECULARITY_THRESHOLD);
         let soft_refs: Vec<(&str, &BrdfTable)> = refs
             .iter()
             .enumerate()
@@ -683,7 +685,7 @@ mod tests {
             .unwrap()
             .fit(&soft_refs)
             .unwrap();
-        soft.meta_mut().most_significant = Some(msd);
+        soft.set_specularity_reference(msd, softpca_basis::specularity::SPECULARITY_THRESHOLD);
         let coords = |b: &Basis| -> Vec<Vec5> {
             set.iter()
                 .map(|(_, t)| b.project(t).unwrap().pcl().map(|l| l / 100.0))
@@ -920,7 +922,7 @@ mod tests {
                 (after - target).abs() <= 0.02,
                 "{v0} -> {after} (target {target}) said reached"
             ),
-            Some(crate::edit::ReachLimit::HullBoundary) => {
+            Some(crate::ReachLimit::HullBoundary) => {
                 let basis = o.state.basis;
                 let entry = o.switches.last().map_or(x0, |e| e.x_to);
                 let hull = s.models().hull(basis).relaxed_to_contain(&entry);

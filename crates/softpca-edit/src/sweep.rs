@@ -12,11 +12,11 @@
 
 use super::solver::StopReason;
 use super::{EditError, EditModels, EditOptions, EditSession, ReachLimit};
-use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
-use crate::basis::BasisKind;
 use brdf_core::BrdfTable;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use softpca_basis::basis::BasisKind;
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use std::sync::Arc;
 
 /// What to sweep.

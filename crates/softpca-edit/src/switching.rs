@@ -28,8 +28,8 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use crate::basis::BasisKind;
 use serde::{Deserialize, Serialize};
+use softpca_basis::basis::BasisKind;
 
 /// The specularity thresholds of the basis switch.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -106,7 +106,7 @@ impl Hysteresis {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CarriedOffset {
     /// Per attribute, `Attribute::ALL` order.
-    pub offset: [f64; crate::attributes::ATTRIBUTE_COUNT],
+    pub offset: [f64; softpca_perceptual::attributes::ATTRIBUTE_COUNT],
     /// Specularity at the switch (0 = no offset).
     pub anchor: f64,
     /// After a stall switch (which lands outside the new basis' own side of the band): the
@@ -208,7 +208,7 @@ mod tests {
     #[test]
     fn carried_offset_fades_smoothly_away_from_the_anchor() {
         let c = CarriedOffset {
-            offset: [0.1; crate::attributes::ATTRIBUTE_COUNT],
+            offset: [0.1; softpca_perceptual::attributes::ATTRIBUTE_COUNT],
             anchor: 0.4,
             return_level: None,
         };

@@ -59,7 +59,7 @@ impl Default for FrontierParams {
             kernel_eps: 0.1,
             c: 10.0,
             balanced: true,
-            threshold: crate::specularity::SPECULARITY_THRESHOLD,
+            threshold: softpca_basis::specularity::SPECULARITY_THRESHOLD,
         }
     }
 }

@@ -24,11 +24,11 @@
 //! projection of a valid table, so it is already as plausible as the table it came from), or move
 //! it to the closest hull point (changes the material).
 
-use crate::basis::{Basis, BasisError, BasisKind, Coefficients, NUM_COORDS};
 use crate::hull::ConvexHull;
 use crate::rbf::RbfNetwork;
 use brdf_core::BrdfTable;
 use serde::{Deserialize, Serialize};
+use softpca_basis::basis::{Basis, BasisError, BasisKind, Coefficients, NUM_COORDS};
 
 /// Which navigation path to use.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -122,7 +122,7 @@ pub struct AffineMap {
     /// `t[k][ch]`: target coefficients of the source's zero point (its mean material), per channel.
     pub t: [[f64; 3]; NUM_COORDS],
     /// Probe step used to measure A (0 for a map computed in closed form, e.g. the editor's
-    /// [`LinearNav`](crate::edit::linear_nav::LinearNav)).
+    /// `softpca_edit::LinearNav`).
     pub probe: f64,
 }
 

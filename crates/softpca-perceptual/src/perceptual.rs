@@ -2,9 +2,9 @@
 //! bases — the rated data set in both coordinate systems, the 14 attribute networks per basis, the
 //! SVM frontiers, the convex hulls and the navigation models — with a report of every figure.
 //!
-//! [`train_perceptual`] takes a [`ModelSet`] whose bases are trained (and whose report holds the 100
-//! MERL materials' coordinates and specularities) plus Serrano et al.'s files, and returns
-//! [`PerceptualModels`], which the model set stores (`ModelSet::perceptual`).
+//! [`train_perceptual`] takes the two trained bases and the 100 MERL materials' coordinates in both
+//! ([`TrainedBases`], which the model set's training report holds) plus Serrano et al.'s files, and
+//! returns [`PerceptualModels`], which the model set stores (`softpca::models::ModelSet::perceptual`).
 //!
 //! The rated set ([`build_rated_set`]) has 406 BRDFs:
 //! - the 100 MERL materials: coordinates in both bases projected from their tables, specularity
@@ -19,21 +19,20 @@
 //! synthesised) in each basis' coordinates.
 
 use crate::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeModels, AttributeNetworks};
-use crate::basis::{Basis, BasisKind, Coefficients, NUM_COORDS};
 use crate::frontier::{self, Frontier, FrontierGridPoint, FrontierParams, FrontierScores};
 use crate::hull::ConvexHull;
-use crate::lab;
-use crate::models::ModelSet;
 use crate::navigation::{
     self, AffineNavigation, Landing, NavigationMethod, NavigationModels, RbfNavigation,
 };
 use crate::rbf::{self, Fit, ParamGuard, RbfNetwork, RbfParams, SelectionGrid, ValidationScores};
 use crate::serrano::{self, MaterialId, SerranoPaths};
-use crate::specularity;
 use linfa::DatasetBase;
 use ndarray::Array2;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use softpca_basis::basis::{Basis, BasisKind, Coefficients, NUM_COORDS, PerBasis};
+use softpca_basis::lab;
+use softpca_basis::specularity;
 use std::time::Instant;
 
 /// Why the perceptual stage failed.
@@ -56,7 +55,7 @@ pub enum PerceptualError {
     Navigation(#[from] navigation::NavigationError),
     /// A basis operation.
     #[error(transparent)]
-    Basis(#[from] crate::basis::BasisError),
+    Basis(#[from] softpca_basis::basis::BasisError),
     /// The model set lacks something this stage needs.
     #[error("perceptual training: {0}")]
     Input(String),
@@ -235,23 +234,34 @@ pub fn fit_y_affine(
     Ok(map)
 }
 
+/// What the perceptual stage is trained on: both fitted bases and every training material's
+/// coordinates in each, in the same order (`softpca::models::ModelSet::trained_bases` gives them).
+#[derive(Clone, Copy, Debug)]
+pub struct TrainedBases<'a> {
+    /// The full and the soft basis; the full one carries the most significant direction.
+    pub bases: PerBasis<&'a Basis>,
+    /// `(material, coordinates)` of every training material in each basis (sign-aligned).
+    pub coords: PerBasis<&'a [(String, Coefficients)]>,
+    /// `(material, specularity)` of every training material.
+    pub specularities: &'a [(String, f64)],
+}
+
 /// The 406 rated BRDFs in both bases (see the module docs).
 pub fn build_rated_set(
-    set: &ModelSet,
+    set: TrainedBases<'_>,
     paths: &SerranoPaths,
 ) -> Result<(Vec<RatedBrdf>, YAffineMap), PerceptualError> {
-    let rep = &set.report;
-    if rep.coords_full.is_empty() || rep.coords_full.len() != rep.coords_soft.len() {
+    if set.coords.full.is_empty() || set.coords.full.len() != set.coords.soft.len() {
         return Err(PerceptualError::Input(
             "the model set's report lacks the training materials' coordinates".into(),
         ));
     }
-    let msd = set.full.meta().most_significant.ok_or_else(|| {
+    let msd = set.bases.full.meta().most_significant.ok_or_else(|| {
         PerceptualError::Input("full basis has no most significant direction".into())
     })?;
     let training = serrano::load_training_matrix(&paths.training_matrix())?;
     let projections = serrano::load_projections(&paths.projections())?;
-    let names: Vec<String> = rep.coords_full.iter().map(|(n, _)| n.clone()).collect();
+    let names: Vec<String> = set.coords.full.iter().map(|(n, _)| n.clone()).collect();
     let rating_of = |id: &MaterialId| training.iter().find(|r| &r.id == id).map(|r| r.attributes);
     let serrano_of = |name: &str| {
         projections
@@ -261,9 +271,9 @@ pub fn build_rated_set(
     };
     let mut rated = Vec::new();
     let mut pairs = Vec::new();
-    for (i, (name, full)) in rep.coords_full.iter().enumerate() {
-        let soft = rep.coords_soft[i].1;
-        let specularity = rep
+    for (i, (name, full)) in set.coords.full.iter().enumerate() {
+        let soft = set.coords.soft[i].1;
+        let specularity = set
             .specularities
             .iter()
             .find(|(n, _)| n == name)
@@ -292,10 +302,10 @@ pub fn build_rated_set(
         .par_iter()
         .map(|p| {
             let full = Coefficients::from_pcl_grey(map.map_pcl(&p.pcl));
-            let table = set.full.reconstruct(&full);
+            let table = set.bases.full.reconstruct(&full);
             let specularity = specularity::specularity(&table, &msd)
                 .map_err(|e| PerceptualError::Input(format!("{}: {e}", p.name)))?;
-            let soft = set.soft.project(&table)?;
+            let soft = set.bases.soft.project(&table)?;
             Ok(RatedBrdf {
                 ratings: rating_of(&p.id),
                 name: p.id.to_string(),
@@ -803,15 +813,15 @@ fn time_us<F: FnMut()>(mut f: F, reps: usize) -> f64 {
 fn evaluate_path(
     from: BasisKind,
     label: &str,
-    set: &ModelSet,
+    set: TrainedBases<'_>,
     near: &[&RatedBrdf],
     hull_to: &ConvexHull,
     nav: &(dyn Fn(&Coefficients) -> Result<Coefficients, PerceptualError> + Sync),
     timing_reps: usize,
 ) -> Result<NavigationPathReport, PerceptualError> {
     let (src, dst) = match from {
-        BasisKind::Full => (&set.full, &set.soft),
-        BasisKind::Soft => (&set.soft, &set.full),
+        BasisKind::Full => (set.bases.full, set.bases.soft),
+        BasisKind::Soft => (set.bases.soft, set.bases.full),
     };
     type PerMaterial = Result<(f64, f64, Option<f64>, String), PerceptualError>;
     let results: Vec<PerMaterial> = near
@@ -883,7 +893,7 @@ fn evaluate_path(
 
 /// Runs the whole stage (see the module docs).
 pub fn train_perceptual(
-    set: &ModelSet,
+    set: TrainedBases<'_>,
     paths: &SerranoPaths,
     params: &PerceptualParams,
     progress: &mut dyn FnMut(PerceptualStage),
@@ -914,9 +924,9 @@ pub fn train_perceptual(
     let (soft_nets, soft_rep) = train_attributes(BasisKind::Soft, &training, params)?;
 
     progress(PerceptualStage::Frontier(BasisKind::Full));
-    let (frontier_full, ff_rep) = train_frontier(BasisKind::Full, &set.full, &rated, params)?;
+    let (frontier_full, ff_rep) = train_frontier(BasisKind::Full, set.bases.full, &rated, params)?;
     progress(PerceptualStage::Frontier(BasisKind::Soft));
-    let (frontier_soft, fs_rep) = train_frontier(BasisKind::Soft, &set.soft, &rated, params)?;
+    let (frontier_soft, fs_rep) = train_frontier(BasisKind::Soft, set.bases.soft, &rated, params)?;
 
     progress(PerceptualStage::Hulls);
     let mut hulls = Vec::new();
@@ -954,7 +964,7 @@ pub fn train_perceptual(
             .collect();
         (0.1 * v.iter().sum::<f64>() / v.len().max(1) as f64).max(1e-3)
     };
-    let affine = AffineNavigation::measure(&set.full, &set.soft, probe)?;
+    let affine = AffineNavigation::measure(set.bases.full, set.bases.soft, probe)?;
     let (rbf_sel, rbf_paper, net_reports) = train_navigation_nets(&rated, params)?;
     let near: Vec<&RatedBrdf> = rated
         .iter()
@@ -969,8 +979,8 @@ pub fn train_perceptual(
     let mut max_diff = 0.0f64;
     for from in [BasisKind::Full, BasisKind::Soft] {
         let (src, dst, hull_to) = match from {
-            BasisKind::Full => (&set.full, &set.soft, &hull_soft),
-            BasisKind::Soft => (&set.soft, &set.full, &hull_full),
+            BasisKind::Full => (set.bases.full, set.bases.soft, &hull_soft),
+            BasisKind::Soft => (set.bases.soft, set.bases.full, &hull_full),
         };
         let am = affine.from(from);
         for r in &near {
@@ -1092,41 +1102,6 @@ pub fn train_perceptual(
         rated,
         report,
     })
-}
-
-/// The hook of the training pipeline ([`crate::train::train_cached`]): when the set has no
-/// perceptual models yet and Serrano's files sit next to the projections file named in `params`
-/// (`serrano2016/` of the data folder), trains them with the default [`PerceptualParams`] and
-/// attaches them. Returns whether it did.
-pub fn attach_perceptual(
-    set: &mut ModelSet,
-    params: &crate::train::TrainParams,
-    progress: &mut dyn FnMut(crate::train::TrainProgress),
-) -> Result<bool, PerceptualError> {
-    if set.perceptual.is_some() {
-        return Ok(false);
-    }
-    let Some(dir) = params
-        .serrano_projections
-        .as_ref()
-        .and_then(|p| p.parent())
-        .map(std::path::Path::to_path_buf)
-    else {
-        return Ok(false);
-    };
-    let paths = SerranoPaths { dir };
-    if !(paths.rbf_models().is_file() && paths.training_matrix().is_file()) {
-        tracing::warn!(
-            "Serrano's networks or training matrix not found in {}: no attribute networks trained",
-            paths.dir.display()
-        );
-        return Ok(false);
-    }
-    let models = train_perceptual(set, &paths, &PerceptualParams::default(), &mut |s| {
-        progress(crate::train::TrainProgress::Perceptual(s))
-    })?;
-    set.perceptual = Some(models);
-    Ok(true)
 }
 
 impl PerceptualReport {

@@ -40,9 +40,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let pp = PerceptualParams::default();
     let t1 = std::time::Instant::now();
-    let models = train_perceptual(&set, &SerranoPaths::new(&data), &pp, &mut |s| {
-        eprintln!("  stage {s:?} at {:.1}s", t1.elapsed().as_secs_f64())
-    })?;
+    let models = train_perceptual(
+        set.trained_bases(),
+        &SerranoPaths::new(&data),
+        &pp,
+        &mut |s| eprintln!("  stage {s:?} at {:.1}s", t1.elapsed().as_secs_f64()),
+    )?;
     let json = serde_json::to_string_pretty(&models.report)?;
     if let Some(out) = get("--out") {
         std::fs::write(out, &json)?;

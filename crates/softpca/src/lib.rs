@@ -1,19 +1,20 @@
 //! # softpca
 //!
 //! Soft-PCA appearance editing of measured BRDFs (Malpica et al. 2017, building on Serrano et al.
-//! 2016 and Nielsen et al. 2015).
+//! 2016 and Nielsen et al. 2015). This is the crate applications and renderers depend on: it holds
+//! the model set (its file format and cache) and the training pipeline, and re-exports the layers
+//! below it under one roof, lowest first:
 //!
-//! - [`mapping`]: cosine map, log-relative mapping and its inverse, fast `exp`/`ln`;
-//! - [`basis`]: [`basis::Basis`] — fit (median, offset, Gram-matrix SVD), project (Tikhonov η = 40)
-//!   to 5 × 3 [`basis::Coefficients`] (with pcL), reconstruct, log-space residual;
-//! - [`lab`]: RGB ↔ XYZ ↔ L*a*b* on coefficient triples;
-//! - [`specularity`]: the most significant direction and the specularity measure (threshold 0.4);
-//! - [`serrano_coords`]: Serrano et al.'s published pcL, sign alignment and correlation;
-//! - [`models`]: [`models::ModelSet`] (both bases, versioned file, cache);
-//! - [`train`]: the training pipeline ([`train::train_bases`]).
+//! | layer | crate | modules re-exported here |
+//! |---|---|---|
+//! | one tabulated BRDF | `brdf-core` | [`brdf_core`] |
+//! | PCA bases | `softpca-basis` | [`mapping`], [`lab`], [`basis`], [`specularity`], [`serrano_coords`], [`serrano_data`] |
+//! | perceptual models | `softpca-perceptual` | [`rbf`], [`attributes`], [`frontier`], [`hull`], [`navigation`], [`perceptual`], [`serrano`] |
+//! | editing | `softpca-edit` | [`edit`] (plus [`edit::setup`], which lives here) |
+//! | models and training | `softpca` | [`models`], [`train`] |
 //!
 //! ```
-//! use brdf_core::{BrdfTable, Grid};
+//! use softpca::brdf_core::{BrdfTable, Grid};
 //! use softpca::basis::{BasisKind, BasisParams};
 //! // Six constant (Lambertian) materials of different albedo on a tiny grid.
 //! let g = Grid::new(6, 6, 12).unwrap();
@@ -33,23 +34,38 @@
 //! println!("pcL = {:?}", coeffs.pcl());
 //! ```
 
-pub mod attributes;
-pub mod basis;
-pub mod edit;
-pub mod frontier;
-pub mod hull;
-pub mod lab;
-pub mod mapping;
+pub use brdf_core;
+pub use softpca_basis::{basis, lab, mapping, serrano_coords, serrano_data, specularity};
+pub use softpca_perceptual::{attributes, frontier, hull, navigation, perceptual, rbf, serrano};
+
+pub mod edit {
+    //! Attribute editing (paper §5): everything of `softpca-edit` (the [`EditSession`] and its
+    //! solver, options, outcomes, history and sweep), plus [`setup`]: loading, or training and
+    //! caching, the models a session needs.
+    //!
+    //! ```no_run
+    //! use softpca::attributes::Attribute;
+    //! use softpca::edit::setup::{ModelRequest, ensure_models};
+    //! use softpca::edit::{EditOptions, EditSession};
+    //! use std::sync::Arc;
+    //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+    //! let data = brdf_core::data::data_dir()?;
+    //! let models = ensure_models(
+    //!     &ModelRequest { data_dir: data, grid: brdf_core::Grid::MERL, cache_dir: None, allow_training: true },
+    //!     &mut |m| eprintln!("{m}"),
+    //! )?;
+    //! let table = Arc::new(brdf_core::read_merl("beige-fabric.binary")?);
+    //! let mut s = EditSession::new(models.edit.clone(), table, EditOptions::default())?;
+    //! let out = s.edit(Attribute::Glossy, 0.8)?;
+    //! println!("glossy {:.2} → {:.2} via {:?}", out.before[8], out.after[8], out.basis_path);
+    //! let (edited, _energy) = s.table();
+    //! brdf_core::write_merl("glossy-beige.binary", &edited)?;
+    //! s.undo();
+    //! # Ok(()) }
+    //! ```
+    pub use softpca_edit::*;
+    pub mod setup;
+}
 pub mod models;
-pub mod navigation;
-mod ordered;
-mod pca_kernels;
-pub mod perceptual;
-pub mod rbf;
-pub mod serrano;
-pub mod serrano_coords;
-pub mod specularity;
-#[cfg(test)]
-mod testutil;
 pub mod train;
 mod train_io;

@@ -11,7 +11,7 @@
 //! sections                               little-endian arrays, each padded to 8 bytes
 //! checksum                               u64 LE, FNV-1a over 8-byte words of all bytes before it
 //! ```
-//! The JSON header holds the format version, both bases' metadata ([`crate::basis::BasisMeta`]: grid,
+//! The JSON header holds the format version, both bases' metadata ([`softpca_basis::basis::BasisMeta`]: grid,
 //! K, η, materials, sign alignment, most significant direction, specularity threshold, …), the table
 //! of sections (name, type, length, offset) and the serde form of the rest of the [`ModelSet`].
 //! Fields added to [`ModelSet`] later must carry `#[serde(default)]`, so older files still load.
@@ -25,9 +25,9 @@
 //! carry a hash of the training inputs ([`CacheKey`]), so re-running training with unchanged inputs
 //! reuses the file. A [`CacheLock`] per entry makes concurrent processes train an entry once.
 
-use crate::basis::{Basis, BasisArrays, BasisKind, BasisMeta};
 use brdf_core::Grid;
 use serde::{Deserialize, Serialize};
+use softpca_basis::basis::{Basis, BasisArrays, BasisKind, BasisMeta};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -105,12 +105,25 @@ pub struct ModelSet {
     #[serde(default)]
     pub report: crate::train::TrainingReport,
     /// Attribute networks, SVM frontiers, convex hulls and navigation models, when trained
-    /// ([`crate::perceptual::train_perceptual`]).
+    /// ([`softpca_perceptual::perceptual::train_perceptual`]).
     #[serde(default)]
-    pub perceptual: Option<crate::perceptual::PerceptualModels>,
+    pub perceptual: Option<softpca_perceptual::perceptual::PerceptualModels>,
 }
 
 impl ModelSet {
+    /// The two bases and the training materials' coordinates in both: what the perceptual stage
+    /// is trained on ([`softpca_perceptual::perceptual::train_perceptual`]).
+    pub fn trained_bases(&self) -> softpca_perceptual::perceptual::TrainedBases<'_> {
+        softpca_perceptual::perceptual::TrainedBases {
+            bases: softpca_basis::basis::PerBasis::new(&self.full, &self.soft),
+            coords: softpca_basis::basis::PerBasis::new(
+                &self.report.coords_full,
+                &self.report.coords_soft,
+            ),
+            specularities: &self.report.specularities,
+        }
+    }
+
     /// The basis of a kind.
     pub fn basis(&self, kind: BasisKind) -> &Basis {
         match kind {
@@ -645,8 +658,8 @@ pub fn latest_model_in(dir: &Path) -> Option<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testutil::synthetic_set;
     use crate::train::{TrainParams, train_bases};
+    use softpca_basis::testutil::synthetic_set;
 
     fn small_set() -> ModelSet {
         let tables = synthetic_set(18, Grid::COARSE, 17);

@@ -6,17 +6,17 @@
 //! `.binary` files); [`train_cached`] does both and keeps the result in the model cache, keyed by a
 //! hash of the inputs. Progress is reported through a callback.
 
-use crate::basis::{
-    Basis, BasisError, BasisKind, BasisParams, Coefficients, FitStage, GramPrecision, MedianRule,
-    NUM_COORDS,
-};
-use crate::mapping::CellAngleRule;
 use crate::models::{CacheKey, ModelError, ModelSet, cached_model_path};
-use crate::serrano_coords::{self, Agreement, SerranoReference};
-use crate::specularity::{self, MostSignificantDirection, SPECULARITY_THRESHOLD};
 use brdf_core::{BrdfTable, Grid};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use softpca_basis::basis::{
+    Basis, BasisError, BasisKind, BasisParams, Coefficients, FitStage, GramPrecision, MedianRule,
+    NUM_COORDS,
+};
+use softpca_basis::mapping::CellAngleRule;
+use softpca_basis::serrano_coords::{self, Agreement, SerranoReference};
+use softpca_basis::specularity::{self, MostSignificantDirection, SPECULARITY_THRESHOLD};
 use std::path::{Path, PathBuf};
 
 /// Parameters of the whole pipeline.
@@ -49,8 +49,8 @@ pub struct TrainParams {
 impl Default for TrainParams {
     fn default() -> Self {
         TrainParams {
-            components: crate::basis::DEFAULT_COMPONENTS,
-            eta: crate::basis::DEFAULT_ETA,
+            components: softpca_basis::basis::DEFAULT_COMPONENTS,
+            eta: softpca_basis::basis::DEFAULT_ETA,
             median: MedianRule::default(),
             cos_angles: CellAngleRule::default(),
             gram: GramPrecision::default(),
@@ -121,7 +121,7 @@ pub enum TrainProgress {
     /// The model set was found in the cache.
     CacheHit(PathBuf),
     /// The perceptual stage (attribute networks, frontiers, hulls, navigation) advanced.
-    Perceptual(crate::perceptual::PerceptualStage),
+    Perceptual(softpca_perceptual::perceptual::PerceptualStage),
 }
 
 /// Why training failed.
@@ -155,13 +155,13 @@ pub enum TrainError {
     Input(String),
     /// Serrano's file could not be read.
     #[error(transparent)]
-    Serrano(#[from] crate::serrano::SerranoError),
+    Serrano(#[from] softpca_perceptual::serrano::SerranoError),
     /// Model file / cache.
     #[error(transparent)]
     Model(#[from] ModelError),
     /// The perceptual stage failed.
     #[error(transparent)]
-    Perceptual(#[from] crate::perceptual::PerceptualError),
+    Perceptual(#[from] softpca_perceptual::perceptual::PerceptualError),
     /// A table's specularity could not be measured.
     #[error("{name}: {source}")]
     Specularity {
@@ -239,7 +239,7 @@ pub fn error_vs_k_table(
     if members.is_empty() {
         return Ok(Vec::new());
     }
-    let ks = crate::basis::error_k_list(basis.components());
+    let ks = softpca_basis::basis::error_k_list(basis.components());
     let errs = basis.error_vs_k(&members, &ks)?;
     Ok(ks
         .iter()
@@ -310,8 +310,7 @@ pub fn train_bases(
     };
     let mut full = fit(BasisKind::Full, &all, progress)?;
     let msd = specularity::most_significant_direction(&full, params.direction_pcs);
-    full.meta_mut().most_significant = Some(msd);
-    full.meta_mut().specularity_threshold = params.specularity_threshold;
+    full.set_specularity_reference(msd, params.specularity_threshold);
     let mut spec = Vec::with_capacity(tables.len());
     for (n, t) in &all {
         let s = specularity::specularity(t, &msd).map_err(|source| TrainError::Specularity {
@@ -362,8 +361,7 @@ pub fn train_bases(
         });
     }
     let mut soft = fit(BasisKind::Soft, &soft_set, progress)?;
-    soft.meta_mut().most_significant = Some(msd);
-    soft.meta_mut().specularity_threshold = params.specularity_threshold;
+    soft.set_specularity_reference(msd, params.specularity_threshold);
     let fit_seconds = t0.elapsed().as_secs_f64();
     let coords_soft = coordinates(&soft, &all)?;
     let mut errors = Vec::new();
@@ -575,7 +573,7 @@ pub fn train_cached(
             Ok(mut set) => {
                 progress(TrainProgress::CacheHit(path.clone()));
                 // A set cached before the perceptual stage existed: add it and store it again.
-                if crate::perceptual::attach_perceptual(&mut set, params, progress)? {
+                if attach_perceptual(&mut set, params, progress)? {
                     set.save(&path)?;
                 }
                 return Ok((set, path, true));
@@ -588,7 +586,7 @@ pub fn train_cached(
     drop(tables);
     set.report.source = describe(source);
     set.report.cache_key = Some(key);
-    crate::perceptual::attach_perceptual(&mut set, params, progress)?;
+    attach_perceptual(&mut set, params, progress)?;
     set.save(&path)?;
     Ok((set, path, false))
 }
@@ -606,6 +604,44 @@ pub fn describe(source: &TrainingSource) -> String {
             data_dir.display()
         ),
     }
+}
+
+/// The hook of the training pipeline ([`train_cached`]): when the set has no
+/// perceptual models yet and Serrano's files sit next to the projections file named in `params`
+/// (`serrano2016/` of the data folder), trains them with the default [`PerceptualParams`](softpca_perceptual::perceptual::PerceptualParams) and
+/// attaches them. Returns whether it did.
+pub fn attach_perceptual(
+    set: &mut ModelSet,
+    params: &TrainParams,
+    progress: &mut dyn FnMut(TrainProgress),
+) -> Result<bool, softpca_perceptual::perceptual::PerceptualError> {
+    if set.perceptual.is_some() {
+        return Ok(false);
+    }
+    let Some(dir) = params
+        .serrano_projections
+        .as_ref()
+        .and_then(|p| p.parent())
+        .map(std::path::Path::to_path_buf)
+    else {
+        return Ok(false);
+    };
+    let paths = softpca_perceptual::serrano::SerranoPaths { dir };
+    if !(paths.rbf_models().is_file() && paths.training_matrix().is_file()) {
+        tracing::warn!(
+            "Serrano's networks or training matrix not found in {}: no attribute networks trained",
+            paths.dir.display()
+        );
+        return Ok(false);
+    }
+    let models = softpca_perceptual::perceptual::train_perceptual(
+        set.trained_bases(),
+        &paths,
+        &softpca_perceptual::perceptual::PerceptualParams::default(),
+        &mut |s| progress(TrainProgress::Perceptual(s)),
+    )?;
+    set.perceptual = Some(models);
+    Ok(true)
 }
 
 impl TrainingReport {

@@ -8,10 +8,10 @@
 
 use super::{EditError, EditModels};
 use crate::models::{ModelSet, cached_model_path};
-use crate::perceptual::PerceptualModels;
-use crate::serrano::SerranoPaths;
 use crate::train::{TrainParams, TrainingSource, cache_key, train_cached};
 use brdf_core::Grid;
+use softpca_perceptual::perceptual::PerceptualModels;
+use softpca_perceptual::serrano::SerranoPaths;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -36,7 +36,7 @@ pub enum SetupError {
     Model(#[from] crate::models::ModelError),
     /// Perceptual training failed.
     #[error(transparent)]
-    Perceptual(#[from] crate::perceptual::PerceptualError),
+    Perceptual(#[from] softpca_perceptual::perceptual::PerceptualError),
     /// The model file has no attribute networks / frontiers / hulls.
     #[error(
         "model file {0} has no attribute networks, frontiers or hulls: retrain with `softpca train` or `softpca demo`"
@@ -76,11 +76,11 @@ pub const BENCH_MATERIALS: [&str; 10] = [
 ];
 
 /// The attributes of the bench's edit set (see [`BENCH_MATERIALS`]).
-pub const BENCH_ATTRIBUTES: [crate::attributes::Attribute; 4] = [
-    crate::attributes::Attribute::Glossy,
-    crate::attributes::Attribute::Metallic,
-    crate::attributes::Attribute::Bright,
-    crate::attributes::Attribute::Rough,
+pub const BENCH_ATTRIBUTES: [softpca_perceptual::attributes::Attribute; 4] = [
+    softpca_perceptual::attributes::Attribute::Glossy,
+    softpca_perceptual::attributes::Attribute::Metallic,
+    softpca_perceptual::attributes::Attribute::Bright,
+    softpca_perceptual::attributes::Attribute::Rough,
 ];
 
 /// The training parameters the editor's models use: defaults plus Serrano sign alignment.
@@ -139,7 +139,7 @@ pub fn load_model_file(
             return finish(set, path.to_path_buf(), false);
         }
         let params = editor_train_params(data_dir);
-        trained = crate::perceptual::attach_perceptual(&mut set, &params, &mut |p| {
+        trained = crate::train::attach_perceptual(&mut set, &params, &mut |p| {
             progress(format!("{p:?}"))
         })?;
         set.save(path)?;
