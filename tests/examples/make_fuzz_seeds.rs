@@ -83,7 +83,7 @@ fn run() -> Result<(), String> {
     // Model set loader: a model set trained on real materials on a tiny grid. The target's first
     // byte says whether it fixes the checksum up (odd) or checks the file as is (even).
     let set = common::tiny_model_set(&data, Grid::new(4, 4, 8).ok_or("grid")?)?;
-    let bytes = set.to_bytes()?;
+    let bytes = set.to_bytes().map_err(|e| e.to_string())?;
     for (flag, name) in [(1u8, "tiny-4x4x8-fixup.spca"), (0u8, "tiny-4x4x8-raw.spca")] {
         let mut b = vec![flag];
         b.extend_from_slice(&bytes);

@@ -109,6 +109,27 @@ pub fn y_from_l_star(l: f64) -> f64 {
     }
 }
 
+/// `dL*/dY` at `Y` (the derivative of [`l_star_from_y`]).
+#[inline]
+pub fn dl_star_dy(y: f64) -> f64 {
+    if y > LAB_T {
+        116.0 / 3.0 * y.cbrt().powi(-2)
+    } else {
+        L_SLOPE
+    }
+}
+
+/// `dY/dL*` at `L*` (the derivative of [`y_from_l_star`]).
+#[inline]
+pub fn dy_dl_star(l: f64) -> f64 {
+    if l > L_SLOPE * LAB_T {
+        let f = (l + 16.0) / 116.0;
+        3.0 * f * f / 116.0
+    } else {
+        1.0 / L_SLOPE
+    }
+}
+
 /// XYZ → (L*, a*, b*).
 pub fn xyz_to_lab(xyz: [f64; 3]) -> [f64; 3] {
     let x = xyz[0] / WHITE_X;

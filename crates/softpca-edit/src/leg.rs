@@ -5,9 +5,8 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::models::bi;
-use super::session::EditSession;
-use super::solver::{DIM, Objective, Vec5};
+use super::context::EditContext;
+use super::solver::{Objective, Vec5};
 use super::switching::CarriedOffset;
 use softpca_basis::basis::{BasisKind, Coefficients, NUM_COORDS};
 use softpca_basis::lab;
@@ -18,27 +17,6 @@ pub(super) const Y_ROW: [f64; 3] = lab::RGB_TO_XYZ[1];
 
 pub(super) fn y_sum() -> f64 {
     Y_ROW[0] + Y_ROW[1] + Y_ROW[2]
-}
-
-/// `dY/dL*` at L*.
-#[inline]
-pub(super) fn dy_dl(l: f64) -> f64 {
-    if l > 903.3 * lab::LAB_T {
-        let f = (l + 16.0) / 116.0;
-        3.0 * f * f / 116.0
-    } else {
-        1.0 / 903.3
-    }
-}
-
-/// `dL*/dY` at Y.
-#[inline]
-pub(super) fn dl_dy(y: f64) -> f64 {
-    if y > lab::LAB_T {
-        116.0 / 3.0 * y.cbrt().powi(-2)
-    } else {
-        903.3
-    }
 }
 
 /// Everything evaluated at one point of a leg.
@@ -54,7 +32,7 @@ pub(super) struct Point {
 
 /// One leg of an edit: the optimisation in one basis.
 pub(super) struct Leg<'a> {
-    pub(super) s: &'a EditSession,
+    pub(super) s: &'a EditContext,
     pub(super) basis: BasisKind,
     pub(super) base: [[f64; 3]; NUM_COORDS],
     pub(super) base_y: [f64; NUM_COORDS],
@@ -104,10 +82,10 @@ impl Leg<'_> {
             for ch in 0..3 {
                 alpha[k][ch] += dy;
             }
-            g[k] = 100.0 * dy_dl(l) / ys;
+            g[k] = 100.0 * lab::dy_dl_star(l) / ys;
         }
-        let a = &self.s.anchors[bi(self.basis)];
-        let d = &self.s.models.data[bi(self.basis)];
+        let a = &self.s.anchors[self.basis];
+        let d = &self.s.models.data[self.basis];
         let o = a.origin.rgb();
         let sigma2 = self.s.options.residual_fade.max(1e-12).powi(2);
         let mut d2 = 0.0;
@@ -158,7 +136,7 @@ impl Leg<'_> {
         [[f64; NUM_COORDS]; NUM_COORDS],
         [[f64; 3]; NUM_COORDS],
     ) {
-        let nav = &self.s.nav[bi(self.basis)];
+        let nav = &self.s.nav[self.basis];
         let ab = nav.apply(&p.alpha, p.w);
         let mut y = [0.0; NUM_COORDS];
         let mut jac = [[0.0; NUM_COORDS]; NUM_COORDS];
@@ -166,7 +144,7 @@ impl Leg<'_> {
         for k in 0..NUM_COORDS {
             let yb = Y_ROW[0] * ab[k][0] + Y_ROW[1] * ab[k][1] + Y_ROW[2] * ab[k][2];
             y[k] = lab::l_star_from_y(yb) / 100.0;
-            let s = dl_dy(yb) / 100.0;
+            let s = lab::dl_star_dy(yb) / 100.0;
             let rho_y =
                 Y_ROW[0] * nav.rho[k][0] + Y_ROW[1] * nav.rho[k][1] + Y_ROW[2] * nav.rho[k][2];
             for j in 0..NUM_COORDS {
@@ -187,7 +165,7 @@ impl Leg<'_> {
         let (fw, _) = self
             .carry
             .fade(self.basis, p.spec, self.s.options.offset_fade_factor);
-        let mut out = self.s.models.data[bi(self.basis)].nets.values(x, want);
+        let mut out = self.s.models.data[self.basis].nets.values(x, want);
         for a in 0..ATTRIBUTE_COUNT {
             if want[a] {
                 out[a] += fw * self.carry.offset[a];
@@ -224,7 +202,7 @@ impl Leg<'_> {
     /// [`Leg::hold_cost`] at `x` whose displayed values are `v` (all 14).
     pub(super) fn hold_cost_of(&self, x: &Vec5, v: &[f64; ATTRIBUTE_COUNT]) -> f64 {
         let lam = self.s.options.pull;
-        let mut f: f64 = (0..DIM)
+        let mut f: f64 = (0..NUM_COORDS)
             .map(|j| lam * (x[j] - self.pull_to[j]).powi(2))
             .sum();
         if let Some(h) = self.hold {
@@ -284,7 +262,7 @@ impl Objective for Leg<'_> {
         let mut f = 0.0;
         // Σ_a c_a·offset_a: the carried offset's share of the gradient, along ∇spec.
         let mut c_off = 0.0;
-        let (_, g) = self.s.models.data[bi(self.basis)]
+        let (_, g) = self.s.models.data[self.basis]
             .nets
             .eval_weighted(x, &want, |z| {
                 let mut c = [0.0; ATTRIBUTE_COUNT];
@@ -323,7 +301,7 @@ impl Objective for Leg<'_> {
             });
         *grad = g;
         if c_off != 0.0 && dfw != 0.0 {
-            for j in 0..DIM {
+            for j in 0..NUM_COORDS {
                 grad[j] += c_off * dfw * p.dspec[j];
             }
         }
@@ -331,7 +309,7 @@ impl Objective for Leg<'_> {
             Goal::Reach => (REACH_PULL, &self.x0),
             Goal::Hold { .. } => (self.s.options.pull, &self.pull_to),
         };
-        for j in 0..DIM {
+        for j in 0..NUM_COORDS {
             let e = x[j] - to[j];
             f += lam * e * e;
             grad[j] += 2.0 * lam * e;

@@ -34,7 +34,9 @@
 //! Loading the models a session needs (from the cache, or by training) is `softpca::edit::setup`,
 //! in the crate above this one.
 
+mod context;
 pub mod energy;
+pub mod error;
 pub mod history;
 mod leg;
 pub mod linear_nav;
@@ -42,6 +44,7 @@ pub mod models;
 pub mod nets;
 pub mod options;
 pub mod outcome;
+pub mod polytope;
 mod reach;
 pub mod request;
 pub mod session;
@@ -49,6 +52,7 @@ pub mod solver;
 pub mod sweep;
 pub mod switching;
 
+pub use error::{EditError, ModelsError, SessionMismatch};
 pub use linear_nav::LinearNav;
 pub use models::{BasisExtras, EditModels, FrontierFn};
 pub use options::{EditOptions, StartBasis};
@@ -56,6 +60,6 @@ pub use outcome::{
     EditOutcome, EditRun, EditState, PathPoint, ReachLimit, StartInfo, StateEvaluation,
     SwitchEvent, SwitchReason, TargetReach,
 };
-pub use session::{EditError, EditSession, SavedSession};
+pub use session::{EditSession, SavedSession};
 pub use solver::{Polytope, Vec5};
 pub use switching::Hysteresis;

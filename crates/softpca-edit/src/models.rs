@@ -6,9 +6,9 @@
 
 use super::energy::AlbedoQuadrature;
 use super::nets::FastNets;
-use super::session::EditError;
-use super::solver::{DIM, Polytope, Vec5};
-use softpca_basis::basis::{Basis, BasisKind, NUM_COORDS};
+use super::solver::{Polytope, Vec5};
+use crate::error::{EditError, ModelsError};
+use softpca_basis::basis::{Basis, BasisKind, NUM_COORDS, PerBasis};
 use softpca_basis::mapping::LOG_EPS;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
 use std::sync::Arc;
@@ -39,18 +39,15 @@ impl BasisExtras {
         hull: &softpca_perceptual::hull::ConvexHull,
         frontier: Option<softpca_perceptual::frontier::Frontier>,
     ) -> Result<BasisExtras, EditError> {
-        if hull.dim() != DIM {
-            return Err(EditError::Models(format!(
-                "hull of dimension {}",
-                hull.dim()
-            )));
+        if hull.dim() != NUM_COORDS {
+            return Err(ModelsError::HullDimension { dim: hull.dim() }.into());
         }
         let (a, b) = hull.constraints();
         let rows: Vec<Vec5> = a
-            .chunks_exact(DIM)
+            .chunks_exact(NUM_COORDS)
             .map(|r| std::array::from_fn(|i| r[i]))
             .collect();
-        let hull = Polytope::new(&rows, b)?;
+        let hull = Polytope::new(&rows, b).map_err(crate::solver::SolverError::from)?;
         let frontier = frontier.map(|f| {
             let f: FrontierFn = Arc::new(move |x: &Vec5| f.is_specular(x));
             f
@@ -86,52 +83,30 @@ pub(super) struct BasisData {
 /// The models an editing session runs on: both bases (shared), their networks, hulls and
 /// frontiers, precomputed for the optimiser.
 pub struct EditModels {
-    pub(super) full: Arc<Basis>,
-    pub(super) soft: Arc<Basis>,
-    pub(super) data: [BasisData; 2],
+    pub(super) bases: PerBasis<Arc<Basis>>,
+    pub(super) data: PerBasis<BasisData>,
     pub(super) quadrature: AlbedoQuadrature,
     /// The quadrature's distinct cells (sorted) and, per basis, their stored rows
     /// ([`softpca_basis::basis::ROW_NONE`] where the basis does not store the cell).
     pub(super) quad_cells: Vec<u32>,
-    pub(super) quad_rows: [Vec<u32>; 2],
-}
-
-#[inline]
-pub(super) fn bi(k: BasisKind) -> usize {
-    match k {
-        BasisKind::Full => 0,
-        BasisKind::Soft => 1,
-    }
-}
-
-#[inline]
-pub(super) fn other(k: BasisKind) -> BasisKind {
-    match k {
-        BasisKind::Full => BasisKind::Soft,
-        BasisKind::Soft => BasisKind::Full,
-    }
+    pub(super) quad_rows: PerBasis<Vec<u32>>,
 }
 
 pub(super) fn basis_data(basis: &Basis, extras: &BasisExtras) -> Result<BasisData, EditError> {
     if basis.components() < NUM_COORDS {
-        return Err(EditError::Models(format!(
-            "{} basis has {} components",
-            basis.kind(),
-            basis.components()
-        )));
+        return Err(ModelsError::TooFewComponents {
+            kind: basis.kind(),
+            components: basis.components(),
+        }
+        .into());
     }
-    let msd = basis.meta().most_significant.ok_or_else(|| {
-        EditError::Models(format!(
-            "{} basis has no most significant direction",
-            basis.kind()
-        ))
-    })?;
-    let row = basis.row_of_cell(msd.flat).ok_or_else(|| {
-        EditError::Models(format!(
-            "{} basis does not store the most significant cell",
-            basis.kind()
-        ))
-    })?;
+    let msd = basis
+        .meta()
+        .most_significant
+        .ok_or_else(|| ModelsError::NoMostSignificantDirection { kind: basis.kind() })?;
+    let row = basis
+        .row_of_cell(msd.flat)
+        .ok_or_else(|| ModelsError::MostSignificantCellMissing { kind: basis.kind() })?;
     let (cos, mean, median) = basis.row_mapping(row);
     let rows = basis.row_count().max(1) as f64;
     let ev = &basis.meta().eigenvalues;
@@ -162,16 +137,16 @@ impl EditModels {
         soft_extras: &BasisExtras,
     ) -> Result<EditModels, EditError> {
         if full.grid() != soft.grid() {
-            return Err(EditError::Models(format!(
-                "bases on different grids ({} and {})",
-                full.grid(),
-                soft.grid()
-            )));
+            return Err(ModelsError::GridsDiffer {
+                full: full.grid(),
+                soft: soft.grid(),
+            }
+            .into());
         }
-        let data = [
+        let data = PerBasis::new(
             basis_data(&full, full_extras)?,
             basis_data(&soft, soft_extras)?,
-        ];
+        );
         let quadrature = AlbedoQuadrature::for_grid(full.grid());
         let quad_cells = quadrature.cells().to_vec();
         let rows_of = |b: &Basis| {
@@ -183,10 +158,9 @@ impl EditModels {
                 })
                 .collect::<Vec<u32>>()
         };
-        let quad_rows = [rows_of(&full), rows_of(&soft)];
+        let quad_rows = PerBasis::new(rows_of(&full), rows_of(&soft));
         Ok(EditModels {
-            full,
-            soft,
+            bases: PerBasis::new(full, soft),
             data,
             quadrature,
             quad_cells,
@@ -225,20 +199,17 @@ impl EditModels {
 
     /// The basis of a kind.
     pub fn basis(&self, k: BasisKind) -> &Basis {
-        match k {
-            BasisKind::Full => &self.full,
-            BasisKind::Soft => &self.soft,
-        }
+        &self.bases[k]
     }
 
     /// The hull of a basis.
     pub fn hull(&self, k: BasisKind) -> &Polytope {
-        &self.data[bi(k)].hull
+        &self.data[k].hull
     }
 
     /// All 14 networks of a basis at `x` (raw, not blended).
     pub fn predict(&self, k: BasisKind, x: &Vec5) -> [f64; ATTRIBUTE_COUNT] {
-        self.data[bi(k)].nets.predict(x)
+        self.data[k].nets.predict(x)
     }
 
     /// The albedo quadrature used for the energy check.

@@ -17,7 +17,8 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::solver::{DIM, Vec5};
+use super::solver::Vec5;
+use softpca_basis::basis::NUM_COORDS;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
 
 #[derive(Clone, Debug)]
@@ -57,7 +58,7 @@ fn activations(centres: &[Vec5], betas: &[f64], x: &Vec5, e: &mut [f64]) -> f64 
     for k in 0..e.len() {
         let c = &centres[k];
         let mut d2 = 0.0;
-        for d in 0..DIM {
+        for d in 0..NUM_COORDS {
             let t = x[d] - c[d];
             d2 += t * t;
         }
@@ -83,7 +84,7 @@ impl FastNets {
                 let centres = (0..k)
                     .map(|i| {
                         let c = n.centre(i);
-                        let mut v = [0.0; DIM];
+                        let mut v = [0.0; NUM_COORDS];
                         for (d, o) in v.iter_mut().enumerate() {
                             *o = c.get(d).copied().unwrap_or(0.0);
                         }
@@ -154,11 +155,11 @@ impl FastNets {
         let zbar = z * inv;
         if let Some(g) = grad {
             // ∂z/∂x = Σk (Θk − z̄) ψk gk, gk = −2βk(x − ck).
-            *g = [0.0; DIM];
+            *g = [0.0; NUM_COORDS];
             for k in 0..n {
                 let w = (net.weights[k] - zbar) * e[k] * inv * (-2.0 * net.betas[k]);
                 let c = &net.centres[k];
-                for d in 0..DIM {
+                for d in 0..NUM_COORDS {
                     g[d] += w * (x[d] - c[d]);
                 }
             }
@@ -180,17 +181,17 @@ impl FastNets {
     {
         let Some(sh) = &self.shared else {
             let mut v = [0.0; ATTRIBUTE_COUNT];
-            let mut g = [[0.0; DIM]; ATTRIBUTE_COUNT];
+            let mut g = [[0.0; NUM_COORDS]; ATTRIBUTE_COUNT];
             for a in 0..ATTRIBUTE_COUNT {
                 if want[a] {
                     v[a] = self.eval(a, x, Some(&mut g[a]));
                 }
             }
             let c = coef(&v);
-            let mut grad = [0.0; DIM];
+            let mut grad = [0.0; NUM_COORDS];
             for a in 0..ATTRIBUTE_COUNT {
                 if want[a] && c[a] != 0.0 {
-                    for d in 0..DIM {
+                    for d in 0..NUM_COORDS {
                         grad[d] += c[a] * g[a][d];
                     }
                 }
@@ -231,7 +232,7 @@ impl FastNets {
             }
             cz += c[a] * zbar[a];
         }
-        let mut grad = [0.0; DIM];
+        let mut grad = [0.0; NUM_COORDS];
         if c.iter().all(|&ca| ca == 0.0) {
             return (v, grad);
         }
@@ -243,7 +244,7 @@ impl FastNets {
             }
             let u = sk * e[k] * (-2.0 * sh.betas[k]);
             let ck = &sh.centres[k];
-            for d in 0..DIM {
+            for d in 0..NUM_COORDS {
                 grad[d] += u * (x[d] - ck[d]);
             }
         }
@@ -293,11 +294,11 @@ pub(crate) mod tests {
         let nets: Vec<RbfNetwork> = (0..ATTRIBUTE_COUNT)
             .map(|_| {
                 let k = 6;
-                let centres: Vec<f64> = (0..k * DIM).map(|_| 0.6 * rnd()).collect();
+                let centres: Vec<f64> = (0..k * NUM_COORDS).map(|_| 0.6 * rnd()).collect();
                 let betas: Vec<f64> = (0..k).map(|_| 1.0 + rnd().abs()).collect();
                 let mut theta = vec![0.5];
                 theta.extend((0..k).map(|_| 0.4 * rnd()));
-                RbfNetwork::from_parts(DIM, 1, centres, betas, theta).unwrap()
+                RbfNetwork::from_parts(NUM_COORDS, 1, centres, betas, theta).unwrap()
             })
             .collect();
         let arr: [RbfNetwork; ATTRIBUTE_COUNT] = nets.try_into().unwrap();
@@ -314,13 +315,14 @@ pub(crate) mod tests {
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         let k = 9;
-        let centres: Vec<f64> = (0..k * DIM).map(|_| 0.6 * rnd()).collect();
+        let centres: Vec<f64> = (0..k * NUM_COORDS).map(|_| 0.6 * rnd()).collect();
         let betas: Vec<f64> = (0..k).map(|_| 1.0 + rnd().abs()).collect();
         let nets: Vec<RbfNetwork> = (0..ATTRIBUTE_COUNT)
             .map(|_| {
                 let mut theta = vec![0.5];
                 theta.extend((0..k).map(|_| 0.4 * rnd()));
-                RbfNetwork::from_parts(DIM, 1, centres.clone(), betas.clone(), theta).unwrap()
+                RbfNetwork::from_parts(NUM_COORDS, 1, centres.clone(), betas.clone(), theta)
+                    .unwrap()
             })
             .collect();
         let arr: [RbfNetwork; ATTRIBUTE_COUNT] = nets.try_into().unwrap();
@@ -346,7 +348,7 @@ pub(crate) mod tests {
                     coef
                 });
                 assert_eq!(seen, Some(v));
-                let mut gw = [0.0; DIM];
+                let mut gw = [0.0; NUM_COORDS];
                 for a in Attribute::ALL {
                     let i = a.index();
                     if !want[i] {
@@ -355,11 +357,11 @@ pub(crate) mod tests {
                     }
                     assert!((v[i] - src.predict_one(a, &x)).abs() < 1e-12, "{a}");
                     let ga = src.gradient(a, &x);
-                    for d in 0..DIM {
+                    for d in 0..NUM_COORDS {
                         gw[d] += coef[i] * ga[d];
                     }
                 }
-                for d in 0..DIM {
+                for d in 0..NUM_COORDS {
                     assert!(
                         (g[d] - gw[d]).abs() < 1e-10,
                         "shared {shared}: {g:?} vs {gw:?}"
@@ -384,11 +386,11 @@ pub(crate) mod tests {
         ];
         for x in &pts {
             for a in Attribute::ALL {
-                let mut g = [0.0; DIM];
+                let mut g = [0.0; NUM_COORDS];
                 let v = fast.eval(a.index(), x, Some(&mut g));
                 assert!((v - src.predict_one(a, x)).abs() < 1e-12);
                 let want = src.gradient(a, x);
-                for d in 0..DIM {
+                for d in 0..NUM_COORDS {
                     assert!((g[d] - want[d]).abs() < 1e-10, "{a}: {g:?} vs {want:?}");
                     // And against central differences.
                     let mut xp = *x;

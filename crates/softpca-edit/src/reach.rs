@@ -7,17 +7,16 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+use super::error::EditError;
 use super::leg::{Goal, Leg};
-use super::models::{bi, other};
 use super::outcome::{
     EditOutcome, EditRun, EditState, PathPoint, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
 };
-use super::session::{EditError, EditSession};
-use super::solver::{
-    Control, DIM, Polytope, SolveReport, SolverOptions, StopReason, Vec5, minimise,
-};
+use super::session::EditSession;
+use super::solver::{Control, Polytope, SolveReport, SolverOptions, StopReason, Vec5, minimise};
 use super::switching::{CarriedOffset, Hysteresis, bisect};
 use softpca_basis::basis::BasisKind;
+use softpca_basis::basis::NUM_COORDS;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use std::time::Instant;
 
@@ -95,8 +94,8 @@ impl EditSession {
         let from: &EditState = &run.start;
         // The others are held at the values the user chose (path-independent), not at `before`.
         let reference = from.hold_values();
-        let hold = (self.options.hold_others > 0.0).then_some(&reference);
-        let hyst = self.options.hysteresis;
+        let hold = (self.ctx.options.hold_others > 0.0).then_some(&reference);
+        let hyst = self.ctx.options.hysteresis;
         let mut basis = from.basis;
         let mut coeffs = from.coefficients;
         let mut carry = from.carry;
@@ -108,7 +107,7 @@ impl EditSession {
         let mut svm_disagreements = 0usize;
         let mut stall_tried = false;
         let mut tried = vec![basis];
-        let tol = self.options.reach_tolerance;
+        let tol = self.ctx.options.reach_tolerance;
         // Phase 1, reach: legs minimising the targets' error alone, switching basis where the
         // specularity crosses the active threshold (paper §5) or where the active basis ends
         // short and the other basis, entered through navigation, gets measurably closer.
@@ -124,10 +123,10 @@ impl EditSession {
             }
             let leg = self.leg(basis, &coeffs, carry, &tg, hold);
             let x_start = leg.x0;
-            let hull = self.models.data[bi(basis)]
+            let hull = self.ctx.models.data[basis]
                 .hull
                 .relaxed_to_contain(&x_start);
-            let can_switch = switches.len() < self.options.max_switches;
+            let can_switch = switches.len() < self.ctx.options.max_switches;
             let eff = carry.effective(&hyst, basis);
             let crossing = |prev: &Vec5, cur: &Vec5| {
                 can_switch
@@ -152,7 +151,7 @@ impl EditSession {
             let mut segment_tried = false;
             let (x_end, gap, reason) = loop {
                 let report: SolveReport =
-                    minimise(&leg, &hull, x_from, &self.options.solver, &mut monitor)?;
+                    minimise(&leg, &hull, x_from, &self.ctx.options.solver, &mut monitor)?;
                 iterations += report.iterations;
                 evaluations += report.evaluations;
                 let upto = match report.last_step {
@@ -207,7 +206,7 @@ impl EditSession {
             };
             if gap > tol && can_switch && !stall_tried {
                 stall_tried = true;
-                tried.push(other(basis));
+                tried.push(basis.other());
                 if let Some((mut ev, after_state)) =
                     self.reach_switch(&leg, &x_end, gap, &tg, hold, path.len() - 1)
                 {
@@ -227,7 +226,7 @@ impl EditSession {
                     (a, if (v - t).abs() <= tol { t } else { v })
                 })
                 .collect();
-            if hold.is_none() && self.options.pull <= 0.0 {
+            if hold.is_none() && self.ctx.options.pull <= 0.0 {
                 break (x_end, x_end, x_start, reason, reason);
             }
             let mut hold_monitor = |prev: &Vec5, cur: &Vec5| {
@@ -244,7 +243,7 @@ impl EditSession {
             // materials when that point is better than the reach point (and on the same side of
             // the switching threshold).
             let mut x_hold = x_end;
-            if hold.is_some() && self.options.global_hold_start {
+            if hold.is_some() && self.ctx.options.global_hold_start {
                 let same_side = |c: &Vec5| !crossing(&x_end, c);
                 if let Some((h_c, c)) = self.level_set_start(&leg, &x_start, &level, same_side)
                     && h_c < leg.hold_cost(&x_end)
@@ -283,7 +282,7 @@ impl EditSession {
         };
         let leg = self.leg(basis, &coeffs, carry, &tg, hold);
         coeffs = leg.coefficients(&x_final);
-        let on_boundary = self.models.data[bi(basis)]
+        let on_boundary = self.ctx.models.data[basis]
             .hull
             .relaxed_to_contain(&x_leg_start)
             .max_violation(&x_reach)
@@ -385,12 +384,12 @@ impl EditSession {
     /// single target; `None` when
     /// no rated material reads closer.
     fn segment_reach(&self, leg: &Leg<'_>, x_end: &Vec5, tg: &[(usize, f64)]) -> Option<Vec5> {
-        let points = &self.models.data[bi(leg.basis)].points;
+        let points = &self.ctx.models.data[leg.basis].points;
         if points.is_empty() || tg.is_empty() {
             return None;
         }
         let gap_end = Self::target_gap(leg, x_end, tg);
-        let d2 = |p: &Vec5| -> f64 { (0..DIM).map(|i| (p[i] - x_end[i]).powi(2)).sum() };
+        let d2 = |p: &Vec5| -> f64 { (0..NUM_COORDS).map(|i| (p[i] - x_end[i]).powi(2)).sum() };
         let mut cands: Vec<(f64, &Vec5)> = points
             .iter()
             .filter(|p| Self::target_gap(leg, p, tg) < gap_end - SEGMENT_MIN_GAIN)
@@ -400,7 +399,7 @@ impl EditSession {
         let lerp = |p: &Vec5, t: f64| -> Vec5 {
             std::array::from_fn(|i| x_end[i] + t * (p[i] - x_end[i]))
         };
-        let tol = self.options.reach_tolerance;
+        let tol = self.ctx.options.reach_tolerance;
         let mut best: Option<(f64, f64, Vec5)> = None;
         for (_, p) in cands.into_iter().take(SEGMENT_CANDIDATES) {
             // March along the segment; stop at the first sample that reaches.
@@ -481,7 +480,7 @@ impl EditSession {
         let &[(a, t)] = level else {
             return None;
         };
-        let d = &self.models.data[bi(leg.basis)];
+        let d = &self.ctx.models.data[leg.basis];
         let value = |x: &Vec5| leg.displayed(x, &leg.point(x), &leg.is_target)[a] - t;
         let s0 = value(x_start);
         if s0 == 0.0 || d.points.is_empty() {
@@ -491,7 +490,7 @@ impl EditSession {
         // The rated materials, and the original material itself (index `n`): where the level
         // set passes near it, the held attributes can all return (an edit and its reverse).
         let n = d.points.len();
-        let origin: Vec5 = self.anchors[bi(leg.basis)].origin.pcl().map(|l| l / 100.0);
+        let origin: Vec5 = self.ctx.anchors[leg.basis].origin.pcl().map(|l| l / 100.0);
         let origin_raw = d.nets.predict(&origin);
         let pt = |i: usize| -> &Vec5 { if i < n { &d.points[i] } else { &origin } };
         let mut far: Vec<(f64, usize)> = Vec::new();
@@ -565,12 +564,12 @@ impl EditSession {
     ) {
         let p = leg.point(x);
         let (y, _, _) = leg.other(&p);
-        let svm = self.models.data[bi(leg.basis)]
+        let svm = self.ctx.models.data[leg.basis]
             .frontier
             .as_ref()
             .map(|f| f(x));
         if let Some(v) = svm
-            && v != (p.spec >= self.options.hysteresis.up)
+            && v != (p.spec >= self.ctx.options.hysteresis.up)
         {
             *svm_disagreements += 1;
         }
@@ -596,7 +595,7 @@ impl EditSession {
         level: &[(usize, f64)],
         monitor: &mut M,
     ) -> Result<HoldEnd, EditError> {
-        let o = &self.options;
+        let o = &self.ctx.options;
         // The hold trades attribute drifts of ~0.01–0.1 against each other: a decrease of the
         // objective below HOLD_TOL_COST per iteration changes no attribute visibly.
         let solver = SolverOptions {
@@ -672,7 +671,7 @@ impl EditSession {
         let p = leg.point(xc);
         let before_sw = leg.displayed(xc, &p, &[true; ATTRIBUTE_COUNT]);
         let (y, _, ab) = leg.other(&p);
-        let to = other(basis);
+        let to = basis.other();
         // Raw prediction in the new basis, then the offset that makes the displayed value
         // continuous, anchored at the new basis' own specularity.
         let raw = self.state_at(to, ab, CarriedOffset::default(), "");
@@ -681,7 +680,7 @@ impl EditSession {
             offset[a] = before_sw[a] - raw.attributes[a];
         }
         let anchor = raw.specularity.max(1e-12);
-        let h = &self.options.hysteresis;
+        let h = &self.ctx.options.hysteresis;
         let return_level = match (reason, to) {
             (SwitchReason::Threshold, _) => None,
             (SwitchReason::Stall, BasisKind::Full) => Some(anchor * h.down / h.up),
@@ -710,8 +709,8 @@ impl EditSession {
             attributes_before: before_sw,
             attributes_after: after_sw,
             max_jump,
-            svm_from: self.models.data[bi(basis)].frontier.as_ref().map(|f| f(xc)),
-            svm_to: self.models.data[bi(to)].frontier.as_ref().map(|f| f(&y)),
+            svm_from: self.ctx.models.data[basis].frontier.as_ref().map(|f| f(xc)),
+            svm_to: self.ctx.models.data[to].frontier.as_ref().map(|f| f(&y)),
             path_index,
         };
         (ev, after_state)
@@ -742,17 +741,17 @@ impl EditSession {
         hold: Option<&[f64; ATTRIBUTE_COUNT]>,
         path_index: usize,
     ) -> Option<(SwitchEvent, EditState)> {
-        let o = &self.options;
+        let o = &self.ctx.options;
         if o.stall_gap <= 0.0 || tg.is_empty() || gap <= o.stall_gap {
             return None;
         }
         let (ev, after_state) = self.switch_at(leg, x_end, SwitchReason::Stall, path_index);
         let to = after_state.basis;
-        if self.models.data[bi(to)].hull.max_violation(&ev.x_to) > o.stall_hull_tol {
+        if self.ctx.models.data[to].hull.max_violation(&ev.x_to) > o.stall_hull_tol {
             return None;
         }
         let trial = self.leg(to, &after_state.coefficients, after_state.carry, tg, hold);
-        let hull = self.models.data[bi(to)].hull.relaxed_to_contain(&trial.x0);
+        let hull = self.ctx.models.data[to].hull.relaxed_to_contain(&trial.x0);
         let local = |from: Vec5| {
             minimise(
                 &trial,

@@ -39,24 +39,24 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 use std::cell::{Cell, RefCell};
 
-/// Dimension of the editing space (5 principal components).
-pub const DIM: usize = 5;
-/// A point of the editing space (pcL/100 of one basis).
-pub type Vec5 = [f64; DIM];
-type P = SVector<f64, DIM>;
+use softpca_basis::basis::NUM_COORDS;
+
+pub use crate::polytope::{ConstraintError, Polytope, Vec5};
+use crate::polytope::{dist, dot};
+type P = SVector<f64, NUM_COORDS>;
 
 /// Errors of the optimiser core.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum SolverError {
     /// A constraint row or offset is NaN/Inf, or the rows and offsets differ in number.
     #[error("invalid constraints: {0}")]
-    InvalidConstraints(String),
+    InvalidConstraints(#[from] ConstraintError),
     /// The start point is not finite.
     #[error("start point is not finite: {0:?}")]
     BadStart(Vec5),
     /// argmin failed in a way that left no usable iterate.
     #[error("optimiser failed: {0}")]
-    Optimiser(String),
+    Optimiser(Box<dyn std::error::Error + Send + Sync>),
 }
 
 /// A smooth objective on the editing space.
@@ -68,187 +68,6 @@ pub trait Objective {
 impl<F: Fn(&Vec5, &mut Vec5) -> f64> Objective for F {
     fn eval(&self, x: &Vec5, grad: &mut Vec5) -> f64 {
         self(x, grad)
-    }
-}
-
-#[inline]
-fn dot(a: &Vec5, b: &Vec5) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4]
-}
-
-#[inline]
-fn dist(a: &Vec5, b: &Vec5) -> f64 {
-    let mut s = 0.0;
-    for i in 0..DIM {
-        let d = a[i] - b[i];
-        s += d * d;
-    }
-    s.sqrt()
-}
-
-/// A convex polytope `{x : nᵢ·x ≤ dᵢ}` with unit normals (a convex hull as linear constraints).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Polytope {
-    normals: Vec<Vec5>,
-    offsets: Vec<f64>,
-}
-
-impl Polytope {
-    /// The whole space (no constraints).
-    pub fn unbounded() -> Polytope {
-        Polytope {
-            normals: Vec::new(),
-            offsets: Vec::new(),
-        }
-    }
-
-    /// From rows `a` and offsets `b` of `A·x ≤ b`. Rows are normalised to unit length (so slacks
-    /// are Euclidean distances); all-zero rows are dropped when `b ≥ 0` (always satisfied) and are
-    /// an error otherwise.
-    pub fn new(a: &[Vec5], b: &[f64]) -> Result<Polytope, SolverError> {
-        if a.len() != b.len() {
-            return Err(SolverError::InvalidConstraints(format!(
-                "{} rows but {} offsets",
-                a.len(),
-                b.len()
-            )));
-        }
-        let mut normals = Vec::with_capacity(a.len());
-        let mut offsets = Vec::with_capacity(a.len());
-        for (i, (row, &off)) in a.iter().zip(b).enumerate() {
-            if !row.iter().all(|v| v.is_finite()) || !off.is_finite() {
-                return Err(SolverError::InvalidConstraints(format!(
-                    "row {i} is not finite"
-                )));
-            }
-            let n = dot(row, row).sqrt();
-            if n < 1e-300 {
-                if off < 0.0 {
-                    return Err(SolverError::InvalidConstraints(format!(
-                        "row {i} is 0·x ≤ {off} (empty set)"
-                    )));
-                }
-                continue;
-            }
-            let mut u = *row;
-            for v in &mut u {
-                *v /= n;
-            }
-            normals.push(u);
-            offsets.push(off / n);
-        }
-        Ok(Polytope { normals, offsets })
-    }
-
-    /// Number of facets.
-    pub fn len(&self) -> usize {
-        self.normals.len()
-    }
-
-    /// Whether there are no constraints.
-    pub fn is_empty(&self) -> bool {
-        self.normals.is_empty()
-    }
-
-    /// Unit normals of the facets.
-    pub fn normals(&self) -> &[Vec5] {
-        &self.normals
-    }
-
-    /// Offsets of the facets (distance of each facet plane from the origin along its normal).
-    pub fn offsets(&self) -> &[f64] {
-        &self.offsets
-    }
-
-    /// Largest violation `max(nᵢ·x − dᵢ)` (≤ 0 inside; the distance to the nearest facet, negated).
-    pub fn max_violation(&self, x: &Vec5) -> f64 {
-        self.normals
-            .iter()
-            .zip(&self.offsets)
-            .map(|(n, d)| dot(n, x) - d)
-            .fold(f64::NEG_INFINITY, f64::max)
-    }
-
-    /// Whether `x` satisfies every constraint within `tol`.
-    pub fn contains(&self, x: &Vec5, tol: f64) -> bool {
-        self.normals
-            .iter()
-            .zip(&self.offsets)
-            .all(|(n, d)| dot(n, x) - d <= tol)
-    }
-
-    /// The polytope with every facet that `x` violates moved out just far enough to contain `x`:
-    /// `dᵢ' = max(dᵢ, nᵢ·x)`. An edit that starts outside the hull may then move only inwards
-    /// (never further out than its start) on each facet it violates.
-    pub fn relaxed_to_contain(&self, x: &Vec5) -> Polytope {
-        let offsets = self
-            .normals
-            .iter()
-            .zip(&self.offsets)
-            .map(|(n, &d)| d.max(dot(n, x)))
-            .collect();
-        Polytope {
-            normals: self.normals.clone(),
-            offsets,
-        }
-    }
-
-    /// Ratio test: the largest `t ∈ [0, 1]` with `from + t·(to − from)` inside (`from` is assumed
-    /// inside; if it is not, 0 is returned for any step that increases a violated constraint).
-    pub fn max_step(&self, from: &Vec5, to: &Vec5) -> f64 {
-        let mut dir = [0.0; DIM];
-        for i in 0..DIM {
-            dir[i] = to[i] - from[i];
-        }
-        let mut t = 1.0f64;
-        for (n, &d) in self.normals.iter().zip(&self.offsets) {
-            let rate = dot(n, &dir);
-            if rate <= 0.0 {
-                continue;
-            }
-            let slack = d - dot(n, from);
-            let ti = (slack / rate).max(0.0);
-            if ti < t {
-                t = ti;
-            }
-        }
-        t
-    }
-
-    /// Bring a point that lies slightly outside back in by cyclic projection onto the violated
-    /// half-spaces (each move is along one facet normal by its violation, so a point that is
-    /// outside by `δ` moves about `δ`). Returns `None` if it is still outside by more than `tol`
-    /// after `max_sweeps` sweeps.
-    pub fn pull_inside(&self, x: &Vec5, tol: f64, max_sweeps: usize) -> Option<Vec5> {
-        let mut y = *x;
-        for _ in 0..max_sweeps {
-            let mut worst = f64::NEG_INFINITY;
-            for (n, &d) in self.normals.iter().zip(&self.offsets) {
-                let v = dot(n, &y) - d;
-                if v > 0.0 {
-                    // A hair beyond the plane, so that round-off leaves it inside.
-                    let step = v * (1.0 + 1e-9) + 1e-15;
-                    for i in 0..DIM {
-                        y[i] -= step * n[i];
-                    }
-                }
-                worst = worst.max(v);
-            }
-            if worst <= tol {
-                return Some(y);
-            }
-        }
-        (self.max_violation(&y) <= tol).then_some(y)
-    }
-
-    /// The point `from + t·(to − from)` for the [`Polytope::max_step`] `t`.
-    pub fn clip_segment(&self, from: &Vec5, to: &Vec5) -> Vec5 {
-        let t = self.max_step(from, to);
-        let mut out = [0.0; DIM];
-        for i in 0..DIM {
-            out[i] = from[i] + t * (to[i] - from[i]);
-        }
-        out
     }
 }
 
@@ -395,7 +214,12 @@ impl Candidates {
         // Branch-free: write every index, keep it when the facet is near.
         self.facets.resize(polytope.len(), 0);
         let mut k = 0;
-        for (i, (n, &d)) in polytope.normals.iter().zip(&polytope.offsets).enumerate() {
+        for (i, (n, &d)) in polytope
+            .normals()
+            .iter()
+            .zip(polytope.offsets())
+            .enumerate()
+        {
             self.facets[k] = i as u32;
             k += usize::from(d - dot(n, &centre) <= self.radius);
         }
@@ -430,12 +254,12 @@ impl<'a, O: Objective> Penalised<'a, O> {
         let mut value = 0.0;
         for &fi in &near.facets {
             let fi = fi as usize;
-            let n = &self.polytope.normals[fi];
-            let v = dot(n, x) - self.polytope.offsets[fi];
+            let n = &self.polytope.normals()[fi];
+            let v = dot(n, x) - self.polytope.offsets()[fi];
             if v > 0.0 {
                 value += self.rho * v * v;
                 let s = 2.0 * self.rho * v;
-                for i in 0..DIM {
+                for i in 0..NUM_COORDS {
                     grad[i] += s * n[i];
                 }
             }
@@ -449,14 +273,14 @@ impl<'a, O: Objective> Penalised<'a, O> {
         {
             return (*v, *g);
         }
-        let mut g = [0.0; DIM];
+        let mut g = [0.0; NUM_COORDS];
         let mut v = self.objective.eval(x, &mut g);
         v += self.penalty(x, &mut g);
         self.evaluations.set(self.evaluations.get() + 1);
         if !v.is_finite() || !g.iter().all(|c| c.is_finite()) {
             // Let the line search back off instead of propagating NaN.
             v = f64::INFINITY;
-            g = [0.0; DIM];
+            g = [0.0; NUM_COORDS];
         }
         *self.cache.borrow_mut() = Some((*x, v, g));
         (v, g)
@@ -524,8 +348,8 @@ impl HullStep<'_> {
         // ∇f·d = g·d minus the current penalty's share (the model has the penalty exactly).
         let mut gfd = dot(g, d);
         for &i in &near.facets {
-            let n = &self.polytope.normals[i as usize];
-            let v = dot(n, x) - self.polytope.offsets[i as usize];
+            let n = &self.polytope.normals()[i as usize];
+            let v = dot(n, x) - self.polytope.offsets()[i as usize];
             let r = dot(n, d);
             if v > 0.0 {
                 gfd -= 2.0 * self.rho * v * r;
@@ -726,7 +550,7 @@ pub fn minimise<O: Objective, M: Monitor>(
     let lbfgs = LBFGS::new(linesearch, options.memory.max(1))
         .with_tolerance_grad(options.tol_grad)
         .and_then(|s| s.with_tolerance_cost(options.tol_cost))
-        .map_err(|e| SolverError::Optimiser(e.to_string()))?;
+        .map_err(|e| SolverError::Optimiser(e.into()))?;
     let solver = Monitored {
         inner: lbfgs,
         monitor,
@@ -739,7 +563,7 @@ pub fn minimise<O: Objective, M: Monitor>(
     let result = Executor::new(problem, solver)
         .configure(|s| s.param(P::from(start)).max_iters(options.max_iters))
         .run()
-        .map_err(|e| SolverError::Optimiser(e.to_string()))?;
+        .map_err(|e| SolverError::Optimiser(e.into()))?;
     let state = result.state();
     let iterations = state.get_iter();
     let reason_raw = state.get_termination_reason().cloned();
@@ -777,7 +601,7 @@ pub fn minimise<O: Objective, M: Monitor>(
             .pull_inside(&candidate, 0.0, 50)
             .unwrap_or_else(|| polytope.clip_segment(&start, &candidate))
     };
-    let mut g = [0.0; DIM];
+    let mut g = [0.0; NUM_COORDS];
     let value = objective.eval(&x, &mut g);
     Ok(SolveReport {
         x,
@@ -798,8 +622,8 @@ mod tests {
     fn cube(h: f64) -> Polytope {
         let mut a = Vec::new();
         let mut b = Vec::new();
-        for i in 0..DIM {
-            let mut r = [0.0; DIM];
+        for i in 0..NUM_COORDS {
+            let mut r = [0.0; NUM_COORDS];
             r[i] = 1.0;
             a.push(r);
             b.push(h);
@@ -813,7 +637,7 @@ mod tests {
     fn quadratic(centre: Vec5) -> impl Fn(&Vec5, &mut Vec5) -> f64 {
         move |x, g| {
             let mut v = 0.0;
-            for i in 0..DIM {
+            for i in 0..NUM_COORDS {
                 let d = x[i] - centre[i];
                 v += d * d * (1.0 + i as f64);
                 g[i] = 2.0 * d * (1.0 + i as f64);
@@ -828,12 +652,12 @@ mod tests {
         let r = minimise(
             &quadratic(c),
             &cube(10.0),
-            [0.0; DIM],
+            [0.0; NUM_COORDS],
             &SolverOptions::default(),
             &mut NoMonitor,
         )
         .unwrap();
-        for i in 0..DIM {
+        for i in 0..NUM_COORDS {
             assert!((r.x[i] - c[i]).abs() < 1e-5, "{:?}", r.x);
         }
         assert_eq!(r.reason, StopReason::Converged);
@@ -847,14 +671,14 @@ mod tests {
         let r = minimise(
             &quadratic(c),
             &p,
-            [0.0; DIM],
+            [0.0; NUM_COORDS],
             &SolverOptions::default(),
             &mut NoMonitor,
         )
         .unwrap();
         assert!(p.contains(&r.x, 1e-12), "{:?}", r.x);
         let want = [1.0, 0.5, -1.0, 0.0, 0.2];
-        for i in 0..DIM {
+        for i in 0..NUM_COORDS {
             assert!((r.x[i] - want[i]).abs() < 1e-3, "{:?}", r.x);
         }
     }
@@ -870,7 +694,7 @@ mod tests {
             g[0] = -2.0 * a - 40.0 * b * x[0];
             g[1] = 20.0 * b;
             let mut v = a * a + 10.0 * b * b;
-            for i in 2..DIM {
+            for i in 2..NUM_COORDS {
                 v += x[i] * x[i];
                 g[i] = 2.0 * x[i];
             }
@@ -887,7 +711,7 @@ mod tests {
         assert!(p.contains(&r.x, 1e-12));
         // The unconstrained minimum (1, 1) is cut off: the optimum is on x0 + x1 = 1.
         assert!((r.x[0] + r.x[1] - 1.0).abs() < 1e-3, "{:?}", r.x);
-        assert!(r.value < f(&[-0.5, 0.5, 0.3, 0.0, 0.1], &mut [0.0; DIM]));
+        assert!(r.value < f(&[-0.5, 0.5, 0.3, 0.0, 0.1], &mut [0.0; NUM_COORDS]));
     }
 
     #[test]
@@ -905,7 +729,7 @@ mod tests {
         let r = minimise(
             &quadratic(c),
             &cube(10.0),
-            [0.0; DIM],
+            [0.0; NUM_COORDS],
             &SolverOptions::default(),
             &mut m,
         )
@@ -914,7 +738,7 @@ mod tests {
         let (prev, cur) = r.last_step.unwrap();
         assert!(prev[0] < 0.5 && cur[0] >= 0.5);
         assert!(seen >= 1);
-        assert_eq!(r.path.first(), Some(&[0.0; DIM]));
+        assert_eq!(r.path.first(), Some(&[0.0; NUM_COORDS]));
     }
 
     #[test]
@@ -998,12 +822,15 @@ mod tests {
     #[test]
     fn ratio_test_is_exact() {
         let p = cube(1.0);
-        let t = p.max_step(&[0.0; DIM], &[4.0, 0.0, 0.0, 0.0, 0.0]);
+        let t = p.max_step(&[0.0; NUM_COORDS], &[4.0, 0.0, 0.0, 0.0, 0.0]);
         assert!((t - 0.25).abs() < 1e-15);
-        assert_eq!(p.max_step(&[0.0; DIM], &[0.5; DIM]), 1.0);
-        assert!(Polytope::new(&[[0.0; DIM]], &[-1.0]).is_err());
-        assert!(Polytope::new(&[[f64::NAN; DIM]], &[1.0]).is_err());
-        assert_eq!(Polytope::new(&[[0.0; DIM]], &[1.0]).unwrap().len(), 0);
+        assert_eq!(p.max_step(&[0.0; NUM_COORDS], &[0.5; NUM_COORDS]), 1.0);
+        assert!(Polytope::new(&[[0.0; NUM_COORDS]], &[-1.0]).is_err());
+        assert!(Polytope::new(&[[f64::NAN; NUM_COORDS]], &[1.0]).is_err());
+        assert_eq!(
+            Polytope::new(&[[0.0; NUM_COORDS]], &[1.0]).unwrap().len(),
+            0
+        );
     }
 
     #[test]
@@ -1025,9 +852,9 @@ mod tests {
             g.fill(0.0);
             0.0
         };
-        let near = RefCell::new(Candidates::around(&p, [0.0; DIM]));
+        let near = RefCell::new(Candidates::around(&p, [0.0; NUM_COORDS]));
         let pen = Penalised::new(&zero, &p, &near, 10.0);
-        let mut x = [0.0; DIM];
+        let mut x = [0.0; NUM_COORDS];
         for k in 0..400 {
             // Jumps (rebuilding the candidate ball) and small moves inside it.
             let scale = if k % 4 == 0 { 1.0 } else { 0.01 };
@@ -1038,21 +865,21 @@ mod tests {
                     *v + scale * rnd()
                 };
             }
-            let mut g = [0.0; DIM];
+            let mut g = [0.0; NUM_COORDS];
             let v = pen.penalty(&x, &mut g);
             let mut want = 0.0;
-            let mut gw = [0.0; DIM];
+            let mut gw = [0.0; NUM_COORDS];
             for (n, d) in p.normals().iter().zip(p.offsets()) {
                 let viol = dot(n, &x) - d;
                 if viol > 0.0 {
                     want += 10.0 * viol * viol;
-                    for i in 0..DIM {
+                    for i in 0..NUM_COORDS {
                         gw[i] += 20.0 * viol * n[i];
                     }
                 }
             }
             assert!((v - want).abs() <= 1e-12 * (1.0 + want));
-            for i in 0..DIM {
+            for i in 0..NUM_COORDS {
                 assert!((g[i] - gw[i]).abs() <= 1e-10 * (1.0 + gw[i].abs()));
             }
         }

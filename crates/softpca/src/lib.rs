@@ -68,4 +68,3 @@ pub mod edit {
 }
 pub mod models;
 pub mod train;
-mod train_io;
