@@ -10,35 +10,12 @@ pub mod real;
 
 use brdf_core::BrdfTable;
 pub use softpca::attributes::{ATTRIBUTE_COUNT, Attribute};
+/// The two PCA bases of the method and the dimension of both spaces (softpca's own).
+pub use softpca::basis::{BasisKind, NUM_COORDS};
 use std::sync::Arc;
 
-/// Dimension of both PCA spaces.
-pub const DIMS: usize = 5;
-
 /// A point of a 5-D PCA space.
-pub type Point = [f64; DIMS];
-
-/// The two PCA bases of the method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-pub enum BasisKind {
-    /// Serrano's basis over all materials (specular ones represented well).
-    Full,
-    /// Malpica's soft basis over diffuse materials.
-    Soft,
-}
-
-impl BasisKind {
-    /// Both, in the order the slice views show them (full left, soft right, as Figure 9).
-    pub const BOTH: [BasisKind; 2] = [BasisKind::Full, BasisKind::Soft];
-
-    /// Short label.
-    pub fn label(self) -> &'static str {
-        match self {
-            BasisKind::Full => "full PCA",
-            BasisKind::Soft => "soft PCA",
-        }
-    }
-}
+pub type Point = [f64; NUM_COORDS];
 
 /// A basis switch that happened during an edit (drawn on the slice views).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -208,7 +185,7 @@ pub struct BasisEvaluation {
     /// The basis the state lives in.
     pub basis: BasisKind,
     /// `a[k][c]`, PC × channel.
-    pub coefficients: [[f32; 3]; DIMS],
+    pub coefficients: [[f32; 3]; NUM_COORDS],
     /// `w`, the weight of the original's residual.
     pub residual_weight: f32,
     /// The energy check's uniform scale.

@@ -7,8 +7,8 @@
 //! the app offers it only behind `--demo-backend`, labelled as a fake.
 
 use super::{
-    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, DIMS, EditBackend, EditOutcome, Point,
-    SwitchEvent,
+    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, NUM_COORDS,
+    Point, SwitchEvent,
 };
 use brdf_core::BrdfTable;
 use std::sync::Arc;
@@ -23,11 +23,11 @@ fn logit(y: f64) -> f64 {
 }
 
 /// Weights of attribute `a`: a fixed, distinct direction per attribute.
-fn weights(a: usize) -> [f64; DIMS] {
-    let mut w = [0.0; DIMS];
+fn weights(a: usize) -> [f64; NUM_COORDS] {
+    let mut w = [0.0; NUM_COORDS];
     for (k, wk) in w.iter_mut().enumerate() {
         let s = ((a * 7 + k * 3) % 11) as f64 / 11.0 - 0.45;
-        *wk = 2.0 * s + if k == a % DIMS { 1.5 } else { 0.0 };
+        *wk = 2.0 * s + if k == a % NUM_COORDS { 1.5 } else { 0.0 };
     }
     w
 }
@@ -61,7 +61,7 @@ pub struct FakeBackend {
 impl FakeBackend {
     /// A session on `table`, starting at the origin.
     pub fn new(table: Arc<BrdfTable>) -> FakeBackend {
-        let start = [0.0; DIMS];
+        let start = [0.0; NUM_COORDS];
         let basis = if sigmoid(3.0 * start[1]) >= 0.4 {
             BasisKind::Full
         } else {
@@ -108,8 +108,8 @@ impl FakeBackend {
         // Walk in 8 steps, applying the hysteresis rule at each.
         for i in 1..=8 {
             let t = i as f64 / 8.0;
-            let mut p = [0.0; DIMS];
-            for k in 0..DIMS {
+            let mut p = [0.0; NUM_COORDS];
+            for k in 0..NUM_COORDS {
                 p[k] = from[k] + (target_point[k] - from[k]) * t;
             }
             let s = Self::spec(&p);
@@ -167,12 +167,12 @@ impl EditBackend for FakeBackend {
         let ww = w.iter().map(|w| w * w).sum::<f64>();
         // Holding others shortens the step (a crude stand-in for the real trade-off).
         let t = (logit(target) - z) / ww / (1.0 + hold_others.max(0.0));
-        let mut q = [0.0; DIMS];
-        for k in 0..DIMS {
+        let mut q = [0.0; NUM_COORDS];
+        for k in 0..NUM_COORDS {
             q[k] = (p[k] + t * w[k]).clamp(-1.0, 1.0);
         }
         let before = self.current.basis;
-        let clamped = (0..DIMS).any(|k| (p[k] + t * w[k]).abs() > 1.0);
+        let clamped = (0..NUM_COORDS).any(|k| (p[k] + t * w[k]).abs() > 1.0);
         self.move_to(q);
         let attributes = self.attributes();
         let stop_reason = Some(

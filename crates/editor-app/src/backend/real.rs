@@ -9,22 +9,9 @@ use super::{
 use crate::jobs::Progress;
 use brdf_core::{BrdfTable, Grid};
 use softpca::attributes::AttributeNetworks;
+use softpca::basis::PerBasis;
 use softpca::edit::{EditModels, EditOptions, EditSession, StateEvaluation};
 use std::sync::{Arc, OnceLock};
-
-fn to_sp(b: BasisKind) -> softpca::basis::BasisKind {
-    match b {
-        BasisKind::Full => softpca::basis::BasisKind::Full,
-        BasisKind::Soft => softpca::basis::BasisKind::Soft,
-    }
-}
-
-fn from_sp(b: softpca::basis::BasisKind) -> BasisKind {
-    match b {
-        softpca::basis::BasisKind::Full => BasisKind::Full,
-        softpca::basis::BasisKind::Soft => BasisKind::Soft,
-    }
-}
 
 /// Load the model set from the cache (or train it, minutes on first run) and assemble the editing
 /// models. `cache_dir` overrides the cache folder (default: the user's cache dir or
@@ -66,18 +53,9 @@ pub fn load_models(
     )
     .map_err(|e| format!("assembling the editing models: {e}"))?;
     let views = ViewModels {
-        nets: [
-            perceptual.networks(softpca::basis::BasisKind::Full).clone(),
-            perceptual.networks(softpca::basis::BasisKind::Soft).clone(),
-        ],
-        hulls: [
-            Arc::new(halfspaces(&perceptual.hull_full)),
-            Arc::new(halfspaces(&perceptual.hull_soft)),
-        ],
-        vertices: [
-            hull_vertices(perceptual, softpca::basis::BasisKind::Full),
-            hull_vertices(perceptual, softpca::basis::BasisKind::Soft),
-        ],
+        nets: PerBasis::from_fn(|kind| perceptual.networks(kind).clone()),
+        hulls: PerBasis::from_fn(|kind| Arc::new(halfspaces(perceptual.hull(kind)))),
+        vertices: PerBasis::from_fn(|kind| hull_vertices(perceptual, kind)),
     };
     Ok(Arc::new(SoftpcaFactory {
         models: Arc::new(models),
@@ -90,12 +68,12 @@ pub fn load_models(
 /// The factory's bases laid out for the GPU preview, built on first use (about 80 MB for both
 /// on the MERL grid) and shared by every material's backend.
 #[derive(Default)]
-struct GpuBases([OnceLock<Arc<GpuBasis>>; 2]);
+struct GpuBases(PerBasis<OnceLock<Arc<GpuBasis>>>);
 
 impl GpuBases {
     fn get(&self, models: &EditModels, kind: BasisKind) -> Arc<GpuBasis> {
-        self.0[bi(kind)]
-            .get_or_init(|| Arc::new(GpuBasis::from_basis(kind, models.basis(to_sp(kind)))))
+        self.0[kind]
+            .get_or_init(|| Arc::new(GpuBasis::from_basis(kind, models.basis(kind))))
             .clone()
     }
 }
@@ -105,12 +83,9 @@ impl GpuBases {
 /// count does not match (then the views show no shadow).
 fn hull_vertices(
     perceptual: &softpca::perceptual::PerceptualModels,
-    kind: softpca::basis::BasisKind,
+    kind: BasisKind,
 ) -> Vec<Point> {
-    let hull = match kind {
-        softpca::basis::BasisKind::Full => &perceptual.hull_full,
-        softpca::basis::BasisKind::Soft => &perceptual.hull_soft,
-    };
+    let hull = perceptual.hull(kind);
     let pts: Vec<Point> = perceptual
         .rated
         .iter()
@@ -131,7 +106,7 @@ fn hull_vertices(
 fn halfspaces(hull: &softpca::hull::ConvexHull) -> HalfSpaces {
     let (a, b) = hull.constraints();
     let mut out = HalfSpaces::default();
-    for (row, &off) in a.chunks_exact(super::DIMS).zip(b) {
+    for (row, &off) in a.chunks_exact(super::NUM_COORDS).zip(b) {
         let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm > 0.0 && norm.is_finite() && off.is_finite() {
             out.normals.push(std::array::from_fn(|i| row[i] / norm));
@@ -144,17 +119,10 @@ fn halfspaces(hull: &softpca::hull::ConvexHull) -> HalfSpaces {
 /// What the slice views evaluate many times per frame: each basis' networks one attribute at a
 /// time, and its hull as half-spaces.
 struct ViewModels {
-    nets: [AttributeNetworks; 2],
-    hulls: [Arc<HalfSpaces>; 2],
+    nets: PerBasis<AttributeNetworks>,
+    hulls: PerBasis<Arc<HalfSpaces>>,
     /// The hulls' vertices (for their shadows on a slice plane).
-    vertices: [Vec<Point>; 2],
-}
-
-fn bi(b: BasisKind) -> usize {
-    match b {
-        BasisKind::Full => 0,
-        BasisKind::Soft => 1,
-    }
+    vertices: PerBasis<Vec<Point>>,
 }
 
 /// Opens [`SoftpcaBackend`]s on one set of editing models.
@@ -257,7 +225,7 @@ impl SoftpcaBackend {
 
     fn x_in(&self, basis: BasisKind) -> Point {
         let cur = self.session.current();
-        if from_sp(cur.basis) == basis {
+        if cur.basis == basis {
             cur.x()
         } else {
             self.session.navigate(cur).x()
@@ -297,7 +265,7 @@ impl EditBackend for SoftpcaBackend {
         self.path = out.path.clone();
         self.switches = out.switches.clone();
         self.refresh_table();
-        let basis = from_sp(out.state.basis);
+        let basis = out.state.basis;
         // softpca says per target how far it got and, when short, why; older outcomes without
         // it get a reason from the solver's stop and the hull.
         let (requested, reached, stop_reason) =
@@ -309,7 +277,7 @@ impl EditBackend for SoftpcaBackend {
                 ),
                 None => {
                     let on_boundary =
-                        self.views.hulls[bi(basis)].max_violation(&out.state.x()) > -HULL_EDGE_PCL;
+                        self.views.hulls[basis].max_violation(&out.state.x()) > -HULL_EDGE_PCL;
                     (
                         target,
                         out.after[attribute.index()],
@@ -372,7 +340,7 @@ impl EditBackend for SoftpcaBackend {
     }
 
     fn active_basis(&self) -> BasisKind {
-        from_sp(self.session.basis())
+        self.session.basis()
     }
 
     fn specularity(&self) -> f64 {
@@ -389,14 +357,11 @@ impl EditBackend for SoftpcaBackend {
     }
 
     fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Point) -> f64 {
-        self.views.nets[bi(basis)].predict_one(attribute, point)
+        self.views.nets[basis].predict_one(attribute, point)
     }
 
     fn in_hull(&self, basis: BasisKind, point: &Point) -> bool {
-        self.session
-            .models()
-            .hull(to_sp(basis))
-            .contains(point, 1e-9)
+        self.session.models().hull(basis).contains(point, 1e-9)
     }
 
     fn predict_plane(
@@ -408,16 +373,16 @@ impl EditBackend for SoftpcaBackend {
         xs: &[f64],
         ys: &[f64],
     ) -> Option<Vec<f64>> {
-        let net = self.views.nets[bi(basis)].net(attribute);
+        let net = self.views.nets[basis].net(attribute);
         crate::panels::slices::rbf_plane_grid(net, through, axes, xs, ys)
     }
 
     fn hull_halfspaces(&self, basis: BasisKind) -> Option<Arc<HalfSpaces>> {
-        Some(self.views.hulls[bi(basis)].clone())
+        Some(self.views.hulls[basis].clone())
     }
 
     fn hull_shadow(&self, basis: BasisKind, axes: [usize; 2]) -> Option<Vec<[f64; 2]>> {
-        let v = &self.views.vertices[bi(basis)];
+        let v = &self.views.vertices[basis];
         if v.is_empty() {
             return None;
         }
@@ -427,7 +392,7 @@ impl EditBackend for SoftpcaBackend {
 
     fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64) {
         // Ray-cast from the current point along ±axis to the hull's faces, with a margin.
-        let hull = self.session.models().hull(to_sp(basis));
+        let hull = self.session.models().hull(basis);
         let from = self.x_in(basis);
         let reach = 4.0;
         let mut ends = [0.0f64; 2];
@@ -448,13 +413,7 @@ impl EditBackend for SoftpcaBackend {
     fn path(&self, basis: BasisKind) -> Vec<Point> {
         self.path
             .iter()
-            .map(|p| {
-                if from_sp(p.basis) == basis {
-                    p.x
-                } else {
-                    p.x_other
-                }
-            })
+            .map(|p| if p.basis == basis { p.x } else { p.x_other })
             .collect()
     }
 
@@ -462,8 +421,8 @@ impl EditBackend for SoftpcaBackend {
         self.switches
             .iter()
             .map(|s| SwitchEvent {
-                from: from_sp(s.from),
-                to: from_sp(s.to),
+                from: s.from,
+                to: s.to,
                 at_from: s.x_from,
                 at_to: s.x_to,
                 specularity: s.specularity,
@@ -473,7 +432,7 @@ impl EditBackend for SoftpcaBackend {
 
     fn jump_to(&mut self, basis: BasisKind, point: Point) -> Result<(), String> {
         // EditSession moves by attribute targets: ask for all 14 predictions at the picked point.
-        let preds = self.session.models().predict(to_sp(basis), &point);
+        let preds = self.session.models().predict(basis, &point);
         let targets: Vec<(Attribute, f64)> = Attribute::ALL
             .iter()
             .map(|a| (*a, preds[a.index()].clamp(0.0, 1.0)))
@@ -497,7 +456,7 @@ impl EditBackend for SoftpcaBackend {
                 residual_weight,
                 scale,
             } => Some(BasisEvaluation {
-                basis: from_sp(basis),
+                basis,
                 coefficients,
                 residual_weight,
                 scale,
@@ -510,7 +469,7 @@ impl EditBackend for SoftpcaBackend {
     }
 
     fn residual(&self, basis: BasisKind) -> Option<&[f32]> {
-        Some(&self.session.residual(to_sp(basis)).values)
+        Some(&self.session.residual(basis).values)
     }
 
     fn eval(&self, wi_local: glam::DVec3, wo_local: glam::DVec3) -> [f32; 3] {

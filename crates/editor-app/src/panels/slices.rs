@@ -4,8 +4,9 @@
 //! inactive basis is dimmed.
 
 use super::Action;
-use crate::backend::{Attribute, BasisKind, DIMS, EditBackend, HalfSpaces, Point};
+use crate::backend::{Attribute, BasisKind, EditBackend, HalfSpaces, NUM_COORDS, Point};
 use egui::{Color32, Pos2, Rect, Stroke, pos2, vec2};
+use softpca::basis::PerBasis;
 
 /// Cells per side of a slice image.
 pub const SLICE_RES: usize = 64;
@@ -107,7 +108,7 @@ pub fn section_halfplanes(hull: &HalfSpaces, through: &Point, axes: [usize; 2]) 
         .iter()
         .zip(&hull.offsets)
         .map(|(n, &o)| {
-            let rest: f64 = (0..DIMS)
+            let rest: f64 = (0..NUM_COORDS)
                 .filter(|&d| d != axes[0] && d != axes[1])
                 .map(|d| n[d] * through[d])
                 .sum();
@@ -166,7 +167,7 @@ pub fn rbf_plane_grid(
     xs: &[f64],
     ys: &[f64],
 ) -> Option<Vec<f64>> {
-    if net.input_dim() != DIMS || net.output_dim() < 1 {
+    if net.input_dim() != NUM_COORDS || net.output_dim() < 1 {
         return None;
     }
     let n = net.n_centres();
@@ -177,7 +178,7 @@ pub fn rbf_plane_grid(
         .enumerate()
         .map(|(k, &b)| {
             let c = net.centre(k);
-            let r: f64 = (0..DIMS)
+            let r: f64 = (0..NUM_COORDS)
                 .filter(|&d| d != axes[0] && d != axes[1])
                 .map(|d| (through[d] - c[d]) * (through[d] - c[d]))
                 .sum();
@@ -457,15 +458,15 @@ pub fn colormap(v: f64) -> Color32 {
 /// Keeps the textures and the last computed slices of both views.
 #[derive(Default)]
 pub struct SliceViews {
-    slices: [Option<Slice>; 2],
-    textures: [Option<egui::TextureHandle>; 2],
-    dimmed: [bool; 2],
+    slices: PerBasis<Option<Slice>>,
+    textures: PerBasis<Option<egui::TextureHandle>>,
+    dimmed: PerBasis<bool>,
 }
 
 impl SliceViews {
     /// The last computed slice of a basis (tests inspect it).
     pub fn slice(&self, basis: BasisKind) -> Option<&Slice> {
-        self.slices[basis_index(basis)].as_ref()
+        self.slices[basis].as_ref()
     }
 
     /// Draw one view of `side` points; returns a pick action on click.
@@ -478,29 +479,28 @@ impl SliceViews {
         axes: [usize; 2],
         side: f32,
     ) -> Option<Action> {
-        let k = basis_index(basis);
         let through = backend.point(basis);
         let dimmed = backend.active_basis() != basis;
-        let stale = !self.slices[k]
+        let stale = !self.slices[basis]
             .as_ref()
             .is_some_and(|s| s.matches(basis, attribute, axes, &through));
         if stale {
-            self.slices[k] = Some(Slice::compute(backend, basis, attribute, axes));
+            self.slices[basis] = Some(Slice::compute(backend, basis, attribute, axes));
         }
-        let slice = self.slices[k].as_ref()?;
-        if stale || self.dimmed[k] != dimmed || self.textures[k].is_none() {
+        let slice = self.slices[basis].as_ref()?;
+        if stale || self.dimmed[basis] != dimmed || self.textures[basis].is_none() {
             let img = slice.image(dimmed);
-            match &mut self.textures[k] {
+            match &mut self.textures[basis] {
                 Some(t) => t.set(img, egui::TextureOptions::NEAREST),
                 None => {
-                    self.textures[k] = Some(ui.ctx().load_texture(
+                    self.textures[basis] = Some(ui.ctx().load_texture(
                         format!("slice-{}", basis.label()),
                         img,
                         egui::TextureOptions::NEAREST,
                     ))
                 }
             }
-            self.dimmed[k] = dimmed;
+            self.dimmed[basis] = dimmed;
         }
         // Caption above, tick labels left and below: all outside the clickable image.
         let title = format!(
@@ -521,9 +521,13 @@ impl SliceViews {
             egui::Sense::hover(),
         );
         let rect = Rect::from_min_size(outer.min + vec2(TICK_MARGIN, 0.0), vec2(side, side));
-        let response = ui.interact(rect, ui.scope_id().with(("slice", k)), egui::Sense::click());
+        let response = ui.interact(
+            rect,
+            ui.scope_id().with(("slice", basis)),
+            egui::Sense::click(),
+        );
         let painter = ui.painter_at(rect);
-        if let Some(t) = &self.textures[k] {
+        if let Some(t) = &self.textures[basis] {
             painter.image(
                 t.id(),
                 rect,
@@ -603,13 +607,6 @@ impl SliceViews {
             return Some(Action::JumpTo { basis, point: p });
         }
         None
-    }
-}
-
-fn basis_index(b: BasisKind) -> usize {
-    match b {
-        BasisKind::Full => 0,
-        BasisKind::Soft => 1,
     }
 }
 
@@ -728,7 +725,7 @@ pub fn slice_header(ui: &mut egui::Ui, attribute: Attribute, axes: &mut [usize; 
             egui::ComboBox::new(("slice_axis", k), name)
                 .selected_text(format!("PC{}", axes[k] + 1))
                 .show_ui(ui, |ui| {
-                    for d in 0..DIMS {
+                    for d in 0..NUM_COORDS {
                         ui.selectable_value(&mut axes[k], d, format!("PC{}", d + 1));
                     }
                 })
@@ -736,7 +733,7 @@ pub fn slice_header(ui: &mut egui::Ui, attribute: Attribute, axes: &mut [usize; 
                 .on_hover_text(tip);
         }
         if axes[0] == axes[1] {
-            axes[1] = (axes[0] + 1) % DIMS;
+            axes[1] = (axes[0] + 1) % NUM_COORDS;
         }
     });
 }
@@ -942,10 +939,11 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
         let n = 40;
-        let centres: Vec<f64> = (0..n * DIMS).map(|_| rnd()).collect();
+        let centres: Vec<f64> = (0..n * NUM_COORDS).map(|_| rnd()).collect();
         let betas: Vec<f64> = (0..n).map(|_| 2.0 + 3.0 * rnd().abs()).collect();
         let theta: Vec<f64> = (0..=n).map(|_| rnd()).collect();
-        let net = softpca::rbf::RbfNetwork::from_parts(DIMS, 1, centres, betas, theta).unwrap();
+        let net =
+            softpca::rbf::RbfNetwork::from_parts(NUM_COORDS, 1, centres, betas, theta).unwrap();
         let through: Point = [0.2, -0.4, 0.1, 0.3, -0.2];
         let axes = [3, 0];
         // Includes points far from every centre, where all activations underflow.
