@@ -1,15 +1,17 @@
-//! The [`EditorApp`]: its state, the actions the panels return and how they are applied, the
-//! frame (`ui_root`: layout and panels) and eframe's `App` glue. GPU uploads are in
-//! [`crate::gpu_sync`], the frame benchmark in [`crate::bench`].
+//! The [`EditorApp`]: its state, how the actions the panels return are applied, the background
+//! jobs (material loads, model training, the path-traced preview) and eframe's `App` glue. The
+//! frame (`ui_root`: layout and panels) is in [`crate::layout`], GPU uploads in
+//! [`crate::gpu_sync`], frame timing and the benchmark in [`crate::bench`].
 
-use crate::backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisEvaluation, BasisKind};
-use crate::bench::Bench;
+use crate::backend::{Attribute, BackendFactory, BasisEvaluation};
+use crate::bench::{Bench, FrameStats};
 use crate::jobs::{Job, JobPoll};
+use crate::layout::LayoutSizes;
 use crate::material::{LoadedMaterial, MaterialLibrary};
 use crate::panels::sliders::Shortfall;
 use crate::panels::{self, Action};
 use crate::preview::envmap::EnvMap;
-use crate::preview::sphere::{DirectionalLight, ShadeParams, Slot, needs_shader_srgb};
+use crate::preview::sphere::{DirectionalLight, ShadeParams, Slot};
 use crate::session::Session;
 use crate::state::{CompareMode, MaterialSource, UiState};
 use crate::{AppOptions, Level, Message, backend, state};
@@ -41,85 +43,8 @@ pub(crate) struct EnvState {
     pub(crate) text: String,
 }
 
-/// Frame timing statistics (ring buffer of frame-to-frame intervals).
-#[derive(Clone, Debug, Default)]
-pub struct FrameStats {
-    last: Option<Instant>,
-    intervals_ms: Vec<f32>,
-}
-
-impl FrameStats {
-    fn tick(&mut self) {
-        let now = Instant::now();
-        if let Some(l) = self.last {
-            if self.intervals_ms.len() >= 120 {
-                self.intervals_ms.remove(0);
-            }
-            self.intervals_ms
-                .push(now.duration_since(l).as_secs_f32() * 1000.0);
-        }
-        self.last = Some(now);
-    }
-
-    /// Median of the recent frame intervals, ms.
-    pub fn median_ms(&self) -> Option<f32> {
-        if self.intervals_ms.is_empty() {
-            return None;
-        }
-        let mut v = self.intervals_ms.clone();
-        v.sort_by(f32::total_cmp);
-        Some(v[v.len() / 2])
-    }
-}
-
 /// How long a changed scene must stay unchanged before the path-traced preview restarts.
 pub const PATH_TRACE_SETTLE: Duration = Duration::from_millis(150);
-
-/// Sizes of the scaled views, points.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LayoutSizes {
-    /// Side of a preview sphere.
-    pub sphere: f32,
-    /// Side of a slice image.
-    pub slice: f32,
-    /// Width of the right-hand edit panel (sliders and plot).
-    pub edit_panel: f32,
-}
-
-/// Space the preview's controls take below the spheres, points (labels and three control rows).
-const PREVIEW_CONTROLS_H: f32 = 118.0;
-/// Space the slice section takes besides the images (header, captions, ticks, legend), points.
-const SLICE_EXTRA_H: f32 = 84.0;
-
-/// The edit panel's width for a window `window_w` points wide: 28 % of it, 385 to 620 (the
-/// slider rows need about 385: button, slider, value, the longest label, the change column).
-pub fn edit_panel_width(window_w: f32) -> f32 {
-    (window_w * 0.28).clamp(385.0, 620.0)
-}
-
-/// The side of the spheres and slices in a central area of `central` points: they share its
-/// height (half each, after their controls) and fit its width two abreast.
-pub fn view_side(central: egui::Vec2) -> f32 {
-    let by_height = (central.y - PREVIEW_CONTROLS_H - SLICE_EXTRA_H) / 2.0;
-    let by_width = (central.x - 16.0) / 2.0 - panels::slices::TICK_MARGIN;
-    by_height.min(by_width).clamp(120.0, 720.0).floor()
-}
-
-/// The view sizes for a window of `window` points (toolbar, status bar and margins estimated;
-/// the app itself measures its central area).
-pub fn layout_sizes(window: egui::Vec2, browser_w: f32) -> LayoutSizes {
-    let edit_panel = edit_panel_width(window.x);
-    let central = egui::vec2(
-        window.x - browser_w - edit_panel - 40.0,
-        window.y - 34.0 - 30.0 - 24.0,
-    );
-    let side = view_side(central);
-    LayoutSizes {
-        sphere: side,
-        slice: side,
-        edit_panel,
-    }
-}
 
 /// The editor application.
 pub struct EditorApp {
@@ -142,8 +67,8 @@ pub struct EditorApp {
     /// Where the last frame drew the preview spheres (one in the split view).
     pub sphere_rects: Vec<egui::Rect>,
     pub(crate) render_state: Option<egui_wgpu::RenderState>,
-    library: MaterialLibrary,
-    reference_names: Result<Vec<String>, String>,
+    pub(crate) library: MaterialLibrary,
+    pub(crate) reference_names: Result<Vec<String>, String>,
     pub(crate) load_job: Option<Job<anyhow::Result<LoadedMaterial>>>,
     pub(crate) uploaded_versions: [u64; 2],
     /// The edit the preview evaluates from the basis on the GPU (with that basis' row count and
@@ -154,24 +79,24 @@ pub struct EditorApp {
     /// Evaluate edits on the GPU from the basis (off: upload a table per edit).
     pub(crate) gpu_reconstruction: bool,
     pub(crate) env: EnvState,
-    slices: panels::slices::SliceViews,
-    overwrite_input: bool,
-    demo_backend: bool,
+    pub(crate) slices: panels::slices::SliceViews,
+    pub(crate) overwrite_input: bool,
+    pub(crate) demo_backend: bool,
     /// See [`AppOptions::host_clears_background`].
-    host_clears_background: bool,
+    pub(crate) host_clears_background: bool,
     /// A fixed sphere size (`--preview-size`), else scaled with the window.
-    fixed_preview: Option<f32>,
+    pub(crate) fixed_preview: Option<f32>,
     pub(crate) bench: Option<Bench>,
     ctx: Option<egui::Context>,
     /// `--window-size`: applied on the first frame (eframe restores the remembered geometry
     /// over the initial size).
-    pending_window_size: Option<[f32; 2]>,
+    pub(crate) pending_window_size: Option<[f32; 2]>,
     /// The working folder outputs default to.
     working_dir: PathBuf,
     /// The path-traced preview (refined in the background when [`UiState::path_traced`]).
     pub path_traced: crate::preview::path_trace::PathTracedPreview,
     /// Pixels of the path-traced image's side (the sphere's, capped).
-    path_traced_px: usize,
+    pub(crate) path_traced_px: usize,
     /// A changed scene and since when it has not changed again (the path-traced preview
     /// restarts once it has settled).
     path_traced_pending: Option<(u64, Instant)>,
@@ -461,7 +386,7 @@ impl EditorApp {
         }
     }
 
-    fn poll_jobs(&mut self) {
+    pub(crate) fn poll_jobs(&mut self) {
         if let Some(job) = &mut self.load_job {
             match job.poll() {
                 JobPoll::Running => {}
@@ -651,46 +576,6 @@ impl EditorApp {
         }
     }
 
-    fn shortcuts(&mut self, ctx: &egui::Context) -> Vec<Action> {
-        use egui::{Key, KeyboardShortcut, Modifiers};
-        let mut out = Vec::new();
-        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
-        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
-        let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
-        if ctx.input_mut(|i| i.consume_shortcut(&redo)) {
-            out.push(Action::Redo);
-        } else if ctx.input_mut(|i| i.consume_shortcut(&undo)) {
-            out.push(Action::Undo);
-        }
-        if ctx.input_mut(|i| i.consume_shortcut(&save)) {
-            out.push(Action::Save);
-        }
-        if ctx.input(|i| i.key_pressed(Key::F1)) {
-            out.push(Action::ToggleHelp);
-        }
-        // Plain keys only when no text field has the keyboard.
-        if !ctx.egui_wants_keyboard_input() {
-            let plain = |k: Key| {
-                ctx.input(|i| i.key_pressed(k) && !i.modifiers.ctrl && !i.modifiers.command)
-            };
-            let question = ctx.input(|i| {
-                i.events
-                    .iter()
-                    .any(|e| matches!(e, egui::Event::Text(t) if t == "?"))
-            });
-            if question {
-                out.push(Action::ToggleHelp);
-            }
-            if plain(Key::W) {
-                out.push(Action::ToggleSplit);
-            }
-            if plain(Key::L) {
-                out.push(Action::ResetLight);
-            }
-        }
-        out
-    }
-
     /// Save the edited table as MERL (atomic; refuses to overwrite the opened file unasked).
     pub fn save_merl(&mut self, path: PathBuf) -> anyhow::Result<()> {
         let protected = match &self.session.source {
@@ -720,158 +605,8 @@ impl EditorApp {
         Ok(path)
     }
 
-    fn sphere_side(&self, sizes: &LayoutSizes) -> f32 {
-        self.fixed_preview.unwrap_or(sizes.sphere)
-    }
-
-    /// The whole UI (eframe calls this through [`eframe::App::ui`]; tests call it directly).
-    pub fn ui_root(&mut self, ui: &mut egui::Ui) {
-        let frame_start = Instant::now();
-        self.bench_frame_start(frame_start);
-        if let Some([w, h]) = self.pending_window_size.take() {
-            ui.ctx()
-                .send_viewport_cmd(egui::ViewportCommand::InnerSize(egui::vec2(w, h)));
-        }
-        self.frame_stats.tick();
-        self.poll_jobs();
-        let ctx = ui.ctx().clone();
-        let mut actions = self.shortcuts(&ctx);
-        self.sync_gpu();
-
-        // Panels draw no background of their own: eframe clears the frame to the same colour
-        // (`clear_color`). A full-window fill is the single largest cost on software
-        // rasterizers (an empty 1280×800 window: 48 ms a frame with panel fills, 4.5 ms without).
-        let style = ui.style().clone();
-        if !self.host_clears_background {
-            ui.painter()
-                .rect_filled(ctx.content_rect(), 0.0, style.visuals.panel_fill);
-        }
-        let browser_w = 190.0;
-        let edit_w = edit_panel_width(ctx.content_rect().width());
-        let bar = egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT);
-        egui::Panel::top("toolbar").frame(bar).show(ui, |ui| {
-            let b = self.session.backend.as_ref();
-            let inputs = panels::toolbar::ToolbarInputs {
-                can_undo: b.is_some_and(|b| b.can_undo()),
-                can_redo: b.is_some_and(|b| b.can_redo()),
-                has_material: self.session.original.is_some(),
-            };
-            actions.extend(panels::toolbar::toolbar(
-                ui,
-                &inputs,
-                &mut self.ui_state.save_path,
-                &mut self.overwrite_input,
-                &mut self.ui_state.export_path,
-            ));
-        });
-        egui::Panel::bottom("status").frame(bar).show(ui, |ui| {
-            actions.extend(self.status_bar(ui));
-        });
-        egui::Panel::left("browser")
-            .frame(bar)
-            .default_size(browser_w)
-            .show(ui, |ui| {
-                let lib = self.library.clone();
-                let busy = self.load_job.is_some();
-                let session = &self.session;
-                actions.extend(panels::browser::browser(
-                    ui,
-                    &self.reference_names,
-                    &|s| lib.is_cached(s),
-                    &|s| session.has_kept_edits(s),
-                    self.session.source.as_ref(),
-                    &mut self.ui_state.browser_filter,
-                    &mut self.ui_state.open_path,
-                    busy,
-                ));
-            });
-        egui::Panel::right("edit")
-            .frame(bar)
-            .exact_size(edit_w)
-            .resizable(false)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical()
-                    .auto_shrink([false, false])
-                    .show(ui, |ui| self.edit_panel(ui, &mut actions, edit_w));
-            });
-        let central = egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT);
-        egui::CentralPanel::default().frame(central).show(ui, |ui| {
-            // Spheres and slices scale with the central area that is left.
-            let side = view_side(ui.available_size());
-            let sizes = LayoutSizes {
-                sphere: side,
-                slice: side,
-                edit_panel: edit_w,
-            };
-            self.layout = Some(sizes);
-            egui::ScrollArea::both()
-                .auto_shrink([false, false])
-                .show(ui, |ui| {
-                    let side = self.sphere_side(&sizes);
-                    actions.extend(self.preview_section(ui, side));
-                    ui.separator();
-                    self.slice_section(ui, &mut actions, sizes.slice);
-                });
-        });
-        panels::help::help_window(&ctx, &mut self.help_open);
-        for a in actions {
-            self.apply(a);
-        }
-        self.bench_step(&ctx);
-        self.update_path_trace(&ctx);
-        // Upload what the actions changed now, so this frame's paint shows the edit.
-        self.sync_gpu();
-        self.bench_frame_end(frame_start);
-        if self.load_job.is_some() || matches!(self.models, Models::Loading(_)) {
-            ctx.request_repaint_after(Duration::from_millis(100));
-        }
-        if self.preview_refining() {
-            // The environment lighting is refined a batch of samples per frame while idle.
-            ctx.request_repaint();
-        }
-    }
-
-    fn status_bar(&mut self, ui: &mut egui::Ui) -> Vec<Action> {
-        let mut jobs = Vec::new();
-        if let Some(job) = &self.load_job {
-            jobs.push(panels::status::JobView {
-                label: job.label.clone(),
-                progress: job.progress.get(),
-            });
-        }
-        let mut details = Vec::new();
-        let unavailable = match &self.models {
-            Models::Loading(job) => {
-                jobs.push(panels::status::JobView {
-                    label: job.label.clone(),
-                    progress: job.progress.get(),
-                });
-                None
-            }
-            Models::Ready(f) => {
-                details.push(format!("backend: {}", f.name()));
-                self.session.backend_note.as_deref()
-            }
-            Models::Unavailable(why) => Some(why.as_str()),
-        };
-        if let Some(t) = self.session.last_edit_time {
-            details.push(format!("last edit {:.1} ms", t.as_secs_f64() * 1e3));
-        }
-        if let Some(ms) = self.frame_stats.median_ms() {
-            details.push(format!("frame {ms:.1} ms"));
-        }
-        let inputs = panels::status::StatusInputs {
-            jobs,
-            editing_unavailable: unavailable,
-            demo_backend: self.demo_backend,
-            message: self.messages.last().map(|m| (m.level, m.text.as_str())),
-            details,
-        };
-        panels::status::status_bar(ui, &inputs, &mut self.ui_state.show_details)
-    }
-
     /// The scene the path-traced preview shows now: its key and how to build it.
-    fn path_trace_key(&self) -> u64 {
+    pub(crate) fn path_trace_key(&self) -> u64 {
         use std::hash::{Hash, Hasher};
         let s = &self.ui_state;
         let mut h = std::hash::DefaultHasher::new();
@@ -953,150 +688,6 @@ impl EditorApp {
         self.path_traced
             .update_texture(ctx, self.ui_state.exposure_ev);
     }
-
-    fn preview_section(&mut self, ui: &mut egui::Ui, side: f32) -> Vec<Action> {
-        self.path_traced_px =
-            ((side * ui.ctx().pixels_per_point()).round() as usize).clamp(16, 256);
-        let params = self.shade_params();
-        let fmt = self
-            .render_state
-            .as_ref()
-            .map(|r| r.target_format)
-            .unwrap_or(wgpu::TextureFormat::Rgba8Unorm);
-        let encode = needs_shader_srgb(fmt);
-        let grid = self.session.original.as_ref().map(|t| t.grid());
-        let original_u = params.uniforms(grid, encode);
-        // The edited slot's grid is the original's (write_uniforms takes it from the slot); the
-        // edit itself is either in the slot's table or evaluated from the basis.
-        let edited_u = params
-            .uniforms(grid, encode)
-            .with_evaluation(self.gpu_eval_binding());
-        let inputs = panels::preview::PreviewInputs {
-            uniforms: [original_u, edited_u],
-            gpu: self.render_state.is_some(),
-            side,
-            refining: self.preview_refining(),
-            path_traced: self
-                .ui_state
-                .path_traced
-                .then(|| {
-                    self.path_traced.texture.as_ref().map(|t| {
-                        let current = self.path_traced.shown_key == Some(self.path_trace_key());
-                        panels::preview::PathTracedView {
-                            texture: t.id(),
-                            spp: self.path_traced.shown_spp,
-                            refining: self.path_traced.refining(),
-                            stale: !current,
-                        }
-                    })
-                })
-                .flatten(),
-        };
-        let (actions, rects) =
-            panels::preview::preview_panel(ui, &inputs, &mut self.ui_state, &mut self.env.text);
-        self.sphere_rects = rects;
-        actions
-    }
-
-    fn edit_panel(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>, width: f32) {
-        ui.spacing_mut().slider_width = (width - 285.0).clamp(90.0, 330.0);
-        let zeros = [0.0; ATTRIBUTE_COUNT];
-        match self.session.backend.as_deref() {
-            Some(backend) => {
-                panels::gauge::gauge(
-                    ui,
-                    backend.specularity(),
-                    backend.thresholds(),
-                    backend.active_basis(),
-                );
-            }
-            None => {
-                let why = match &self.models {
-                    Models::Unavailable(w) => w.clone(),
-                    Models::Loading(_) => "the editing models are loading…".into(),
-                    Models::Ready(_) => self
-                        .session
-                        .backend_note
-                        .clone()
-                        .unwrap_or_else(|| "no material loaded".into()),
-                };
-                ui.label(egui::RichText::new(why).color(panels::status::WARN));
-            }
-        }
-        ui.horizontal(|ui| {
-            let hold_tip = "While you drag one slider, pull the others back towards their values \
-                            at the start of the drag, so only what you drag changes much. The \
-                            numbers beside the sliders show how far each moved.";
-            ui.checkbox(&mut self.ui_state.hold_others, "hold other attributes")
-                .on_hover_text(hold_tip);
-            if self.ui_state.hold_others {
-                let l = ui.label("weight").on_hover_text(
-                    "How strongly the others are held: 0 = free, 1 = strongly. A strong hold can \
-                     stop the dragged attribute short of where you drag it.",
-                );
-                ui.add(
-                    egui::DragValue::new(&mut self.ui_state.hold_weight)
-                        .range(0.0..=1.0)
-                        .speed(0.01),
-                )
-                .labelled_by(l.id)
-                .on_hover_text("Hold weight, 0 to 1 (drag or type)");
-            }
-        });
-        let (values, original, enabled) = match self.session.backend.as_deref() {
-            Some(b) => (b.attributes(), b.original_attributes(), true),
-            None => (zeros, zeros, false),
-        };
-        actions.extend(panels::sliders::sliders(
-            ui,
-            &panels::sliders::SliderInputs {
-                values: &values,
-                original: &original,
-                enabled,
-                shortfall: self.shortfall.as_ref(),
-            },
-            &mut self.ui_state.slice_attribute,
-        ));
-        ui.separator();
-        let orig = self.session.original.clone();
-        let orig_eval = orig
-            .as_deref()
-            .map(|t| move |wi, wo| brdf_core::BrdfTable::eval(t, wi, wo));
-        // The edit through the backend: no table is built for the plot.
-        let backend = self.session.backend.as_deref();
-        let edit_eval = backend.map(|b| move |wi, wo| b.eval(wi, wo));
-        let height = (ui.available_height() - 70.0).clamp(140.0, 420.0);
-        panels::polar::polar_plot(
-            ui,
-            orig_eval.as_ref().map(|f| f as panels::polar::BrdfEval<'_>),
-            match &edit_eval {
-                Some(f) => Some(f as panels::polar::BrdfEval<'_>),
-                None => orig_eval.as_ref().map(|f| f as _),
-            },
-            &mut self.ui_state.polar_theta_in_deg,
-            &mut self.ui_state.plot_scale,
-            height,
-        );
-    }
-
-    fn slice_section(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>, side: f32) {
-        let attribute = Attribute::ALL[self.ui_state.slice_attribute.min(ATTRIBUTE_COUNT - 1)];
-        panels::slices::slice_header(ui, attribute, &mut self.ui_state.slice_axes);
-        let Some(backend) = self.session.backend.as_deref() else {
-            return;
-        };
-        let axes = self.ui_state.slice_axes;
-        ui.horizontal_top(|ui| {
-            for basis in BasisKind::BOTH {
-                ui.vertical(|ui| {
-                    if let Some(a) = self.slices.view(ui, backend, basis, attribute, axes, side) {
-                        actions.push(a);
-                    }
-                });
-            }
-        });
-        panels::slices::colour_legend(ui, attribute, side * 0.6);
-    }
 }
 
 impl eframe::App for EditorApp {
@@ -1128,30 +719,5 @@ mod tests {
         assert_eq!(s.matches("nope.binary").count(), 1, "{s}");
         let plain = anyhow::anyhow!("plain");
         assert_eq!(one_line(&plain), "plain");
-    }
-
-    #[test]
-    fn views_scale_with_the_window_and_fit() {
-        let sizes: Vec<LayoutSizes> = [(1000.0, 650.0), (1280.0, 800.0), (2560.0, 1440.0)]
-            .iter()
-            .map(|&(w, h)| layout_sizes(egui::vec2(w, h), 190.0))
-            .collect();
-        assert!(sizes[0].sphere < sizes[1].sphere && sizes[1].sphere < sizes[2].sphere);
-        for (s, (w, h)) in sizes
-            .iter()
-            .zip([(1000.0, 650.0), (1280.0, 800.0), (2560.0, 1440.0)])
-        {
-            // Two spheres and two slices (with tick margins) fit the central width; spheres,
-            // slices and their controls fit the height.
-            let central_w = w - 190.0 - s.edit_panel;
-            assert!(
-                2.0 * (s.slice + panels::slices::TICK_MARGIN) < central_w,
-                "{s:?}"
-            );
-            assert!(
-                s.sphere + s.slice + PREVIEW_CONTROLS_H + SLICE_EXTRA_H < h - 64.0,
-                "{s:?} at {w}×{h}"
-            );
-        }
     }
 }

@@ -1,10 +1,43 @@
-//! The built-in frame benchmark (`--bench-frames N`): once editing is ready it moves the
-//! "glossy" slider every frame, as a drag does, and prints one JSON line of timings.
+//! Frame timing: the status bar's [`FrameStats`], and the built-in frame benchmark
+//! (`--bench-frames N`): once editing is ready it moves the "glossy" slider every frame, as a
+//! drag does, and prints one JSON line of timings.
 
 use crate::app::EditorApp;
 use crate::backend::Attribute;
 use crate::panels::Action;
 use std::time::{Duration, Instant};
+
+/// Frame timing statistics (ring buffer of frame-to-frame intervals).
+#[derive(Clone, Debug, Default)]
+pub struct FrameStats {
+    last: Option<Instant>,
+    intervals_ms: Vec<f32>,
+}
+
+impl FrameStats {
+    /// Note a frame starting now.
+    pub(crate) fn tick(&mut self) {
+        let now = Instant::now();
+        if let Some(l) = self.last {
+            if self.intervals_ms.len() >= 120 {
+                self.intervals_ms.remove(0);
+            }
+            self.intervals_ms
+                .push(now.duration_since(l).as_secs_f32() * 1000.0);
+        }
+        self.last = Some(now);
+    }
+
+    /// Median of the recent frame intervals, ms.
+    pub fn median_ms(&self) -> Option<f32> {
+        if self.intervals_ms.is_empty() {
+            return None;
+        }
+        let mut v = self.intervals_ms.clone();
+        v.sort_by(f32::total_cmp);
+        Some(v[v.len() / 2])
+    }
+}
 
 /// State of the built-in frame benchmark.
 pub(crate) struct Bench {

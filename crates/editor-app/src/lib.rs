@@ -11,9 +11,10 @@
 //! - GPU resources: one [`preview::sphere::SphereRenderer`] in the egui renderer's
 //!   `callback_resources`; each frame's paint callback carries plain data only.
 //!
-//! Files: [`app`] (the [`EditorApp`]: state, actions, frame), [`gpu_sync`] (what goes to the
-//! GPU when), [`bench`] (the built-in frame benchmark), [`panels`] (each draws from read-only
-//! inputs and returns [`panels::Action`]s).
+//! Files: [`app`] (the [`EditorApp`]: state, applying actions, jobs), [`layout`] (the frame:
+//! where each panel goes, at what size, with which inputs), [`gpu_sync`] (what goes to the GPU
+//! when), [`bench`] (frame timing and the built-in frame benchmark), [`panels`] (each draws from
+//! read-only inputs and returns [`panels::Action`]s).
 //!
 //! ```no_run
 //! // The binary does exactly this:
@@ -26,13 +27,15 @@ pub mod bench;
 pub mod export;
 pub mod gpu_sync;
 pub mod jobs;
+pub mod layout;
 pub mod material;
 pub mod panels;
 pub mod preview;
 pub mod session;
 pub mod state;
 
-pub use app::{EditorApp, FrameStats, Models};
+pub use app::{EditorApp, Models};
+pub use bench::FrameStats;
 use brdf_core::Grid;
 use state::{MaterialSource, UiState};
 use std::path::PathBuf;

@@ -1,4 +1,7 @@
-//! The help overlay (F1 or ?): shortcuts and what each view shows, in plain words.
+//! The help overlay (F1 or ?): shortcuts and what each view shows, in plain words; and the
+//! keyboard shortcuts themselves, as actions.
+
+use super::Action;
 
 /// Keyboard and mouse shortcuts, `(keys, what they do)`.
 pub const SHORTCUTS: [(&str, &str); 11] = [
@@ -62,6 +65,47 @@ pub const VIEWS: [(&str, &str); 5] = [
          colour.",
     ),
 ];
+
+/// The actions of this frame's keyboard shortcuts (those of [`SHORTCUTS`]; plain keys only
+/// when no text field has the keyboard).
+pub fn shortcuts(ctx: &egui::Context) -> Vec<Action> {
+    use egui::{Key, KeyboardShortcut, Modifiers};
+    let mut out = Vec::new();
+    let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+    let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+    if ctx.input_mut(|i| i.consume_shortcut(&redo)) {
+        out.push(Action::Redo);
+    } else if ctx.input_mut(|i| i.consume_shortcut(&undo)) {
+        out.push(Action::Undo);
+    }
+    if ctx.input_mut(|i| i.consume_shortcut(&save)) {
+        out.push(Action::Save);
+    }
+    if ctx.input(|i| i.key_pressed(Key::F1)) {
+        out.push(Action::ToggleHelp);
+    }
+    // Plain keys only when no text field has the keyboard.
+    if !ctx.egui_wants_keyboard_input() {
+        let plain =
+            |k: Key| ctx.input(|i| i.key_pressed(k) && !i.modifiers.ctrl && !i.modifiers.command);
+        let question = ctx.input(|i| {
+            i.events
+                .iter()
+                .any(|e| matches!(e, egui::Event::Text(t) if t == "?"))
+        });
+        if question {
+            out.push(Action::ToggleHelp);
+        }
+        if plain(Key::W) {
+            out.push(Action::ToggleSplit);
+        }
+        if plain(Key::L) {
+            out.push(Action::ResetLight);
+        }
+    }
+    out
+}
 
 /// Draw the overlay while `open`.
 pub fn help_window(ctx: &egui::Context, open: &mut bool) {

@@ -2,6 +2,7 @@
 //! them to the session, so panels stay independent of each other and of the GPU.
 
 pub mod browser;
+pub mod edit;
 pub mod gauge;
 pub mod help;
 pub mod polar;

@@ -765,6 +765,33 @@ pub fn colour_legend(ui: &mut egui::Ui, attribute: Attribute, width: f32) {
     });
 }
 
+/// The slice section: the header (attribute and axes, kept in `s`), both views of `side` points
+/// (full left, soft right) when there is a `backend`, and the colour legend. Returns a pick.
+pub fn slice_section(
+    ui: &mut egui::Ui,
+    views: &mut SliceViews,
+    backend: Option<&dyn EditBackend>,
+    s: &mut crate::state::UiState,
+    side: f32,
+) -> Vec<Action> {
+    let mut actions = Vec::new();
+    let attribute = Attribute::ALL[s.slice_attribute.min(crate::backend::ATTRIBUTE_COUNT - 1)];
+    slice_header(ui, attribute, &mut s.slice_axes);
+    let Some(backend) = backend else {
+        return actions;
+    };
+    let axes = s.slice_axes;
+    ui.horizontal_top(|ui| {
+        for basis in BasisKind::BOTH {
+            ui.vertical(|ui| {
+                actions.extend(views.view(ui, backend, basis, attribute, axes, side));
+            });
+        }
+    });
+    colour_legend(ui, attribute, side * 0.6);
+    actions
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

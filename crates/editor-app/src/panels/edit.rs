@@ -1,0 +1,94 @@
+//! The edit panel (right-hand side): the specularity gauge (or why editing is unavailable), the
+//! hold control, the 14 sliders and the lobe plot.
+
+use super::Action;
+use super::sliders::Shortfall;
+use crate::backend::{ATTRIBUTE_COUNT, EditBackend};
+use crate::state::UiState;
+use brdf_core::BrdfTable;
+
+/// What the edit panel draws with.
+pub struct EditInputs<'a> {
+    /// The editing backend of the loaded material (`None`: nothing to edit).
+    pub backend: Option<&'a dyn EditBackend>,
+    /// Why there is nothing to edit (shown instead of the gauge when `backend` is `None`).
+    pub unavailable: &'a str,
+    /// The material as loaded (the lobe plot's dashed curve).
+    pub original: Option<&'a BrdfTable>,
+    /// The last edit, when it stopped short (the slider's ghost mark).
+    pub shortfall: Option<&'a Shortfall>,
+    /// The panel's width, points.
+    pub width: f32,
+}
+
+/// Draw the edit panel; the hold, slider selection and plot settings live in `s`.
+pub fn edit_panel(ui: &mut egui::Ui, inputs: &EditInputs<'_>, s: &mut UiState) -> Vec<Action> {
+    ui.spacing_mut().slider_width = (inputs.width - 285.0).clamp(90.0, 330.0);
+    let zeros = [0.0; ATTRIBUTE_COUNT];
+    match inputs.backend {
+        Some(backend) => {
+            super::gauge::gauge(
+                ui,
+                backend.specularity(),
+                backend.thresholds(),
+                backend.active_basis(),
+            );
+        }
+        None => {
+            ui.label(egui::RichText::new(inputs.unavailable).color(super::status::WARN));
+        }
+    }
+    ui.horizontal(|ui| {
+        let hold_tip = "While you drag one slider, pull the others back towards their values \
+                        at the start of the drag, so only what you drag changes much. The \
+                        numbers beside the sliders show how far each moved.";
+        ui.checkbox(&mut s.hold_others, "hold other attributes")
+            .on_hover_text(hold_tip);
+        if s.hold_others {
+            let l = ui.label("weight").on_hover_text(
+                "How strongly the others are held: 0 = free, 1 = strongly. A strong hold can \
+                 stop the dragged attribute short of where you drag it.",
+            );
+            ui.add(
+                egui::DragValue::new(&mut s.hold_weight)
+                    .range(0.0..=1.0)
+                    .speed(0.01),
+            )
+            .labelled_by(l.id)
+            .on_hover_text("Hold weight, 0 to 1 (drag or type)");
+        }
+    });
+    let (values, original, enabled) = match inputs.backend {
+        Some(b) => (b.attributes(), b.original_attributes(), true),
+        None => (zeros, zeros, false),
+    };
+    let actions = super::sliders::sliders(
+        ui,
+        &super::sliders::SliderInputs {
+            values: &values,
+            original: &original,
+            enabled,
+            shortfall: inputs.shortfall,
+        },
+        &mut s.slice_attribute,
+    );
+    ui.separator();
+    let orig_eval = inputs
+        .original
+        .map(|t| move |wi, wo| BrdfTable::eval(t, wi, wo));
+    // The edit through the backend: no table is built for the plot.
+    let edit_eval = inputs.backend.map(|b| move |wi, wo| b.eval(wi, wo));
+    let height = (ui.available_height() - 70.0).clamp(140.0, 420.0);
+    super::polar::polar_plot(
+        ui,
+        orig_eval.as_ref().map(|f| f as super::polar::BrdfEval<'_>),
+        match &edit_eval {
+            Some(f) => Some(f as super::polar::BrdfEval<'_>),
+            None => orig_eval.as_ref().map(|f| f as _),
+        },
+        &mut s.polar_theta_in_deg,
+        &mut s.plot_scale,
+        height,
+    );
+    actions
+}
