@@ -3,7 +3,8 @@
 
 use crate::app::EditorApp;
 use crate::backend::BasisEvaluation;
-use crate::preview::sphere::{ShadeParams, Slot, SphereRenderer};
+use crate::preview::sphere::{Slot, SphereRenderer};
+use crate::preview::uniforms::ShadeParams;
 use anyhow::Context as _;
 use std::sync::Arc;
 use std::time::Instant;

@@ -3,7 +3,8 @@
 //! light so the highlight follows the pointer.
 
 use super::Action;
-use crate::preview::sphere::{Slot, SphereUniforms};
+use crate::preview::sphere::Slot;
+use crate::preview::uniforms::SphereUniforms;
 use crate::preview::{
     light_angles_deg, light_dir_for_highlight_at, sphere_widget, split_sphere_widget,
 };

@@ -5,7 +5,7 @@
 //! a glossy material, no blotches). Their sum is the whole map: no energy is added or lost.
 
 use super::envmap::EnvMap;
-use super::sphere::DirectionalLight;
+use super::uniforms::DirectionalLight;
 use std::f32::consts::PI;
 
 /// Texels brighter than this multiple of the map's mean luminance (over the sphere) go to the

@@ -10,7 +10,7 @@ use anyhow::Context as _;
 use std::f32::consts::PI;
 use std::path::Path;
 
-use super::sphere::DirectionalLight;
+use super::uniforms::DirectionalLight;
 
 /// Largest environment accepted from a file (texels per side), bounding allocations.
 pub const MAX_ENV_SIDE: usize = 8192;

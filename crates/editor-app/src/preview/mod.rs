@@ -1,12 +1,16 @@
-//! The lit-sphere preview: GPU side in [`sphere`] (+ `sphere.wgsl`), environment maps in
+//! The lit-sphere preview: GPU side in [`sphere`] (+ `sphere.wgsl`, whose structs [`uniforms`]
+//! mirrors; layouts, pipelines and bind groups in `bindings`), environment maps in
 //! [`envmap`] and how they light the sphere in [`env_light`], and the egui widget that places a sphere and turns drags into light directions.
 
+mod bindings;
 pub mod env_light;
 pub mod envmap;
 pub mod path_trace;
 pub mod sphere;
+pub mod uniforms;
 
-use sphere::{Slot, SphereCallback, SphereUniforms};
+use sphere::{Slot, SphereCallback};
+use uniforms::SphereUniforms;
 
 /// The light direction (view space, towards the light) that puts the mirror highlight under the
 /// pointer: the reflection of the view direction (0, 0, 1) about the sphere normal at `ndc`

@@ -1,6 +1,7 @@
-//! The wgpu lit-sphere renderer: pipeline, per-slot table buffers, the environment texture, the
-//! `#[repr(C)]` mirrors of the WGSL structs in `sphere.wgsl`, the egui paint callback, and an
-//! offscreen path used by tests and by "export render".
+//! The wgpu lit-sphere renderer: per-slot table buffers, the environment, the accumulation
+//! images, the egui paint callback, and an offscreen path used by tests and by "export render".
+//! The uniform mirrors of `sphere.wgsl` are in [`super::uniforms`] (re-exported here), the
+//! layouts, pipelines and bind groups in `bindings`.
 //!
 //! GPU resources follow egui's `custom3d_wgpu` pattern: one [`SphereRenderer`] lives in the egui
 //! renderer's `callback_resources`; the per-frame [`SphereCallback`] carries plain data only (which
@@ -8,30 +9,28 @@
 //!
 //! Each slot keeps an accumulation image: `prepare` adds one batch of shading to it when what it
 //! depends on changed (a new batch 0) or it is not converged yet (the environment's samples,
-//! [`ENV_BATCHES`] batches), and `paint` only displays it. A drag re-renders one batch of the
-//! slot that changed; an idle preview refines itself and then costs one texture read per pixel.
+//! [`ENV_BATCHES`](super::uniforms::ENV_BATCHES) batches), and `paint` only displays it. A drag
+//! re-renders one batch of the slot that changed; an idle preview refines itself and then costs
+//! one texture read per pixel.
 //!
 //! Camera and light conventions are documented at the top of `sphere.wgsl`.
 
+use super::bindings::{
+    ADDITIVE, accumulation_layouts, create_env_texture, display_layouts, env_sampler,
+    make_bind_group, make_pipeline,
+};
+use super::uniforms::f16_to_f32;
+// The uniform mirrors and shading parameters, at the paths the tests and tools use.
+pub use super::uniforms::{DirectionalLight, GpuLight, MAX_LIGHTS, ShadeParams, SphereUniforms};
 use crate::backend::{BasisEvaluation, BasisKind, GpuBasis};
 use brdf_core::{BrdfTable, Grid};
-use bytemuck::{Pod, Zeroable};
+use bytemuck::Zeroable;
+use softpca::basis::PerBasis;
 use std::collections::HashMap;
 use wgpu::util::DeviceExt;
 
 /// The WGSL source of the preview shader.
 pub const SPHERE_WGSL: &str = include_str!("sphere.wgsl");
-
-/// Lights the shader can take (key + fill + environment lights). Mirrors `MAX_LIGHTS` in WGSL.
-pub const MAX_LIGHTS: usize = 32;
-
-/// Environment rings (θh strata) per batch.
-pub const ENV_RINGS: u32 = 4;
-/// Environment samples (φh strata) per ring per batch.
-pub const ENV_PHIS: u32 = 8;
-/// Batches of `ENV_RINGS × ENV_PHIS` samples that make a converged environment-lit image
-/// (1,024 samples per pixel). Without the environment one batch is exact.
-pub const ENV_BATCHES: u32 = 32;
 
 /// Format of the per-slot accumulation images (blendable in core WebGPU).
 pub const ACCUM_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -48,247 +47,6 @@ pub fn offscreen_format(device: &wgpu::Device) -> wgpu::TextureFormat {
         OFFSCREEN_FORMAT_HALF
     } else {
         OFFSCREEN_FORMAT
-    }
-}
-
-/// f32 → IEEE half (round to nearest; clamped to ±65504, NaN to 0, tiny values to 0).
-pub fn f32_to_f16(x: f32) -> u16 {
-    let x = if x.is_nan() {
-        0.0
-    } else {
-        x.clamp(-65504.0, 65504.0)
-    };
-    let bits = x.to_bits();
-    let sign = ((bits >> 16) & 0x8000) as u16;
-    let exp = ((bits >> 23) & 0xff) as i32 - 127 + 15;
-    let mant = bits & 0x7f_ffff;
-    if exp <= 0 {
-        if exp < -10 {
-            return sign;
-        }
-        let m = (mant | 0x80_0000) >> (14 - exp);
-        return sign | m as u16;
-    }
-    let mut h = ((exp as u32) << 10) | (mant >> 13);
-    if mant & 0x1000 != 0 {
-        h += 1;
-    }
-    sign | h.min(0x7bff) as u16
-}
-
-/// IEEE half → f32.
-pub fn f16_to_f32(h: u16) -> f32 {
-    let sign = if h & 0x8000 != 0 { -1.0f32 } else { 1.0 };
-    let exp = (h >> 10) & 0x1f;
-    let frac = f32::from(h & 0x3ff);
-    match exp {
-        0 => sign * frac * 2f32.powi(-24),
-        31 => {
-            if frac == 0.0 {
-                sign * f32::INFINITY
-            } else {
-                f32::NAN
-            }
-        }
-        e => sign * (1.0 + frac / 1024.0) * 2f32.powi(i32::from(e) - 15),
-    }
-}
-
-/// Mirror of WGSL `Light`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct GpuLight {
-    /// xyz: unit direction towards the light, view space; w unused.
-    pub dir: [f32; 4],
-    /// rgb: irradiance delivered to a surface facing the light (linear); w unused.
-    pub rgb: [f32; 4],
-}
-
-/// Mirror of WGSL `Uniforms` (checked against naga's layout in the tests).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct SphereUniforms {
-    /// θh, θd, φd resolutions and the cell count of the bound table.
-    pub grid: [u32; 4],
-    /// x: light count, y: encode sRGB in shader, z: environment background, w: table bound.
-    pub flags: [u32; 4],
-    /// x: exposure multiplier, y: sphere radius (NDC), z: environment intensity, w: unused.
-    pub params: [f32; 4],
-    /// Linear background colour (when the environment background is off).
-    pub background: [f32; 4],
-    /// x: 1 = evaluate the BRDF from the basis and residual bound at 3–5 (the bound table then
-    /// only says which cells are valid), 0 = read the table; y: the basis' stored rows.
-    pub recon: [u32; 4],
-    /// x: residual weight, y: energy scale, z: ε of the log mapping; w unused.
-    pub recon_params: [f32; 4],
-    /// The evaluation's coefficients `a[k]` (rgb; w unused).
-    pub coef: [[f32; 4]; 5],
-    /// x: batch index, y: environment rings per batch (0: no environment lighting), z: φ
-    /// samples per ring, w: the environment's mip levels (set by the renderer).
-    pub sampling: [u32; 4],
-    /// x: batches of a converged image, y: batches accumulated (display pass); z, w unused.
-    pub sampling_params: [f32; 4],
-    /// The lights; only the first `flags[0]` are read.
-    pub lights: [GpuLight; MAX_LIGHTS],
-}
-
-impl Default for SphereUniforms {
-    fn default() -> Self {
-        SphereUniforms::zeroed()
-    }
-}
-
-impl SphereUniforms {
-    /// Batches that make a converged image of these uniforms.
-    pub fn batches(&self) -> u32 {
-        if self.sampling[1] == 0 {
-            1
-        } else {
-            (self.sampling_params[0] as u32).max(1)
-        }
-    }
-
-    /// What the accumulated image depends on (not exposure, background or encoding, which the
-    /// display pass applies), hashed.
-    fn accumulation_key(&self) -> u64 {
-        use std::hash::{Hash, Hasher};
-        let mut u = *self;
-        u.params[0] = 0.0;
-        u.flags[1] = 0;
-        u.flags[2] = 0;
-        u.background = [0.0; 4];
-        u.sampling[0] = 0;
-        u.sampling_params[1] = 0.0;
-        if u.sampling[1] == 0 {
-            // Without environment lighting its intensity does not reach the sphere.
-            u.params[2] = 0.0;
-        }
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        bytemuck::bytes_of(&u).hash(&mut h);
-        h.finish()
-    }
-
-    /// Evaluate from a basis (`Some`, with that basis' stored row count and ε) or from the table.
-    pub fn with_evaluation(mut self, eval: Option<(&BasisEvaluation, usize, f32)>) -> Self {
-        match eval {
-            Some((e, rows, eps)) => {
-                self.recon = [1, rows as u32, basis_index(e.basis), 0];
-                self.recon_params = [e.residual_weight, e.scale, eps, 0.0];
-                for (dst, a) in self.coef.iter_mut().zip(e.coefficients) {
-                    *dst = [a[0], a[1], a[2], 0.0];
-                }
-            }
-            None => {
-                self.recon = [0; 4];
-                self.recon_params = [0.0; 4];
-                self.coef = [[0.0; 4]; 5];
-            }
-        }
-        self
-    }
-}
-
-fn basis_index(b: BasisKind) -> u32 {
-    match b {
-        BasisKind::Full => 0,
-        BasisKind::Soft => 1,
-    }
-}
-
-/// A directional light in view space.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DirectionalLight {
-    /// Unit direction from the surface towards the light (x right, y up, +z towards the viewer).
-    pub dir_view: [f32; 3],
-    /// Irradiance at normal incidence, linear RGB.
-    pub irradiance_rgb: [f32; 3],
-}
-
-/// Everything the shader needs besides the table: built by the app from its UI state each frame.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ShadeParams {
-    /// Lights (truncated to [`MAX_LIGHTS`]).
-    pub lights: Vec<DirectionalLight>,
-    /// Linear exposure multiplier (2^EV).
-    pub exposure: f32,
-    /// Draw the environment behind the sphere.
-    pub env_background: bool,
-    /// Light the sphere with the environment (integrated over all directions).
-    pub env_lighting: bool,
-    /// Multiplier of the environment's radiance (lighting and background).
-    pub env_intensity: f32,
-    /// Flat background colour, linear.
-    pub background_rgb: [f32; 3],
-    /// Sphere radius in NDC units (1 = touches the viewport edges).
-    pub radius: f32,
-}
-
-impl Default for ShadeParams {
-    fn default() -> Self {
-        ShadeParams {
-            lights: vec![DirectionalLight {
-                dir_view: [0.0, 0.0, 1.0],
-                irradiance_rgb: [1.0; 3],
-            }],
-            exposure: 1.0,
-            env_background: false,
-            env_lighting: false,
-            env_intensity: 1.0,
-            background_rgb: [0.02; 3],
-            radius: 1.0,
-        }
-    }
-}
-
-impl ShadeParams {
-    /// The uniform block for a table on `grid` (or none) and a target that does (`encode_srgb`
-    /// true: non-sRGB window or kittest target) or does not need the shader to encode gamma.
-    pub fn uniforms(&self, grid: Option<Grid>, encode_srgb: bool) -> SphereUniforms {
-        let mut u = SphereUniforms::zeroed();
-        if let Some(g) = grid {
-            u.grid = [
-                g.theta_h_res as u32,
-                g.theta_d_res as u32,
-                g.phi_d_res as u32,
-                g.cell_count() as u32,
-            ];
-        }
-        let n = self.lights.len().min(MAX_LIGHTS);
-        for (dst, l) in u.lights.iter_mut().zip(self.lights.iter().take(n)) {
-            let d = glam::Vec3::from(l.dir_view).normalize_or(glam::Vec3::Z);
-            dst.dir = [d.x, d.y, d.z, 0.0];
-            dst.rgb = [
-                l.irradiance_rgb[0],
-                l.irradiance_rgb[1],
-                l.irradiance_rgb[2],
-                0.0,
-            ];
-        }
-        u.flags = [
-            n as u32,
-            u32::from(encode_srgb),
-            u32::from(self.env_background),
-            u32::from(grid.is_some()),
-        ];
-        u.params = [
-            self.exposure,
-            self.radius.max(1e-3),
-            self.env_intensity,
-            0.0,
-        ];
-        u.background = [
-            self.background_rgb[0],
-            self.background_rgb[1],
-            self.background_rgb[2],
-            1.0,
-        ];
-        if self.env_lighting {
-            u.sampling = [0, ENV_RINGS, ENV_PHIS, 0];
-            u.sampling_params = [ENV_BATCHES as f32, 0.0, 0.0, 0.0];
-        } else {
-            u.sampling_params = [1.0, 0.0, 0.0, 0.0];
-        }
-        u
     }
 }
 
@@ -314,7 +72,7 @@ struct SlotResources {
     /// Table mode (placeholder buffers at 3–5).
     bind_group: wgpu::BindGroup,
     /// Basis mode, per basis (full, soft): built when that basis and its residual are uploaded.
-    basis_groups: [Option<wgpu::BindGroup>; 2],
+    basis_groups: PerBasis<Option<wgpu::BindGroup>>,
     /// Bumped on every upload (lets callers skip redundant uploads, and resets accumulation).
     generation: u64,
     /// Uniforms of the display pass (the accumulation pass uses `uniform_buf`).
@@ -384,9 +142,9 @@ pub struct SphereRenderer {
     /// A 16-byte storage buffer bound where a mode does not read (WGSL needs every binding).
     placeholder: wgpu::Buffer,
     /// Per basis (full, soft): the uploaded [`GpuBasis`] (rows, row map) and its identity.
-    bases: [Option<BasisBuffers>; 2],
+    bases: PerBasis<Option<BasisBuffers>>,
     /// Per basis: the uploaded residual and the key it was uploaded under.
-    residuals: [Option<(u64, wgpu::Buffer)>; 2],
+    residuals: PerBasis<Option<(u64, wgpu::Buffer)>>,
 }
 
 struct BasisBuffers {
@@ -417,83 +175,18 @@ impl SphereRenderer {
             label: Some("softpca sphere preview"),
             source: wgpu::ShaderSource::Wgsl(SPHERE_WGSL.into()),
         });
-        let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("sphere bind group layout"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: wgpu::BufferSize::new(
-                            std::mem::size_of::<SphereUniforms>() as u64,
-                        ),
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Storage { read_only: true },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-                texture_entry(2, true),
-                storage_entry(3),
-                storage_entry(4),
-                storage_entry(5),
-                sampler_entry(6),
-            ],
-        });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("sphere accumulation layout"),
-            bind_group_layouts: &[Some(&bind_group_layout)],
-            immediate_size: 0,
-        });
-        let display_bind_group_layout =
-            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("sphere display bind group layout"),
-                entries: &[
-                    uniform_entry(0),
-                    texture_entry(2, true),
-                    sampler_entry(6),
-                    texture_entry(7, false),
-                ],
-            });
-        let display_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("sphere display layout"),
-            bind_group_layouts: &[Some(&display_bind_group_layout)],
-            immediate_size: 0,
-        });
+        let (bind_group_layout, layout) = accumulation_layouts(device);
+        let (display_bind_group_layout, display_layout) = display_layouts(device);
         let accum_pipeline = make_pipeline(
             device,
             &module,
             &layout,
             "fs_accum",
             ACCUM_FORMAT,
-            Some(wgpu::BlendState {
-                color: wgpu::BlendComponent {
-                    src_factor: wgpu::BlendFactor::One,
-                    dst_factor: wgpu::BlendFactor::One,
-                    operation: wgpu::BlendOperation::Add,
-                },
-                alpha: wgpu::BlendComponent::REPLACE,
-            }),
+            Some(ADDITIVE),
         );
         let (env_view, env_levels) = create_env_texture(device, queue, 1, 1, &[0.0; 4]);
-        let env_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("sphere environment sampler"),
-            address_mode_u: wgpu::AddressMode::Repeat,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        let env_sampler = env_sampler(device);
         let placeholder = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("sphere placeholder"),
             contents: bytemuck::cast_slice(&[0u32; 4]),
@@ -531,8 +224,8 @@ impl SphereRenderer {
             repaint: None,
             slots,
             placeholder,
-            bases: [None, None],
-            residuals: [None, None],
+            bases: PerBasis::default(),
+            residuals: PerBasis::default(),
         };
         r.ensure_pipeline(device, target_format);
         r
@@ -664,7 +357,7 @@ impl SphereRenderer {
             &self.env_sampler,
             [ph, ph, ph],
         );
-        let basis_groups = std::array::from_fn(|b| {
+        let basis_groups = PerBasis::from_fn(|b| {
             let (Some(basis), Some((_, res))) = (&self.bases[b], &self.residuals[b]) else {
                 return None;
             };
@@ -698,7 +391,7 @@ impl SphereRenderer {
         key: usize,
         basis: &GpuBasis,
     ) -> Result<(), UploadError> {
-        let b = basis_index(basis.kind) as usize;
+        let b = basis.kind;
         if self.bases[b].as_ref().is_some_and(|x| x.key == key) {
             return Ok(());
         }
@@ -736,7 +429,7 @@ impl SphereRenderer {
         key: u64,
         residual: &[f32],
     ) -> Result<(), UploadError> {
-        let b = basis_index(basis) as usize;
+        let b = basis;
         if self.residuals[b].as_ref().is_some_and(|(k, _)| *k == key) {
             return Ok(());
         }
@@ -771,7 +464,7 @@ impl SphereRenderer {
 
     /// Whether `basis` and a residual for it are on the GPU (basis-mode draws of that basis work).
     pub fn basis_ready(&self, basis: BasisKind) -> bool {
-        self.slots[Slot::Edited as usize].basis_groups[basis_index(basis) as usize].is_some()
+        self.slots[Slot::Edited as usize].basis_groups[basis].is_some()
     }
 
     /// Size of the bound environment texture.
@@ -814,9 +507,10 @@ impl SphereRenderer {
     fn accum_group(&self, slot: Slot, uniforms: &SphereUniforms) -> Option<&wgpu::BindGroup> {
         let s = &self.slots[slot as usize];
         if uniforms.recon[0] == 1 {
-            s.basis_groups
+            // `recon.z` is the basis' position in `BasisKind::BOTH` (see `SphereUniforms::recon`).
+            BasisKind::BOTH
                 .get(uniforms.recon[2] as usize)
-                .and_then(|g| g.as_ref())
+                .and_then(|&b| s.basis_groups[b].as_ref())
         } else {
             Some(&s.bind_group)
         }
@@ -1099,89 +793,6 @@ impl SphereRenderer {
     }
 }
 
-fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only: true },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<SphereUniforms>() as u64),
-        },
-        count: None,
-    }
-}
-
-fn texture_entry(binding: u32, filterable: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Float { filterable },
-            view_dimension: wgpu::TextureViewDimension::D2,
-            multisampled: false,
-        },
-        count: None,
-    }
-}
-
-fn sampler_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-        count: None,
-    }
-}
-
-fn make_pipeline(
-    device: &wgpu::Device,
-    module: &wgpu::ShaderModule,
-    layout: &wgpu::PipelineLayout,
-    fragment: &str,
-    format: wgpu::TextureFormat,
-    blend: Option<wgpu::BlendState>,
-) -> wgpu::RenderPipeline {
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(fragment),
-        layout: Some(layout),
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some("vs_main"),
-            buffers: &[],
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
-        },
-        primitive: wgpu::PrimitiveState::default(),
-        depth_stencil: None,
-        multisample: wgpu::MultisampleState::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(fragment),
-            targets: &[Some(wgpu::ColorTargetState {
-                format,
-                blend,
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
-}
-
 fn empty_slot(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
@@ -1221,7 +832,7 @@ fn empty_slot(
         table_len: 4,
         grid: None,
         bind_group,
-        basis_groups: [None, None],
+        basis_groups: PerBasis::default(),
         generation: 0,
         display_buf,
         accum: None,
@@ -1229,128 +840,6 @@ fn empty_slot(
         batches: 0,
         target: 1,
     }
-}
-
-fn make_bind_group(
-    device: &wgpu::Device,
-    layout: &wgpu::BindGroupLayout,
-    uniform_buf: &wgpu::Buffer,
-    table_buf: &wgpu::Buffer,
-    env_view: &wgpu::TextureView,
-    env_sampler: &wgpu::Sampler,
-    basis: [&wgpu::Buffer; 3],
-) -> wgpu::BindGroup {
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("sphere bind group"),
-        layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform_buf.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: table_buf.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: wgpu::BindingResource::TextureView(env_view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 3,
-                resource: basis[0].as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 4,
-                resource: basis[1].as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 5,
-                resource: basis[2].as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 6,
-                resource: wgpu::BindingResource::Sampler(env_sampler),
-            },
-        ],
-    })
-}
-
-/// The box-filtered mip chain of an RGBA lat-long image (`width × height`, row-major): each
-/// level halves both sides (at least 1), averaging 2×2 texels, wrapping in x. Level 0 first.
-pub fn env_mip_chain(width: usize, height: usize, rgba: &[f32]) -> Vec<(usize, usize, Vec<f32>)> {
-    let mut levels = vec![(width, height, rgba.to_vec())];
-    while let Some((w, h, px)) = levels.last() {
-        if *w == 1 && *h == 1 {
-            break;
-        }
-        let (w, h) = (*w, *h);
-        let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
-        let mut out = vec![0.0f32; nw * nh * 4];
-        for y in 0..nh {
-            for x in 0..nw {
-                let ys = [(2 * y).min(h - 1), (2 * y + 1).min(h - 1)];
-                let xs = [(2 * x) % w, (2 * x + 1) % w];
-                for c in 0..4 {
-                    let mut sum = 0.0;
-                    for yy in ys {
-                        for xx in xs {
-                            sum += px[(yy * w + xx) * 4 + c];
-                        }
-                    }
-                    out[(y * nw + x) * 4 + c] = sum * 0.25;
-                }
-            }
-        }
-        levels.push((nw, nh, out));
-    }
-    levels
-}
-
-/// The environment as an Rgba16Float texture with its mip chain; returns the view and the
-/// level count.
-fn create_env_texture(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    width: u32,
-    height: u32,
-    rgba: &[f32],
-) -> (wgpu::TextureView, u32) {
-    let (width, height, data): (u32, u32, &[f32]) =
-        if width == 0 || height == 0 || rgba.len() != (width * height * 4) as usize {
-            (1, 1, &[0.0; 4])
-        } else {
-            (width, height, rgba)
-        };
-    let chain = env_mip_chain(width as usize, height as usize, data);
-    let halves: Vec<u16> = chain
-        .iter()
-        .flat_map(|(_, _, px)| px.iter().map(|&v| f32_to_f16(v.max(0.0))))
-        .collect();
-    let levels = chain.len() as u32;
-    let texture = device.create_texture_with_data(
-        queue,
-        &wgpu::TextureDescriptor {
-            label: Some("sphere environment"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: levels,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba16Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        },
-        wgpu::util::TextureDataOrder::LayerMajor,
-        bytemuck::cast_slice(&halves),
-    );
-    (
-        texture.create_view(&wgpu::TextureViewDescriptor::default()),
-        levels,
-    )
 }
 
 /// The per-frame paint callback: plain data only; the resources are looked up in
@@ -1433,50 +922,4 @@ pub fn headless_device() -> Result<(wgpu::Adapter, wgpu::Device, wgpu::Queue), S
     let (device, queue) = pollster::block_on(adapter.request_device(&device_descriptor(&adapter)))
         .map_err(|e| format!("no wgpu device: {e}"))?;
     Ok((adapter, device, queue))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn halves_round_trip() {
-        for v in [0.0f32, 1.0, -2.0, 0.333, 400.0, 65504.0, 1e-3, 6e-5, 3e-7] {
-            let back = f16_to_f32(f32_to_f16(v));
-            assert!((back - v).abs() <= v.abs() * 1e-3 + 6e-8, "{v} -> {back}");
-        }
-        assert_eq!(f16_to_f32(f32_to_f16(1e6)), 65504.0);
-        assert_eq!(f32_to_f16(f32::NAN), 0);
-    }
-
-    /// Every level of the mip chain keeps the image's mean (box filter of an even-sized image),
-    /// and the chain ends at 1×1.
-    #[test]
-    fn mip_chain_preserves_the_mean() {
-        let (w, h) = (16usize, 8usize);
-        let px: Vec<f32> = (0..w * h * 4).map(|i| ((i * 37) % 11) as f32).collect();
-        let chain = env_mip_chain(w, h, &px);
-        assert_eq!(chain.last().map(|l| (l.0, l.1)), Some((1, 1)));
-        assert_eq!(chain.len(), 5);
-        let mean = |v: &[f32]| v.iter().step_by(4).sum::<f32>() / (v.len() / 4) as f32;
-        let m0 = mean(&chain[0].2);
-        for (lw, lh, l) in &chain {
-            assert_eq!(l.len(), lw * lh * 4);
-            assert!(
-                (mean(l) - m0).abs() < 1e-4,
-                "{lw}×{lh}: {} vs {m0}",
-                mean(l)
-            );
-        }
-    }
-
-    #[test]
-    fn half_floats_decode() {
-        assert_eq!(f16_to_f32(0x3c00), 1.0);
-        assert_eq!(f16_to_f32(0xc000), -2.0);
-        assert_eq!(f16_to_f32(0x3555), 0.333_251_95);
-        assert_eq!(f16_to_f32(0x0001), 2f32.powi(-24));
-        assert!(f16_to_f32(0x7c00).is_infinite());
-        assert!(f16_to_f32(0x7e00).is_nan());
-    }
 }
