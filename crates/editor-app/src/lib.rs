@@ -13,8 +13,8 @@
 //!
 //! Files: [`app`] (the [`EditorApp`]: state, applying actions, jobs), [`layout`] (the frame:
 //! where each panel goes, at what size, with which inputs), [`gpu_sync`] (what goes to the GPU
-//! when), [`bench`] (frame timing and the built-in frame benchmark), [`panels`] (each draws from
-//! read-only inputs and returns [`panels::Action`]s).
+//! when), [`bench`](mod@bench) (frame timing and the built-in frame benchmark), [`panels`] (each
+//! draws from read-only inputs and returns [`panels::Action`]s).
 //!
 //! ```no_run
 //! // The binary does exactly this:

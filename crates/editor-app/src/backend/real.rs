@@ -374,7 +374,7 @@ impl EditBackend for SoftpcaBackend {
         ys: &[f64],
     ) -> Option<Vec<f64>> {
         let net = self.views.nets[basis].net(attribute);
-        crate::panels::slices::rbf_plane_grid(net, through, axes, xs, ys)
+        crate::panels::slices::geometry::rbf_plane_grid(net, through, axes, xs, ys)
     }
 
     fn hull_halfspaces(&self, basis: BasisKind) -> Option<Arc<HalfSpaces>> {
@@ -387,7 +387,7 @@ impl EditBackend for SoftpcaBackend {
             return None;
         }
         let pts: Vec<[f64; 2]> = v.iter().map(|p| [p[axes[0]], p[axes[1]]]).collect();
-        Some(crate::panels::slices::convex_hull_2d(&pts))
+        Some(crate::panels::slices::geometry::convex_hull_2d(&pts))
     }
 
     fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64) {
