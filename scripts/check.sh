@@ -7,7 +7,7 @@ export SOFTPCA_DATA="${SOFTPCA_DATA:-$(cd .. && pwd)/shared/data}"
 echo "== cargo fmt"
 cargo fmt --all --check
 
-echo "== layering: no GUI/GPU crates below the apps"
+echo "== layering: crate order, no GUI/GPU crates in the libraries, no import cycles between files"
 bash scripts/check-layering.sh
 
 echo "== no libclang in the default build (nothing may pull in bindgen or clang-sys)"
@@ -18,7 +18,7 @@ fi
 
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --release -- -D warnings
-cargo clippy -p softpca -p softpca-tests --all-targets --release --features softpca-tests/qhull -- -D warnings
+cargo clippy -p softpca-perceptual -p softpca -p softpca-tests --all-targets --release --features softpca-tests/qhull -- -D warnings
 
 echo "== tests (the README's test command)"
 cargo test --workspace --release

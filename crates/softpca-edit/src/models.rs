@@ -31,6 +31,17 @@ pub struct BasisExtras {
     pub points: Vec<Vec5>,
 }
 
+impl std::fmt::Debug for BasisExtras {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BasisExtras")
+            .field("networks", &self.networks)
+            .field("hull_facets", &self.hull.len())
+            .field("frontier", &self.frontier.as_ref().map(|_| "<svm>"))
+            .field("points", &self.points.len())
+            .finish()
+    }
+}
+
 impl BasisExtras {
     /// From helper types: the networks, a [`ConvexHull`](softpca_perceptual::hull::ConvexHull) (its `A·x ≤ b`)
     /// and an optional SVM [`Frontier`](softpca_perceptual::frontier::Frontier).
@@ -125,6 +136,32 @@ pub(super) fn basis_data(basis: &Basis, extras: &BasisExtras) -> Result<BasisDat
         msd_q: std::array::from_fn(|k| basis.pc(k)[row] as f64),
         msd_inv_c: 1.0 / (cos as f64),
     })
+}
+
+impl std::fmt::Debug for EditModels {
+    /// A summary (the bases and networks are large): grid, components, hull facets, rated points
+    /// and whether a frontier is present, per basis.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("EditModels");
+        d.field("grid", &self.bases.full.grid());
+        for (kind, b) in self.bases.iter() {
+            let data = &self.data[kind];
+            d.field(
+                match kind {
+                    BasisKind::Full => "full",
+                    BasisKind::Soft => "soft",
+                },
+                &format_args!(
+                    "{} components, {} hull facets, {} rated points, frontier: {}",
+                    b.components(),
+                    data.hull.len(),
+                    data.points.len(),
+                    data.frontier.is_some()
+                ),
+            );
+        }
+        d.field("quadrature_cells", &self.quad_cells.len()).finish()
+    }
 }
 
 impl EditModels {

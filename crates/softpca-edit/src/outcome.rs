@@ -7,6 +7,7 @@ use super::switching::CarriedOffset;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{BasisKind, Coefficients, NUM_COORDS};
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
+use softpca_perceptual::values::AttributeValues;
 
 /// How a state's table is evaluated cell by cell (see [`EditSession::evaluation_of`]): what a
 /// renderer needs to show an edit without the table being built (the editor's GPU preview uploads
@@ -224,10 +225,10 @@ pub struct EditOutcome {
     /// Per target: requested, reached and, when short, why.
     #[serde(default)]
     pub reach: Vec<TargetReach>,
-    /// Displayed attributes before.
-    pub before: [f64; ATTRIBUTE_COUNT],
+    /// Displayed attributes before (`before[Attribute::Glossy]`).
+    pub before: AttributeValues,
     /// Displayed attributes after.
-    pub after: [f64; ATTRIBUTE_COUNT],
+    pub after: AttributeValues,
     /// Largest |change| of an attribute that was not a target.
     pub max_drift_others: f64,
     /// Mean |change| of the attributes that were not targets.

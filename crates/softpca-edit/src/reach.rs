@@ -339,8 +339,8 @@ impl EditSession {
         Ok(EditOutcome {
             targets: targets.to_vec(),
             reach,
-            before,
-            after,
+            before: before.into(),
+            after: after.into(),
             max_drift_others: max_d,
             mean_drift_others: if n_d > 0 { sum_d / n_d as f64 } else { 0.0 },
             basis_path,

@@ -89,6 +89,7 @@ pub trait Monitor {
 }
 
 /// A monitor that never stops.
+#[derive(Clone, Copy, Debug, Default)]
 pub struct NoMonitor;
 
 impl Monitor for NoMonitor {

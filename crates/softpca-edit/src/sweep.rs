@@ -216,7 +216,7 @@ pub fn run_sweep(
     let starts: Vec<[f64; ATTRIBUTE_COUNT]> = tables
         .par_iter()
         .map(|(_, t)| {
-            EditSession::new(models.clone(), t.clone(), params.options).map(|s| s.attributes())
+            EditSession::new(models.clone(), t.clone(), params.options).map(|s| s.attributes().0)
         })
         .collect::<Result<_, _>>()?;
     let ranges = clip_ranges(&starts, params.clip_percentiles);

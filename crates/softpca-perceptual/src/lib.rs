@@ -11,7 +11,8 @@
 //! - [`hull`]: convex hulls as `A·x ≤ b` and the general-dimension Quickhull;
 //! - [`navigation`]: moving a material between the bases;
 //! - [`perceptual`]: training all of the above on Serrano's ratings ([`perceptual::train_perceptual`]);
-//! - [`serrano`]: the loaders of Serrano's ratings and networks.
+//! - [`serrano`]: the loaders of Serrano's ratings and networks;
+//! - [`values`]: [`values::AttributeValues`], a material's 14 values indexed by attribute.
 //!
 //! ```
 //! use softpca_perceptual::attributes::Attribute;
@@ -28,3 +29,4 @@ pub mod navigation;
 pub mod perceptual;
 pub mod rbf;
 pub mod serrano;
+pub mod values;

@@ -239,7 +239,7 @@ impl EditBackend for SoftpcaBackend {
     }
 
     fn attributes(&self) -> [f64; ATTRIBUTE_COUNT] {
-        self.session.attributes()
+        self.session.attributes().0
     }
 
     fn original_attributes(&self) -> [f64; ATTRIBUTE_COUNT] {
@@ -286,7 +286,7 @@ impl EditBackend for SoftpcaBackend {
                 }
             };
         Ok(EditOutcome {
-            attributes: out.after,
+            attributes: out.after.0,
             basis,
             switched: out.state.basis != before,
             requested,

@@ -45,6 +45,7 @@ use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{BasisKind, Coefficients, LogResidual, NUM_COORDS, PerBasis};
 use softpca_basis::specularity;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
+use softpca_perceptual::values::AttributeValues;
 use std::sync::Arc;
 
 /// Format version of a saved session.
@@ -72,6 +73,27 @@ pub struct EditSession {
     pub(super) original: Arc<BrdfTable>,
     pub(super) history: History<EditState>,
     pub(super) start: StartInfo,
+}
+
+impl std::fmt::Debug for EditSession {
+    /// A summary: the grid, the active basis, the current attributes, the history's length and
+    /// cursor (the table and models are large).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EditSession")
+            .field("grid", &self.original.grid())
+            .field("basis", &self.basis())
+            .field("attributes", &self.attributes())
+            .field(
+                "history",
+                &format_args!(
+                    "{} states, at {}",
+                    self.history.len(),
+                    self.history.cursor()
+                ),
+            )
+            .field("options", &self.ctx.options)
+            .finish()
+    }
 }
 
 fn digest_f32(values: &[f32]) -> u64 {
@@ -263,8 +285,8 @@ impl EditSession {
     }
 
     /// Displayed attribute values now.
-    pub fn attributes(&self) -> [f64; ATTRIBUTE_COUNT] {
-        self.current().attributes
+    pub fn attributes(&self) -> AttributeValues {
+        AttributeValues(self.current().attributes)
     }
 
     /// Active basis now.

@@ -25,6 +25,7 @@
 //! carry a hash of the training inputs ([`CacheKey`]), so re-running training with unchanged inputs
 //! reuses the file. A [`CacheLock`] per entry makes concurrent processes train an entry once.
 
+use crate::train::report::TrainingReport;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{Basis, BasisArrays, BasisKind};
 use std::io::Write;
@@ -47,6 +48,55 @@ use format::{
 };
 pub use format::{FORMAT_VERSION, MAGIC};
 
+/// What a model file's header says ([`ModelSet::summary`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelSummary {
+    /// The grid both bases live on.
+    pub grid: brdf_core::Grid,
+    /// What training found, including where the set came from
+    /// ([`TrainingReport::origin`]).
+    pub report: TrainingReport,
+    /// Whether the file holds the perceptual models (networks, frontiers, hulls).
+    pub has_perceptual: bool,
+}
+
+/// Bytes before the JSON header: magic, format version, reserved, header length.
+const PREFIX_BYTES: usize = 24;
+
+/// Checks the magic and version of a file's first bytes (`total` bytes in all) and returns the
+/// JSON header's length.
+fn parse_prefix(bytes: &[u8], total: u64, path: &Path) -> Result<u64, ModelError> {
+    let p = || path.to_path_buf();
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        if bytes.len() < MAGIC.len() && MAGIC.starts_with(bytes) && !bytes.is_empty() {
+            return Err(ModelError::Truncated {
+                path: p(),
+                expected: PREFIX_BYTES as u64,
+                actual: total,
+            });
+        }
+        return Err(ModelError::NotAModelFile { path: p() });
+    }
+    if bytes.len() < PREFIX_BYTES {
+        return Err(ModelError::Truncated {
+            path: p(),
+            expected: PREFIX_BYTES as u64,
+            actual: total,
+        });
+    }
+    let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+    if version != FORMAT_VERSION {
+        return Err(ModelError::WrongVersion {
+            path: p(),
+            found: version,
+            expected: FORMAT_VERSION,
+        });
+    }
+    let mut hl = [0u8; 8];
+    hl.copy_from_slice(&bytes[16..24]);
+    Ok(u64::from_le_bytes(hl))
+}
+
 /// Both bases of the paper plus whatever the later stages add (attribute networks, SVMs, hulls:
 /// add them as fields with `#[serde(default)]`; they are stored in the JSON header).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -59,7 +109,7 @@ pub struct ModelSet {
     pub soft: Basis,
     /// What training found (specularities, soft members, agreement with Serrano, errors).
     #[serde(default)]
-    pub report: crate::train::report::TrainingReport,
+    pub report: TrainingReport,
     /// Attribute networks, SVM frontiers, convex hulls and navigation models, when trained
     /// ([`softpca_perceptual::perceptual::train_perceptual`]).
     #[serde(default)]
@@ -159,39 +209,61 @@ impl ModelSet {
         Ok(out)
     }
 
+    /// What the file's header says (grid, training report, whether it holds perceptual models),
+    /// read without its arrays: a few hundred kilobytes of a ~120 MB MERL-grid file.
+    pub fn summary(path: &Path) -> Result<ModelSummary, ModelError> {
+        use std::io::Read;
+        let io = |source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let corrupt = |reason: String| ModelError::Corrupt {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        let total = file.metadata().map_err(io)?.len();
+        let mut prefix = Vec::with_capacity(PREFIX_BYTES);
+        (&mut file)
+            .take(PREFIX_BYTES as u64)
+            .read_to_end(&mut prefix)
+            .map_err(io)?;
+        let header_len = parse_prefix(&prefix, total, path)?;
+        if (PREFIX_BYTES as u64).saturating_add(header_len) > total {
+            return Err(ModelError::Truncated {
+                path: path.to_path_buf(),
+                expected: (PREFIX_BYTES as u64).saturating_add(header_len),
+                actual: total,
+            });
+        }
+        let mut json = vec![0u8; header_len as usize];
+        file.read_exact(&mut json).map_err(io)?;
+        let header: FileHeader =
+            serde_json::from_slice(&json).map_err(|e| corrupt(format!("header: {e}")))?;
+        let grid = header
+            .bases
+            .first()
+            .map(|m| m.grid)
+            .ok_or_else(|| corrupt("no bases".into()))?;
+        let report = match header.set.get("report") {
+            Some(v) => serde_json::from_value(v.clone())
+                .map_err(|e| corrupt(format!("training report: {e}")))?,
+            None => TrainingReport::default(),
+        };
+        let has_perceptual = header.set.get("perceptual").is_some_and(|v| !v.is_null());
+        Ok(ModelSummary {
+            grid,
+            report,
+            has_perceptual,
+        })
+    }
+
     /// Parse the file format (`path` only names the file in errors).
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<ModelSet, ModelError> {
         let p = || path.to_path_buf();
         let corrupt = |reason: String| ModelError::Corrupt { path: p(), reason };
-        let fixed = 24usize;
-        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-            if bytes.len() < MAGIC.len() && MAGIC.starts_with(bytes) && !bytes.is_empty() {
-                return Err(ModelError::Truncated {
-                    path: p(),
-                    expected: fixed as u64,
-                    actual: bytes.len() as u64,
-                });
-            }
-            return Err(ModelError::NotAModelFile { path: p() });
-        }
-        if bytes.len() < fixed {
-            return Err(ModelError::Truncated {
-                path: p(),
-                expected: fixed as u64,
-                actual: bytes.len() as u64,
-            });
-        }
-        let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-        if version != FORMAT_VERSION {
-            return Err(ModelError::WrongVersion {
-                path: p(),
-                found: version,
-                expected: FORMAT_VERSION,
-            });
-        }
-        let mut hl = [0u8; 8];
-        hl.copy_from_slice(&bytes[16..24]);
-        let header_len = u64::from_le_bytes(hl);
+        let fixed = PREFIX_BYTES;
+        let header_len = parse_prefix(bytes, bytes.len() as u64, path)?;
         let header_end = (fixed as u64)
             .checked_add(header_len)
             .ok_or_else(|| corrupt("header length overflows".into()))?;
