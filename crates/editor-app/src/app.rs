@@ -1,10 +1,11 @@
 //! The [`EditorApp`]: its state, how the actions the panels return are applied, the background
 //! jobs (material loads, model training, the path-traced preview) and eframe's `App` glue. The
-//! frame (`ui_root`: layout and panels) is in [`crate::layout`], GPU uploads in
-//! [`crate::gpu_sync`], frame timing and the benchmark in [`crate::bench`].
+//! frame (`ui_root`: panels and their inputs) is in [`crate::frame`], the view sizes in
+//! [`crate::layout`], GPU uploads in [`crate::gpu_sync`], frame timing and the benchmark in
+//! [`crate::bench`](mod@crate::bench).
 
 use crate::backend::{Attribute, BackendFactory, BasisEvaluation};
-use crate::bench::{Bench, FrameStats};
+use crate::bench::state::{Bench, FrameStats};
 use crate::jobs::{Job, JobPoll};
 use crate::layout::LayoutSizes;
 use crate::material::{LoadedMaterial, MaterialLibrary};

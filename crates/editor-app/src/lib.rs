@@ -11,10 +11,11 @@
 //! - GPU resources: one [`preview::sphere::SphereRenderer`] in the egui renderer's
 //!   `callback_resources`; each frame's paint callback carries plain data only.
 //!
-//! Files: [`app`] (the [`EditorApp`]: state, applying actions, jobs), [`layout`] (the frame:
-//! where each panel goes, at what size, with which inputs), [`gpu_sync`] (what goes to the GPU
-//! when), [`bench`](mod@bench) (frame timing and the built-in frame benchmark), [`panels`] (each
-//! draws from read-only inputs and returns [`panels::Action`]s).
+//! Files: [`app`] (the [`EditorApp`]: state, applying actions, jobs), [`frame`] (the frame:
+//! where each panel goes, with which inputs), [`layout`] (the sizes of the views and panels),
+//! [`gpu_sync`] (what goes to the GPU when), [`bench`](mod@bench) (frame timing and the built-in
+//! frame benchmark), [`panels`] (each draws from read-only inputs and returns
+//! [`panels::Action`]s).
 //!
 //! ```no_run
 //! // The binary does exactly this:
@@ -25,6 +26,7 @@ pub mod app;
 pub mod backend;
 pub mod bench;
 pub mod export;
+pub mod frame;
 pub mod gpu_sync;
 pub mod jobs;
 pub mod layout;
