@@ -7,7 +7,7 @@
 
 use brdf_core::sources::SourceKind;
 use brdf_core::{BrdfTable, Grid, TabulateOptions};
-use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
+use softpca::edit::setup::{ModelRequest, Models};
 use softpca::models::ModelSet;
 use softpca::train::train_cached;
 use std::collections::HashMap;
@@ -70,9 +70,9 @@ pub fn merl_models() -> Option<&'static MerlModels> {
 
 /// The editor's models on `grid` (the coarse grid or MERL's), opened for editing: trained once
 /// per run of the binary into the tests' cache and shared by every module.
-pub fn edit_models(grid: Grid) -> Option<&'static ReadyModels> {
-    static COARSE: OnceLock<Option<ReadyModels>> = OnceLock::new();
-    static MERL: OnceLock<Option<ReadyModels>> = OnceLock::new();
+pub fn edit_models(grid: Grid) -> Option<&'static Models> {
+    static COARSE: OnceLock<Option<Models>> = OnceLock::new();
+    static MERL: OnceLock<Option<Models>> = OnceLock::new();
     let cell = if grid == Grid::MERL { &MERL } else { &COARSE };
     cell.get_or_init(|| {
         if grid == Grid::MERL {
@@ -85,7 +85,7 @@ pub fn edit_models(grid: Grid) -> Option<&'static ReadyModels> {
             cache_dir: Some(test_cache_dir()),
             allow_training: true,
         };
-        Some(ensure_models(&req, &mut |m| eprintln!("models: {m}")).expect("models"))
+        Some(Models::ensure(&req, &mut |m| eprintln!("models: {m}")).expect("models"))
     })
     .as_ref()
 }

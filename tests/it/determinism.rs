@@ -13,7 +13,7 @@ use crate::common::{data_dir, edit_models, reference_table};
 use brdf_core::{BrdfTable, Grid};
 use softpca::attributes::Attribute;
 use softpca::edit::EditSession;
-use softpca::edit::setup::ReadyModels;
+use softpca::edit::setup::Models;
 use std::sync::Arc;
 
 const GRID: Grid = Grid::COARSE;
@@ -28,7 +28,7 @@ fn fnv(h: &mut u64, bytes: &[u8]) {
 
 /// Digest of two edits on fresh sessions (beige fabric glossy 0.7, a switching edit; chrome
 /// metallic 0.2): the outcomes (timings zeroed) and every byte of the edited tables.
-fn edit_digest(m: &ReadyModels, tables: &[Arc<BrdfTable>; 2]) -> u64 {
+fn edit_digest(m: &Models, tables: &[Arc<BrdfTable>; 2]) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     for (t, (a, v)) in tables
         .iter()
@@ -188,7 +188,7 @@ fn training_gives_the_same_models_at_every_thread_count() {
     assert_eq!(digests[0].1, digests[1].1, "{digests:?}");
 }
 
-fn models() -> Option<&'static ReadyModels> {
+fn models() -> Option<&'static Models> {
     edit_models(GRID)
 }
 

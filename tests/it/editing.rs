@@ -18,7 +18,7 @@ use brdf_core::{BrdfTable, Grid, TabulateOptions};
 use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
 use softpca::edit::energy::AlbedoQuadrature;
-use softpca::edit::setup::ReadyModels;
+use softpca::edit::setup::Models;
 use softpca::edit::{
     EditOptions, EditOutcome, EditSession, EditState, ReachLimit, SwitchReason, Vec5,
 };
@@ -167,7 +167,7 @@ fn assert_valid(t: &BrdfTable, what: &str) {
 /// along, in the direction of the target — the first-order condition of a boundary optimum.
 /// Returns the reached value.
 fn assert_arrival(
-    m: &ReadyModels,
+    m: &Models,
     entry_state: &EditState,
     o: &EditOutcome,
     attr: Attribute,
@@ -235,7 +235,7 @@ fn dot5(a: &Vec5, b: &Vec5) -> f64 {
 }
 
 /// Central-difference gradient of `attr`'s network in `basis` at `x` (pcL/100).
-fn gradient(m: &ReadyModels, basis: BasisKind, attr: Attribute, x: &Vec5) -> Vec5 {
+fn gradient(m: &Models, basis: BasisKind, attr: Attribute, x: &Vec5) -> Vec5 {
     let h = 1e-5;
     std::array::from_fn(|j| {
         let (mut p, mut q) = (*x, *x);
@@ -705,7 +705,7 @@ fn delrin_darker_adds_no_ring_beyond_the_bases_own() {
 #[test]
 fn start_rules_on_the_training_materials() {
     let Some(m) = models() else { return };
-    let errors = &m.set.report.errors;
+    let errors = &m.report.errors;
     assert_eq!(errors.len(), 100, "one error record per MERL material");
     let mut differ = Vec::new();
     for e in errors {
@@ -865,7 +865,7 @@ fn independent_albedo_agrees_with_the_clamps_quadrature() {
     assert!(worst.0 <= ALBEDO_SLACK, "{}", worst.1);
 }
 
-fn models() -> Option<&'static ReadyModels> {
+fn models() -> Option<&'static Models> {
     crate::common::edit_models(GRID)
 }
 
@@ -874,6 +874,6 @@ fn table(name: &str) -> Arc<BrdfTable> {
 }
 
 /// Models on the full MERL grid (the shared test model set), opened for editing.
-fn merl_models() -> Option<&'static ReadyModels> {
+fn merl_models() -> Option<&'static Models> {
     crate::common::edit_models(Grid::MERL)
 }

@@ -8,6 +8,7 @@ mod concurrency;
 mod determinism;
 mod editing;
 mod hull;
+mod library;
 mod pca;
 mod properties;
 mod reach;

@@ -17,7 +17,7 @@ use brdf_core::{BrdfTable, Grid, Interpolation, TabulateOptions};
 use proptest::prelude::*;
 use softpca::attributes::Attribute;
 use softpca::basis::{BasisKind, Coefficients, NUM_COORDS};
-use softpca::edit::setup::ReadyModels;
+use softpca::edit::setup::Models;
 use softpca::edit::{EditOptions, EditSession};
 use softpca::models::ModelSet;
 use std::path::Path;
@@ -332,7 +332,7 @@ proptest! {
     }
 }
 
-fn coarse_models() -> Option<&'static ReadyModels> {
+fn coarse_models() -> Option<&'static Models> {
     crate::common::edit_models(GRID)
 }
 

@@ -18,7 +18,7 @@ use brdf_core::{BrdfTable, Grid};
 use proptest::prelude::*;
 use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
-use softpca::edit::setup::ReadyModels;
+use softpca::edit::setup::Models;
 use softpca::edit::{EditOptions, EditOutcome, EditSession};
 use std::sync::Arc;
 
@@ -41,13 +41,13 @@ const MATERIALS: [&str; 14] = [
 ];
 
 /// How far outside a basis' hull `x` lies (≤ 0: inside).
-fn violation(m: &ReadyModels, basis: BasisKind, x: &[f64; 5]) -> f64 {
+fn violation(m: &Models, basis: BasisKind, x: &[f64; 5]) -> f64 {
     m.edit.hull(basis).max_violation(x)
 }
 
 /// The end point of `out` lies inside the hull of its basis, relaxed to contain the point the
 /// last leg started from (the start, or the navigated point after a switch).
-fn assert_inside(m: &ReadyModels, start: &softpca::edit::EditState, out: &EditOutcome) {
+fn assert_inside(m: &Models, start: &softpca::edit::EditState, out: &EditOutcome) {
     let end = out.state.x();
     let entry = match out.switches.last() {
         Some(sw) => sw.x_to,
@@ -98,7 +98,7 @@ proptest! {
 /// Step `attribute` to `target` in `steps` slider steps (each from the previous result), by way
 /// of `detour` (reached first, when given).
 fn stepped(
-    m: &ReadyModels,
+    m: &Models,
     t: &Arc<BrdfTable>,
     attribute: Attribute,
     target: f64,

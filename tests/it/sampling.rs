@@ -12,7 +12,7 @@ use brdf_core::sampling::{LUMINANCE, SamplerOptions, TableSampler};
 use brdf_core::sources::SourceKind;
 use brdf_core::{Grid, TabulateOptions};
 use softpca::attributes::Attribute;
-use softpca::edit::setup::{ModelRequest, ensure_models};
+use softpca::edit::setup::{ModelRequest, Models};
 use softpca::edit::{EditOptions, EditSession};
 use std::sync::Arc;
 
@@ -27,7 +27,7 @@ fn edited_table_sampler_passes_chi2_and_albedo() {
         cache_dir: Some(test_cache_dir()),
         allow_training: true,
     };
-    let models = ensure_models(&req, &mut |m| eprintln!("models: {m}")).expect("models");
+    let models = Models::ensure(&req, &mut |m| eprintln!("models: {m}")).expect("models");
     let src = brdf_core::ReferenceSources::load(&data).expect("sources");
     let original = src
         .tabulate_with(

@@ -10,7 +10,7 @@ use brdf_core::sources::SourceKind;
 use brdf_core::{Grid, TabulateOptions};
 use criterion::{Criterion, criterion_group, criterion_main};
 use softpca::attributes::Attribute;
-use softpca::edit::setup::{ModelRequest, ensure_models};
+use softpca::edit::setup::{ModelRequest, Models};
 use softpca::edit::{EditOptions, EditSession};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -26,7 +26,7 @@ fn bench_edit(c: &mut Criterion) {
         _ => Grid::COARSE,
     };
     let cache = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/softpca-test-cache");
-    let ready = match ensure_models(
+    let ready = match Models::ensure(
         &ModelRequest {
             data_dir: data.clone(),
             grid,

@@ -7,7 +7,7 @@
 use brdf_core::sources::SourceKind;
 use brdf_core::{Grid, TabulateOptions};
 use softpca::attributes::Attribute;
-use softpca::edit::setup::{ModelRequest, ensure_models};
+use softpca::edit::setup::{ModelRequest, Models};
 use softpca::edit::solver::StopReason;
 use softpca::edit::{EditOptions, EditSession};
 use std::sync::Arc;
@@ -39,7 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or(5)
         .max(1);
     let data = brdf_core::data::data_dir()?;
-    let ready = ensure_models(
+    let ready = Models::ensure(
         &ModelRequest {
             data_dir: data.clone(),
             grid: Grid::MERL,

@@ -10,7 +10,7 @@
 use brdf_core::sources::SourceKind;
 use brdf_core::{Grid, TabulateOptions};
 use softpca::edit::EditOptions;
-use softpca::edit::setup::{ModelRequest, ensure_models};
+use softpca::edit::setup::{ModelRequest, Models};
 use softpca::edit::sweep::{SweepParams, run_sweep, summarise};
 use std::sync::Arc;
 
@@ -29,7 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Grid::MERL
     };
     let data = brdf_core::data::data_dir()?;
-    let ready = ensure_models(
+    let ready = Models::ensure(
         &ModelRequest {
             data_dir: data.clone(),
             grid,

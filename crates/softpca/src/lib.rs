@@ -35,7 +35,14 @@
 //! ```
 
 pub use brdf_core;
+pub use edit::setup::{ModelRequest, Models, SetupError};
+pub use error::Error;
+pub use softpca_basis::basis::BasisKind;
 pub use softpca_basis::{basis, lab, mapping, serrano_coords, serrano_data, specularity};
+pub use softpca_edit::solver::StopReason;
+pub use softpca_edit::{EditError, EditOptions, EditOutcome, EditSession};
+pub use softpca_perceptual::attributes::Attribute;
+pub use softpca_perceptual::values::AttributeValues;
 pub use softpca_perceptual::{attributes, frontier, hull, navigation, perceptual, rbf, serrano};
 
 pub mod edit {
@@ -45,12 +52,12 @@ pub mod edit {
     //!
     //! ```no_run
     //! use softpca::attributes::Attribute;
-    //! use softpca::edit::setup::{ModelRequest, ensure_models};
+    //! use softpca::edit::setup::{ModelRequest, Models};
     //! use softpca::edit::{EditOptions, EditSession};
     //! use std::sync::Arc;
     //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
     //! let data = brdf_core::data::data_dir()?;
-    //! let models = ensure_models(
+    //! let models = Models::ensure(
     //!     &ModelRequest { data_dir: data, grid: brdf_core::Grid::MERL, cache_dir: None, allow_training: true },
     //!     &mut |m| eprintln!("{m}"),
     //! )?;
@@ -66,5 +73,6 @@ pub mod edit {
     pub use softpca_edit::*;
     pub mod setup;
 }
+mod error;
 pub mod models;
 pub mod train;

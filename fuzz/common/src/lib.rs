@@ -5,7 +5,7 @@
 
 use brdf_core::sources::SourceKind;
 use brdf_core::{BrdfTable, Grid, TabulateOptions};
-use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
+use softpca::edit::setup::{ModelRequest, Models};
 use softpca::edit::{EditOptions, EditSession, SavedSession};
 use softpca::models::ModelSet;
 use std::path::{Path, PathBuf};
@@ -82,8 +82,8 @@ pub struct ResumeFixture {
 
 /// The session fixture's models on [`SESSION_GRID`] (trained on first use, then loaded from
 /// [`cache_dir`]).
-pub fn session_models() -> Option<&'static ReadyModels> {
-    static M: OnceLock<Option<ReadyModels>> = OnceLock::new();
+pub fn session_models() -> Option<&'static Models> {
+    static M: OnceLock<Option<Models>> = OnceLock::new();
     M.get_or_init(|| {
         let data = data_dir()?;
         let req = ModelRequest {
@@ -92,7 +92,7 @@ pub fn session_models() -> Option<&'static ReadyModels> {
             cache_dir: Some(cache_dir()),
             allow_training: true,
         };
-        match ensure_models(&req, &mut |_| {}) {
+        match Models::ensure(&req, &mut |_| {}) {
             Ok(m) => Some(m),
             Err(e) => {
                 eprintln!("no session models: {e}");

@@ -4,7 +4,7 @@
 use anyhow::{Context, Result, bail};
 use brdf_core::sources::{ReferenceSources, SourceKind};
 use brdf_core::{BrdfTable, Grid};
-use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models};
+use softpca::edit::setup::{ModelRequest, Models};
 use std::path::Path;
 
 /// Grid choice on the command line.
@@ -121,8 +121,8 @@ pub fn print_json(v: &serde_json::Value) -> Result<()> {
 
 /// The editing models for `grid` from the cache (or `cache_dir`), training and caching them on the
 /// first run; progress goes to stderr.
-pub fn prepare_models(data: &Path, grid: Grid, cache_dir: Option<&Path>) -> Result<ReadyModels> {
-    ensure_models(
+pub fn prepare_models(data: &Path, grid: Grid, cache_dir: Option<&Path>) -> Result<Models> {
+    Models::ensure(
         &ModelRequest {
             data_dir: data.to_path_buf(),
             grid,

@@ -217,7 +217,6 @@ pub fn run(args: Args) -> Result<()> {
     // Where the paper's start rule (specularity ≥ 0.4 → full) and the reconstruction-error rule
     // disagree, over the training materials.
     let differ: Vec<serde_json::Value> = ready
-        .set
         .report
         .errors
         .iter()
@@ -234,7 +233,7 @@ pub fn run(args: Args) -> Result<()> {
     eprintln!(
         "start rules differ on {} of {} materials",
         differ.len(),
-        ready.set.report.errors.len()
+        ready.report.errors.len()
     );
     let summary = serde_json::json!({
         "start_rule_differences": differ,

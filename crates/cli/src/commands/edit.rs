@@ -6,7 +6,7 @@ use brdf_core::Interpolation;
 use brdf_core::render::{RenderOptions, render_table};
 use softpca::attributes::Attribute;
 use softpca::edit::request::EditRequest;
-use softpca::edit::setup::{ModelRequest, ReadyModels, ensure_models, load_model_file};
+use softpca::edit::setup::{ModelRequest, Models};
 use softpca::edit::{EditOptions, EditSession, StartBasis};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -57,28 +57,35 @@ pub struct Args {
     pub cache_dir: Option<PathBuf>,
 }
 
-/// Load the editing models for a grid, without training.
+/// Load the editing models for a grid, without training: the file given, else the cache entry of
+/// the reference data's exact inputs, else (no data folder) the newest cached set trained for the
+/// grid the way `softpca demo` trains.
 pub fn load_models(
     models: Option<&Path>,
     cache_dir: Option<&Path>,
     grid: brdf_core::Grid,
-) -> Result<ReadyModels> {
-    let data = brdf_core::data::data_dir().context("cannot find the reference data")?;
-    let mut quiet = |m: String| tracing::info!("models: {m}");
-    match models {
-        Some(p) => load_model_file(p, &data, false, &mut quiet)
-            .with_context(|| format!("cannot load the models {}", p.display())),
-        None => ensure_models(
+) -> Result<Models> {
+    const ADVICE: &str = "run `softpca demo` (or `softpca train`) first, or pass --models FILE";
+    if let Some(p) = models {
+        return Models::from_file(p)
+            .with_context(|| format!("cannot load the models {}", p.display()));
+    }
+    let loaded = match brdf_core::data::data_dir() {
+        Ok(data) => Models::ensure(
             &ModelRequest {
                 data_dir: data,
                 grid,
                 cache_dir: cache_dir.map(Path::to_path_buf),
                 allow_training: false,
             },
-            &mut quiet,
-        )
-        .context("cannot load the editing models"),
-    }
+            &mut |p| tracing::info!("models: {p}"),
+        ),
+        Err(e) => {
+            tracing::info!("no reference data ({e}): looking for cached models of the {grid} grid");
+            Models::from_cache(grid, cache_dir)
+        }
+    };
+    loaded.with_context(|| format!("cannot load the editing models ({ADVICE})"))
 }
 
 fn fmt_attrs(v: &[f64; 14]) -> String {

@@ -1,5 +1,5 @@
-//! Getting the models an editing session needs: both bases and the perceptual models on top of
-//! them (networks, frontiers, hulls), trained and cached as one model set by
+//! Getting the models an editing session needs ([`Models`]): both bases and the perceptual models
+//! on top of them (networks, frontiers, hulls), trained and cached as one model set by
 //! [`crate::train::train_cached`].
 //! Used by `softpca edit`, `softpca demo`, the benches and the integration tests.
 
@@ -8,7 +8,10 @@
 
 use super::{EditError, EditModels};
 use crate::models::{ModelSet, cached_model_path};
-use crate::train::{TrainParams, TrainingSource, cache_key, train_cached};
+use crate::train::{
+    ModelOrigin, TrainParams, TrainProgress, TrainingReport, TrainingSource, cache_key,
+    model_origin, train_cached,
+};
 use brdf_core::Grid;
 use softpca_perceptual::perceptual::PerceptualModels;
 use softpca_perceptual::serrano::SerranoPaths;
@@ -18,15 +21,13 @@ use std::sync::Arc;
 /// Why the models could not be made ready.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
-    /// No trained models and training not allowed.
-    #[error(
-        "no trained models for the {grid} grid in {dir}: run `softpca demo` (or `softpca train`) first, or pass --models FILE"
-    )]
+    /// No trained models for the grid, and training was not asked for.
+    #[error("no trained models for the {grid} grid in {}", dir.display())]
     Missing {
         /// The grid asked for.
         grid: Grid,
         /// The cache folder searched.
-        dir: String,
+        dir: PathBuf,
     },
     /// Training failed.
     #[error(transparent)]
@@ -37,10 +38,8 @@ pub enum SetupError {
     /// Perceptual training failed.
     #[error(transparent)]
     Perceptual(#[from] softpca_perceptual::perceptual::PerceptualError),
-    /// The model file has no attribute networks / frontiers / hulls.
-    #[error(
-        "model file {0} has no attribute networks, frontiers or hulls: retrain with `softpca train` or `softpca demo`"
-    )]
+    /// The model file holds the bases only (no attribute networks, frontiers or hulls).
+    #[error("model file {} has no attribute networks, frontiers or hulls", .0.display())]
     NoPerceptual(PathBuf),
     /// The assembled models are unusable.
     #[error(transparent)]
@@ -105,13 +104,20 @@ pub fn editor_source(data_dir: &Path, grid: Grid) -> TrainingSource {
     }
 }
 
-/// Ready-to-edit models plus where they came from.
-pub struct ReadyModels {
+/// Ready-to-edit models: both bases with their attribute networks, frontiers and hulls, what
+/// training found, and the file they came from.
+///
+/// - [`Models::from_file`]: a model file (no data folder, no training);
+/// - [`Models::from_cache`]: the newest model file of the cache trained for a grid as the editor
+///   trains it (no data folder, no training);
+/// - [`Models::ensure`]: from the cache by the exact key of the inputs, training what is missing
+///   when [`ModelRequest::allow_training`] says so (needs the data folder).
+pub struct Models {
     /// For [`super::EditSession`].
     pub edit: Arc<EditModels>,
-    /// The model set's training report (its bases and perceptual models were moved out).
-    pub set: Arc<ModelSet>,
-    /// The perceptual models.
+    /// What training found (specularities, soft members, agreement with Serrano, errors, origin).
+    pub report: Arc<TrainingReport>,
+    /// The perceptual models (networks, frontiers, hulls, rated materials).
     pub perceptual: Arc<PerceptualModels>,
     /// Model file.
     pub path: PathBuf,
@@ -119,35 +125,95 @@ pub struct ReadyModels {
     pub trained: bool,
 }
 
-/// Load a model file (training its perceptual stage when it lacks one and training is allowed).
-pub fn load_model_file(
-    path: &Path,
-    data_dir: &Path,
-    allow_training: bool,
-    progress: &mut dyn FnMut(String),
-) -> Result<ReadyModels, SetupError> {
-    let mut set = ModelSet::load(path)?;
-    let mut trained = false;
-    if set.perceptual.is_none() {
-        if !allow_training {
-            return Err(SetupError::NoPerceptual(path.to_path_buf()));
-        }
-        // One process adds the perceptual stage; another one asking meanwhile waits and reloads.
-        let _lock = crate::models::CacheLock::acquire(path);
-        set = ModelSet::load(path)?;
-        if set.perceptual.is_some() {
-            return finish(set, path.to_path_buf(), false);
-        }
-        let params = editor_train_params(data_dir);
-        trained = crate::train::attach_perceptual(&mut set, &params, &mut |p| {
-            progress(format!("{p:?}"))
-        })?;
-        set.save(path)?;
+impl std::fmt::Debug for Models {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Models")
+            .field("path", &self.path)
+            .field("trained", &self.trained)
+            .field("source", &self.report.source)
+            .field("edit", &self.edit)
+            .finish()
     }
-    finish(set, path.to_path_buf(), trained)
 }
 
-fn finish(mut set: ModelSet, path: PathBuf, trained: bool) -> Result<ReadyModels, SetupError> {
+impl Models {
+    /// Load a model file that holds the perceptual models. Needs no data folder and never trains.
+    pub fn from_file(path: &Path) -> Result<Models, SetupError> {
+        finish(ModelSet::load(path)?, path.to_path_buf(), false)
+    }
+
+    /// The newest model file in the cache folder (`cache_dir`, else `$SOFTPCA_CACHE`, else the
+    /// user's cache folder) trained on `grid` the way the editor and `softpca demo` train (the
+    /// reference nets, Serrano's alignment, this build's training revision). Reads only the
+    /// files' headers to choose; needs no data folder and never trains.
+    pub fn from_cache(grid: Grid, cache_dir: Option<&Path>) -> Result<Models, SetupError> {
+        let dir = crate::models::cache_dir(cache_dir)?;
+        let want = editor_origin(grid);
+        let mut files: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(&dir)
+            .map(|rd| {
+                rd.filter_map(|e| e.ok())
+                    .map(|e| e.path())
+                    .filter(|p| {
+                        p.extension()
+                            .is_some_and(|x| x == crate::models::MODEL_EXTENSION)
+                    })
+                    .filter_map(|p| Some((std::fs::metadata(&p).ok()?.modified().ok()?, p)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        files.sort_by(|a, b| b.cmp(a));
+        for (_, path) in files {
+            match ModelSet::summary(&path) {
+                Ok(s)
+                    if s.grid == grid
+                        && s.has_perceptual
+                        && s.report.origin == Some(want.clone()) =>
+                {
+                    return Models::from_file(&path);
+                }
+                Ok(_) => {}
+                Err(e) => tracing::debug!("skipping {}: {e}", path.display()),
+            }
+        }
+        Err(SetupError::Missing { grid, dir })
+    }
+
+    /// Find the models for `req` in the cache by the key of its inputs, or (when
+    /// [`ModelRequest::allow_training`]) train and cache them. Progress of loading or training
+    /// arrives as [`TrainProgress`].
+    pub fn ensure(
+        req: &ModelRequest,
+        progress: &mut dyn FnMut(&TrainProgress),
+    ) -> Result<Models, SetupError> {
+        let source = editor_source(&req.data_dir, req.grid);
+        let params = editor_train_params(&req.data_dir);
+        let key = cache_key(&source, &params)?;
+        let path = cached_model_path(req.cache_dir.as_deref(), key)?;
+        if !req.allow_training && !path.is_file() {
+            return Err(SetupError::Missing {
+                grid: req.grid,
+                dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            });
+        }
+        let (set, path, hit) =
+            train_cached(&source, &params, req.cache_dir.as_deref(), &mut |p| {
+                progress(&p)
+            })?;
+        finish(set, path, !hit)
+    }
+}
+
+/// The origin of the sets the editor trains on `grid` ([`editor_source`], [`editor_train_params`]).
+fn editor_origin(grid: Grid) -> ModelOrigin {
+    let nowhere = Path::new("");
+    model_origin(
+        &editor_source(nowhere, grid),
+        &editor_train_params(nowhere),
+        grid,
+    )
+}
+
+fn finish(mut set: ModelSet, path: PathBuf, trained: bool) -> Result<Models, SetupError> {
     let perceptual = set
         .perceptual
         .take()
@@ -155,35 +221,11 @@ fn finish(mut set: ModelSet, path: PathBuf, trained: bool) -> Result<ReadyModels
     let full = Arc::new(std::mem::take(&mut set.full));
     let soft = Arc::new(std::mem::take(&mut set.soft));
     let edit = EditModels::from_perceptual(full, soft, &perceptual)?;
-    Ok(ReadyModels {
+    Ok(Models {
         edit: Arc::new(edit),
-        set: Arc::new(set),
+        report: Arc::new(set.report),
         perceptual: Arc::new(perceptual),
         path,
         trained,
     })
-}
-
-/// Find (or, when allowed, train) the models for `req`.
-pub fn ensure_models(
-    req: &ModelRequest,
-    progress: &mut dyn FnMut(String),
-) -> Result<ReadyModels, SetupError> {
-    let source = editor_source(&req.data_dir, req.grid);
-    let params = editor_train_params(&req.data_dir);
-    let key = cache_key(&source, &params)?;
-    let path = cached_model_path(req.cache_dir.as_deref(), key)?;
-    if !req.allow_training && !path.is_file() {
-        return Err(SetupError::Missing {
-            grid: req.grid,
-            dir: path
-                .parent()
-                .map(|p| p.display().to_string())
-                .unwrap_or_default(),
-        });
-    }
-    let (set, path, hit) = train_cached(&source, &params, req.cache_dir.as_deref(), &mut |p| {
-        progress(format!("{p:?}"))
-    })?;
-    finish(set, path, !hit)
 }

@@ -11,7 +11,9 @@ pub(crate) mod report;
 mod source;
 
 pub use params::{NoTables, TrainError, TrainParams, TrainProgress, TrainingSource};
-pub use report::{BasisSummary, KError, MaterialErrors, TrainingReport, error_vs_k_table};
+pub use report::{
+    BasisSummary, KError, MaterialErrors, ModelOrigin, TrainingReport, error_vs_k_table,
+};
 pub use source::{describe, load_training_tables, merl_files, source_fingerprint};
 
 use crate::models::ModelSet;
@@ -144,6 +146,7 @@ pub fn train_bases(
         serrano,
         errors,
         fit_seconds,
+        origin: None,
     };
     Ok(ModelSet {
         full,
@@ -198,6 +201,29 @@ pub fn cache_key(source: &TrainingSource, params: &TrainParams) -> Result<CacheK
     )))
 }
 
+/// The [`ModelOrigin`] of a set trained from `source` with `params` (no file is read).
+pub fn model_origin(
+    source: &TrainingSource,
+    params: &TrainParams,
+    grid: brdf_core::Grid,
+) -> ModelOrigin {
+    let kind = match source {
+        TrainingSource::ReferenceNets {
+            horizon_tolerance, ..
+        } => format!("reference-nets:{horizon_tolerance}"),
+        TrainingSource::MerlDir(_) => "merl-files".to_string(),
+    };
+    let mut p = params.clone();
+    let serrano = p.serrano_projections.take().is_some();
+    let params_json = serde_json::to_string(&p).unwrap_or_default();
+    ModelOrigin {
+        source: kind,
+        grid,
+        params: CacheKey::of(&format!("{params_json}\nserrano:{serrano}")),
+        training_revision: TRAINING_REVISION,
+    }
+}
+
 /// Load the set for `source`/`params` from the cache, or train it and store it there. Returns the
 /// set, its file and whether it came from the cache.
 pub fn train_cached(
@@ -215,8 +241,14 @@ pub fn train_cached(
         match ModelSet::load(&path) {
             Ok(mut set) => {
                 progress(TrainProgress::CacheHit(path.clone()));
-                // A set cached before the perceptual stage existed: add it and store it again.
-                if attach_perceptual(&mut set, params, progress)? {
+                // A set cached before the perceptual stage existed: add it and store it again;
+                // likewise one cached before its origin was stored.
+                let mut changed = attach_perceptual(&mut set, params, progress)?;
+                if set.report.origin.is_none() {
+                    set.report.origin = Some(model_origin(source, params, set.full.grid()));
+                    changed = true;
+                }
+                if changed {
                     set.save(&path)?;
                 }
                 return Ok((set, path, true));
@@ -229,6 +261,7 @@ pub fn train_cached(
     drop(tables);
     set.report.source = describe(source);
     set.report.cache_key = Some(key);
+    set.report.origin = Some(model_origin(source, params, set.full.grid()));
     attach_perceptual(&mut set, params, progress)?;
     set.save(&path)?;
     Ok((set, path, false))

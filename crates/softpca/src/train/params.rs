@@ -115,6 +115,26 @@ pub enum TrainProgress {
     Perceptual(softpca_perceptual::perceptual::PerceptualStage),
 }
 
+impl std::fmt::Display for TrainProgress {
+    /// One line for people: `loaded 12/100 (alum-bronze)`, `full basis: Gram 40 %`, `cached: PATH`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TrainProgress::Loaded { done, total, name } => {
+                write!(f, "loaded {done}/{total} ({name})")
+            }
+            TrainProgress::Fitting { kind, stage } => match stage {
+                FitStage::Mapping => write!(f, "{kind} basis: mapping"),
+                FitStage::Gram(x) => write!(f, "{kind} basis: Gram {:.0} %", 100.0 * x),
+                FitStage::Eigen => write!(f, "{kind} basis: eigen-decomposition"),
+                FitStage::Components => write!(f, "{kind} basis: components"),
+            },
+            TrainProgress::Evaluating { done, total } => write!(f, "evaluated {done}/{total}"),
+            TrainProgress::CacheHit(path) => write!(f, "cached: {}", path.display()),
+            TrainProgress::Perceptual(stage) => write!(f, "perceptual: {stage:?}"),
+        }
+    }
+}
+
 /// Why training failed.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {

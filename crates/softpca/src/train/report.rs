@@ -117,6 +117,27 @@ pub struct TrainingReport {
     pub errors: Vec<MaterialErrors>,
     /// Seconds spent fitting the two bases (excluding loading and evaluation).
     pub fit_seconds: f64,
+    /// What the set was trained from, in terms that need no input files to compare
+    /// (`softpca::Models::from_cache` finds a set by it). `None` in files written before it
+    /// was stored; the cache adds it the next time the set is asked for with its inputs.
+    #[serde(default)]
+    pub origin: Option<ModelOrigin>,
+}
+
+/// What a trained set was trained from, without paths or file contents: the kind of source and its
+/// grid, a key of the parameters (paths left out) and the training revision. Two sets with equal
+/// origins were trained the same way from the same kind of input; which input files (and their
+/// checksums) is what [`TrainingReport::cache_key`] adds.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct ModelOrigin {
+    /// `reference-nets` (the data folder's neural BRDFs tabulated on a grid) or `merl-files`.
+    pub source: String,
+    /// The grid of the tables (for `merl-files`, the grid of the files).
+    pub grid: brdf_core::Grid,
+    /// Hash of the training parameters with paths replaced by whether they are given.
+    pub params: CacheKey,
+    /// [`super::TRAINING_REVISION`] of the build that trained the set.
+    pub training_revision: u32,
 }
 
 impl TrainingReport {

@@ -16,7 +16,7 @@ use anyhow::{Context, Result, bail};
 use brdf_core::render::{RenderOptions, render_table};
 use brdf_core::sources::SourceKind;
 use brdf_core::{BrdfTable, Grid, Interpolation, ReferenceSources, TabulateOptions};
-use softpca::edit::setup::ReadyModels;
+use softpca::edit::setup::Models;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -61,7 +61,7 @@ pub struct Ctx {
     /// Grid.
     pub grid: Grid,
     /// The models.
-    pub ready: ReadyModels,
+    pub ready: Models,
     /// The reference materials.
     pub sources: ReferenceSources,
     /// Sphere render options.

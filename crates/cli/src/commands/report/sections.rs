@@ -214,7 +214,7 @@ pub fn significant_direction(ctx: &mut Ctx) -> Result<(Section, Value)> {
         &[],
         plotters::chart::SeriesLabelPosition::UpperRight,
     )?;
-    let report = &ctx.ready.set.report;
+    let report = &ctx.ready.report;
     let thr = report.specularity_threshold;
     let spec = &report.specularities;
     let (mut diffuse, mut specular) = (Vec::new(), Vec::new());

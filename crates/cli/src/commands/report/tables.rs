@@ -41,7 +41,7 @@ pub fn all(ctx: &mut Ctx, sweep: &SweepChoice, t_all: Instant) -> Result<Vec<(Se
 }
 
 fn pcl_correlation(ctx: &Ctx) -> (Section, Value) {
-    let ag = ctx.ready.set.report.serrano.as_ref();
+    let ag = ctx.ready.report.serrano.as_ref();
     let mut rows = Vec::new();
     let mut nums = Vec::new();
     if let Some(ag) = ag {
@@ -267,7 +267,7 @@ fn svm(ctx: &Ctx) -> (Section, Value) {
 }
 
 fn reconstruction(ctx: &Ctx) -> Result<(Section, Value)> {
-    let rep = &ctx.ready.set.report;
+    let rep = &ctx.ready.report;
     let members: std::collections::HashSet<&str> =
         rep.soft_members.iter().map(String::as_str).collect();
     let mut diffuse: Vec<_> = rep
@@ -409,7 +409,7 @@ fn sweep_cases(ctx: &mut Ctx, choice: &SweepChoice) -> Result<(Vec<SweepCase>, S
         })?;
         return Ok((cases, format!("the saved sweep {}", path.display())));
     }
-    let spec = ctx.ready.set.report.specularities.clone();
+    let spec = ctx.ready.report.specularities.clone();
     let n = choice.materials.min(spec.len());
     if n == 0 {
         return Ok((Vec::new(), "no sweep (--sweep-materials 0)".into()));
