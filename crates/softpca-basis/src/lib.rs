@@ -40,7 +40,6 @@ pub mod basis;
 pub mod lab;
 pub mod mapping;
 pub mod ordered;
-mod pca_kernels;
 pub mod serrano_coords;
 pub mod serrano_data;
 pub mod specularity;
