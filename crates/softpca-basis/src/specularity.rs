@@ -141,8 +141,10 @@ mod tests {
                 .fit(set)
                 .unwrap()
         };
-        let full = fit(BasisKind::Full, &as_refs(&tables));
+        let mut full = fit(BasisKind::Full, &as_refs(&tables));
         let msd = most_significant_direction(&full, NUM_COORDS);
+        // As training does: the bases record the direction, so they measure specularity alone.
+        full.set_specularity_reference(msd, SPECULARITY_THRESHOLD);
         // The lobes differ most at the specular peak: the direction lies at small θh.
         assert!(msd.angles.theta_h_rad < 0.2, "{msd}");
         let spec = sorted_specularities(&as_refs(&tables), &msd);
@@ -165,7 +167,8 @@ mod tests {
             "{} soft members",
             soft_set.len()
         );
-        let soft = fit(BasisKind::Soft, &soft_set);
+        let mut soft = fit(BasisKind::Soft, &soft_set);
+        soft.set_specularity_reference(msd, SPECULARITY_THRESHOLD);
         // Exact specularity from coefficients = specularity of the reconstructed table.
         for (_, t) in &tables[..6] {
             for b in [&full, &soft] {
