@@ -13,7 +13,7 @@ use super::kernels::{self, BLOCK, BlockShape, MedianSelector, PANEL};
 use super::kind::EPS32;
 use super::meta::{BasisMeta, GramPrecision, MedianRule, SignReference};
 use super::model::{Basis, BasisArrays};
-use super::params::CheckedBasisParams;
+use super::params::BasisValidParams;
 use crate::mapping::{self, LOG_EPS, fast_ln};
 use crate::specularity::direction::SPECULARITY_THRESHOLD;
 use brdf_core::BrdfTable;
@@ -22,7 +22,7 @@ use rayon::prelude::*;
 /// Number of Gram accumulators of a fit (fixed groups of blocks, summed in group order).
 const FIT_GROUPS: usize = 16;
 
-/// A stage of [`CheckedBasisParams::fit_with_progress`], with its fraction done.
+/// A stage of [`BasisValidParams::fit_with_progress`], with its fraction done.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum FitStage {
     /// Mask, cosine map, medians and log mapping.
@@ -52,7 +52,7 @@ fn runs_from_mask(mask: &[bool]) -> Vec<[u32; 2]> {
     runs
 }
 
-impl CheckedBasisParams {
+impl BasisValidParams {
     /// Train on named tables (all on one grid).
     pub fn fit(&self, materials: &[(&str, &BrdfTable)]) -> Result<Basis, BasisError> {
         self.fit_with_progress(materials, &mut |_| {})
@@ -64,7 +64,7 @@ impl CheckedBasisParams {
         materials: &[(&str, &BrdfTable)],
         progress: &mut dyn FnMut(FitStage),
     ) -> Result<Basis, BasisError> {
-        let p = &self.0;
+        let p = self;
         let k = p.components;
         let ncols = 3 * materials.len();
         if ncols < k + 1 {

@@ -1,6 +1,7 @@
 //! A PCA basis of log-mapped BRDF tables (data README steps 1–5; paper §3.1).
 //!
-//! Parameters → checked → fit → model with `project`/`reconstruct`, as linfa does:
+//! Parameters → checked → fit → model with `project`/`reconstruct`, as linfa does ([`BasisParams`] →
+//! [`ParamGuard::check`] → [`BasisValidParams::fit`] → [`Basis`]):
 //!
 //! 1. common valid mask of the training tables;
 //! 2. cosine map `c = clip(cos θi·cos θo, 0.01, 1)` multiplied into the data;
@@ -56,5 +57,5 @@ pub use fit::FitStage;
 pub use kind::{BasisKind, DEFAULT_COMPONENTS, DEFAULT_ETA, NUM_COORDS, PerBasis};
 pub use meta::{BasisMeta, GramPrecision, MedianRule, SignReference};
 pub use model::{Basis, BasisArrays, ROW_NONE, RowArrays};
-pub use params::{BasisParams, CheckedBasisParams};
+pub use params::{BasisParams, BasisValidParams, ParamGuard};
 pub use reconstruct::{LogResidual, residual_channel_value};
