@@ -49,7 +49,7 @@ pub fn classify(specularity: f64, threshold: f64) -> SpecularityClass {
 pub enum SpecularityError {
     /// The table holds no valid sample at the direction.
     #[error("the table has no valid sample at the most significant direction ({0})")]
-    InvalidCell(String),
+    InvalidCell(MostSignificantDirection),
 }
 
 /// The most significant direction of a basis: the stored row with the largest norm over the first
@@ -92,7 +92,7 @@ pub fn specularity(
     table
         .cell_rgb(flat)
         .map(|rgb| rgb.iter().map(|v| *v as f64).sum::<f64>() / 3.0)
-        .ok_or_else(|| SpecularityError::InvalidCell(msd.to_string()))
+        .ok_or(SpecularityError::InvalidCell(*msd))
 }
 
 /// Exact specularity of a point in a basis' coefficient space: the basis' 5-PC reconstruction at

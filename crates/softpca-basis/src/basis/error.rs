@@ -1,7 +1,7 @@
 //! Why a basis could not be fitted or used ([`BasisError`]), or stored arrays not assembled
 //! ([`LayoutError`]).
 
-use super::kind::NUM_COORDS;
+use super::kind::{BasisKind, NUM_COORDS};
 use brdf_core::Grid;
 
 /// Why a basis could not be trained, or a table not projected.
@@ -52,15 +52,84 @@ pub enum BasisError {
         /// Rows given.
         got: usize,
     },
-    /// A residual made by another basis.
-    #[error("the residual belongs to another basis ({0})")]
-    ResidualMismatch(String),
+    /// A residual made by another basis (or for other rows).
+    #[error("the residual belongs to another basis ({kind} basis on {grid})")]
+    ResidualMismatch {
+        /// The basis the residual was made with.
+        kind: BasisKind,
+        /// The residual's grid.
+        grid: Grid,
+    },
 }
 
-/// Why stored arrays do not form a basis.
+/// Why stored arrays do not form a basis: a length or an index of the arrays disagrees with the
+/// metadata.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LayoutError {
-    /// A length or an index of the arrays disagrees with the metadata (the message says which).
-    #[error("{0}")]
-    Inconsistent(String),
+    /// Fewer than [`NUM_COORDS`] components.
+    #[error("{0} components")]
+    TooFewComponents(usize),
+    /// A per-row array (`cos`, `mean` or `median`) does not have one entry per stored row.
+    #[error("array {name} has {len} entries, expected {expected}")]
+    RowArrayLength {
+        /// The array.
+        name: &'static str,
+        /// Its entries.
+        len: usize,
+        /// The stored rows.
+        expected: usize,
+    },
+    /// The scaled PCs are not `K × rows`.
+    #[error("pcs has {len} entries, expected {expected}")]
+    PcsLength {
+        /// Entries given.
+        len: usize,
+        /// `K × rows`.
+        expected: usize,
+    },
+    /// The training coordinates are not `columns × K`.
+    #[error("train_coords has {len} entries, expected {expected}")]
+    TrainCoordsLength {
+        /// Entries given.
+        len: usize,
+        /// `3 × materials × K`.
+        expected: usize,
+    },
+    /// Not one sign flip per component.
+    #[error("{flips} sign flips for {components} components")]
+    SignFlips {
+        /// Sign flips given.
+        flips: usize,
+        /// Components (K).
+        components: usize,
+    },
+    /// Fewer eigenvalues than components, or not one PC norm per component.
+    #[error("{eigenvalues} eigenvalues and {pc_norms} PC norms for {components} components")]
+    Eigenvalues {
+        /// Eigenvalues given.
+        eigenvalues: usize,
+        /// PC norms (`pc_gram`) given.
+        pc_norms: usize,
+        /// Components (K).
+        components: usize,
+    },
+    /// A run of cells is empty, overlaps the previous one or leaves the grid.
+    #[error("run {flat}+{len} out of order or outside the grid")]
+    Run {
+        /// Its first flat cell.
+        flat: usize,
+        /// Its length.
+        len: usize,
+    },
+    /// The runs do not cover one cell per stored row.
+    #[error("runs cover {covered} cells, expected {expected}")]
+    RunCoverage {
+        /// Cells covered.
+        covered: usize,
+        /// The stored rows.
+        expected: usize,
+    },
+    /// A cosine, median, mean or PC value is not finite, or a cosine ≤ 0 or a median < 0.
+    #[error("non-finite or out-of-range values")]
+    Values,
 }

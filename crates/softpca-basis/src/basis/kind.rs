@@ -127,13 +127,24 @@ impl std::fmt::Display for BasisKind {
     }
 }
 
+/// A basis name that is neither `full` nor `soft` (case-insensitive), from [`BasisKind`]'s
+/// `FromStr`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown basis '{input}' (expected full or soft)")]
+pub struct ParseBasisKindError {
+    /// The name given, lowercased.
+    pub input: String,
+}
+
 impl std::str::FromStr for BasisKind {
-    type Err = String;
+    type Err = ParseBasisKindError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.to_ascii_lowercase().as_str() {
             "full" => Ok(BasisKind::Full),
             "soft" => Ok(BasisKind::Soft),
-            other => Err(format!("unknown basis '{other}' (expected full or soft)")),
+            other => Err(ParseBasisKindError {
+                input: other.to_string(),
+            }),
         }
     }
 }

@@ -54,7 +54,9 @@ pub use coefficients::Coefficients;
 pub use error::{BasisError, LayoutError};
 pub use error_vs_k::error_k_list;
 pub use fit::FitStage;
-pub use kind::{BasisKind, DEFAULT_COMPONENTS, DEFAULT_ETA, NUM_COORDS, PerBasis};
+pub use kind::{
+    BasisKind, DEFAULT_COMPONENTS, DEFAULT_ETA, NUM_COORDS, ParseBasisKindError, PerBasis,
+};
 pub use meta::{BasisMeta, GramPrecision, MedianRule, SignReference};
 pub use model::{Basis, BasisArrays, ROW_NONE, RowArrays};
 pub use params::{BasisParams, BasisValidParams, ParamGuard};

@@ -115,7 +115,6 @@ impl Default for Basis {
 impl Basis {
     /// Assemble from metadata and arrays, checking every length and index.
     pub fn from_parts(mut meta: BasisMeta, arrays: BasisArrays) -> Result<Basis, LayoutError> {
-        let bad = |s: String| Err(LayoutError::Inconsistent(s));
         if meta.pc_gram.is_empty() {
             meta.pc_gram = meta
                 .eigenvalues
@@ -128,7 +127,7 @@ impl Basis {
         let k = meta.components;
         let n_cells = meta.grid.cell_count();
         if k < NUM_COORDS {
-            return bad(format!("{k} components"));
+            return Err(LayoutError::TooFewComponents(k));
         }
         for (name, len) in [
             ("cos", arrays.cos.len()),
@@ -136,36 +135,38 @@ impl Basis {
             ("median", arrays.median.len()),
         ] {
             if len != rows {
-                return bad(format!("array {name} has {len} entries, expected {rows}"));
+                return Err(LayoutError::RowArrayLength {
+                    name,
+                    len,
+                    expected: rows,
+                });
             }
         }
         if arrays.pcs.len() != k * rows {
-            return bad(format!(
-                "pcs has {} entries, expected {}",
-                arrays.pcs.len(),
-                k * rows
-            ));
+            return Err(LayoutError::PcsLength {
+                len: arrays.pcs.len(),
+                expected: k * rows,
+            });
         }
         let ncols = 3 * meta.materials.len();
         if arrays.train_coords.len() != ncols * k {
-            return bad(format!(
-                "train_coords has {} entries, expected {}",
-                arrays.train_coords.len(),
-                ncols * k
-            ));
+            return Err(LayoutError::TrainCoordsLength {
+                len: arrays.train_coords.len(),
+                expected: ncols * k,
+            });
         }
         if meta.sign_flips.len() != k {
-            return bad(format!(
-                "{} sign flips for {k} components",
-                meta.sign_flips.len()
-            ));
+            return Err(LayoutError::SignFlips {
+                flips: meta.sign_flips.len(),
+                components: k,
+            });
         }
         if meta.eigenvalues.len() < k || meta.pc_gram.len() != k {
-            return bad(format!(
-                "{} eigenvalues and {} PC norms for {k} components",
-                meta.eigenvalues.len(),
-                meta.pc_gram.len()
-            ));
+            return Err(LayoutError::Eigenvalues {
+                eigenvalues: meta.eigenvalues.len(),
+                pc_norms: meta.pc_gram.len(),
+                components: k,
+            });
         }
         let mut runs = Vec::with_capacity(arrays.runs.len());
         let mut row = 0usize;
@@ -173,7 +174,7 @@ impl Basis {
         for &[flat, len] in &arrays.runs {
             let (f, l) = (flat as usize, len as usize);
             if l == 0 || f < prev_end || f + l > n_cells {
-                return bad(format!("run {f}+{l} out of order or outside the grid"));
+                return Err(LayoutError::Run { flat: f, len: l });
             }
             runs.push(Run {
                 flat,
@@ -184,14 +185,17 @@ impl Basis {
             prev_end = f + l;
         }
         if row != rows {
-            return bad(format!("runs cover {row} cells, expected {rows}"));
+            return Err(LayoutError::RunCoverage {
+                covered: row,
+                expected: rows,
+            });
         }
         if arrays.cos.iter().any(|c| !(c.is_finite() && *c > 0.0))
             || arrays.median.iter().any(|m| !(m.is_finite() && *m >= 0.0))
             || arrays.mean.iter().any(|m| !m.is_finite())
             || arrays.pcs.iter().any(|m| !m.is_finite())
         {
-            return bad("non-finite or out-of-range values".into());
+            return Err(LayoutError::Values);
         }
         // Parts: a fixed partition of the rows (at least 32 parts, at most 64k rows each), the
         // same whatever the thread count, so that per-part sums combined in part order give the

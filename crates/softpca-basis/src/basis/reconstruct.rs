@@ -150,10 +150,10 @@ impl Basis {
             || residual.grid != self.meta.grid
             || residual.values.len() != 3 * self.meta.row_count
         {
-            return Err(BasisError::ResidualMismatch(format!(
-                "{} basis on {}",
-                residual.kind, residual.grid
-            )));
+            return Err(BasisError::ResidualMismatch {
+                kind: residual.kind,
+                grid: residual.grid,
+            });
         }
         let a = coeffs.rgb_f32();
         let rows = self.meta.row_count;
