@@ -9,52 +9,13 @@
 //! cheap: [`specularity_from_coefficients`] evaluates the basis at that single cell (five
 //! multiply-adds and an exponential per channel) instead of reconstructing a table.
 
+pub(crate) mod direction;
+
+pub use direction::{MostSignificantDirection, SPECULARITY_THRESHOLD};
+
 use crate::basis::{Basis, Coefficients, NUM_COORDS};
-use brdf_core::merl::{Cell, CellAngles};
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::BrdfTable;
 use serde::{Deserialize, Serialize};
-
-/// Diffuse below, specular at or above (paper §4.1).
-pub const SPECULARITY_THRESHOLD: f64 = 0.4;
-
-/// The most significant direction of a basis.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct MostSignificantDirection {
-    /// Grid of the basis it was computed on.
-    pub grid: Grid,
-    /// Flat cell index.
-    pub flat: usize,
-    /// The cell.
-    pub cell: Cell,
-    /// Lower-corner angles of the cell (radians).
-    pub angles: CellAngles,
-    /// Norm of the scaled-PC row there.
-    pub row_norm: f64,
-    /// Number of PCs the norm was taken over.
-    pub pcs: usize,
-}
-
-impl MostSignificantDirection {
-    /// (θh, θd, φd) in degrees.
-    pub fn angles_deg(&self) -> [f64; 3] {
-        [
-            self.angles.theta_h_rad.to_degrees(),
-            self.angles.theta_d_rad.to_degrees(),
-            self.angles.phi_d_rad.to_degrees(),
-        ]
-    }
-}
-
-impl std::fmt::Display for MostSignificantDirection {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let [h, d, p] = self.angles_deg();
-        write!(
-            f,
-            "cell (θh {}, θd {}, φd {}) = flat {} on {}; θh {h:.3}°, θd {d:.3}°, φd {p:.3}°",
-            self.cell.theta_h_idx, self.cell.theta_d_idx, self.cell.phi_d_idx, self.flat, self.grid
-        )
-    }
-}
 
 /// Diffuse or specular.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -88,7 +49,7 @@ pub fn classify(specularity: f64, threshold: f64) -> SpecularityClass {
 pub enum SpecularityError {
     /// The table holds no valid sample at the direction.
     #[error("the table has no valid sample at the most significant direction ({0})")]
-    InvalidCell(String),
+    InvalidCell(MostSignificantDirection),
 }
 
 /// The most significant direction of a basis: the stored row with the largest norm over the first
@@ -131,7 +92,7 @@ pub fn specularity(
     table
         .cell_rgb(flat)
         .map(|rgb| rgb.iter().map(|v| *v as f64).sum::<f64>() / 3.0)
-        .ok_or_else(|| SpecularityError::InvalidCell(msd.to_string()))
+        .ok_or(SpecularityError::InvalidCell(*msd))
 }
 
 /// Exact specularity of a point in a basis' coefficient space: the basis' 5-PC reconstruction at
@@ -163,6 +124,8 @@ mod tests {
     use super::*;
     use crate::basis::{Basis, BasisKind, BasisParams};
     use crate::testutil::{Lobe, as_refs, synthetic_set};
+    use brdf_core::Grid;
+    use brdf_core::merl::{Cell, CellAngles};
     use brdf_core::{TabulateOptions, tabulate};
 
     #[test]
@@ -180,6 +143,7 @@ mod tests {
         };
         let mut full = fit(BasisKind::Full, &as_refs(&tables));
         let msd = most_significant_direction(&full, NUM_COORDS);
+        // As training does: the bases record the direction, so they measure specularity alone.
         full.set_specularity_reference(msd, SPECULARITY_THRESHOLD);
         // The lobes differ most at the specular peak: the direction lies at small θh.
         assert!(msd.angles.theta_h_rad < 0.2, "{msd}");

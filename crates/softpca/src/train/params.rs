@@ -56,14 +56,12 @@ impl Default for TrainParams {
 
 impl TrainParams {
     pub(super) fn basis_params(&self, kind: BasisKind) -> BasisParams {
-        BasisParams {
-            kind,
-            components: self.components,
-            eta: self.eta,
-            median: self.median,
-            cos_angles: self.cos_angles,
-            gram: self.gram,
-        }
+        BasisParams::new(kind)
+            .components(self.components)
+            .eta(self.eta)
+            .median(self.median)
+            .cos_angles(self.cos_angles)
+            .gram(self.gram)
     }
 }
 
