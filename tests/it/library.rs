@@ -100,3 +100,67 @@ fn from_cache_skips_sets_of_other_origins_and_names_the_folder_it_searched() {
         Err(ModelError::NotAModelFile { .. })
     ));
 }
+
+/// The edited material as a BRDF reads, cell for cell, what the table of the state holds, with
+/// nearest and trilinear lookups, and its sampler draws what the table's sampler draws.
+#[test]
+fn the_edited_brdf_is_the_table_of_the_state_without_building_it() {
+    use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
+    use brdf_core::table::CellSource;
+    use brdf_core::{Interpolation, IsotropicBrdf};
+    let Some(m) = edit_models(Grid::COARSE) else {
+        return;
+    };
+    let table = reference_table("blue-acrylic", Grid::COARSE);
+    let mut s = EditSession::new(m.edit.clone(), table, EditOptions::default()).unwrap();
+    // The original first (no edit in effect), then an edit that switches nothing and one that
+    // makes it metallic.
+    let mut states = vec![s.current().clone()];
+    s.edit(Attribute::Glossy, 0.3).unwrap();
+    states.push(s.current().clone());
+    s.edit(Attribute::Metallic, 0.7).unwrap();
+    states.push(s.current().clone());
+    let g = Grid::COARSE;
+    for state in &states {
+        let (tab, _) = s.table_of(state);
+        let f = s.brdf_of(state);
+        let mut valid = 0;
+        for flat in 0..g.cell_count() {
+            assert_eq!(f.cell_value(flat), tab.cell_rgb(flat), "cell {flat}");
+            let a = g.cell_angles(g.cell(flat));
+            assert_eq!(
+                f.eval_angles(a),
+                tab.eval_angles_with(a, Interpolation::Nearest)
+            );
+            valid += usize::from(tab.cell_rgb(flat).is_some());
+        }
+        assert!(valid > g.cell_count() / 2, "{valid} valid cells");
+        // Trilinear between cell centres (not at the corners, where it is the nearest value).
+        let tri = f.with_interpolation(Interpolation::Trilinear);
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..2_000 {
+            let a = brdf_core::CellAngles {
+                theta_h_rad: rng.next_f64() * std::f64::consts::FRAC_PI_2,
+                theta_d_rad: rng.next_f64() * std::f64::consts::FRAC_PI_2,
+                phi_d_rad: rng.next_f64() * std::f64::consts::PI,
+            };
+            assert_eq!(
+                tri.eval_angles(a),
+                tab.eval_angles_with(a, Interpolation::Trilinear)
+            );
+        }
+        // Sampling: same directions, densities and values as the table's sampler.
+        let opts = SamplerOptions::default();
+        let ts = TableSampler::new(std::sync::Arc::new(tab), &opts);
+        let ss = f.sampler(&opts);
+        for i in 0..3_000 {
+            let wo = brdf_core::coords::dir_from_spherical((i % 85) as f64 * 0.0175, 0.4);
+            let u = [rng.next_f64(), rng.next_f64()];
+            let (a, b) = (ts.sample(wo, u), ss.sample(wo, u));
+            assert_eq!(a, b);
+            if let Some(x) = a {
+                assert_eq!(ts.pdf(wo, x.wi_local), ss.pdf(wo, x.wi_local));
+            }
+        }
+    }
+}

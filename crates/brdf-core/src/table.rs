@@ -69,6 +69,108 @@ pub enum TableError {
     },
 }
 
+/// A tabulated material read cell by cell: a [`BrdfTable`], or a source that computes a cell's
+/// value on demand (an edit evaluated from its basis, without building a table). What the
+/// nearest-cell and trilinear lookups and the importance sampler need.
+pub trait CellSource: Sync {
+    /// The grid the cells belong to.
+    fn grid(&self) -> Grid;
+    /// RGB of cell `flat` (1/sr), `None` where the cell is invalid.
+    fn cell_value(&self, flat: usize) -> Option<[f32; 3]>;
+
+    /// Nearest-cell value at Rusinkiewicz angles (the reference reader's cell); 0 where invalid.
+    fn nearest_at(&self, angles: CellAngles) -> [f32; 3] {
+        let g = self.grid();
+        self.cell_value(g.flat_index(g.cell_of(angles)))
+            .unwrap_or([0.0; 3])
+    }
+
+    /// Trilinear value at Rusinkiewicz angles (see [`Interpolation::Trilinear`]).
+    fn trilinear_at(&self, angles: CellAngles) -> [f32; 3] {
+        trilinear_cells(self.grid(), angles, |flat| self.cell_value(flat))
+    }
+
+    /// Value of a local-frame direction pair with nearest-cell lookup; 0 below either horizon,
+    /// for degenerate pairs and invalid cells (what [`BrdfTable::eval`] gives).
+    fn eval_nearest(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
+        match lookup_angles(wi_local, wo_local) {
+            Some(a) => self.nearest_at(a),
+            None => [0.0; 3],
+        }
+    }
+}
+
+impl CellSource for BrdfTable {
+    fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    #[inline]
+    fn cell_value(&self, flat: usize) -> Option<[f32; 3]> {
+        self.cell_rgb(flat)
+    }
+}
+
+/// Trilinear interpolation in (√θh, θd, φd) bin space between cell sample points (lower
+/// corners), φd wrapping by reciprocity, invalid neighbours skipped and the weights renormalised;
+/// `value(flat)` reads a cell. [`BrdfTable`]'s [`Interpolation::Trilinear`] and any
+/// [`CellSource`] use this one definition.
+pub fn trilinear_cells(
+    g: Grid,
+    angles: CellAngles,
+    value: impl Fn(usize) -> Option<[f32; 3]>,
+) -> [f32; 3] {
+    let x = g.continuous_coords(angles);
+    let axis = |v: f64, n: usize, wrap: bool| -> [(usize, f64); 2] {
+        let v = v.max(0.0);
+        let i0 = v.floor();
+        let t = v - i0;
+        let i0 = i0 as usize;
+        if wrap {
+            let a = i0 % n;
+            [(a, 1.0 - t), ((a + 1) % n, t)]
+        } else if i0 >= n - 1 {
+            [(n - 1, 1.0), (n - 1, 0.0)]
+        } else {
+            [(i0, 1.0 - t), (i0 + 1, t)]
+        }
+    };
+    let th = axis(x[0], g.theta_h_res, false);
+    let td = axis(x[1], g.theta_d_res, false);
+    let pd = axis(x[2], g.phi_d_res, true);
+    let mut acc = [0.0f64; 3];
+    let mut wsum = 0.0f64;
+    for &(i, wi) in &th {
+        for &(j, wj) in &td {
+            for &(k, wk) in &pd {
+                let w = wi * wj * wk;
+                if w <= 0.0 {
+                    continue;
+                }
+                let flat = g.flat_index(Cell {
+                    theta_h_idx: i,
+                    theta_d_idx: j,
+                    phi_d_idx: k,
+                });
+                if let Some(rgb) = value(flat) {
+                    for c in 0..3 {
+                        acc[c] += w * rgb[c] as f64;
+                    }
+                    wsum += w;
+                }
+            }
+        }
+    }
+    if wsum <= 0.0 {
+        return [0.0; 3];
+    }
+    [
+        (acc[0] / wsum) as f32,
+        (acc[1] / wsum) as f32,
+        (acc[2] / wsum) as f32,
+    ]
+}
+
 /// Anything that can be evaluated at Rusinkiewicz angles: reference nets, analytic models, tables.
 /// Values are RGB in 1/sr without the cosine factor.
 pub trait IsotropicBrdf: Sync {
@@ -366,56 +468,7 @@ impl BrdfTable {
     }
 
     fn trilinear(&self, angles: CellAngles) -> [f32; 3] {
-        let g = self.grid;
-        let x = g.continuous_coords(angles);
-        let axis = |v: f64, n: usize, wrap: bool| -> [(usize, f64); 2] {
-            let v = v.max(0.0);
-            let i0 = v.floor();
-            let t = v - i0;
-            let i0 = i0 as usize;
-            if wrap {
-                let a = i0 % n;
-                [(a, 1.0 - t), ((a + 1) % n, t)]
-            } else if i0 >= n - 1 {
-                [(n - 1, 1.0), (n - 1, 0.0)]
-            } else {
-                [(i0, 1.0 - t), (i0 + 1, t)]
-            }
-        };
-        let th = axis(x[0], g.theta_h_res, false);
-        let td = axis(x[1], g.theta_d_res, false);
-        let pd = axis(x[2], g.phi_d_res, true);
-        let mut acc = [0.0f64; 3];
-        let mut wsum = 0.0f64;
-        for &(i, wi) in &th {
-            for &(j, wj) in &td {
-                for &(k, wk) in &pd {
-                    let w = wi * wj * wk;
-                    if w <= 0.0 {
-                        continue;
-                    }
-                    let flat = g.flat_index(Cell {
-                        theta_h_idx: i,
-                        theta_d_idx: j,
-                        phi_d_idx: k,
-                    });
-                    if let Some(rgb) = self.cell_rgb(flat) {
-                        for c in 0..3 {
-                            acc[c] += w * rgb[c] as f64;
-                        }
-                        wsum += w;
-                    }
-                }
-            }
-        }
-        if wsum <= 0.0 {
-            return [0.0; 3];
-        }
-        [
-            (acc[0] / wsum) as f32,
-            (acc[1] / wsum) as f32,
-            (acc[2] / wsum) as f32,
-        ]
+        trilinear_cells(self.grid, angles, |flat| self.cell_rgb(flat))
     }
 }
 

@@ -4,6 +4,7 @@
 //! coordinates so that a perceptual attribute reaches a target, with argmin inside the active
 //! basis' convex hull, switching between the full and soft bases with hysteresis.
 //!
+//! - [`brdf`] — [`EditedBrdf`]: a state as a BRDF a renderer evaluates and samples, no table built;
 //! - [`solver`] — the optimiser core (L-BFGS + quadratic penalty + ratio test over `A·x ≤ b`);
 //! - [`switching`] — hysteresis thresholds, the offset carried across a switch (continuity);
 //! - [`history`] — undo/redo;
@@ -34,6 +35,7 @@
 //! Loading the models a session needs (from the cache, or by training) is `softpca::edit::setup`,
 //! in the crate above this one.
 
+pub mod brdf;
 mod context;
 pub mod energy;
 pub mod error;
@@ -52,6 +54,7 @@ pub mod solver;
 pub mod sweep;
 pub mod switching;
 
+pub use brdf::EditedBrdf;
 pub use error::{EditError, ModelsError, SessionMismatch};
 pub use linear_nav::LinearNav;
 pub use models::{BasisExtras, EditModels, FrontierFn};

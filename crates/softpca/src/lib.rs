@@ -1,17 +1,45 @@
 //! # softpca
 //!
 //! Soft-PCA appearance editing of measured BRDFs (Malpica et al. 2017, building on Serrano et al.
-//! 2016 and Nielsen et al. 2015). This is the crate applications and renderers depend on: it holds
-//! the model set (its file format and cache) and the training pipeline, and re-exports the layers
-//! below it under one roof, lowest first:
+//! 2016 and Nielsen et al. 2015): change a tabulated material (MERL format) with plain-language
+//! attributes — glossy, metallic, matte, … — and get back a physically plausible measured BRDF.
+//!
+//! A renderer's five steps: load a table, load the models, edit, evaluate (or build the table),
+//! write it.
+//!
+//! ```no_run
+//! use softpca::brdf_core::{Grid, glam::DVec3, read_merl, write_merl};
+//! use softpca::{Attribute, EditOptions, EditSession, Models};
+//! use std::sync::Arc;
+//! # fn main() -> Result<(), softpca::Error> {
+//! let table = Arc::new(read_merl("beige-fabric.binary")?);
+//! let models = Models::from_cache(Grid::MERL, None)?; // trained by `softpca demo`; no data folder
+//! let mut session = EditSession::new(models.edit.clone(), table, EditOptions::default())?;
+//! let outcome = session.edit(Attribute::Glossy, 0.8)?;
+//! let f = session.brdf().eval(DVec3::new(0.3, 0.0, 0.95), DVec3::new(-0.3, 0.1, 0.95));
+//! write_merl("glossy-beige.binary", &session.table().0)?;
+//! println!("glossy {:.2} → {:.2}, f = {f:?}", outcome.before[Attribute::Glossy], outcome.after[Attribute::Glossy]);
+//! # Ok(()) }
+//! ```
+//!
+//! [`Models`] come from a model file or the cache without the reference data; training is an
+//! explicit call ([`Models::ensure`] with `allow_training`, or [`train::train_cached`]).
+//! [`EditSession::brdf`] is the edited material as a [`brdf_core::IsotropicBrdf`] (nearest or
+//! trilinear) with an importance sampler ([`edit::EditedBrdf::sampler`]), read from the basis
+//! without building a table.
+//!
+//! This crate holds the model set (its file format and cache) and the training pipeline, and
+//! re-exports the layers below it under one roof, lowest first:
 //!
 //! | layer | crate | modules re-exported here |
 //! |---|---|---|
 //! | one tabulated BRDF | `brdf-core` | [`brdf_core`] |
 //! | PCA bases | `softpca-basis` | [`mapping`], [`lab`], [`basis`], [`specularity`], [`serrano_coords`], [`serrano_data`] |
-//! | perceptual models | `softpca-perceptual` | [`rbf`], [`attributes`], [`frontier`], [`hull`], [`navigation`], [`perceptual`], [`serrano`] |
+//! | perceptual models | `softpca-perceptual` | [`rbf`], [`attributes`], [`frontier`], [`hull`], [`navigation`], [`perceptual`], [`serrano`], [`values`] |
 //! | editing | `softpca-edit` | [`edit`] (plus [`edit::setup`], which lives here) |
 //! | models and training | `softpca` | [`models`], [`train`] |
+//!
+//! Fitting a basis by hand:
 //!
 //! ```
 //! use softpca::brdf_core::{BrdfTable, Grid};
@@ -40,10 +68,12 @@ pub use error::Error;
 pub use softpca_basis::basis::BasisKind;
 pub use softpca_basis::{basis, lab, mapping, serrano_coords, serrano_data, specularity};
 pub use softpca_edit::solver::StopReason;
-pub use softpca_edit::{EditError, EditOptions, EditOutcome, EditSession};
+pub use softpca_edit::{EditError, EditOptions, EditOutcome, EditSession, EditedBrdf};
 pub use softpca_perceptual::attributes::Attribute;
 pub use softpca_perceptual::values::AttributeValues;
-pub use softpca_perceptual::{attributes, frontier, hull, navigation, perceptual, rbf, serrano};
+pub use softpca_perceptual::{
+    attributes, frontier, hull, navigation, perceptual, rbf, serrano, values,
+};
 
 pub mod edit {
     //! Attribute editing (paper §5): everything of `softpca-edit` (the [`EditSession`] and its

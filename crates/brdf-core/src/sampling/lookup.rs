@@ -13,7 +13,7 @@
 
 use super::{HalfGeometry, fastmath};
 use crate::merl::Grid;
-use crate::table::BrdfTable;
+use crate::table::{BrdfTable, CellSource};
 use glam::DVec3;
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -110,13 +110,13 @@ pub(crate) fn fast_cell(grid: Grid, wi_local: DVec3, wo_local: DVec3) -> FastCel
 /// The RGB of cell `flat` (0 for an invalid cell), from `rgb` (the table's values interleaved
 /// per cell, one cache line instead of three) when given, else from the table.
 #[inline]
-fn read_cell(table: &BrdfTable, rgb: Option<&[[f32; 3]]>, flat: usize) -> [f32; 3] {
+fn read_cell<S: CellSource + ?Sized>(table: &S, rgb: Option<&[[f32; 3]]>, flat: usize) -> [f32; 3] {
     match rgb {
         Some(v) => {
             let c = v[flat];
             if c[0] < 0.0 { [0.0; 3] } else { c }
         }
-        None => table.cell_rgb(flat).unwrap_or([0.0; 3]),
+        None => table.cell_value(flat).unwrap_or([0.0; 3]),
     }
 }
 
@@ -162,14 +162,18 @@ fn advise_huge_pages<T>(_v: &mut Vec<T>) {}
 
 /// Exactly `table.eval(wi_local, wo_local)` (nearest cell, invalid cells 0), faster.
 #[inline]
-pub(crate) fn eval_nearest(table: &BrdfTable, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
+pub(crate) fn eval_nearest<S: CellSource + ?Sized>(
+    table: &S,
+    wi_local: DVec3,
+    wo_local: DVec3,
+) -> [f32; 3] {
     eval_nearest_in(table, None, wi_local, wo_local)
 }
 
 /// [`eval_nearest`], reading the values from `rgb` ([`interleave`]) when given.
 #[inline]
-pub(crate) fn eval_nearest_in(
-    table: &BrdfTable,
+pub(crate) fn eval_nearest_in<S: CellSource + ?Sized>(
+    table: &S,
     rgb: Option<&[[f32; 3]]>,
     wi_local: DVec3,
     wo_local: DVec3,
@@ -177,7 +181,7 @@ pub(crate) fn eval_nearest_in(
     match fast_cell(table.grid(), wi_local, wo_local) {
         FastCell::Cell(flat) => read_cell(table, rgb, flat),
         FastCell::Zero => [0.0; 3],
-        FastCell::Ambiguous => table.eval(wi_local, wo_local),
+        FastCell::Ambiguous => table.eval_nearest(wi_local, wo_local),
     }
 }
 
@@ -234,8 +238,8 @@ pub(crate) fn sampled_cell(grid: Grid, g: &HalfGeometry, cos_hi: f64, cos_lo: f6
 /// tabulated sample, a build point): [`sampled_cell`] when the θh bins `cos_edges` are the
 /// table grid's, else (and when ambiguous) [`eval_nearest`].
 #[inline]
-pub(crate) fn eval_with_geometry(
-    table: &BrdfTable,
+pub(crate) fn eval_with_geometry<S: CellSource + ?Sized>(
+    table: &S,
     rgb: Option<&[[f32; 3]]>,
     g: &HalfGeometry,
     cos_edges: &[f64],

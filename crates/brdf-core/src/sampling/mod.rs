@@ -84,10 +84,13 @@
 pub mod chi2;
 mod fastmath;
 mod lookup;
+mod source;
+pub use source::SourceSampler;
 pub mod rng;
 
 use crate::merl::Grid;
-use crate::table::BrdfTable;
+use crate::merl::INVALID_VALUE;
+use crate::table::{BrdfTable, CellSource};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -432,7 +435,23 @@ fn unitize(v: DVec3) -> Option<DVec3> {
 /// A 64-bit digest of a table's grid and values (FNV-1a over the value bits), used to check that a
 /// cached distribution belongs to a table.
 pub fn table_digest(table: &BrdfTable) -> u64 {
-    let g = table.grid();
+    digest_values(table.grid(), table.values().iter().copied())
+}
+
+/// [`table_digest`] of a [`CellSource`]: the digest of the table holding its cell values
+/// (channel-major, invalid cells as the table's invalid marker in every channel, as
+/// [`BrdfTable::set_cell`] stores them).
+pub fn cell_digest<S: CellSource + ?Sized>(source: &S) -> u64 {
+    let g = source.grid();
+    let n = g.cell_count();
+    let values = (0..3).flat_map(|c| {
+        (0..n).map(move |flat| source.cell_value(flat).map_or(INVALID_VALUE, |v| v[c]))
+    });
+    digest_values(g, values)
+}
+
+/// FNV-1a over a grid's dimensions and channel-major values taken two at a time.
+fn digest_values(g: Grid, values: impl Iterator<Item = f32>) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     let mut mix = |v: u64| {
         h ^= v;
@@ -441,10 +460,10 @@ pub fn table_digest(table: &BrdfTable) -> u64 {
     mix(g.theta_h_res as u64);
     mix(g.theta_d_res as u64);
     mix(g.phi_d_res as u64);
-    for pair in table.values().chunks(2) {
-        let a = pair[0].to_bits() as u64;
-        let b = pair.get(1).map_or(0, |v| v.to_bits() as u64);
-        mix(a | (b << 32));
+    let mut values = values;
+    while let Some(a) = values.next() {
+        let b = values.next().map_or(0, |v| v.to_bits() as u64);
+        mix(a.to_bits() as u64 | (b << 32));
     }
     h
 }
@@ -545,6 +564,18 @@ impl SamplingDistribution {
     /// Build the distribution of `table` (in parallel over θo bins). Zero or degenerate option
     /// values are raised to 1 (the defensive fraction is clamped into [1e-4, 1]).
     pub fn build(table: &BrdfTable, options: &SamplerOptions) -> SamplingDistribution {
+        let mut d = Self::build_from(table, options);
+        d.table_digest = table_digest(table);
+        d
+    }
+
+    /// Build the distribution of any [`CellSource`] (an edit evaluated from its basis, say): the
+    /// same distribution, bit for bit, as [`SamplingDistribution::build`] of the table with the
+    /// source's cell values, and its digest is that table's [`table_digest`].
+    pub fn build_from<S: CellSource + ?Sized>(
+        table: &S,
+        options: &SamplerOptions,
+    ) -> SamplingDistribution {
         let grid = table.grid();
         let n_o = options.theta_o_bins.max(1);
         let n_th = options.theta_h_bins.unwrap_or(grid.theta_h_res).max(1);
@@ -725,7 +756,7 @@ impl SamplingDistribution {
         let mut dist = SamplingDistribution {
             version: DISTRIBUTION_VERSION,
             grid,
-            table_digest: table_digest(table),
+            table_digest: cell_digest(table),
             options: opts,
             n_o,
             n_th,
@@ -911,7 +942,7 @@ impl SamplingDistribution {
     /// [`SamplingDistribution::sample_direction`], with the half-vector geometry of a tabulated
     /// sample (`None` for a cosine-weighted one).
     #[inline]
-    fn sample_with_geometry(
+    pub(crate) fn sample_with_geometry(
         &self,
         wo_local: DVec3,
         u: [f64; 2],
@@ -1061,7 +1092,7 @@ impl SamplingDistribution {
     /// lowest estimated second moment `∫ (Y f cos)² / p_ε`, estimated for three `wo` inside the
     /// bin from stratified samples of both components (one-sample MIS estimate of the integral
     /// under the proposal ½·(p_tab + p_cos)).
-    fn choose_defensive(&mut self, table: &BrdfTable) {
+    fn choose_defensive<S: CellSource + ?Sized>(&mut self, table: &S) {
         let eps_min = self.options.defensive_fraction;
         let candidates: Vec<f64> = [eps_min, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0]
             .into_iter()
@@ -1176,14 +1207,14 @@ impl TableSampler {
         // A tabulated sample on the table's own θh bins knows its cell from its half vector.
         let value_rgb = match geom {
             Some(g) => lookup::eval_with_geometry(
-                &self.table,
+                self.table.as_ref(),
                 Some(&self.rgb.0),
                 &g,
                 &self.dist.cos_edges,
                 wi,
                 wo_local,
             ),
-            None => lookup::eval_nearest_in(&self.table, Some(&self.rgb.0), wi, wo_local),
+            None => lookup::eval_nearest_in(self.table.as_ref(), Some(&self.rgb.0), wi, wo_local),
         };
         Some(BrdfSample {
             wi_local: wi,
@@ -1201,7 +1232,7 @@ impl TableSampler {
     /// `f(wi, wo)` (RGB, 1/sr), exactly [`BrdfTable::eval`].
     #[inline]
     pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        lookup::eval_nearest_in(&self.table, Some(&self.rgb.0), wi_local, wo_local)
+        lookup::eval_nearest_in(self.table.as_ref(), Some(&self.rgb.0), wi_local, wo_local)
     }
 
     /// Bytes held by the sampler: the distribution and the interleaved copy of the table's values

@@ -297,3 +297,48 @@ fn sampled_value_is_the_tables_eval_bit_for_bit() {
         assert!(n > 390_000, "{n}");
     }
 }
+
+/// A cell source that computes the analytic table's values on demand (no table behind it).
+struct Computed(BrdfTable);
+
+impl CellSource for Computed {
+    fn grid(&self) -> Grid {
+        self.0.grid()
+    }
+    fn cell_value(&self, flat: usize) -> Option<[f32; 3]> {
+        // Read cell by cell through the trait, as an edited material is.
+        self.0.cell_rgb(flat)
+    }
+}
+
+/// `build_from` of a cell source equals `build` of the table with its values, bit for bit
+/// (distribution, digest), and a `SourceSampler` draws what a `TableSampler` draws.
+#[test]
+fn a_cell_source_samples_exactly_like_the_table_of_its_values() {
+    let t = analytic_table(Grid::COARSE);
+    let opts = SamplerOptions::default();
+    let from_table = SamplingDistribution::build(&t, &opts);
+    let source = Computed(t.clone());
+    let from_source = SamplingDistribution::build_from(&source, &opts);
+    assert_eq!(cell_digest(&source), table_digest(&t));
+    assert_eq!(
+        serde_json::to_string(&from_source).unwrap(),
+        serde_json::to_string(&from_table).unwrap()
+    );
+    let ts = TableSampler::new(Arc::new(t), &opts);
+    let ss = SourceSampler::new(source, &opts);
+    let mut rng = SplitMix64::new(7);
+    let mut drawn = 0;
+    for i in 0..20_000 {
+        let wo = wo_at((i % 89) as f64);
+        let u = [rng.next_f64(), rng.next_f64()];
+        let (a, b) = (ts.sample(wo, u), ss.sample(wo, u));
+        assert_eq!(a, b, "wo {wo:?} u {u:?}");
+        if let Some(s) = a {
+            drawn += 1;
+            assert_eq!(ts.pdf(wo, s.wi_local), ss.pdf(wo, s.wi_local));
+            assert_eq!(ts.eval(s.wi_local, wo), ss.eval(s.wi_local, wo));
+        }
+    }
+    assert!(drawn > 15_000, "{drawn}");
+}

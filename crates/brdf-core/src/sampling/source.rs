@@ -1,0 +1,71 @@
+//! [`SourceSampler`]: importance sampling of any [`CellSource`] (an edited material evaluated
+//! from its basis, say) with the same distribution a table of its values would get, reading the
+//! source's cells only where samples land: no table and no interleaved copy are held.
+
+use super::{BrdfSample, SamplerOptions, SamplingDistribution, lookup};
+use crate::table::CellSource;
+use glam::DVec3;
+
+/// A [`CellSource`] with its sampling distribution. Draws the same directions with the same
+/// densities and values as a [`super::TableSampler`] of the table holding the source's values
+/// (the distribution is built by [`SamplingDistribution::build_from`]), at the source's cost per
+/// value.
+#[derive(Clone, Debug)]
+pub struct SourceSampler<S> {
+    source: S,
+    dist: SamplingDistribution,
+}
+
+impl<S: CellSource> SourceSampler<S> {
+    /// Build the distribution of `source`.
+    pub fn new(source: S, options: &SamplerOptions) -> SourceSampler<S> {
+        let dist = SamplingDistribution::build_from(&source, options);
+        SourceSampler { source, dist }
+    }
+
+    /// The source.
+    pub fn source(&self) -> &S {
+        &self.source
+    }
+
+    /// The distribution (serialise it to cache it; its digest is the source's
+    /// [`super::cell_digest`]).
+    pub fn distribution(&self) -> &SamplingDistribution {
+        &self.dist
+    }
+
+    /// Sample an incident direction for `wo_local` from `u ∈ [0,1)²`, with the source's value
+    /// there (see [`super::TableSampler::sample`]).
+    #[inline]
+    pub fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
+        let (wi, pdf, geom) = self.dist.sample_with_geometry(wo_local, u)?;
+        let value_rgb = match geom {
+            Some(g) => lookup::eval_with_geometry(
+                &self.source,
+                None,
+                &g,
+                &self.dist.cos_edges,
+                wi,
+                wo_local,
+            ),
+            None => lookup::eval_nearest_in(&self.source, None, wi, wo_local),
+        };
+        Some(BrdfSample {
+            wi_local: wi,
+            value_rgb,
+            pdf,
+        })
+    }
+
+    /// The density (1/sr) [`SourceSampler::sample`] draws `wi_local` with.
+    #[inline]
+    pub fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
+        self.dist.pdf(wo_local, wi_local)
+    }
+
+    /// `f(wi, wo)` (RGB, 1/sr) with nearest-cell lookup ([`CellSource::eval_nearest`]).
+    #[inline]
+    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
+        lookup::eval_nearest_in(&self.source, None, wi_local, wo_local)
+    }
+}
