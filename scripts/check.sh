@@ -20,6 +20,12 @@ echo "== cargo clippy"
 cargo clippy --workspace --all-targets --release -- -D warnings
 cargo clippy -p softpca-perceptual -p softpca -p softpca-tests --all-targets --release --features softpca-tests/qhull -- -D warnings
 
+echo "== docs: every library's documentation without warnings"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --release
+
+echo "== a renderer's crate outside the workspace, using softpca by path (examples/renderer-consumer)"
+cargo build --release --locked --manifest-path examples/renderer-consumer/Cargo.toml --target-dir "${CARGO_TARGET_DIR:-target}"
+
 echo "== tests (the README's test command)"
 cargo test --workspace --release
 
