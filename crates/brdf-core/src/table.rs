@@ -78,6 +78,13 @@ pub trait CellSource: Sync {
     /// RGB of cell `flat` (1/sr), `None` where the cell is invalid.
     fn cell_value(&self, flat: usize) -> Option<[f32; 3]>;
 
+    /// A 64-bit digest of the grid and the cell values (see
+    /// [`crate::sampling::cell_digest`], the default); a cached sampling distribution is checked
+    /// against it.
+    fn digest(&self) -> u64 {
+        crate::sampling::cell_digest(self)
+    }
+
     /// Nearest-cell value at Rusinkiewicz angles (the reference reader's cell); 0 where invalid.
     fn nearest_at(&self, angles: CellAngles) -> [f32; 3] {
         let g = self.grid();
@@ -108,6 +115,10 @@ impl CellSource for BrdfTable {
     #[inline]
     fn cell_value(&self, flat: usize) -> Option<[f32; 3]> {
         self.cell_rgb(flat)
+    }
+
+    fn digest(&self) -> u64 {
+        crate::sampling::table_digest(self)
     }
 }
 

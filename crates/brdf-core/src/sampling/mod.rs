@@ -564,9 +564,7 @@ impl SamplingDistribution {
     /// Build the distribution of `table` (in parallel over θo bins). Zero or degenerate option
     /// values are raised to 1 (the defensive fraction is clamped into [1e-4, 1]).
     pub fn build(table: &BrdfTable, options: &SamplerOptions) -> SamplingDistribution {
-        let mut d = Self::build_from(table, options);
-        d.table_digest = table_digest(table);
-        d
+        Self::build_from(table, options)
     }
 
     /// Build the distribution of any [`CellSource`] (an edit evaluated from its basis, say): the
@@ -756,7 +754,7 @@ impl SamplingDistribution {
         let mut dist = SamplingDistribution {
             version: DISTRIBUTION_VERSION,
             grid,
-            table_digest: cell_digest(table),
+            table_digest: table.digest(),
             options: opts,
             n_o,
             n_th,
