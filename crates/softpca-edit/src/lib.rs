@@ -1,6 +1,6 @@
 //! # softpca-edit
 //!
-//! The editing layer of softpca. Attribute editing (paper §5): an [`EditSession`](session::EditSession) moves a material's
+//! The editing layer of softpca. Attribute editing (paper §5): an [`EditSession`] moves a material's
 //! coordinates so that a perceptual attribute reaches a target, with argmin inside the active
 //! basis' convex hull, switching between the full and soft bases with hysteresis.
 //!

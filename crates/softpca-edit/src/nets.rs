@@ -1,6 +1,6 @@
 //! A flat, allocation-free copy of the 14 attribute networks of one basis for the optimiser's inner
 //! loop: value and gradient of every network in one pass (the crate's
-//! [`AttributeNetworks`](softpca_perceptual::attributes::AttributeNetworks) API evaluates them one call at a
+//! [`softpca_perceptual::attributes::AttributeNetworks`] API evaluates them one call at a
 //! time, allocating for gradients). Same formula as [`softpca_perceptual::rbf`]: normalised Gaussian RBF with
 //! bias, `z = Θ0 + Σ Θk ψk`, `ψk = φk/Σφ`, `φk = exp(−βk‖x − ck‖²)`.
 //!

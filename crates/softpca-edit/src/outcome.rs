@@ -9,7 +9,7 @@ use softpca_basis::basis::{BasisKind, Coefficients, NUM_COORDS};
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use softpca_perceptual::values::AttributeValues;
 
-/// How a state's table is evaluated cell by cell (see [`EditSession::evaluation_of`]): what a
+/// How a state's table is evaluated cell by cell (see [`EditSession::evaluation_of`](crate::EditSession::evaluation_of)): what a
 /// renderer needs to show an edit without the table being built (the editor's GPU preview uploads
 /// the basis and the residual once and then only these few numbers per edit).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,7 +18,7 @@ pub enum StateEvaluation {
     Original,
     /// On the cells the original holds valid and `basis` stores (row `r`), channel `c` is
     /// `scale · max((exp(offset[r] + w·res_c[r] + Σ_k a[k][c]·pc_k[r]) − ε)·inv_cos[r], 0)` with
-    /// the basis' [`softpca_basis::basis::RowArrays`], `res` = [`EditSession::residual`] and ε =
+    /// the basis' [`softpca_basis::basis::RowArrays`], `res` = [`EditSession::residual`](crate::EditSession::residual) and ε =
     /// [`softpca_basis::mapping::LOG_EPS`]; invalid elsewhere.
     Reconstruction {
         /// The basis the state lives in.
@@ -179,7 +179,7 @@ pub struct TargetReach {
     pub requested: f64,
     /// The displayed value reached.
     pub reached: f64,
-    /// `None` when reached (within [`EditOptions::reach_tolerance`]), else why it stopped short.
+    /// `None` when reached (within [`EditOptions::reach_tolerance`](crate::EditOptions::reach_tolerance)), else why it stopped short.
     pub limit: Option<ReachLimit>,
     /// The bases the reach phase ran in (the start basis first).
     pub bases_tried: Vec<BasisKind>,

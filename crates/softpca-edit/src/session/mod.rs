@@ -1,6 +1,6 @@
 //! The editing session: original table, active basis, current coefficients, attribute values,
-//! undo/redo history, the table of a state, save/resume. The edit itself is in [`super::reach`]
-//! (its phases) and [`super::leg`] (the objective in one basis); the models in [`super::models`].
+//! undo/redo history, the table of a state, save/resume. The edit itself is in `reach.rs`
+//! (its phases) and `leg.rs` (the objective in one basis); the models in [`super::models`].
 //!
 //! # Coordinates and the colour rule
 //! The optimiser works on `x = pcL/100` of the active basis (what the networks and hulls see). A

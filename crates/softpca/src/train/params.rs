@@ -32,7 +32,7 @@ pub struct TrainParams {
     /// Also compute each material's reconstruction error in both bases (for the report).
     pub evaluate: bool,
     /// With Serrano's file: rotate the full basis' PC5 inside the span of this many PCs from PC5
-    /// on to follow Serrano's PC5 ([`serrano_coords::align_pc5_subspace`]); < 2 turns it off.
+    /// on to follow Serrano's PC5 ([`softpca_basis::serrano_coords::align_pc5_subspace`]); < 2 turns it off.
     #[serde(default)]
     pub pc5_alignment_span: usize,
 }
