@@ -21,6 +21,7 @@
 //! assert_eq!(Attribute::ALL[glossy.index()], glossy);
 //! ```
 
+mod attribute;
 pub mod attributes;
 pub mod frontier;
 pub mod hull;

@@ -14,7 +14,7 @@
 //!
 //! Every loader returns a typed [`SerranoError`] naming the file and the problem.
 
-use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
+use crate::attribute::{ATTRIBUTE_COUNT, Attribute};
 use crate::rbf::RbfNetwork;
 pub use softpca_basis::serrano_data::{
     MAX_FILE_BYTES, MaterialId, PROJECTIONS_CSV, ProjectionRow, RAW_SURVEYS_JSON, RBF_MODELS_JSON,

@@ -1,0 +1,202 @@
+//! The perceptual stage of training (paper §3.2, §4.2, §5): everything that sits on top of the two
+//! bases — the rated data set in both coordinate systems, the 14 attribute networks per basis, the
+//! SVM frontiers, the convex hulls and the navigation models — with a report of every figure.
+//!
+//! [`train_perceptual`] takes the two trained bases and the 100 MERL materials' coordinates in both
+//! ([`TrainedBases`], which the model set's training report holds) plus Serrano et al.'s files, and
+//! returns [`PerceptualModels`], which the model set stores (`softpca::models::ModelSet::perceptual`).
+//!
+//! The rated set ([`build_rated_set`]) has 406 BRDFs:
+//! - the 100 MERL materials: coordinates in both bases projected from their tables, specularity
+//!   measured on their tables;
+//! - Serrano's 306 synthesised BRDFs, whose tables nobody has: their published pcL is mapped into
+//!   our full basis by an affine map fitted, in luminance (Y) space, on the MERL materials both sets
+//!   share ([`YAffineMap`], R² reported); the colour of a synthesised BRDF is unknown, so each PC
+//!   gets a* = b* = 0 (equal R, G, B); the table is reconstructed from the full basis, its
+//!   specularity measured on it, and it is projected into the soft basis.
+//!
+//! Attribute networks are trained on the 346 rows of Serrano's training matrix (82 MERL + 264
+//! synthesised) in each basis' coordinates.
+//!
+//! One file per stage, each a function [`train_perceptual`] calls in turn:
+//! - `rated.rs`: the rated set ([`build_rated_set`], [`fit_y_affine`]);
+//! - `attributes.rs`: Serrano's networks scored on both coordinate systems, and the 14 attribute
+//!   networks of each basis selected and trained;
+//! - `frontier.rs`: the SVM frontier of each basis, compared with the exact specularity;
+//! - `hulls.rs`: the convex hull of each basis' attribute-training rows;
+//! - `navigation.rs`: the navigation models, each path evaluated at table level;
+//! - `report.rs`: what was measured ([`PerceptualReport`], [`PerceptualReport::to_text`]);
+//! - `params.rs`, `error.rs`: [`PerceptualParams`], [`PerceptualError`].
+
+mod attributes;
+mod error;
+mod frontier;
+mod hulls;
+mod navigation;
+mod params;
+mod rated;
+mod report;
+
+pub use error::PerceptualError;
+pub use params::PerceptualParams;
+pub use rated::{RatedBrdf, TrainedBases, YAffineMap, build_rated_set, fit_y_affine};
+pub use report::{
+    AttributeReport, FrontierReport, HullReport, NavigationNetReport, NavigationPathReport,
+    NavigationReport, PerceptualReport,
+};
+
+use crate::attributes::{AttributeModels, AttributeNetworks};
+use crate::frontier::Frontier;
+use crate::hull::ConvexHull;
+use crate::navigation::NavigationModels;
+use crate::serrano::SerranoPaths;
+use serde::{Deserialize, Serialize};
+use softpca_basis::basis::{BasisKind, PerBasis};
+use std::time::Instant;
+
+/// Everything trained on top of the bases (stored in the model set).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PerceptualModels {
+    /// The 14 attribute networks of each basis.
+    pub attributes: AttributeModels,
+    /// SVM frontier on full-basis coordinates.
+    pub frontier_full: Frontier,
+    /// SVM frontier on soft-basis coordinates.
+    pub frontier_soft: Frontier,
+    /// Hull of the attribute-training rows in full-basis pcL/100.
+    pub hull_full: ConvexHull,
+    /// Hull of the attribute-training rows in soft-basis pcL/100.
+    pub hull_soft: ConvexHull,
+    /// Navigation models.
+    pub navigation: NavigationModels,
+    /// The rated BRDFs in both bases (for plots and for retraining).
+    pub rated: Vec<RatedBrdf>,
+    /// What training measured.
+    pub report: PerceptualReport,
+}
+
+impl PerceptualModels {
+    /// The attribute networks of a basis.
+    pub fn networks(&self, kind: BasisKind) -> &AttributeNetworks {
+        match kind {
+            BasisKind::Full => &self.attributes.full,
+            BasisKind::Soft => &self.attributes.soft,
+        }
+    }
+    /// The frontier of a basis.
+    pub fn frontier(&self, kind: BasisKind) -> &Frontier {
+        match kind {
+            BasisKind::Full => &self.frontier_full,
+            BasisKind::Soft => &self.frontier_soft,
+        }
+    }
+    /// The hull of a basis.
+    pub fn hull(&self, kind: BasisKind) -> &ConvexHull {
+        match kind {
+            BasisKind::Full => &self.hull_full,
+            BasisKind::Soft => &self.hull_soft,
+        }
+    }
+    /// Validates what deserialisation cannot (sizes, finiteness).
+    pub fn validate(&self) -> Result<(), PerceptualError> {
+        for n in self
+            .attributes
+            .full
+            .nets
+            .iter()
+            .chain(&self.attributes.soft.nets)
+        {
+            n.validate()?;
+        }
+        self.hull_full.validate()?;
+        self.hull_soft.validate()?;
+        if let Some(r) = &self.navigation.rbf {
+            r.full_to_soft.validate()?;
+            r.soft_to_full.validate()?;
+        }
+        Ok(())
+    }
+}
+
+/// A stage of [`train_perceptual`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum PerceptualStage {
+    /// Building the rated set.
+    RatedSet,
+    /// Selecting and training the attribute networks of a basis.
+    Attributes(BasisKind),
+    /// Training a frontier.
+    Frontier(BasisKind),
+    /// Building the hulls.
+    Hulls,
+    /// Training and evaluating navigation.
+    Navigation,
+}
+
+/// Runs the whole stage (see the module docs).
+pub fn train_perceptual(
+    set: TrainedBases<'_>,
+    paths: &SerranoPaths,
+    params: &PerceptualParams,
+    progress: &mut dyn FnMut(PerceptualStage),
+) -> Result<PerceptualModels, PerceptualError> {
+    let t0 = Instant::now();
+    progress(PerceptualStage::RatedSet);
+    let (rated, affine_map) = build_rated_set(set, paths)?;
+    let training: Vec<&RatedBrdf> = rated.iter().filter(|r| r.ratings.is_some()).collect();
+    let serrano_nets = attributes::serrano_nets_rmse(&training, paths)?;
+
+    progress(PerceptualStage::Attributes(BasisKind::Full));
+    let (full_nets, full_rep) = attributes::train_attributes(BasisKind::Full, &training, params)?;
+    progress(PerceptualStage::Attributes(BasisKind::Soft));
+    let (soft_nets, soft_rep) = attributes::train_attributes(BasisKind::Soft, &training, params)?;
+
+    progress(PerceptualStage::Frontier(BasisKind::Full));
+    let (frontier_full, ff_rep) =
+        frontier::train_frontier(BasisKind::Full, set.bases.full, &rated, params)?;
+    progress(PerceptualStage::Frontier(BasisKind::Soft));
+    let (frontier_soft, fs_rep) =
+        frontier::train_frontier(BasisKind::Soft, set.bases.soft, &rated, params)?;
+
+    progress(PerceptualStage::Hulls);
+    let (hull_full, hf_rep) = hulls::build_hull(BasisKind::Full, &training, &rated)?;
+    let (hull_soft, hs_rep) = hulls::build_hull(BasisKind::Soft, &training, &rated)?;
+
+    progress(PerceptualStage::Navigation);
+    let (navigation, navigation_report) =
+        navigation::train_navigation(set, &rated, PerBasis::new(&hull_full, &hull_soft), params)?;
+
+    let count = |rows: &mut dyn Iterator<Item = &RatedBrdf>| {
+        rows.fold(
+            (0, 0),
+            |(t, s), r| if r.from_table { (t + 1, s) } else { (t, s + 1) },
+        )
+    };
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let report = PerceptualReport {
+        affine_map,
+        rated: count(&mut rated.iter()),
+        training_rows: count(&mut training.iter().copied()),
+        serrano_nets_on_their_coords: mean(&serrano_nets.theirs),
+        serrano_nets_on_our_coords: mean(&serrano_nets.ours),
+        serrano_nets_on_our_coords_per_attribute: serrano_nets.ours,
+        attributes: vec![full_rep, soft_rep],
+        frontiers: vec![ff_rep, fs_rep],
+        hulls: vec![hf_rep, hs_rep],
+        navigation: navigation_report,
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    Ok(PerceptualModels {
+        attributes: AttributeModels {
+            full: full_nets,
+            soft: soft_nets,
+        },
+        frontier_full,
+        frontier_soft,
+        hull_full,
+        hull_soft,
+        navigation,
+        rated,
+        report,
+    })
+}
