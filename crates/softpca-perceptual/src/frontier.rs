@@ -8,7 +8,7 @@
 //! weights the classes (C per class inversely proportional to its size by default).
 //!
 //! ```
-//! use softpca::frontier::{Frontier, FrontierParams};
+//! use softpca_perceptual::frontier::{Frontier, FrontierParams};
 //! // Points with x0 > 0 are "specular".
 //! let x: Vec<[f64; 5]> = (0..80).map(|i| {
 //!     let t = i as f64 / 79.0 * 2.0 - 1.0;

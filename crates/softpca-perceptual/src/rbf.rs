@@ -15,7 +15,7 @@
 //! 95 % / 5 % splits) over a grid of centres × σ × ridge; [`k_fold`] gives a K-fold estimate.
 //!
 //! ```
-//! use softpca::rbf::{RbfParams, RbfNetwork};
+//! use softpca_perceptual::rbf::{RbfParams, RbfNetwork};
 //! use linfa::prelude::*;
 //! use ndarray::Array2;
 //! // Learn z = x0 + x1 on a small grid.

@@ -21,7 +21,7 @@
 //!   (one pass over the facets), optionally a margin inside.
 //!
 //! ```
-//! use softpca::hull::ConvexHull;
+//! use softpca_perceptual::hull::ConvexHull;
 //! // The unit cube's corners in 3-D.
 //! let pts: Vec<Vec<f64>> = (0..8).map(|i| (0..3).map(|d| ((i >> d) & 1) as f64).collect()).collect();
 //! let h = ConvexHull::build(&pts).unwrap();
