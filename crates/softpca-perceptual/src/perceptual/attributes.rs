@@ -112,3 +112,108 @@ pub(super) fn train_attributes(
         },
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::rated::synthetic;
+    use super::*;
+    use crate::rbf::SelectionGrid;
+
+    /// A smooth rating of each attribute, different per attribute, in [0.2, 0.8].
+    fn smooth(x: &[f64; NUM_COORDS]) -> [f64; ATTRIBUTE_COUNT] {
+        std::array::from_fn(|a| {
+            let w = 1.0 + a as f64 / ATTRIBUTE_COUNT as f64;
+            0.5 + 0.15 * (w * x[0] + x[1]).sin() + 0.15 * (x[2] - 0.5 * x[3] * w).cos() * x[4]
+        })
+    }
+
+    fn small_params() -> PerceptualParams {
+        PerceptualParams {
+            attribute_grid: SelectionGrid {
+                centres: vec![5, 30],
+                sigmas: vec![0.05, 0.5],
+                ridges: vec![1e-8],
+                repetitions: 3,
+                validation_fraction: 0.1,
+                seed: 3,
+            },
+            cv_folds: 4,
+            ..PerceptualParams::default()
+        }
+    }
+
+    #[test]
+    fn xy_of_takes_the_basis_coordinates_and_nan_for_unrated_rows() {
+        let mut rows = synthetic::rated_cloud(3, 1, smooth);
+        rows[1].ratings = None;
+        let refs: Vec<&RatedBrdf> = rows.iter().collect();
+        let (x, y) = xy_of(&refs, BasisKind::Soft);
+        assert_eq!(x.dim(), (3, NUM_COORDS));
+        assert_eq!(y.dim(), (3, ATTRIBUTE_COUNT));
+        for (i, r) in rows.iter().enumerate() {
+            let xs = r.x(BasisKind::Soft);
+            for k in 0..NUM_COORDS {
+                assert_eq!(x[[i, k]], xs[k]);
+            }
+            for a in 0..ATTRIBUTE_COUNT {
+                match r.ratings {
+                    Some(v) => assert_eq!(y[[i, a]], v[a]),
+                    None => assert!(y[[i, a]].is_nan()),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mean_rmse_of_constant_networks_is_the_offset() {
+        // Θ0 = a / 10 and no centre weight: network a predicts a / 10 everywhere.
+        let nets: [RbfNetwork; ATTRIBUTE_COUNT] = std::array::from_fn(|a| {
+            RbfNetwork::from_parts(5, 1, vec![0.5; 5], vec![1.0], vec![a as f64 / 10.0, 0.0])
+                .unwrap()
+        });
+        let xs = [[0.1; 5], [0.9; 5], [0.3, 0.7, 0.2, 0.4, 0.6]];
+        // Targets a/10 ± 0.25 alternately: every residual is 0.25.
+        let ys: Vec<[f64; ATTRIBUTE_COUNT]> = (0..3)
+            .map(|i| {
+                std::array::from_fn(|a| a as f64 / 10.0 + if i % 2 == 0 { 0.25 } else { -0.25 })
+            })
+            .collect();
+        let rmse = mean_rmse_of(&nets, &xs, &ys);
+        assert_eq!(rmse.len(), ATTRIBUTE_COUNT);
+        for r in rmse {
+            assert!((r - 0.25).abs() < 1e-12, "{r}");
+        }
+    }
+
+    #[test]
+    fn the_attribute_stage_learns_a_smooth_function() {
+        let rows = synthetic::rated_cloud(160, 11, smooth);
+        let refs: Vec<&RatedBrdf> = rows.iter().collect();
+        let params = small_params();
+        let (nets, report) = train_attributes(BasisKind::Full, &refs, &params).unwrap();
+        assert_eq!(report.basis, BasisKind::Full);
+        assert_eq!(report.grid_points, 4);
+        assert!(params.attribute_grid.centres.contains(&report.n_centres));
+        assert!(params.attribute_grid.sigmas.contains(&report.sigma));
+        // The ratings vary by ±0.3; the chosen networks must do far better than a constant.
+        assert!(report.holdout.mean_rmse < 0.03, "{:?}", report.holdout);
+        assert!(report.kfold.mean_rmse < 0.03, "{:?}", report.kfold);
+        assert!(report.in_sample.mean_rmse < 0.02, "{:?}", report.in_sample);
+        assert_eq!(report.kfold.rmse.len(), ATTRIBUTE_COUNT);
+        assert_eq!(report.kfold.n_predictions, rows.len());
+        // Serrano's recipe (10 centres, σ = 10) is nearly constant on [0,1]^5: clearly worse.
+        assert!(report.serrano_recipe_kfold.mean_rmse > 2.0 * report.kfold.mean_rmse);
+        // Fresh points of the same function.
+        let test = synthetic::rated_cloud(50, 99, smooth);
+        let mut se = 0.0;
+        for r in &test {
+            let p = nets.predict(&r.x(BasisKind::Full));
+            let t = r.ratings.unwrap();
+            se += (0..ATTRIBUTE_COUNT)
+                .map(|a| (p[a] - t[a]).powi(2))
+                .sum::<f64>();
+        }
+        let rmse = (se / (test.len() * ATTRIBUTE_COUNT) as f64).sqrt();
+        assert!(rmse < 0.03, "{rmse}");
+    }
+}

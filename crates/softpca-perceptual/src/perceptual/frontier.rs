@@ -136,3 +136,93 @@ pub(super) fn exact_vs_table_disagreement(
     }
     evt as f64 / rated.len().max(1) as f64
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::rated::synthetic;
+    use super::*;
+    use crate::hull::ConvexHull;
+    use rand::{Rng, SeedableRng};
+
+    /// Two clouds in pcL/100: specular around 0.3, diffuse around 0.7 (radius 0.1 per axis).
+    fn two_clouds() -> Vec<RatedBrdf> {
+        let mut rng = rand_xoshiro::Xoshiro256Plus::seed_from_u64(5);
+        (0..100)
+            .map(|i| {
+                let (c, s) = if i < 60 { (0.3, 1.0) } else { (0.7, 0.1) };
+                let x: [f64; 5] = std::array::from_fn(|_| c + rng.gen_range(-0.1..0.1));
+                synthetic::brdf(&format!("m{i}"), x, s)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_frontier_stage_separates_two_clouds() {
+        let rated = two_clouds();
+        let params = PerceptualParams {
+            frontier_eps: vec![0.5, 2.0],
+            frontier_c: vec![1.0, 10.0],
+            cv_folds: 4,
+            edited_points: 50,
+            ..PerceptualParams::default()
+        };
+        // No most significant direction: the exact specularity is undefined everywhere.
+        let basis = Basis::default();
+        for kind in BasisKind::BOTH {
+            let (f, report) = train_frontier(kind, &basis, &rated, &params).unwrap();
+            assert_eq!(report.basis, kind);
+            assert_eq!(report.grid.len(), 4);
+            assert!(report.grid.iter().any(|g| g.params == report.params));
+            assert_eq!(report.kfold.accuracy, 1.0, "{:?}", report.kfold);
+            assert_eq!(report.kfold.balanced_accuracy, 1.0);
+            assert_eq!(report.kfold.confusion, [[60, 0], [0, 40]]);
+            assert!(report.support_vectors >= 2 && report.support_vectors < 100);
+            for r in &rated {
+                assert_eq!(
+                    f.is_specular(&r.x(kind)),
+                    r.specularity >= 0.4,
+                    "{}",
+                    r.name
+                );
+            }
+            assert_eq!(f.training_size(), (100, 60));
+            assert_eq!((report.edited_points, report.edited_disagreement), (0, 0.0));
+            assert_eq!(report.exact_vs_table_disagreement, 0.0);
+        }
+    }
+
+    #[test]
+    fn edited_points_are_lab_segments_between_rated_points() {
+        let rated = vec![
+            synthetic::brdf("a", [0.1, 0.2, 0.3, 0.4, 0.5], 1.0),
+            synthetic::brdf("b", [0.5, 0.1, 0.6, 0.2, 0.3], 1.0),
+        ];
+        let pts = edited_points(&rated, BasisKind::Full, 40, 1);
+        assert_eq!(pts.len(), 40);
+        assert_eq!(pts, edited_points(&rated, BasisKind::Full, 40, 1));
+        assert_ne!(pts, edited_points(&rated, BasisKind::Full, 40, 2));
+        let (a, b) = (rated[0].full.lab(), rated[1].full.lab());
+        for p in &pts {
+            // One t for every PC: p = (1 − t)·a + t·b (a = b gives t = 0 or 1 wherever i = j).
+            let t = (p.lab()[0][0] - a[0][0]) / (b[0][0] - a[0][0]);
+            assert!((-1e-12..=1.0 + 1e-12).contains(&t), "{t}");
+            for k in 0..NUM_COORDS {
+                let want = (1.0 - t) * a[k][0] + t * b[k][0];
+                assert!((p.lab()[k][0] - want).abs() < 1e-9, "{k}");
+            }
+        }
+    }
+
+    #[test]
+    fn edited_points_stay_in_the_hull_of_the_rated_set() {
+        let rated = synthetic::rated_cloud(40, 3, |_| [0.5; 14]);
+        for kind in BasisKind::BOTH {
+            let pts: Vec<[f64; 5]> = rated.iter().map(|r| r.x(kind)).collect();
+            let hull = ConvexHull::build5(&pts).unwrap();
+            for p in edited_points(&rated, kind, 300, 9) {
+                let x: Vec<f64> = p.pcl().iter().map(|v| v / 100.0).collect();
+                assert!(hull.contains(&x, ConvexHull::TOLERANCE), "{x:?}");
+            }
+        }
+    }
+}

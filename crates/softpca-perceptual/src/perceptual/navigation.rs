@@ -336,3 +336,98 @@ fn evaluate_path(
         time_us: time,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::rated::synthetic;
+    use super::*;
+
+    #[test]
+    fn median_of_odd_even_and_empty_sets() {
+        assert_eq!(median(&mut []), 0.0);
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(&mut [-1.0]), -1.0);
+    }
+
+    #[test]
+    fn near_frontier_keeps_the_diffuse_materials_from_tables() {
+        let mut rated = vec![
+            synthetic::brdf("a", [0.1; 5], 1.0),
+            synthetic::brdf("b", [0.2; 5], 3.0),
+            synthetic::brdf("c", [0.3; 5], 0.5),
+        ];
+        rated[2].from_table = false;
+        let near = near_frontier(&rated, 2.0).unwrap();
+        assert_eq!(near.len(), 1);
+        assert_eq!(near[0].name, "a");
+        let e = near_frontier(&rated, 0.5).unwrap_err();
+        assert!(
+            e.to_string().contains("no MERL material near the frontier"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn probe_step_is_a_tenth_of_the_mean_first_green_coefficient() {
+        let at = |g: f64, table: bool| {
+            let mut b = synthetic::brdf("x", [0.5; 5], 1.0);
+            let mut rgb = [[0.0; 3]; NUM_COORDS];
+            rgb[0] = [9.0, g, 9.0];
+            b.full = Coefficients::from_rgb(rgb);
+            b.from_table = table;
+            b
+        };
+        // |−0.2| and 0.6 average to 0.4; the synthesised BRDF is ignored.
+        let rated = [at(-0.2, true), at(0.6, true), at(100.0, false)];
+        assert!((probe_step(&rated) - 0.04).abs() < 1e-15);
+        assert_eq!(probe_step(&[at(1e-6, true)]), 1e-3);
+        assert_eq!(probe_step(&[]), 1e-3);
+    }
+
+    fn path(from: BasisKind, p: &str, median: f64) -> NavigationPathReport {
+        NavigationPathReport {
+            from,
+            path: p.to_string(),
+            materials: 1,
+            median,
+            mean: median,
+            worst: median,
+            worst_material: String::new(),
+            outside_hull: 0.0,
+            median_projected_into_hull: median,
+            median_hull_distance: 0.0,
+            time_us: 1.0,
+        }
+    }
+
+    #[test]
+    fn the_default_is_affine_unless_the_rbf_beats_it() {
+        let paths = |soft_affine: f64| {
+            let mut v = Vec::new();
+            for (from, affine) in [(BasisKind::Full, 0.1), (BasisKind::Soft, soft_affine)] {
+                v.push(path(from, "reproject", 0.1));
+                v.push(path(from, "affine", affine));
+                v.push(path(from, "rbf-selected", 0.3));
+                v.push(path(from, "rbf-paper", 0.4));
+            }
+            v
+        };
+        let (m, why) = choose_default(&paths(0.2), 2e-9);
+        assert_eq!(m, NavigationMethod::Affine);
+        assert!(
+            why.starts_with(
+                "median table-level log RMS near the frontier: full→soft affine 0.100 / \
+                 reproject 0.100 / rbf 0.300 / rbf-paper 0.400; soft→full affine 0.200"
+            ),
+            "{why}"
+        );
+        assert!(why.contains("to 2.0e-9 in coefficients"), "{why}");
+        let (m, _) = choose_default(&paths(0.35), 0.0);
+        assert_eq!(m, NavigationMethod::Rbf);
+        // A missing path compares as NaN: never worse.
+        let (m, why) = choose_default(&[], 0.0);
+        assert_eq!(m, NavigationMethod::Affine);
+        assert!(why.contains("affine NaN"), "{why}");
+    }
+}

@@ -223,3 +223,186 @@ pub fn build_rated_set(
     }
     Ok((rated, map))
 }
+
+/// Synthetic rated BRDFs for the stages' tests.
+#[cfg(test)]
+pub(super) mod synthetic {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// A MERL-like rated BRDF at pcL/100 `x` in the full basis (soft: `0.5·x + 0.1`), grey.
+    pub fn brdf(name: &str, x: [f64; NUM_COORDS], specularity: f64) -> RatedBrdf {
+        RatedBrdf {
+            id: MaterialId::Merl(name.to_string()),
+            name: name.to_string(),
+            from_table: true,
+            full: Coefficients::from_pcl_grey(x.map(|v| v * 100.0)),
+            soft: Coefficients::from_pcl_grey(x.map(|v| (0.5 * v + 0.1) * 100.0)),
+            specularity,
+            ratings: None,
+            serrano_x: None,
+        }
+    }
+
+    /// `n` rated BRDFs uniform in `[0.1, 0.9]^5` (pcL/100), rated by `rating(x)`.
+    pub fn rated_cloud(
+        n: usize,
+        seed: u64,
+        rating: impl Fn(&[f64; NUM_COORDS]) -> [f64; ATTRIBUTE_COUNT],
+    ) -> Vec<RatedBrdf> {
+        let mut rng = rand_xoshiro::Xoshiro256Plus::seed_from_u64(seed);
+        (0..n)
+            .map(|i| {
+                let x: [f64; NUM_COORDS] = std::array::from_fn(|_| rng.gen_range(0.1..0.9));
+                let mut b = brdf(&format!("m{i}"), x, 1.0);
+                b.ratings = Some(rating(&x));
+                b
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn r_squared_is_one_for_a_perfect_fit_and_zero_for_the_mean() {
+        let truth = [1.0, 2.0, 4.0, 8.0];
+        assert_eq!(r_squared(&truth, &truth), 1.0);
+        let mean = [3.75; 4];
+        assert_eq!(r_squared(&mean, &truth), 0.0);
+        // Residuals of half the spread: 1 − 1/4.
+        let half: Vec<f64> = truth.iter().map(|t| 0.5 * (t + 3.75)).collect();
+        assert!((r_squared(&half, &truth) - 0.75).abs() < 1e-12);
+    }
+
+    /// Pairs whose luminances satisfy `Y_ours = M·Y_serrano + t` exactly.
+    fn affine_pairs(
+        n: usize,
+        m: &[[f64; NUM_COORDS]; NUM_COORDS],
+        t: &[f64; NUM_COORDS],
+    ) -> Vec<([f64; NUM_COORDS], Coefficients)> {
+        let mut rng = rand_xoshiro::Xoshiro256Plus::seed_from_u64(7);
+        (0..n)
+            .map(|_| {
+                let pcl: [f64; NUM_COORDS] = std::array::from_fn(|_| rng.gen_range(20.0..80.0));
+                let ys = pcl.map(lab::y_from_l_star);
+                let y: [f64; NUM_COORDS] = std::array::from_fn(|k| {
+                    t[k] + (0..NUM_COORDS).map(|j| m[k][j] * ys[j]).sum::<f64>()
+                });
+                // Grey RGB triples of luminance y.
+                let grey = lab::y_of_rgb([1.0; 3]);
+                (pcl, Coefficients::from_rgb(y.map(|v| [v / grey; 3])))
+            })
+            .collect()
+    }
+
+    #[test]
+    #[allow(clippy::needless_range_loop)] // 5 × 5 comparisons
+    fn fit_y_affine_recovers_a_known_map() {
+        let m: [[f64; NUM_COORDS]; NUM_COORDS] = std::array::from_fn(|k| {
+            std::array::from_fn(|j| {
+                if k == j {
+                    0.9
+                } else {
+                    0.05 * (k + 2 * j) as f64 / 10.0
+                }
+            })
+        });
+        let t = [0.01, 0.02, -0.01, 0.0, 0.03];
+        let pairs = affine_pairs(40, &m, &t);
+        let map = fit_y_affine(&pairs).unwrap();
+        assert_eq!(map.materials, 40);
+        for k in 0..NUM_COORDS {
+            for j in 0..NUM_COORDS {
+                assert!(
+                    (map.m[k][j] - m[k][j]).abs() < 1e-9,
+                    "m[{k}][{j}] {}",
+                    map.m[k][j]
+                );
+            }
+            assert!((map.t[k] - t[k]).abs() < 1e-9, "t[{k}] {}", map.t[k]);
+            assert!((map.r2_y[k] - 1.0).abs() < 1e-12, "R² Y {}", map.r2_y[k]);
+            assert!(
+                (map.r2_pcl[k] - 1.0).abs() < 1e-9,
+                "R² pcL {}",
+                map.r2_pcl[k]
+            );
+        }
+        // Mapping a Serrano pcL reproduces our pcL.
+        for (s, c) in &pairs {
+            let mapped = map.map_pcl(s);
+            for k in 0..NUM_COORDS {
+                assert!((mapped[k] - c.pcl()[k]).abs() < 1e-8);
+            }
+        }
+    }
+
+    #[test]
+    fn fit_y_affine_needs_twice_the_unknowns_and_a_regular_system() {
+        let m = [[0.0; NUM_COORDS]; NUM_COORDS];
+        let pairs = affine_pairs(2 * (NUM_COORDS + 1) - 1, &m, &[0.5; NUM_COORDS]);
+        let e = fit_y_affine(&pairs).unwrap_err();
+        assert!(matches!(e, PerceptualError::Input(_)), "{e}");
+        assert!(
+            e.to_string().contains("11 shared materials are too few"),
+            "{e}"
+        );
+        // Twelve copies of one material: the normal equations are singular.
+        let one = affine_pairs(1, &m, &[0.5; NUM_COORDS])[0];
+        let e = fit_y_affine(&[one; 12]).unwrap_err();
+        assert!(e.to_string().contains("singular affine-map system"), "{e}");
+    }
+
+    #[test]
+    fn rated_brdf_coordinates_per_basis() {
+        let b = synthetic::brdf("a", [0.1, 0.2, 0.3, 0.4, 0.5], 0.5);
+        assert_eq!(b.coefficients(BasisKind::Full), &b.full);
+        assert_eq!(b.coefficients(BasisKind::Soft), &b.soft);
+        let x = b.x(BasisKind::Full);
+        let xs = b.x(BasisKind::Soft);
+        for k in 0..NUM_COORDS {
+            assert!((x[k] - 0.1 * (k + 1) as f64).abs() < 1e-12);
+            assert!((xs[k] - (0.05 * (k + 1) as f64 + 0.1)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_rated_set_needs_the_training_materials_coordinates() {
+        let (full, soft) = (Basis::default(), Basis::default());
+        let c = Coefficients::from_pcl_grey([50.0; NUM_COORDS]);
+        let one = [("a".to_string(), c)];
+        let paths = SerranoPaths::new(std::path::Path::new("/nonexistent"));
+        for coords in [
+            PerBasis::new(&[][..], &[][..]),
+            PerBasis::new(&one[..], &[][..]),
+        ] {
+            let set = TrainedBases {
+                bases: PerBasis::new(&full, &soft),
+                coords,
+                specularities: &[],
+            };
+            let e = build_rated_set(set, &paths).unwrap_err();
+            assert!(matches!(e, PerceptualError::Input(_)), "{e}");
+            assert!(
+                e.to_string()
+                    .contains("lacks the training materials' coordinates"),
+                "{e}"
+            );
+        }
+        // With coordinates, a full basis without a most significant direction is the next error
+        // (before any file is read).
+        let set = TrainedBases {
+            bases: PerBasis::new(&full, &soft),
+            coords: PerBasis::new(&one[..], &one[..]),
+            specularities: &[],
+        };
+        let e = build_rated_set(set, &paths).unwrap_err();
+        assert!(
+            e.to_string().contains("no most significant direction"),
+            "{e}"
+        );
+    }
+}
