@@ -151,12 +151,25 @@ impl std::fmt::Display for Attribute {
     }
 }
 
+/// A name that is no attribute's key, label or alias ([`Attribute`]'s `FromStr`).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown attribute `{name}` (known: {})", known_keys())]
+pub struct ParseAttributeError {
+    /// The name as given.
+    pub name: String,
+}
+
+/// The 14 keys, comma-separated.
+fn known_keys() -> String {
+    let keys: Vec<&str> = Attribute::ALL.iter().map(|a| a.key()).collect();
+    keys.join(", ")
+}
+
 impl std::str::FromStr for Attribute {
-    type Err = String;
+    type Err = ParseAttributeError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Attribute::from_name(s).ok_or_else(|| {
-            let keys: Vec<&str> = Attribute::ALL.iter().map(|a| a.key()).collect();
-            format!("unknown attribute `{s}` (known: {})", keys.join(", "))
+        Attribute::from_name(s).ok_or_else(|| ParseAttributeError {
+            name: s.to_string(),
         })
     }
 }
@@ -187,6 +200,12 @@ mod tests {
             Some(Attribute::ReflectionTint)
         );
         assert!(Attribute::from_name("shiny").is_none());
-        assert!("wobbly".parse::<Attribute>().is_err());
+        let e = "wobbly".parse::<Attribute>().unwrap_err();
+        assert_eq!(e.name, "wobbly");
+        assert_eq!(
+            e.to_string(),
+            "unknown attribute `wobbly` (known: plastic, rubber, metallic, fabric, ceramic, soft, \
+             hard, matte, glossy, bright, rough, refstrng, refsharp, reftint)"
+        );
     }
 }

@@ -5,7 +5,7 @@
 //! [`crate::navigation`]) are **pcL/100**: the 5 L* values of a material's PC coefficients divided by
 //! 100, the input scale of Serrano's networks.
 
-pub use crate::attribute::{ATTRIBUTE_COUNT, Attribute};
+pub use crate::attribute::{ATTRIBUTE_COUNT, Attribute, ParseAttributeError};
 use crate::rbf::{RbfError, RbfNetwork};
 use serde::{Deserialize, Serialize};
 

@@ -20,7 +20,9 @@
 //! assert!(!f.is_specular(&[-0.8, 0.3, 0.0, 0.0, 0.0]));
 //! ```
 
+pub use linfa::ParamGuard;
 use linfa::prelude::*;
+pub use linfa::traits::Fit;
 use linfa_svm::Svm;
 use ndarray::{Array1, Array2};
 use serde::{Deserialize, Serialize};
@@ -28,20 +30,65 @@ use serde::{Deserialize, Serialize};
 /// Why a frontier could not be trained.
 #[derive(Debug, thiserror::Error)]
 pub enum FrontierError {
-    /// Inconsistent or degenerate input.
-    #[error("frontier input: {0}")]
-    Input(String),
-    /// A hyperparameter is out of range.
-    #[error("frontier parameter: {0}")]
-    Parameter(String),
+    /// As many specularities as points are needed.
+    #[error("frontier input: {points} points but {specularities} specularities")]
+    LengthMismatch {
+        /// Points.
+        points: usize,
+        /// Specularities.
+        specularities: usize,
+    },
+    /// A coordinate or a specularity is NaN or infinite.
+    #[error("frontier input: non-finite coordinate or specularity")]
+    NonFinite,
+    /// All points fall on one side of the threshold.
+    #[error("frontier input: need both classes: {specular} of {points} points are specular")]
+    OneClass {
+        /// Points at or above the threshold.
+        specular: usize,
+        /// Points.
+        points: usize,
+    },
+    /// The cross-validation cannot be run (fewer than 2 folds, more folds than points, or as many
+    /// specularities as points missing).
+    #[error(
+        "frontier input: {folds}-fold cross-validation of {points} points / {specularities} \
+         specularities"
+    )]
+    Folds {
+        /// Folds asked for.
+        folds: usize,
+        /// Points.
+        points: usize,
+        /// Specularities.
+        specularities: usize,
+    },
+    /// The kernel ε is not a positive finite number.
+    #[error("frontier parameter: kernel ε must be > 0, got {0}")]
+    KernelEps(f64),
+    /// C is not a positive finite number.
+    #[error("frontier parameter: C must be > 0, got {0}")]
+    C(f64),
+    /// The specularity threshold is NaN or infinite.
+    #[error("frontier parameter: threshold not finite")]
+    Threshold(f64),
+    /// [`select`] was given no ε or no C.
+    #[error("frontier parameter: empty grid")]
+    EmptyGrid,
     /// linfa-svm failed.
     #[error("SVM: {0}")]
-    Svm(String),
+    Svm(#[from] linfa_svm::SvmError),
+    /// linfa's dataset checks failed.
+    #[error("SVM: {0}")]
+    Linfa(#[from] linfa::Error),
 }
 
-/// Hyperparameters of a frontier SVM.
+/// Checked hyperparameters of a frontier SVM: what [`FrontierParams`] gives through
+/// [`ParamGuard::check`], what [`Fit::fit`] takes and what the reports record. Its fields can be
+/// read; outside this crate it is made by checking a [`FrontierParams`] only.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FrontierParams {
+#[non_exhaustive]
+pub struct FrontierValidParams {
     /// ε of the Gaussian kernel `exp(−‖x − x'‖²/ε)` (scikit-learn's γ = 1/ε).
     pub kernel_eps: f64,
     /// Box constraint C (of the specular class when balanced).
@@ -52,37 +99,98 @@ pub struct FrontierParams {
     pub threshold: f64,
 }
 
+/// Hyperparameters of a frontier SVM, unchecked (linfa's shape, as [`crate::rbf::RbfParams`]):
+/// [`FrontierParams`] → [`ParamGuard::check`] → [`FrontierValidParams`] → [`Fit::fit`] →
+/// [`Frontier`]. Serialised as the fields of [`FrontierValidParams`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct FrontierParams(FrontierValidParams);
+
 impl Default for FrontierParams {
     /// ε = 0.1, C = 10, balanced, threshold 0.4.
     fn default() -> Self {
-        FrontierParams {
+        FrontierParams(FrontierValidParams {
             kernel_eps: 0.1,
             c: 10.0,
             balanced: true,
             threshold: softpca_basis::specularity::SPECULARITY_THRESHOLD,
-        }
+        })
     }
 }
 
 impl FrontierParams {
-    /// Checks ranges.
-    pub fn check(&self) -> Result<(), FrontierError> {
-        if !(self.kernel_eps.is_finite() && self.kernel_eps > 0.0) {
-            return Err(FrontierError::Parameter(format!(
-                "kernel ε must be > 0, got {}",
-                self.kernel_eps
+    /// ε of the Gaussian kernel.
+    pub fn kernel_eps(mut self, kernel_eps: f64) -> Self {
+        self.0.kernel_eps = kernel_eps;
+        self
+    }
+    /// Box constraint C.
+    pub fn c(mut self, c: f64) -> Self {
+        self.0.c = c;
+        self
+    }
+    /// Class-balanced C.
+    pub fn balanced(mut self, balanced: bool) -> Self {
+        self.0.balanced = balanced;
+        self
+    }
+    /// Specularity threshold of the labels.
+    pub fn threshold(mut self, threshold: f64) -> Self {
+        self.0.threshold = threshold;
+        self
+    }
+    /// The values as set (not checked).
+    pub fn values(&self) -> &FrontierValidParams {
+        &self.0
+    }
+}
+
+impl From<FrontierValidParams> for FrontierParams {
+    fn from(p: FrontierValidParams) -> Self {
+        FrontierParams(p)
+    }
+}
+
+impl ParamGuard for FrontierParams {
+    type Checked = FrontierValidParams;
+    type Error = FrontierError;
+    fn check_ref(&self) -> Result<&FrontierValidParams, FrontierError> {
+        let p = &self.0;
+        if !(p.kernel_eps.is_finite() && p.kernel_eps > 0.0) {
+            return Err(FrontierError::KernelEps(p.kernel_eps));
+        }
+        if !(p.c.is_finite() && p.c > 0.0) {
+            return Err(FrontierError::C(p.c));
+        }
+        if !p.threshold.is_finite() {
+            return Err(FrontierError::Threshold(p.threshold));
+        }
+        Ok(p)
+    }
+    fn check(self) -> Result<FrontierValidParams, FrontierError> {
+        self.check_ref()?;
+        Ok(self.0)
+    }
+}
+
+/// Trains on a dataset of coordinates (n × 5, pcL/100) and their specularities.
+impl Fit<Array2<f64>, Array1<f64>, FrontierError> for FrontierValidParams {
+    type Object = Frontier;
+    fn fit(&self, ds: &DatasetBase<Array2<f64>, Array1<f64>>) -> Result<Frontier, FrontierError> {
+        let records = ds.records();
+        if records.ncols() != 5 {
+            return Err(FrontierError::Linfa(linfa::Error::MismatchedShapes(
+                records.ncols(),
+                5,
             )));
         }
-        if !(self.c.is_finite() && self.c > 0.0) {
-            return Err(FrontierError::Parameter(format!(
-                "C must be > 0, got {}",
-                self.c
-            )));
-        }
-        if !self.threshold.is_finite() {
-            return Err(FrontierError::Parameter("threshold not finite".into()));
-        }
-        Ok(())
+        let x: Vec<[f64; 5]> = records
+            .rows()
+            .into_iter()
+            .map(|r| std::array::from_fn(|k| r[k]))
+            .collect();
+        let s: Vec<f64> = ds.targets().iter().copied().collect();
+        Frontier::fit_valid(&x, &s, self)
     }
 }
 
@@ -119,36 +227,41 @@ fn labels(spec: &[f64], threshold: f64) -> Vec<bool> {
 }
 
 impl Frontier {
-    /// Trains on coordinates `x` (pcL/100) and their specularities.
+    /// Trains on coordinates `x` (pcL/100) and their specularities: `params` checked, then
+    /// [`Fit::fit`] of the checked parameters without building a dataset.
     pub fn fit(
         x: &[[f64; 5]],
         specularity: &[f64],
         params: &FrontierParams,
     ) -> Result<Frontier, FrontierError> {
-        params.check()?;
+        Frontier::fit_valid(x, specularity, params.check_ref()?)
+    }
+
+    fn fit_valid(
+        x: &[[f64; 5]],
+        specularity: &[f64],
+        params: &FrontierValidParams,
+    ) -> Result<Frontier, FrontierError> {
         if x.len() != specularity.len() {
-            return Err(FrontierError::Input(format!(
-                "{} points but {} specularities",
-                x.len(),
-                specularity.len()
-            )));
+            return Err(FrontierError::LengthMismatch {
+                points: x.len(),
+                specularities: specularity.len(),
+            });
         }
         if x.iter()
             .flatten()
             .chain(specularity)
             .any(|v| !v.is_finite())
         {
-            return Err(FrontierError::Input(
-                "non-finite coordinate or specularity".into(),
-            ));
+            return Err(FrontierError::NonFinite);
         }
         let y = labels(specularity, params.threshold);
         let n_spec = y.iter().filter(|b| **b).count();
         if n_spec == 0 || n_spec == y.len() {
-            return Err(FrontierError::Input(format!(
-                "need both classes: {n_spec} of {} points are specular",
-                y.len()
-            )));
+            return Err(FrontierError::OneClass {
+                specular: n_spec,
+                points: y.len(),
+            });
         }
         let n = y.len() as f64;
         let (c_pos, c_neg) = if params.balanced {
@@ -164,11 +277,10 @@ impl Frontier {
         let svm = Svm::<f64, bool>::params()
             .gaussian_kernel(params.kernel_eps)
             .pos_neg_weights(c_pos, c_neg)
-            .fit(&ds)
-            .map_err(|e| FrontierError::Svm(e.to_string()))?;
+            .fit(&ds)?;
         Ok(Frontier {
             svm,
-            params: params.clone(),
+            params: FrontierParams(params.clone()),
             n_train: x.len(),
             n_specular: n_spec,
         })
@@ -194,7 +306,7 @@ impl Frontier {
         }
     }
 
-    /// Hyperparameters.
+    /// Hyperparameters (checked when it was trained; [`FrontierParams::values`] reads them).
     pub fn params(&self) -> &FrontierParams {
         &self.params
     }
@@ -256,7 +368,7 @@ impl FrontierScores {
 
 /// Scores of a trained frontier on labelled points.
 pub fn evaluate(f: &Frontier, x: &[[f64; 5]], specularity: &[f64]) -> FrontierScores {
-    let t = f.params.threshold;
+    let t = f.params.0.threshold;
     FrontierScores::from_pairs(
         x.iter()
             .zip(specularity)
@@ -268,19 +380,18 @@ pub fn evaluate(f: &Frontier, x: &[[f64; 5]], specularity: &[f64]) -> FrontierSc
 pub fn cross_validate(
     x: &[[f64; 5]],
     specularity: &[f64],
-    params: &FrontierParams,
+    params: &FrontierValidParams,
     folds: usize,
     seed: u64,
 ) -> Result<FrontierScores, FrontierError> {
     use rand::SeedableRng;
     use rand::seq::SliceRandom;
-    params.check()?;
     if x.len() != specularity.len() || folds < 2 || folds > x.len() {
-        return Err(FrontierError::Input(format!(
-            "{folds}-fold cross-validation of {} points / {} specularities",
-            x.len(),
-            specularity.len()
-        )));
+        return Err(FrontierError::Folds {
+            folds,
+            points: x.len(),
+            specularities: specularity.len(),
+        });
     }
     let y = labels(specularity, params.threshold);
     let mut rng = rand_xoshiro::Xoshiro256Plus::seed_from_u64(seed);
@@ -298,7 +409,7 @@ pub fn cross_validate(
         let test: Vec<usize> = (0..y.len()).filter(|&i| fold_of[i] == f).collect();
         let xt: Vec<[f64; 5]> = train.iter().map(|&i| x[i]).collect();
         let st: Vec<f64> = train.iter().map(|&i| specularity[i]).collect();
-        let model = Frontier::fit(&xt, &st, params)?;
+        let model = Frontier::fit_valid(&xt, &st, params)?;
         for &i in &test {
             pairs.push((y[i], model.is_specular(&x[i])));
         }
@@ -310,12 +421,13 @@ pub fn cross_validate(
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrontierGridPoint {
     /// Parameters.
-    pub params: FrontierParams,
+    pub params: FrontierValidParams,
     /// Their cross-validated scores.
     pub scores: FrontierScores,
 }
 
 /// Grid search over kernel ε × C by stratified K-fold balanced accuracy (ties: plain accuracy).
+/// Every grid point is `base` with that ε and C, checked.
 pub fn select(
     x: &[[f64; 5]],
     specularity: &[f64],
@@ -324,24 +436,19 @@ pub fn select(
     cs: &[f64],
     folds: usize,
     seed: u64,
-) -> Result<(FrontierParams, Vec<FrontierGridPoint>), FrontierError> {
+) -> Result<(FrontierValidParams, Vec<FrontierGridPoint>), FrontierError> {
     use rayon::prelude::*;
     let combos: Vec<FrontierParams> = kernel_eps
         .iter()
-        .flat_map(|&e| {
-            cs.iter().map(move |&c| FrontierParams {
-                kernel_eps: e,
-                c,
-                ..base.clone()
-            })
-        })
+        .flat_map(|&e| cs.iter().map(move |&c| base.clone().kernel_eps(e).c(c)))
         .collect();
     if combos.is_empty() {
-        return Err(FrontierError::Parameter("empty grid".into()));
+        return Err(FrontierError::EmptyGrid);
     }
     let points: Vec<FrontierGridPoint> = combos
         .into_par_iter()
         .map(|p| {
+            let p = p.check()?;
             cross_validate(x, specularity, &p, folds, seed)
                 .map(|scores| FrontierGridPoint { params: p, scores })
         })
@@ -354,7 +461,7 @@ pub fn select(
                 .unwrap_or(std::cmp::Ordering::Equal)
         })
         .map(|p| p.params.clone())
-        .ok_or_else(|| FrontierError::Parameter("empty grid".into()))?;
+        .ok_or(FrontierError::EmptyGrid)?;
     Ok((best, points))
 }
 
@@ -384,12 +491,8 @@ mod tests {
         let (x, s) = data(400, 1);
         let diffuse = s.iter().filter(|v| **v < 0.4).count();
         assert!(diffuse > 10 && diffuse < 100, "{diffuse}");
-        let p = FrontierParams {
-            kernel_eps: 0.5,
-            c: 10.0,
-            ..FrontierParams::default()
-        };
-        let cv = cross_validate(&x, &s, &p, 10, 3).unwrap();
+        let p = FrontierParams::default().kernel_eps(0.5).c(10.0);
+        let cv = cross_validate(&x, &s, p.check_ref().unwrap(), 10, 3).unwrap();
         assert!(cv.accuracy > 0.9, "{cv:?}");
         assert!(cv.balanced_accuracy > 0.85, "{cv:?}");
         let f = Frontier::fit(&x, &s, &p).unwrap();
@@ -417,13 +520,81 @@ mod tests {
         let all_spec = vec![1.0; 20];
         assert!(matches!(
             Frontier::fit(&x, &all_spec, &FrontierParams::default()),
-            Err(FrontierError::Input(_))
+            Err(FrontierError::OneClass {
+                specular: 20,
+                points: 20
+            })
         ));
-        let bad = FrontierParams {
-            kernel_eps: 0.0,
-            ..FrontierParams::default()
-        };
-        assert!(Frontier::fit(&x, &[0.0; 20], &bad).is_err());
-        assert!(Frontier::fit(&x[..3], &[0.0; 4], &FrontierParams::default()).is_err());
+        let bad = FrontierParams::default().kernel_eps(0.0);
+        assert!(matches!(
+            Frontier::fit(&x, &[0.0; 20], &bad),
+            Err(FrontierError::KernelEps(0.0))
+        ));
+        let e = Frontier::fit(&x[..3], &[0.0; 4], &FrontierParams::default()).unwrap_err();
+        assert!(matches!(
+            e,
+            FrontierError::LengthMismatch {
+                points: 3,
+                specularities: 4
+            }
+        ));
+        assert_eq!(
+            e.to_string(),
+            "frontier input: 3 points but 4 specularities"
+        );
+        let mut nan = x.clone();
+        nan[2][1] = f64::NAN;
+        assert!(matches!(
+            Frontier::fit(&nan, &[0.0; 20], &FrontierParams::default()),
+            Err(FrontierError::NonFinite)
+        ));
+        let p = FrontierParams::default().check().unwrap();
+        assert!(matches!(
+            cross_validate(&x, &[0.0; 20], &p, 21, 0),
+            Err(FrontierError::Folds { folds: 21, .. })
+        ));
+        assert!(matches!(
+            select(
+                &x,
+                &[0.0; 20],
+                &FrontierParams::default(),
+                &[],
+                &[1.0],
+                2,
+                0
+            ),
+            Err(FrontierError::EmptyGrid)
+        ));
+    }
+
+    #[test]
+    fn params_are_checked_then_fitted_linfa_style() {
+        let e = FrontierParams::default().c(-1.0).check().unwrap_err();
+        assert_eq!(e.to_string(), "frontier parameter: C must be > 0, got -1");
+        assert!(matches!(
+            FrontierParams::default().threshold(f64::NAN).check_ref(),
+            Err(FrontierError::Threshold(t)) if t.is_nan()
+        ));
+        let p = FrontierParams::default().kernel_eps(0.5).balanced(false);
+        let v = p.check_ref().unwrap();
+        assert_eq!((v.kernel_eps, v.c, v.balanced), (0.5, 10.0, false));
+        assert_eq!(p.values(), v);
+        // Serialised as the plain fields (the model files' format).
+        assert_eq!(
+            serde_json::to_string(&p).unwrap(),
+            r#"{"kernel_eps":0.5,"c":10.0,"balanced":false,"threshold":0.4}"#
+        );
+        // The trait path and the slice path train the same SVM.
+        let (x, s) = data(150, 4);
+        let ds = DatasetBase::new(
+            Array2::from_shape_fn((x.len(), 5), |(i, k)| x[i][k]),
+            Array1::from(s.clone()),
+        );
+        let a = v.fit(&ds).unwrap();
+        let b = Frontier::fit(&x, &s, &p).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a.params(), &p);
+        let wide = DatasetBase::new(Array2::zeros((4, 3)), Array1::zeros(4));
+        assert!(matches!(v.fit(&wide), Err(FrontierError::Linfa(_))));
     }
 }

@@ -53,16 +53,24 @@ impl std::fmt::Display for NavigationMethod {
     }
 }
 
+/// A name that is no [`NavigationMethod`] (its `FromStr`).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown navigation method `{name}` (affine, reproject, rbf)")]
+pub struct ParseNavigationMethodError {
+    /// The name, lower-cased.
+    pub name: String,
+}
+
 impl std::str::FromStr for NavigationMethod {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ParseNavigationMethodError;
+    fn from_str(s: &str) -> Result<Self, ParseNavigationMethodError> {
         match s.to_ascii_lowercase().as_str() {
             "affine" | "linear" => Ok(NavigationMethod::Affine),
             "reproject" | "reprojection" | "table" => Ok(NavigationMethod::Reproject),
             "rbf" => Ok(NavigationMethod::Rbf),
-            o => Err(format!(
-                "unknown navigation method `{o}` (affine, reproject, rbf)"
-            )),
+            o => Err(ParseNavigationMethodError {
+                name: o.to_string(),
+            }),
         }
     }
 }
@@ -84,9 +92,17 @@ pub enum NavigationError {
     /// A basis operation failed.
     #[error(transparent)]
     Basis(#[from] BasisError),
-    /// The two bases do not fit together.
-    #[error("navigation: {0}")]
-    Mismatch(String),
+    /// The two bases are tabulated on different grids.
+    #[error("navigation: bases on different grids ({from} vs {to})")]
+    GridMismatch {
+        /// The source basis' grid.
+        from: brdf_core::Grid,
+        /// The target basis' grid.
+        to: brdf_core::Grid,
+    },
+    /// The probe step of [`AffineMap::measure`] is not a positive finite number.
+    #[error("navigation: probe step {0}")]
+    ProbeStep(f64),
     /// The RBF path was asked for but no networks are loaded.
     #[error("navigation: no RBF navigation networks in this model set")]
     NoRbf,
@@ -138,14 +154,13 @@ impl AffineMap {
         probe: f64,
     ) -> Result<AffineMap, NavigationError> {
         if from.grid() != to.grid() {
-            return Err(NavigationError::Mismatch(format!(
-                "bases on different grids ({} vs {})",
-                from.grid(),
-                to.grid()
-            )));
+            return Err(NavigationError::GridMismatch {
+                from: from.grid(),
+                to: to.grid(),
+            });
         }
         if !(probe.is_finite() && probe > 0.0) {
-            return Err(NavigationError::Mismatch(format!("probe step {probe}")));
+            return Err(NavigationError::ProbeStep(probe));
         }
         let zero = Coefficients::from_rgb([[0.0; 3]; NUM_COORDS]);
         let t = *reproject(from, to, &zero)?.rgb();
@@ -337,5 +352,29 @@ impl Navigator<'_> {
             inside_hull: inside,
             moved_into_hull: moved,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_names_parse_and_unknown_ones_are_typed_errors() {
+        for m in [
+            NavigationMethod::Affine,
+            NavigationMethod::Reproject,
+            NavigationMethod::Rbf,
+        ] {
+            assert_eq!(m.to_string().parse::<NavigationMethod>(), Ok(m));
+        }
+        assert_eq!("Linear".parse(), Ok(NavigationMethod::Affine));
+        assert_eq!("TABLE".parse(), Ok(NavigationMethod::Reproject));
+        let e = "Bogus".parse::<NavigationMethod>().unwrap_err();
+        assert_eq!(e.name, "bogus");
+        assert_eq!(
+            e.to_string(),
+            "unknown navigation method `bogus` (affine, reproject, rbf)"
+        );
     }
 }

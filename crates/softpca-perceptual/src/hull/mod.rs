@@ -40,9 +40,41 @@ use serde::{Deserialize, Serialize};
 /// Why a hull could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum HullError {
-    /// Too few points, ragged rows or non-finite coordinates.
-    #[error("convex hull input: {0}")]
-    Input(String),
+    /// No points at all.
+    #[error("convex hull input: no points")]
+    NoPoints,
+    /// The points' dimension is below 2 or above [`quickhull::MAX_DIM`].
+    #[error("convex hull input: dimension {dim} outside 2..={max}")]
+    Dimension {
+        /// Dimension of the first point.
+        dim: usize,
+        /// [`quickhull::MAX_DIM`].
+        max: usize,
+    },
+    /// Fewer than dimension + 1 points.
+    #[error("convex hull input: {points} points cannot span {dim} dimensions")]
+    TooFewPoints {
+        /// Points given.
+        points: usize,
+        /// Their dimension.
+        dim: usize,
+    },
+    /// A point's dimension differs from the first point's.
+    #[error("convex hull input: point {index} has {len} coordinates, expected {dim}")]
+    Ragged {
+        /// The point.
+        index: usize,
+        /// Its coordinates.
+        len: usize,
+        /// The first point's dimension.
+        dim: usize,
+    },
+    /// A point has a NaN or infinite coordinate.
+    #[error("convex hull input: point {index} is not finite")]
+    NonFinite {
+        /// The point.
+        index: usize,
+    },
     /// The points lie in a lower-dimensional affine subspace (within
     /// [`quickhull::RANK_TOL`] of their coordinate range), so they have no full-dimensional hull.
     #[error(
@@ -56,8 +88,18 @@ pub enum HullError {
         affine_dim: usize,
     },
     /// Round-off defeated every joggle (see [`quickhull`]); not seen on real inputs.
-    #[error("convex hull: numerical failure: {0}")]
-    Numerical(String),
+    #[error(
+        "convex hull: numerical failure: no consistent hull after {joggles} joggles up to \
+         {max_joggle:e}: {last}"
+    )]
+    Numerical {
+        /// Joggles tried ([`quickhull::JOGGLE`]).
+        joggles: usize,
+        /// The largest joggle amplitude.
+        max_joggle: f64,
+        /// Why the last one failed.
+        last: quickhull::AttemptError,
+    },
     /// Qhull reported an error (only with the `qhull` feature).
     #[cfg(feature = "qhull")]
     #[error("qhull: {0}")]
@@ -128,32 +170,30 @@ impl ConvexHull {
 
     /// Dimension, row-major coordinates and centroid of valid input.
     fn check_input(points: &[Vec<f64>]) -> Result<(usize, Vec<f64>, Vec<f64>), HullError> {
-        let dim = points
-            .first()
-            .map(Vec::len)
-            .ok_or_else(|| HullError::Input("no points".into()))?;
+        let dim = points.first().map(Vec::len).ok_or(HullError::NoPoints)?;
         if !(2..=quickhull::MAX_DIM).contains(&dim) {
-            return Err(HullError::Input(format!(
-                "dimension {dim} outside 2..={}",
-                quickhull::MAX_DIM
-            )));
+            return Err(HullError::Dimension {
+                dim,
+                max: quickhull::MAX_DIM,
+            });
         }
         if points.len() <= dim {
-            return Err(HullError::Input(format!(
-                "{} points cannot span {dim} dimensions",
-                points.len()
-            )));
+            return Err(HullError::TooFewPoints {
+                points: points.len(),
+                dim,
+            });
         }
         let mut flat = Vec::with_capacity(points.len() * dim);
         for (i, p) in points.iter().enumerate() {
             if p.len() != dim {
-                return Err(HullError::Input(format!(
-                    "point {i} has {} coordinates, expected {dim}",
-                    p.len()
-                )));
+                return Err(HullError::Ragged {
+                    index: i,
+                    len: p.len(),
+                    dim,
+                });
             }
             if p.iter().any(|v| !v.is_finite()) {
-                return Err(HullError::Input(format!("point {i} is not finite")));
+                return Err(HullError::NonFinite { index: i });
             }
             flat.extend_from_slice(p);
         }
@@ -551,13 +591,42 @@ mod tests {
 
     #[test]
     fn degenerate_input_is_an_error_not_a_panic() {
-        assert!(ConvexHull::build(&[]).is_err());
+        assert!(matches!(ConvexHull::build(&[]), Err(HullError::NoPoints)));
         let flat: Vec<Vec<f64>> = (0..20)
             .map(|i| vec![i as f64, 2.0 * i as f64, 0.0])
             .collect();
-        assert!(ConvexHull::build(&flat).is_err());
-        assert!(ConvexHull::build(&[vec![0.0, 0.0], vec![1.0]]).is_err());
-        assert!(ConvexHull::build(&[vec![0.0, f64::NAN], vec![1.0, 0.0], vec![0.0, 1.0]]).is_err());
+        assert!(matches!(
+            ConvexHull::build(&flat),
+            Err(HullError::Degenerate {
+                dim: 3,
+                affine_dim: 1
+            })
+        ));
+        assert!(matches!(
+            ConvexHull::build(&[vec![0.0, 0.0], vec![1.0]]),
+            Err(HullError::TooFewPoints { points: 2, dim: 2 })
+        ));
+        let e = ConvexHull::build(&[vec![0.0, 0.0], vec![1.0], vec![0.0, 1.0]]).unwrap_err();
+        assert!(matches!(
+            e,
+            HullError::Ragged {
+                index: 1,
+                len: 1,
+                dim: 2
+            }
+        ));
+        assert_eq!(
+            e.to_string(),
+            "convex hull input: point 1 has 1 coordinates, expected 2"
+        );
+        assert!(matches!(
+            ConvexHull::build(&[vec![0.0, f64::NAN], vec![1.0, 0.0], vec![0.0, 1.0]]),
+            Err(HullError::NonFinite { index: 0 })
+        ));
+        assert!(matches!(
+            ConvexHull::build(&vec![vec![0.0]; 3]),
+            Err(HullError::Dimension { dim: 1, .. })
+        ));
     }
 
     #[test]

@@ -51,6 +51,41 @@ pub const RANK_TOL: f64 = 1e-9;
 pub const FACET_TOL: f64 = 1e-10;
 /// Joggle amplitude per attempt (relative to the scale).
 pub const JOGGLE: [f64; 3] = [5e-12, 1e-10, 1e-9];
+
+/// Why one joggled attempt failed: round-off broke the facet graph or the refit (the next, larger
+/// joggle usually succeeds; [`HullError::Numerical`] carries the last one).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum AttemptError {
+    /// A facet of the initial simplex holds a vertex that is not in the simplex (internal).
+    #[error("initial simplex")]
+    InitialSimplex,
+    /// A new facet's vertices are affinely dependent after joggling.
+    #[error("degenerate joggled facet {0:?}")]
+    DegenerateFacet(Vec<u32>),
+    /// A horizon neighbour does not link back to the visible facet.
+    #[error("horizon facet does not point back")]
+    HorizonFacet,
+    /// The cone of new facets has an odd number of ridges.
+    #[error("odd number of cone ridges")]
+    OddConeRidges,
+    /// A cone ridge was found in more than two new facets.
+    #[error("cone ridge shared by more than two facets")]
+    RidgeSharedByMore,
+    /// A cone ridge has no partner.
+    #[error("cone ridge not shared by exactly two facets")]
+    RidgeUnpaired,
+    /// A point lies outside a facet wider than a sliver after the refit.
+    #[error("a point lies {violation:e} (relative) outside a facet of width {width:e}")]
+    PointOutside {
+        /// Relative violation.
+        violation: f64,
+        /// Relative width of the facet.
+        width: f64,
+    },
+    /// The refit kept no more facets than the dimension.
+    #[error("only {0} facets survived the refit")]
+    TooFewFacets(usize),
+}
 /// Distance above a facet (joggled, relative) from which a point sees it.
 pub const VISIBLE_EPS: f64 = 1e-15;
 /// Facets whose unperturbed vertices are affinely dependent within this width are dropped.
@@ -144,40 +179,39 @@ fn attempts<Dm: Dim>(
     scale: f64,
 ) -> Result<Facets, HullError> {
     let d = dm.get();
-    let mut last = String::new();
-    for (attempt, &amp) in JOGGLE.iter().enumerate() {
+    let attempt = |attempt: usize| -> Result<Facets, AttemptError> {
+        let amp = JOGGLE[attempt];
         let z = joggle(y, amp, 0x5eed_0000 + attempt as u64);
-        let raw = match quickhull(&z, n, dm, simplex) {
-            Ok(f) => f,
-            Err(e) => {
-                last = e;
-                continue;
-            }
-        };
-        let rr = refit(y, n, dm, simplex, &raw, amp);
-        match rr {
-            Ok((normals, offsets, vertices)) => {
-                // Back to the caller's frame: n·(x − m)/s ≤ b  ⇔  n·x ≤ s·b + n·m.
-                let offsets = offsets
-                    .iter()
-                    .zip(normals.chunks_exact(d))
-                    .map(|(b, nr)| scale * b + dot(nr, centre))
-                    .collect();
-                return Ok(Facets {
-                    normals,
-                    offsets,
-                    vertices,
-                    attempts: attempt + 1,
-                });
-            }
+        let raw = quickhull(&z, n, dm, simplex)?;
+        let (normals, offsets, vertices) = refit(y, n, dm, simplex, &raw, amp)?;
+        // Back to the caller's frame: n·(x − m)/s ≤ b  ⇔  n·x ≤ s·b + n·m.
+        let offsets = offsets
+            .iter()
+            .zip(normals.chunks_exact(d))
+            .map(|(b, nr)| scale * b + dot(nr, centre))
+            .collect();
+        Ok(Facets {
+            normals,
+            offsets,
+            vertices,
+            attempts: attempt + 1,
+        })
+    };
+    let mut last = match attempt(0) {
+        Ok(f) => return Ok(f),
+        Err(e) => e,
+    };
+    for i in 1..JOGGLE.len() {
+        match attempt(i) {
+            Ok(f) => return Ok(f),
             Err(e) => last = e,
         }
     }
-    Err(HullError::Numerical(format!(
-        "no consistent hull after {} joggles up to {:e}: {last}",
-        JOGGLE.len(),
-        JOGGLE[JOGGLE.len() - 1]
-    )))
+    Err(HullError::Numerical {
+        joggles: JOGGLE.len(),
+        max_joggle: JOGGLE[JOGGLE.len() - 1],
+        last,
+    })
 }
 
 /// `Σ a_k·b_k` in index order (the same floating-point operations at every length; lengths 4–6
@@ -378,7 +412,12 @@ const PAIRED: u32 = 1 << 31;
 
 /// Quickhull on the joggled points `z` from the given initial simplex. Errors (a message) when the
 /// facet structure comes out inconsistent.
-fn quickhull<Dm: Dim>(z: &[f64], n: usize, dm: Dm, simplex: &[usize]) -> Result<RawFacets, String> {
+fn quickhull<Dm: Dim>(
+    z: &[f64],
+    n: usize,
+    dm: Dm,
+    simplex: &[usize],
+) -> Result<RawFacets, AttemptError> {
     let d = dm.get();
     let mut qh = Qh::new(z, n, dm, simplex)?;
     qh.run()?;
@@ -428,7 +467,7 @@ struct Qh<'a, Dm: Dim> {
 }
 
 impl<'a, Dm: Dim> Qh<'a, Dm> {
-    fn new(z: &'a [f64], n: usize, dm: Dm, simplex: &[usize]) -> Result<Self, String> {
+    fn new(z: &'a [f64], n: usize, dm: Dm, simplex: &[usize]) -> Result<Self, AttemptError> {
         let d = dm.get();
         let mut interior = vec![0.0; d];
         for &s in simplex {
@@ -476,7 +515,7 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
                 let j = simplex
                     .iter()
                     .position(|&s| s == v)
-                    .ok_or("initial simplex")?;
+                    .ok_or(AttemptError::InitialSimplex)?;
                 qh.neigh[ids[i] * d + k] = ids[j] as u32;
             }
         }
@@ -505,7 +544,7 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
         &mut self,
         vs: &[u32],
         pencil: Option<(usize, usize, u32)>,
-    ) -> Result<usize, String> {
+    ) -> Result<usize, AttemptError> {
         let d = self.dm.get();
         let mut nrm = std::mem::take(&mut self.scratch);
         let mut b = f64::NAN;
@@ -542,7 +581,7 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
             let (off, width) = hyperplane(self.z, self.dm, vs, &mut nrm, &mut self.q);
             if width == 0.0 {
                 self.scratch = nrm;
-                return Err(format!("degenerate joggled facet {vs:?}"));
+                return Err(AttemptError::DegenerateFacet(vs.to_vec()));
             }
             b = off;
         }
@@ -651,7 +690,7 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
         }
     }
 
-    fn run(&mut self) -> Result<(), String> {
+    fn run(&mut self) -> Result<(), AttemptError> {
         let d = self.dm.get();
         // Facets with outside points, with their `seq` (a slot reused since is another facet).
         let mut pending: Vec<(usize, u32)> = (0..self.alive.len())
@@ -740,7 +779,7 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
                     }
                 });
                 if back == d {
-                    return Err("horizon facet does not point back".into());
+                    return Err(AttemptError::HorizonFacet);
                 }
                 self.neigh[nb * d + back] = f as u32;
                 new_facets.push(f);
@@ -751,7 +790,7 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
             // minus the two left out), equal keys are then compared vertex by vertex.
             let ridges = new_facets.len() * (d - 1);
             if !ridges.is_multiple_of(2) {
-                return Err("odd number of cone ridges".into());
+                return Err(AttemptError::OddConeRidges);
             }
             entries.clear();
             hashes.clear();
@@ -795,7 +834,7 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
                         };
                         if same {
                             if t & PAIRED != 0 {
-                                return Err("cone ridge shared by more than two facets".into());
+                                return Err(AttemptError::RidgeSharedByMore);
                             }
                             table[slot] = t | PAIRED;
                             self.neigh[fo * d + ko] = f as u32;
@@ -808,7 +847,7 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
                 }
             }
             if paired != entries.len() {
-                return Err("cone ridge not shared by exactly two facets".into());
+                return Err(AttemptError::RidgeUnpaired);
             }
             // Reassign the outside points of the visible facets.
             orphans.clear();
@@ -845,7 +884,7 @@ fn refit<Dm: Dim>(
     simplex: &[usize],
     raw: &RawFacets,
     joggle: f64,
-) -> Result<Refit, String> {
+) -> Result<Refit, AttemptError> {
     let d = dm.get();
     let mut interior = vec![0.0; d];
     for &s in simplex {
@@ -941,10 +980,10 @@ fn refit<Dm: Dim>(
         }
         if worst[f] > tol {
             if cand_w[f] >= SLIVER_WIDTH {
-                return Err(format!(
-                    "a point lies {:e} (relative) outside a facet of width {:e}",
-                    worst[f], cand_w[f]
-                ));
+                return Err(AttemptError::PointOutside {
+                    violation: worst[f],
+                    width: cand_w[f],
+                });
             }
             continue;
         }
@@ -956,7 +995,7 @@ fn refit<Dm: Dim>(
     }
     let m = offsets.len();
     if m <= d {
-        return Err(format!("only {m} facets survived the refit"));
+        return Err(AttemptError::TooFewFacets(m));
     }
     // Merge facets with the same hyperplane (union-find over a sweep sorted by the first normal
     // component).

@@ -95,7 +95,7 @@ pub(super) fn train_attributes(
     let split: Vec<RbfNetwork> = net.split_outputs();
     let nets: [RbfNetwork; ATTRIBUTE_COUNT] = split
         .try_into()
-        .map_err(|_| PerceptualError::Input("network split gave the wrong count".into()))?;
+        .map_err(|v: Vec<RbfNetwork>| PerceptualError::AttributeNetworkCount { got: v.len() })?;
     Ok((
         AttributeNetworks::new(nets)?,
         AttributeReport {

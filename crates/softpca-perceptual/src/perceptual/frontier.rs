@@ -5,7 +5,9 @@ use super::error::PerceptualError;
 use super::params::PerceptualParams;
 use super::rated::RatedBrdf;
 use super::report::FrontierReport;
-use crate::frontier::{self, Frontier, FrontierParams};
+use crate::frontier::{self, Fit, Frontier, FrontierParams};
+use linfa::DatasetBase;
+use ndarray::{Array1, Array2};
 use softpca_basis::basis::{Basis, BasisKind, Coefficients, NUM_COORDS};
 use softpca_basis::specularity;
 use std::time::Instant;
@@ -47,10 +49,7 @@ pub(super) fn train_frontier(
 ) -> Result<(Frontier, FrontierReport), PerceptualError> {
     let x: Vec<[f64; 5]> = rated.iter().map(|r| r.x(kind)).collect();
     let s: Vec<f64> = rated.iter().map(|r| r.specularity).collect();
-    let base = FrontierParams {
-        balanced: params.frontier_balanced,
-        ..FrontierParams::default()
-    };
+    let base = FrontierParams::default().balanced(params.frontier_balanced);
     let (best, grid) = frontier::select(
         &x,
         &s,
@@ -65,8 +64,12 @@ pub(super) fn train_frontier(
         .find(|g| g.params == best)
         .map(|g| g.scores.clone())
         .unwrap_or_default();
+    let ds = DatasetBase::new(
+        Array2::from_shape_fn((x.len(), 5), |(i, k)| x[i][k]),
+        Array1::from(s),
+    );
     let t0 = Instant::now();
-    let f = Frontier::fit(&x, &s, &best)?;
+    let f = best.fit(&ds)?;
     let train_seconds = t0.elapsed().as_secs_f64();
     let pts = edited_points(rated, kind, params.edited_points, params.seed ^ 0x5eed);
     let edited = exact_agreement(&f, basis, &pts);
@@ -102,7 +105,7 @@ pub(super) struct ExactAgreement {
 /// Compares `f`'s verdicts on `pts` with their exact specularity in `basis` (points whose exact
 /// specularity is undefined are skipped).
 pub(super) fn exact_agreement(f: &Frontier, basis: &Basis, pts: &[Coefficients]) -> ExactAgreement {
-    let thr = f.params().threshold;
+    let thr = f.params().values().threshold;
     let (mut disagree, mut spec, mut n) = (0usize, 0usize, 0usize);
     for c in pts {
         let Some(exact) = specularity::specularity_from_coefficients(basis, c) else {

@@ -110,9 +110,7 @@ pub(super) fn near_frontier(
         .filter(|r| r.from_table && r.specularity < threshold)
         .collect();
     if near.is_empty() {
-        return Err(PerceptualError::Input(
-            "no MERL material near the frontier".into(),
-        ));
+        return Err(PerceptualError::NoMaterialNearFrontier { threshold });
     }
     Ok(near)
 }
@@ -362,6 +360,13 @@ mod tests {
         assert_eq!(near.len(), 1);
         assert_eq!(near[0].name, "a");
         let e = near_frontier(&rated, 0.5).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                PerceptualError::NoMaterialNearFrontier { threshold: 0.5 }
+            ),
+            "{e}"
+        );
         assert!(
             e.to_string().contains("no MERL material near the frontier"),
             "{e}"

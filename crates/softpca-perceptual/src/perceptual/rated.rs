@@ -101,10 +101,10 @@ pub fn fit_y_affine(
     pairs: &[([f64; NUM_COORDS], Coefficients)],
 ) -> Result<YAffineMap, PerceptualError> {
     if pairs.len() < 2 * (NUM_COORDS + 1) {
-        return Err(PerceptualError::Input(format!(
-            "{} shared materials are too few for the affine map",
-            pairs.len()
-        )));
+        return Err(PerceptualError::TooFewSharedMaterials {
+            found: pairs.len(),
+            needed: 2 * (NUM_COORDS + 1),
+        });
     }
     let n = pairs.len();
     let x = nalgebra::DMatrix::from_fn(n, NUM_COORDS + 1, |i, j| {
@@ -115,9 +115,7 @@ pub fn fit_y_affine(
         }
     });
     let xtx = x.transpose() * &x;
-    let chol = xtx
-        .cholesky()
-        .ok_or_else(|| PerceptualError::Input("singular affine-map system".into()))?;
+    let chol = xtx.cholesky().ok_or(PerceptualError::SingularAffineMap)?;
     let mut m = [[0.0; NUM_COORDS]; NUM_COORDS];
     let mut t = [0.0; NUM_COORDS];
     let mut r2_y = [0.0; NUM_COORDS];
@@ -152,13 +150,17 @@ pub fn build_rated_set(
     paths: &SerranoPaths,
 ) -> Result<(Vec<RatedBrdf>, YAffineMap), PerceptualError> {
     if set.coords.full.is_empty() || set.coords.full.len() != set.coords.soft.len() {
-        return Err(PerceptualError::Input(
-            "the model set's report lacks the training materials' coordinates".into(),
-        ));
+        return Err(PerceptualError::MissingCoordinates {
+            full: set.coords.full.len(),
+            soft: set.coords.soft.len(),
+        });
     }
-    let msd = set.bases.full.meta().most_significant.ok_or_else(|| {
-        PerceptualError::Input("full basis has no most significant direction".into())
-    })?;
+    let msd = set
+        .bases
+        .full
+        .meta()
+        .most_significant
+        .ok_or(PerceptualError::NoMostSignificantDirection)?;
     let training = serrano::load_training_matrix(&paths.training_matrix())?;
     let projections = serrano::load_projections(&paths.projections())?;
     let names: Vec<String> = set.coords.full.iter().map(|(n, _)| n.clone()).collect();
@@ -178,7 +180,9 @@ pub fn build_rated_set(
             .iter()
             .find(|(n, _)| n == name)
             .map(|(_, s)| *s)
-            .ok_or_else(|| PerceptualError::Input(format!("no specularity for {name}")))?;
+            .ok_or_else(|| PerceptualError::NoSpecularity {
+                material: name.clone(),
+            })?;
         let id = MaterialId::Merl(serrano::normalise_name(name));
         let sp = serrano_of(name);
         if let Some(p) = sp {
@@ -203,8 +207,12 @@ pub fn build_rated_set(
         .map(|p| {
             let full = Coefficients::from_pcl_grey(map.map_pcl(&p.pcl));
             let table = set.bases.full.reconstruct(&full);
-            let specularity = specularity::specularity(&table, &msd)
-                .map_err(|e| PerceptualError::Input(format!("{}: {e}", p.name)))?;
+            let specularity = specularity::specularity(&table, &msd).map_err(|source| {
+                PerceptualError::Specularity {
+                    material: p.name.clone(),
+                    source,
+                }
+            })?;
             let soft = set.bases.soft.project(&table)?;
             Ok(RatedBrdf {
                 ratings: rating_of(&p.id),
@@ -345,7 +353,16 @@ mod tests {
         let m = [[0.0; NUM_COORDS]; NUM_COORDS];
         let pairs = affine_pairs(2 * (NUM_COORDS + 1) - 1, &m, &[0.5; NUM_COORDS]);
         let e = fit_y_affine(&pairs).unwrap_err();
-        assert!(matches!(e, PerceptualError::Input(_)), "{e}");
+        assert!(
+            matches!(
+                e,
+                PerceptualError::TooFewSharedMaterials {
+                    found: 11,
+                    needed: 12
+                }
+            ),
+            "{e}"
+        );
         assert!(
             e.to_string().contains("11 shared materials are too few"),
             "{e}"
@@ -353,6 +370,7 @@ mod tests {
         // Twelve copies of one material: the normal equations are singular.
         let one = affine_pairs(1, &m, &[0.5; NUM_COORDS])[0];
         let e = fit_y_affine(&[one; 12]).unwrap_err();
+        assert!(matches!(e, PerceptualError::SingularAffineMap), "{e}");
         assert!(e.to_string().contains("singular affine-map system"), "{e}");
     }
 
@@ -375,9 +393,9 @@ mod tests {
         let c = Coefficients::from_pcl_grey([50.0; NUM_COORDS]);
         let one = [("a".to_string(), c)];
         let paths = SerranoPaths::new(std::path::Path::new("/nonexistent"));
-        for coords in [
-            PerBasis::new(&[][..], &[][..]),
-            PerBasis::new(&one[..], &[][..]),
+        for (coords, n) in [
+            (PerBasis::new(&[][..], &[][..]), (0, 0)),
+            (PerBasis::new(&one[..], &[][..]), (1, 0)),
         ] {
             let set = TrainedBases {
                 bases: PerBasis::new(&full, &soft),
@@ -385,7 +403,10 @@ mod tests {
                 specularities: &[],
             };
             let e = build_rated_set(set, &paths).unwrap_err();
-            assert!(matches!(e, PerceptualError::Input(_)), "{e}");
+            let PerceptualError::MissingCoordinates { full: f, soft: s } = e else {
+                panic!("{e}");
+            };
+            assert_eq!((f, s), n);
             assert!(
                 e.to_string()
                     .contains("lacks the training materials' coordinates"),

@@ -1,7 +1,7 @@
 //! What the perceptual stage measured ([`PerceptualReport`]) and its text summary.
 
 use super::rated::YAffineMap;
-use crate::frontier::{FrontierGridPoint, FrontierParams, FrontierScores};
+use crate::frontier::{FrontierGridPoint, FrontierScores, FrontierValidParams};
 use crate::navigation::{Landing, NavigationMethod};
 use crate::rbf::ValidationScores;
 use serde::{Deserialize, Serialize};
@@ -38,7 +38,7 @@ pub struct FrontierReport {
     /// The basis.
     pub basis: BasisKind,
     /// Chosen parameters.
-    pub params: FrontierParams,
+    pub params: FrontierValidParams,
     /// Stratified K-fold scores of the chosen parameters.
     pub kfold: FrontierScores,
     /// Every grid point.
