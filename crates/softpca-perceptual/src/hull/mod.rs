@@ -6,7 +6,7 @@
 //! tolerance strategy) and kept as its facet hyperplanes: unit outward normals `a_i` and offsets
 //! `b_i`, one per distinct hyperplane, so membership is `max_i (a_i·x − b_i) ≤ tol`. On points in
 //! general position (the training sets) the facets are the simplicial facets Qhull's triangulated
-//! output (`Qt`) gives; with the optional cargo feature `qhull`, [`ConvexHull::build_qhull`] builds
+//! output (`Qt`) gives; with the optional cargo feature `qhull`, `ConvexHull::build_qhull` builds
 //! the same type with Qhull itself, for comparison (it needs libclang to build).
 //!
 //! Two ways back into the hull for a point outside it:
@@ -33,81 +33,12 @@
 
 #[cfg(test)]
 mod brute_force_tests;
+mod error;
 pub mod quickhull;
 
-use serde::{Deserialize, Serialize};
+pub use error::HullError;
 
-/// Why a hull could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum HullError {
-    /// No points at all.
-    #[error("convex hull input: no points")]
-    NoPoints,
-    /// The points' dimension is below 2 or above [`quickhull::MAX_DIM`].
-    #[error("convex hull input: dimension {dim} outside 2..={max}")]
-    Dimension {
-        /// Dimension of the first point.
-        dim: usize,
-        /// [`quickhull::MAX_DIM`].
-        max: usize,
-    },
-    /// Fewer than dimension + 1 points.
-    #[error("convex hull input: {points} points cannot span {dim} dimensions")]
-    TooFewPoints {
-        /// Points given.
-        points: usize,
-        /// Their dimension.
-        dim: usize,
-    },
-    /// A point's dimension differs from the first point's.
-    #[error("convex hull input: point {index} has {len} coordinates, expected {dim}")]
-    Ragged {
-        /// The point.
-        index: usize,
-        /// Its coordinates.
-        len: usize,
-        /// The first point's dimension.
-        dim: usize,
-    },
-    /// A point has a NaN or infinite coordinate.
-    #[error("convex hull input: point {index} is not finite")]
-    NonFinite {
-        /// The point.
-        index: usize,
-    },
-    /// The points lie in a lower-dimensional affine subspace (within
-    /// [`quickhull::RANK_TOL`] of their coordinate range), so they have no full-dimensional hull.
-    #[error(
-        "convex hull: the points span only a {affine_dim}-dimensional affine subspace of \
-         {dim}-D space (a {dim}-D hull needs full dimension)"
-    )]
-    Degenerate {
-        /// Dimension of the points.
-        dim: usize,
-        /// Dimension of the affine subspace they span.
-        affine_dim: usize,
-    },
-    /// Round-off defeated every joggle (see [`quickhull`]); not seen on real inputs.
-    #[error(
-        "convex hull: numerical failure: no consistent hull after {joggles} joggles up to \
-         {max_joggle:e}: {last}"
-    )]
-    Numerical {
-        /// Joggles tried ([`quickhull::JOGGLE`]).
-        joggles: usize,
-        /// The largest joggle amplitude.
-        max_joggle: f64,
-        /// Why the last one failed.
-        last: quickhull::AttemptError,
-    },
-    /// Qhull reported an error (only with the `qhull` feature).
-    #[cfg(feature = "qhull")]
-    #[error("qhull: {0}")]
-    Qhull(String),
-    /// The deserialised hull is inconsistent.
-    #[error("convex hull: {0}")]
-    Corrupt(String),
-}
+use serde::{Deserialize, Serialize};
 
 /// A convex polytope `{x : A·x ≤ b}` from the hull of a point set.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
