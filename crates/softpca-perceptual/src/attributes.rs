@@ -58,7 +58,7 @@ impl AttributeNetworks {
         &self.nets[a.index()]
     }
 
-    /// One attribute at `x` (pcL/100). Not clamped: a network may leave [0,1] outside its data.
+    /// One attribute at `x` (pcL/100). Not clamped: a network may leave \[0,1\] outside its data.
     pub fn predict_one(&self, a: Attribute, x: &[f64; 5]) -> f64 {
         self.nets[a.index()].predict_scalar(x)
     }

@@ -2,7 +2,7 @@
 //!
 //! - [`load_rbf_models`]: their 14 trained attribute networks (`serrano2016_rbf_models.json`);
 //! - [`load_rbf_reference`]: their networks' outputs on some training inputs (`rbf_reference_values.json`);
-//! - [`load_training_matrix`]: the 346 rated BRDFs × (14 attribute means in [0,1], pcL/100)
+//! - [`load_training_matrix`]: the 346 rated BRDFs × (14 attribute means in \[0,1\], pcL/100)
 //!   (`serrano2016_training_matrix.csv`);
 //! - [`load_projections`]: pcL of all 400 rated BRDFs (`serrano2016_projections_Lab_L.csv`);
 //! - [`load_raw_surveys`]: the raw crowd answers (`serrano2016_raw_surveys.json`).
@@ -104,7 +104,7 @@ pub struct RbfReferenceCase {
     pub x: [f64; 5],
     /// Serrano's network outputs, [`Attribute::ALL`] order.
     pub outputs: [f64; ATTRIBUTE_COUNT],
-    /// The training targets (attribute means in [0,1]), [`Attribute::ALL`] order.
+    /// The training targets (attribute means in \[0,1\]), [`Attribute::ALL`] order.
     pub targets: [f64; ATTRIBUTE_COUNT],
 }
 
@@ -171,7 +171,7 @@ pub struct TrainingRow {
     pub matlab_name: String,
     /// Which BRDF this is.
     pub id: MaterialId,
-    /// The 14 attribute means after outlier removal, rescaled to [0,1] as (mean−1)/4.
+    /// The 14 attribute means after outlier removal, rescaled to \[0,1\] as (mean−1)/4.
     pub attributes: [f64; ATTRIBUTE_COUNT],
     /// Serrano's 5 coordinates, pcL/100.
     pub x: [f64; 5],

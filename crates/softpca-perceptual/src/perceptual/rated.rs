@@ -37,7 +37,7 @@ pub struct RatedBrdf {
     pub soft: Coefficients,
     /// Specularity (of the table; of the full reconstruction for synthesised BRDFs).
     pub specularity: f64,
-    /// Serrano's 14 attribute means in [0,1], when the BRDF is in the training matrix.
+    /// Serrano's 14 attribute means in \[0,1\], when the BRDF is in the training matrix.
     pub ratings: Option<[f64; ATTRIBUTE_COUNT]>,
     /// Serrano's pcL/100 (when published).
     pub serrano_x: Option<[f64; NUM_COORDS]>,
