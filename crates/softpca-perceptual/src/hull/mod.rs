@@ -6,7 +6,7 @@
 //! tolerance strategy) and kept as its facet hyperplanes: unit outward normals `a_i` and offsets
 //! `b_i`, one per distinct hyperplane, so membership is `max_i (a_i·x − b_i) ≤ tol`. On points in
 //! general position (the training sets) the facets are the simplicial facets Qhull's triangulated
-//! output (`Qt`) gives; with the optional cargo feature `qhull`, [`ConvexHull::build_qhull`] builds
+//! output (`Qt`) gives; with the optional cargo feature `qhull`, `ConvexHull::build_qhull` builds
 //! the same type with Qhull itself, for comparison (it needs libclang to build).
 //!
 //! Two ways back into the hull for a point outside it:
@@ -21,7 +21,7 @@
 //!   (one pass over the facets), optionally a margin inside.
 //!
 //! ```
-//! use softpca::hull::ConvexHull;
+//! use softpca_perceptual::hull::ConvexHull;
 //! // The unit cube's corners in 3-D.
 //! let pts: Vec<Vec<f64>> = (0..8).map(|i| (0..3).map(|d| ((i >> d) & 1) as f64).collect()).collect();
 //! let h = ConvexHull::build(&pts).unwrap();
@@ -33,39 +33,12 @@
 
 #[cfg(test)]
 mod brute_force_tests;
+mod error;
 pub mod quickhull;
 
-use serde::{Deserialize, Serialize};
+pub use error::HullError;
 
-/// Why a hull could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum HullError {
-    /// Too few points, ragged rows or non-finite coordinates.
-    #[error("convex hull input: {0}")]
-    Input(String),
-    /// The points lie in a lower-dimensional affine subspace (within
-    /// [`quickhull::RANK_TOL`] of their coordinate range), so they have no full-dimensional hull.
-    #[error(
-        "convex hull: the points span only a {affine_dim}-dimensional affine subspace of \
-         {dim}-D space (a {dim}-D hull needs full dimension)"
-    )]
-    Degenerate {
-        /// Dimension of the points.
-        dim: usize,
-        /// Dimension of the affine subspace they span.
-        affine_dim: usize,
-    },
-    /// Round-off defeated every joggle (see [`quickhull`]); not seen on real inputs.
-    #[error("convex hull: numerical failure: {0}")]
-    Numerical(String),
-    /// Qhull reported an error (only with the `qhull` feature).
-    #[cfg(feature = "qhull")]
-    #[error("qhull: {0}")]
-    Qhull(String),
-    /// The deserialised hull is inconsistent.
-    #[error("convex hull: {0}")]
-    Corrupt(String),
-}
+use serde::{Deserialize, Serialize};
 
 /// A convex polytope `{x : A·x ≤ b}` from the hull of a point set.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -128,32 +101,30 @@ impl ConvexHull {
 
     /// Dimension, row-major coordinates and centroid of valid input.
     fn check_input(points: &[Vec<f64>]) -> Result<(usize, Vec<f64>, Vec<f64>), HullError> {
-        let dim = points
-            .first()
-            .map(Vec::len)
-            .ok_or_else(|| HullError::Input("no points".into()))?;
+        let dim = points.first().map(Vec::len).ok_or(HullError::NoPoints)?;
         if !(2..=quickhull::MAX_DIM).contains(&dim) {
-            return Err(HullError::Input(format!(
-                "dimension {dim} outside 2..={}",
-                quickhull::MAX_DIM
-            )));
+            return Err(HullError::Dimension {
+                dim,
+                max: quickhull::MAX_DIM,
+            });
         }
         if points.len() <= dim {
-            return Err(HullError::Input(format!(
-                "{} points cannot span {dim} dimensions",
-                points.len()
-            )));
+            return Err(HullError::TooFewPoints {
+                points: points.len(),
+                dim,
+            });
         }
         let mut flat = Vec::with_capacity(points.len() * dim);
         for (i, p) in points.iter().enumerate() {
             if p.len() != dim {
-                return Err(HullError::Input(format!(
-                    "point {i} has {} coordinates, expected {dim}",
-                    p.len()
-                )));
+                return Err(HullError::Ragged {
+                    index: i,
+                    len: p.len(),
+                    dim,
+                });
             }
             if p.iter().any(|v| !v.is_finite()) {
-                return Err(HullError::Input(format!("point {i} is not finite")));
+                return Err(HullError::NonFinite { index: i });
             }
             flat.extend_from_slice(p);
         }
@@ -551,13 +522,42 @@ mod tests {
 
     #[test]
     fn degenerate_input_is_an_error_not_a_panic() {
-        assert!(ConvexHull::build(&[]).is_err());
+        assert!(matches!(ConvexHull::build(&[]), Err(HullError::NoPoints)));
         let flat: Vec<Vec<f64>> = (0..20)
             .map(|i| vec![i as f64, 2.0 * i as f64, 0.0])
             .collect();
-        assert!(ConvexHull::build(&flat).is_err());
-        assert!(ConvexHull::build(&[vec![0.0, 0.0], vec![1.0]]).is_err());
-        assert!(ConvexHull::build(&[vec![0.0, f64::NAN], vec![1.0, 0.0], vec![0.0, 1.0]]).is_err());
+        assert!(matches!(
+            ConvexHull::build(&flat),
+            Err(HullError::Degenerate {
+                dim: 3,
+                affine_dim: 1
+            })
+        ));
+        assert!(matches!(
+            ConvexHull::build(&[vec![0.0, 0.0], vec![1.0]]),
+            Err(HullError::TooFewPoints { points: 2, dim: 2 })
+        ));
+        let e = ConvexHull::build(&[vec![0.0, 0.0], vec![1.0], vec![0.0, 1.0]]).unwrap_err();
+        assert!(matches!(
+            e,
+            HullError::Ragged {
+                index: 1,
+                len: 1,
+                dim: 2
+            }
+        ));
+        assert_eq!(
+            e.to_string(),
+            "convex hull input: point 1 has 1 coordinates, expected 2"
+        );
+        assert!(matches!(
+            ConvexHull::build(&[vec![0.0, f64::NAN], vec![1.0, 0.0], vec![0.0, 1.0]]),
+            Err(HullError::NonFinite { index: 0 })
+        ));
+        assert!(matches!(
+            ConvexHull::build(&vec![vec![0.0]; 3]),
+            Err(HullError::Dimension { dim: 1, .. })
+        ));
     }
 
     #[test]
