@@ -82,7 +82,7 @@ pub trait CellSource: Sync {
     /// [`crate::sampling::cell_digest`], the default); a cached sampling distribution is checked
     /// against it.
     fn digest(&self) -> u64 {
-        crate::sampling::cell_digest(self)
+        cells_digest(self)
     }
 
     /// Nearest-cell value at Rusinkiewicz angles (the reference reader's cell); 0 where invalid.
@@ -118,8 +118,37 @@ impl CellSource for BrdfTable {
     }
 
     fn digest(&self) -> u64 {
-        crate::sampling::table_digest(self)
+        values_digest(self.grid, self.values().iter().copied())
     }
+}
+
+/// The digest of a [`CellSource`]'s cells as a table would hold them (channel-major, invalid
+/// cells as [`INVALID_VALUE`] in every channel): [`CellSource::digest`]'s default.
+pub fn cells_digest<S: CellSource + ?Sized>(source: &S) -> u64 {
+    let g = source.grid();
+    let n = g.cell_count();
+    let values = (0..3).flat_map(|c| {
+        (0..n).map(move |flat| source.cell_value(flat).map_or(INVALID_VALUE, |v| v[c]))
+    });
+    values_digest(g, values)
+}
+
+/// FNV-1a over a grid's dimensions and channel-major values taken two at a time (the last one
+/// paired with 0 when their number is odd).
+fn values_digest(g: Grid, mut values: impl Iterator<Item = f32>) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut mix = |v: u64| {
+        h ^= v;
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    };
+    mix(g.theta_h_res as u64);
+    mix(g.theta_d_res as u64);
+    mix(g.phi_d_res as u64);
+    while let Some(a) = values.next() {
+        let b = values.next().map_or(0, |v| v.to_bits() as u64);
+        mix(a.to_bits() as u64 | (b << 32));
+    }
+    h
 }
 
 /// Trilinear interpolation in (√θh, θd, φd) bin space between cell sample points (lower

@@ -89,7 +89,6 @@ pub use source::SourceSampler;
 pub mod rng;
 
 use crate::merl::Grid;
-use crate::merl::INVALID_VALUE;
 use crate::table::{BrdfTable, CellSource};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -433,39 +432,16 @@ fn unitize(v: DVec3) -> Option<DVec3> {
 }
 
 /// A 64-bit digest of a table's grid and values (FNV-1a over the value bits), used to check that a
-/// cached distribution belongs to a table.
+/// cached distribution belongs to a table ([`CellSource::digest`] of the table).
 pub fn table_digest(table: &BrdfTable) -> u64 {
-    digest_values(table.grid(), table.values().iter().copied())
+    table.digest()
 }
 
 /// [`table_digest`] of a [`CellSource`]: the digest of the table holding its cell values
 /// (channel-major, invalid cells as the table's invalid marker in every channel, as
 /// [`BrdfTable::set_cell`] stores them).
 pub fn cell_digest<S: CellSource + ?Sized>(source: &S) -> u64 {
-    let g = source.grid();
-    let n = g.cell_count();
-    let values = (0..3).flat_map(|c| {
-        (0..n).map(move |flat| source.cell_value(flat).map_or(INVALID_VALUE, |v| v[c]))
-    });
-    digest_values(g, values)
-}
-
-/// FNV-1a over a grid's dimensions and channel-major values taken two at a time.
-fn digest_values(g: Grid, values: impl Iterator<Item = f32>) -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    let mut mix = |v: u64| {
-        h ^= v;
-        h = h.wrapping_mul(0x0000_0100_0000_01B3);
-    };
-    mix(g.theta_h_res as u64);
-    mix(g.theta_d_res as u64);
-    mix(g.phi_d_res as u64);
-    let mut values = values;
-    while let Some(a) = values.next() {
-        let b = values.next().map_or(0, |v| v.to_bits() as u64);
-        mix(a.to_bits() as u64 | (b << 32));
-    }
-    h
+    crate::table::cells_digest(source)
 }
 
 /// (sin, cos) of `j·π/n` for `j = 0..=n`.

@@ -37,7 +37,7 @@ pub enum SetupError {
     Model(#[from] crate::models::ModelError),
     /// Perceptual training failed.
     #[error(transparent)]
-    Perceptual(#[from] softpca_perceptual::perceptual::PerceptualError),
+    Perceptual(Box<softpca_perceptual::perceptual::PerceptualError>),
     /// The model file holds the bases only (no attribute networks, frontiers or hulls).
     #[error("model file {} has no attribute networks, frontiers or hulls", .0.display())]
     NoPerceptual(PathBuf),
@@ -228,4 +228,11 @@ fn finish(mut set: ModelSet, path: PathBuf, trained: bool) -> Result<Models, Set
         path,
         trained,
     })
+}
+
+impl From<softpca_perceptual::perceptual::PerceptualError> for SetupError {
+    /// Boxed: the perceptual stage's errors carry enough detail to make every result large.
+    fn from(e: softpca_perceptual::perceptual::PerceptualError) -> Self {
+        SetupError::Perceptual(Box::new(e))
+    }
 }

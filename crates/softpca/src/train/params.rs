@@ -181,7 +181,7 @@ pub enum TrainError {
     Model(#[from] ModelError),
     /// The perceptual stage failed.
     #[error(transparent)]
-    Perceptual(#[from] softpca_perceptual::perceptual::PerceptualError),
+    Perceptual(Box<softpca_perceptual::perceptual::PerceptualError>),
     /// A table's specularity could not be measured.
     #[error("{name}: {source}")]
     Specularity {
@@ -204,4 +204,11 @@ pub enum NoTables {
         /// The folder.
         dir: PathBuf,
     },
+}
+
+impl From<softpca_perceptual::perceptual::PerceptualError> for TrainError {
+    /// Boxed: the perceptual stage's errors carry enough detail to make every result large.
+    fn from(e: softpca_perceptual::perceptual::PerceptualError) -> Self {
+        TrainError::Perceptual(Box::new(e))
+    }
 }
