@@ -1,7 +1,7 @@
 //! A PCA basis of log-mapped BRDF tables (data README steps 1–5; paper §3.1).
 //!
 //! Parameters → checked → fit → model with `project`/`reconstruct`, as linfa does ([`BasisParams`] →
-//! [`ParamGuard::check`] → [`BasisValidParams::fit`] → [`Basis`]):
+//! [`BasisParams::check`] → [`BasisValidParams::fit`] → [`Basis`]):
 //!
 //! 1. common valid mask of the training tables;
 //! 2. cosine map `c = clip(cos θi·cos θo, 0.01, 1)` multiplied into the data;
@@ -59,5 +59,7 @@ pub use kind::{
 };
 pub use meta::{BasisMeta, GramPrecision, MedianRule, SignReference};
 pub use model::{Basis, BasisArrays, ROW_NONE, RowArrays};
-pub use params::{BasisParams, BasisValidParams, ParamGuard};
+#[cfg(feature = "train")]
+pub use params::ParamGuard;
+pub use params::{BasisParams, BasisValidParams};
 pub use reconstruct::{LogResidual, residual_channel_value};

@@ -1,14 +1,15 @@
-//! Parameters of a basis, in linfa's style: [`BasisParams`] (a builder) → [`ParamGuard::check`] →
+//! Parameters of a basis, in linfa's style: [`BasisParams`] (a builder) → [`BasisParams::check`] (linfa's `ParamGuard`) →
 //! [`BasisValidParams`] (checked, read-only) → `fit` (in `fit.rs`) → [`super::Basis`].
 
 use super::error::BasisError;
 use super::kind::{BasisKind, DEFAULT_COMPONENTS, DEFAULT_ETA, NUM_COORDS};
 use super::meta::{GramPrecision, MedianRule};
 use crate::mapping::CellAngleRule;
+#[cfg(feature = "train")]
 pub use linfa::ParamGuard;
 use serde::{Deserialize, Serialize};
 
-/// Parameters of a basis that passed [`ParamGuard::check`]: what a basis is fitted with.
+/// Parameters of a basis that passed [`BasisParams::check`]: what a basis is fitted with.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BasisValidParams {
     pub(super) kind: BasisKind,
@@ -52,7 +53,7 @@ impl BasisValidParams {
 }
 
 /// Parameters of a basis, set one by one from [`BasisParams::new`] (or [`Default`]: a full basis of
-/// [`DEFAULT_COMPONENTS`] components, η = [`DEFAULT_ETA`]) and checked by [`ParamGuard::check`].
+/// [`DEFAULT_COMPONENTS`] components, η = [`DEFAULT_ETA`]) and checked by [`BasisParams::check`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BasisParams(BasisValidParams);
 
@@ -107,17 +108,9 @@ impl BasisParams {
         self
     }
 
-    /// [`ParamGuard::check`], callable without importing the trait.
-    pub fn check(self) -> Result<BasisValidParams, BasisError> {
-        ParamGuard::check(self)
-    }
-}
-
-impl ParamGuard for BasisParams {
-    type Checked = BasisValidParams;
-    type Error = BasisError;
-
-    fn check_ref(&self) -> Result<&BasisValidParams, BasisError> {
+    /// Checks the values (at least [`NUM_COORDS`] components, η finite and ≥ 0): linfa's
+    /// `ParamGuard::check_ref`, callable without the trait (and without the `train` feature).
+    pub fn check_ref(&self) -> Result<&BasisValidParams, BasisError> {
         let p = &self.0;
         if p.components < NUM_COORDS {
             return Err(BasisError::TooFewComponents(p.components));
@@ -128,9 +121,25 @@ impl ParamGuard for BasisParams {
         Ok(p)
     }
 
-    fn check(self) -> Result<BasisValidParams, BasisError> {
+    /// [`BasisParams::check_ref`], consuming: the valid parameters to fit with.
+    pub fn check(self) -> Result<BasisValidParams, BasisError> {
         self.check_ref()?;
         Ok(self.0)
+    }
+}
+
+/// linfa's parameter guard (feature `train`), the same checks as the inherent methods.
+#[cfg(feature = "train")]
+impl ParamGuard for BasisParams {
+    type Checked = BasisValidParams;
+    type Error = BasisError;
+
+    fn check_ref(&self) -> Result<&BasisValidParams, BasisError> {
+        BasisParams::check_ref(self)
+    }
+
+    fn check(self) -> Result<BasisValidParams, BasisError> {
+        BasisParams::check(self)
     }
 }
 

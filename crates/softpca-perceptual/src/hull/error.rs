@@ -1,5 +1,6 @@
 //! Why a hull could not be built.
 
+#[cfg(feature = "train")]
 use crate::hull::quickhull::error::AttemptError;
 
 /// Why a hull could not be built.
@@ -8,12 +9,12 @@ pub enum HullError {
     /// No points at all.
     #[error("convex hull input: no points")]
     NoPoints,
-    /// The points' dimension is below 2 or above [`quickhull::MAX_DIM`](crate::hull::quickhull::MAX_DIM).
+    /// The points' dimension is below 2 or above `quickhull::MAX_DIM`.
     #[error("convex hull input: dimension {dim} outside 2..={max}")]
     Dimension {
         /// Dimension of the first point.
         dim: usize,
-        /// [`quickhull::MAX_DIM`](crate::hull::quickhull::MAX_DIM).
+        /// `quickhull::MAX_DIM`.
         max: usize,
     },
     /// Fewer than dimension + 1 points.
@@ -41,7 +42,7 @@ pub enum HullError {
         index: usize,
     },
     /// The points lie in a lower-dimensional affine subspace (within
-    /// [`quickhull::RANK_TOL`](crate::hull::quickhull::RANK_TOL) of their coordinate range), so they have no full-dimensional hull.
+    /// `quickhull::RANK_TOL` of their coordinate range), so they have no full-dimensional hull.
     #[error(
         "convex hull: the points span only a {affine_dim}-dimensional affine subspace of \
          {dim}-D space (a {dim}-D hull needs full dimension)"
@@ -52,13 +53,14 @@ pub enum HullError {
         /// Dimension of the affine subspace they span.
         affine_dim: usize,
     },
-    /// Round-off defeated every joggle (see [`quickhull`](crate::hull::quickhull)); not seen on real inputs.
+    /// Round-off defeated every joggle (see `hull::quickhull`); not seen on real inputs.
+    #[cfg(feature = "train")]
     #[error(
         "convex hull: numerical failure: no consistent hull after {joggles} joggles up to \
          {max_joggle:e}: {last}"
     )]
     Numerical {
-        /// Joggles tried ([`quickhull::JOGGLE`](crate::hull::quickhull::JOGGLE)).
+        /// Joggles tried (`quickhull::JOGGLE`).
         joggles: usize,
         /// The largest joggle amplitude.
         max_joggle: f64,

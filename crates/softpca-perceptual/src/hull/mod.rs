@@ -32,8 +32,10 @@
 //! ```
 
 #[cfg(test)]
+#[cfg(feature = "train")]
 mod brute_force_tests;
 mod error;
+#[cfg(feature = "train")]
 pub mod quickhull;
 
 pub use error::HullError;
@@ -76,9 +78,10 @@ pub struct Projection {
 
 impl ConvexHull {
     /// Default membership tolerance. Every input point satisfies every facet within
-    /// [`quickhull::FACET_TOL`] times the coordinate range (≈ 1e-10 on the training sets).
+    /// `quickhull::FACET_TOL` times the coordinate range (≈ 1e-10 on the training sets).
     pub const TOLERANCE: f64 = 1e-9;
 
+    #[cfg(feature = "train")]
     /// Builds the hull of `points` (all rows the same dimension ≥ 2, at least dim + 1 points,
     /// full-dimensional; duplicates and points on facets are fine).
     pub fn build(points: &[Vec<f64>]) -> Result<ConvexHull, HullError> {
@@ -99,6 +102,7 @@ impl ConvexHull {
         Ok(hull)
     }
 
+    #[cfg(feature = "train")]
     /// Dimension, row-major coordinates and centroid of valid input.
     fn check_input(points: &[Vec<f64>]) -> Result<(usize, Vec<f64>, Vec<f64>), HullError> {
         let dim = points.first().map(Vec::len).ok_or(HullError::NoPoints)?;
@@ -177,6 +181,7 @@ impl ConvexHull {
         Ok(hull)
     }
 
+    #[cfg(feature = "train")]
     /// Builds from 5-D points.
     pub fn build5(points: &[[f64; 5]]) -> Result<ConvexHull, HullError> {
         let v: Vec<Vec<f64>> = points.iter().map(|p| p.to_vec()).collect();
@@ -449,6 +454,7 @@ impl ConvexHull {
 }
 
 #[cfg(test)]
+#[cfg(feature = "train")]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};

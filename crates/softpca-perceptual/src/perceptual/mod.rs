@@ -28,16 +28,22 @@
 //! - `report.rs`: what was measured ([`PerceptualReport`], [`PerceptualReport::to_text`]);
 //! - `params.rs`, `error.rs`: [`PerceptualParams`], [`PerceptualError`].
 
+#[cfg(feature = "train")]
 mod attributes;
 mod error;
+#[cfg(feature = "train")]
 mod frontier;
+#[cfg(feature = "train")]
 mod hulls;
+#[cfg(feature = "train")]
 mod navigation;
+#[cfg(feature = "train")]
 mod params;
 mod rated;
 mod report;
 
 pub use error::PerceptualError;
+#[cfg(feature = "train")]
 pub use params::PerceptualParams;
 pub use rated::{RatedBrdf, TrainedBases, YAffineMap, build_rated_set, fit_y_affine};
 pub use report::{
@@ -49,9 +55,13 @@ use crate::attributes::{AttributeModels, AttributeNetworks};
 use crate::frontier::Frontier;
 use crate::hull::ConvexHull;
 use crate::navigation::NavigationModels;
+#[cfg(feature = "train")]
 use crate::serrano::SerranoPaths;
 use serde::{Deserialize, Serialize};
-use softpca_basis::basis::{BasisKind, PerBasis};
+use softpca_basis::basis::BasisKind;
+#[cfg(feature = "train")]
+use softpca_basis::basis::PerBasis;
+#[cfg(feature = "train")]
 use std::time::Instant;
 
 /// Everything trained on top of the bases (stored in the model set).
@@ -133,7 +143,8 @@ pub enum PerceptualStage {
     Navigation,
 }
 
-/// Runs the whole stage (see the module docs).
+/// Runs the whole stage (see the module docs). Needs the `train` feature.
+#[cfg(feature = "train")]
 pub fn train_perceptual(
     set: TrainedBases<'_>,
     paths: &SerranoPaths,

@@ -22,6 +22,7 @@ pub enum RbfError {
     #[error("RBF least squares: {0}")]
     Solve(String),
     /// An error from linfa.
+    #[cfg(feature = "train")]
     #[error(transparent)]
     Linfa(#[from] linfa::Error),
 }

@@ -30,19 +30,28 @@
 //! `selection.rs` (validation scores, hold-out, K-fold, grid search), `nan_serde.rs`, `error.rs`.
 
 mod error;
+#[cfg(feature = "train")]
 mod fit;
 pub mod nan_serde;
 mod network;
+mod scores;
+#[cfg(feature = "train")]
 mod selection;
 #[cfg(test)]
+#[cfg(feature = "train")]
 mod tests;
 
 pub use error::RbfError;
+#[cfg(feature = "train")]
 pub use fit::{RbfParams, RbfValidParams, kmeans_centres};
+#[cfg(feature = "train")]
 pub use linfa::ParamGuard;
+#[cfg(feature = "train")]
 pub use linfa::traits::Fit;
 pub use network::{RbfNetwork, beta_from_sigma};
+pub use scores::ValidationScores;
+#[cfg(feature = "train")]
 pub use selection::{
-    GridPoint, Selection, SelectionGrid, Split, ValidationScores, evaluate, holdout_splits, k_fold,
-    kfold_splits, repeated_holdout, select,
+    GridPoint, Selection, SelectionGrid, Split, evaluate, holdout_splits, k_fold, kfold_splits,
+    repeated_holdout, select,
 };

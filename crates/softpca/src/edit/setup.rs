@@ -7,11 +7,12 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{EditError, EditModels};
-use crate::models::{ModelSet, cached_model_path};
-use crate::train::{
-    ModelOrigin, TrainParams, TrainProgress, TrainingReport, TrainingSource, cache_key,
-    model_origin, train_cached,
-};
+use crate::models::ModelSet;
+#[cfg(feature = "train")]
+use crate::models::cached_model_path;
+use crate::train::{ModelOrigin, TrainParams, TrainingReport, TrainingSource, model_origin};
+#[cfg(feature = "train")]
+use crate::train::{TrainProgress, cache_key, train_cached};
 use brdf_core::Grid;
 use softpca_perceptual::perceptual::PerceptualModels;
 use softpca_perceptual::serrano::SerranoPaths;
@@ -178,6 +179,7 @@ impl Models {
         Err(SetupError::Missing { grid, dir })
     }
 
+    #[cfg(feature = "train")]
     /// Find the models for `req` in the cache by the key of its inputs, or (when
     /// [`ModelRequest::allow_training`]) train and cache them. Progress of loading or training
     /// arrives as [`TrainProgress`].

@@ -17,12 +17,15 @@ pub use report::{
 pub use source::{describe, load_training_tables, merl_files, source_fingerprint};
 
 use crate::models::ModelSet;
-use crate::models::cache::{CacheKey, CacheLock, cached_model_path};
+use crate::models::cache::CacheKey;
+#[cfg(feature = "train")]
+use crate::models::cache::{CacheLock, cached_model_path};
 use brdf_core::BrdfTable;
 use rayon::prelude::*;
 use softpca_basis::basis::{Basis, BasisKind, Coefficients};
 use softpca_basis::serrano_coords::{self, SerranoReference};
 use softpca_basis::specularity;
+#[cfg(feature = "train")]
 use std::path::{Path, PathBuf};
 
 /// Train both bases on named tables (one grid).
@@ -224,6 +227,7 @@ pub fn model_origin(
     }
 }
 
+#[cfg(feature = "train")]
 /// Load the set for `source`/`params` from the cache, or train it and store it there. Returns the
 /// set, its file and whether it came from the cache.
 pub fn train_cached(
@@ -267,6 +271,7 @@ pub fn train_cached(
     Ok((set, path, false))
 }
 
+#[cfg(feature = "train")]
 /// The hook of the training pipeline ([`train_cached`]): when the set has no
 /// perceptual models yet and Serrano's files sit next to the projections file named in `params`
 /// (`serrano2016/` of the data folder), trains them with the default [`PerceptualParams`](softpca_perceptual::perceptual::PerceptualParams) and
