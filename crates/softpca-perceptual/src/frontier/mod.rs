@@ -27,12 +27,12 @@ mod tests;
 #[cfg(feature = "train")]
 mod train;
 
+#[cfg(feature = "train")]
+pub use linfa::traits::Fit;
 use serde::{Deserialize, Serialize};
 pub use svm::SvmModel;
 #[cfg(feature = "train")]
 pub use train::{ParamGuard, cross_validate, select};
-#[cfg(feature = "train")]
-pub use linfa::traits::Fit;
 
 /// Why a frontier could not be trained.
 #[derive(Debug, thiserror::Error)]

@@ -2,8 +2,8 @@
 //! stratified cross-validation and the grid search over ε × C.
 
 use super::{
-    Frontier, FrontierError, FrontierGridPoint, FrontierParams, FrontierScores, FrontierValidParams,
-    SvmModel,
+    Frontier, FrontierError, FrontierGridPoint, FrontierParams, FrontierScores,
+    FrontierValidParams, SvmModel,
 };
 pub use linfa::ParamGuard;
 use linfa::prelude::*;
