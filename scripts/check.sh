@@ -23,6 +23,12 @@ cargo clippy -p softpca-perceptual -p softpca -p softpca-tests --all-targets --r
 echo "== docs: every library's documentation without warnings"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --release
 
+echo "== public API against the committed listing (api/; after a deliberate change: bash scripts/api-listing.sh --write)"
+bash scripts/api-listing.sh
+
+echo "== the libraries without the training stack (feature train off)"
+cargo clippy -p softpca -p softpca-edit --no-default-features --all-targets --release -- -D warnings
+
 echo "== a renderer's crate outside the workspace, using softpca by path (examples/renderer-consumer)"
 cargo build --release --locked --manifest-path examples/renderer-consumer/Cargo.toml --target-dir "${CARGO_TARGET_DIR:-target}"
 
