@@ -8,7 +8,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use softpca::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeNetworks};
-use softpca::basis::{BasisKind, Coefficients};
+use softpca::basis::{BasisKind, Coefficients, PerBasis};
 use softpca::hull::ConvexHull;
 use softpca::models::ModelSet;
 use softpca::navigation::{self, Landing, NavigationMethod, Navigator};
@@ -153,7 +153,7 @@ fn frontiers_separate_diffuse_from_specular() {
     let Some(l) = models() else { return };
     let per = perceptual(l);
     for kind in [BasisKind::Full, BasisKind::Soft] {
-        let f = per.frontier(kind);
+        let f = &per.frontier[kind];
         let (mut ok, mut n) = (0, 0);
         for r in per.rated.iter().filter(|r| r.from_table) {
             n += 1;
@@ -176,7 +176,7 @@ fn hulls_contain_every_training_point_and_exclude_a_far_one() {
     let Some(l) = models() else { return };
     let per = perceptual(l);
     for kind in [BasisKind::Full, BasisKind::Soft] {
-        let h = per.hull(kind);
+        let h = &per.hull[kind];
         let mut n = 0;
         for r in per.rated.iter().filter(|r| r.ratings.is_some()) {
             assert!(
@@ -201,11 +201,9 @@ fn navigation_of_a_diffuse_material_lands_near_its_own_projection() {
     let per = perceptual(l);
     let set = &l.set;
     let nav = Navigator {
-        full: &set.full,
-        soft: &set.soft,
+        bases: PerBasis::new(&set.full, &set.soft),
         models: &per.navigation,
-        hull_full: Some(&per.hull_full),
-        hull_soft: Some(&per.hull_soft),
+        hulls: PerBasis::new(Some(&per.hull.full), Some(&per.hull.soft)),
     };
     for name in ["white-fabric", "beige-fabric", "blue-fabric"] {
         let r = per.rated.iter().find(|r| r.name == name).unwrap();
@@ -276,8 +274,8 @@ fn perceptual_models_survive_the_model_file() {
         serde_json::to_value(per).unwrap()
     );
     assert_eq!(bp.attributes, per.attributes);
-    assert_eq!(bp.hull_full, per.hull_full);
-    assert_eq!(bp.frontier_soft, per.frontier_soft);
+    assert_eq!(bp.hull.full, per.hull.full);
+    assert_eq!(bp.frontier.soft, per.frontier.soft);
     let x = [0.2, -0.3, 0.1, 0.05, -0.1];
     for kind in [BasisKind::Full, BasisKind::Soft] {
         assert_eq!(
@@ -285,8 +283,8 @@ fn perceptual_models_survive_the_model_file() {
             per.networks(kind).predict(&x)
         );
         assert_eq!(
-            bp.frontier(kind).decision(&x),
-            per.frontier(kind).decision(&x)
+            bp.frontier[kind].decision(&x),
+            per.frontier[kind].decision(&x)
         );
     }
     let c = Coefficients::from_pcl_grey([30.0, -20.0, 10.0, 5.0, 3.0]);

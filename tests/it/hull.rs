@@ -144,7 +144,7 @@ fn hulls_of_the_training_sets_are_exact() {
     let Some(p) = perceptual() else { return };
     for kind in [BasisKind::Full, BasisKind::Soft] {
         let pts = training_points(p, kind);
-        let h = p.hull(kind);
+        let h = &p.hull[kind];
         assert_eq!(h.point_count(), pts.len());
         // The stored hull is what building gives now (deterministic).
         let again = ConvexHull::build5(&pts).unwrap();
@@ -207,7 +207,7 @@ fn hull_membership_agrees_with_a_linear_program() {
     const SAMPLES: usize = 100_000;
     for kind in [BasisKind::Full, BasisKind::Soft] {
         let pts = training_points(p, kind);
-        let h = p.hull(kind);
+        let h = &p.hull[kind];
         let c = h.centroid().to_vec();
         let mut lo = [f64::INFINITY; D];
         let mut hi = [f64::NEG_INFINITY; D];
@@ -294,7 +294,7 @@ fn hulls_match_qhull_on_the_training_sets() {
     let Some(p) = perceptual() else { return };
     for kind in [BasisKind::Full, BasisKind::Soft] {
         let pts = training_points(p, kind);
-        let ours = p.hull(kind);
+        let ours = &p.hull[kind];
         let rows: Vec<Vec<f64>> = pts.iter().map(|x| x.to_vec()).collect();
         let qh = ConvexHull::build_qhull(&rows).unwrap();
         let planes = |h: &ConvexHull| -> Vec<(Vec<f64>, f64)> {

@@ -221,14 +221,14 @@ impl EditModels {
         };
         let mut fx = BasisExtras::from_models(
             p.attributes.full.clone(),
-            &p.hull_full,
-            Some(p.frontier_full.clone()),
+            &p.hull.full,
+            Some(p.frontier.full.clone()),
         )?;
         fx.points = points(BasisKind::Full);
         let mut sx = BasisExtras::from_models(
             p.attributes.soft.clone(),
-            &p.hull_soft,
-            Some(p.frontier_soft.clone()),
+            &p.hull.soft,
+            Some(p.frontier.soft.clone()),
         )?;
         sx.points = points(BasisKind::Soft);
         EditModels::new(full, soft, &fx, &sx)

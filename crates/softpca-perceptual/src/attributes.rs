@@ -105,15 +105,6 @@ impl AttributeNetworks {
     }
 }
 
-/// The attribute networks of both bases.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct AttributeModels {
-    /// Networks on full-basis coordinates.
-    pub full: AttributeNetworks,
-    /// Networks on soft-basis coordinates.
-    pub soft: AttributeNetworks,
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -28,7 +28,7 @@ use crate::hull::ConvexHull;
 use crate::rbf::RbfNetwork;
 use brdf_core::BrdfTable;
 use serde::{Deserialize, Serialize};
-use softpca_basis::basis::{Basis, BasisError, BasisKind, Coefficients, NUM_COORDS};
+use softpca_basis::basis::{Basis, BasisError, BasisKind, Coefficients, NUM_COORDS, PerBasis};
 
 /// Which navigation path to use.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -288,16 +288,12 @@ pub struct Navigated {
 /// The bases, navigation models and (optionally) the target hulls, borrowed together.
 #[derive(Clone, Copy, Debug)]
 pub struct Navigator<'a> {
-    /// Full basis.
-    pub full: &'a Basis,
-    /// Soft basis.
-    pub soft: &'a Basis,
+    /// The two bases.
+    pub bases: PerBasis<&'a Basis>,
     /// Navigation models.
     pub models: &'a NavigationModels,
-    /// Hull of the full basis' training coordinates (pcL/100).
-    pub hull_full: Option<&'a ConvexHull>,
-    /// Hull of the soft basis' training coordinates (pcL/100).
-    pub hull_soft: Option<&'a ConvexHull>,
+    /// The hull of each basis' training coordinates (pcL/100), where a landing is bounded.
+    pub hulls: PerBasis<Option<&'a ConvexHull>>,
 }
 
 impl Navigator<'_> {
@@ -319,10 +315,8 @@ impl Navigator<'_> {
         method: NavigationMethod,
         landing: Landing,
     ) -> Result<Navigated, NavigationError> {
-        let (src, dst, to, hull) = match from {
-            BasisKind::Full => (self.full, self.soft, BasisKind::Soft, self.hull_soft),
-            BasisKind::Soft => (self.soft, self.full, BasisKind::Full, self.hull_full),
-        };
+        let to = from.other();
+        let (src, dst, hull) = (self.bases[from], self.bases[to], self.hulls[to]);
         let mut out = match method {
             NavigationMethod::Affine => self.models.affine.from(from).apply(c),
             NavigationMethod::Reproject => reproject(src, dst, c)?,

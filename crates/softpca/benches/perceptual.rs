@@ -67,7 +67,7 @@ fn benches(c: &mut Criterion) {
         g.bench_function(format!("hull_build_{kind}"), |b| {
             b.iter(|| black_box(ConvexHull::build5(black_box(&pts)).unwrap()))
         });
-        let hull = p.hull(kind);
+        let hull = &p.hull[kind];
         g.bench_function(format!("hull_contains_{kind}"), |b| {
             b.iter(|| black_box(hull.contains(black_box(&x), ConvexHull::TOLERANCE)))
         });
@@ -77,11 +77,11 @@ fn benches(c: &mut Criterion) {
         });
         let all: Vec<[f64; 5]> = p.rated.iter().map(|r| r.x(kind)).collect();
         let spec: Vec<f64> = p.rated.iter().map(|r| r.specularity).collect();
-        let fparams = p.frontier(kind).params().clone();
+        let fparams = p.frontier[kind].params().clone();
         g.bench_function(format!("svm_train_{kind}"), |b| {
             b.iter(|| black_box(Frontier::fit(black_box(&all), &spec, &fparams).unwrap()))
         });
-        let f = p.frontier(kind);
+        let f = &p.frontier[kind];
         g.bench_function(format!("svm_predict_{kind}"), |b| {
             b.iter(|| black_box(f.is_specular(black_box(&x))))
         });

@@ -87,8 +87,8 @@ pub fn run(args: Args) -> Result<()> {
     let kind = args.basis.kind();
     let x = args.pcl.map(|v| v / 100.0);
     let values = p.networks(kind).predict(&x);
-    let verdict = p.frontier(kind).verdict(&x);
-    let hull = p.hull(kind);
+    let verdict = p.frontier[kind].verdict(&x);
+    let hull = &p.hull[kind];
     let violation = hull.max_violation(&x);
     let coeffs = Coefficients::from_pcl_grey(args.pcl);
     let spec = softpca::specularity::specularity_from_coefficients(set.basis(kind), &coeffs);
@@ -159,10 +159,10 @@ pub fn inspect_summary(
         BasisKind::Soft => xs,
     };
     let values = p.networks(active).predict(&xa);
-    let vf = p.frontier(BasisKind::Full).verdict(&xf);
-    let vs = p.frontier(BasisKind::Soft).verdict(&xs);
+    let vf = p.frontier[BasisKind::Full].verdict(&xf);
+    let vs = p.frontier[BasisKind::Soft].verdict(&xs);
     let inside =
-        |k: BasisKind, x: &[f64; 5]| p.hull(k).contains(x, softpca::hull::ConvexHull::TOLERANCE);
+        |k: BasisKind, x: &[f64; 5]| p.hull[k].contains(x, softpca::hull::ConvexHull::TOLERANCE);
     let attrs: serde_json::Map<String, serde_json::Value> = Attribute::ALL
         .iter()
         .map(|a| (a.key().to_string(), serde_json::json!(values[a.index()])))

@@ -159,12 +159,12 @@ pub fn run(args: Args) -> Result<()> {
         h_by_basis.push(median(h));
     }
     let hull_build_ms = h_by_basis.iter().copied().fold(0.0, f64::max);
-    let fparams: FrontierParams = ready.perceptual.frontier_full.params().clone();
+    let fparams: FrontierParams = ready.perceptual.frontier.full.params().clone();
     let mut st = Vec::new();
     for _ in 0..3 {
         st.push(time_ms(|| Frontier::fit(&pts, &spec, &fparams)).0);
     }
-    let fr = &ready.perceptual.frontier_full;
+    let fr = &ready.perceptual.frontier.full;
     let mut sp = Vec::new();
     for _ in 0..n {
         let t = Instant::now();

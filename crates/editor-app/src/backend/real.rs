@@ -54,7 +54,7 @@ pub fn load_models(
     .map_err(|e| format!("assembling the editing models: {e}"))?;
     let views = ViewModels {
         nets: PerBasis::from_fn(|kind| perceptual.networks(kind).clone()),
-        hulls: PerBasis::from_fn(|kind| Arc::new(halfspaces(perceptual.hull(kind)))),
+        hulls: PerBasis::from_fn(|kind| Arc::new(halfspaces(&perceptual.hull[kind]))),
         vertices: PerBasis::from_fn(|kind| hull_vertices(perceptual, kind)),
     };
     Ok(Arc::new(SoftpcaFactory {
@@ -85,7 +85,7 @@ fn hull_vertices(
     perceptual: &softpca::perceptual::PerceptualModels,
     kind: BasisKind,
 ) -> Vec<Point> {
-    let hull = perceptual.hull(kind);
+    let hull = &perceptual.hull[kind];
     let pts: Vec<Point> = perceptual
         .rated
         .iter()

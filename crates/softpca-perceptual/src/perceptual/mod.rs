@@ -51,7 +51,7 @@ pub use report::{
     NavigationReport, PerceptualReport,
 };
 
-use crate::attributes::{AttributeModels, AttributeNetworks};
+use crate::attributes::AttributeNetworks;
 use crate::frontier::Frontier;
 use crate::hull::ConvexHull;
 use crate::navigation::NavigationModels;
@@ -59,24 +59,22 @@ use crate::navigation::NavigationModels;
 use crate::serrano::SerranoPaths;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::BasisKind;
-#[cfg(feature = "train")]
 use softpca_basis::basis::PerBasis;
 #[cfg(feature = "train")]
 use std::time::Instant;
 
-/// Everything trained on top of the bases (stored in the model set).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// Everything trained on top of the bases (stored in the model set). Serialised with the
+/// frontiers and hulls as `frontier_full` … `hull_soft` fields, as model files have always held
+/// them ([`PerceptualModelsFile`]).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(from = "PerceptualModelsFile")]
 pub struct PerceptualModels {
     /// The 14 attribute networks of each basis.
-    pub attributes: AttributeModels,
-    /// SVM frontier on full-basis coordinates.
-    pub frontier_full: Frontier,
-    /// SVM frontier on soft-basis coordinates.
-    pub frontier_soft: Frontier,
-    /// Hull of the attribute-training rows in full-basis pcL/100.
-    pub hull_full: ConvexHull,
-    /// Hull of the attribute-training rows in soft-basis pcL/100.
-    pub hull_soft: ConvexHull,
+    pub attributes: PerBasis<AttributeNetworks>,
+    /// The SVM frontier of each basis, on its coordinates.
+    pub frontier: PerBasis<Frontier>,
+    /// The hull of the attribute-training rows of each basis, in its pcL/100.
+    pub hull: PerBasis<ConvexHull>,
     /// Navigation models.
     pub navigation: NavigationModels,
     /// The rated BRDFs in both bases (for plots and for retraining).
@@ -85,27 +83,64 @@ pub struct PerceptualModels {
     pub report: PerceptualReport,
 }
 
+/// The serialised form of [`PerceptualModels`] (field names of the model file).
+#[derive(Deserialize)]
+#[doc(hidden)]
+pub struct PerceptualModelsFile {
+    attributes: PerBasis<AttributeNetworks>,
+    frontier_full: Frontier,
+    frontier_soft: Frontier,
+    hull_full: ConvexHull,
+    hull_soft: ConvexHull,
+    navigation: NavigationModels,
+    rated: Vec<RatedBrdf>,
+    report: PerceptualReport,
+}
+
+impl From<PerceptualModelsFile> for PerceptualModels {
+    fn from(f: PerceptualModelsFile) -> Self {
+        PerceptualModels {
+            attributes: f.attributes,
+            frontier: PerBasis::new(f.frontier_full, f.frontier_soft),
+            hull: PerBasis::new(f.hull_full, f.hull_soft),
+            navigation: f.navigation,
+            rated: f.rated,
+            report: f.report,
+        }
+    }
+}
+
+impl Serialize for PerceptualModels {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct FileRef<'a> {
+            attributes: &'a PerBasis<AttributeNetworks>,
+            frontier_full: &'a Frontier,
+            frontier_soft: &'a Frontier,
+            hull_full: &'a ConvexHull,
+            hull_soft: &'a ConvexHull,
+            navigation: &'a NavigationModels,
+            rated: &'a Vec<RatedBrdf>,
+            report: &'a PerceptualReport,
+        }
+        FileRef {
+            attributes: &self.attributes,
+            frontier_full: &self.frontier.full,
+            frontier_soft: &self.frontier.soft,
+            hull_full: &self.hull.full,
+            hull_soft: &self.hull.soft,
+            navigation: &self.navigation,
+            rated: &self.rated,
+            report: &self.report,
+        }
+        .serialize(s)
+    }
+}
+
 impl PerceptualModels {
     /// The attribute networks of a basis.
     pub fn networks(&self, kind: BasisKind) -> &AttributeNetworks {
-        match kind {
-            BasisKind::Full => &self.attributes.full,
-            BasisKind::Soft => &self.attributes.soft,
-        }
-    }
-    /// The frontier of a basis.
-    pub fn frontier(&self, kind: BasisKind) -> &Frontier {
-        match kind {
-            BasisKind::Full => &self.frontier_full,
-            BasisKind::Soft => &self.frontier_soft,
-        }
-    }
-    /// The hull of a basis.
-    pub fn hull(&self, kind: BasisKind) -> &ConvexHull {
-        match kind {
-            BasisKind::Full => &self.hull_full,
-            BasisKind::Soft => &self.hull_soft,
-        }
+        &self.attributes[kind]
     }
     /// Validates what deserialisation cannot (sizes, finiteness).
     pub fn validate(&self) -> Result<(), PerceptualError> {
@@ -118,8 +153,8 @@ impl PerceptualModels {
         {
             n.validate()?;
         }
-        self.hull_full.validate()?;
-        self.hull_soft.validate()?;
+        self.hull.full.validate()?;
+        self.hull.soft.validate()?;
         if let Some(r) = &self.navigation.rbf {
             r.full_to_soft.validate()?;
             r.soft_to_full.validate()?;
@@ -198,14 +233,9 @@ pub fn train_perceptual(
         seconds: t0.elapsed().as_secs_f64(),
     };
     Ok(PerceptualModels {
-        attributes: AttributeModels {
-            full: full_nets,
-            soft: soft_nets,
-        },
-        frontier_full,
-        frontier_soft,
-        hull_full,
-        hull_soft,
+        attributes: PerBasis::new(full_nets, soft_nets),
+        frontier: PerBasis::new(frontier_full, frontier_soft),
+        hull: PerBasis::new(hull_full, hull_soft),
         navigation,
         rated,
         report,
