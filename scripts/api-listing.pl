@@ -6,22 +6,29 @@
 # aliases, trait implementations, and re-exports of other crates. The committed listing under
 # api/ is compared with it in CI, so a change of the public API is a deliberate one.
 #
-# Usage: perl scripts/api-listing.pl target/doc/CRATE.json
+# Usage: perl scripts/api-listing.pl target/doc/CRATE.json [DEPENDENCY.json ...]
+# The dependencies' JSON (the other workspace libraries) lets their items be named by their
+# public paths too, not by the private module that defines them.
 use strict;
 use warnings;
 use JSON::PP;
 
-my $file = shift or die "usage: api-listing.pl CRATE.json\n";
-open(my $fh, '<', $file) or die "$file: $!\n";
-my $j = do { local $/; decode_json(<$fh>) };
-my $index = $j->{index};
-my $paths = $j->{paths};
-my (%seen, @out);
+my ($file, @deps) = @ARGV;
+die "usage: api-listing.pl CRATE.json [DEPENDENCY.json ...]\n" unless $file;
+sub load { my ($f) = @_; open(my $fh, '<', $f) or die "$f: $!\n"; local $/; decode_json(<$fh>) }
+our ($j, $index, $paths);
+my (%seen, @out, %public, %public_by_def);
 
+# An item's path: where the public API reaches it (recorded by a first walk), else rustdoc's
+# path for it (other crates' items), else the path as written.
 sub path_of {
     my ($id, $fallback) = @_;
+    return $public{$id} if defined $id && exists $public{$id};
     my $p = $paths->{$id};
-    return join('::', @{ $p->{path} }) if $p && $p->{path};
+    if ($p && $p->{path}) {
+        my $def = join('::', @{ $p->{path} });
+        return $public_by_def{$def} // $def;
+    }
     return $fallback;
 }
 
@@ -159,6 +166,10 @@ sub item {
     my ($id, $path) = @_;
     my $it = $index->{$id} or return;
     return if $seen{"$id $path"}++;
+    # The shortest public path wins (a re-export at the crate root over the defining module).
+    $public{$id} = $path
+        if !exists $public{$id} || length($path) < length($public{$id})
+        || (length($path) == length($public{$id}) && $path lt $public{$id});
     my ($k) = keys %{ $it->{inner} };
     my $in = $it->{inner}{$k};
     if ($k eq 'module') {
@@ -241,7 +252,26 @@ sub item {
     }
 }
 
+# Each dependency: a walk recording where its items are public, keyed by their defining path.
+for my $d (@deps) {
+    local ($j, $index, $paths) = (load($d));
+    ($index, $paths) = ($j->{index}, $j->{paths});
+    (%seen, @out, %public) = ();
+    my $r = $index->{ $j->{root} } or next;
+    item($j->{root}, $r->{name});
+    for my $id (keys %public) {
+        my $p = $paths->{$id} or next;
+        next unless $p->{path} && $p->{crate_id} == 0;
+        $public_by_def{ join('::', @{ $p->{path} }) } = $public{$id};
+    }
+}
+$j = load($file);
+($index, $paths) = ($j->{index}, $j->{paths});
+(%seen, @out, %public) = ();
 my $root = $index->{ $j->{root} } or die "no root item\n";
+# First walk: where each item is public. Second walk: the listing, with those paths.
+item($j->{root}, $root->{name});
+(%seen, @out) = ();
 item($j->{root}, $root->{name});
 my %u;
 print "$_\n" for sort grep { !$u{$_}++ } @out;

@@ -11,10 +11,17 @@ cd "$(dirname "$0")/.."
 mode="${1:-check}"
 target="${CARGO_TARGET_DIR:-target}"
 status=0
-for crate in brdf-core softpca-basis softpca-perceptual softpca-edit softpca; do
-  json="$target/doc/${crate//-/_}.json"
+crates=(brdf-core softpca-basis softpca-perceptual softpca-edit softpca)
+for crate in "${crates[@]}"; do
   RUSTC_BOOTSTRAP=1 cargo rustdoc --release -q -p "$crate" --lib -- -Z unstable-options --output-format json
-  listing=$(perl scripts/api-listing.pl "$json")
+done
+all=()
+for crate in "${crates[@]}"; do all+=("$target/doc/${crate//-/_}.json"); done
+for crate in "${crates[@]}"; do
+  json="$target/doc/${crate//-/_}.json"
+  deps=()
+  for other in "${all[@]}"; do [ "$other" != "$json" ] && deps+=("$other"); done
+  listing=$(perl scripts/api-listing.pl "$json" "${deps[@]}")
   if [ "$mode" = "--write" ]; then
     mkdir -p api
     printf '%s\n' "$listing" > "api/$crate.txt"

@@ -81,11 +81,14 @@
 //! assert!((albedo - 0.5).abs() < 0.01, "{albedo}");
 //! ```
 
+mod build;
 pub mod chi2;
 mod fastmath;
 mod lookup;
 mod source;
+mod table_sampler;
 pub use source::SourceSampler;
+pub use table_sampler::TableSampler;
 pub mod rng;
 
 use crate::merl::Grid;
@@ -537,220 +540,6 @@ fn luminance(f: [f32; 3]) -> f64 {
 }
 
 impl SamplingDistribution {
-    /// Build the distribution of `table` (in parallel over θo bins). Zero or degenerate option
-    /// values are raised to 1 (the defensive fraction is clamped into [1e-4, 1]).
-    pub fn build(table: &BrdfTable, options: &SamplerOptions) -> SamplingDistribution {
-        Self::build_from(table, options)
-    }
-
-    /// Build the distribution of any [`CellSource`] (an edit evaluated from its basis, say): the
-    /// same distribution, bit for bit, as [`SamplingDistribution::build`] of the table with the
-    /// source's cell values, and its digest is that table's [`table_digest`].
-    pub fn build_from<S: CellSource + ?Sized>(
-        table: &S,
-        options: &SamplerOptions,
-    ) -> SamplingDistribution {
-        let grid = table.grid();
-        let n_o = options.theta_o_bins.max(1);
-        let n_th = options.theta_h_bins.unwrap_or(grid.theta_h_res).max(1);
-        let n_ph = options.phi_h_bins.max(1);
-        let ss = options.supersample.max(1);
-        let mut opts = *options;
-        opts.defensive_fraction = if options.defensive_fraction.is_finite() {
-            options.defensive_fraction.clamp(1e-4, 1.0)
-        } else {
-            SamplerOptions::default().defensive_fraction
-        };
-        let cos_edges: Vec<f64> = (0..=n_th)
-            .map(|i| {
-                let u = i as f64 / n_th as f64;
-                (u * u * FRAC_PI_2).cos()
-            })
-            .collect();
-        // φ of sub-sample points, shared by all cells: (sin, cos) of
-        // `(j + (t + ½)/m)·Δφ` for the three point counts m a cell may use, and of the edges.
-        let dphi = PI / n_ph as f64;
-        let point_trig: Vec<(usize, Vec<(f64, f64)>)> = [ss, 2 * ss, 4 * ss]
-            .into_iter()
-            .map(|m| {
-                let v = (0..n_ph)
-                    .flat_map(|j| {
-                        (0..m).map(move |t| {
-                            ((j as f64 + (t as f64 + 0.5) / m as f64) * dphi).sin_cos()
-                        })
-                    })
-                    .collect();
-                (m, v)
-            })
-            .collect();
-        let edge_trig: Vec<(f64, f64)> = (0..=n_ph).map(|j| (j as f64 * dphi).sin_cos()).collect();
-        let per_bin: Vec<(Vec<u32>, Vec<u16>, bool)> = (0..n_o)
-            .into_par_iter()
-            .map(|k| {
-                // The bin's two edges and centre (trapezoid weights ¼, ½, ¼), so that every
-                // `wo` of the bin finds mass in the cells valid for it (the horizon in h-space
-                // moves with θo).
-                let wos: Vec<(DVec3, f64)> = [(0.0, 0.25), (0.5, 0.5), (1.0, 0.25)]
-                    .iter()
-                    .map(|&(x, w)| {
-                        let theta_o = ((k as f64 + x) / n_o as f64 * FRAC_PI_2).min(THETA_O_MAX);
-                        let (so, co) = theta_o.sin_cos();
-                        (DVec3::new(so, 0.0, co), w)
-                    })
-                    .collect();
-                let mut weights = vec![0.0f64; n_th * n_ph];
-                let mut cos_mass = vec![0.0f64; n_th * n_ph];
-                for i in 0..n_th {
-                    let (c0, c1) = (cos_edges[i], cos_edges[i + 1]);
-                    let omega = (c0 - c1) * dphi;
-                    for j in 0..n_ph {
-                        // (∫ Y·cos·4d, ∫ cos·4d, whether some points are zero and some not)
-                        let eval_cell = |m: usize| -> (f64, f64, bool) {
-                            let trig = point_trig
-                                .iter()
-                                .find(|(mm, _)| *mm == m)
-                                .map(|(_, v)| &v[j * m..(j + 1) * m]);
-                            let (mut acc, mut cos_acc) = (0.0f64, 0.0f64);
-                            let (mut zero, mut nonzero) = (false, false);
-                            for s in 0..m {
-                                let ct = c0 + (c1 - c0) * (s as f64 + 0.5) / m as f64;
-                                let st = ((1.0 - ct) * (1.0 + ct)).max(0.0).sqrt();
-                                for t in 0..m {
-                                    let (sp, cp) = match trig {
-                                        Some(v) => v[t],
-                                        None => ((j as f64 + (t as f64 + 0.5) / m as f64) * dphi)
-                                            .sin_cos(),
-                                    };
-                                    let h = DVec3::new(st * cp, st * sp, ct);
-                                    for &(wo, w) in &wos {
-                                        let d = wo.dot(h);
-                                        let wi = 2.0 * d * h - wo;
-                                        if d <= 0.0 || wi.z <= 0.0 {
-                                            zero = true;
-                                            continue;
-                                        }
-                                        // wo = (so, 0, co): the cell from h's geometry.
-                                        let g = HalfGeometry {
-                                            theta_h_bin: i,
-                                            cos_theta_h: ct,
-                                            sin_theta_h: st,
-                                            cos_phi: cp,
-                                            sin_phi: sp,
-                                            sin_theta_o: wo.x,
-                                            cos_theta_o: wo.z,
-                                            wo_dot_h: d,
-                                        };
-                                        let y = luminance(lookup::eval_with_geometry(
-                                            table, None, &g, &cos_edges, wi, wo,
-                                        ));
-                                        if y > 0.0 {
-                                            nonzero = true;
-                                        } else {
-                                            zero = true;
-                                        }
-                                        acc += w * y * wi.z * 4.0 * d;
-                                        cos_acc += w * wi.z * 4.0 * d;
-                                    }
-                                }
-                            }
-                            let k = omega / (m * m) as f64;
-                            (acc * k, cos_acc * k, zero && nonzero)
-                        };
-                        // Whether the horizon (for some wo of the bin) crosses the cell: its
-                        // corners are valid for some wo and invalid for another.
-                        let (mut valid, mut invalid) = (false, false);
-                        for ct in [c0, c1] {
-                            let st = (1.0 - ct * ct).max(0.0).sqrt();
-                            for (sp, cp) in [edge_trig[j], edge_trig[j + 1]] {
-                                let h = DVec3::new(st * cp, st * sp, ct);
-                                for &(wo, _) in &wos {
-                                    let d = wo.dot(h);
-                                    if d > 0.0 && (2.0 * d * h - wo).z > 0.0 {
-                                        valid = true;
-                                    } else {
-                                        invalid = true;
-                                    }
-                                }
-                            }
-                        }
-                        let e = if valid && invalid {
-                            eval_cell(4 * ss)
-                        } else {
-                            let e = eval_cell(ss);
-                            if e.2 {
-                                // On the edge of invalid or zero cells: refine.
-                                eval_cell(2 * ss)
-                            } else {
-                                e
-                            }
-                        };
-                        weights[i * n_ph + j] = e.0;
-                        cos_mass[i * n_ph + j] = e.1;
-                    }
-                }
-                // Floor: a geometrically valid cell gets at least FLOOR × its θh ring's mean
-                // Y·cos density, so a feature the points missed next to the horizon or an
-                // invalid cell is not left to the defensive samples alone.
-                for (wr, cr) in weights.chunks_mut(n_ph).zip(cos_mass.chunks(n_ph)) {
-                    let (sw, sc): (f64, f64) = (wr.iter().sum(), cr.iter().sum());
-                    if sw > 0.0 && sc > 0.0 {
-                        let density = sw / sc;
-                        for (w, c) in wr.iter_mut().zip(cr) {
-                            *w = w.max(WEIGHT_FLOOR * density * c);
-                        }
-                    }
-                }
-                let rows: Vec<f64> = weights.chunks(n_ph).map(|r| r.iter().sum()).collect();
-                let (marginal, has) = match breakpoints_of::<u32>(&rows) {
-                    Some(c) => (c, true),
-                    None => (uniform_breakpoints(n_th), false),
-                };
-                let mut conditional = Vec::with_capacity(n_th * (n_ph - 1));
-                for r in weights.chunks(n_ph) {
-                    conditional.extend(
-                        breakpoints_of::<u16>(r).unwrap_or_else(|| uniform_breakpoints(n_ph)),
-                    );
-                }
-                (marginal, conditional, has)
-            })
-            .collect();
-        let mut marginal = Vec::with_capacity(n_o * (n_th - 1));
-        let mut conditional = Vec::with_capacity(n_o * n_th * (n_ph - 1));
-        let mut has_mass = Vec::with_capacity(n_o);
-        for (m, c, h) in per_bin {
-            marginal.extend(m);
-            conditional.extend(c);
-            has_mass.push(h);
-        }
-        let defensive: Vec<f64> = has_mass
-            .iter()
-            .map(|h| if *h { opts.defensive_fraction } else { 1.0 })
-            .collect();
-        let pe = phi_edges(n_ph);
-        let mut dist = SamplingDistribution {
-            version: DISTRIBUTION_VERSION,
-            grid,
-            table_digest: table.digest(),
-            options: opts,
-            n_o,
-            n_th,
-            n_ph,
-            cos_edges,
-            phi_edges: pe,
-            marginal,
-            conditional,
-            has_mass,
-            defensive,
-            accel: Accel::default(),
-        };
-        dist.accel = Accel::new(&dist);
-        if opts.adapt_defensive {
-            dist.choose_defensive(table);
-            dist.accel = Accel::new(&dist);
-        }
-        dist
-    }
-
     /// Check the layout after deserialising (array lengths, monotone CDFs ending at 1).
     pub fn validate(&self) -> Result<(), SamplingError> {
         let bad = |m: &str| Err(SamplingError::Invalid(m.to_string()));
@@ -913,6 +702,30 @@ impl SamplingDistribution {
             .map(|(wi, pdf, _)| (wi, pdf))
     }
 
+    /// A sample for `wo_local` from `u` with the value of `source` there (read from `rgb`, the
+    /// source's values interleaved per cell, when given): what [`TableSampler::sample`] and
+    /// [`SourceSampler::sample`] return. A tabulated sample on the grid's own θh bins knows its
+    /// cell from its half vector.
+    #[inline]
+    pub(crate) fn sample_cells<S: CellSource + ?Sized>(
+        &self,
+        source: &S,
+        rgb: Option<&[[f32; 3]]>,
+        wo_local: DVec3,
+        u: [f64; 2],
+    ) -> Option<BrdfSample> {
+        let (wi, pdf, geom) = self.sample_with_geometry(wo_local, u)?;
+        let value_rgb = match geom {
+            Some(g) => lookup::eval_with_geometry(source, rgb, &g, &self.cos_edges, wi, wo_local),
+            None => lookup::eval_nearest_in(source, rgb, wi, wo_local),
+        };
+        Some(BrdfSample {
+            wi_local: wi,
+            value_rgb,
+            pdf,
+        })
+    }
+
     /// [`SamplingDistribution::sample_direction`], with the half-vector geometry of a tabulated
     /// sample (`None` for a cosine-weighted one).
     #[inline]
@@ -1060,159 +873,6 @@ impl SamplingDistribution {
         let cp = interval_probability(&self.conditional[row..row + nc], j);
         // 1/(4 wo·h) = |s|/(4 wo·s).
         mp * cp * self.accel.inv_4omega[i] * r / ws
-    }
-
-    /// Pick each θo bin's defensive fraction: the candidate (≥ the option's minimum) with the
-    /// lowest estimated second moment `∫ (Y f cos)² / p_ε`, estimated for three `wo` inside the
-    /// bin from stratified samples of both components (one-sample MIS estimate of the integral
-    /// under the proposal ½·(p_tab + p_cos)).
-    fn choose_defensive<S: CellSource + ?Sized>(&mut self, table: &S) {
-        let eps_min = self.options.defensive_fraction;
-        let candidates: Vec<f64> = [eps_min, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0]
-            .into_iter()
-            .filter(|e| *e >= eps_min)
-            .collect();
-        const STRATA: usize = 24;
-        let chosen: Vec<f64> = (0..self.n_o)
-            .into_par_iter()
-            .map(|k| {
-                if !self.has_mass[k] {
-                    return 1.0;
-                }
-                let mut second = vec![0.0f64; candidates.len()];
-                for x in [0.1, 0.5, 0.9] {
-                    let theta_o = ((k as f64 + x) / self.n_o as f64 * FRAC_PI_2).min(THETA_O_MAX);
-                    let wo = DVec3::new(theta_o.sin(), 0.0, theta_o.cos());
-                    for a in 0..STRATA {
-                        for b in 0..STRATA {
-                            let u = [
-                                (a as f64 + 0.5) / STRATA as f64,
-                                (b as f64 + 0.5) / STRATA as f64,
-                            ];
-                            let from_tab = self
-                                .sample_tab(k, wo, u)
-                                .map(|(wi, p, _)| (wi, p, wi.z / PI));
-                            let (wc, pc) = sample_cosine(u);
-                            let from_cos = Some((wc, self.pdf_tab(k, wo, wc), pc));
-                            for (wi, pt, pc) in [from_tab, from_cos].into_iter().flatten() {
-                                let g = luminance(lookup::eval_nearest(table, wi, wo)) * wi.z;
-                                if g <= 0.0 {
-                                    continue;
-                                }
-                                let q = 0.5 * (pt + pc);
-                                for (s, e) in second.iter_mut().zip(&candidates) {
-                                    *s += g * g / (((1.0 - e) * pt + e * pc) * q);
-                                }
-                            }
-                        }
-                    }
-                }
-                second
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.total_cmp(b.1))
-                    .map_or(eps_min, |(i, _)| candidates[i])
-            })
-            .collect();
-        self.defensive = chosen;
-    }
-}
-
-/// A table with its sampling distribution: what a renderer holds per material.
-#[derive(Clone, Debug)]
-pub struct TableSampler {
-    table: Arc<BrdfTable>,
-    dist: SamplingDistribution,
-    rgb: Interleaved,
-}
-
-/// The table's values interleaved per cell, so that a lookup reads one cache line, not three
-/// (a random lookup in a MERL table misses the caches; the table's planar layout stays the
-/// editor's). 12 bytes per cell: 17.5 MB on the MERL grid.
-#[derive(Clone)]
-struct Interleaved(Arc<[[f32; 3]]>);
-
-impl std::fmt::Debug for Interleaved {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Interleaved({} cells)", self.0.len())
-    }
-}
-
-impl TableSampler {
-    /// Build the distribution of `table`.
-    pub fn new(table: Arc<BrdfTable>, options: &SamplerOptions) -> TableSampler {
-        let dist = SamplingDistribution::build(&table, options);
-        let rgb = Interleaved(lookup::interleave(&table).into());
-        TableSampler { table, dist, rgb }
-    }
-
-    /// Attach a cached distribution (checked against the table's digest and validated).
-    pub fn with_distribution(
-        table: Arc<BrdfTable>,
-        dist: SamplingDistribution,
-    ) -> Result<TableSampler, SamplingError> {
-        dist.validate()?;
-        let got = table_digest(&table);
-        if got != dist.table_digest {
-            return Err(SamplingError::TableMismatch {
-                expected: dist.table_digest,
-                got,
-            });
-        }
-        let rgb = Interleaved(lookup::interleave(&table).into());
-        Ok(TableSampler { table, dist, rgb })
-    }
-
-    /// The table.
-    pub fn table(&self) -> &Arc<BrdfTable> {
-        &self.table
-    }
-
-    /// The distribution (serialize it to cache it).
-    pub fn distribution(&self) -> &SamplingDistribution {
-        &self.dist
-    }
-
-    /// Sample an incident direction for `wo_local` from `u ∈ [0,1)²` (see
-    /// [`SamplingDistribution::sample_direction`]), with the table's value there.
-    #[inline]
-    pub fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
-        let (wi, pdf, geom) = self.dist.sample_with_geometry(wo_local, u)?;
-        // A tabulated sample on the table's own θh bins knows its cell from its half vector.
-        let value_rgb = match geom {
-            Some(g) => lookup::eval_with_geometry(
-                self.table.as_ref(),
-                Some(&self.rgb.0),
-                &g,
-                &self.dist.cos_edges,
-                wi,
-                wo_local,
-            ),
-            None => lookup::eval_nearest_in(self.table.as_ref(), Some(&self.rgb.0), wi, wo_local),
-        };
-        Some(BrdfSample {
-            wi_local: wi,
-            value_rgb,
-            pdf,
-        })
-    }
-
-    /// The density (1/sr) [`TableSampler::sample`] draws `wi_local` with.
-    #[inline]
-    pub fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
-        self.dist.pdf(wo_local, wi_local)
-    }
-
-    /// `f(wi, wo)` (RGB, 1/sr), exactly [`BrdfTable::eval`].
-    #[inline]
-    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        lookup::eval_nearest_in(self.table.as_ref(), Some(&self.rgb.0), wi_local, wo_local)
-    }
-
-    /// Bytes held by the sampler: the distribution and the interleaved copy of the table's values
-    /// (12 bytes per cell; the table itself is shared, not counted).
-    pub fn memory_bytes(&self) -> usize {
-        self.dist.memory_bytes() + self.rgb.0.len() * std::mem::size_of::<[f32; 3]>()
     }
 }
 

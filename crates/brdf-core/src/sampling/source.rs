@@ -38,23 +38,7 @@ impl<S: CellSource> SourceSampler<S> {
     /// there (see [`super::TableSampler::sample`]).
     #[inline]
     pub fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
-        let (wi, pdf, geom) = self.dist.sample_with_geometry(wo_local, u)?;
-        let value_rgb = match geom {
-            Some(g) => lookup::eval_with_geometry(
-                &self.source,
-                None,
-                &g,
-                &self.dist.cos_edges,
-                wi,
-                wo_local,
-            ),
-            None => lookup::eval_nearest_in(&self.source, None, wi, wo_local),
-        };
-        Some(BrdfSample {
-            wi_local: wi,
-            value_rgb,
-            pdf,
-        })
+        self.dist.sample_cells(&self.source, None, wo_local, u)
     }
 
     /// The density (1/sr) [`SourceSampler::sample`] draws `wi_local` with.
