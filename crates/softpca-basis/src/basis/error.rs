@@ -25,12 +25,22 @@ pub enum BasisError {
         /// Columns given.
         got: usize,
     },
-    /// Two tables (or a table and the basis) live on different grids.
+    /// Two training tables live on different grids.
     #[error("table '{name}' is on grid {got}, expected {expected}")]
     GridMismatch {
         /// Name of the table.
         name: String,
         /// The grid expected.
+        expected: Grid,
+        /// The table's grid.
+        got: Grid,
+    },
+    /// A table given to a basis (to project, measure or compare) is on another grid.
+    #[error("the table is on grid {got}, the {basis} basis on grid {expected}")]
+    TableGrid {
+        /// The basis.
+        basis: BasisKind,
+        /// The basis' grid.
         expected: Grid,
         /// The table's grid.
         got: Grid,

@@ -443,8 +443,8 @@ impl Basis {
 
     pub(super) fn check_grid(&self, table: &BrdfTable) -> Result<(), BasisError> {
         if table.grid() != self.meta.grid {
-            return Err(BasisError::GridMismatch {
-                name: "input".into(),
+            return Err(BasisError::TableGrid {
+                basis: self.meta.kind,
                 expected: self.meta.grid,
                 got: table.grid(),
             });

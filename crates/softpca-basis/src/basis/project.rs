@@ -339,7 +339,7 @@ mod tests {
         let other = BrdfTable::constant(Grid::new(10, 10, 20).unwrap(), [0.1; 3], Some(0.0));
         assert!(matches!(
             b.project(&other),
-            Err(BasisError::GridMismatch { .. })
+            Err(BasisError::TableGrid { .. })
         ));
     }
 }
