@@ -5,7 +5,8 @@
 #
 # rustdoc's JSON output is unstable; RUSTC_BOOTSTRAP=1 lets the pinned stable toolchain
 # (rust-version 1.95) produce it, so CI needs no nightly. The JSON format is the toolchain's; the
-# listing is plain text and does not depend on it.
+# listing is plain text and does not depend on it. Build scripts that watch RUSTC_BOOTSTRAP rerun
+# when it changes, so check.sh gives this script a target folder of its own.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode="${1:-check}"

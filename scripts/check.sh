@@ -23,9 +23,6 @@ cargo clippy -p softpca-perceptual -p softpca -p softpca-tests --all-targets --r
 echo "== docs: every library's documentation without warnings"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --release
 
-echo "== public API against the committed listing (api/; after a deliberate change: bash scripts/api-listing.sh --write)"
-bash scripts/api-listing.sh
-
 echo "== the libraries without the training stack (feature train off)"
 cargo clippy -p softpca -p softpca-edit --no-default-features --all-targets --release -- -D warnings
 
@@ -40,3 +37,8 @@ cargo test --release -p softpca-tests --features qhull hull
 
 echo "== fuzz smoke (each target briefly; only with nightly + cargo-fuzz, says so when it skips)"
 bash scripts/fuzz-smoke.sh "${FUZZ_SMOKE_SECONDS:-20}"
+
+# Last, in its own target folder: rustdoc's JSON needs RUSTC_BOOTSTRAP=1, and build scripts that
+# watch that variable (proc-macro2, anyhow, thiserror) would otherwise rebuild everything above.
+echo "== public API against the committed listing (api/; after a deliberate change: bash scripts/api-listing.sh --write)"
+CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}/api-json" bash scripts/api-listing.sh
