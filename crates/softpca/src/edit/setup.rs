@@ -150,20 +150,7 @@ impl Models {
     pub fn from_cache(grid: Grid, cache_dir: Option<&Path>) -> Result<Models, SetupError> {
         let dir = crate::models::cache_dir(cache_dir)?;
         let want = editor_origin(grid);
-        let mut files: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(&dir)
-            .map(|rd| {
-                rd.filter_map(|e| e.ok())
-                    .map(|e| e.path())
-                    .filter(|p| {
-                        p.extension()
-                            .is_some_and(|x| x == crate::models::MODEL_EXTENSION)
-                    })
-                    .filter_map(|p| Some((std::fs::metadata(&p).ok()?.modified().ok()?, p)))
-                    .collect()
-            })
-            .unwrap_or_default();
-        files.sort_by(|a, b| b.cmp(a));
-        for (_, path) in files {
+        for path in crate::models::model_files_newest_first(&dir) {
             match ModelSet::summary(&path) {
                 Ok(s)
                     if s.grid == grid
@@ -189,13 +176,15 @@ impl Models {
     ) -> Result<Models, SetupError> {
         let source = editor_source(&req.data_dir, req.grid);
         let params = editor_train_params(&req.data_dir);
-        let key = cache_key(&source, &params)?;
-        let path = cached_model_path(req.cache_dir.as_deref(), key)?;
-        if !req.allow_training && !path.is_file() {
-            return Err(SetupError::Missing {
-                grid: req.grid,
-                dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
-            });
+        if !req.allow_training {
+            // Only to tell a missing entry apart before `train_cached`, which keys it again.
+            let path = cached_model_path(req.cache_dir.as_deref(), cache_key(&source, &params)?)?;
+            if !path.is_file() {
+                return Err(SetupError::Missing {
+                    grid: req.grid,
+                    dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+                });
+            }
         }
         let (set, path, hit) =
             train_cached(&source, &params, req.cache_dir.as_deref(), &mut |p| {

@@ -39,7 +39,7 @@ mod tests;
 
 pub use cache::{
     CACHE_ENV, CacheKey, CacheLock, MODEL_EXTENSION, cache_dir, cached_model_path, checksum,
-    latest_model_in,
+    latest_model_in, model_files_newest_first,
 };
 pub use error::ModelError;
 use format::{
