@@ -8,7 +8,17 @@ use softpca::brdf_core::{Grid, read_merl, write_merl};
 use softpca::{Attribute, EditOptions, EditSession, Models};
 use std::sync::Arc;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [input, output, rest @ ..] = args.as_slice() else {
         return Err("usage: renderer-consumer IN.binary OUT.binary [ATTRIBUTE=VALUE]".into());
@@ -39,7 +49,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("f(wi, wo) = {:?}", brdf.eval(wi, wo));
     let sampler = brdf.sampler(&SamplerOptions::default());
     if let Some(s) = sampler.sample(wo, [0.25, 0.75]) {
-        println!("sampled wi = {:?}, pdf = {:.3}/sr, f = {:?}", s.wi_local, s.pdf, s.value_rgb);
+        println!(
+            "sampled wi = {:?}, pdf = {:.3}/sr, f = {:?}",
+            s.wi_local, s.pdf, s.value_rgb
+        );
     }
     Ok(())
 }
