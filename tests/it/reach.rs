@@ -324,38 +324,3 @@ fn white_fabric_made_glossy_reaches_and_switches_to_full_on_the_merl_grid() {
     assert!(out.reach[0].is_reached(), "{}", out.reach[0].sentence());
     assert_inside(m, &start, &out);
 }
-
-/// The optional global hold start (`EditOptions::global_hold_start`) keeps what the default
-/// promises: every edit lands within 0.02 of a reachable target or says why, finite, inside the
-/// relaxed hull; and the hold never costs the targets.
-#[test]
-fn the_global_hold_start_still_lands_and_stays_inside() {
-    let Some(m) = models(Grid::COARSE) else {
-        return;
-    };
-    let options = EditOptions {
-        global_hold_start: true,
-        ..EditOptions::default()
-    };
-    let cases = [
-        ("beige-fabric", Attribute::Glossy, 0.8),
-        ("chrome", Attribute::Metallic, 0.2),
-        ("violet-rubber", Attribute::ReflectionSharpness, 0.6),
-        ("white-paint", Attribute::Matte, 0.3),
-    ];
-    for (name, attribute, target) in cases {
-        let s = EditSession::new(m.edit.clone(), table(name, Grid::COARSE), options).unwrap();
-        let start = s.current().clone();
-        let out = s.preview_from(&start, &[(attribute, target)]).unwrap();
-        let after = out.after[attribute.index()];
-        match out.reach[0].limit {
-            None => assert!(
-                (after - target).abs() <= 0.02,
-                "{name}: {after} vs {target}"
-            ),
-            Some(_) => assert!(!out.reach[0].sentence().is_empty()),
-        }
-        assert!(out.after.iter().all(|v| v.is_finite()), "{name}");
-        assert_inside(m, &start, &out);
-    }
-}

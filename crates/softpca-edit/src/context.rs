@@ -3,6 +3,7 @@
 //! the closed-form navigation between the bases and the options. [`crate::leg`] and
 //! [`crate::session`] both import this file; it imports neither.
 
+use crate::body::BodyRows;
 use crate::error::EditError;
 use crate::linear_nav::LinearNav;
 use crate::models::EditModels;
@@ -32,6 +33,8 @@ pub(crate) struct Anchor {
     /// The basis rows and residual at the albedo quadrature's cells, gathered for the
     /// table-free energy check of `EditSession::evaluation_of`.
     pub(crate) quad: QuadSubset,
+    /// The basis rows and residual at the original's body cells (the edit's body term).
+    pub(crate) body: BodyRows,
 }
 
 impl Anchor {
@@ -40,6 +43,7 @@ impl Anchor {
         models: &EditModels,
         kind: BasisKind,
         original: &BrdfTable,
+        body_cells: &[usize],
     ) -> Result<Anchor, EditError> {
         let basis = models.basis(kind);
         let origin = basis.project(original)?;
@@ -55,12 +59,14 @@ impl Anchor {
             &models.quad_rows[kind],
             &models.quad_cells,
         );
+        let body = BodyRows::gather(basis, &residual, body_cells);
         Ok(Anchor {
             origin,
             residual,
             res_msd,
             error,
             quad,
+            body,
         })
     }
 }

@@ -5,6 +5,7 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+use super::body::BodyLightness;
 use super::context::EditContext;
 use super::solver::{Objective, Vec5};
 use super::switching::CarriedOffset;
@@ -38,6 +39,11 @@ pub(super) struct Leg<'a> {
     pub(super) base_y: [f64; NUM_COORDS],
     pub(super) targets: &'a [(usize, f64)],
     pub(super) hold: Option<&'a [f64; ATTRIBUTE_COUNT]>,
+    /// The hold's weight of each attribute (0 for the targets): `hold_others`, or the pin
+    /// weight for a pinned or set attribute.
+    pub(super) weights: [f64; ATTRIBUTE_COUNT],
+    /// `ln Y` of the body colour the hold keeps (`None`: the body is not held).
+    pub(super) body: Option<f64>,
     pub(super) is_target: [bool; ATTRIBUTE_COUNT],
     pub(super) x0: Vec5,
     /// Where the hold phase's pull draws (the tie-breaker among equally held points): the
@@ -55,8 +61,9 @@ pub(super) enum Goal {
     /// `Σ_targets (v_a − t_a)² + λ_r‖x − x₀‖²` with a tiny `λ_r` (conditioning only): the
     /// target is never traded against anything.
     Reach,
-    /// The augmented Lagrangian of `min w_h·Σ_others (v_a − h_a)² + λ‖x − x_o‖²` (`x_o` the
-    /// original's point, [`Leg::pull_to`]) subject to
+    /// The augmented Lagrangian of `min Σ_others w_a·(v_a − h_a)² + w_b·(ln Y_body − ln Y_ref)²
+    /// + λ‖x − x_o‖²` (`x_o` the original's point, [`Leg::pull_to`]; the body term when the leg
+    /// holds the body) subject to
     /// `v_a = t_a` for every target: `… + Σ_targets (μ_a·c_a + ρ/2·c_a²)`, `c_a = v_a − t_a`.
     Hold {
         /// Multiplier estimates μ, one per target (the order of `targets`).
@@ -174,46 +181,24 @@ impl Leg<'_> {
         out
     }
 
-    /// What the hold phase minimises besides the targets' constraint: `w_h·Σ_others (v_a − h_a)²
-    /// + λ‖x − x_o‖²` (the pull alone when the hold is off).
-    pub(super) fn hold_cost(&self, x: &Vec5) -> f64 {
-        let v = if self.hold.is_some() {
-            self.displayed(x, &self.point(x), &[true; ATTRIBUTE_COUNT])
-        } else {
-            [0.0; ATTRIBUTE_COUNT]
-        };
-        self.hold_cost_of(x, &v)
+    /// `ln Y` of the body colour at `p` and its gradient (`None`: the leg does not hold the body,
+    /// or the original has no body cell).
+    pub(super) fn body_lightness(&self, p: &Point) -> Option<BodyLightness> {
+        let rows = &self.s.anchors[self.basis].body;
+        (self.body.is_some() && !rows.is_empty())
+            .then(|| rows.log_lightness(&p.alpha, &p.g, p.w, &p.dw))
     }
 
-    /// The displayed values at `x` from the networks' raw values `raw` there (all 14).
-    pub(super) fn displayed_from_raw(
-        &self,
-        x: &Vec5,
-        raw: &[f64; ATTRIBUTE_COUNT],
-    ) -> [f64; ATTRIBUTE_COUNT] {
-        let (fw, _) = self.carry.fade(
-            self.basis,
-            self.point(x).spec,
-            self.s.options.offset_fade_factor,
-        );
-        std::array::from_fn(|a| raw[a] + fw * self.carry.offset[a])
-    }
-
-    /// [`Leg::hold_cost`] at `x` whose displayed values are `v` (all 14).
-    pub(super) fn hold_cost_of(&self, x: &Vec5, v: &[f64; ATTRIBUTE_COUNT]) -> f64 {
-        let lam = self.s.options.pull;
-        let mut f: f64 = (0..NUM_COORDS)
-            .map(|j| lam * (x[j] - self.pull_to[j]).powi(2))
-            .sum();
-        if let Some(h) = self.hold {
-            let wh = self.s.options.hold_others;
-            for a in 0..ATTRIBUTE_COUNT {
-                if !self.is_target[a] {
-                    f += wh * (v[a] - h[a]).powi(2);
-                }
+    /// The body term `w_b·(ln Y − ln Y_ref)²` at `p` and its gradient (zero when not held).
+    fn body_term(&self, p: &Point) -> (f64, Vec5) {
+        match (self.body, self.body_lightness(p)) {
+            (Some(reference), Some(b)) => {
+                let wb = self.s.options.body_weight;
+                let e = b.log_y - reference;
+                (wb * e * e, b.grad.map(|g| 2.0 * wb * e * g))
             }
+            _ => (0.0, [0.0; NUM_COORDS]),
         }
-        f
     }
 
     pub(super) fn want(&self) -> [bool; ATTRIBUTE_COUNT] {
@@ -233,6 +218,8 @@ impl Leg<'_> {
             base_y: self.base_y,
             targets,
             hold: self.hold,
+            weights: self.weights,
+            body: self.body,
             is_target: self.is_target,
             x0: self.x0,
             pull_to: self.pull_to,
@@ -258,7 +245,7 @@ impl Objective for Leg<'_> {
             .carry
             .fade(self.basis, p.spec, self.s.options.offset_fade_factor);
         let off = &self.carry.offset;
-        let wh = self.s.options.hold_others;
+        let wts = &self.weights;
         let mut f = 0.0;
         // Σ_a c_a·offset_a: the carried offset's share of the gradient, along ∇spec.
         let mut c_off = 0.0;
@@ -290,8 +277,8 @@ impl Objective for Leg<'_> {
                             continue;
                         }
                         let e = z[a] + fw * off[a] - h[a];
-                        f += wh * e * e;
-                        c[a] = 2.0 * wh * e;
+                        f += wts[a] * e * e;
+                        c[a] = 2.0 * wts[a] * e;
                     }
                 }
                 for a in 0..ATTRIBUTE_COUNT {
@@ -307,7 +294,14 @@ impl Objective for Leg<'_> {
         }
         let (lam, to) = match self.goal {
             Goal::Reach => (REACH_PULL, &self.x0),
-            Goal::Hold { .. } => (self.s.options.pull, &self.pull_to),
+            Goal::Hold { .. } => {
+                let (fb, gb) = self.body_term(&p);
+                f += fb;
+                for j in 0..NUM_COORDS {
+                    grad[j] += gb[j];
+                }
+                (self.s.options.pull, &self.pull_to)
+            }
         };
         for j in 0..NUM_COORDS {
             let e = x[j] - to[j];

@@ -12,12 +12,16 @@
 //! - [`energy`] — directional albedo and the no-energy-gain fix;
 //! - [`nets`] — the 14 networks flattened for the inner loop;
 //! - [`session`] — [`EditSession`]: the original, history, tables of states, save/resume;
-//! - `reach` — one edit: the reach phase (targets alone, basis switches, segment search) and
-//!   the hold phase (augmented Lagrangian on the targets' level set); `leg` — its objective;
+//! - `continuation` — one edit: the constrained optimum followed from the run's start to the
+//!   target in small steps (each an augmented Lagrangian on that step's level set, warm-started
+//!   from the last), switching basis on the way, with the path cached for a slider drag;
+//!   `reach` — one step's solve and the basis switches; `leg` — the objective in one basis;
+//! - [`body`] — the body colour of a table and the rows the edit holds it on;
 //! - [`models`] — [`EditModels`]: bases, networks, hulls, frontiers, rated materials;
 //! - [`options`] — [`EditOptions`]; [`outcome`] — states, [`EditOutcome`], [`TargetReach`];
 //! - [`linear_nav`] — closed-form navigation between the bases;
-//! - [`sweep`] — the reach sweep (material × attribute × target; does a slider land?).
+//! - [`sweep`] — the reach sweep (material × attribute × target; does a slider land, and does
+//!   the material keep its look?); [`drag`] — the drag sweep (does it move smoothly?).
 //!
 //! ```
 //! use softpca_edit::request::{EditRequest, Target};
@@ -35,8 +39,11 @@
 //! Loading the models a session needs (from the cache, or by training) is `softpca::edit::setup`,
 //! in the crate above this one.
 
+pub mod body;
 pub mod brdf;
 mod context;
+mod continuation;
+pub mod drag;
 pub mod energy;
 pub mod error;
 pub mod history;
@@ -58,7 +65,7 @@ pub use brdf::EditedBrdf;
 pub use error::{EditError, ModelsError, SessionMismatch};
 pub use linear_nav::LinearNav;
 pub use models::{BasisExtras, EditModels, FrontierFn};
-pub use options::{EditOptions, StartBasis};
+pub use options::{EditOptions, Pins, StartBasis};
 pub use outcome::{
     EditOutcome, EditRun, EditState, PathPoint, ReachLimit, StartInfo, StateEvaluation,
     SwitchEvent, SwitchReason, TargetReach,

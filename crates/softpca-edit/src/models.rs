@@ -79,9 +79,6 @@ pub(super) struct BasisData {
     pub(super) frontier: Option<FrontierFn>,
     /// Rated materials' coordinates (see [`BasisExtras::points`]).
     pub(super) points: Vec<Vec5>,
-    /// The 14 networks' raw values at each of `points` (the hold phase's global search over the
-    /// targets' level set screens the rated materials with these; `reach.rs`).
-    pub(super) point_values: Vec<[f64; ATTRIBUTE_COUNT]>,
     /// `s_k² / rows`: squared log-RMS change per unit coefficient change.
     pub(super) s2n: [f64; NUM_COORDS],
     /// Most significant direction: stored row, offset, PCs, 1/c.
@@ -123,13 +120,11 @@ pub(super) fn basis_data(basis: &Basis, extras: &BasisExtras) -> Result<BasisDat
     let ev = &basis.meta().eigenvalues;
     let s2n = std::array::from_fn(|k| ev.get(k).copied().unwrap_or(0.0) / rows);
     let nets = FastNets::new(&extras.networks);
-    let point_values = extras.points.iter().map(|p| nets.predict(p)).collect();
     Ok(BasisData {
         nets,
         hull: extras.hull.clone(),
         frontier: extras.frontier.clone(),
         points: extras.points.clone(),
-        point_values,
         s2n,
         msd_row: row,
         msd_off: mean as f64 + (median as f64 + LOG_EPS).ln(),

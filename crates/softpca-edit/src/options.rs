@@ -3,6 +3,7 @@
 use super::solver::SolverOptions;
 use super::switching::Hysteresis;
 use serde::{Deserialize, Serialize};
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 
 /// How the start basis is chosen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -63,10 +64,6 @@ pub struct EditOptions {
     /// the targets) than the stalled leg, so that noise between the two networks does not switch.
     #[serde(default = "default_stall_gain")]
     pub stall_gain: f64,
-    /// A reach switch is tried only where the navigated point lies within this distance
-    /// (pcL/100) of the other basis' hull (default 10: effectively always).
-    #[serde(default = "default_stall_hull_tol")]
-    pub stall_hull_tol: f64,
     /// A target counts as reached within this distance (attribute units). The reach phase
     /// minimises the targets' error alone; the hold phase then keeps the reached targets within
     /// this of their values (or stays at the reach phase's point).
@@ -82,21 +79,81 @@ pub struct EditOptions {
     /// The hold phase stops once every target is within this of its level.
     #[serde(default = "default_hold_tolerance")]
     pub hold_tolerance: f64,
-    /// Start the hold phase from the best point of the targets' level set between rated
-    /// materials (and the original) when it holds better than the reach point, rather than only
-    /// descending from the reach point. Off by default: it finds much lower drift where the
-    /// level set has a better region elsewhere (MERL beige fabric made glossy 0.85 stays a
-    /// plastic, metallic 0.11 → 0.41, instead of turning metallic, 0.88), but it lands near rated
-    /// materials whose θh profile may carry a ring (coarse beige fabric at glossy 0.92: a rise
-    /// of 0.46 in log).
+    /// Hold the material's body colour (the lightness of the table away from the specular peak,
+    /// [`crate::body`]) as well as the attributes: on by default, so a fabric asked to be glossy
+    /// gains a highlight and keeps its colour instead of turning into a dark metal. Edits of an
+    /// attribute that means a change of body ([`Attribute::changes_body`]: bright, metallic,
+    /// tint of reflections) never hold it.
+    #[serde(default = "default_true")]
+    pub hold_body: bool,
+    /// Weight of the body term `w_b·(ln Y_body − ln Y_body,start)²` (log units: a 20 % change of
+    /// lightness costs `w_b·0.033`).
+    #[serde(default = "default_body_weight")]
+    pub body_weight: f64,
+    /// The most the body lightness may change by in an edit that holds it (a ratio ≥ 1): where
+    /// the asked value is only reachable beyond it, the edit stops there and says so
+    /// ([`crate::ReachLimit::BodyColour`]).
+    #[serde(default = "default_body_band")]
+    pub body_band: f64,
+    /// Keep the material's class: an edit that does not ask for a change of body
+    /// ([`Attribute::changes_body`]) keeps *metallic* within [`EditOptions::class_band`] of its
+    /// held value, so a fabric asked to be glossy becomes a glossy fabric or plastic, not a
+    /// metal. Where it cannot go further without, it stops and says so.
+    #[serde(default = "default_true")]
+    pub hold_class: bool,
+    /// How far *metallic* may move in an edit that keeps the class.
+    #[serde(default = "default_class_band")]
+    pub class_band: f64,
+    /// How far a pinned or set attribute may move before the edit stops (it is held with
+    /// [`EditOptions::pin_weight`] within that).
+    #[serde(default = "default_pin_band")]
+    pub pin_band: f64,
+    /// Attributes held firmly (weight [`EditOptions::pin_weight`]) besides those the user has
+    /// set ([`crate::EditState::set_attributes`]): "glossier, not metallic".
     #[serde(default)]
-    pub global_hold_start: bool,
+    pub pins: Pins,
+    /// Weight of a pinned or set attribute's hold (the others have `hold_others`).
+    #[serde(default = "default_pin_weight")]
+    pub pin_weight: f64,
+    /// Step of the continuation in the value asked: an edit follows the constrained optimum from
+    /// the run's start to the target through targets this far apart, each step warm-started from
+    /// the last, so neighbouring values land on neighbouring materials.
+    #[serde(default = "default_step")]
+    pub step: f64,
     /// Optimiser settings.
     pub solver: SolverOptions,
     /// Largest allowed directional albedo of a produced table.
     pub energy_limit: f64,
     /// How the start basis is chosen.
     pub start_basis: StartBasis,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_body_weight() -> f64 {
+    3.0
+}
+
+fn default_body_band() -> f64 {
+    1.25
+}
+
+fn default_class_band() -> f64 {
+    0.25
+}
+
+fn default_pin_band() -> f64 {
+    0.1
+}
+
+fn default_pin_weight() -> f64 {
+    10.0
+}
+
+fn default_step() -> f64 {
+    0.05
 }
 
 fn default_reach_tolerance() -> f64 {
@@ -123,13 +180,6 @@ fn default_stall_gain() -> f64 {
     0.02
 }
 
-fn default_stall_hull_tol() -> f64 {
-    // Effectively off: a navigated point is entered with the hull relaxed to contain it, so the
-    // edit never moves it further out on any facet (measured: a 0.1 limit kept black fabric in
-    // the soft basis at 27 % of a `soft` edit the full basis reaches fully).
-    10.0
-}
-
 impl Default for EditOptions {
     fn default() -> Self {
         EditOptions {
@@ -141,15 +191,82 @@ impl Default for EditOptions {
             max_switches: 3,
             stall_gap: default_stall_gap(),
             stall_gain: default_stall_gain(),
-            stall_hull_tol: default_stall_hull_tol(),
             reach_tolerance: default_reach_tolerance(),
             hold_penalty: default_hold_penalty(),
             hold_rounds: default_hold_rounds(),
             hold_tolerance: default_hold_tolerance(),
-            global_hold_start: false,
+            hold_body: true,
+            body_weight: default_body_weight(),
+            body_band: default_body_band(),
+            hold_class: true,
+            class_band: default_class_band(),
+            pin_band: default_pin_band(),
+            pins: Pins::default(),
+            pin_weight: default_pin_weight(),
+            step: default_step(),
             solver: SolverOptions::default(),
             energy_limit: 1.0,
             start_basis: StartBasis::Auto,
         }
     }
 }
+
+/// A set of attributes held firmly by an edit ([`EditOptions::pins`]); serialised as the list of
+/// their keys.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(from = "Vec<Attribute>", into = "Vec<Attribute>")]
+pub struct Pins(u16);
+
+impl Pins {
+    /// No attribute pinned.
+    pub const NONE: Pins = Pins(0);
+
+    /// Whether `a` is pinned.
+    pub fn contains(&self, a: Attribute) -> bool {
+        self.0 & (1 << a.index()) != 0
+    }
+
+    /// Pin `a`.
+    pub fn insert(&mut self, a: Attribute) {
+        self.0 |= 1 << a.index();
+    }
+
+    /// Unpin `a`.
+    pub fn remove(&mut self, a: Attribute) {
+        self.0 &= !(1 << a.index());
+    }
+
+    /// The pinned attributes, in [`Attribute::ALL`] order.
+    pub fn iter(&self) -> impl Iterator<Item = Attribute> + '_ {
+        Attribute::ALL.into_iter().filter(|a| self.contains(*a))
+    }
+
+    /// Whether nothing is pinned.
+    pub fn is_empty(&self) -> bool {
+        self.0 == 0
+    }
+}
+
+impl FromIterator<Attribute> for Pins {
+    fn from_iter<I: IntoIterator<Item = Attribute>>(iter: I) -> Self {
+        let mut p = Pins::NONE;
+        for a in iter {
+            p.insert(a);
+        }
+        p
+    }
+}
+
+impl From<Vec<Attribute>> for Pins {
+    fn from(v: Vec<Attribute>) -> Self {
+        v.into_iter().collect()
+    }
+}
+
+impl From<Pins> for Vec<Attribute> {
+    fn from(p: Pins) -> Self {
+        p.iter().collect()
+    }
+}
+
+const _: () = assert!(ATTRIBUTE_COUNT <= 16);

@@ -64,6 +64,11 @@ pub struct EditState {
     /// before this field).
     #[serde(default)]
     pub run: Option<EditRun>,
+    /// The attributes the user has set since the original, sorted: each is held firmly at the
+    /// value it was set to ([`crate::EditOptions::pin_weight`]) by the edits of other attributes,
+    /// so a second edit keeps the first.
+    #[serde(default)]
+    pub set_attributes: Vec<Attribute>,
 }
 
 /// Where a run of edits of the same attributes began ([`EditState::run`]).
@@ -157,15 +162,34 @@ pub enum ReachLimit {
     NetworkRange,
     /// The optimiser ran out of iterations before it got there.
     Iterations,
+    /// Going further would change the body colour by more than the edit allows
+    /// ([`crate::EditOptions::body_band`]): the only materials reading further here are darker
+    /// (or lighter) ones. Unpinning the body colour goes on.
+    BodyColour,
+    /// Going further would move an attribute the edit keeps (pinned, set earlier, or the
+    /// material's class: *metallic*) beyond its band.
+    Pinned(Attribute),
 }
 
 impl ReachLimit {
     /// A plain-words reason.
-    pub fn describe(&self) -> &'static str {
+    pub fn describe(&self) -> String {
         match self {
-            ReachLimit::HullBoundary => "the edge of the space of rated real materials",
-            ReachLimit::NetworkRange => "no nearby rated material reads further",
-            ReachLimit::Iterations => "the optimiser ran out of iterations",
+            ReachLimit::HullBoundary => "the edge of the space of rated real materials".into(),
+            ReachLimit::NetworkRange => "no nearby rated material reads further".into(),
+            ReachLimit::Iterations => "the optimiser ran out of iterations".into(),
+            ReachLimit::BodyColour => {
+                "going further would change the body colour; unpin it to go on".into()
+            }
+            ReachLimit::Pinned(Attribute::Metallic) => {
+                "going further would turn it into a metal; pin metallic off to go on".into()
+            }
+            ReachLimit::Pinned(a) => {
+                format!(
+                    "going further would move {}, which is held; unpin it to go on",
+                    a.key()
+                )
+            }
         }
     }
 }

@@ -10,6 +10,7 @@
 //! prints the summary (`--json` for one JSON object; `--paths 8` also compares 8 steps with one
 //! jump).
 
+use super::body::{body_change, body_colour};
 use super::solver::StopReason;
 use super::{EditError, EditModels, EditOptions, EditSession, ReachLimit};
 use brdf_core::BrdfTable;
@@ -45,6 +46,10 @@ pub struct SweepParams {
     /// 0: skip.
     #[serde(default)]
     pub continuity_delta: f64,
+    /// Also measure each edit's body colour from its table ([`crate::body`]): lightness ratio
+    /// and rg-chromaticity shift against the original's.
+    #[serde(default)]
+    pub measure_body: bool,
 }
 
 impl Default for SweepParams {
@@ -58,6 +63,7 @@ impl Default for SweepParams {
             compare_full: true,
             path_steps: 0,
             continuity_delta: 0.0,
+            measure_body: false,
         }
     }
 }
@@ -100,6 +106,55 @@ pub struct SweepCase {
     /// differs from the end for the target (edited attribute: beyond the delta itself).
     #[serde(default)]
     pub nearby: Option<StepsVsJump>,
+    /// The basis the material starts in.
+    #[serde(default)]
+    pub start_basis: Option<BasisKind>,
+    /// Largest change among the attributes the sweep's materials do not tie to the edited one
+    /// (|Pearson| < [`COLLATERAL_CORRELATION`] over their start values).
+    #[serde(default)]
+    pub collateral_drift: f64,
+    /// Change of *metallic* (after − before).
+    #[serde(default)]
+    pub metallic_change: f64,
+    /// With [`SweepParams::measure_body`]: body lightness after / before.
+    #[serde(default)]
+    pub body_ratio: Option<f64>,
+    /// With [`SweepParams::measure_body`]: rg-chromaticity distance of the body colours.
+    #[serde(default)]
+    pub chroma_shift: Option<f64>,
+}
+
+/// Attributes whose start values correlate less than this (|Pearson|) with the edited one are
+/// *collateral*: real materials do not tie them to it, so an edit should not move them.
+pub const COLLATERAL_CORRELATION: f64 = 0.6;
+
+/// The highlight attributes: edits that add or sharpen a highlight, which should keep the body.
+pub const HIGHLIGHT_ATTRIBUTES: [Attribute; 3] = [
+    Attribute::Glossy,
+    Attribute::ReflectionStrength,
+    Attribute::ReflectionSharpness,
+];
+
+/// Pearson correlation of every pair of attributes over `starts`.
+pub fn correlations(
+    starts: &[[f64; ATTRIBUTE_COUNT]],
+) -> [[f64; ATTRIBUTE_COUNT]; ATTRIBUTE_COUNT] {
+    let n = starts.len().max(1) as f64;
+    let mean: [f64; ATTRIBUTE_COUNT] =
+        std::array::from_fn(|a| starts.iter().map(|s| s[a]).sum::<f64>() / n);
+    let cov = |a: usize, b: usize| {
+        starts
+            .iter()
+            .map(|s| (s[a] - mean[a]) * (s[b] - mean[b]))
+            .sum::<f64>()
+            / n
+    };
+    std::array::from_fn(|a| {
+        std::array::from_fn(|b| {
+            let d = (cov(a, a) * cov(b, b)).sqrt();
+            if d > 0.0 { cov(a, b) / d } else { 0.0 }
+        })
+    })
 }
 
 /// How the end of `n` steps to a target differs from one jump to it.
@@ -180,6 +235,45 @@ pub struct SweepSummary {
     /// 90th percentile of the nearby comparison's largest other difference.
     #[serde(default)]
     pub p90_nearby_others: Option<f64>,
+    /// 90th percentile of the largest drift of the other attributes.
+    #[serde(default)]
+    pub p90_max_drift: f64,
+    /// Median and 90th percentile of the collateral drift ([`SweepCase::collateral_drift`]).
+    #[serde(default)]
+    pub median_collateral_drift: f64,
+    /// See `median_collateral_drift`.
+    #[serde(default)]
+    pub p90_collateral_drift: f64,
+    /// Highlight edits ([`HIGHLIGHT_ATTRIBUTES`] upward) of materials starting in the soft basis,
+    /// with the body measured.
+    #[serde(default)]
+    pub highlight: Option<HighlightSummary>,
+}
+
+/// How highlight edits of diffuse materials keep their look.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct HighlightSummary {
+    /// Edits counted.
+    pub edits: usize,
+    /// Fraction whose body lightness stays within 0.67–1.5× the original's.
+    pub frac_body_kept: f64,
+    /// Fraction whose body rg-chromaticity moves less than 0.02.
+    pub frac_chroma_kept: f64,
+    /// Fraction whose *metallic* rises less than 0.3.
+    pub frac_metallic_below_03: f64,
+    /// Median body lightness ratio.
+    pub median_body_ratio: f64,
+    /// Median rg-chromaticity shift.
+    pub median_chroma_shift: f64,
+    /// Median rise of *metallic*.
+    pub median_metallic_change: f64,
+    /// Median reach.
+    pub median_reach: f64,
+    /// Of the edits that stop short, how many say they stopped to keep the look (the body
+    /// colour, the class or a pin).
+    pub short: usize,
+    /// See `short`.
+    pub short_for_look: usize,
 }
 
 /// Quantile `q` in [0, 1] of `v` (linear interpolation between order statistics).
@@ -220,11 +314,13 @@ pub fn run_sweep(
         })
         .collect::<Result<_, _>>()?;
     let ranges = clip_ranges(&starts, params.clip_percentiles);
+    let corr = correlations(&starts);
     let per_material: Vec<Result<Vec<SweepCase>, EditError>> = tables
         .par_iter()
         .map(|(name, t)| {
             let s = EditSession::new(models.clone(), t.clone(), params.options)?;
             let start = s.current().clone();
+            let body_before = params.measure_body.then(|| body_colour(t)).flatten();
             let mut cases = Vec::new();
             for &attribute in &params.attributes {
                 let a = attribute.index();
@@ -275,6 +371,17 @@ pub fn run_sweep(
                     } else {
                         None
                     };
+                    let (body_ratio, chroma_shift) = match body_before {
+                        Some(b0) => body_colour(&s.table_of(&o.state).0)
+                            .map(|b1| body_change(&b0, &b1))
+                            .unzip(),
+                        None => (None, None),
+                    };
+                    let collateral_drift = (0..ATTRIBUTE_COUNT)
+                        .filter(|&b| b != a && corr[a][b].abs() < COLLATERAL_CORRELATION)
+                        .map(|b| (o.after[Attribute::ALL[b]] - start.attributes[b]).abs())
+                        .fold(0.0, f64::max);
+                    let m = Attribute::Metallic;
                     cases.push(SweepCase {
                         material: name.clone(),
                         attribute,
@@ -291,6 +398,11 @@ pub fn run_sweep(
                         full_reach,
                         steps_vs_jump,
                         nearby,
+                        start_basis: Some(start.basis),
+                        collateral_drift,
+                        metallic_change: o.after[m] - start.attributes[m.index()],
+                        body_ratio,
+                        chroma_shift,
                     });
                 }
             }
@@ -327,6 +439,7 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
     let near: Vec<StepsVsJump> = cases.iter().filter_map(|c| c.nearby).collect();
     let near_others: Vec<f64> = near.iter().map(|p| p.others).collect();
     let others: Vec<f64> = paths.iter().map(|p| p.others).collect();
+    let collateral: Vec<f64> = cases.iter().map(|c| c.collateral_drift).collect();
     SweepSummary {
         edits: cases.len(),
         median_reach: quantile(&reach, 0.5),
@@ -351,7 +464,55 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
         p90_steps_vs_jump_others: (!paths.is_empty()).then(|| quantile(&others, 0.9)),
         frac_continuous: frac_agreeing(&near),
         p90_nearby_others: (!near.is_empty()).then(|| quantile(&near_others, 0.9)),
+        p90_max_drift: quantile(&drift, 0.9),
+        median_collateral_drift: quantile(&collateral, 0.5),
+        p90_collateral_drift: quantile(&collateral, 0.9),
+        highlight: highlight_summary(cases),
     }
+}
+
+/// [`HighlightSummary`] of the highlight edits upward of soft-start materials with the body
+/// measured (`None`: none).
+fn highlight_summary(cases: &[SweepCase]) -> Option<HighlightSummary> {
+    let hl: Vec<&SweepCase> = cases
+        .iter()
+        .filter(|c| {
+            HIGHLIGHT_ATTRIBUTES.contains(&c.attribute)
+                && c.target > c.before
+                && c.start_basis == Some(BasisKind::Soft)
+                && c.body_ratio.is_some()
+        })
+        .collect();
+    if hl.is_empty() {
+        return None;
+    }
+    let n = hl.len() as f64;
+    let frac = |f: &dyn Fn(&SweepCase) -> bool| hl.iter().filter(|c| f(c)).count() as f64 / n;
+    let ratio: Vec<f64> = hl.iter().filter_map(|c| c.body_ratio).collect();
+    let chroma: Vec<f64> = hl.iter().filter_map(|c| c.chroma_shift).collect();
+    let metallic: Vec<f64> = hl.iter().map(|c| c.metallic_change).collect();
+    let reach: Vec<f64> = hl.iter().map(|c| c.reach).collect();
+    let short: Vec<&&SweepCase> = hl.iter().filter(|c| c.limit.is_some()).collect();
+    Some(HighlightSummary {
+        edits: hl.len(),
+        frac_body_kept: frac(&|c| c.body_ratio.is_some_and(|r| (0.67..=1.5).contains(&r))),
+        frac_chroma_kept: frac(&|c| c.chroma_shift.is_some_and(|d| d < 0.02)),
+        frac_metallic_below_03: frac(&|c| c.metallic_change < 0.3),
+        median_body_ratio: quantile(&ratio, 0.5),
+        median_chroma_shift: quantile(&chroma, 0.5),
+        median_metallic_change: quantile(&metallic, 0.5),
+        median_reach: quantile(&reach, 0.5),
+        short: short.len(),
+        short_for_look: short
+            .iter()
+            .filter(|c| {
+                matches!(
+                    c.limit,
+                    Some(ReachLimit::BodyColour | ReachLimit::Pinned(_))
+                )
+            })
+            .count(),
+    })
 }
 
 /// Fraction of the comparisons that agree ([`StepsVsJump::agrees`]); `None` when there are none.

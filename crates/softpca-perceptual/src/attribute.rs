@@ -63,6 +63,16 @@ impl Attribute {
         Attribute::ReflectionTint,
     ];
 
+    /// Whether asking for this attribute means asking for another body colour: *bright* is the
+    /// body's lightness, *metallic* a dark body under coloured reflections, *tint of reflections*
+    /// the colour the body gives its highlight. An edit of any other attribute keeps the body.
+    pub fn changes_body(self) -> bool {
+        matches!(
+            self,
+            Attribute::Bright | Attribute::Metallic | Attribute::ReflectionTint
+        )
+    }
+
     /// Position in [`Attribute::ALL`].
     pub fn index(self) -> usize {
         self as usize

@@ -4,12 +4,13 @@
 //!
 //! `cargo run --release -p softpca --example reach_sweep -- [--coarse] [--json] [--cases FILE.json]
 //! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N]
-//! [--paths N] [--continuity D] [--global-hold-start] [-v]`; `--paths 8` also reaches every target in 8 steps and
+//! [--paths N] [--continuity D] [--body] [--drags] [--attributes KEY,KEY] [-v]`; `--paths 8` also reaches every target in 8 steps and
 //! compares the end with the one jump (issue 10, item 4); `--continuity 0.002` also reaches every
 //! target moved 0.002 back toward the start and compares the two ends.
 use brdf_core::sources::SourceKind;
 use brdf_core::{Grid, TabulateOptions};
 use softpca::edit::EditOptions;
+use softpca::edit::drag::{DragParams, run_drags, summarise_drags};
 use softpca::edit::setup::{ModelRequest, Models};
 use softpca::edit::sweep::{SweepParams, run_sweep, summarise};
 use std::sync::Arc;
@@ -71,7 +72,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(w) = value("--pull").and_then(|v| v.parse().ok()) {
         base.pull = w;
     }
-    base.global_hold_start = flag("--global-hold-start");
     if let Some(w) = value("--max-iters").and_then(|v| v.parse().ok()) {
         base.solver.max_iters = w;
     }
@@ -81,10 +81,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "hold_off",
             EditOptions {
                 hold_others: 0.0,
+                hold_body: false,
                 ..base
             },
         ));
     }
+    let attributes: Vec<softpca::Attribute> = match value("--attributes") {
+        Some(list) => list.split(',').map(str::parse).collect::<Result<_, _>>()?,
+        None => softpca::Attribute::ALL.to_vec(),
+    };
     let mut all_cases = serde_json::Map::new();
     for (label, options) in runs {
         let t = std::time::Instant::now();
@@ -94,6 +99,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             continuity_delta: value("--continuity")
                 .and_then(|v| v.parse().ok())
                 .unwrap_or(0.0),
+            measure_body: flag("--body"),
+            attributes: attributes.clone(),
             ..SweepParams::default()
         };
         let cases = run_sweep(&ready.edit, &tables, &params)?;
@@ -124,6 +131,68 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 params.path_steps,
                 100.0 * f
             );
+        }
+        eprintln!(
+            "{label}: largest drift p90 {:.3}; collateral drift median {:.3}, p90 {:.3}",
+            sum.p90_max_drift, sum.median_collateral_drift, sum.p90_collateral_drift
+        );
+        if let Some(h) = &sum.highlight {
+            eprintln!(
+                "{label}: {} highlight edits of soft-start materials: body kept (0.67–1.5×) {:.1} %, chroma < 0.02 {:.1} %, \
+                 metallic < +0.3 {:.1} %; medians body {:.3}×, chroma {:.4}, metallic {:+.3}, reach {:.3}; \
+                 {} short, {} of them to keep the look",
+                h.edits,
+                100.0 * h.frac_body_kept,
+                100.0 * h.frac_chroma_kept,
+                100.0 * h.frac_metallic_below_03,
+                h.median_body_ratio,
+                h.median_chroma_shift,
+                h.median_metallic_change,
+                h.median_reach,
+                h.short,
+                h.short_for_look
+            );
+        }
+        if flag("--drags") {
+            let t = std::time::Instant::now();
+            let drags = run_drags(
+                &ready.edit,
+                &tables,
+                &DragParams {
+                    options,
+                    attributes: attributes.clone(),
+                    ..DragParams::default()
+                },
+            )?;
+            let d = summarise_drags(&drags);
+            eprintln!(
+                "{label}: {} drags, {} steps in {:.1} s: {:.2} % smooth, {} drags with a jump, at most {} switches one way, frame median {:.3} ms",
+                d.drags,
+                d.steps,
+                t.elapsed().as_secs_f64(),
+                100.0 * d.frac_smooth_steps,
+                d.drags_with_jump,
+                d.max_switches_one_way,
+                d.median_frame_ms
+            );
+            if flag("-v") {
+                let mut worst: Vec<_> = drags.iter().filter(|c| c.jumps > 0).collect();
+                worst.sort_by(|a, b| b.jumps.cmp(&a.jumps));
+                for c in worst.iter().take(20) {
+                    eprintln!(
+                        "  drag {:24} {:10} {} jumps of {}, other {:.3}, body {:.3}, switches {}/{}",
+                        c.material,
+                        c.attribute.key(),
+                        c.jumps,
+                        c.steps,
+                        c.largest_other_step,
+                        c.largest_body_step,
+                        c.switches_up,
+                        c.switches_down
+                    );
+                }
+            }
+            report.insert(format!("{label}_drags"), serde_json::to_value(&d)?);
         }
         if let (Some(f), Some(p90)) = (sum.frac_continuous, sum.p90_nearby_others) {
             eprintln!(

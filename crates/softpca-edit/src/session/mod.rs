@@ -29,7 +29,9 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+use super::body::body_cells;
 use super::context::{Anchor, EditContext};
+use super::continuation::PathCache;
 use super::energy::{EnergyFix, energy_fix, enforce_energy};
 use super::error::{EditError, SessionMismatch};
 use super::history::History;
@@ -70,6 +72,8 @@ pub struct SavedSession {
 pub struct EditSession {
     /// The models, the original in each basis, navigation and options (what the legs read).
     pub(super) ctx: EditContext,
+    /// The continuation paths of the latest runs (a slider drag costs one step a frame).
+    pub(super) paths: PathCache,
     pub(super) original: Arc<BrdfTable>,
     pub(super) history: History<EditState>,
     pub(super) start: StartInfo,
@@ -115,9 +119,13 @@ impl EditSession {
         original: Arc<BrdfTable>,
         options: EditOptions,
     ) -> Result<EditSession, EditError> {
+        let body_cells = body_cells(
+            &original,
+            &[models.basis(BasisKind::Full), models.basis(BasisKind::Soft)],
+        );
         let anchors = PerBasis::new(
-            Anchor::new(&models, BasisKind::Full, &original)?,
-            Anchor::new(&models, BasisKind::Soft, &original)?,
+            Anchor::new(&models, BasisKind::Full, &original, &body_cells)?,
+            Anchor::new(&models, BasisKind::Soft, &original, &body_cells)?,
         );
         let nav = PerBasis::new(
             LinearNav::build(
@@ -161,6 +169,7 @@ impl EditSession {
             error_soft: anchors.soft.error,
         };
         let mut s = EditSession {
+            paths: PathCache::default(),
             ctx: EditContext {
                 models,
                 anchors,
@@ -177,6 +186,7 @@ impl EditSession {
                 label: "start".into(),
                 hold_reference: None,
                 run: None,
+                set_attributes: Vec::new(),
             }),
             start,
         };
@@ -212,6 +222,7 @@ impl EditSession {
             label: label.to_string(),
             hold_reference: None,
             run: None,
+            set_attributes: Vec::new(),
         }
     }
 
@@ -227,6 +238,13 @@ impl EditSession {
         for &(a, _) in targets {
             is_target[a] = true;
         }
+        let weights = std::array::from_fn(|a| {
+            if is_target[a] {
+                0.0
+            } else {
+                self.ctx.options.hold_others
+            }
+        });
         Leg {
             s: &self.ctx,
             basis,
@@ -234,6 +252,8 @@ impl EditSession {
             base_y: c.y(),
             targets,
             hold,
+            weights,
+            body: None,
             is_target,
             x0: c.pcl().map(|l| l / 100.0),
             // Toward the original in the basis it starts in; after a switch toward the leg's
@@ -267,6 +287,7 @@ impl EditSession {
     /// Change options (hold weight, thresholds…); takes effect on the next edit.
     pub fn set_options(&mut self, options: EditOptions) {
         self.ctx.options = options;
+        self.paths.clear();
     }
 
     /// How the start basis was chosen.
@@ -493,6 +514,7 @@ impl EditSession {
         EditState {
             hold_reference: Some(state.hold_values()),
             run: None,
+            set_attributes: state.set_attributes.clone(),
             ..self.state_at(
                 state.basis.other(),
                 ab,

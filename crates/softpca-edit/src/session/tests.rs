@@ -1,6 +1,7 @@
 //! Unit tests of the editing session on synthetic materials and networks.
 
 use super::*;
+use crate::ReachLimit;
 use crate::models::BasisExtras;
 use crate::nets::tests::{synthetic_networks, synthetic_shared_networks};
 use crate::solver::{Objective, Polytope, Vec5};
@@ -173,7 +174,15 @@ fn objective_gradient_matches_finite_differences_including_the_carried_offset() 
                 anchor: s.current().specularity,
                 return_level: None,
             };
-            let reach_leg = s.leg(basis, &c, carry, &tg, Some(&hold));
+            let mut reach_leg = s.leg(basis, &c, carry, &tg, Some(&hold));
+            // The body term away from its reference, and a pinned attribute.
+            let p0 = reach_leg.point(&reach_leg.x0);
+            let y0 = s.ctx.anchors[basis]
+                .body
+                .log_lightness(&p0.alpha, &p0.g, p0.w, &p0.dw)
+                .log_y;
+            reach_leg.body = Some(y0 - 0.2);
+            reach_leg.weights[Attribute::Metallic.index()] = 10.0;
             let mut x = reach_leg.x0;
             x[0] += 0.01;
             x[2] -= 0.005;
@@ -205,6 +214,22 @@ fn objective_gradient_matches_finite_differences_including_the_carried_offset() 
                 }
             }
             let leg = reach_leg;
+            // Body lightness gradient too.
+            let body = |x: &Vec5| leg.body_lightness(&leg.point(x)).unwrap();
+            let b = body(&x);
+            for j in 0..NUM_COORDS {
+                let h = 1e-6;
+                let mut xp = x;
+                let mut xm = x;
+                xp[j] += h;
+                xm[j] -= h;
+                let fd = (body(&xp).log_y - body(&xm).log_y) / (2.0 * h);
+                assert!(
+                    (fd - b.grad[j]).abs() < 1e-4 * (1.0 + fd.abs()),
+                    "body d{j}: {fd} vs {}",
+                    b.grad[j]
+                );
+            }
             // Specularity gradient too.
             let p = leg.point(&x);
             for j in 0..NUM_COORDS {
@@ -386,4 +411,161 @@ fn bad_targets_are_errors() {
         Err(EditError::Duplicate(_))
     ));
     assert_eq!(s.history().len(), 1);
+}
+
+/// The body rows measure what the table holds: the lightness ratio between two states from the
+/// rows equals the ratio of the tables' body colours over every body cell (the definition), in
+/// both bases; chromaticity of the body is kept by an edit inside one basis.
+#[test]
+fn body_rows_measure_the_tables_body_colour() {
+    use crate::body::{body_change, body_colour};
+    let (models, set) = synthetic_models();
+    let opts = EditOptions {
+        hold_body: false,
+        hold_class: false,
+        ..EditOptions::default()
+    };
+    for m in [2usize, 5, 11] {
+        let t = Arc::new(set[m].1.clone());
+        let s = EditSession::new(models.clone(), t.clone(), opts).unwrap();
+        let start = s.current().clone();
+        let b0 = body_colour(&t).unwrap();
+        let y0 = s.body_lightness(&start).unwrap();
+        for (a, v) in [(Attribute::Glossy, 0.8), (Attribute::Bright, 0.2)] {
+            let o = s.preview_from(&start, &[(a, v)]).unwrap();
+            let (tab, fix) = s.table_of(&o.state);
+            let b1 = body_colour(&tab).unwrap();
+            let (ratio, chroma) = body_change(&b0, &b1);
+            let est = s.body_lightness(&o.state).unwrap() / y0 * fix.scale;
+            assert!(
+                (est / ratio - 1.0).abs() < 0.02,
+                "material {m} {a}: rows {est:.4} vs table {ratio:.4}"
+            );
+            if o.switches.is_empty() {
+                assert!(chroma < 0.02, "material {m} {a}: chroma moved {chroma}");
+            }
+        }
+    }
+}
+
+/// The continuation is continuous in the value asked and path-independent: neighbouring
+/// targets land on neighbouring materials, eight steps end where one jump does (bit for bit),
+/// asking for more never ends nearer the start, and the path cache changes nothing.
+#[test]
+fn continuation_is_continuous_monotone_and_cached_exactly() {
+    let (models, set) = synthetic_models();
+    for m in [1usize, 4, 9] {
+        let t = Arc::new(set[m].1.clone());
+        let s = EditSession::new(models.clone(), t.clone(), EditOptions::default()).unwrap();
+        let start = s.current().clone();
+        let a = Attribute::Glossy;
+        let v0 = start.attributes[a.index()];
+        let target = if v0 < 0.5 { 0.9 } else { 0.1 };
+        let jump = s.preview_from(&start, &[(a, target)]).unwrap();
+        // Cold cache: a new session gives the same state.
+        let fresh = EditSession::new(models.clone(), t.clone(), EditOptions::default()).unwrap();
+        let cold = fresh.preview_from(&start, &[(a, target)]).unwrap();
+        assert_eq!(
+            jump.state, cold.state,
+            "material {m}: the cache changed the result"
+        );
+        // Eight steps, each an edit from the last.
+        let mut st = start.clone();
+        for i in 1..=8 {
+            let ti = if i == 8 {
+                target
+            } else {
+                v0 + (target - v0) * i as f64 / 8.0
+            };
+            st = s.preview_from(&st, &[(a, ti)]).unwrap().state;
+        }
+        assert_eq!(
+            st.coefficients, jump.state.coefficients,
+            "material {m}: steps vs jump"
+        );
+        // Neighbouring values, neighbouring materials; more asked, at least as far reached.
+        let mut last: Option<EditOutcome> = None;
+        for k in 0..=20 {
+            let tk = v0 + (target - v0) * k as f64 / 20.0;
+            let o = s.preview_from(&start, &[(a, tk)]).unwrap();
+            if let Some(l) = &last {
+                let moved = (o.after[a] - l.after[a]) * (target - v0).signum();
+                assert!(moved >= -1e-6, "material {m}: {a} went back by {moved}");
+                if o.state.basis == l.state.basis {
+                    let jumpy = (0..ATTRIBUTE_COUNT)
+                        .map(|b| (o.after.0[b] - l.after.0[b]).abs())
+                        .fold(0.0, f64::max);
+                    assert!(
+                        jumpy < 0.15,
+                        "material {m}: step {k} moved an attribute {jumpy}"
+                    );
+                }
+            }
+            last = Some(o);
+        }
+    }
+}
+
+/// A pinned attribute stays within its band (or the edit says it stopped for it), and an
+/// attribute set by an earlier edit is held by the next edit of another attribute.
+#[test]
+fn pins_and_set_attributes_are_held() {
+    let (models, set) = synthetic_models();
+    let t = Arc::new(set[4].1.clone());
+    let mut opts = EditOptions::default();
+    opts.pins.insert(Attribute::Metallic);
+    let s = EditSession::new(models.clone(), t.clone(), opts).unwrap();
+    let start = s.current().clone();
+    let mi = Attribute::Metallic.index();
+    for (a, v) in [
+        (Attribute::Glossy, 0.9),
+        (Attribute::Rough, 0.1),
+        (Attribute::Matte, 0.9),
+    ] {
+        let o = s.preview_from(&start, &[(a, v)]).unwrap();
+        let moved = (o.after.0[mi] - start.attributes[mi]).abs();
+        assert!(
+            moved <= opts.pin_band + 0.01,
+            "{a}: pinned metallic moved {moved}"
+        );
+        if !o.reach[0].is_reached() && moved > opts.pin_band - 0.02 {
+            assert_eq!(
+                o.reach[0].limit,
+                Some(ReachLimit::Pinned(Attribute::Metallic))
+            );
+        }
+    }
+    let mut s = EditSession::new(models, t, EditOptions::default()).unwrap();
+    let g = Attribute::Glossy;
+    let v0 = s.attributes()[g];
+    let set_to = (v0 + 0.2).min(0.95);
+    let first = s.edit(g, set_to).unwrap();
+    assert_eq!(s.current().set_attributes, vec![g]);
+    let kept = first.after[g];
+    let second = s.edit(Attribute::Rough, 0.2).unwrap();
+    assert!(
+        (second.after[g] - kept).abs() <= EditOptions::default().pin_band + 0.01,
+        "glossy {kept:.3} → {:.3} when rough was edited",
+        second.after[g]
+    );
+}
+
+#[test]
+fn step_levels_lie_on_a_grid_from_the_start() {
+    let (levels, on_grid) =
+        super::super::continuation::step_levels_for_tests(&[0.12], &[(8, 0.4)], 0.05);
+    assert_eq!(on_grid, 5);
+    assert_eq!(levels.len(), 6);
+    for (k, l) in levels.iter().take(5).enumerate() {
+        assert!((l[0] - (0.12 + 0.05 * (k + 1) as f64)).abs() < 1e-12);
+    }
+    assert_eq!(levels[5], vec![0.4]);
+    let (down, _) = super::super::continuation::step_levels_for_tests(&[0.5], &[(8, 0.3)], 0.05);
+    assert!((down[0][0] - 0.45).abs() < 1e-12 && down.last() == Some(&vec![0.3]));
+    // Several targets move together in equal fractions.
+    let (multi, on_grid) =
+        super::super::continuation::step_levels_for_tests(&[0.2, 0.8], &[(8, 0.5), (2, 0.6)], 0.1);
+    assert_eq!(on_grid, 0);
+    assert_eq!(multi.len(), 3);
+    assert!((multi[0][0] - 0.3).abs() < 1e-12 && (multi[0][1] - 0.7333333333333334).abs() < 1e-9);
 }

@@ -1,0 +1,170 @@
+//! The body colour of a material: the mean RGB of its table over the cells away from the
+//! specular peak (θh ≥ [`BODY_THETA_H_MIN_DEG`], θd ≤ [`BODY_THETA_D_MAX_DEG`]), its lightness
+//! and its rg-chromaticity; and the few basis rows an edit evaluates it on ([`BodyRows`]), so the
+//! objective can hold the body of the reconstructed table without building it.
+//!
+//! An artist judges an edit by its look: a fabric made glossy should gain a highlight and keep its
+//! colour. The 14 attributes do not see the body colour (in the rated data strong, sharp
+//! reflections come with dark bodies), so the edit holds it explicitly.
+
+// Small fixed-size numeric kernels read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use brdf_core::BrdfTable;
+use softpca_basis::basis::{Basis, LogResidual, NUM_COORDS, ROW_NONE};
+use softpca_basis::lab;
+use softpca_basis::mapping::LOG_EPS;
+
+/// Cells at or above this half angle are away from the specular peak (degrees).
+pub const BODY_THETA_H_MIN_DEG: f64 = 25.0;
+/// Cells at or below this difference angle are away from grazing (degrees).
+pub const BODY_THETA_D_MAX_DEG: f64 = 45.0;
+/// About how many body cells the edit's objective evaluates (an even spread over them).
+const BODY_ROWS_TARGET: usize = 128;
+
+/// Whether a cell of `table`'s grid is a body cell.
+fn is_body_cell(table: &BrdfTable, flat: usize) -> bool {
+    let grid = table.grid();
+    let a = grid.cell_angles(grid.cell(flat));
+    a.theta_h_rad >= BODY_THETA_H_MIN_DEG.to_radians()
+        && a.theta_d_rad <= BODY_THETA_D_MAX_DEG.to_radians()
+}
+
+/// The body colour of a table: mean RGB over its valid body cells (`None`: no valid body cell).
+pub fn body_colour(table: &BrdfTable) -> Option<[f64; 3]> {
+    let mut sum = [0.0f64; 3];
+    let mut n = 0usize;
+    for flat in 0..table.cell_count() {
+        if !is_body_cell(table, flat) {
+            continue;
+        }
+        if let Some(rgb) = table.cell_rgb(flat) {
+            for ch in 0..3 {
+                sum[ch] += rgb[ch] as f64;
+            }
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum.map(|s| s / n as f64))
+}
+
+/// Relative luminance `Y` of a linear sRGB colour (the row of [`lab::RGB_TO_XYZ`]).
+pub fn lightness(rgb: &[f64; 3]) -> f64 {
+    let y = lab::RGB_TO_XYZ[1];
+    y[0] * rgb[0] + y[1] * rgb[1] + y[2] * rgb[2]
+}
+
+/// rg-chromaticity `(r, g) / (r + g + b)` of a colour (`[1/3, 1/3]` for black).
+pub fn rg_chromaticity(rgb: &[f64; 3]) -> [f64; 2] {
+    let s = rgb[0] + rgb[1] + rgb[2];
+    if s <= 0.0 {
+        return [1.0 / 3.0; 2];
+    }
+    [rgb[0] / s, rgb[1] / s]
+}
+
+/// How two body colours differ: lightness ratio `after / before` and the rg-chromaticity
+/// distance.
+pub fn body_change(before: &[f64; 3], after: &[f64; 3]) -> (f64, f64) {
+    let ratio = lightness(after) / lightness(before).max(1e-12);
+    let (c0, c1) = (rg_chromaticity(before), rg_chromaticity(after));
+    (
+        ratio,
+        ((c1[0] - c0[0]).powi(2) + (c1[1] - c0[1]).powi(2)).sqrt(),
+    )
+}
+
+/// A basis' rows at an even spread of the original's valid body cells, with the original's
+/// residual there: what the edit's body term evaluates.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct BodyRows {
+    off: Vec<f64>,
+    inv_cos: Vec<f64>,
+    pcs: Vec<[f64; NUM_COORDS]>,
+    res: Vec<[f64; 3]>,
+}
+
+/// The body lightness at a point and its gradient in the leg's coordinates.
+pub(crate) struct BodyLightness {
+    /// `ln Y` of the mean body colour over the rows.
+    pub(crate) log_y: f64,
+    /// `∂ ln Y / ∂x`.
+    pub(crate) grad: [f64; NUM_COORDS],
+}
+
+/// An even spread of the body cells that `original` holds valid and every one of `bases` stores
+/// (the same cells in every basis, so the body measured in one compares with the other's).
+pub(crate) fn body_cells(original: &BrdfTable, bases: &[&Basis]) -> Vec<usize> {
+    let stored = |f: usize| {
+        bases
+            .iter()
+            .all(|b| b.row_of_cell(f).is_some_and(|r| r != ROW_NONE as usize))
+    };
+    let cells: Vec<usize> = (0..original.cell_count())
+        .filter(|&f| is_body_cell(original, f) && original.cell_rgb(f).is_some() && stored(f))
+        .collect();
+    let stride = (cells.len() / BODY_ROWS_TARGET).max(1);
+    cells.into_iter().step_by(stride).collect()
+}
+
+impl BodyRows {
+    /// Gather the rows of `basis` at `cells` (from [`body_cells`]).
+    pub(crate) fn gather(basis: &Basis, residual: &LogResidual, cells: &[usize]) -> BodyRows {
+        let arrays = basis.row_arrays();
+        let n = basis.row_count();
+        let mut rows = BodyRows::default();
+        for r in cells.iter().filter_map(|&f| basis.row_of_cell(f)) {
+            rows.off.push(arrays.offset[r] as f64);
+            rows.inv_cos.push(arrays.inv_cos[r] as f64);
+            rows.pcs
+                .push(std::array::from_fn(|k| arrays.pcs[k][r] as f64));
+            rows.res
+                .push(std::array::from_fn(|ch| residual.values[ch * n + r] as f64));
+        }
+        rows
+    }
+
+    /// Whether there is no row (a table with no valid body cell).
+    pub(crate) fn is_empty(&self) -> bool {
+        self.off.is_empty()
+    }
+
+    /// `ln Y` of the mean body colour of the table with coefficients `alpha` and residual weight
+    /// `w`, and its gradient given `∂α_k,ch/∂x_k = g_k` (all channels) and `∂w/∂x = dw`.
+    pub(crate) fn log_lightness(
+        &self,
+        alpha: &[[f64; 3]; NUM_COORDS],
+        g: &[f64; NUM_COORDS],
+        w: f64,
+        dw: &[f64; NUM_COORDS],
+    ) -> BodyLightness {
+        let yrow = lab::RGB_TO_XYZ[1];
+        let mut y = 0.0;
+        let mut dy = [0.0; NUM_COORDS];
+        for i in 0..self.off.len() {
+            let q = &self.pcs[i];
+            for ch in 0..3 {
+                let mut m = self.off[i] + w * self.res[i][ch];
+                for k in 0..NUM_COORDS {
+                    m += alpha[k][ch] * q[k];
+                }
+                let e = m.min(80.0).exp();
+                let v = (e - LOG_EPS) * self.inv_cos[i];
+                if v <= 0.0 {
+                    continue;
+                }
+                let s = yrow[ch] * self.inv_cos[i] * e;
+                y += yrow[ch] * v;
+                for k in 0..NUM_COORDS {
+                    dy[k] += s * (q[k] * g[k] + self.res[i][ch] * dw[k]);
+                }
+            }
+        }
+        let y = (y / self.off.len().max(1) as f64).max(1e-12);
+        let dy = dy.map(|d| d / self.off.len().max(1) as f64);
+        BodyLightness {
+            log_y: y.ln(),
+            grad: dy.map(|d| d / y),
+        }
+    }
+}

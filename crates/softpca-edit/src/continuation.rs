@@ -1,0 +1,714 @@
+//! One edit as a continuation in the value asked: the constrained optimum is followed from the
+//! run's start to the target through targets [`crate::EditOptions::step`] apart, each step an
+//! augmented Lagrangian on that step's level set (the other attributes, the pins and the body
+//! colour held) warm-started from the last step's end. Neighbouring values asked therefore land
+//! on neighbouring materials, a monotone drag switches basis where the path crosses the
+//! frontier (paper §5, with hysteresis), and asking for more never ends nearer the start than
+//! asking for less: a path that cannot go further stops, and every later step ends there.
+//!
+//! The steps of a single-attribute run lie on a fixed grid from the run's start value, so the
+//! material depends only on the value asked (eight steps and one jump end at the same material,
+//! bit for bit), and the latest paths are cached: a slider drag costs one step a frame.
+
+use super::error::EditError;
+use super::leg::Leg;
+use super::options::EditOptions;
+use super::outcome::{
+    EditOutcome, EditRun, EditState, PathPoint, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
+};
+use super::session::EditSession;
+use super::solver::{Control, NoMonitor, Polytope, StopReason, Vec5};
+use super::switching::CarriedOffset;
+use softpca_basis::basis::{BasisKind, Coefficients};
+use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// A point within this of a facet (pcL/100) lies on the hull's boundary.
+const ON_FACET: f64 = 1e-4;
+/// Bisection steps that find where a step would stop keeping the look.
+const LOOK_BISECTIONS: usize = 8;
+/// How many paths the cache keeps (the latest drags).
+const CACHED_PATHS: usize = 8;
+
+/// Where a path stands after a step (everything the outcome reports, accumulated).
+#[derive(Clone, Debug)]
+struct PathState {
+    basis: BasisKind,
+    coefficients: Coefficients,
+    carry: CarriedOffset,
+    /// The level the last step reached (the targets' values, in the order of the request).
+    level: Vec<f64>,
+    /// Why the path can go no further: every later step ends here.
+    stopped: Option<ReachLimit>,
+    /// How the last step's solve ended.
+    stop: StopReason,
+    path: Vec<PathPoint>,
+    switches: Vec<SwitchEvent>,
+    basis_path: Vec<BasisKind>,
+    tried: Vec<BasisKind>,
+    stall_tried: bool,
+    /// Whether the path has tried the other basis from the run's start
+    /// ([`EditSession::restart_in_other_basis`]).
+    restarted: bool,
+    /// The hold phase's multipliers at the last step (the next step's warm start).
+    multipliers: Vec<f64>,
+    iterations: u64,
+    evaluations: usize,
+    svm_disagreements: usize,
+}
+
+impl PathState {
+    /// Take a basis switch: the path continues from `after`.
+    fn switch(&mut self, ev: SwitchEvent, after: EditState) {
+        self.switches.push(ev);
+        self.basis = after.basis;
+        self.coefficients = after.coefficients;
+        self.carry = after.carry;
+        self.basis_path.push(after.basis);
+        self.multipliers.clear();
+        if !self.tried.contains(&after.basis) {
+            self.tried.push(after.basis);
+        }
+    }
+}
+
+/// What every step of a run holds besides its targets.
+struct RunHold {
+    /// The values the other attributes are held at.
+    reference: [f64; ATTRIBUTE_COUNT],
+    /// Their weights (0 for the targets).
+    weights: [f64; ATTRIBUTE_COUNT],
+    /// `ln Y` of the start's body colour, when the run holds it.
+    body: Option<f64>,
+    /// How far each attribute may move from its held value before the run stops (pins, set
+    /// attributes, the class).
+    bands: [Option<f64>; ATTRIBUTE_COUNT],
+}
+
+/// The continuation paths of the latest single-attribute runs.
+#[derive(Debug, Default)]
+pub(crate) struct PathCache {
+    entries: Mutex<Vec<CachedPath>>,
+}
+
+#[derive(Debug)]
+struct CachedPath {
+    start: EditState,
+    attribute: usize,
+    upward: bool,
+    options: EditOptions,
+    /// The path at the grid's levels 1, 2, … from the start.
+    steps: Vec<PathState>,
+}
+
+impl PathCache {
+    fn lookup(&self, key: &PathKey<'_>, upto: usize) -> Vec<PathState> {
+        let Ok(entries) = self.entries.lock() else {
+            return Vec::new();
+        };
+        entries
+            .iter()
+            .find(|e| key.matches(e))
+            .map(|e| e.steps[..e.steps.len().min(upto)].to_vec())
+            .unwrap_or_default()
+    }
+
+    fn store(&self, key: &PathKey<'_>, steps: &[PathState]) {
+        let Ok(mut entries) = self.entries.lock() else {
+            return;
+        };
+        if let Some(i) = entries.iter().position(|e| key.matches(e)) {
+            let e = entries.remove(i);
+            if e.steps.len() > steps.len() {
+                entries.push(e);
+                return;
+            }
+        }
+        if entries.len() >= CACHED_PATHS {
+            entries.remove(0);
+        }
+        entries.push(CachedPath {
+            start: key.start.clone(),
+            attribute: key.attribute,
+            upward: key.upward,
+            options: *key.options,
+            steps: steps.to_vec(),
+        });
+    }
+
+    /// Forget every path (the options changed).
+    pub(crate) fn clear(&self) {
+        if let Ok(mut e) = self.entries.lock() {
+            e.clear();
+        }
+    }
+}
+
+struct PathKey<'a> {
+    start: &'a EditState,
+    attribute: usize,
+    upward: bool,
+    options: &'a EditOptions,
+}
+
+impl PathKey<'_> {
+    fn matches(&self, e: &CachedPath) -> bool {
+        e.attribute == self.attribute
+            && e.upward == self.upward
+            && e.options == *self.options
+            && e.start == *self.start
+    }
+}
+
+/// The levels of a continuation from `starts` to the targets `tg`, and how many of them lie on
+/// the fixed grid from the start (a single target: `start ± k·step`; those can be cached).
+fn step_levels(starts: &[f64], tg: &[(usize, f64)], step: f64) -> (Vec<Vec<f64>>, usize) {
+    let step = step.max(1e-3);
+    if let ([s0], [(_, t)]) = (starts, tg) {
+        let delta = t - s0;
+        let n = ((delta.abs() - 1e-9) / step).floor().max(0.0) as usize;
+        let dir = delta.signum();
+        let mut levels: Vec<Vec<f64>> = (1..=n).map(|k| vec![s0 + dir * k as f64 * step]).collect();
+        levels.push(vec![*t]);
+        return (levels, n);
+    }
+    let largest = starts
+        .iter()
+        .zip(tg)
+        .map(|(s, (_, t))| (t - s).abs())
+        .fold(0.0f64, f64::max);
+    let n = ((largest / step).ceil() as usize).max(1);
+    let levels = (1..=n)
+        .map(|k| {
+            let f = k as f64 / n as f64;
+            starts
+                .iter()
+                .zip(tg)
+                .map(|(s, (_, t))| s + f * (t - s))
+                .collect()
+        })
+        .collect();
+    (levels, 0)
+}
+
+#[cfg(test)]
+pub(crate) fn step_levels_for_tests(
+    starts: &[f64],
+    tg: &[(usize, f64)],
+    step: f64,
+) -> (Vec<Vec<f64>>, usize) {
+    step_levels(starts, tg, step)
+}
+
+impl EditSession {
+    /// Compute an edit from any state without recording it (a slider drag previews from the state
+    /// at the start of the drag on every frame, then [`EditSession::apply`]s the last outcome).
+    pub fn preview_from(
+        &self,
+        from: &EditState,
+        targets: &[(Attribute, f64)],
+    ) -> Result<EditOutcome, EditError> {
+        let t0 = Instant::now();
+        let tg = validated_targets(targets)?;
+        let before = from.attributes;
+        let run = run_of(from, targets);
+        let start: &EditState = &run.start;
+        let hold = self.run_hold(start, &tg);
+        let starts: Vec<f64> = tg.iter().map(|&(a, _)| start.attributes[a]).collect();
+        let end = if starts.iter().zip(&tg).all(|(s, (_, t))| s == t) {
+            // Asking for the start value again returns the run's start.
+            self.path_start(start, &starts)
+        } else {
+            self.follow(start, &tg, &starts, &hold)?
+        };
+        Ok(self.outcome(targets, &tg, before, run, &hold, end, t0))
+    }
+
+    /// The path from `start` to the targets, through the cached part of a drag's path.
+    fn follow(
+        &self,
+        start: &EditState,
+        tg: &[(usize, f64)],
+        starts: &[f64],
+        hold: &RunHold,
+    ) -> Result<PathState, EditError> {
+        let (levels, on_grid) = step_levels(starts, tg, self.ctx.options.step);
+        let key = (on_grid > 0).then(|| PathKey {
+            start,
+            attribute: tg[0].0,
+            upward: tg[0].1 > starts[0],
+            options: &self.ctx.options,
+        });
+        let mut grid_states = key
+            .as_ref()
+            .map(|k| self.paths.lookup(k, on_grid))
+            .unwrap_or_default();
+        let cached = grid_states.len();
+        let mut st = match grid_states.last() {
+            Some(s) => s.clone(),
+            None => self.path_start(start, starts),
+        };
+        for (k, level) in levels.iter().enumerate().skip(cached) {
+            let lv: Vec<(usize, f64)> = tg.iter().zip(level).map(|(&(a, _), &v)| (a, v)).collect();
+            let mut next = self.step(&st, &lv, hold)?;
+            if next.stopped.is_some() && st.stopped.is_none() && !next.restarted {
+                next.restarted = true;
+                if let Some(alt) =
+                    self.restart_in_other_basis(start, starts, tg, &levels[..=k], hold)?
+                {
+                    next = alt;
+                }
+            }
+            st = next;
+            if k < on_grid {
+                grid_states.push(st.clone());
+            }
+        }
+        if let Some(k) = &key
+            && grid_states.len() > cached
+        {
+            self.paths.store(k, &grid_states);
+        }
+        Ok(st)
+    }
+
+    /// Where a path stops short, the same run followed in the other basis from the run's start
+    /// (navigated there, the displayed values kept by the carried offset) up to the same level:
+    /// `None` when that path stops short too. The active basis' path up to the stop may have
+    /// drifted where the other basis cannot recover the look (a diffuse fabric made glossy in
+    /// the soft basis darkens once navigated to the full one), while the other basis' own path
+    /// keeps it.
+    fn restart_in_other_basis(
+        &self,
+        start: &EditState,
+        starts: &[f64],
+        tg: &[(usize, f64)],
+        levels: &[Vec<f64>],
+        hold: &RunHold,
+    ) -> Result<Option<PathState>, EditError> {
+        let mut alt = self.path_start(start, starts);
+        let leg = self.leg(alt.basis, &alt.coefficients, alt.carry, &[], None);
+        // Navigated without a carried offset: its fade along the other basis' path fights the
+        // hold there. The displayed values jump once, here, where the active basis stopped.
+        let after = self.navigate(start);
+        let (mut ev, _) = self.switch_at(&leg, &leg.x0, SwitchReason::Stall, 0);
+        ev.x_to = after.x();
+        ev.specularity_after = after.specularity;
+        ev.max_jump = (0..ATTRIBUTE_COUNT)
+            .map(|a| (after.attributes[a] - ev.attributes_before[a]).abs())
+            .fold(0.0, f64::max);
+        ev.attributes_after = after.attributes;
+        alt.switch(ev, after);
+        alt.stall_tried = true;
+        alt.restarted = true;
+        for level in levels {
+            let lv: Vec<(usize, f64)> = tg.iter().zip(level).map(|(&(a, _), &v)| (a, v)).collect();
+            alt = self.step(&alt, &lv, hold)?;
+            if alt.stopped.is_some() {
+                return Ok(None);
+            }
+        }
+        Ok(Some(alt))
+    }
+
+    /// What the run holds: the others at the start's held values (the set ones and the pins
+    /// firmly), and the body colour unless a target means a change of body.
+    fn run_hold(&self, start: &EditState, tg: &[(usize, f64)]) -> RunHold {
+        let o = &self.ctx.options;
+        let mut weights = [o.hold_others; ATTRIBUTE_COUNT];
+        let mut bands = [None; ATTRIBUTE_COUNT];
+        let keeps_look = !tg.iter().any(|&(a, _)| Attribute::ALL[a].changes_body());
+        if o.hold_class && keeps_look {
+            bands[Attribute::Metallic.index()] = Some(o.class_band);
+        }
+        for a in o.pins.iter().chain(start.set_attributes.iter().copied()) {
+            weights[a.index()] = o.pin_weight;
+            bands[a.index()] = Some(o.pin_band);
+        }
+        for &(a, _) in tg {
+            weights[a] = 0.0;
+            bands[a] = None;
+        }
+        let body = (o.hold_body && keeps_look)
+            .then(|| self.body_log_y(start))
+            .flatten();
+        RunHold {
+            reference: start.hold_values(),
+            weights,
+            body,
+            bands,
+        }
+    }
+
+    /// The body lightness of a state as the edit measures it (the luminance summed over an even
+    /// spread of the original's body cells, [`crate::body`]): comparable between states of one
+    /// session, in either basis. `None`: the original has no valid body cell.
+    pub fn body_lightness(&self, state: &EditState) -> Option<f64> {
+        self.body_log_y(state).map(f64::exp)
+    }
+
+    /// `ln Y` of a state's body colour from its basis' body rows (`None`: no body cell).
+    fn body_log_y(&self, state: &EditState) -> Option<f64> {
+        let leg = self.leg(state.basis, &state.coefficients, state.carry, &[], None);
+        let rows = &self.ctx.anchors[state.basis].body;
+        let p = leg.point(&leg.x0);
+        (!rows.is_empty()).then(|| rows.log_lightness(&p.alpha, &p.g, p.w, &p.dw).log_y)
+    }
+
+    /// The path before its first step: the run's start, recorded.
+    fn path_start(&self, start: &EditState, starts: &[f64]) -> PathState {
+        let mut st = PathState {
+            basis: start.basis,
+            coefficients: start.coefficients,
+            carry: start.carry,
+            level: starts.to_vec(),
+            stopped: None,
+            stop: StopReason::Converged,
+            path: Vec::new(),
+            switches: Vec::new(),
+            basis_path: vec![start.basis],
+            tried: vec![start.basis],
+            stall_tried: false,
+            restarted: false,
+            multipliers: Vec::new(),
+            iterations: 0,
+            evaluations: 0,
+            svm_disagreements: 0,
+        };
+        let leg = self.leg(st.basis, &st.coefficients, st.carry, &[], None);
+        self.record(&leg, &leg.x0, &mut st.path, &mut st.svm_disagreements);
+        st
+    }
+
+    /// The leg of a run's step from where the path stands.
+    fn step_leg<'a>(
+        &'a self,
+        st: &PathState,
+        level: &'a [(usize, f64)],
+        hold: &'a RunHold,
+    ) -> Leg<'a> {
+        let held = hold.weights.iter().any(|w| *w > 0.0);
+        let mut leg = self.leg(
+            st.basis,
+            &st.coefficients,
+            st.carry,
+            level,
+            held.then_some(&hold.reference),
+        );
+        leg.weights = hold.weights;
+        leg.body = hold.body;
+        leg
+    }
+
+    /// One step of the path to `level`: the hold phase from where the path stands, switching
+    /// basis at a specularity crossing (paper §5) or where the active basis cannot reach the
+    /// level and the other can (the reach switch); a path that cannot reach the level, or could
+    /// only by leaving the body colour's band, stops.
+    fn step(
+        &self,
+        prev: &PathState,
+        level: &[(usize, f64)],
+        hold: &RunHold,
+    ) -> Result<PathState, EditError> {
+        let mut st = prev.clone();
+        if st.stopped.is_some() {
+            return Ok(st);
+        }
+        let o = &self.ctx.options;
+        for _ in 0..=o.max_switches + 1 {
+            let leg = self.step_leg(&st, level, hold);
+            let hull = self.ctx.models.data[st.basis]
+                .hull
+                .relaxed_to_contain(&leg.x0);
+            let can_switch = st.switches.len() < o.max_switches;
+            let eff = st.carry.effective(&o.hysteresis, st.basis);
+            let basis = st.basis;
+            let mut monitor = |p: &_, c: &_| {
+                let crossed = can_switch
+                    && eff
+                        .crossing(basis, leg.point(p).spec, leg.point(c).spec)
+                        .is_some();
+                if crossed {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            };
+            let end = self.hold_phase(&leg, &hull, leg.x0, level, &st.multipliers, &mut monitor)?;
+            st.iterations += end.iterations;
+            st.evaluations += end.evaluations;
+            if let Some((p, c)) = end.crossed {
+                let (ev, after) = self.threshold_switch(
+                    &leg,
+                    &eff,
+                    &p,
+                    &c,
+                    &mut st.path,
+                    &mut st.svm_disagreements,
+                );
+                st.switch(ev, after);
+                continue;
+            }
+            let mut x = end.x;
+            let gap = Self::target_gap(&leg, &x, level);
+            if gap > o.reach_tolerance {
+                if can_switch && !st.stall_tried {
+                    st.stall_tried = true;
+                    if !st.tried.contains(&st.basis.other()) {
+                        st.tried.push(st.basis.other());
+                    }
+                    if let Some((ev, after)) =
+                        self.stall_switch(&leg, &x, gap, level, hold, st.path.len())
+                    {
+                        self.record(&leg, &x, &mut st.path, &mut st.svm_disagreements);
+                        st.switch(ev, after);
+                        continue;
+                    }
+                }
+                st.stopped = Some(if end.stop == Some(StopReason::MaxIters) {
+                    ReachLimit::Iterations
+                } else if hull.max_violation(&x) > -ON_FACET {
+                    ReachLimit::HullBoundary
+                } else {
+                    ReachLimit::NetworkRange
+                });
+            }
+            if let Some((xb, limit)) =
+                self.look_limit(&leg, &hull, hold, &st.level, level, &st.multipliers, &x)?
+            {
+                x = xb;
+                st.stopped = Some(limit);
+            }
+            st.stop = end.stop.unwrap_or(StopReason::Converged);
+            st.multipliers = end.multipliers;
+            st.coefficients = leg.coefficients(&x);
+            st.level = level.iter().map(|&(_, v)| v).collect();
+            self.record(&leg, &x, &mut st.path, &mut st.svm_disagreements);
+            return Ok(st);
+        }
+        Ok(st)
+    }
+
+    /// What the run keeps that `x` of `leg` does not: the body colour outside its band, or a
+    /// banded attribute (a pin, a set attribute, the class) beyond its band. `None`: all kept.
+    fn look_broken(&self, leg: &Leg<'_>, hold: &RunHold, x: &Vec5) -> Option<ReachLimit> {
+        let p = leg.point(x);
+        if let (Some(reference), Some(b)) = (hold.body, leg.body_lightness(&p))
+            && (b.log_y - reference).abs() > self.ctx.options.body_band.max(1.0).ln()
+        {
+            return Some(ReachLimit::BodyColour);
+        }
+        if hold.bands.iter().all(Option::is_none) {
+            return None;
+        }
+        let v = leg.displayed(x, &p, &[true; ATTRIBUTE_COUNT]);
+        (0..ATTRIBUTE_COUNT)
+            .find(|&a| hold.bands[a].is_some_and(|band| (v[a] - hold.reference[a]).abs() > band))
+            .map(|a| ReachLimit::Pinned(Attribute::ALL[a]))
+    }
+
+    /// Where the step of `leg` from the level `from` to `level` ended at `x` without keeping
+    /// the look ([`EditSession::look_broken`]): the end of the step to the farthest level in
+    /// between that keeps it (bisected) and what it keeps; `None` when `x` keeps it.
+    #[allow(clippy::too_many_arguments)]
+    fn look_limit(
+        &self,
+        leg: &Leg<'_>,
+        hull: &Polytope,
+        hold: &RunHold,
+        from: &[f64],
+        level: &[(usize, f64)],
+        warm: &[f64],
+        x: &Vec5,
+    ) -> Result<Option<(Vec5, ReachLimit)>, EditError> {
+        let Some(mut limit) = self.look_broken(leg, hold, x) else {
+            return Ok(None);
+        };
+        let at = |s: f64| -> Vec<(usize, f64)> {
+            level
+                .iter()
+                .zip(from)
+                .map(|(&(a, t), f)| (a, f + s * (t - f)))
+                .collect()
+        };
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let mut best = leg.x0;
+        for _ in 0..LOOK_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            let end = self.hold_phase(leg, hull, leg.x0, &at(mid), warm, &mut NoMonitor)?;
+            match self.look_broken(leg, hold, &end.x) {
+                Some(l) => {
+                    hi = mid;
+                    limit = l;
+                }
+                None => {
+                    lo = mid;
+                    best = end.x;
+                }
+            }
+        }
+        Ok(Some((best, limit)))
+    }
+
+    /// The reach switch (see [`SwitchReason::Stall`]): the step of `leg` ended at `x`, `gap`
+    /// short of its level. Navigate that point to the other basis and take the same step there;
+    /// switch when it reaches the level, or ends at least `stall_gain` closer.
+    fn stall_switch(
+        &self,
+        leg: &Leg<'_>,
+        x: &Vec5,
+        gap: f64,
+        level: &[(usize, f64)],
+        hold: &RunHold,
+        path_index: usize,
+    ) -> Option<(SwitchEvent, EditState)> {
+        let o = &self.ctx.options;
+        if o.stall_gap <= 0.0 {
+            return None;
+        }
+        let (ev, after) = self.switch_at(leg, x, SwitchReason::Stall, path_index);
+        let trial_state = PathState {
+            basis: after.basis,
+            coefficients: after.coefficients,
+            carry: after.carry,
+            level: Vec::new(),
+            stopped: None,
+            stop: StopReason::Converged,
+            path: Vec::new(),
+            switches: Vec::new(),
+            basis_path: Vec::new(),
+            tried: Vec::new(),
+            stall_tried: true,
+            restarted: true,
+            multipliers: Vec::new(),
+            iterations: 0,
+            evaluations: 0,
+            svm_disagreements: 0,
+        };
+        let trial = self.step_leg(&trial_state, level, hold);
+        let hull = self.ctx.models.data[after.basis]
+            .hull
+            .relaxed_to_contain(&trial.x0);
+        let end = self
+            .hold_phase(&trial, &hull, trial.x0, level, &[], &mut NoMonitor)
+            .ok()?;
+        let gap_other = Self::target_gap(&trial, &end.x, level);
+        (gap_other <= o.reach_tolerance || gap_other + o.stall_gain <= gap).then_some((ev, after))
+    }
+
+    /// The outcome of a run's path: the state it ends at, with its held values, run and set
+    /// attributes, and how far each target got.
+    #[allow(clippy::too_many_arguments)]
+    fn outcome(
+        &self,
+        targets: &[(Attribute, f64)],
+        tg: &[(usize, f64)],
+        before: [f64; ATTRIBUTE_COUNT],
+        run: EditRun,
+        hold: &RunHold,
+        end: PathState,
+        t0: Instant,
+    ) -> EditOutcome {
+        let tol = self.ctx.options.reach_tolerance;
+        let label = targets
+            .iter()
+            .map(|(a, v)| format!("{}={v:.3}", a.key()))
+            .collect::<Vec<_>>()
+            .join(",");
+        let mut state = self.state_at(end.basis, *end.coefficients.rgb(), end.carry, &label);
+        let after = state.attributes;
+        let mut held = hold.reference;
+        for &(a, t) in tg {
+            held[a] = if (after[a] - t).abs() <= tol {
+                t
+            } else {
+                after[a]
+            };
+        }
+        let mut set = run.start.set_attributes.clone();
+        for &(a, _) in targets {
+            if !set.contains(&a) {
+                set.push(a);
+            }
+        }
+        set.sort();
+        state.hold_reference = Some(held);
+        state.set_attributes = set;
+        state.run = Some(run);
+        let others = (0..ATTRIBUTE_COUNT).filter(|a| !tg.iter().any(|(i, _)| i == a));
+        let drifts: Vec<f64> = others.map(|a| (after[a] - before[a]).abs()).collect();
+        let reach = tg
+            .iter()
+            .map(|&(a, t)| {
+                let reached = after[a];
+                let limit = ((reached - t).abs() > tol)
+                    .then(|| end.stopped.unwrap_or(ReachLimit::NetworkRange));
+                TargetReach {
+                    attribute: Attribute::ALL[a],
+                    requested: t,
+                    reached,
+                    limit,
+                    bases_tried: end.tried.clone(),
+                }
+            })
+            .collect();
+        EditOutcome {
+            targets: targets.to_vec(),
+            reach,
+            before: before.into(),
+            after: after.into(),
+            max_drift_others: drifts.iter().copied().fold(0.0, f64::max),
+            mean_drift_others: if drifts.is_empty() {
+                0.0
+            } else {
+                drifts.iter().sum::<f64>() / drifts.len() as f64
+            },
+            basis_path: end.basis_path,
+            path: end.path,
+            switches: end.switches,
+            iterations: end.iterations,
+            evaluations: end.evaluations,
+            stop: end.stop,
+            svm_disagreements: end.svm_disagreements,
+            elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
+            state,
+        }
+    }
+}
+
+/// The targets as (index, value), each in [0, 1] and named once.
+fn validated_targets(targets: &[(Attribute, f64)]) -> Result<Vec<(usize, f64)>, EditError> {
+    let mut tg: Vec<(usize, f64)> = Vec::with_capacity(targets.len());
+    for &(a, v) in targets {
+        if !(0.0..=1.0).contains(&v) {
+            return Err(EditError::BadTarget {
+                attribute: a,
+                value: v,
+            });
+        }
+        if tg.iter().any(|(i, _)| *i == a.index()) {
+            return Err(EditError::Duplicate(a));
+        }
+        tg.push((a.index(), v));
+    }
+    Ok(tg)
+}
+
+/// The run an edit of `targets` from `from` belongs to: the run ending at `from` when it edits
+/// the same attributes (solved from that run's start, so the result depends only on the values
+/// asked), else a new run starting at `from`.
+fn run_of(from: &EditState, targets: &[(Attribute, f64)]) -> EditRun {
+    let mut attributes: Vec<Attribute> = targets.iter().map(|(a, _)| *a).collect();
+    attributes.sort();
+    match &from.run {
+        Some(r) if r.attributes == attributes => r.clone(),
+        _ => EditRun {
+            attributes,
+            start: Box::new(EditState {
+                run: None,
+                ..from.clone()
+            }),
+        },
+    }
+}
