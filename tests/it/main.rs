@@ -9,6 +9,7 @@ mod determinism;
 mod editing;
 mod hull;
 mod library;
+mod look;
 mod pca;
 mod properties;
 mod reach;

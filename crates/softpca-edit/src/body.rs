@@ -19,6 +19,9 @@ use softpca_basis::mapping::LOG_EPS;
 pub const BODY_THETA_H_MIN_DEG: f64 = 25.0;
 /// Cells at or below this difference angle are away from grazing (degrees).
 pub const BODY_THETA_D_MAX_DEG: f64 = 45.0;
+/// Lightness added to the body's before its logarithm is held (BRDF units, about 3 % albedo): a
+/// black or metallic body is held in absolute terms, a lighter one in relative terms.
+pub const BODY_LIGHTNESS_FLOOR: f64 = 0.01;
 /// About how many body cells the edit's objective evaluates (an even spread over them).
 const BODY_ROWS_TARGET: usize = 128;
 
@@ -86,7 +89,7 @@ pub(crate) struct BodyRows {
 
 /// The body lightness at a point and its gradient in the leg's coordinates.
 pub(crate) struct BodyLightness {
-    /// `ln Y` of the mean body colour over the rows.
+    /// `ln(Y + floor)` of the mean body colour over the rows ([`BODY_LIGHTNESS_FLOOR`]).
     pub(crate) log_y: f64,
     /// `∂ ln Y / ∂x`.
     pub(crate) grad: [f64; NUM_COORDS],
@@ -129,7 +132,7 @@ impl BodyRows {
         self.off.is_empty()
     }
 
-    /// `ln Y` of the mean body colour of the table with coefficients `alpha` and residual weight
+    /// `ln(Y + floor)` of the mean body colour of the table with coefficients `alpha` and residual weight
     /// `w`, and its gradient given `∂α_k,ch/∂x_k = g_k` (all channels) and `∂w/∂x = dw`.
     pub(crate) fn log_lightness(
         &self,
@@ -160,7 +163,7 @@ impl BodyRows {
                 }
             }
         }
-        let y = (y / self.off.len().max(1) as f64).max(1e-12);
+        let y = y / self.off.len().max(1) as f64 + BODY_LIGHTNESS_FLOOR;
         let dy = dy.map(|d| d / self.off.len().max(1) as f64);
         BodyLightness {
             log_y: y.ln(),

@@ -28,6 +28,8 @@ use std::time::Instant;
 const ON_FACET: f64 = 1e-4;
 /// Bisection steps that find where a step would stop keeping the look.
 const LOOK_BISECTIONS: usize = 8;
+/// A material reading at least this *metallic* is of the metals' class.
+const METAL: f64 = 0.5;
 /// How many paths the cache keeps (the latest drags).
 const CACHED_PATHS: usize = 8;
 
@@ -81,9 +83,9 @@ struct RunHold {
     weights: [f64; ATTRIBUTE_COUNT],
     /// `ln Y` of the start's body colour, when the run holds it.
     body: Option<f64>,
-    /// How far each attribute may move from its held value before the run stops (pins, set
-    /// attributes, the class).
-    bands: [Option<f64>; ATTRIBUTE_COUNT],
+    /// How far each attribute may move down and up from its held value before the run stops
+    /// (pins and set attributes both ways; the class away from the start's class).
+    bands: [Option<(f64, f64)>; ATTRIBUTE_COUNT],
 }
 
 /// The continuation paths of the latest single-attribute runs.
@@ -319,12 +321,22 @@ impl EditSession {
         let mut weights = [o.hold_others; ATTRIBUTE_COUNT];
         let mut bands = [None; ATTRIBUTE_COUNT];
         let keeps_look = !tg.iter().any(|&(a, _)| Attribute::ALL[a].changes_body());
-        if o.hold_class && keeps_look {
-            bands[Attribute::Metallic.index()] = Some(o.class_band);
+        let m = Attribute::Metallic.index();
+        let highlight = tg
+            .iter()
+            .any(|&(a, _)| Attribute::ALL[a].shapes_highlight());
+        if o.hold_class && keeps_look && highlight {
+            // A material reading non-metallic may not become a metal, nor a metal stop being one.
+            bands[m] = Some(if start.hold_values()[m] < METAL {
+                (f64::INFINITY, o.class_band)
+            } else {
+                (o.class_band, f64::INFINITY)
+            });
+            weights[m] = weights[m].max(o.class_weight);
         }
         for a in o.pins.iter().chain(start.set_attributes.iter().copied()) {
             weights[a.index()] = o.pin_weight;
-            bands[a.index()] = Some(o.pin_band);
+            bands[a.index()] = Some((o.pin_band, o.pin_band));
         }
         for &(a, _) in tg {
             weights[a] = 0.0;
@@ -345,7 +357,8 @@ impl EditSession {
     /// spread of the original's body cells, [`crate::body`]): comparable between states of one
     /// session, in either basis. `None`: the original has no valid body cell.
     pub fn body_lightness(&self, state: &EditState) -> Option<f64> {
-        self.body_log_y(state).map(f64::exp)
+        self.body_log_y(state)
+            .map(|l| l.exp() - crate::body::BODY_LIGHTNESS_FLOOR)
     }
 
     /// `ln Y` of a state's body colour from its basis' body rows (`None`: no body cell).
@@ -504,7 +517,12 @@ impl EditSession {
         }
         let v = leg.displayed(x, &p, &[true; ATTRIBUTE_COUNT]);
         (0..ATTRIBUTE_COUNT)
-            .find(|&a| hold.bands[a].is_some_and(|band| (v[a] - hold.reference[a]).abs() > band))
+            .find(|&a| {
+                hold.bands[a].is_some_and(|(down, up)| {
+                    let d = v[a] - hold.reference[a];
+                    d > up || -d > down
+                })
+            })
             .map(|a| ReachLimit::Pinned(Attribute::ALL[a]))
     }
 

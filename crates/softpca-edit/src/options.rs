@@ -90,20 +90,26 @@ pub struct EditOptions {
     /// lightness costs `w_b·0.033`).
     #[serde(default = "default_body_weight")]
     pub body_weight: f64,
-    /// The most the body lightness may change by in an edit that holds it (a ratio ≥ 1): where
+    /// The most the body lightness may change by in an edit that holds it (a ratio ≥ 1; default
+    /// 1.331, ±10 % in L*): where
     /// the asked value is only reachable beyond it, the edit stops there and says so
     /// ([`crate::ReachLimit::BodyColour`]).
     #[serde(default = "default_body_band")]
     pub body_band: f64,
-    /// Keep the material's class: an edit that does not ask for a change of body
-    /// ([`Attribute::changes_body`]) keeps *metallic* within [`EditOptions::class_band`] of its
-    /// held value, so a fabric asked to be glossy becomes a glossy fabric or plastic, not a
-    /// metal. Where it cannot go further without, it stops and says so.
+    /// Keep the material's class: an edit of the highlight ([`Attribute::shapes_highlight`]:
+    /// glossy, strength or sharpness of reflections) that does not also ask for a change of body
+    /// ([`Attribute::changes_body`]) keeps *metallic* from moving more than
+    /// [`EditOptions::class_band`] toward the other class (up for a material reading below 0.5,
+    /// down for a metal), so a fabric asked to be glossy becomes a glossy fabric or plastic, not
+    /// a metal. Where it cannot go further without, it stops and says so.
     #[serde(default = "default_true")]
     pub hold_class: bool,
     /// How far *metallic* may move in an edit that keeps the class.
     #[serde(default = "default_class_band")]
     pub class_band: f64,
+    /// Weight of *metallic*'s hold in an edit that keeps the class.
+    #[serde(default = "default_class_weight")]
+    pub class_weight: f64,
     /// How far a pinned or set attribute may move before the edit stops (it is held with
     /// [`EditOptions::pin_weight`] within that).
     #[serde(default = "default_pin_band")]
@@ -137,11 +143,16 @@ fn default_body_weight() -> f64 {
 }
 
 fn default_body_band() -> f64 {
-    1.25
+    // ±10 % in L* (L* ∝ Y^⅓): 1.1³.
+    1.331
 }
 
 fn default_class_band() -> f64 {
     0.25
+}
+
+fn default_class_weight() -> f64 {
+    1.0
 }
 
 fn default_pin_band() -> f64 {
@@ -200,6 +211,7 @@ impl Default for EditOptions {
             body_band: default_body_band(),
             hold_class: true,
             class_band: default_class_band(),
+            class_weight: default_class_weight(),
             pin_band: default_pin_band(),
             pins: Pins::default(),
             pin_weight: default_pin_weight(),

@@ -18,6 +18,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::BasisKind;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
+use softpca_perceptual::rbf::RbfNetwork;
 use std::sync::Arc;
 
 /// What to sweep.
@@ -50,6 +51,27 @@ pub struct SweepParams {
     /// and rg-chromaticity shift against the original's.
     #[serde(default)]
     pub measure_body: bool,
+    /// A second judge of each edit: attribute networks trained independently (Serrano et al.'s
+    /// published ones), read on the edited table's coordinates in the full basis (aligned with
+    /// Serrano's space: its pcL/100).
+    #[serde(skip)]
+    pub judge: Option<Judge>,
+}
+
+/// Independent attribute networks that read a table ([`SweepParams::judge`]).
+#[derive(Clone, Debug)]
+pub struct Judge {
+    /// The 14 networks, [`Attribute::ALL`] order, on pcL/100 of the full basis.
+    pub networks: Arc<[RbfNetwork; ATTRIBUTE_COUNT]>,
+}
+
+impl Judge {
+    /// The 14 readings of `table` (its projection onto the full basis of `models`).
+    pub fn read(&self, models: &EditModels, table: &BrdfTable) -> Option<[f64; ATTRIBUTE_COUNT]> {
+        let c = models.basis(BasisKind::Full).project(table).ok()?;
+        let x = c.pcl().map(|l| l / 100.0);
+        Some(std::array::from_fn(|a| self.networks[a].predict_scalar(&x)))
+    }
 }
 
 impl Default for SweepParams {
@@ -64,6 +86,7 @@ impl Default for SweepParams {
             path_steps: 0,
             continuity_delta: 0.0,
             measure_body: false,
+            judge: None,
         }
     }
 }
@@ -122,6 +145,10 @@ pub struct SweepCase {
     /// With [`SweepParams::measure_body`]: rg-chromaticity distance of the body colours.
     #[serde(default)]
     pub chroma_shift: Option<f64>,
+    /// With [`SweepParams::judge`]: the judge's change of the edited attribute over the change
+    /// asked (`(judge_after − judge_before) / (target − before)`).
+    #[serde(default)]
+    pub judge_reach: Option<f64>,
 }
 
 /// Attributes whose start values correlate less than this (|Pearson|) with the edited one are
@@ -248,6 +275,12 @@ pub struct SweepSummary {
     /// with the body measured.
     #[serde(default)]
     pub highlight: Option<HighlightSummary>,
+    /// With a judge: median and 10th percentile of [`SweepCase::judge_reach`].
+    #[serde(default)]
+    pub median_judge_reach: Option<f64>,
+    /// See `median_judge_reach`.
+    #[serde(default)]
+    pub p10_judge_reach: Option<f64>,
 }
 
 /// How highlight edits of diffuse materials keep their look.
@@ -321,6 +354,7 @@ pub fn run_sweep(
             let s = EditSession::new(models.clone(), t.clone(), params.options)?;
             let start = s.current().clone();
             let body_before = params.measure_body.then(|| body_colour(t)).flatten();
+            let judge_before = params.judge.as_ref().and_then(|j| j.read(models, t));
             let mut cases = Vec::new();
             for &attribute in &params.attributes {
                 let a = attribute.index();
@@ -371,11 +405,19 @@ pub fn run_sweep(
                     } else {
                         None
                     };
-                    let (body_ratio, chroma_shift) = match body_before {
-                        Some(b0) => body_colour(&s.table_of(&o.state).0)
-                            .map(|b1| body_change(&b0, &b1))
-                            .unzip(),
-                        None => (None, None),
+                    let edited = (body_before.is_some() || judge_before.is_some())
+                        .then(|| s.table_of(&o.state).0);
+                    let (body_ratio, chroma_shift) = match (body_before, &edited) {
+                        (Some(b0), Some(e)) => {
+                            body_colour(e).map(|b1| body_change(&b0, &b1)).unzip()
+                        }
+                        _ => (None, None),
+                    };
+                    let judge_reach = match (&params.judge, judge_before, &edited) {
+                        (Some(j), Some(j0), Some(e)) => j
+                            .read(models, e)
+                            .map(|j1| (j1[a] - j0[a]) / (target - before)),
+                        _ => None,
                     };
                     let collateral_drift = (0..ATTRIBUTE_COUNT)
                         .filter(|&b| b != a && corr[a][b].abs() < COLLATERAL_CORRELATION)
@@ -403,6 +445,7 @@ pub fn run_sweep(
                         metallic_change: o.after[m] - start.attributes[m.index()],
                         body_ratio,
                         chroma_shift,
+                        judge_reach,
                     });
                 }
             }
@@ -440,6 +483,7 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
     let near_others: Vec<f64> = near.iter().map(|p| p.others).collect();
     let others: Vec<f64> = paths.iter().map(|p| p.others).collect();
     let collateral: Vec<f64> = cases.iter().map(|c| c.collateral_drift).collect();
+    let judged: Vec<f64> = cases.iter().filter_map(|c| c.judge_reach).collect();
     SweepSummary {
         edits: cases.len(),
         median_reach: quantile(&reach, 0.5),
@@ -468,6 +512,8 @@ pub fn summarise(cases: &[SweepCase]) -> SweepSummary {
         median_collateral_drift: quantile(&collateral, 0.5),
         p90_collateral_drift: quantile(&collateral, 0.9),
         highlight: highlight_summary(cases),
+        median_judge_reach: (!judged.is_empty()).then(|| quantile(&judged, 0.5)),
+        p10_judge_reach: (!judged.is_empty()).then(|| quantile(&judged, 0.1)),
     }
 }
 

@@ -73,6 +73,16 @@ impl Attribute {
         )
     }
 
+    /// Whether the attribute adds or sharpens the highlight (glossy, strength and sharpness of
+    /// reflections). In the rated data strong, sharp reflections come with metals, so an edit
+    /// that followed the data there would turn a plastic into a metal.
+    pub fn shapes_highlight(self) -> bool {
+        matches!(
+            self,
+            Attribute::Glossy | Attribute::ReflectionStrength | Attribute::ReflectionSharpness
+        )
+    }
+
     /// Position in [`Attribute::ALL`].
     pub fn index(self) -> usize {
         self as usize

@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release -p softpca --example reach_sweep -- [--coarse] [--json] [--cases FILE.json]
 //! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N]
-//! [--paths N] [--continuity D] [--body] [--drags] [--attributes KEY,KEY] [-v]`; `--paths 8` also reaches every target in 8 steps and
+//! [--paths N] [--continuity D] [--body] [--judge] [--drags] [--attributes KEY,KEY] [-v]`; `--paths 8` also reaches every target in 8 steps and
 //! compares the end with the one jump (issue 10, item 4); `--continuity 0.002` also reaches every
 //! target moved 0.002 back toward the start and compares the two ends.
 use brdf_core::sources::SourceKind;
@@ -75,6 +75,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(w) = value("--max-iters").and_then(|v| v.parse().ok()) {
         base.solver.max_iters = w;
     }
+    if let Some(w) = value("--body-weight").and_then(|v| v.parse().ok()) {
+        base.body_weight = w;
+    }
+    if let Some(w) = value("--class-weight").and_then(|v| v.parse().ok()) {
+        base.class_weight = w;
+    }
+    if let Some(w) = value("--class-band").and_then(|v| v.parse().ok()) {
+        base.class_band = w;
+    }
+    if let Some(w) = value("--body-band").and_then(|v| v.parse().ok()) {
+        base.body_band = w;
+    }
     let mut runs = vec![("hold", base)];
     if !flag("--no-hold-off") {
         runs.push((
@@ -90,6 +102,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(list) => list.split(',').map(str::parse).collect::<Result<_, _>>()?,
         None => softpca::Attribute::ALL.to_vec(),
     };
+    // `--judge`: Serrano et al.'s published networks read every edit a second time.
+    let judge = if flag("--judge") {
+        let paths = softpca::serrano_data::SerranoPaths::new(&data);
+        Some(softpca::edit::sweep::Judge {
+            networks: Arc::new(softpca::serrano::load_rbf_models(&paths.rbf_models())?),
+        })
+    } else {
+        None
+    };
     let mut all_cases = serde_json::Map::new();
     for (label, options) in runs {
         let t = std::time::Instant::now();
@@ -100,6 +121,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .and_then(|v| v.parse().ok())
                 .unwrap_or(0.0),
             measure_body: flag("--body"),
+            judge: judge.clone(),
             attributes: attributes.clone(),
             ..SweepParams::default()
         };
@@ -136,6 +158,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "{label}: largest drift p90 {:.3}; collateral drift median {:.3}, p90 {:.3}",
             sum.p90_max_drift, sum.median_collateral_drift, sum.p90_collateral_drift
         );
+        if let (Some(m), Some(p10)) = (sum.median_judge_reach, sum.p10_judge_reach) {
+            eprintln!(
+                "{label}: Serrano's networks read the edits: reach median {m:.3}, p10 {p10:.3}"
+            );
+        }
         if let Some(h) = &sum.highlight {
             eprintln!(
                 "{label}: {} highlight edits of soft-start materials: body kept (0.67–1.5×) {:.1} %, chroma < 0.02 {:.1} %, \

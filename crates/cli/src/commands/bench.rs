@@ -21,7 +21,8 @@ use std::time::Instant;
 /// project_ms, reconstruct_ms, rbf_eval_us (all 14 networks at one point), hull_build_ms (one
 /// convex hull of a model's training rows, the slower basis),
 /// edit_ms (one attribute edit to convergence without a switch, median over ≥ 20 start
-/// points/attributes), edit_switch_ms (one edit that switches basis), edit_table_ms (building an
+/// points/attributes), edit_switch_ms (one edit that switches basis), edit_drag_step_ms (a drag
+/// frame: a value 0.004 on from the last along a cached path), edit_table_ms (building an
 /// edited state's table: reconstruction, residual, energy check), edit_evaluation_ms (what the
 /// GPU preview needs instead: coefficients, residual weight and the energy check on the
 /// quadrature's cells), svm_train_ms, svm_predict_us, sampler_build_ms (the importance sampler
@@ -180,6 +181,7 @@ pub fn run(args: Args) -> Result<()> {
     // ≥ 20 (material, attribute, ±0.1) edits that do not switch, and edits that do.
     let mut plain = Vec::new();
     let mut switching = Vec::new();
+    let mut drag_ms = Vec::new();
     let (mut eval_ms, mut table_ms) = (Vec::new(), Vec::new());
     let materials = softpca::edit::setup::BENCH_MATERIALS;
     let attrs = softpca::edit::setup::BENCH_ATTRIBUTES;
@@ -200,6 +202,16 @@ pub fn run(args: Args) -> Result<()> {
                     eval_ms.push(time_ms(|| s.evaluation_of(&o.state)).0);
                     table_ms.push(time_ms(|| s.table_of(&o.state)).0);
                 }
+            }
+        }
+        // A drag frame: a new value a few pixels on from the last, on the path the last cached.
+        for a in attrs {
+            let v0 = start.attributes[a.index()];
+            let dir = if v0 < 0.5 { 1.0 } else { -1.0 };
+            s.preview_from(&start, &[(a, v0 + dir * 0.2)])?;
+            for k in 1..=4 {
+                let t = v0 + dir * (0.2 + 0.004 * k as f64);
+                drag_ms.push(s.preview_from(&start, &[(a, t)])?.elapsed_ms);
             }
         }
         // Large moves of glossy/metallic from diffuse materials cross the frontier.
@@ -223,6 +235,7 @@ pub fn run(args: Args) -> Result<()> {
         "hull_build_ms": hull_build_ms,
         "edit_ms": median(plain.clone()),
         "edit_switch_ms": if switching.is_empty() { None } else { Some(median(switching.clone())) },
+        "edit_drag_step_ms": median(drag_ms),
         "edit_table_ms": median(table_ms),
         "edit_evaluation_ms": median(eval_ms),
         "svm_train_ms": median(st),

@@ -5,6 +5,7 @@ use anyhow::{Context, Result, bail};
 use brdf_core::Interpolation;
 use brdf_core::render::{RenderOptions, render_table};
 use softpca::attributes::Attribute;
+use softpca::edit::body::{body_change, body_colour};
 use softpca::edit::request::EditRequest;
 use softpca::edit::setup::{ModelRequest, Models};
 use softpca::edit::{EditOptions, EditSession, StartBasis};
@@ -34,6 +35,17 @@ pub struct Args {
     /// Weight of keeping the other 13 attributes where they were (0 = pure target).
     #[arg(long, default_value_t = 0.1, value_name = "W")]
     pub hold_others: f64,
+    /// Attributes to hold firmly (comma-separated keys, e.g. `--pin metallic,fabric`: "glossier,
+    /// not metallic"); the edit stops, and says so, where it could only go further by moving them.
+    #[arg(long, value_name = "NAME,NAME", value_delimiter = ',')]
+    pub pin: Vec<Attribute>,
+    /// Let the body colour change (by default an edit of anything but bright, metallic or tint of
+    /// reflections keeps the lightness of the material's body).
+    #[arg(long)]
+    pub free_body: bool,
+    /// Let the material change class (by default such an edit keeps metallic within 0.25).
+    #[arg(long)]
+    pub free_class: bool,
     /// Start basis: auto (the paper's specularity rule), fit (lower reconstruction error), full, soft.
     #[arg(long, default_value = "auto", value_name = "auto|fit|full|soft")]
     pub start_basis: StartBasis,
@@ -137,6 +149,9 @@ pub fn run(args: Args) -> Result<()> {
     let options = EditOptions {
         hold_others: args.hold_others,
         start_basis: args.start_basis,
+        pins: args.pin.iter().copied().collect(),
+        hold_body: !args.free_body,
+        hold_class: !args.free_class,
         ..EditOptions::default()
     };
     let t0 = std::time::Instant::now();
@@ -155,6 +170,10 @@ pub fn run(args: Args) -> Result<()> {
             .with_context(|| format!("cannot write {}", png.display()))?;
     }
     let start = session.start_info().clone();
+    let body = match (body_colour(session.original()), body_colour(&edited)) {
+        (Some(b0), Some(b1)) => Some(body_change(&b0, &b1)),
+        _ => None,
+    };
     if args.json {
         let v = serde_json::json!({
             "input": args.input,
@@ -164,6 +183,9 @@ pub fn run(args: Args) -> Result<()> {
             "outcome": outcome,
             "energy": energy,
             "residual_weight": session.residual_weight(session.current()),
+            "body": body.map(|(ratio, chroma)| serde_json::json!({
+                "lightness_ratio": ratio, "rg_chromaticity_shift": chroma
+            })),
             "time_ms": { "session": t_session, "edit": outcome.elapsed_ms, "table": t_table },
         });
         super::common::print_json(&v)?;
@@ -195,6 +217,9 @@ pub fn run(args: Args) -> Result<()> {
             "  drift of the other attributes: max {:.3}, mean {:.3}",
             outcome.max_drift_others, outcome.mean_drift_others
         );
+        if let Some((ratio, chroma)) = body {
+            println!("  body colour: lightness ×{ratio:.3}, rg-chromaticity moved {chroma:.4}");
+        }
         let path: Vec<String> = outcome.basis_path.iter().map(|b| b.to_string()).collect();
         println!("  basis path: {}", path.join(" → "));
         for e in &outcome.switches {

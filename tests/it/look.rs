@@ -1,0 +1,227 @@
+//! What an artist judges: a slider changes what it names and keeps the rest of the look. On the
+//! MERL grid with the editor's models: highlight edits of diffuse materials keep the body colour
+//! (its lightness and chromaticity, measured on the table over every body cell, independently of
+//! the edit's own estimate) and the class; a drag moves the material smoothly; a second edit
+//! keeps the first; asking for more never reaches less; pins hold.
+
+use crate::common::{edit_models, reference_table};
+use brdf_core::{BrdfTable, Grid};
+use proptest::prelude::*;
+use softpca::edit::body::{body_change, body_colour};
+use softpca::edit::{EditOptions, EditSession, ReachLimit};
+use softpca::{Attribute, BasisKind};
+use std::sync::Arc;
+
+fn session(name: &str, options: EditOptions) -> Option<(EditSession, Arc<BrdfTable>)> {
+    let m = edit_models(Grid::MERL)?;
+    let t = reference_table(name, Grid::MERL);
+    Some((
+        EditSession::new(m.edit.clone(), t.clone(), options).expect("session"),
+        t,
+    ))
+}
+
+/// Body lightness ratio and rg-chromaticity shift of a state's table against the original's.
+fn body_of(s: &EditSession, original: &BrdfTable, state: &softpca::edit::EditState) -> (f64, f64) {
+    let b0 = body_colour(original).expect("body cells");
+    let b1 = body_colour(&s.table_of(state).0).expect("body cells");
+    body_change(&b0, &b1)
+}
+
+const DIFFUSE: [&str; 4] = ["beige-fabric", "white-fabric", "pink-felt", "blue-fabric"];
+const HIGHLIGHT: [Attribute; 3] = [
+    Attribute::Glossy,
+    Attribute::ReflectionStrength,
+    Attribute::ReflectionSharpness,
+];
+
+/// Glossy, strength and sharpness of reflections → 0.85 on diffuse materials: a highlight, not a
+/// dark metal. The body keeps its lightness (0.67–1.5×) and chromaticity (< 0.02), metallic rises
+/// less than 0.3, and the edit either makes at least half the asked change or says it stopped to
+/// keep the look.
+#[test]
+fn highlight_edits_of_diffuse_materials_keep_the_body_and_the_class() {
+    for name in DIFFUSE {
+        let Some((s, t)) = session(name, EditOptions::default()) else {
+            return;
+        };
+        let start = s.current().clone();
+        assert_eq!(start.basis, BasisKind::Soft, "{name} starts diffuse");
+        for a in HIGHLIGHT {
+            let v0 = start.attributes[a.index()];
+            let o = s.preview_from(&start, &[(a, 0.85)]).expect("edit");
+            let (ratio, chroma) = body_of(&s, &t, &o.state);
+            let metallic =
+                o.after[Attribute::Metallic] - start.attributes[Attribute::Metallic.index()];
+            let made = (o.after[a] - v0) / (0.85 - v0);
+            eprintln!(
+                "{name} {a}: {v0:.3} → {:.3} ({made:.2} of the way), body ×{ratio:.3}, chroma {chroma:.4}, metallic {metallic:+.3}, {:?}",
+                o.after[a], o.reach[0].limit
+            );
+            assert!(
+                (0.67..=1.5).contains(&ratio),
+                "{name} {a}: body lightness ×{ratio:.3}"
+            );
+            assert!(
+                chroma < 0.02,
+                "{name} {a}: body chromaticity moved {chroma:.4}"
+            );
+            assert!(metallic < 0.3, "{name} {a}: metallic rose {metallic:.3}");
+            match o.reach[0].limit {
+                None => assert!((o.after[a] - 0.85).abs() <= 0.01),
+                Some(ReachLimit::BodyColour | ReachLimit::Pinned(_)) => {
+                    assert!(
+                        o.reach[0].sentence().contains("unpin")
+                            || o.reach[0].sentence().contains("pin")
+                    );
+                }
+                Some(other) => assert!(made >= 0.5, "{name} {a}: stopped at {made:.2} ({other:?})"),
+            }
+        }
+    }
+}
+
+/// Unpinning the body colour and the class lets an edit that stopped to keep them go on.
+#[test]
+fn unpinning_the_look_lets_a_stopped_edit_go_on() {
+    let Some((s, _)) = session("pink-felt", EditOptions::default()) else {
+        return;
+    };
+    let start = s.current().clone();
+    let a = Attribute::ReflectionStrength;
+    let kept = s.preview_from(&start, &[(a, 0.95)]).expect("edit");
+    let free_options = EditOptions {
+        hold_body: false,
+        hold_class: false,
+        ..EditOptions::default()
+    };
+    let (free, _) = session("pink-felt", free_options).expect("session");
+    let freed = free.preview_from(&start, &[(a, 0.95)]).expect("edit");
+    assert!(
+        freed.after[a] >= kept.after[a] - 0.01,
+        "unpinned {:.3} vs pinned {:.3}",
+        freed.after[a],
+        kept.after[a]
+    );
+}
+
+/// A slider dragged over its range in frames 0.025 apart: no frame moves another attribute by
+/// more than 0.1 or the body lightness (of the table) by more than 25 %, except the one frame
+/// where a drag that its start basis cannot continue is taken over by the other basis' path, and
+/// each monotone drag switches basis at most once.
+#[test]
+fn a_drag_moves_the_material_smoothly() {
+    for (name, a) in [
+        ("beige-fabric", Attribute::Glossy),
+        ("white-fabric", Attribute::Matte),
+        ("blue-acrylic", Attribute::Matte),
+        ("gold-metallic-paint", Attribute::Rough),
+    ] {
+        let Some((s, t)) = session(name, EditOptions::default()) else {
+            return;
+        };
+        let start = s.current().clone();
+        let v0 = start.attributes[a.index()];
+        for end in [0.9, 0.1] {
+            let (mut prev, mut prev_body, mut basis) = (start.attributes, 1.0, start.basis);
+            let (mut switches, mut jumps) = (0, 0);
+            let n = ((end - v0).abs() / 0.025) as usize;
+            for k in 1..=n {
+                let target = v0 + (end - v0).signum() * 0.025 * k as f64;
+                let o = s.preview_from(&start, &[(a, target)]).expect("edit");
+                let (body, _) = body_of(&s, &t, &o.state);
+                let other = (0..14)
+                    .filter(|&b| b != a.index())
+                    .map(|b| (o.state.attributes[b] - prev[b]).abs())
+                    .fold(0.0, f64::max);
+                let switched = o.state.basis != basis;
+                if other > 0.1 || (body / prev_body - 1.0).abs() > 0.25 {
+                    jumps += 1;
+                    assert!(
+                        switched,
+                        "{name} {a} at {target:.3}: another attribute moved {other:.3}, body ×{:.3} in one frame",
+                        body / prev_body
+                    );
+                }
+                switches += usize::from(switched);
+                (prev, prev_body, basis) = (o.state.attributes, body, o.state.basis);
+            }
+            assert!(
+                switches <= 1,
+                "{name} {a} toward {end}: {switches} switches"
+            );
+            assert!(jumps <= 1, "{name} {a} toward {end}: {jumps} jumps");
+        }
+    }
+}
+
+/// A second edit keeps the first: glossy set, then rough dragged, keeps glossy within the pin
+/// band; resetting rough (an edit back to its loaded value) resets only rough.
+#[test]
+fn a_second_edit_keeps_the_first_and_a_reset_resets_only_its_attribute() {
+    let Some((mut s, _)) = session("beige-fabric", EditOptions::default()) else {
+        return;
+    };
+    let (g, r) = (Attribute::Glossy, Attribute::Rough);
+    let loaded_rough = s.attributes()[r];
+    let set = s.edit(g, 0.38).expect("glossy").after[g];
+    let second = s.edit(r, (loaded_rough - 0.15).max(0.0)).expect("rough");
+    let band = EditOptions::default().pin_band;
+    assert!(
+        (second.after[g] - set).abs() <= band + 0.01,
+        "glossy {set:.3} → {:.3}",
+        second.after[g]
+    );
+    // The reset moves rough back toward its loaded value as far as it can while glossy stays
+    // where it was set (or says which held attribute stopped it).
+    let reset = s.edit(r, loaded_rough).expect("reset rough");
+    assert!(
+        (reset.after[g] - set).abs() <= band + 0.01,
+        "glossy {set:.3} → {:.3} on reset",
+        reset.after[g]
+    );
+    let back = (reset.after[r] - second.after[r]) / (loaded_rough - second.after[r]);
+    match reset.reach[0].limit {
+        None => assert!((reset.after[r] - loaded_rough).abs() <= 0.01),
+        Some(l) => {
+            assert!(back > 0.0, "the reset moved rough away ({back:.2}, {l:?})");
+            assert!(
+                reset.reach[0].sentence().contains("held")
+                    || reset.reach[0].sentence().contains("unpin"),
+                "{}",
+                reset.reach[0].sentence()
+            );
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 12, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Over material × attribute × target: asking for more never ends nearer the start than
+    /// asking for less, a value a hair away lands on a neighbouring material, and an edit of an
+    /// attribute that does not mean a change of body keeps the body (the table's, 0.67–1.5×).
+    #[test]
+    fn edits_are_monotone_continuous_and_keep_the_body(
+        m in 0usize..6, a in 0usize..14, target in 0.05f64..0.95,
+    ) {
+        let names = ["beige-fabric", "blue-acrylic", "pink-felt", "gold-metallic-paint", "white-paint", "violet-rubber"];
+        let Some((s, t)) = session(names[m], EditOptions::default()) else { return Ok(()) };
+        let a = Attribute::ALL[a];
+        let start = s.current().clone();
+        let v0 = start.attributes[a.index()];
+        let dir = (target - v0).signum();
+        let o = s.preview_from(&start, &[(a, target)]).expect("edit");
+        let more = s.preview_from(&start, &[(a, (target + 0.1 * dir).clamp(0.0, 1.0))]).expect("edit");
+        prop_assert!((more.after[a] - o.after[a]) * dir >= -0.01, "more asked reached less: {} vs {}", more.after[a], o.after[a]);
+        let near = s.preview_from(&start, &[(a, (target - 0.002 * dir).clamp(0.0, 1.0))]).expect("edit");
+        if near.state.basis == o.state.basis {
+            let d = (0..14).map(|b| (near.state.attributes[b] - o.state.attributes[b]).abs()).fold(0.0, f64::max);
+            prop_assert!(d <= 0.1, "0.002 apart, {d:.3} apart");
+        }
+        if !a.changes_body() {
+            let (ratio, _) = body_of(&s, &t, &o.state);
+            prop_assert!((0.67..=1.5).contains(&ratio), "{a} → {target:.3}: body ×{ratio:.3}");
+        }
+    }
+}
