@@ -64,6 +64,8 @@ pub struct EditorApp {
     pub shortfall: Option<Shortfall>,
     /// The help overlay is open.
     pub help_open: bool,
+    /// A Save whose file exists, waiting for the user to replace it or take a new name.
+    pub pending_save: Option<crate::export::PendingSave>,
     /// The sizes the last frame laid out with.
     pub layout: Option<LayoutSizes>,
     /// Where the last frame drew the preview spheres (one in the split view).
@@ -95,13 +97,14 @@ pub struct EditorApp {
     pub(crate) pending_window_size: Option<[f32; 2]>,
     /// The working folder outputs default to.
     working_dir: PathBuf,
-    /// The path-traced preview (refined in the background when [`UiState::path_traced`]).
-    pub path_traced: crate::preview::path_trace::PathTracedPreview,
+    /// The path-traced previews of A and B (refined in the background when
+    /// [`UiState::path_traced`]), indexed by [`Slot`].
+    pub path_traced: [crate::preview::path_trace::PathTracedPreview; 2],
     /// Pixels of the path-traced image's side (the sphere's, capped).
     pub(crate) path_traced_px: usize,
     /// A changed scene and since when it has not changed again (the path-traced preview
     /// restarts once it has settled).
-    path_traced_pending: Option<(u64, Instant)>,
+    path_traced_pending: [Option<(u64, Instant)>; 2],
 }
 
 /// An error as one line: the context chain joined by ": ", without a cause repeated when the
@@ -181,6 +184,7 @@ impl EditorApp {
             frame_stats: FrameStats::default(),
             shortfall: None,
             help_open: false,
+            pending_save: None,
             layout: None,
             sphere_rects: Vec::new(),
             render_state,
@@ -210,7 +214,7 @@ impl EditorApp {
             working_dir: std::env::current_dir().unwrap_or_else(|_| PathBuf::from(".")),
             path_traced: Default::default(),
             path_traced_px: 0,
-            path_traced_pending: None,
+            path_traced_pending: [None, None],
         };
         if let Some(p) = app.ui_state.env_path.clone() {
             app.load_env(&p);
@@ -502,7 +506,41 @@ impl EditorApp {
         };
     }
 
+    /// Whether `action` starts something new the status bar should speak about (the message
+    /// of an earlier action is then stale and goes).
+    fn retires_messages(action: &Action) -> bool {
+        matches!(
+            action,
+            Action::Load(_)
+                | Action::Edit { .. }
+                | Action::BeginGesture
+                | Action::Reset(_)
+                | Action::ResetAll
+                | Action::Undo
+                | Action::Redo
+                | Action::JumpTo { .. }
+                | Action::Save
+                | Action::Export { .. }
+                | Action::LoadEnvironment(_)
+        )
+    }
+
+    /// What an undo or redo step changed, in words (from the session's step log).
+    fn step_words(step: Option<Option<Attribute>>) -> String {
+        match step {
+            Some(Some(a)) => format!("the {} edit", a.label()),
+            Some(None) => "a pick or reset".into(),
+            None => "a step".into(),
+        }
+    }
+
     pub(crate) fn apply(&mut self, action: Action) {
+        // A drag's own edits belong to the gesture that started it: only its start retires.
+        let in_gesture = self.session.gesture_steps() > 0;
+        if Self::retires_messages(&action) && !(in_gesture && matches!(action, Action::Edit { .. }))
+        {
+            self.messages.clear();
+        }
         match action {
             Action::Load(src) => self.request_load(src),
             Action::Edit { attribute, target } => {
@@ -529,13 +567,17 @@ impl EditorApp {
                 }
             }
             Action::Undo => {
+                let step = self.session.steps().last().copied();
                 if self.session.undo() {
                     self.shortfall = None;
+                    self.info(format!("undid {}", Self::step_words(step)));
                 }
             }
             Action::Redo => {
                 if self.session.redo() {
                     self.shortfall = None;
+                    let step = self.session.steps().last().copied();
+                    self.info(format!("redid {}", Self::step_words(step)));
                 }
             }
             Action::JumpTo { basis, point } => {
@@ -548,14 +590,20 @@ impl EditorApp {
                 let p = PathBuf::from(self.ui_state.save_path.trim());
                 if p.as_os_str().is_empty() {
                     self.error("the Save MERL field is empty: enter a file name".into());
+                } else if p.exists() {
+                    // Never replaced without asking: the prompt offers replace or a new name.
+                    self.pending_save = Some(crate::export::PendingSave::new(p));
                 } else {
-                    match self.save_merl(p.clone()) {
-                        Ok(()) => {
-                            self.info(format!("saved {}", panels::toolbar::absolute(&p).display()))
-                        }
-                        Err(e) => self.error(one_line(&e)),
-                    }
+                    self.save_to(p);
                 }
+            }
+            Action::SaveAs(p) => {
+                self.pending_save = None;
+                self.save_to(p);
+            }
+            Action::CancelSave => {
+                self.pending_save = None;
+                self.info("not saved".into());
             }
             Action::Export { exr } => match self.export_render(exr) {
                 Ok(p) => self.info(format!("wrote {}", panels::toolbar::absolute(&p).display())),
@@ -575,6 +623,21 @@ impl EditorApp {
                 self.messages.pop();
             }
             Action::LoadEnvironment(p) => self.load_env(&p),
+        }
+    }
+
+    /// Save to `path` (replacing it when it exists: the caller asked), confirm it and show the
+    /// path written in the Save field.
+    fn save_to(&mut self, path: PathBuf) {
+        match self.save_merl(path.clone()) {
+            Ok(()) => {
+                self.ui_state.save_path = path.display().to_string();
+                self.info(format!(
+                    "saved {}",
+                    panels::toolbar::absolute(&path).display()
+                ));
+            }
+            Err(e) => self.error(one_line(&e)),
         }
     }
 
@@ -607,14 +670,20 @@ impl EditorApp {
         Ok(path)
     }
 
-    /// The scene the path-traced preview shows now: its key and how to build it.
-    pub(crate) fn path_trace_key(&self) -> u64 {
+    /// The scene `slot`'s path-traced preview shows now, as a key (the material of that slot,
+    /// lights, environment and image size).
+    pub(crate) fn path_trace_key(&self, slot: Slot) -> u64 {
         use std::hash::{Hash, Hasher};
         let s = &self.ui_state;
         let mut h = std::hash::DefaultHasher::new();
+        let version = match slot {
+            Slot::Original => None,
+            Slot::Edited => Some(self.session.edited_version),
+        };
         (
+            slot as usize,
             self.session.original_version,
-            self.session.edited_version,
+            version,
             s.light_dir.map(f32::to_bits),
             s.light_intensity.to_bits(),
             s.fill_light,
@@ -627,27 +696,96 @@ impl EditorApp {
         h.finish()
     }
 
-    /// Restart, pause or poll the path-traced preview: a new scene starts a background
-    /// refinement once it has not changed for [`PATH_TRACE_SETTLE`] and no pointer button is
-    /// down (a drag, or edits from keys or the benchmark every frame, pause it: the last image
-    /// stays); the frame itself only uploads the newest estimate. The one cost left on a frame
-    /// is the edited table itself, built once per settled edit when the backend has not built
-    /// it yet (`edit_table_ms`); sampler and rendering are on the worker.
+    /// The path-traced images to show, A and B, or `None` (the GPU preview shows both): only
+    /// when both have an estimate, so the two are always rendered the same way.
+    pub fn path_traced_views(&self) -> Option<[panels::preview::PathTracedView; 2]> {
+        if !self.ui_state.path_traced {
+            return None;
+        }
+        let view = |slot: Slot| {
+            let p = &self.path_traced[slot as usize];
+            p.texture.as_ref().map(|t| panels::preview::PathTracedView {
+                texture: t.id(),
+                spp: p.shown_spp,
+                refining: p.refining(),
+                stale: p.shown_key != Some(self.path_trace_key(slot)),
+            })
+        };
+        Some([view(Slot::Original)?, view(Slot::Edited)?])
+    }
+
+    /// The scene of `slot` for the path tracer (`None`: no table yet).
+    fn path_trace_scene(&self, slot: Slot) -> Option<crate::preview::path_trace::Scene> {
+        let table = match slot {
+            Slot::Original => self.session.original.clone(),
+            Slot::Edited => self.session.edited(),
+        }?;
+        let s = &self.ui_state;
+        let mut lights = vec![(s.light_dir, [s.light_intensity; 3])];
+        let params = self.shade_params();
+        if s.fill_light
+            && let Some(fill) = params.lights.get(1)
+        {
+            lights.push((fill.dir_view, fill.irradiance_rgb));
+        }
+        let scaled = |m: &EnvMap| {
+            let k = s.env_intensity;
+            m.rgb.iter().map(|c| c.map(|v| v * k)).collect::<Vec<_>>()
+        };
+        let env = s.env_enabled.then(|| {
+            let m = &self.env.map;
+            Arc::new(brdf_core::envmap::EnvMap {
+                width: m.width,
+                height: m.height,
+                rgb: scaled(m),
+            })
+        });
+        // Behind the sphere: the map the GPU preview draws there (its smooth part).
+        let backdrop = s.env_enabled.then(|| {
+            let m = &self.env.lighting.smooth;
+            Arc::new(EnvMap {
+                width: m.width,
+                height: m.height,
+                rgb: scaled(m),
+            })
+        });
+        Some(crate::preview::path_trace::Scene {
+            table,
+            env,
+            lights,
+            size: self.path_traced_px,
+            backdrop,
+        })
+    }
+
+    /// Restart, pause or poll the path-traced previews of A and B: a new scene starts a
+    /// background refinement once it has not changed for [`PATH_TRACE_SETTLE`] and no pointer
+    /// button is down (a drag, or edits from keys or the benchmark every frame, pause it: the
+    /// last image stays); the frame itself only uploads the newest estimate. The one cost left
+    /// on a frame is the edited table itself, built once per settled edit when the backend has
+    /// not built it yet; sampler and rendering are on the workers.
     pub fn update_path_trace(&mut self, ctx: &egui::Context) {
+        for slot in Slot::ALL {
+            self.update_path_trace_of(ctx, slot);
+        }
+    }
+
+    fn update_path_trace_of(&mut self, ctx: &egui::Context, slot: Slot) {
+        let k = slot as usize;
         if !self.ui_state.path_traced || self.path_traced_px == 0 {
-            self.path_traced.refinement = None;
+            self.path_traced[k].refinement = None;
             return;
         }
-        let key = self.path_trace_key();
-        let current = self.path_traced.refinement.as_ref().map(|r| r.key);
+        let key = self.path_trace_key(slot);
+        let current = self.path_traced[k].refinement.as_ref().map(|r| r.key);
         if current != Some(key) {
             // Cancel the stale refinement at once (it would compete with the drag).
-            self.path_traced.refinement = None;
+            self.path_traced[k].refinement = None;
             let now = Instant::now();
-            let since = match self.path_traced_pending {
-                Some((k, t)) if k == key => t,
+            let since = match self.path_traced_pending[k] {
+                Some((pk, t)) if pk == key => t,
                 _ => {
-                    self.path_traced_pending = Some((key, now));
+                    self.path_traced_pending[k] = Some((key, now));
                     now
                 }
             };
@@ -655,40 +793,15 @@ impl EditorApp {
             let settled = now.duration_since(since) >= PATH_TRACE_SETTLE;
             if !settled || dragging {
                 ctx.request_repaint_after(PATH_TRACE_SETTLE);
-            } else if let Some(table) = self.session.edited() {
-                self.path_traced_pending = None;
-                let s = &self.ui_state;
-                let mut lights = vec![(s.light_dir, [s.light_intensity; 3])];
-                let params = self.shade_params();
-                if s.fill_light
-                    && let Some(fill) = params.lights.get(1)
-                {
-                    lights.push((fill.dir_view, fill.irradiance_rgb));
-                }
-                let env = s.env_enabled.then(|| {
-                    let k = s.env_intensity;
-                    let m = &self.env.map;
-                    Arc::new(brdf_core::envmap::EnvMap {
-                        width: m.width,
-                        height: m.height,
-                        rgb: m.rgb.iter().map(|c| c.map(|v| v * k)).collect(),
-                    })
-                });
-                let scene = crate::preview::path_trace::Scene {
-                    table,
-                    env,
-                    lights,
-                    size: self.path_traced_px,
-                };
-                self.path_traced.refinement = Some(crate::preview::path_trace::Refinement::start(
-                    key,
-                    scene,
-                    self.ctx.clone(),
-                ));
+            } else if let Some(scene) = self.path_trace_scene(slot) {
+                self.path_traced_pending[k] = None;
+                self.path_traced[k].refinement = Some(
+                    crate::preview::path_trace::Refinement::start(key, scene, self.ctx.clone()),
+                );
             }
         }
-        self.path_traced
-            .update_texture(ctx, self.ui_state.exposure_ev);
+        let ev = self.ui_state.exposure_ev;
+        self.path_traced[k].update_texture(ctx, ev, slot);
     }
 }
 

@@ -3,7 +3,7 @@
 //! the file a material was opened from is never overwritten unless the caller says so.
 
 use anyhow::{Context as _, bail};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn temp_in(path: &Path) -> anyhow::Result<tempfile::NamedTempFile> {
     let dir = match path.parent() {
@@ -59,6 +59,55 @@ pub fn check_not_input(
         }
     }
     Ok(())
+}
+
+/// The first name `<stem>-N.<ext>` (N = 2, 3, …) next to `path` that is not taken; a stem that
+/// already ends in `-N` counts on from N (`a-edited-2.binary` → `a-edited-3.binary`).
+pub fn next_free_path(path: &Path) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let (base, from) = match stem.rsplit_once('-') {
+        Some((b, n)) if !b.is_empty() && !n.is_empty() && n.bytes().all(|c| c.is_ascii_digit()) => {
+            (
+                b.to_string(),
+                n.parse::<u64>().map_or(2, |n| n.saturating_add(1)),
+            )
+        }
+        _ => (stem, 2),
+    };
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let mut n = from;
+    loop {
+        let candidate = dir.join(format!("{base}-{n}{ext}"));
+        if !candidate.exists() {
+            return candidate;
+        }
+        n = n.saturating_add(1);
+    }
+}
+
+/// A Save whose file already exists: the prompt asks whether to replace it or to save under
+/// the next free numbered name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PendingSave {
+    /// The file the Save field names (it exists).
+    pub path: PathBuf,
+    /// The numbered name offered instead ([`next_free_path`]).
+    pub numbered: PathBuf,
+}
+
+impl PendingSave {
+    /// The prompt for saving to `path`.
+    pub fn new(path: PathBuf) -> PendingSave {
+        let numbered = next_free_path(&path);
+        PendingSave { path, numbered }
+    }
 }
 
 /// sRGB OETF of a linear value, clamped to [0, 1], to 8 bits.
@@ -156,6 +205,30 @@ mod tests {
         assert_eq!(srgb8(f32::NAN), 0);
         // Linear 0.2140 is sRGB 0.5 (127.5).
         assert!((srgb8(0.214) as i32 - 128).abs() <= 1);
+    }
+
+    #[test]
+    fn numbered_names_skip_taken_ones() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let a = dir.path().join("beige-fabric-edited.binary");
+        assert_eq!(
+            next_free_path(&a),
+            dir.path().join("beige-fabric-edited-2.binary")
+        );
+        std::fs::write(dir.path().join("beige-fabric-edited-2.binary"), b"x").expect("write");
+        assert_eq!(
+            next_free_path(&a),
+            dir.path().join("beige-fabric-edited-3.binary")
+        );
+        // A numbered name counts on from its number.
+        let n = dir.path().join("beige-fabric-edited-7.binary");
+        assert_eq!(
+            next_free_path(&n),
+            dir.path().join("beige-fabric-edited-8.binary")
+        );
+        // No extension, and a name that is only a number.
+        assert_eq!(next_free_path(Path::new("out")), Path::new("out-2"));
+        assert_eq!(next_free_path(Path::new("-5.bin")), Path::new("-5-2.bin"));
     }
 
     #[test]

@@ -34,6 +34,8 @@ impl EditorApp {
         let ctx = ui.ctx().clone();
         let mut actions = panels::help::shortcuts(&ctx);
         self.sync_gpu();
+        let mut lap = Instant::now();
+        self.bench_lap("jobs_and_uploads", &mut lap);
 
         // Panels draw no background of their own: eframe clears the frame to the same colour
         // (`clear_color`). A full-window fill is the single largest cost on software
@@ -43,7 +45,6 @@ impl EditorApp {
             ui.painter()
                 .rect_filled(ctx.content_rect(), 0.0, style.visuals.panel_fill);
         }
-        let edit_w = edit_panel_width(ctx.content_rect().width());
         let bar = egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT);
         egui::Panel::top("toolbar").frame(bar).show(ui, |ui| {
             let b = self.session.backend.as_ref();
@@ -60,6 +61,7 @@ impl EditorApp {
                 &mut self.ui_state.export_path,
             ));
         });
+        self.bench_lap("toolbar", &mut lap);
         egui::Panel::bottom("status").frame(bar).show(ui, |ui| {
             let mut show_details = self.ui_state.show_details;
             actions.extend(panels::status::status_bar(
@@ -69,7 +71,8 @@ impl EditorApp {
             ));
             self.ui_state.show_details = show_details;
         });
-        egui::Panel::left("browser")
+        self.bench_lap("status_bar", &mut lap);
+        let browser = egui::Panel::left("browser")
             .frame(bar)
             .default_size(BROWSER_W)
             .show(ui, |ui| {
@@ -87,6 +90,8 @@ impl EditorApp {
                     busy,
                 ));
             });
+        self.bench_lap("browser", &mut lap);
+        let edit_w = edit_panel_width(ctx.content_rect().size(), browser.response.rect.width());
         egui::Panel::right("edit")
             .frame(bar)
             .exact_size(edit_w)
@@ -105,6 +110,7 @@ impl EditorApp {
                         actions.extend(panels::edit::edit_panel(ui, &inputs, &mut self.ui_state))
                     });
             });
+        self.bench_lap("edit_panel", &mut lap);
         let central = egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT);
         egui::CentralPanel::default().frame(central).show(ui, |ui| {
             // Spheres and slices scale with the central area that is left.
@@ -140,14 +146,21 @@ impl EditorApp {
                     ));
                 });
         });
+        self.bench_lap("preview_and_slices", &mut lap);
         panels::help::help_window(&ctx, &mut self.help_open);
+        if let Some(p) = &self.pending_save {
+            actions.extend(panels::toolbar::overwrite_prompt(&ctx, p));
+        }
         for a in actions {
             self.apply(a);
         }
+        self.bench_lap("actions", &mut lap);
         self.bench_step(&ctx);
+        self.bench_lap("benchmark_edit", &mut lap);
         self.update_path_trace(&ctx);
         // Upload what the actions changed now, so this frame's paint shows the edit.
         self.sync_gpu();
+        self.bench_lap("path_trace_and_uploads", &mut lap);
         self.bench_frame_end(frame_start);
         if self.load_job.is_some() || matches!(self.models, Models::Loading(_)) {
             ctx.request_repaint_after(Duration::from_millis(100));
@@ -220,21 +233,7 @@ impl EditorApp {
             gpu: self.render_state.is_some(),
             side,
             refining: self.preview_refining(),
-            path_traced: self
-                .ui_state
-                .path_traced
-                .then(|| {
-                    self.path_traced.texture.as_ref().map(|t| {
-                        let current = self.path_traced.shown_key == Some(self.path_trace_key());
-                        panels::preview::PathTracedView {
-                            texture: t.id(),
-                            spp: self.path_traced.shown_spp,
-                            refining: self.path_traced.refining(),
-                            stale: !current,
-                        }
-                    })
-                })
-                .flatten(),
+            path_traced: self.path_traced_views(),
         }
     }
 }

@@ -20,12 +20,29 @@ const PREVIEW_CONTROLS_H: f32 = 118.0;
 /// Space the slice section takes besides the images (header, captions, ticks, legend), points.
 const SLICE_EXTRA_H: f32 = 84.0;
 /// Width of the material browser on the left, points (its default; it can be resized).
-pub(crate) const BROWSER_W: f32 = 190.0;
+pub const BROWSER_W: f32 = 190.0;
 
-/// The edit panel's width for a window `window_w` points wide: 28 % of it, 385 to 620 (the
-/// slider rows need about 385: button, slider, value, the longest label, the change column).
-pub fn edit_panel_width(window_w: f32) -> f32 {
-    (window_w * 0.28).clamp(385.0, 620.0)
+/// Narrowest edit panel, points: the slider rows (button, a usable rail, value, the longest
+/// label, the change column), the gauge with its badge and the lobe plot with its legend.
+pub const EDIT_PANEL_MIN: f32 = 400.0;
+/// Widest edit panel, points (longer rails stop helping beyond it).
+pub const EDIT_PANEL_MAX: f32 = 900.0;
+/// Height outside the central area (toolbar, status bar, margins), points, for estimates.
+const CHROME_H: f32 = 88.0;
+/// Width of the central area besides its two views (margins, spacing, scroll bar), points.
+const CENTRAL_EXTRA_W: f32 = 40.0;
+
+/// The edit panel's width for a `window` with a browser `browser_w` wide: the spheres and
+/// slices are sized by the height first ([`view_side`]); the panel takes the width they cannot
+/// use, at least 28 % of the window, within [`EDIT_PANEL_MIN`] … [`EDIT_PANEL_MAX`].
+pub fn edit_panel_width(window: egui::Vec2, browser_w: f32) -> f32 {
+    let central_h = window.y - CHROME_H;
+    let side = ((central_h - PREVIEW_CONTROLS_H - SLICE_EXTRA_H) / 2.0).clamp(120.0, 720.0);
+    let central_needed = 2.0 * (side + panels::slices::TICK_MARGIN) + CENTRAL_EXTRA_W;
+    let spare = window.x - browser_w - central_needed;
+    spare
+        .max(window.x * 0.28)
+        .clamp(EDIT_PANEL_MIN, EDIT_PANEL_MAX)
 }
 
 /// The side of the spheres and slices in a central area of `central` points: they share its
@@ -39,7 +56,7 @@ pub fn view_side(central: egui::Vec2) -> f32 {
 /// The view sizes for a window of `window` points (toolbar, status bar and margins estimated;
 /// the app itself measures its central area).
 pub fn layout_sizes(window: egui::Vec2, browser_w: f32) -> LayoutSizes {
-    let edit_panel = edit_panel_width(window.x);
+    let edit_panel = edit_panel_width(window, browser_w);
     let central = egui::vec2(
         window.x - browser_w - edit_panel - 40.0,
         window.y - 34.0 - 30.0 - 24.0,
@@ -63,6 +80,11 @@ mod tests {
             .map(|&(w, h)| layout_sizes(egui::vec2(w, h), BROWSER_W))
             .collect();
         assert!(sizes[0].sphere < sizes[1].sphere && sizes[1].sphere < sizes[2].sphere);
+        // At a large window the edit panel grows too (longer rails, a taller plot) and the
+        // width the views leave is small.
+        assert!(sizes[2].edit_panel > sizes[1].edit_panel, "{sizes:?}");
+        let unused = 2560.0 - BROWSER_W - sizes[2].edit_panel - 2.0 * sizes[2].sphere;
+        assert!(unused < 0.15 * 2560.0, "{unused} pt unused: {sizes:?}");
         for (s, (w, h)) in sizes
             .iter()
             .zip([(1000.0, 650.0), (1280.0, 800.0), (2560.0, 1440.0)])
@@ -74,6 +96,7 @@ mod tests {
                 2.0 * (s.slice + panels::slices::TICK_MARGIN) < central_w,
                 "{s:?}"
             );
+            assert!(s.edit_panel >= EDIT_PANEL_MIN, "{s:?}");
             assert!(
                 s.sphere + s.slice + PREVIEW_CONTROLS_H + SLICE_EXTRA_H < h - 64.0,
                 "{s:?} at {w}×{h}"

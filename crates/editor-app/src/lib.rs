@@ -119,8 +119,28 @@ pub struct Message {
     pub text: String,
 }
 
+/// Why no window can be opened on this system (`None`: try). On Linux and the BSDs a window
+/// needs an X11 or Wayland display, named by `DISPLAY` or `WAYLAND_DISPLAY`.
+pub fn missing_display(
+    display: Option<&std::ffi::OsStr>,
+    wayland: Option<&std::ffi::OsStr>,
+) -> Option<&'static str> {
+    let set = |v: Option<&std::ffi::OsStr>| v.is_some_and(|v| !v.is_empty());
+    let needs_one = cfg!(all(unix, not(target_os = "macos"), not(target_os = "ios")));
+    (needs_one && !set(display) && !set(wayland)).then_some(
+        "no display to open a window on (neither DISPLAY nor WAYLAND_DISPLAY is set); run it \
+         in a desktop session, or under Xvfb with DISPLAY set",
+    )
+}
+
 /// Launch the native window.
 pub fn run_native(mut options: AppOptions) -> anyhow::Result<()> {
+    if let Some(why) = missing_display(
+        std::env::var_os("DISPLAY").as_deref(),
+        std::env::var_os("WAYLAND_DISPLAY").as_deref(),
+    ) {
+        anyhow::bail!(why);
+    }
     // eframe clears to `EditorApp::clear_color`.
     options.host_clears_background = true;
     let mut wgpu_options = egui_wgpu::WgpuConfiguration::default();
@@ -157,5 +177,5 @@ pub fn run_native(mut options: AppOptions) -> anyhow::Result<()> {
             )))
         }),
     )
-    .map_err(|e| anyhow::anyhow!("eframe: {e}"))
+    .map_err(|e| anyhow::anyhow!("could not open the editor window: {e}"))
 }

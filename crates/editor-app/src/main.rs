@@ -9,9 +9,18 @@
 //! edited sphere path traced on the CPU, refined in the background).
 
 use anyhow::bail;
-use softpca_editor::{AppOptions, run_native, state::MaterialSource};
+use softpca_editor::{AppOptions, app::one_line, run_native, state::MaterialSource};
 
-fn main() -> anyhow::Result<()> {
+/// Errors are expected conditions here (no display, a bad argument): one sentence on stderr and
+/// exit status 1, never a backtrace (`RUST_BACKTRACE` only matters for panics).
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("softpca-editor: {}", one_line(&e));
+        std::process::exit(1);
+    }
+}
+
+fn run() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()

@@ -167,6 +167,17 @@ impl BackendFactory for SoftpcaFactory {
 const HULL_EDGE_PCL: f64 = 1e-3;
 
 /// Why an edit stopped, in words a user can act on.
+/// Why a target stopped short, without the values (the slider's sentence gives those):
+/// "the edge of the space of rated real materials (tried both bases)".
+fn limit_reason(limit: softpca::edit::ReachLimit, r: &softpca::edit::TargetReach) -> String {
+    let bases = match r.bases_tried.as_slice() {
+        [_, _, ..] => "both bases",
+        [BasisKind::Full] => "the full basis",
+        _ => "the soft basis",
+    };
+    format!("{} (tried {bases})", limit.describe())
+}
+
 fn stop_sentence(stop: softpca::edit::solver::StopReason, on_boundary: bool, hold: f64) -> String {
     use softpca::edit::solver::StopReason;
     if on_boundary {
@@ -270,11 +281,7 @@ impl EditBackend for SoftpcaBackend {
         // it get a reason from the solver's stop and the hull.
         let (requested, reached, stop_reason) =
             match out.reach.iter().find(|r| r.attribute == attribute) {
-                Some(r) => (
-                    r.requested,
-                    r.reached,
-                    r.limit.as_ref().map(|_| r.sentence()),
-                ),
+                Some(r) => (r.requested, r.reached, r.limit.map(|l| limit_reason(l, r))),
                 None => {
                     let on_boundary =
                         self.views.hulls[basis].max_violation(&out.state.x()) > -HULL_EDGE_PCL;

@@ -34,6 +34,17 @@ impl EditorApp {
         }
     }
 
+    /// The part `name` of the frame ended: record its time since `lap` (benchmark only) and
+    /// start the next part's clock.
+    pub(crate) fn bench_lap(&mut self, name: &'static str, lap: &mut Instant) {
+        if let Some(b) = &mut self.bench
+            && b.last.is_some()
+        {
+            b.record_section(name, lap.elapsed().as_secs_f64() * 1e3);
+        }
+        *lap = Instant::now();
+    }
+
     pub(crate) fn bench_step(&mut self, ctx: &egui::Context) {
         let ready = self.session.backend.is_some() && self.load_job.is_none();
         let Some(b) = &mut self.bench else {
@@ -67,6 +78,11 @@ impl EditorApp {
             );
             let lat = sorted(&b.latency_ms);
             let med = |v: &[f64]| v.get(v.len() / 2).copied();
+            let sections: serde_json::Map<String, serde_json::Value> = b
+                .sections_ms
+                .iter()
+                .map(|(name, v)| (name.to_string(), serde_json::json!(med(&sorted(v)))))
+                .collect();
             let adapter = self.render_state.as_ref().map(|r| {
                 format!(
                     "{:?} {}",
@@ -85,6 +101,7 @@ impl EditorApp {
                 "frame_interval_ms_p90": iv.get(iv.len() * 9 / 10).copied(),
                 "edit_ms_median": med(&ed),
                 "ui_cpu_ms_median": med(&ui_ms),
+                "ui_sections_ms_median": sections,
                 "table_upload_ms_median": med(&up),
                 "table_build_ms_median": med(&tb),
                 "gpu_reconstruction": self.gpu_reconstruction,

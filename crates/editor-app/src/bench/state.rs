@@ -61,6 +61,8 @@ pub(crate) struct Bench {
     /// Slider move → the next frame's start, by which the frame showing the edit has been
     /// rendered and presented (eframe presents before it runs the next frame).
     pub(crate) latency_ms: Vec<f64>,
+    /// Per part of `ui_root` (in frame order), its CPU time per frame.
+    pub(crate) sections_ms: Vec<(&'static str, Vec<f64>)>,
 }
 
 impl Bench {
@@ -79,6 +81,15 @@ impl Bench {
             eval_ms: Vec::new(),
             edit_at: None,
             latency_ms: Vec::new(),
+            sections_ms: Vec::new(),
+        }
+    }
+
+    /// Add `ms` to the part `name` of this frame.
+    pub(crate) fn record_section(&mut self, name: &'static str, ms: f64) {
+        match self.sections_ms.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, v)) => v.push(ms),
+            None => self.sections_ms.push((name, vec![ms])),
         }
     }
 }

@@ -23,7 +23,9 @@ pub struct EditInputs<'a> {
 
 /// Draw the edit panel; the hold, slider selection and plot settings live in `s`.
 pub fn edit_panel(ui: &mut egui::Ui, inputs: &EditInputs<'_>, s: &mut UiState) -> Vec<Action> {
-    ui.spacing_mut().slider_width = (inputs.width - 285.0).clamp(90.0, 330.0);
+    // The rails take what the rows leave (a scroll bar's width kept free on the right).
+    let reserve = super::sliders::row_reserve(ui) + ui.spacing().scroll.bar_width + 4.0;
+    ui.spacing_mut().slider_width = (ui.available_width() - reserve).max(60.0);
     let zeros = [0.0; ATTRIBUTE_COUNT];
     match inputs.backend {
         Some(backend) => {
@@ -78,7 +80,8 @@ pub fn edit_panel(ui: &mut egui::Ui, inputs: &EditInputs<'_>, s: &mut UiState) -
         .map(|t| move |wi, wo| BrdfTable::eval(t, wi, wo));
     // The edit through the backend: no table is built for the plot.
     let edit_eval = inputs.backend.map(|b| move |wi, wo| b.eval(wi, wo));
-    let height = (ui.available_height() - 70.0).clamp(140.0, 420.0);
+    // The plot takes the panel's remaining height (no taller than it is wide).
+    let height = (ui.available_height() - 70.0).clamp(140.0, ui.available_width().max(140.0));
     super::polar::polar_plot(
         ui,
         orig_eval.as_ref().map(|f| f as super::polar::BrdfEval<'_>),

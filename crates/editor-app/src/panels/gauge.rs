@@ -40,7 +40,23 @@ pub fn gauge(ui: &mut egui::Ui, specularity: f64, thresholds: (f64, f64), active
     ui.horizontal(|ui| {
         ui.label("specularity")
             .on_hover_text(gauge_tooltip(specularity, thresholds));
-        let width = (ui.available_width() - 150.0).clamp(100.0, 260.0);
+        // Badge and value right-aligned first, so they always fit; the bar takes the rest.
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+            ui.add_space(ui.spacing().scroll.bar_width);
+            badge(ui, active);
+            ui.label(format!("{specularity:.2}"))
+                .on_hover_text(gauge_tooltip(specularity, thresholds));
+            let width = (ui.available_width() - ui.spacing().item_spacing.x).clamp(40.0, 420.0);
+            ui.with_layout(egui::Layout::left_to_right(egui::Align::Center), |ui| {
+                bar(ui, width, specularity, thresholds, active);
+            });
+        });
+    });
+}
+
+/// The gauge's bar, `width` points: log scale, fill to the value, decade ticks, thresholds.
+fn bar(ui: &mut egui::Ui, width: f32, specularity: f64, thresholds: (f64, f64), active: BasisKind) {
+    {
         let (rect, resp) = ui.allocate_exact_size(vec2(width, 22.0), egui::Sense::hover());
         let p = ui.painter_at(rect);
         let bar = rect.shrink2(vec2(0.0, 6.0));
@@ -68,10 +84,7 @@ pub fn gauge(ui: &mut egui::Ui, specularity: f64, thresholds: (f64, f64), active
             );
         }
         resp.on_hover_text(gauge_tooltip(specularity, thresholds));
-        ui.label(format!("{specularity:.2}"))
-            .on_hover_text(gauge_tooltip(specularity, thresholds));
-        badge(ui, active);
-    });
+    }
 }
 
 /// The active-basis badge.

@@ -35,8 +35,12 @@ pub enum Action {
     Reset(Attribute),
     /// Back to the material as loaded, bit for bit (undo to the start; redo returns).
     ResetAll,
-    /// Save the edited material as MERL to the save field's path.
+    /// Save the edited material as MERL to the save field's path (asks first when it exists).
     Save,
+    /// Save to this path, replacing it if it exists (the answer to the overwrite prompt).
+    SaveAs(std::path::PathBuf),
+    /// Leave the existing file alone (the overwrite prompt's cancel).
+    CancelSave,
     /// Render the edited sphere to the export field's path (`.exr` when true, else `.png`).
     Export {
         /// OpenEXR (linear) rather than PNG (sRGB).

@@ -149,7 +149,7 @@ pub fn polar_plot(
     ui.horizontal(|ui| {
         ui.add(egui::Slider::new(theta_in_deg, 0.0..=85.0).text("θi (°)"))
             .on_hover_text("Angle of the incoming light from the surface normal, degrees");
-        egui::ComboBox::from_id_salt("plot_scale")
+        egui::ComboBox::new("plot_scale", "scale")
             .selected_text(match scale {
                 PlotScale::Auto => {
                     if log {

@@ -6,7 +6,7 @@ use super::Action;
 use crate::preview::sphere::Slot;
 use crate::preview::uniforms::SphereUniforms;
 use crate::preview::{
-    light_angles_deg, light_dir_for_highlight_at, sphere_widget, split_sphere_widget,
+    SphereImage, light_angles_deg, light_dir_for_highlight_at, sphere_widget, split_sphere_widget,
 };
 use crate::state::{CompareMode, UiState};
 
@@ -20,12 +20,11 @@ pub struct PreviewInputs {
     pub side: f32,
     /// The environment is still being refined (more samples on the next frames).
     pub refining: bool,
-    /// The path-traced image to show for the edited sphere (when that view is on and an
-    /// estimate exists).
-    pub path_traced: Option<PathTracedView>,
+    /// The path-traced images of A and B (when that view is on and both have an estimate).
+    pub path_traced: Option<[PathTracedView; 2]>,
 }
 
-/// The path-traced image of the edited sphere.
+/// The path-traced image of one sphere.
 #[derive(Clone, Copy, Debug)]
 pub struct PathTracedView {
     /// Its texture.
@@ -38,32 +37,28 @@ pub struct PathTracedView {
     pub stale: bool,
 }
 
-/// The path-traced image in a `side`-point square that, like a sphere, moves the light when
-/// dragged.
-fn path_traced_widget(
-    ui: &mut egui::Ui,
-    side: f32,
-    view: &PathTracedView,
-) -> (egui::Response, Option<[f32; 2]>) {
-    let (rect, response) =
-        ui.allocate_exact_size(egui::vec2(side, side), egui::Sense::click_and_drag());
-    ui.painter().image(
-        view.texture,
-        rect,
-        egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
-        egui::Color32::WHITE,
-    );
-    let mut ndc = None;
-    if (response.dragged() || response.clicked() || response.is_pointer_button_down_on())
-        && let Some(pos) = response.interact_pointer_pos()
-    {
-        let half = rect.width() * 0.5;
-        ndc = Some([
-            (pos.x - rect.center().x) / half,
-            -(pos.y - rect.center().y) / half,
-        ]);
-    }
-    (response, ndc)
+/// The caption of a sphere: its name and, path traced, the samples so far ("…" while more are
+/// coming); truncated to the sphere's width so A and B keep their places.
+fn caption(ui: &mut egui::Ui, label: &str, traced: Option<&PathTracedView>) {
+    let Some(v) = traced else {
+        ui.add(egui::Label::new(label).truncate());
+        return;
+    };
+    let state = if v.stale {
+        " (waiting for the drag to end)"
+    } else if v.refining {
+        "…"
+    } else {
+        ""
+    };
+    ui.add(egui::Label::new(format!("{label} · {} spp{state}", v.spp)).truncate())
+        .on_hover_text(format!(
+            "Path traced: Monte Carlo rendering on the CPU (importance sampling of the table and \
+             of the environment), {} samples per pixel so far{}; refined in the background \
+             while you are not dragging",
+            v.spp,
+            if v.refining { ", more coming" } else { "" }
+        ));
 }
 
 /// Draw the preview panel; `env_text` is the environment path field's text. Returns the actions
@@ -78,6 +73,10 @@ pub fn preview_panel(
     let mut rects = Vec::new();
     let side = inputs.side;
     let mut drag = None;
+    let images: [SphereImage; 2] = Slot::ALL.map(|slot| match &inputs.path_traced {
+        Some(v) => SphereImage::Traced(v[slot as usize].texture),
+        None => SphereImage::Gpu(inputs.uniforms[slot as usize]),
+    });
     match s.compare {
         CompareMode::SideBySide => {
             ui.horizontal(|ui| {
@@ -86,50 +85,32 @@ pub fn preview_panel(
                     (Slot::Edited, "B edited", "The material after your edits"),
                 ] {
                     ui.vertical(|ui| {
-                        let traced = inputs.path_traced.filter(|_| slot == Slot::Edited);
-                        let (r, ndc) = match &traced {
-                            Some(v) => path_traced_widget(ui, side, v),
-                            None => sphere_widget(
-                                ui,
-                                side,
-                                slot,
-                                inputs.uniforms[slot as usize],
-                                inputs.gpu,
-                            ),
-                        };
+                        ui.set_max_width(side);
+                        let k = slot as usize;
+                        let (r, ndc) = sphere_widget(ui, side, slot, images[k], inputs.gpu);
                         rects.push(r.rect);
                         r.on_hover_text(format!("{tip}. Drag to move the light."));
                         drag = drag.or(ndc);
-                        match traced {
-                            Some(v) => {
-                                let state = if v.stale {
-                                    "waiting for the drag to end"
-                                } else if v.refining {
-                                    "refining"
-                                } else {
-                                    "done"
-                                };
-                                ui.label(format!("{label}, path traced: {} spp, {state}", v.spp))
-                                    .on_hover_text(
-                                        "Monte Carlo rendering on the CPU (importance sampling                                          of the table and of the environment), refined in the                                          background while you are not dragging",
-                                    );
-                            }
-                            None => {
-                                ui.label(label);
-                            }
-                        }
+                        caption(ui, label, inputs.path_traced.as_ref().map(|v| &v[k]));
                     });
                 }
             });
         }
         CompareMode::Split => {
-            let (r, ndc) = split_sphere_widget(ui, side, inputs.uniforms, &mut s.split, inputs.gpu);
+            let (r, ndc) = split_sphere_widget(ui, side, images, &mut s.split, inputs.gpu);
             rects.push(r.rect);
             r.on_hover_text(
                 "Left of the line: original (A); right: edited (B). Drag the line to wipe, \
                  drag elsewhere to move the light.",
             );
             drag = ndc;
+            if let Some(v) = &inputs.path_traced {
+                ui.horizontal(|ui| {
+                    ui.set_max_width(side);
+                    caption(ui, "A", Some(&v[0]));
+                    caption(ui, "B", Some(&v[1]));
+                });
+            }
         }
     }
     if let Some(ndc) = drag {
@@ -163,13 +144,14 @@ pub fn preview_panel(
     ui.horizontal_wrapped(|ui| {
         ui.checkbox(&mut s.path_traced, "path traced")
             .on_hover_text(
-                "Show the edited sphere (B) rendered by Monte Carlo path tracing on the CPU, which \
-             sharpens in the background while you are not dragging (side by side view)",
+                "Render both spheres (A and B) by Monte Carlo path tracing on the CPU, which \
+             sharpens in the background while you are not dragging",
             );
         ui.checkbox(&mut s.env_enabled, "environment")
             .on_hover_text(
                 "Light the spheres with a whole sky (all directions, not just the key light) and \
-             show it behind them. The picture sharpens over a second or so after each change.",
+             show it behind them. A smooth low-resolution picture comes at once and sharpens over \
+             a second or so after each change.",
             );
         if s.env_enabled {
             ui.add(egui::Slider::new(&mut s.env_intensity, 0.0..=4.0).text("strength"))
@@ -182,14 +164,16 @@ pub fn preview_panel(
     });
     if s.env_enabled {
         ui.horizontal(|ui| {
-            ui.label("sky EXR").on_hover_text(
+            let l = ui.label("sky EXR").on_hover_text(
                 "An OpenEXR lat-long (equirectangular) environment; empty for the built-in sky",
             );
-            let r = ui.add(
-                egui::TextEdit::singleline(env_text)
-                    .hint_text("built-in sky")
-                    .desired_width(200.0),
-            );
+            let r = ui
+                .add(
+                    egui::TextEdit::singleline(env_text)
+                        .hint_text("built-in sky")
+                        .desired_width(200.0),
+                )
+                .labelled_by(l.id);
             let r = r.on_hover_text("Path of an .exr environment; press Enter to load it");
             if r.lost_focus()
                 && ui.input(|i| i.key_pressed(egui::Key::Enter))

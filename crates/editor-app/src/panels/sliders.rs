@@ -33,6 +33,9 @@ impl Shortfall {
 /// Smallest change since loading shown in the drift column.
 pub const DRIFT_SHOWN: f64 = 0.005;
 
+/// Text size of the change-since-loading column, points (egui's body text is 12.5).
+pub const DRIFT_TEXT_SIZE: f32 = 13.0;
+
 /// A plain-words description of an attribute (tooltips).
 pub fn describe(a: Attribute) -> &'static str {
     match a {
@@ -51,6 +54,31 @@ pub fn describe(a: Attribute) -> &'static str {
         Attribute::ReflectionSharpness => "How sharp (mirror-like) its reflections are",
         Attribute::ReflectionTint => "How much its reflections take on the material's colour",
     }
+}
+
+/// Spacing of the slider grid's columns, points.
+const GRID_SPACING: [f32; 2] = [6.0, 3.0];
+
+/// The width a slider row needs besides its rail, points: the round button, the value box, the
+/// longest attribute label, the change column and their spacings, measured in `ui`'s fonts.
+pub fn row_reserve(ui: &egui::Ui) -> f32 {
+    let body = egui::TextStyle::Body.resolve(ui.style());
+    let width = |text: &str, font: egui::FontId| {
+        ui.painter()
+            .layout_no_wrap(text.to_owned(), font, egui::Color32::WHITE)
+            .size()
+            .x
+    };
+    let label = Attribute::ALL
+        .iter()
+        .map(|a| width(a.label(), body.clone()))
+        .fold(0.0, f32::max);
+    let drift = width("+0.00", egui::FontId::monospace(DRIFT_TEXT_SIZE));
+    let sp = ui.spacing();
+    let radio = sp.icon_width + sp.icon_spacing;
+    // Inside the slider widget: rail, spacing, value box, spacing, label.
+    let value = sp.interact_size.x + 2.0 * sp.item_spacing.x;
+    radio + value + label + drift + 2.0 * GRID_SPACING[0]
 }
 
 /// What the sliders show.
@@ -72,7 +100,7 @@ pub fn sliders(ui: &mut egui::Ui, inputs: &SliderInputs<'_>, selected: &mut usiz
     let (values, original) = (inputs.values, inputs.original);
     egui::Grid::new("attribute_sliders")
         .num_columns(3)
-        .spacing([6.0, 3.0])
+        .spacing(GRID_SPACING)
         .show(ui, |ui| {
             for attr in Attribute::ALL {
                 let i = attr.index();
@@ -132,13 +160,16 @@ pub fn sliders(ui: &mut egui::Ui, inputs: &SliderInputs<'_>, selected: &mut usiz
                 }
                 let resp = resp.on_hover_text(tip);
                 let drift = values[i] - original[i];
+                // Full-size monospace digits in the body text colour, so the column reads at a
+                // glance and its signs line up.
                 let drift_label = if drift.abs() >= DRIFT_SHOWN && inputs.enabled {
                     egui::RichText::new(format!("{drift:+.2}"))
-                        .small()
+                        .monospace()
+                        .size(DRIFT_TEXT_SIZE)
                         .color(if short.is_some() {
                             super::status::WARN
                         } else {
-                            ui.visuals().weak_text_color()
+                            ui.visuals().text_color()
                         })
                 } else {
                     egui::RichText::new("")

@@ -46,13 +46,16 @@ pub fn status_bar(ui: &mut egui::Ui, s: &StatusInputs<'_>, show_details: &mut bo
             }
         }
         ui.with_layout(egui::Layout::left_to_right(egui::Align::Center), |ui| {
+            // The job's words beside a short bar (inside the bar they were cut off).
             for job in &s.jobs {
                 ui.spinner();
                 ui.add(
                     egui::ProgressBar::new(job.progress)
-                        .desired_width(220.0)
-                        .text(job.label.clone()),
+                        .desired_width(90.0)
+                        .show_percentage(),
                 );
+                ui.add(egui::Label::new(&job.label).truncate())
+                    .on_hover_text(&job.label);
             }
             if let Some(why) = s.editing_unavailable {
                 ui.label(egui::RichText::new(format!("editing unavailable: {why}")).color(WARN));

@@ -49,9 +49,12 @@ pub fn toolbar(
             actions.push(Action::ResetAll);
         }
         ui.separator();
-        ui.label("Save MERL")
+        let l = ui
+            .label("Save MERL")
             .on_hover_text("Where \"Save\" writes the edited material (a MERL .binary file)");
-        let r = ui.add(egui::TextEdit::singleline(save_path).desired_width(230.0));
+        let r = ui
+            .add(egui::TextEdit::singleline(save_path).desired_width(230.0))
+            .labelled_by(l.id);
         r.on_hover_text(
             "The file \"Save\" writes: a MERL .binary table. A relative path is taken from \
              the working folder.",
@@ -69,9 +72,11 @@ pub fn toolbar(
             actions.push(Action::Save);
         }
         ui.separator();
-        ui.label("Render")
+        let l = ui
+            .label("Render")
             .on_hover_text("Export a 512×512 render of the edited sphere with the current lights");
         ui.add(egui::TextEdit::singleline(export_path).desired_width(170.0))
+            .labelled_by(l.id)
             .on_hover_text("Path of the render, without the extension (.png or .exr is added)");
         for (label, exr, tip) in [
             ("PNG", false, "Write an sRGB PNG of the edited sphere"),
@@ -98,6 +103,58 @@ pub fn toolbar(
             actions.push(Action::ToggleHelp);
         }
     });
+    actions
+}
+
+/// The prompt of a Save whose file exists: replace it, save under the numbered name offered,
+/// or cancel (Esc or a click beside the prompt). Nothing is written until one is chosen.
+pub fn overwrite_prompt(ctx: &egui::Context, pending: &crate::export::PendingSave) -> Vec<Action> {
+    let mut actions = Vec::new();
+    let name = |p: &Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| p.display().to_string())
+    };
+    let modal = egui::Modal::new(egui::Id::unique("overwrite_prompt")).show(ctx, |ui| {
+        ui.set_max_width(460.0);
+        ui.heading("The file already exists");
+        ui.add(
+            egui::Label::new(format!(
+                "{} is already there (in {}). Replace it, or keep it and save as {}?",
+                name(&pending.path),
+                absolute(&pending.path)
+                    .parent()
+                    .map(|d| d.display().to_string())
+                    .unwrap_or_default(),
+                name(&pending.numbered),
+            ))
+            .wrap(),
+        );
+        ui.add_space(8.0);
+        ui.horizontal(|ui| {
+            let numbered = format!("Save as {}", name(&pending.numbered));
+            if ui
+                .button(numbered)
+                .on_hover_text("Keep the existing file and write the next free numbered name")
+                .clicked()
+            {
+                actions.push(Action::SaveAs(pending.numbered.clone()));
+            }
+            if ui
+                .button("Replace")
+                .on_hover_text("Overwrite the existing file with the edited material")
+                .clicked()
+            {
+                actions.push(Action::SaveAs(pending.path.clone()));
+            }
+            if ui.button("Cancel").clicked() {
+                actions.push(Action::CancelSave);
+            }
+        });
+    });
+    if actions.is_empty() && modal.should_close() {
+        actions.push(Action::CancelSave);
+    }
     actions
 }
 

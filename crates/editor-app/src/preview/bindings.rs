@@ -51,7 +51,8 @@ pub(super) fn accumulation_layouts(
 }
 
 /// The display pass's bind group layout (0 uniforms, 2 environment, 6 sampler, 7 the
-/// accumulation image) and its pipeline layout.
+/// accumulation image, 8 its low-resolution estimate, 9 the lights' image) and its pipeline
+/// layout.
 pub(super) fn display_layouts(
     device: &wgpu::Device,
 ) -> (wgpu::BindGroupLayout, wgpu::PipelineLayout) {
@@ -63,6 +64,8 @@ pub(super) fn display_layouts(
                 texture_entry(2, true),
                 sampler_entry(6),
                 texture_entry(7, false),
+                texture_entry(8, true),
+                texture_entry(9, false),
             ],
         });
     let display_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

@@ -99,6 +99,39 @@ impl EnvMap {
         })
     }
 
+    /// Radiance towards `dir` (unit, y up), bilinear between texel centres, wrapping in φ and
+    /// clamped at the poles: what the preview's sampler reads at mip level 0.
+    pub fn radiance_bilinear(&self, dir: [f32; 3]) -> [f32; 3] {
+        let (w, h) = (self.width, self.height);
+        if w == 0 || h == 0 || self.rgb.len() != w * h {
+            return [0.0; 3];
+        }
+        let (u, v) = uv_of_dir(dir);
+        let x = u * w as f32 - 0.5;
+        let y = (v * h as f32 - 0.5).clamp(0.0, (h - 1) as f32);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let col = |i: f32| (i as i64).rem_euclid(w as i64) as usize;
+        let (c0, c1) = (col(x0), col(x0 + 1.0));
+        let r0 = y0 as usize;
+        let r1 = (r0 + 1).min(h - 1);
+        let t = |r: usize, c: usize| self.rgb[r * w + c];
+        let mut out = [0.0; 3];
+        for (k, o) in out.iter_mut().enumerate() {
+            let top = t(r0, c0)[k] * (1.0 - fx) + t(r0, c1)[k] * fx;
+            let bottom = t(r1, c0)[k] * (1.0 - fx) + t(r1, c1)[k] * fx;
+            *o = top * (1.0 - fy) + bottom * fy;
+        }
+        out
+    }
+
+    /// What the preview shows behind the sphere at `ndc` (x right, y up, −1…1 over the view): a
+    /// narrow perspective look into the map, as `fs_display` in `sphere.wgsl` draws it.
+    pub fn backdrop(&self, ndc: [f32; 2]) -> [f32; 3] {
+        let d = glam::Vec3::new(ndc[0] * 0.5, ndc[1] * 0.5, -1.0).normalize();
+        self.radiance_bilinear([d.x, d.y, d.z])
+    }
+
     /// RGBA f32 texels for the GPU (alpha 1).
     pub fn to_rgba(&self) -> Vec<f32> {
         self.rgb

@@ -26,16 +26,37 @@ pub fn light_dir_for_highlight_at(ndc: [f32; 2]) -> [f32; 3] {
     [l.x, l.y, l.z]
 }
 
-/// The paint callback of one slot drawn into `rect` (clipped to `clip`), or a placeholder when
-/// there is no GPU renderer.
+/// How a sphere is drawn: by the GPU preview (its uniforms) or as a path-traced image.
+#[derive(Clone, Copy, Debug)]
+pub enum SphereImage {
+    /// The GPU preview with these uniforms.
+    Gpu(SphereUniforms),
+    /// A path-traced image (the texture of [`path_trace::PathTracedPreview`]).
+    Traced(egui::TextureId),
+}
+
+/// One slot drawn into `rect` (clipped to `clip`): its paint callback, its path-traced image, or
+/// a placeholder when there is no GPU renderer.
 fn paint_sphere(
     ui: &egui::Ui,
     rect: egui::Rect,
     clip: egui::Rect,
     slot: Slot,
-    uniforms: SphereUniforms,
+    image: SphereImage,
     gpu_available: bool,
 ) {
+    let uniforms = match image {
+        SphereImage::Traced(texture) => {
+            ui.painter().with_clip_rect(clip).image(
+                texture,
+                rect,
+                egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                egui::Color32::WHITE,
+            );
+            return;
+        }
+        SphereImage::Gpu(u) => u,
+    };
     if gpu_available {
         let size_px = (rect.width() * ui.ctx().pixels_per_point())
             .round()
@@ -77,12 +98,12 @@ pub fn sphere_widget(
     ui: &mut egui::Ui,
     side: f32,
     slot: Slot,
-    uniforms: SphereUniforms,
+    image: SphereImage,
     gpu_available: bool,
 ) -> (egui::Response, Option<[f32; 2]>) {
     let (rect, response) =
         ui.allocate_exact_size(egui::vec2(side, side), egui::Sense::click_and_drag());
-    paint_sphere(ui, rect, rect, slot, uniforms, gpu_available);
+    paint_sphere(ui, rect, rect, slot, image, gpu_available);
     let mut ndc = None;
     if (response.dragged() || response.clicked() || response.is_pointer_button_down_on())
         && let Some(pos) = response.interact_pointer_pos()
@@ -101,7 +122,7 @@ pub const SPLIT_GRAB: f32 = 8.0;
 pub fn split_sphere_widget(
     ui: &mut egui::Ui,
     side: f32,
-    uniforms: [SphereUniforms; 2],
+    images: [SphereImage; 2],
     split: &mut f32,
     gpu_available: bool,
 ) -> (egui::Response, Option<[f32; 2]>) {
@@ -111,8 +132,8 @@ pub fn split_sphere_widget(
     let line_x = rect.left() + rect.width() * *split;
     let left = egui::Rect::from_min_max(rect.min, egui::pos2(line_x, rect.bottom()));
     let right = egui::Rect::from_min_max(egui::pos2(line_x, rect.top()), rect.max);
-    paint_sphere(ui, rect, left, Slot::Original, uniforms[0], gpu_available);
-    paint_sphere(ui, rect, right, Slot::Edited, uniforms[1], gpu_available);
+    paint_sphere(ui, rect, left, Slot::Original, images[0], gpu_available);
+    paint_sphere(ui, rect, right, Slot::Edited, images[1], gpu_available);
     let grab_id = response.id.with("split_grab");
     let near_line = |p: egui::Pos2| (p.x - line_x).abs() <= SPLIT_GRAB;
     let down = response.is_pointer_button_down_on() || response.dragged();

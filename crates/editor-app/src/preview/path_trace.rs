@@ -1,7 +1,8 @@
-//! The "path traced" preview of the edited material: brdf-core's Monte Carlo renderer
-//! ([`brdf_core::pathtrace`]: the table's importance sampler and the environment's, one-sample
-//! MIS) refined progressively on a background thread, plus the key and fill lights evaluated
-//! exactly ([`brdf_core::render`]: a directional light needs no sampling).
+//! The "path traced" preview of one sphere (A and B each have one, so both are rendered the
+//! same way): brdf-core's Monte Carlo renderer ([`brdf_core::pathtrace`]: the table's
+//! importance sampler and the environment's, one-sample MIS) refined progressively on a
+//! background thread, plus the key and fill lights evaluated exactly ([`brdf_core::render`]: a
+//! directional light needs no sampling), over the backdrop the GPU preview draws.
 //!
 //! Nothing of it runs on a frame: a scene change (another table version, light, environment or
 //! strength) cancels the running worker and, once the user is not dragging, starts a new one
@@ -41,6 +42,9 @@ pub struct Scene {
     pub env: Option<Arc<EnvMap>>,
     /// Directional lights: view-space direction towards the light and RGB irradiance.
     pub lights: Vec<([f32; 3], [f32; 3])>,
+    /// What is drawn behind the sphere (the map the GPU preview shows there, radiance scaled
+    /// by the strength), or `None` for the flat background.
+    pub backdrop: Option<Arc<super::envmap::EnvMap>>,
     /// Image side in pixels.
     pub size: usize,
 }
@@ -54,6 +58,8 @@ pub struct Estimate {
     pub spp: usize,
     /// Refinement has ended (all of [`MAX_SPP`], or nothing to refine).
     pub done: bool,
+    /// The pixels off the sphere hold the backdrop's radiance (else the flat background).
+    pub backdrop: bool,
 }
 
 /// A background refinement of one [`Scene`].
@@ -93,7 +99,7 @@ fn directional(lights: &[([f32; 3], [f32; 3])]) -> Vec<DirectionalLight> {
 /// pool); deterministic in the scene.
 pub fn refine(scene: &Scene, cancel: &AtomicBool, send: &mut dyn FnMut(Estimate) -> bool) {
     let n = scene.size.max(1);
-    let lights = render_table(
+    let mut lights = render_table(
         &scene.table,
         Interpolation::Nearest,
         &RenderOptions {
@@ -102,11 +108,16 @@ pub fn refine(scene: &Scene, cancel: &AtomicBool, send: &mut dyn FnMut(Estimate)
             exposure_ev: 0.0,
         },
     );
+    let backdrop = scene.backdrop.is_some();
+    if let Some(map) = scene.backdrop.as_deref() {
+        paint_backdrop(&mut lights, map);
+    }
     let Some(env) = scene.env.as_deref() else {
         send(Estimate {
             image: lights,
             spp: 0,
             done: true,
+            backdrop,
         });
         return;
     };
@@ -114,6 +125,7 @@ pub fn refine(scene: &Scene, cancel: &AtomicBool, send: &mut dyn FnMut(Estimate)
         image: lights.clone(),
         spp: 0,
         done: false,
+        backdrop,
     }) {
         return;
     }
@@ -164,9 +176,23 @@ pub fn refine(scene: &Scene, cancel: &AtomicBool, send: &mut dyn FnMut(Estimate)
             image,
             spp,
             done: spp >= MAX_SPP,
+            backdrop,
         }) {
             return;
         }
+    }
+}
+
+/// Put `map`'s backdrop ([`super::envmap::EnvMap::backdrop`]) in the pixels off the sphere.
+fn paint_backdrop(image: &mut LinearImage, map: &super::envmap::EnvMap) {
+    let n = image.width.max(1);
+    for (i, (px, on)) in image.rgb.iter_mut().zip(&image.mask).enumerate() {
+        if *on {
+            continue;
+        }
+        let x = ((i % n) as f32 + 0.5) / n as f32 * 2.0 - 1.0;
+        let y = 1.0 - ((i / n) as f32 + 0.5) / n as f32 * 2.0;
+        *px = map.backdrop([x, y]);
     }
 }
 
@@ -243,7 +269,12 @@ pub struct PathTracedPreview {
 
 impl PathTracedPreview {
     /// Poll the refinement and upload a new estimate (or the same at another exposure).
-    pub fn update_texture(&mut self, ctx: &egui::Context, exposure_ev: f32) {
+    pub fn update_texture(
+        &mut self,
+        ctx: &egui::Context,
+        exposure_ev: f32,
+        slot: super::sphere::Slot,
+    ) {
         let Some(r) = &mut self.refinement else {
             return;
         };
@@ -254,12 +285,12 @@ impl PathTracedPreview {
         if !fresh && self.shown_exposure == exposure_ev && self.texture.is_some() {
             return;
         }
-        let img = color_image(&e.image, exposure_ev, [0.045; 3]);
+        let img = color_image(&e.image, exposure_ev, [0.045; 3], e.backdrop);
         match &mut self.texture {
             Some(t) => t.set(img, egui::TextureOptions::LINEAR),
             None => {
                 self.texture = Some(ctx.load_texture(
-                    "path-traced preview",
+                    format!("path-traced preview {slot:?}"),
                     img,
                     egui::TextureOptions::LINEAR,
                 ));
@@ -276,11 +307,14 @@ impl PathTracedPreview {
     }
 }
 
-/// An egui image of an estimate: exposure `2^ev`, sRGB, `background` (linear) off the sphere.
+/// An egui image of an estimate: exposure `2^ev`, sRGB; off the sphere the image's own
+/// backdrop, exposed like the sphere (`backdrop`), or the flat display colour `background`
+/// (linear, not exposed), as the GPU preview draws them.
 pub fn color_image(
     image: &LinearImage,
     exposure_ev: f32,
     background: [f32; 3],
+    backdrop: bool,
 ) -> egui::ColorImage {
     let k = 2f64.powf(f64::from(exposure_ev));
     let enc = |v: f64| (brdf_core::render::srgb_oetf(v).clamp(0.0, 1.0) * 255.0).round() as u8;
@@ -289,11 +323,13 @@ pub fn color_image(
         .iter()
         .zip(&image.mask)
         .map(|(c, &on)| {
-            let c = if on { *c } else { background };
+            let lit = on || backdrop;
+            let c = if lit { *c } else { background };
+            let k = if lit { k } else { 1.0 };
             egui::Color32::from_rgb(
-                enc(c[0] as f64 * if on { k } else { 1.0 }),
-                enc(c[1] as f64 * if on { k } else { 1.0 }),
-                enc(c[2] as f64 * if on { k } else { 1.0 }),
+                enc(c[0] as f64 * k),
+                enc(c[1] as f64 * k),
+                enc(c[2] as f64 * k),
             )
         })
         .collect();
@@ -323,6 +359,7 @@ mod tests {
             env: Some(Arc::new(EnvMap::constant(32, 16, [1.0; 3]))),
             lights: Vec::new(),
             size: 16,
+            backdrop: None,
         };
         let never = AtomicBool::new(false);
         let mut last = None;

@@ -89,7 +89,17 @@ struct SlotResources {
 struct Accum {
     size: u32,
     view: wgpu::TextureView,
+    /// The low-resolution estimate of the environment's light converged in one pass, and the
+    /// directional lights' image (environment lighting; the batches hold the environment only).
+    estimate_view: wgpu::TextureView,
+    lights_view: wgpu::TextureView,
     display_group: wgpu::BindGroup,
+}
+
+/// Side of a slot's low-resolution estimate for an image `size` pixels wide: about 1/6 of it,
+/// so the estimate's every-batch pass costs about one full-resolution batch.
+pub fn estimate_size(size: u32) -> u32 {
+    size.div_ceil(6).clamp(8, size.max(8))
 }
 
 /// Why a table could not be put on the GPU.
@@ -561,31 +571,22 @@ impl SphereRenderer {
         {
             u.sampling[0] = s.batches;
             queue.write_buffer(&s.uniform_buf, 0, bytemuck::bytes_of(&u));
-            let load = if s.batches == 0 {
-                wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
-            } else {
-                wgpu::LoadOp::Load
-            };
-            {
-                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("sphere accumulation pass"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &accum.view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load,
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                });
-                pass.set_pipeline(&self.accum_pipeline);
-                pass.set_bind_group(0, group, &[]);
-                pass.draw(0..3, 0..1);
+            let first = s.batches == 0;
+            accumulation_pass(
+                encoder,
+                &self.accum_pipeline,
+                group,
+                &accum.view,
+                first,
+                0..3,
+            );
+            if first && target > 1 {
+                // The converged low-resolution estimate shown until the batches catch up, and
+                // the lights, exact in one pass.
+                let view = &accum.estimate_view;
+                accumulation_pass(encoder, &self.accum_pipeline, group, view, true, 3..6);
+                let view = &accum.lights_view;
+                accumulation_pass(encoder, &self.accum_pipeline, group, view, true, 6..9);
             }
             self.slots[k].batches += 1;
         }
@@ -597,21 +598,28 @@ impl SphereRenderer {
     }
 
     fn create_accum(&self, device: &wgpu::Device, slot: Slot, size: u32) -> Accum {
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("sphere accumulation"),
-            size: wgpu::Extent3d {
-                width: size,
-                height: size,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: ACCUM_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let image = |label, side| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d {
+                        width: side,
+                        height: side,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: ACCUM_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                        | wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                })
+                .create_view(&wgpu::TextureViewDescriptor::default())
+        };
+        let view = image("sphere accumulation", size);
+        let estimate_view = image("sphere estimate", estimate_size(size));
+        let lights_view = image("sphere lights", size);
         let display_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sphere display bind group"),
             layout: &self.display_bind_group_layout,
@@ -632,11 +640,21 @@ impl SphereRenderer {
                     binding: 7,
                     resource: wgpu::BindingResource::TextureView(&view),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 8,
+                    resource: wgpu::BindingResource::TextureView(&estimate_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 9,
+                    resource: wgpu::BindingResource::TextureView(&lights_view),
+                },
             ],
         });
         Accum {
             size,
             view,
+            estimate_view,
+            lights_view,
             display_group,
         }
     }
@@ -666,6 +684,22 @@ impl SphereRenderer {
         size: u32,
         eval: Option<(&BasisEvaluation, usize, f32)>,
     ) -> anyhow::Result<Vec<[f32; 4]>> {
+        self.render_offscreen_after(device, queue, slot, params, size, eval, u32::MAX)
+    }
+
+    /// As [`SphereRenderer::render_offscreen`], but displayed after at most `batches` batches,
+    /// as the screen shows it on that frame (1: the first frame after a change).
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_offscreen_after(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        slot: Slot,
+        params: &ShadeParams,
+        size: u32,
+        eval: Option<(&BasisEvaluation, usize, f32)>,
+        batches: u32,
+    ) -> anyhow::Result<Vec<[f32; 4]>> {
         use anyhow::Context as _;
         let size = size.clamp(1, 4096);
         let format = offscreen_format(device);
@@ -676,7 +710,7 @@ impl SphereRenderer {
             .with_evaluation(eval);
         // The on-screen image of this slot is replaced; force a fresh accumulation.
         self.slots[slot as usize].key = 0;
-        loop {
+        for _ in 0..batches.max(1) {
             let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("sphere offscreen accumulation"),
             });
@@ -791,6 +825,42 @@ impl SphereRenderer {
         readback.unmap();
         Ok(out)
     }
+}
+
+/// Record one accumulation draw of `vertices` (0..3: a batch; 3..6: the estimate; 6..9: the
+/// lights) into `target`, cleared first when `clear`.
+fn accumulation_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::RenderPipeline,
+    group: &wgpu::BindGroup,
+    target: &wgpu::TextureView,
+    clear: bool,
+    vertices: std::ops::Range<u32>,
+) {
+    let load = if clear {
+        wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+    } else {
+        wgpu::LoadOp::Load
+    };
+    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("sphere accumulation pass"),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: target,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load,
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, group, &[]);
+    pass.draw(vertices, 0..1);
 }
 
 fn empty_slot(

@@ -19,10 +19,16 @@
 //   environment on, `rings × phis` half-vector samples of ∫ f(wi, wo) cos θi L_env(wi) dωi
 //   (θh = u²·π/2 as MERL spaces θh, u and φh jittered per batch by an R2 sequence; each sample
 //   reads the environment's mip level whose texel covers the sample's share of solid angle over
-//   all batches, so the sum is smooth rather than a few point lights). `fs_display` divides by
-//   the batches accumulated, applies exposure, draws the background and encodes sRGB. A batch is
-//   rendered only when what it depends on changed or the image is not yet converged, so an idle
-//   preview costs a texture read per pixel and a still one sharpens while the user looks.
+//   all batches, so the sum is smooth rather than a few point lights). With the environment on,
+//   the batches hold the environment's light only; batch 0 also renders the directional lights
+//   exactly into their own image and a low-resolution estimate of the environment's light
+//   converged in one pass (every batch's samples at once), so the first frame is smooth. Which
+//   of the three a draw renders is its vertex range (0–2, 3–5, 6–8). `fs_display` divides by
+//   the batches accumulated, blends from the estimate towards the full-resolution sum as its
+//   batches come in (all of it once converged), adds the lights, applies exposure, draws the
+//   background and encodes sRGB. A batch is rendered only when what it depends on changed or the
+//   image is not yet converged, so an idle preview costs a texture read per pixel and a still
+//   one sharpens while the user looks.
 
 const PI: f32 = 3.14159265358979;
 const HALF_PI: f32 = 1.57079632679490;
@@ -63,8 +69,17 @@ struct Uniforms {
 @group(0) @binding(1) var<storage, read> brdf_table: array<f32>;
 @group(0) @binding(2) var env_tex: texture_2d<f32>;
 @group(0) @binding(6) var env_sampler: sampler;
-// Display pass only: the slot's accumulated radiance (sum over batches).
+// Display pass only: the slot's accumulated radiance (sum over batches) and, with the
+// environment on, the low-resolution converged estimate of its light (alpha 1 on the sphere)
+// and the directional lights' radiance.
 @group(0) @binding(7) var accum_tex: texture_2d<f32>;
+@group(0) @binding(8) var estimate_tex: texture_2d<f32>;
+@group(0) @binding(9) var lights_tex: texture_2d<f32>;
+
+// What an accumulation draw renders (its vertex range / 3).
+const PASS_BATCH: u32 = 0u;
+const PASS_ESTIMATE: u32 = 1u;
+const PASS_LIGHTS: u32 = 2u;
 // Basis mode: 8 floats per stored row (offset, inv_cos, pc0..pc4, 0), the flat-cell → row map
 // (0xffffffff: not stored) and the material's residual (3 × rows, channel-major).
 @group(0) @binding(3) var<storage, read> basis_rows: array<f32>;
@@ -96,16 +111,20 @@ fn basis_value(flat: u32) -> vec3<f32> {
 struct VsOut {
     @builtin(position) position: vec4<f32>,
     @location(0) ndc: vec2<f32>,
+    // What the accumulation draw renders: PASS_BATCH, PASS_ESTIMATE or PASS_LIGHTS.
+    @location(1) @interpolate(flat) pass_kind: u32,
 }
 
 @vertex
 fn vs_main(@builtin(vertex_index) vertex_index: u32) -> VsOut {
     // One triangle covering the viewport: (−1,−1), (3,−1), (−1,3).
-    let x = f32((vertex_index << 1u) & 2u) * 2.0 - 1.0;
-    let y = f32(vertex_index & 2u) * 2.0 - 1.0;
+    let v = vertex_index % 3u;
+    let x = f32((v << 1u) & 2u) * 2.0 - 1.0;
+    let y = f32(v & 2u) * 2.0 - 1.0;
     var out: VsOut;
     out.position = vec4<f32>(x, y, 0.0, 1.0);
     out.ndc = vec2<f32>(x, y);
+    out.pass_kind = vertex_index / 3u;
     return out;
 }
 
@@ -188,14 +207,19 @@ fn env_radiance(dir: vec3<f32>, lod: f32) -> vec3<f32> {
 }
 
 // Jittered half-vector quadrature of the environment's light reflected towards wo (local frame
-// t, b, n), one batch of `u.sampling.y × u.sampling.z` samples. Per sample the weight is its
-// solid angle of half vectors (u uniform per ring, θh = u²·π/2: dωh = sin θh · π u · du · dφ)
-// times the Jacobian 4 cos θd from half vector to incoming direction.
-fn env_batch(t: vec3<f32>, b: vec3<f32>, n: vec3<f32>, wo_local: vec3<f32>) -> vec3<f32> {
-    let rings = u.sampling.y;
+// t, b, n), one batch `batch` of `batches`, `rings × u.sampling.z` samples. Per sample the
+// weight is its solid angle of half vectors (u uniform per ring, θh = u²·π/2: dωh = sin θh · π u
+// · du · dφ) times the Jacobian 4 cos θd from half vector to incoming direction.
+fn env_batch(
+    t: vec3<f32>,
+    b: vec3<f32>,
+    n: vec3<f32>,
+    wo_local: vec3<f32>,
+    rings: u32,
+    batch: f32,
+    batches: f32,
+) -> vec3<f32> {
     let phis = u.sampling.z;
-    let batch = f32(u.sampling.x);
-    let batches = max(u.sampling_params.x, 1.0);
     let j1 = fract(0.5 + batch * 0.7548776662);
     let j2 = fract(0.5 + batch * 0.5698402910);
     let dims = vec2<f32>(textureDimensions(env_tex, 0));
@@ -244,8 +268,11 @@ fn srgb_encode(x: f32) -> f32 {
     return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
 }
 
-// Shaded linear radiance (before exposure) of the sphere point at NDC position p (|p| ≤ 1).
-fn shade_sphere(p: vec2<f32>) -> vec3<f32> {
+// Shaded linear radiance (before exposure) of the sphere point at NDC position p (|p| ≤ 1), as
+// `pass_kind` renders it: without the environment a batch is the lights; with it a batch is
+// this batch's environment samples, the estimate every batch's at once, the lights pass the
+// directional lights alone.
+fn shade_sphere(p: vec2<f32>, pass_kind: u32) -> vec3<f32> {
     let n = vec3<f32>(p.x, p.y, sqrt(max(1.0 - dot(p, p), 0.0)));
     // Any tangent frame works for an isotropic BRDF; this one is continuous over the visible half.
     var up = vec3<f32>(0.0, 1.0, 0.0);
@@ -257,6 +284,14 @@ fn shade_sphere(p: vec2<f32>) -> vec3<f32> {
     let wo_view = vec3<f32>(0.0, 0.0, 1.0);
     let wo_local = vec3<f32>(dot(wo_view, t), dot(wo_view, b), dot(wo_view, n));
     var rgb = vec3<f32>(0.0);
+    let env_on = u.sampling.y > 0u;
+    if env_on && pass_kind != PASS_LIGHTS {
+        let batches = max(u.sampling_params.x, 1.0);
+        if pass_kind == PASS_ESTIMATE {
+            return env_batch(t, b, n, wo_local, u.sampling.y * u32(batches), 0.0, 1.0);
+        }
+        return env_batch(t, b, n, wo_local, u.sampling.y, f32(u.sampling.x), batches);
+    }
     let count = min(u.flags.x, MAX_LIGHTS);
     for (var i = 0u; i < count; i = i + 1u) {
         let l = u.lights[i];
@@ -264,9 +299,6 @@ fn shade_sphere(p: vec2<f32>) -> vec3<f32> {
         if wi_local.z > 0.0 {
             rgb = rgb + eval_brdf(wi_local, wo_local) * wi_local.z * l.rgb.rgb;
         }
-    }
-    if u.sampling.y > 0u {
-        rgb = rgb + env_batch(t, b, n, wo_local);
     }
     return rgb;
 }
@@ -279,7 +311,7 @@ fn fs_accum(in: VsOut) -> @location(0) vec4<f32> {
     if dot(p, p) > 1.0 || u.flags.w != 1u {
         return vec4<f32>(0.0);
     }
-    return vec4<f32>(max(shade_sphere(p), vec3<f32>(0.0)), 1.0);
+    return vec4<f32>(max(shade_sphere(p, in.pass_kind), vec3<f32>(0.0)), 1.0);
 }
 
 // The accumulated image divided by its batches, exposed, over the background, encoded.
@@ -301,7 +333,20 @@ fn fs_display(in: VsOut) -> @location(0) vec4<f32> {
         let uv = vec2<f32>(in.ndc.x * 0.5 + 0.5, 0.5 - in.ndc.y * 0.5);
         let px = min(vec2<u32>(uv * vec2<f32>(dims)), dims - vec2<u32>(1u));
         let acc = textureLoad(accum_tex, px, 0).rgb;
-        rgb = max(acc / max(u.sampling_params.y, 1.0) * u.params.x, vec3<f32>(0.0));
+        var lin = acc / max(u.sampling_params.y, 1.0);
+        let target_batches = max(u.sampling_params.x, 1.0);
+        if u.sampling.y > 0u {
+            if u.sampling_params.y < target_batches {
+                // Not converged: from the smooth estimate towards the sum as batches come in.
+                let e = textureSampleLevel(estimate_tex, env_sampler, uv, 0.0);
+                if e.a > 1e-3 {
+                    let w = u.sampling_params.y / target_batches;
+                    lin = mix(e.rgb / e.a, lin, w * w);
+                }
+            }
+            lin = lin + textureLoad(lights_tex, px, 0).rgb;
+        }
+        rgb = max(lin * u.params.x, vec3<f32>(0.0));
     }
     if u.flags.y == 1u {
         let c = clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0));

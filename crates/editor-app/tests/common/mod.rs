@@ -1,4 +1,10 @@
-//! Fixtures shared by the editor's test binaries.
+//! Fixtures shared by the editor's test binaries (each uses some of them).
+#![allow(dead_code)]
+
+use egui_kittest::{Harness, wgpu::WgpuTestRenderer};
+use softpca_editor::state::MaterialSource;
+use softpca_editor::{AppOptions, EditorApp};
+use std::sync::Arc;
 
 /// Give wgpu a private `XDG_RUNTIME_DIR` when the environment has none (headless CI).
 pub fn private_runtime_dir() {
@@ -54,4 +60,44 @@ pub fn sky_renderer(
         &split.smooth.to_rgba(),
     );
     (env, split, r)
+}
+
+/// A harness around the app with the fake backend on the coarse grid, `size` points, rendering
+/// with wgpu into its own render state (so the preview's paint callbacks find their resources),
+/// or `None` (skip: no adapter). The working folder is a fixed temporary one.
+pub fn app_harness(
+    test: &str,
+    adjust: impl FnOnce(&mut AppOptions),
+    size: egui::Vec2,
+) -> Option<Harness<'static, EditorApp>> {
+    device_or_skip(test)?;
+    let mut setup = egui_kittest::wgpu::default_wgpu_setup();
+    if let egui_wgpu::WgpuSetup::CreateNew(s) = &mut setup {
+        s.device_descriptor = Arc::new(softpca_editor::preview::sphere::device_descriptor);
+    }
+    let rs =
+        egui_kittest::wgpu::create_render_state(setup, egui_wgpu::RendererOptions::PREDICTABLE);
+    let mut options = AppOptions {
+        demo_backend: true,
+        grid: Some(brdf_core::Grid::COARSE),
+        start_material: Some(MaterialSource::Analytic("red plastic".into())),
+        restore_state: false,
+        show_timings: false,
+        ..AppOptions::default()
+    };
+    adjust(&mut options);
+    let mut app = EditorApp::new(options, None, Some(rs.clone()), None);
+    app.wait_for_load();
+    app.wait_for_models();
+    // A fixed folder: the default output paths it gives are drawn in the snapshots.
+    let work = std::env::temp_dir().join("softpca-editor-work");
+    let _ = std::fs::create_dir_all(&work);
+    app.set_working_dir(work);
+    let mut h = Harness::builder()
+        .with_size(size)
+        .with_pixels_per_point(1.0)
+        .renderer(WgpuTestRenderer::from_render_state(rs))
+        .build_ui_state(|ui, app: &mut EditorApp| app.ui_root(ui), app);
+    h.run_steps(2);
+    Some(h)
 }
