@@ -137,6 +137,7 @@ impl EditorApp {
                     self.sphere_rects = rects;
                     actions.extend(preview_actions);
                     ui.separator();
+                    self.bench_lap("preview", &mut lap);
                     actions.extend(panels::slices::slice_section(
                         ui,
                         &mut self.slices,
@@ -146,7 +147,7 @@ impl EditorApp {
                     ));
                 });
         });
-        self.bench_lap("preview_and_slices", &mut lap);
+        self.bench_lap("slices", &mut lap);
         panels::help::help_window(&ctx, &mut self.help_open);
         if let Some(p) = &self.pending_save {
             actions.extend(panels::toolbar::overwrite_prompt(&ctx, p));

@@ -51,6 +51,7 @@ impl EditorApp {
                             self.gpu_eval = Some(done.eval);
                             if let Some(b) = &mut self.bench {
                                 b.eval_ms.push(done.eval_ms);
+                                b.frame_core_ms += done.eval_ms;
                                 b.upload_ms
                                     .push(t_eval.elapsed().as_secs_f64() * 1e3 - done.eval_ms);
                             }

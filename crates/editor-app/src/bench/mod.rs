@@ -17,6 +17,7 @@ impl EditorApp {
     pub(crate) fn bench_frame_start(&mut self, frame_start: Instant) {
         if let Some(b) = &mut self.bench {
             b.frame_start = Some(frame_start);
+            b.frame_core_ms = 0.0;
             // The previous frame's edit has been drawn and presented by now.
             if let Some(t) = b.edit_at.take() {
                 b.latency_ms
@@ -30,7 +31,9 @@ impl EditorApp {
         if let Some(b) = &mut self.bench
             && b.last.is_some()
         {
-            b.ui_ms.push(frame_start.elapsed().as_secs_f64() * 1e3);
+            let ms = frame_start.elapsed().as_secs_f64() * 1e3;
+            b.ui_ms.push(ms);
+            b.ui_own_ms.push(ms - b.frame_core_ms);
         }
     }
 
@@ -66,10 +69,11 @@ impl EditorApp {
                 s.sort_by(f64::total_cmp);
                 s
             };
-            let (iv, ed, ui_ms) = (
+            let (iv, ed, ui_ms, ui_own) = (
                 sorted(&b.intervals_ms),
                 sorted(&b.edit_ms),
                 sorted(&b.ui_ms),
+                sorted(&b.ui_own_ms),
             );
             let (up, tb, ev) = (
                 sorted(&b.upload_ms),
@@ -101,6 +105,8 @@ impl EditorApp {
                 "frame_interval_ms_p90": iv.get(iv.len() * 9 / 10).copied(),
                 "edit_ms_median": med(&ed),
                 "ui_cpu_ms_median": med(&ui_ms),
+                "ui_cpu_ms_p90": ui_ms.get(ui_ms.len() * 9 / 10).copied(),
+                "ui_cpu_excluding_edit_ms_median": med(&ui_own),
                 "ui_sections_ms_median": sections,
                 "table_upload_ms_median": med(&up),
                 "table_build_ms_median": med(&tb),
@@ -130,6 +136,7 @@ impl EditorApp {
         }
         if let (Some(b), Some(t)) = (&mut self.bench, self.session.last_edit_time) {
             b.edit_ms.push(t.as_secs_f64() * 1e3);
+            b.frame_core_ms += t.as_secs_f64() * 1e3;
         }
         ctx.request_repaint();
     }

@@ -45,6 +45,11 @@ pub(crate) struct Bench {
     pub(crate) edit_ms: Vec<f64>,
     /// CPU time of the app's own frame code (`ui_root`: edits, slices, layout), per frame.
     pub(crate) ui_ms: Vec<f64>,
+    /// The same without the editing core's share (the edit call and its evaluation for the
+    /// GPU), per frame.
+    pub(crate) ui_own_ms: Vec<f64>,
+    /// The editing core's time in the running frame (edit call and evaluation), ms.
+    pub(crate) frame_core_ms: f64,
     /// When the previous frame's `ui_root` started.
     pub(crate) frame_start: Option<Instant>,
     /// Time to hand the edit to wgpu: `queue.write_buffer` of the whole table, or, evaluating
@@ -75,6 +80,8 @@ impl Bench {
             intervals_ms: Vec::new(),
             edit_ms: Vec::new(),
             ui_ms: Vec::new(),
+            ui_own_ms: Vec::new(),
+            frame_core_ms: 0.0,
             frame_start: None,
             upload_ms: Vec::new(),
             table_ms: Vec::new(),

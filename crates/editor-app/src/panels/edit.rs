@@ -23,9 +23,13 @@ pub struct EditInputs<'a> {
 
 /// Draw the edit panel; the hold, slider selection and plot settings live in `s`.
 pub fn edit_panel(ui: &mut egui::Ui, inputs: &EditInputs<'_>, s: &mut UiState) -> Vec<Action> {
-    // The rails take what the rows leave (a scroll bar's width kept free on the right).
-    let reserve = super::sliders::row_reserve(ui) + ui.spacing().scroll.bar_width + 4.0;
+    // The rails take what the rows leave (a scroll bar's width kept free on the right); what
+    // the measured reserve misses is learnt from the last frame's overflow.
+    let overflow_id = ui.scope_id().with("slider_row_overflow");
+    let learnt: f32 = ui.data(|d| d.get_temp(overflow_id)).unwrap_or(0.0);
+    let reserve = super::sliders::row_reserve(ui) + ui.spacing().scroll.bar_width + 4.0 + learnt;
     ui.spacing_mut().slider_width = (ui.available_width() - reserve).max(60.0);
+    let right = ui.max_rect().right();
     let zeros = [0.0; ATTRIBUTE_COUNT];
     match inputs.backend {
         Some(backend) => {
@@ -74,6 +78,11 @@ pub fn edit_panel(ui: &mut egui::Ui, inputs: &EditInputs<'_>, s: &mut UiState) -
         },
         &mut s.slice_attribute,
     );
+    let needed = (learnt + ui.min_rect().right() - right).max(0.0);
+    if (needed - learnt).abs() > 0.5 {
+        ui.data_mut(|d| d.insert_temp(overflow_id, needed));
+        ui.ctx().request_repaint();
+    }
     ui.separator();
     let orig_eval = inputs
         .original

@@ -8,7 +8,9 @@ pub mod geometry;
 use super::Action;
 use crate::backend::{Attribute, BasisKind, EditBackend, NUM_COORDS, Point};
 use egui::{Color32, Pos2, Rect, Stroke, pos2, vec2};
-use geometry::{row_interval, section_extent, section_halfplanes, section_polygon, shadow_extent};
+use geometry::{
+    active_lines, row_interval, section_extent, section_halfplanes, section_polygon, shadow_extent,
+};
 use softpca::basis::PerBasis;
 
 /// Cells per side of a slice image.
@@ -77,9 +79,15 @@ impl Slice {
             .map(|r| cell_center(0, r, x_range, y_range).1)
             .collect();
         let grid = backend.predict_plane(basis, attribute, &through, axes, &xs, &ys);
+        let outline = lines.as_ref().map(|l| section_polygon(l, x_range, y_range));
+        // Of the hull's facets only the few that bound the section decide membership in view.
+        let active = lines
+            .as_ref()
+            .zip(outline.as_ref())
+            .map(|(l, poly)| active_lines(l, poly));
         for row in 0..SLICE_RES {
             let (_, y) = cell_center(0, row, x_range, y_range);
-            let interval = lines.as_ref().map(|l| row_interval(l, y, 1e-9));
+            let interval = active.as_ref().map(|l| row_interval(l, y, 1e-9));
             for col in 0..SLICE_RES {
                 let mut p = through;
                 let (x, y) = cell_center(col, row, x_range, y_range);
@@ -95,7 +103,6 @@ impl Slice {
                 });
             }
         }
-        let outline = lines.map(|l| section_polygon(&l, x_range, y_range));
         Slice {
             basis,
             attribute,

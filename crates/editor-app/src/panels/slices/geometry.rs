@@ -215,6 +215,32 @@ pub fn row_interval(lines: &[[f64; 3]], y: f64, tol: f64) -> Option<(f64, f64)> 
     (lo <= hi).then_some((lo, hi))
 }
 
+/// The half-planes of `lines` whose boundary touches the convex polygon `poly` (within a
+/// millionth of its size): the polygon is the view rectangle cut by all of `lines`, and inside
+/// the view it is cut by these alone, so row intervals over them are the same. All of `lines`
+/// when the polygon is degenerate.
+pub fn active_lines(lines: &[[f64; 3]], poly: &[[f64; 2]]) -> Vec<[f64; 3]> {
+    if poly.len() < 3 {
+        return lines.to_vec();
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in poly {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let eps = 1e-6 * (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-12);
+    lines
+        .iter()
+        .copied()
+        .filter(|&[a, b, c]| {
+            let norm = a.hypot(b);
+            norm < 1e-300 || poly.iter().any(|p| (c - a * p[0] - b * p[1]) <= eps * norm)
+        })
+        .collect()
+}
+
 /// The section polygon clipped to the rectangle `x_range × y_range` (Sutherland–Hodgman against
 /// each half-plane), counter-clockwise; empty when the plane misses the hull inside the view.
 pub fn section_polygon(
