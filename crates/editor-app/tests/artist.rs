@@ -357,7 +357,7 @@ fn help_names_every_control() {
             let label = label.trim().to_lowercase();
             // Attribute sliders and the material browser's entries are explained as groups.
             let in_browser = node.rect().left() < softpca_editor::layout::BROWSER_W;
-            if label.is_empty() || in_browser || skip.iter().any(|s| *s == label) {
+            if label.is_empty() || in_browser || skip.contains(&label) {
                 continue;
             }
             if !help.contains(&label) {

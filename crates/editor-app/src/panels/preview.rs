@@ -75,7 +75,7 @@ pub fn preview_panel(
     let mut drag = None;
     let images: [SphereImage; 2] = Slot::ALL.map(|slot| match &inputs.path_traced {
         Some(v) => SphereImage::Traced(v[slot as usize].texture),
-        None => SphereImage::Gpu(inputs.uniforms[slot as usize]),
+        None => SphereImage::Gpu(Box::new(inputs.uniforms[slot as usize])),
     });
     match s.compare {
         CompareMode::SideBySide => {
@@ -87,7 +87,7 @@ pub fn preview_panel(
                     ui.vertical(|ui| {
                         ui.set_max_width(side);
                         let k = slot as usize;
-                        let (r, ndc) = sphere_widget(ui, side, slot, images[k], inputs.gpu);
+                        let (r, ndc) = sphere_widget(ui, side, slot, images[k].clone(), inputs.gpu);
                         rects.push(r.rect);
                         r.on_hover_text(format!("{tip}. Drag to move the light."));
                         drag = drag.or(ndc);

@@ -27,10 +27,10 @@ pub fn light_dir_for_highlight_at(ndc: [f32; 2]) -> [f32; 3] {
 }
 
 /// How a sphere is drawn: by the GPU preview (its uniforms) or as a path-traced image.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub enum SphereImage {
-    /// The GPU preview with these uniforms.
-    Gpu(SphereUniforms),
+    /// The GPU preview with these uniforms (boxed: they are 1.2 kB, a texture id 16 bytes).
+    Gpu(Box<SphereUniforms>),
     /// A path-traced image (the texture of [`path_trace::PathTracedPreview`]).
     Traced(egui::TextureId),
 }
@@ -55,7 +55,7 @@ fn paint_sphere(
             );
             return;
         }
-        SphereImage::Gpu(u) => u,
+        SphereImage::Gpu(u) => *u,
     };
     if gpu_available {
         let size_px = (rect.width() * ui.ctx().pixels_per_point())
@@ -132,8 +132,9 @@ pub fn split_sphere_widget(
     let line_x = rect.left() + rect.width() * *split;
     let left = egui::Rect::from_min_max(rect.min, egui::pos2(line_x, rect.bottom()));
     let right = egui::Rect::from_min_max(egui::pos2(line_x, rect.top()), rect.max);
-    paint_sphere(ui, rect, left, Slot::Original, images[0], gpu_available);
-    paint_sphere(ui, rect, right, Slot::Edited, images[1], gpu_available);
+    let [a, b] = images;
+    paint_sphere(ui, rect, left, Slot::Original, a, gpu_available);
+    paint_sphere(ui, rect, right, Slot::Edited, b, gpu_available);
     let grab_id = response.id.with("split_grab");
     let near_line = |p: egui::Pos2| (p.x - line_x).abs() <= SPLIT_GRAB;
     let down = response.is_pointer_button_down_on() || response.dragged();
