@@ -494,3 +494,34 @@ impl EditBackend for SoftpcaBackend {
             .unwrap_or([0.0; 3])
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::panels::sliders::Shortfall;
+    use softpca::edit::{ReachLimit, TargetReach};
+
+    /// The slider's stopped-short sentence says the values once: the reason from softpca adds
+    /// why and which bases were tried, not the values again.
+    #[test]
+    fn a_stopped_short_sentence_does_not_repeat_itself() {
+        let r = TargetReach {
+            attribute: Attribute::Glossy,
+            requested: 0.88,
+            reached: 0.86,
+            limit: Some(ReachLimit::HullBoundary),
+            bases_tried: vec![BasisKind::Soft, BasisKind::Full],
+        };
+        let s = Shortfall {
+            attribute: Attribute::Glossy,
+            requested: r.requested,
+            reached: r.reached,
+            reason: limit_reason(ReachLimit::HullBoundary, &r),
+        }
+        .sentence();
+        assert_eq!(s.matches("0.88").count(), 1, "{s}");
+        assert_eq!(s.matches("0.86").count(), 1, "{s}");
+        assert!(s.contains(ReachLimit::HullBoundary.describe()), "{s}");
+        assert!(s.contains("both bases"), "{s}");
+    }
+}
