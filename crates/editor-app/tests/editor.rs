@@ -827,7 +827,21 @@ mod ui {
                 let r = h.get_by_label(label).rect();
                 assert!(screen.contains_rect(r), "{w}×{hgt}: {label} at {r:?}");
             }
+            // The right-hand panel: the basis badge, the change column and the lobe plot's
+            // legend lie inside the window, clear of its right edge.
+            let inner = screen.shrink(2.0);
+            for label in ["FULL PCA", "+0.28", "edited", "original", "scale"] {
+                let r = h.get_by_label(label).rect();
+                assert!(inner.contains_rect(r), "{w}×{hgt}: {label} at {r:?}");
+            }
             let sizes = h.state().layout.expect("layout");
+            if w > 2000.0 {
+                // The room of a large window goes to the views and the edit panel.
+                assert!(
+                    sizes.sphere >= 500.0 && sizes.edit_panel >= 800.0,
+                    "{sizes:?}"
+                );
+            }
             let sphere = h.state().sphere_rects[0];
             assert!(screen.contains_rect(sphere), "{w}×{hgt}: sphere {sphere:?}");
             eprintln!(
