@@ -167,6 +167,17 @@ impl BackendFactory for SoftpcaFactory {
 const HULL_EDGE_PCL: f64 = 1e-3;
 
 /// Why an edit stopped, in words a user can act on.
+/// Why a target stopped short, without the values (the slider's sentence gives those):
+/// "the edge of the space of rated real materials (tried both bases)".
+fn limit_reason(limit: softpca::edit::ReachLimit, r: &softpca::edit::TargetReach) -> String {
+    let bases = match r.bases_tried.as_slice() {
+        [_, _, ..] => "both bases",
+        [BasisKind::Full] => "the full basis",
+        _ => "the soft basis",
+    };
+    format!("{} (tried {bases})", limit.describe())
+}
+
 fn stop_sentence(stop: softpca::edit::solver::StopReason, on_boundary: bool, hold: f64) -> String {
     use softpca::edit::solver::StopReason;
     if on_boundary {
@@ -270,11 +281,7 @@ impl EditBackend for SoftpcaBackend {
         // it get a reason from the solver's stop and the hull.
         let (requested, reached, stop_reason) =
             match out.reach.iter().find(|r| r.attribute == attribute) {
-                Some(r) => (
-                    r.requested,
-                    r.reached,
-                    r.limit.as_ref().map(|_| r.sentence()),
-                ),
+                Some(r) => (r.requested, r.reached, r.limit.map(|l| limit_reason(l, r))),
                 None => {
                     let on_boundary =
                         self.views.hulls[basis].max_violation(&out.state.x()) > -HULL_EDGE_PCL;
@@ -485,5 +492,36 @@ impl EditBackend for SoftpcaBackend {
         self.session
             .value_at(&self.state_evaluation(), flat)
             .unwrap_or([0.0; 3])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::panels::sliders::Shortfall;
+    use softpca::edit::{ReachLimit, TargetReach};
+
+    /// The slider's stopped-short sentence says the values once: the reason from softpca adds
+    /// why and which bases were tried, not the values again.
+    #[test]
+    fn a_stopped_short_sentence_does_not_repeat_itself() {
+        let r = TargetReach {
+            attribute: Attribute::Glossy,
+            requested: 0.88,
+            reached: 0.86,
+            limit: Some(ReachLimit::HullBoundary),
+            bases_tried: vec![BasisKind::Soft, BasisKind::Full],
+        };
+        let s = Shortfall {
+            attribute: Attribute::Glossy,
+            requested: r.requested,
+            reached: r.reached,
+            reason: limit_reason(ReachLimit::HullBoundary, &r),
+        }
+        .sentence();
+        assert_eq!(s.matches("0.88").count(), 1, "{s}");
+        assert_eq!(s.matches("0.86").count(), 1, "{s}");
+        assert!(s.contains(ReachLimit::HullBoundary.describe()), "{s}");
+        assert!(s.contains("both bases"), "{s}");
     }
 }

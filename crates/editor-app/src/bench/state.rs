@@ -45,6 +45,11 @@ pub(crate) struct Bench {
     pub(crate) edit_ms: Vec<f64>,
     /// CPU time of the app's own frame code (`ui_root`: edits, slices, layout), per frame.
     pub(crate) ui_ms: Vec<f64>,
+    /// The same without the editing core's share (the edit call and its evaluation for the
+    /// GPU), per frame.
+    pub(crate) ui_own_ms: Vec<f64>,
+    /// The editing core's time in the running frame (edit call and evaluation), ms.
+    pub(crate) frame_core_ms: f64,
     /// When the previous frame's `ui_root` started.
     pub(crate) frame_start: Option<Instant>,
     /// Time to hand the edit to wgpu: `queue.write_buffer` of the whole table, or, evaluating
@@ -61,6 +66,8 @@ pub(crate) struct Bench {
     /// Slider move → the next frame's start, by which the frame showing the edit has been
     /// rendered and presented (eframe presents before it runs the next frame).
     pub(crate) latency_ms: Vec<f64>,
+    /// Per part of `ui_root` (in frame order), its CPU time per frame.
+    pub(crate) sections_ms: Vec<(&'static str, Vec<f64>)>,
 }
 
 impl Bench {
@@ -73,12 +80,23 @@ impl Bench {
             intervals_ms: Vec::new(),
             edit_ms: Vec::new(),
             ui_ms: Vec::new(),
+            ui_own_ms: Vec::new(),
+            frame_core_ms: 0.0,
             frame_start: None,
             upload_ms: Vec::new(),
             table_ms: Vec::new(),
             eval_ms: Vec::new(),
             edit_at: None,
             latency_ms: Vec::new(),
+            sections_ms: Vec::new(),
+        }
+    }
+
+    /// Add `ms` to the part `name` of this frame.
+    pub(crate) fn record_section(&mut self, name: &'static str, ms: f64) {
+        match self.sections_ms.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, v)) => v.push(ms),
+            None => self.sections_ms.push((name, vec![ms])),
         }
     }
 }
