@@ -17,6 +17,7 @@ use brdf_core::sources::SourceKind;
 use brdf_core::{BrdfTable, Grid, TabulateOptions};
 use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
+use softpca::edit::body::{body_change, body_colour};
 use softpca::edit::energy::AlbedoQuadrature;
 use softpca::edit::setup::Models;
 use softpca::edit::{
@@ -221,6 +222,18 @@ fn assert_arrival(
                 active.len()
             );
         }
+        Some(ReachLimit::BodyColour | ReachLimit::Pinned(_)) => {
+            // Stopped to keep the look: it says so, and it made the change up to there.
+            let sentence = r.sentence();
+            assert!(sentence.contains("pin"), "{what}: {sentence}");
+            let before = o.before[attr.index()];
+            assert!(
+                (after - before) * (r.requested - before) > 0.0,
+                "{what}: {attr} did not move toward {:.3} ({sentence})",
+                r.requested
+            );
+            eprintln!("{what}: {sentence}");
+        }
         Some(limit) => panic!(
             "{what}: {attr} stopped at {after:.3} of {:.3}: {limit:?} ({})",
             r.requested,
@@ -371,7 +384,11 @@ fn check_run(
             "{name} step {i}: ring/halo in the θh profile (rise {rise:.3}, original {base_rise:.3}, \
              the {basis} basis' own reconstruction {own:.3})"
         );
-        for e in &o.switches {
+        for e in o
+            .switches
+            .iter()
+            .filter(|e| e.reason != SwitchReason::Restart)
+        {
             assert!(
                 e.max_jump <= 0.05,
                 "{name}: displayed attributes jumped {} at a switch",
@@ -403,6 +420,14 @@ fn beige_fabric_glossy_up_switches_to_full_and_stays_beige() {
         (h1 - h0).abs() < 10.0 && c1 > 0.3 * c0,
         "hue {h0:.1}° → {h1:.1}°, chroma {c0:.1} → {c1:.1}"
     );
+    // And stays as light: a glossy beige, not a black ball with a highlight.
+    let b0 = body_colour(r.session.original()).expect("body");
+    let b1 = body_colour(r.tables.last().unwrap()).expect("body");
+    let (ratio, chroma) = body_change(&b0, &b1);
+    assert!(
+        (0.67..=1.5).contains(&ratio) && chroma < 0.02,
+        "body lightness ×{ratio:.3}, chromaticity moved {chroma:.4}"
+    );
 }
 
 /// On the MERL grid the soft basis' glossy network cannot lift beige fabric past glossy ≈ 0.44
@@ -431,16 +456,18 @@ fn merl_grid_stall_case(name: &str, a: Attribute, target: f64, reach: f64) {
     let mut last = v0;
     let mut visited = vec![s.basis()];
     let mut stall_switches = 0;
+    let mut last_limit = None;
     for i in 1..=steps {
         let tv = v0 + (target - v0) * i as f64 / steps as f64;
         let o = s.edit(a, tv).expect("edit");
+        last_limit = o.reach[0].limit;
         for e in &o.switches {
             assert!(
-                e.max_jump <= 0.05,
+                e.max_jump <= 0.05 || e.reason == SwitchReason::Restart,
                 "displayed jump {} at a switch",
                 e.max_jump
             );
-            if e.reason == SwitchReason::Stall {
+            if e.reason != SwitchReason::Threshold {
                 stall_switches += 1;
             }
         }
@@ -461,8 +488,12 @@ fn merl_grid_stall_case(name: &str, a: Attribute, target: f64, reach: f64) {
     // it, from the reach rule; either way every step lands on its target.
     eprintln!("{name}: {stall_switches} reach switches");
     assert!(last > reach, "{name}: {a} reached only {last:.3}");
+    let kept_look = matches!(
+        last_limit,
+        Some(ReachLimit::BodyColour | ReachLimit::Pinned(_))
+    );
     assert!(
-        (last - target).abs() <= 0.02,
+        (last - target).abs() <= 0.02 || kept_look,
         "{name}: {a} ended at {last:.3}, asked {target:.3}"
     );
     assert!(
@@ -785,8 +816,11 @@ fn holding_the_other_attributes_lowers_drift_at_equal_reach() {
         let mut s = EditSession::new(
             m.edit.clone(),
             table("beige-fabric"),
+            // The hold of the attributes alone: neither the body nor the class stops the edit.
             EditOptions {
                 hold_others: w,
+                hold_body: false,
+                hold_class: false,
                 ..Default::default()
             },
         )

@@ -294,7 +294,7 @@ impl EditSession {
         // Navigated without a carried offset: its fade along the other basis' path fights the
         // hold there. The displayed values jump once, here, where the active basis stopped.
         let after = self.navigate(start);
-        let (mut ev, _) = self.switch_at(&leg, &leg.x0, SwitchReason::Stall, 0);
+        let (mut ev, _) = self.switch_at(&leg, &leg.x0, SwitchReason::Restart, 0);
         ev.x_to = after.x();
         ev.specularity_after = after.specularity;
         ev.max_jump = (0..ATTRIBUTE_COUNT)

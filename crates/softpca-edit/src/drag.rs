@@ -59,6 +59,8 @@ pub struct DragCase {
     pub steps: usize,
     /// Steps that jump.
     pub jumps: usize,
+    /// Of those, steps where another attribute jumps.
+    pub attribute_jumps: usize,
     /// Largest move of another attribute in one step.
     pub largest_other_step: f64,
     /// Largest relative change of the body lightness in one step.
@@ -82,6 +84,8 @@ pub struct DragSummary {
     pub frac_smooth_steps: f64,
     /// Drags with at least one jump.
     pub drags_with_jump: usize,
+    /// Fraction of the steps in which no other attribute jumps (the body aside).
+    pub frac_steps_without_attribute_jump: f64,
     /// Most basis changes of one monotone drag.
     pub max_switches_one_way: usize,
     /// Median over drags of the median frame time, ms.
@@ -106,12 +110,14 @@ fn drag(
     let start = s.current().clone();
     let a = attribute.index();
     let v0 = start.attributes[a];
-    let body0 = s.body_lightness(&start);
+    let floor = crate::body::BODY_LIGHTNESS_FLOOR;
+    let body0 = s.body_lightness(&start).map(|y| y + floor);
     let mut case = DragCase {
         material: name.to_string(),
         attribute,
         steps: 0,
         jumps: 0,
+        attribute_jumps: 0,
         largest_other_step: 0.0,
         largest_body_step: 0.0,
         switches_up: 0,
@@ -131,7 +137,7 @@ fn drag(
                 .filter(|&b| b != a)
                 .map(|b| (attrs[b] - prev_attrs[b]).abs())
                 .fold(0.0, f64::max);
-            let body = s.body_lightness(&o.state);
+            let body = s.body_lightness(&o.state).map(|y| y + floor);
             let body_step = match (prev_body, body) {
                 (Some(b0), Some(b1)) if b0 > 0.0 => (b1 / b0 - 1.0).abs(),
                 _ => 0.0,
@@ -141,6 +147,9 @@ fn drag(
             case.largest_body_step = case.largest_body_step.max(body_step);
             if other > p.attribute_jump || body_step > p.body_jump {
                 case.jumps += 1;
+            }
+            if other > p.attribute_jump {
+                case.attribute_jumps += 1;
             }
             if o.state.basis != prev_basis {
                 switches += 1;
@@ -191,6 +200,8 @@ pub fn summarise_drags(cases: &[DragCase]) -> DragSummary {
         steps,
         frac_smooth_steps: 1.0 - jumps as f64 / steps.max(1) as f64,
         drags_with_jump: cases.iter().filter(|c| c.jumps > 0).count(),
+        frac_steps_without_attribute_jump: 1.0
+            - cases.iter().map(|c| c.attribute_jumps).sum::<usize>() as f64 / steps.max(1) as f64,
         max_switches_one_way: cases
             .iter()
             .map(|c| c.switches_up.max(c.switches_down))

@@ -115,8 +115,12 @@ pub enum SwitchReason {
     Threshold,
     /// The active basis ended short of the target (its networks cannot move the attribute
     /// further inside its hull) and the same table navigated to the other basis gets measurably
-    /// closer there, whatever the specularity did (issue 10: reach first).
+    /// closer there, whatever the specularity did.
     Stall,
+    /// The run stopped short in its start basis and the same run, followed in the other basis
+    /// from its start (navigated there without a carried offset), reaches further: that path
+    /// takes over, and the displayed values jump once, by [`SwitchEvent::max_jump`].
+    Restart,
 }
 
 /// A basis switch during an edit.

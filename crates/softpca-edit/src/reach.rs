@@ -189,8 +189,12 @@ impl EditSession {
         let h = &self.ctx.options.hysteresis;
         let return_level = match (reason, to) {
             (SwitchReason::Threshold, _) => None,
-            (SwitchReason::Stall, BasisKind::Full) => Some(anchor * h.down / h.up),
-            (SwitchReason::Stall, BasisKind::Soft) => Some(anchor * h.up / h.down),
+            (SwitchReason::Stall | SwitchReason::Restart, BasisKind::Full) => {
+                Some(anchor * h.down / h.up)
+            }
+            (SwitchReason::Stall | SwitchReason::Restart, BasisKind::Soft) => {
+                Some(anchor * h.up / h.down)
+            }
         };
         let new_carry = CarriedOffset {
             offset,

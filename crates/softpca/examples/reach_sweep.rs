@@ -193,11 +193,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )?;
             let d = summarise_drags(&drags);
             eprintln!(
-                "{label}: {} drags, {} steps in {:.1} s: {:.2} % smooth, {} drags with a jump, at most {} switches one way, frame median {:.3} ms",
+                "{label}: {} drags, {} steps in {:.1} s: {:.2} % smooth ({:.2} % without an attribute jump), {} drags with a jump, at most {} switches one way, frame median {:.3} ms",
                 d.drags,
                 d.steps,
                 t.elapsed().as_secs_f64(),
                 100.0 * d.frac_smooth_steps,
+                100.0 * d.frac_steps_without_attribute_jump,
                 d.drags_with_jump,
                 d.max_switches_one_way,
                 d.median_frame_ms

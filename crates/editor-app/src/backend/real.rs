@@ -521,7 +521,7 @@ mod tests {
         .sentence();
         assert_eq!(s.matches("0.88").count(), 1, "{s}");
         assert_eq!(s.matches("0.86").count(), 1, "{s}");
-        assert!(s.contains(ReachLimit::HullBoundary.describe()), "{s}");
+        assert!(s.contains(&ReachLimit::HullBoundary.describe()), "{s}");
         assert!(s.contains("both bases"), "{s}");
     }
 }
