@@ -76,6 +76,7 @@ pub mod merl;
 pub mod nbrdf;
 pub mod pathtrace;
 pub mod render;
+pub mod rgl;
 pub mod sampling;
 pub mod skip;
 pub mod sources;

@@ -51,6 +51,10 @@ enum Command {
     Train(commands::train::Args),
     /// Specularity, pcL in both bases and reconstruction errors of a MERL file.
     Inspect(commands::inspect::Args),
+    /// Export a MERL table as an RGL measured material (.bsdf) for Mitsuba 3 and pbrt-v4.
+    Export(commands::export::Args),
+    /// Import an RGL measured material (.bsdf) as a MERL table.
+    Import(commands::import::Args),
     /// Edit a material's perceptual attributes (e.g. --set glossy=0.8) and write the new table.
     Edit(commands::edit::Args),
     /// Run the paper's editing examples: trains the models on first use, writes renders + JSON.
@@ -72,6 +76,8 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Train(a) => commands::train::run(a),
         Command::Inspect(a) => commands::inspect::run(a),
         Command::Edit(a) => commands::edit::run(a),
+        Command::Export(a) => commands::export::run(a),
+        Command::Import(a) => commands::import::run(a),
         Command::Demo(a) => commands::demo::run(a),
         Command::Bench(a) => commands::bench::run(a),
         Command::Report(a) => commands::report::run(a),

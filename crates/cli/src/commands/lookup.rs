@@ -13,25 +13,87 @@ use std::path::PathBuf;
 /// need not be normalised.
 ///
 ///   softpca lookup blue-acrylic.binary --wi 0.3,0,0.95 --wo -0.3,0,0.95
+///
+/// With --pairs, many pairs at once: each line of the file holds `wix wiy wiz wox woy woz`, and
+/// one line `r g b` (the BRDF, 1/sr, 0 below the horizon) is printed per pair, read with
+/// --interp from a MERL file, or evaluated as Mitsuba 3 does from an RGL `.bsdf` file.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The MERL .binary file.
+    /// The MERL .binary file (or, with --pairs, an RGL .bsdf file).
     pub file: PathBuf,
     /// Incoming direction x,y,z (towards the light).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, value_name = "X,Y,Z")]
-    pub wi: [f64; 3],
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, value_name = "X,Y,Z", required_unless_present = "pairs")]
+    pub wi: Option<[f64; 3]>,
     /// Outgoing direction x,y,z (towards the viewer).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, value_name = "X,Y,Z")]
-    pub wo: [f64; 3],
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, value_name = "X,Y,Z", required_unless_present = "pairs")]
+    pub wo: Option<[f64; 3]>,
+    /// A file of direction pairs, one per line (see above).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["wi", "wo", "json"])]
+    pub pairs: Option<PathBuf>,
+    /// Table lookup for --pairs.
+    #[arg(long, value_enum, default_value_t = super::render::InterpArg::Nearest, requires = "pairs")]
+    pub interp: super::render::InterpArg,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
 }
 
+/// Parse the pairs file: six numbers per non-empty line.
+fn read_pairs(path: &std::path::Path) -> Result<Vec<(DVec3, DVec3)>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut pairs = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("{}:{}: not six numbers", path.display(), i + 1))?;
+        if v.len() != 6 || v.iter().any(|x| !x.is_finite()) {
+            bail!("{}:{}: expected six finite numbers", path.display(), i + 1);
+        }
+        pairs.push((DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])));
+    }
+    Ok(pairs)
+}
+
+/// Evaluate every pair of the --pairs file.
+fn run_pairs(args: &Args, pairs_path: &std::path::Path) -> Result<()> {
+    let pairs = read_pairs(pairs_path)?;
+    let values: Vec<[f32; 3]> = if super::export::is_rgl_path(&args.file) {
+        let eval = brdf_core::rgl::read_rgl(&args.file)?.evaluator();
+        pairs.iter().map(|&(wi, wo)| eval.eval(wi, wo)).collect()
+    } else {
+        let t = read_table(&args.file)?;
+        let interp = match args.interp {
+            super::render::InterpArg::Nearest => brdf_core::Interpolation::Nearest,
+            super::render::InterpArg::Trilinear => brdf_core::Interpolation::Trilinear,
+        };
+        pairs
+            .iter()
+            .map(|&(wi, wo)| t.eval_with(wi, wo, interp))
+            .collect()
+    };
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    for v in values {
+        writeln!(out, "{:e} {:e} {:e}", v[0], v[1], v[2]).context("cannot write to stdout")?;
+    }
+    out.flush().context("cannot write to stdout")
+}
+
 /// Run the command.
 pub fn run(args: Args) -> Result<()> {
-    let wi = DVec3::from_array(args.wi);
-    let wo = DVec3::from_array(args.wo);
+    if let Some(p) = args.pairs.clone() {
+        return run_pairs(&args, &p);
+    }
+    let (Some(wi), Some(wo)) = (args.wi, args.wo) else {
+        bail!("give --wi and --wo, or --pairs");
+    };
+    let wi = DVec3::from_array(wi);
+    let wo = DVec3::from_array(wo);
     for (name, v) in [("--wi", wi), ("--wo", wo)] {
         if v.length() < 1e-12 {
             bail!("{name} must be a non-zero direction, got {v}");

@@ -5,6 +5,8 @@ pub mod bench;
 pub mod common;
 pub mod demo;
 pub mod edit;
+pub mod export;
+pub mod import;
 pub mod info;
 pub mod inspect;
 pub mod lookup;
