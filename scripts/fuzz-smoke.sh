@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 secs="${1:-${FUZZ_SMOKE_SECONDS:-30}}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(merl_reader set_request model_set envmap_exr session_resume)
+[ ${#targets[@]} -eq 0 ] && targets=(merl_reader set_request model_set envmap_exr session_resume rgl_reader)
 
 if [ "${FUZZ_SMOKE_SKIP:-0}" = 1 ]; then
   echo "fuzz-smoke: skipped (FUZZ_SMOKE_SKIP=1)"
@@ -28,7 +28,7 @@ fi
 export SOFTPCA_DATA="${SOFTPCA_DATA:-$(cd .. && pwd)/shared/data}"
 
 # Seeds (≤ 64 KiB each), made by our own writers from the real data on small grids.
-if [ ! -d fuzz/corpus/merl_reader ] || [ ! -d fuzz/corpus/session_resume ]; then
+if [ ! -d fuzz/corpus/merl_reader ] || [ ! -d fuzz/corpus/session_resume ] || [ ! -d fuzz/corpus/rgl_reader ]; then
   echo "fuzz-smoke: generating seed corpora"
   cargo run --release --quiet -p softpca-tests --example make_fuzz_seeds -- fuzz/corpus
 fi

@@ -80,6 +80,23 @@ fn run() -> Result<(), String> {
     }
     let _ = std::fs::remove_dir_all(&tmp);
 
+    // RGL reader: real materials exported at small resolutions (≤ 64 KiB), RGB and spectral.
+    for (name, colour, res) in [
+        ("blue-acrylic", brdf_core::rgl::RglColour::Rgb, (4, 8, 6)),
+        ("chrome", brdf_core::rgl::RglColour::Spectral, (3, 6, 4)),
+    ] {
+        let t = common::tabulate(&data, name, Grid::new(8, 8, 16).ok_or("grid")?)?;
+        let options = brdf_core::rgl::RglOptions {
+            theta_i_count: res.0,
+            vndf_res: res.1,
+            sample_res: res.2,
+            colour,
+            ..Default::default()
+        };
+        let b = brdf_core::rgl::export_rgl(&t, &options, name);
+        put(&dir, "rgl_reader", &format!("{name}-{colour:?}.bsdf"), &b.to_bytes())?;
+    }
+
     // Model set loader: a model set trained on real materials on a tiny grid. The target's first
     // byte says whether it fixes the checksum up (odd) or checks the file as is (even).
     let set = common::tiny_model_set(&data, Grid::new(4, 4, 8).ok_or("grid")?)?;

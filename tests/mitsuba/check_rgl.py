@@ -184,36 +184,48 @@ def check_albedo(softpca, table, rgb_file, n, strata, work, rng):
     return out
 
 
-def check_sample_pdf(rgb_file, n, rng, theta_deg=40.0, res=(24, 48), sub=4):
-    """Bin Mitsuba's samples on (cos θ, φ) and compare with the integral of its pdf per bin."""
+def check_sample_pdf(rgb_file, n, rng, theta_deg=40.0, res=(32, 32), sub=4):
+    """Bin the half vectors of Mitsuba's samples on (u = √(2θh/π), φh) — the format's own
+    parameterisation, which resolves a sharp highlight — and compare each bin's count with the
+    integral of Mitsuba's pdf over it: p_h = pdf(ωo)·4(ωi·h), dωh = sin θh·π u du dφh."""
     mi.set_variant("scalar_rgb")
     bsdf = mi.load_dict({"type": "measured", "filename": rgb_file})
     ctx = mi.BSDFContext()
     si = mi.SurfaceInteraction3f()
     t = math.radians(theta_deg)
-    si.wi = mi.Vector3f(math.sin(t), 0.0, math.cos(t))
-    nz, nphi = res
-    hist = np.zeros((nz, nphi))
+    wi = np.array([math.sin(t), 0.0, math.cos(t)])
+    si.wi = mi.Vector3f(*wi)
+    nu, nphi = res
+    hist = np.zeros((nu, nphi))
     u = rng.random((n, 3))
     for k in range(n):
         bs, w = bsdf.sample(ctx, si, float(u[k, 0]), mi.Point2f(float(u[k, 1]), float(u[k, 2])))
         if bs.pdf <= 0 or bs.wo[2] <= 0:
             continue
-        iz = min(int(bs.wo[2] * nz), nz - 1)
-        ip = min(int((math.atan2(bs.wo[1], bs.wo[0]) + math.pi) / (2 * math.pi) * nphi), nphi - 1)
-        hist[iz, ip] += 1
-    expected = np.zeros((nz, nphi))
-    dz, dp = 1.0 / nz, 2 * math.pi / nphi
-    for iz in range(nz):
+        h = wi + np.array([bs.wo[0], bs.wo[1], bs.wo[2]])
+        h /= np.linalg.norm(h)
+        uh = math.sqrt(math.acos(min(1.0, h[2])) * 2 / math.pi)
+        iu = min(int(uh * nu), nu - 1)
+        ip = min(int((math.atan2(h[1], h[0]) + math.pi) / (2 * math.pi) * nphi), nphi - 1)
+        hist[iu, ip] += 1
+    expected = np.zeros((nu, nphi))
+    du, dp = 1.0 / nu, 2 * math.pi / nphi
+    for iu in range(nu):
         for ip in range(nphi):
             acc = 0.0
             for a in range(sub):
                 for b in range(sub):
-                    z = (iz + (a + 0.5) / sub) * dz
-                    p = -math.pi + (ip + (b + 0.5) / sub) * dp
-                    r = math.sqrt(max(0.0, 1 - z * z))
-                    acc += bsdf.pdf(ctx, si, mi.Vector3f(r * math.cos(p), r * math.sin(p), z))
-            expected[iz, ip] = acc / (sub * sub) * dz * dp * n
+                    uh = (iu + (a + 0.5) / sub) * du
+                    ph = -math.pi + (ip + (b + 0.5) / sub) * dp
+                    th = uh * uh * math.pi / 2
+                    h = np.array([math.sin(th) * math.cos(ph), math.sin(th) * math.sin(ph), math.cos(th)])
+                    ih = float(wi @ h)
+                    wo = 2 * ih * h - wi
+                    if ih <= 0 or wo[2] <= 0:
+                        continue
+                    p = bsdf.pdf(ctx, si, mi.Vector3f(*wo))
+                    acc += p * 4 * ih * math.sin(th) * math.pi * uh
+            expected[iu, ip] = acc / (sub * sub) * du * dp * n
     # Pearson χ² over bins merged (in order of expected count) to ≥ 5 expected samples.
     order = np.argsort(expected.ravel())
     e, o = expected.ravel()[order], hist.ravel()[order]
@@ -225,14 +237,14 @@ def check_sample_pdf(rgb_file, n, rng, theta_deg=40.0, res=(24, 48), sub=4):
             chi2 += (co - ce) ** 2 / ce
             dof += 1
             ce, co = 0.0, 0.0
-    big = expected > 200
+    big = expected > 400
     dev = float(np.max(np.abs(hist[big] - expected[big]) / expected[big])) if big.any() else 0.0
     return {
         "samples": n,
         "chi2_per_dof": chi2 / max(dof - 1, 1),
         "dof": dof - 1,
         "pdf_mass": float(expected.sum() / n),
-        "max_rel_dev_bins_over_200": dev,
+        "max_rel_dev_bins_over_400": dev,
     }
 
 

@@ -8,6 +8,8 @@ fn main() {
         vndf_res: a[4].parse().unwrap(),
         sample_res: a[5].parse().unwrap(),
         colour: if a[6] == "rgb" { RglColour::Rgb } else { RglColour::Spectral },
+        uniform_fraction: a[7].parse().unwrap(),
+        ..Default::default()
     };
     let t0 = std::time::Instant::now();
     let b = export_rgl(&t, &o, "probe");

@@ -1,7 +1,7 @@
 //! Writing a material in the RGL format: every table from a [`CellSource`] (see the module
 //! documentation of [`super`] and [`super::ndf`]).
 
-use super::ndf::{estimate_ndf, node_theta_rad, sigma};
+use super::ndf::{TEMPERED_FRACTION, UNIFORM_FRACTION, estimate_ndf, node_theta_rad, sigma};
 use super::read::{elevation, phi_to_u, theta_to_u};
 use super::spectrum::{basis_spectra, luminance, wavelengths_nm};
 use super::warp::Warp2D;
@@ -23,19 +23,26 @@ pub struct RglOptions {
     pub sample_res: usize,
     /// RGB or spectral colour table.
     pub colour: RglColour,
+    /// Weight of the tempered NDF in the warping distribution (see [`super::TEMPERED_FRACTION`]).
+    pub tempered_fraction: f64,
+    /// Weight of the uniform distribution in the warping distribution (see
+    /// [`super::UNIFORM_FRACTION`]).
+    pub uniform_fraction: f64,
 }
 
 /// Largest θi node (radians): 88°. MERL-style tables are mostly invalid beyond it.
 pub const THETA_I_MAX_RAD: f64 = 88.0 * PI / 180.0;
 
 impl Default for RglOptions {
-    /// 24 θi nodes, 64² VNDF, 32² colour nodes, spectral.
+    /// 32 θi nodes, 64² VNDF, 48² colour nodes, spectral.
     fn default() -> Self {
         RglOptions {
-            theta_i_count: 24,
+            theta_i_count: 32,
             vndf_res: 64,
-            sample_res: 32,
+            sample_res: 48,
             colour: RglColour::Spectral,
+            tempered_fraction: TEMPERED_FRACTION,
+            uniform_fraction: UNIFORM_FRACTION,
         }
     }
 }
@@ -73,7 +80,11 @@ pub fn export_rgl<S: CellSource + ?Sized>(
         let k = DVec3::new(t.sin(), 0.0, t.cos());
         luminance(value(k, k)) as f64
     };
-    let d = estimate_ndf(retro, nv);
+    let d = estimate_ndf(
+        retro,
+        nv,
+        [options.tempered_fraction, options.uniform_fraction],
+    );
     let ndf_row: Vec<f32> = d.iter().map(|&v| v as f32).collect();
     let ndf = Grid2 {
         nx: nv,

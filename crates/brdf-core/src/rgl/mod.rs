@@ -43,7 +43,7 @@ mod tensor;
 mod warp;
 
 pub use export::{RglOptions, export_rgl};
-pub use ndf::UNIFORM_FRACTION;
+pub use ndf::{TEMPERED_FRACTION, UNIFORM_FRACTION};
 pub use read::RglEvaluator;
 
 use crate::io::persist_bytes;
@@ -334,3 +334,6 @@ pub fn read_rgl(path: &Path) -> Result<RglBrdf, RglError> {
 pub fn read_rgl_bytes(bytes: &[u8]) -> Result<RglBrdf, RglFormatError> {
     read::decode(bytes)
 }
+
+#[cfg(test)]
+mod tests;

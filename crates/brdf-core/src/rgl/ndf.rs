@@ -12,17 +12,25 @@
 //! stores `f·cos θo·4σ/D`, and readers multiply `D/(4σ)` back (the format's Jacobian flag), so any
 //! positive `D` reproduces the BRDF at the table nodes.
 //!
-//! **Coverage.** The estimate is mixed with a uniform distribution (`1/π`) with weight
-//! [`UNIFORM_FRACTION`], so a fixed share of the warped domain covers the whole hemisphere: a
-//! sharp highlight cannot starve the rest of the lobe (a chrome's haze, a paint's diffuse base)
-//! of table nodes.
+//! **Coverage.** The tables are warped by a mixture of three distributions: the estimate itself
+//! (weight `1 − β − α`), so a highlight keeps the smooth microfacet reduction that makes its
+//! core exact; the estimate's square root, renormalised (weight β, [`TEMPERED_FRACTION`] by
+//! default), which halves its dynamic range in log space and so keeps nodes in the highlight's
+//! tails, where a sharp material departs most from the microfacet model (a chrome's haze at large
+//! θd); and the uniform distribution `1/π` (weight α, [`UNIFORM_FRACTION`]), so every direction
+//! of the hemisphere has nodes. Warping by the estimate alone leaves a chrome's tails with a few
+//! nodes; warping by its square root alone spreads a clear coat's peak over too many.
 //!
 //! `D` is piecewise linear in `u = √(2θ/π)` between `n` nodes `u_k = k/(n−1)` — exactly how
 //! renderers interpolate the file's `ndf` table — and normalised so that `∫ D cos θm dm = 1`.
 
 use std::f64::consts::PI;
 
-/// Weight of the uniform distribution mixed into the estimated NDF.
+/// Exponent of the tempered component of the mixture (see the module documentation).
+pub const TEMPER_EXPONENT: f64 = 0.5;
+/// Default weight of the tempered component of the mixture.
+pub const TEMPERED_FRACTION: f64 = 0.4;
+/// Default weight of the uniform component of the mixture.
 pub const UNIFORM_FRACTION: f64 = 0.1;
 /// Power iterations (the estimate converges in far fewer for every material tried).
 const ITERATIONS: usize = 60;
@@ -82,9 +90,15 @@ pub fn sigma(d: &[f64], theta_rad: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// The NDF at `n` nodes from the back-scattering luminance `retro(θ)` (`f(k, k)` at θk), by power
-/// iteration, mixed with the uniform distribution and normalised (see the module documentation).
-pub fn estimate_ndf(retro: impl Fn(f64) -> f64, n: usize) -> Vec<f64> {
+/// The warping distribution at `n` nodes from the back-scattering luminance `retro(θ)` (`f(k, k)`
+/// at θk): the NDF by power iteration mixed with its tempered self and the uniform distribution
+/// by the given weights (clamped so the estimate keeps a weight ≥ 0), normalised (see the
+/// module documentation).
+pub fn estimate_ndf(
+    retro: impl Fn(f64) -> f64,
+    n: usize,
+    [tempered_fraction, uniform_fraction]: [f64; 2],
+) -> Vec<f64> {
     let thetas: Vec<f64> = (0..n).map(|k| node_theta_rad(k, n)).collect();
     let m = sigma_matrix(&thetas, n);
     let r: Vec<f64> = thetas
@@ -118,10 +132,15 @@ pub fn estimate_ndf(retro: impl Fn(f64) -> f64, n: usize) -> Vec<f64> {
         }
         d = next;
     }
+    let uniform_fraction = uniform_fraction.clamp(0.0, 1.0);
+    let tempered_fraction = tempered_fraction.clamp(0.0, 1.0 - uniform_fraction);
+    let mut tempered: Vec<f64> = d.iter().map(|v| v.powf(TEMPER_EXPONENT)).collect();
+    normalise(&mut tempered);
     let mut mixed: Vec<f64> = d
         .iter()
+        .zip(&tempered)
         .zip(&uniform)
-        .map(|(e, u)| (1.0 - UNIFORM_FRACTION) * e + UNIFORM_FRACTION * u)
+        .map(|((e, t), u)| (1.0 - uniform_fraction - tempered_fraction) * e + tempered_fraction * t + uniform_fraction * u)
         .collect();
     normalise(&mut mixed);
     mixed
@@ -167,11 +186,19 @@ mod tests {
             let g1 = 1.0 / (1.0 + lambda(t));
             ggx(t, alpha) * g1 / (4.0 * t.cos().powi(2))
         };
-        let d = estimate_ndf(retro, n);
+        // Unmixed, the estimate is the NDF itself; fully tempered, its normalised square root.
+        let d = estimate_ndf(retro, n, [0.0, 0.0]);
+        let dt = estimate_ndf(retro, n, [1.0, 0.0]);
+        let tempered: Vec<f64> = (0..n)
+            .map(|k| ggx(node_theta_rad(k, n), alpha).powf(TEMPER_EXPONENT))
+            .collect();
+        let scale = sigma(&tempered, &[0.0])[0];
         for k in (0..n - 8).step_by(7) {
             let t = node_theta_rad(k, n);
-            let want = (1.0 - UNIFORM_FRACTION) * ggx(t, alpha) + UNIFORM_FRACTION / PI;
+            let want = ggx(t, alpha);
             assert!((d[k] - want).abs() < 0.03 * want, "θ={t}: {} vs {want}", d[k]);
+            let want = tempered[k] / scale;
+            assert!((dt[k] - want).abs() < 0.03 * want, "θ={t}: {} vs {want}", dt[k]);
         }
     }
 }

@@ -20,9 +20,9 @@ use std::sync::OnceLock;
 /// First wavelength node written (nm).
 pub const WAVELENGTH_MIN_NM: f32 = 360.0;
 /// Spacing of the wavelength nodes written (nm).
-pub const WAVELENGTH_STEP_NM: f32 = 10.0;
-/// Number of wavelength nodes written (360, 370, …, 830 nm).
-pub const WAVELENGTH_COUNT: usize = 48;
+pub const WAVELENGTH_STEP_NM: f32 = 20.0;
+/// Number of wavelength nodes written (360, 380, …, 840 nm).
+pub const WAVELENGTH_COUNT: usize = 25;
 
 /// The wavelength nodes of the spectral tables the writer produces (nm).
 pub fn wavelengths_nm() -> Vec<f32> {
@@ -387,10 +387,11 @@ mod tests {
 
     #[test]
     fn basis_is_smooth() {
-        // Slopes stay moderate: no node-to-node jump above 0.35 (a box spectrum would jump by 1).
+        // No basis spectrum climbs from 0 to 1 in less than 25 nm (a box spectrum jumps at once).
         for s in basis_spectra() {
-            let jump = s.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
-            assert!(jump < 0.35, "{jump}");
+            let slope = s.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max)
+                / WAVELENGTH_STEP_NM as f64;
+            assert!(slope < 1.0 / 25.0, "{slope} per nm");
         }
     }
 

@@ -26,7 +26,9 @@ use std::time::Instant;
 /// GPU preview needs instead: coefficients, residual weight and the energy check on the
 /// quadrature's cells), svm_train_ms, svm_predict_us, sampler_build_ms (the importance sampler
 /// of one table, `brdf_core::sampling`), sample_ns and pdf_ns (one `TableSampler::sample` /
-/// `pdf` call, over θo = 0…85°), sampler_bytes (memory of one sampler's distribution).
+/// `pdf` call, over θo = 0…85°), sampler_bytes (memory of one sampler's distribution),
+/// rgl_export_ms (building and writing one table's RGL measured file, default resolutions,
+/// spectral).
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Print one JSON object.
@@ -99,6 +101,18 @@ pub fn run(args: Args) -> Result<()> {
         r.push(time_ms(|| brdf_core::read_merl(&file)).0);
     }
     brdf_core::read_merl(&file)?;
+    let rgl_file = dir.path().join("t.bsdf");
+    let mut rgl = Vec::new();
+    for _ in 0..5.min(n) {
+        rgl.push(
+            time_ms(|| {
+                let b = brdf_core::rgl::export_rgl(&table, &Default::default(), "bench");
+                brdf_core::rgl::write_rgl(&rgl_file, &b)
+            })
+            .0,
+        );
+    }
+    brdf_core::rgl::read_rgl(&rgl_file)?;
 
     let pca_train_s = if args.skip_train {
         None
@@ -231,6 +245,7 @@ pub fn run(args: Args) -> Result<()> {
         "sample_ns": sample_ns,
         "pdf_ns": pdf_ns,
         "sampler_bytes": sampler_bytes,
+        "rgl_export_ms": median(rgl),
     });
     eprintln!(
         "({} plain edits, {} switching edits timed; grid {grid})",

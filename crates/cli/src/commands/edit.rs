@@ -37,8 +37,9 @@ pub struct Args {
     /// Start basis: auto (the paper's specularity rule), fit (lower reconstruction error), full, soft.
     #[arg(long, default_value = "auto", value_name = "auto|fit|full|soft")]
     pub start_basis: StartBasis,
-    /// Output MERL file (written atomically).
-    #[arg(short, long, value_name = "OUT.binary")]
+    /// Output file (written atomically): a MERL table, or, when it ends in .bsdf, an RGL
+    /// measured material for Mitsuba 3 and pbrt-v4 (see `softpca export`).
+    #[arg(short, long, value_name = "OUT.binary|OUT.bsdf")]
     pub output: Option<PathBuf>,
     /// Overwrite the input file instead of writing -o.
     #[arg(long)]
@@ -55,6 +56,9 @@ pub struct Args {
     /// Cache folder of trained models.
     #[arg(long, value_name = "DIR")]
     pub cache_dir: Option<PathBuf>,
+    /// Options of an RGL output (-o OUT.bsdf).
+    #[command(flatten)]
+    pub rgl: super::export::RglArgs,
 }
 
 /// Load the editing models for a grid, without training: the file given, else the cache entry of
@@ -147,8 +151,17 @@ pub fn run(args: Args) -> Result<()> {
     let t1 = std::time::Instant::now();
     let (edited, energy) = session.table();
     let t_table = t1.elapsed().as_secs_f64() * 1e3;
-    brdf_core::write_merl(&output, &edited)
-        .with_context(|| format!("cannot write {}", output.display()))?;
+    if super::export::is_rgl_path(&output) {
+        let name = args
+            .input
+            .file_stem()
+            .map(|s| format!("{} (edited)", s.to_string_lossy()))
+            .unwrap_or_default();
+        super::export::write_exported(&edited, &name, &output, &args.rgl)?;
+    } else {
+        brdf_core::write_merl(&output, &edited)
+            .with_context(|| format!("cannot write {}", output.display()))?;
+    }
     if let Some(png) = &args.render {
         let img = render_table(&edited, Interpolation::Nearest, &RenderOptions::default());
         img.write_png(png)

@@ -52,6 +52,7 @@ impl RglArgs {
                 ColourArg::Spectral => RglColour::Spectral,
                 ColourArg::Rgb => RglColour::Rgb,
             },
+            ..RglOptions::default()
         }
     }
 }
