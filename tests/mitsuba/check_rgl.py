@@ -3,7 +3,8 @@
 
 For each MERL table given, `softpca export --rgl` writes an RGB and a spectral `.bsdf`; Mitsuba 3's
 own `measured` plugin then loads them and is compared with softpca's own evaluation of the table
-(`softpca lookup --pairs --interp trilinear`, the interpolation the writer samples):
+(`softpca lookup --pairs`, nearest cell: the lookup the writer samples by default and the path
+tracer uses):
 
 1. eval: Mitsuba's `bsdf.eval` / cos θo at random direction pairs (both uniform on the hemisphere,
    θ ≤ 85°) vs the table: median and 95th percentile of the relative luminance error, median
@@ -28,6 +29,9 @@ import subprocess
 import sys
 import tempfile
 import time
+
+# How softpca reads the table (the export's default and the path tracer's lookup).
+INTERP = "nearest"
 
 THRESHOLDS = {
     "eval_median_rel": 0.05,
@@ -59,7 +63,7 @@ def hemisphere(rng, n, max_theta_deg):
 def our_eval(softpca, table, wi, wo, work):
     path = os.path.join(work, "pairs.txt")
     np.savetxt(path, np.concatenate([wi, wo], axis=1), fmt="%.9f")
-    out = run([softpca, "lookup", table, "--pairs", path, "--interp", "trilinear"])
+    out = run([softpca, "lookup", table, "--pairs", path, "--interp", INTERP])
     return np.loadtxt(out.splitlines()).reshape(-1, 3)
 
 
@@ -272,7 +276,7 @@ def check_render(softpca, table, rgb_file, env, size, spp, work):
     t0 = time.time()
     ours_exr = os.path.join(work, "ours.exr")
     run([softpca, "render", table, "--path-trace", "--env", env, "--spp", str(spp),
-         "--size", str(size), "--interp", "trilinear", "-o", os.path.join(work, "ours.png"),
+         "--size", str(size), "-o", os.path.join(work, "ours.png"),
          "--exr", ours_exr])
     t_ours = time.time() - t0
     mi.set_variant("scalar_rgb")

@@ -9,6 +9,7 @@ fn main() {
         sample_res: a[5].parse().unwrap(),
         colour: if a[6] == "rgb" { RglColour::Rgb } else { RglColour::Spectral },
         uniform_fraction: a[7].parse().unwrap(),
+        interpolation: if a[8] == "tri" { brdf_core::Interpolation::Trilinear } else { brdf_core::Interpolation::Nearest },
         ..Default::default()
     };
     let t0 = std::time::Instant::now();

@@ -7,13 +7,13 @@ use super::spectrum::{basis_spectra, luminance, wavelengths_nm};
 use super::warp::Warp2D;
 use super::{ColourTable, Grid2, RglBrdf, RglColour};
 use crate::coords::lookup_angles;
-use crate::table::CellSource;
+use crate::table::{CellSource, Interpolation};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Resolutions and colour of a written file.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RglOptions {
     /// θi nodes, uniform on `[0, THETA_I_MAX]` (beyond it renderers use the last node).
     pub theta_i_count: usize,
@@ -23,6 +23,9 @@ pub struct RglOptions {
     pub sample_res: usize,
     /// RGB or spectral colour table.
     pub colour: RglColour,
+    /// How the source is read between its cells (the reference reader's nearest cell, or
+    /// trilinear between cell sample points).
+    pub interpolation: Interpolation,
     /// Weight of the tempered NDF in the warping distribution (see [`super::TEMPERED_FRACTION`]).
     pub tempered_fraction: f64,
     /// Weight of the uniform distribution in the warping distribution (see
@@ -41,6 +44,7 @@ impl Default for RglOptions {
             vndf_res: 64,
             sample_res: 48,
             colour: RglColour::Spectral,
+            interpolation: Interpolation::Nearest,
             tempered_fraction: TEMPERED_FRACTION,
             uniform_fraction: UNIFORM_FRACTION,
         }
@@ -69,9 +73,10 @@ pub fn export_rgl<S: CellSource + ?Sized>(
     let nv = options.vndf_res.max(2);
     let ns = options.sample_res.max(2);
     let value = |wi: DVec3, wo: DVec3| -> [f32; 3] {
-        match lookup_angles(wi, wo) {
-            Some(a) => source.trilinear_at(a),
-            None => [0.0; 3],
+        match (lookup_angles(wi, wo), options.interpolation) {
+            (Some(a), Interpolation::Trilinear) => source.trilinear_at(a),
+            (Some(a), Interpolation::Nearest) => source.nearest_at(a),
+            (None, _) => [0.0; 3],
         }
     };
     // NDF from the back-scattering (θd = 0) luminance.

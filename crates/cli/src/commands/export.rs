@@ -32,6 +32,10 @@ pub struct RglArgs {
     /// Nodes per side of the luminance and colour tables.
     #[arg(long, default_value_t = RglOptions::default().sample_res as u32, value_parser = clap::value_parser!(u32).range(2..=256))]
     pub sample_res: u32,
+    /// How the table is read between its cells: nearest (the reference reader's cell, what
+    /// `softpca render` and the path tracer use) or trilinear (smoother).
+    #[arg(long, value_enum, default_value_t = super::render::InterpArg::Nearest)]
+    pub interp: super::render::InterpArg,
     /// Also write a Mitsuba 3 scene beside the material: a sphere under an environment map
     /// (`--mitsuba-env`, else a constant white environment) with this material.
     #[arg(long, value_name = "SCENE.xml")]
@@ -51,6 +55,10 @@ impl RglArgs {
             colour: match self.colour {
                 ColourArg::Spectral => RglColour::Spectral,
                 ColourArg::Rgb => RglColour::Rgb,
+            },
+            interpolation: match self.interp {
+                super::render::InterpArg::Nearest => brdf_core::Interpolation::Nearest,
+                super::render::InterpArg::Trilinear => brdf_core::Interpolation::Trilinear,
             },
             ..RglOptions::default()
         }
