@@ -35,6 +35,9 @@ cargo test --workspace --release
 echo "== convex hulls against Qhull (feature qhull: bundled C + bindgen, needs libclang-dev)"
 cargo test --release -p softpca-tests --features qhull hull
 
+echo "== Mitsuba 3 reads and renders our RGL export (tests/mitsuba; SKIPPED without its venv outside CI)"
+bash scripts/mitsuba-check.sh
+
 echo "== fuzz smoke (each target briefly; only with nightly + cargo-fuzz, says so when it skips)"
 bash scripts/fuzz-smoke.sh "${FUZZ_SMOKE_SECONDS:-20}"
 

@@ -94,7 +94,12 @@ fn run() -> Result<(), String> {
             ..Default::default()
         };
         let b = brdf_core::rgl::export_rgl(&t, &options, name);
-        put(&dir, "rgl_reader", &format!("{name}-{colour:?}.bsdf"), &b.to_bytes())?;
+        put(
+            &dir,
+            "rgl_reader",
+            &format!("{name}-{colour:?}.bsdf"),
+            &b.to_bytes(),
+        )?;
     }
 
     // Model set loader: a model set trained on real materials on a tiny grid. The target's first

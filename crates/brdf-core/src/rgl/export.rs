@@ -37,12 +37,12 @@ pub struct RglOptions {
 pub const THETA_I_MAX_RAD: f64 = 88.0 * PI / 180.0;
 
 impl Default for RglOptions {
-    /// 32 θi nodes, 64² VNDF, 48² colour nodes, spectral.
+    /// 32 θi nodes, 64² VNDF, 64² colour nodes, spectral, nearest-cell reading.
     fn default() -> Self {
         RglOptions {
             theta_i_count: 32,
             vndf_res: 64,
-            sample_res: 48,
+            sample_res: 64,
             colour: RglColour::Spectral,
             interpolation: Interpolation::Nearest,
             tempered_fraction: TEMPERED_FRACTION,
@@ -97,10 +97,7 @@ pub fn export_rgl<S: CellSource + ?Sized>(
         values: (0..nv).flat_map(|_| ndf_row.iter().copied()).collect(),
     };
     let sigma_thetas: Vec<f64> = (0..nv).map(|k| node_theta_rad(k, nv)).collect();
-    let sigma_row: Vec<f32> = sigma(&d, &sigma_thetas)
-        .iter()
-        .map(|&v| v as f32)
-        .collect();
+    let sigma_row: Vec<f32> = sigma(&d, &sigma_thetas).iter().map(|&v| v as f32).collect();
     let sigma_grid = Grid2 {
         nx: nv,
         ny: nv,
@@ -137,7 +134,11 @@ pub fn export_rgl<S: CellSource + ?Sized>(
 fn half_vector(u_m: [f32; 2]) -> DVec3 {
     let theta = (u_m[0] as f64).powi(2) * PI / 2.0;
     let phi = (2.0 * u_m[1] as f64 - 1.0) * PI;
-    DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+    DVec3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
 }
 
 fn slice(
@@ -246,4 +247,3 @@ fn assemble(
         jacobian: true,
     }
 }
-

@@ -140,7 +140,11 @@ pub fn estimate_ndf(
         .iter()
         .zip(&tempered)
         .zip(&uniform)
-        .map(|((e, t), u)| (1.0 - uniform_fraction - tempered_fraction) * e + tempered_fraction * t + uniform_fraction * u)
+        .map(|((e, t), u)| {
+            (1.0 - uniform_fraction - tempered_fraction) * e
+                + tempered_fraction * t
+                + uniform_fraction * u
+        })
         .collect();
     normalise(&mut mixed);
     mixed
@@ -196,9 +200,17 @@ mod tests {
         for k in (0..n - 8).step_by(7) {
             let t = node_theta_rad(k, n);
             let want = ggx(t, alpha);
-            assert!((d[k] - want).abs() < 0.03 * want, "θ={t}: {} vs {want}", d[k]);
+            assert!(
+                (d[k] - want).abs() < 0.03 * want,
+                "θ={t}: {} vs {want}",
+                d[k]
+            );
             let want = tempered[k] / scale;
-            assert!((dt[k] - want).abs() < 0.03 * want, "θ={t}: {} vs {want}", dt[k]);
+            assert!(
+                (dt[k] - want).abs() < 0.03 * want,
+                "θ={t}: {} vs {want}",
+                dt[k]
+            );
         }
     }
 }

@@ -44,7 +44,10 @@ pub(crate) fn encode(b: &RglBrdf) -> Vec<u8> {
             ));
         }
     }
-    fields.push(FieldOut::u8("description", b.description.as_bytes().to_vec()));
+    fields.push(FieldOut::u8(
+        "description",
+        b.description.as_bytes().to_vec(),
+    ));
     fields.push(FieldOut::u8("jacobian", vec![b.jacobian as u8]));
     tensor::encode(&fields)
 }
@@ -189,7 +192,11 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<RglBrdf, RglFormatError> {
     let n = lshape[2];
     if lshape[..2] != [nphi, nth] || lshape[3] != n || n < 2 {
         let f = field(&fields, "luminance")?;
-        return Err(shape_err("luminance", f, format!("[{nphi}, {nth}, n, n], n ≥ 2")));
+        return Err(shape_err(
+            "luminance",
+            f,
+            format!("[{nphi}, {nth}, n, n], n ≥ 2"),
+        ));
     }
     check_mass("luminance", &luminance, n * n)?;
     let colour = colour_table(&fields, [nphi, nth, n])?;

@@ -236,7 +236,10 @@ mod tests {
     #[test]
     fn refuses_bad_headers() {
         let good = encode(&[FieldOut::f32("x", vec![2], &[1.0, 2.0])]);
-        assert!(matches!(parse(&good[..10]), Err(RglFormatError::TooSmall { .. })));
+        assert!(matches!(
+            parse(&good[..10]),
+            Err(RglFormatError::TooSmall { .. })
+        ));
         let mut b = good.clone();
         b[0] = b'T';
         assert!(matches!(parse(&b), Err(RglFormatError::BadMagic)));
@@ -247,14 +250,23 @@ mod tests {
         let mut b = good.clone();
         let off_at = 18 + 2 + 1 + 2 + 1;
         b[off_at..off_at + 8].copy_from_slice(&u64::MAX.to_le_bytes());
-        assert!(matches!(parse(&b), Err(RglFormatError::DataOutOfBounds { .. })));
+        assert!(matches!(
+            parse(&b),
+            Err(RglFormatError::DataOutOfBounds { .. })
+        ));
         // Unknown dtype.
         let mut b = good.clone();
         b[18 + 2 + 1 + 2] = 42;
-        assert!(matches!(parse(&b), Err(RglFormatError::UnknownDtype { code: 42, .. })));
+        assert!(matches!(
+            parse(&b),
+            Err(RglFormatError::UnknownDtype { code: 42, .. })
+        ));
         // Field count larger than the file could hold.
         let mut b = good;
         b[14..18].copy_from_slice(&u32::MAX.to_le_bytes());
-        assert!(matches!(parse(&b), Err(RglFormatError::TruncatedHeader { .. })));
+        assert!(matches!(
+            parse(&b),
+            Err(RglFormatError::TruncatedHeader { .. })
+        ));
     }
 }

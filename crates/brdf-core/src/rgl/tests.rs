@@ -61,15 +61,31 @@ fn bytes_round_trip_exactly() {
 
 #[test]
 fn written_tables_are_non_negative_and_finite() {
-    let b = export_rgl(&glossy_table(), &RglOptions { colour: RglColour::Spectral, ..small() }, "g");
+    let b = export_rgl(
+        &glossy_table(),
+        &RglOptions {
+            colour: RglColour::Spectral,
+            ..small()
+        },
+        "g",
+    );
     let ColourTable::Spectral { values, .. } = &b.colour else {
         panic!("spectral");
     };
-    for v in values.iter().chain(&b.vndf).chain(&b.luminance).chain(&b.ndf.values) {
+    for v in values
+        .iter()
+        .chain(&b.vndf)
+        .chain(&b.luminance)
+        .chain(&b.ndf.values)
+    {
         assert!(v.is_finite() && *v >= 0.0, "{v}");
     }
     // σ(0) = ∫ D cos θ dω = 1 by the NDF's normalisation.
-    assert!((b.sigma.values[0] - 1.0).abs() < 1e-3, "{}", b.sigma.values[0]);
+    assert!(
+        (b.sigma.values[0] - 1.0).abs() < 1e-3,
+        "{}",
+        b.sigma.values[0]
+    );
 }
 
 #[test]
@@ -115,12 +131,22 @@ fn lambertian_round_trips_to_its_albedo() {
 fn spectral_and_rgb_files_evaluate_alike() {
     let t = glossy_table();
     let rgb = export_rgl(&t, &small(), "g").evaluator();
-    let spec = export_rgl(&t, &RglOptions { colour: RglColour::Spectral, ..small() }, "g")
-        .evaluator();
+    let spec = export_rgl(
+        &t,
+        &RglOptions {
+            colour: RglColour::Spectral,
+            ..small()
+        },
+        "g",
+    )
+    .evaluator();
     for (&wi, &wo) in dirs(200, 1.3, 3).iter().zip(&dirs(200, 1.3, 4)) {
         let (a, b) = (rgb.eval(wi, wo), spec.eval(wi, wo));
         for c in 0..3 {
-            assert!((a[c] - b[c]).abs() <= 1e-4 * a[c].max(1e-3), "{a:?} vs {b:?}");
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-4 * a[c].max(1e-3),
+                "{a:?} vs {b:?}"
+            );
         }
     }
 }
@@ -171,23 +197,74 @@ fn malformed_fields_are_named() {
     });
     assert_eq!(e, RglFormatError::MissingField { field: "sigma" });
     let e = broken(&|f| f[idx("vndf")].1 = 11);
-    assert!(matches!(e, RglFormatError::WrongDtype { field: "vndf", code: 11, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            RglFormatError::WrongDtype {
+                field: "vndf",
+                code: 11,
+                ..
+            }
+        ),
+        "{e}"
+    );
     let e = broken(&|f| {
         let l = &mut f[idx("luminance")];
         let n = l.2[3];
         l.2 = vec![l.2[0], l.2[1], n / 2, n * 2];
     });
-    assert!(matches!(e, RglFormatError::WrongShape { field: "luminance", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            RglFormatError::WrongShape {
+                field: "luminance",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let e = broken(&|f| set_f32(&mut f[idx("vndf")].3, 7, f32::NAN));
-    assert!(matches!(e, RglFormatError::BadValue { field: "vndf", index: 7, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            RglFormatError::BadValue {
+                field: "vndf",
+                index: 7,
+                ..
+            }
+        ),
+        "{e}"
+    );
     let e = broken(&|f| set_f32(&mut f[idx("ndf")].3, 3, -1.0));
-    assert!(matches!(e, RglFormatError::BadValue { field: "ndf", why: "negative", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            RglFormatError::BadValue {
+                field: "ndf",
+                why: "negative",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let e = broken(&|f| set_f32(&mut f[idx("theta_i")].3, 2, 0.0));
-    assert!(matches!(e, RglFormatError::BadNodes { field: "theta_i", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            RglFormatError::BadNodes {
+                field: "theta_i",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let e = broken(&|f| {
         let p = &mut f[idx("phi_i")];
         p.2 = vec![3];
-        p.3 = [0.0f32, 1.0, 2.0].iter().flat_map(|v| v.to_le_bytes()).collect();
+        p.3 = [0.0f32, 1.0, 2.0]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
     });
     assert_eq!(e, RglFormatError::Anisotropic { n_phi: 3 });
     let e = broken(&|f| {
@@ -195,18 +272,38 @@ fn malformed_fields_are_named() {
         let plane = (v.2[2] * v.2[3]) as usize;
         v.3[4 * plane..8 * plane].iter_mut().for_each(|b| *b = 0);
     });
-    assert_eq!(e, RglFormatError::EmptySlice { field: "vndf", slice: 1 });
+    assert_eq!(
+        e,
+        RglFormatError::EmptySlice {
+            field: "vndf",
+            slice: 1
+        }
+    );
     let e = broken(&|f| {
         let j = &mut f[idx("jacobian")];
         j.2 = vec![2];
         j.3 = vec![1, 1];
     });
-    assert!(matches!(e, RglFormatError::WrongShape { field: "jacobian", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            RglFormatError::WrongShape {
+                field: "jacobian",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let e = broken(&|f| {
         let i = idx("rgb");
         f[i].0 = "spectra".into();
     });
-    assert_eq!(e, RglFormatError::MissingField { field: "wavelengths" });
+    assert_eq!(
+        e,
+        RglFormatError::MissingField {
+            field: "wavelengths"
+        }
+    );
 }
 
 #[test]
@@ -216,7 +313,10 @@ fn read_rgl_names_the_file() {
     std::fs::write(&p, b"tensor_file\0\x01\x00\x00\x00\x00\x00").expect("write");
     let e = read_rgl(&p).expect_err("no fields");
     let msg = e.to_string();
-    assert!(msg.contains("bad.bsdf") && msg.contains("missing field"), "{msg}");
+    assert!(
+        msg.contains("bad.bsdf") && msg.contains("missing field"),
+        "{msg}"
+    );
     let p2 = dir.path().join("ok.bsdf");
     let b = export_rgl(&glossy_table(), &small(), "g");
     write_rgl(&p2, &b).expect("write");

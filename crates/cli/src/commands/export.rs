@@ -117,9 +117,18 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 /// Export `table` to `output` (and the scene file if asked), reporting what was written.
-pub fn write_exported(table: &BrdfTable, name: &str, output: &Path, format: &RglArgs) -> Result<()> {
+pub fn write_exported(
+    table: &BrdfTable,
+    name: &str,
+    output: &Path,
+    format: &RglArgs,
+) -> Result<()> {
     let t0 = std::time::Instant::now();
-    let brdf = export_rgl(table, &format.options(), &format!("softpca export of {name}"));
+    let brdf = export_rgl(
+        table,
+        &format.options(),
+        &format!("softpca export of {name}"),
+    );
     let ms = t0.elapsed().as_secs_f64() * 1e3;
     write_rgl(output, &brdf).context("cannot write the RGL file")?;
     let bytes = std::fs::metadata(output).map(|m| m.len()).unwrap_or(0);
@@ -188,7 +197,10 @@ fn write_scene(scene: &Path, material: &Path, env: Option<&Path>, colour: Colour
         </bsdf>\n\
     </shape>\n\
 </scene>\n",
-        name = scene.file_name().map(|s| s.to_string_lossy()).unwrap_or_default(),
+        name = scene
+            .file_name()
+            .map(|s| s.to_string_lossy())
+            .unwrap_or_default(),
         material = rel(material),
     );
     brdf_core::io::write_atomic(scene, xml.as_bytes())
