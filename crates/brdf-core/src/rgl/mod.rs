@@ -23,16 +23,30 @@
 //! luminance and then the VNDF distribution. All tables are piecewise bilinear on their nodes and
 //! linear between parameter nodes (`warp`).
 //!
-//! The writer ([`export_rgl`]) builds every table from any [`CellSource`] (a MERL table, a coarse
+//! The writer ([`export_rgl`]) builds every table from any [`CellSource`](crate::table::CellSource) (a MERL table, a coarse
 //! table, an edit evaluated from its basis): `D` by power iteration on the back-scattering
 //! (`ndf`), σ by quadrature of `D`, the VNDF `D(m)·max(0, ωi·m)` in the `u(m)` measure, and the
 //! colour table at the nodes of the sample grid, each node's half vector found by the same warp
 //! a renderer inverts, so readers reproduce the source exactly at the nodes. Colour is RGB (Mitsuba
 //! 3's RGB variants) or spectra upsampled from RGB ([`spectrum`]; Mitsuba 3's spectral variants and
 //! pbrt-v4). The reader ([`read_rgl`]) checks every field and turns an isotropic file back into a
-//! [`BrdfTable`] on any grid ([`RglBrdf::to_table`]). The format is lossy: between nodes the
+//! [`BrdfTable`](crate::BrdfTable) on any grid ([`RglBrdf::to_table`]). The format is lossy: between nodes the
 //! tables are interpolated in the warped domain, so a round trip keeps the BRDF at the nodes and
 //! smooths it between them (most visibly at grazing angles and in the tails of sharp highlights).
+//!
+//! ```
+//! use brdf_core::rgl::{RglColour, RglOptions, export_rgl, read_rgl, write_rgl};
+//! use brdf_core::{BrdfTable, Grid, glam::DVec3};
+//! // A grey Lambertian table (albedo 0.5) exported for Mitsuba's RGB variants and read back.
+//! let table = BrdfTable::constant(Grid::COARSE, [0.5 / std::f32::consts::PI; 3], Some(0.0));
+//! let options = RglOptions { colour: RglColour::Rgb, ..RglOptions::default() };
+//! let dir = tempfile::tempdir()?;
+//! let path = dir.path().join("grey.bsdf");
+//! write_rgl(&path, &export_rgl(&table, &options, "grey"))?;
+//! let f = read_rgl(&path)?.evaluator().eval(DVec3::new(0.3, 0.0, 0.95), DVec3::new(-0.5, 0.2, 0.84));
+//! assert!((f[1] - 0.5 / std::f32::consts::PI).abs() < 2e-3, "{f:?}");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod spectrum;
 

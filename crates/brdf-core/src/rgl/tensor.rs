@@ -230,7 +230,7 @@ mod tests {
         assert_eq!(&back[0].data[4..8], &2.0f32.to_le_bytes());
         assert_eq!(back[1].data, &[1]);
         let header_end = 18 + (2 + 1 + 2 + 1 + 8 + 16) + (2 + 8 + 2 + 1 + 8 + 8);
-        assert!(bytes.len() >= header_end + 24 + 1);
+        assert!(bytes.len() > header_end + 24);
     }
 
     #[test]

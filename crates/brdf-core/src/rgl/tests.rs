@@ -27,6 +27,8 @@ fn small() -> RglOptions {
         vndf_res: 32,
         sample_res: 24,
         colour: RglColour::Rgb,
+        // The smooth reading, so the comparisons below measure the format, not the cell steps.
+        interpolation: crate::Interpolation::Trilinear,
         ..RglOptions::default()
     }
 }
@@ -151,8 +153,11 @@ fn spectral_and_rgb_files_evaluate_alike() {
     }
 }
 
+/// A field as (name, dtype code, shape, bytes).
+type RawField = (String, u8, Vec<u64>, Vec<u8>);
+
 /// A valid small file's fields, to be broken one at a time.
-fn fields_of(b: &RglBrdf) -> Vec<(String, u8, Vec<u64>, Vec<u8>)> {
+fn fields_of(b: &RglBrdf) -> Vec<RawField> {
     let bytes = b.to_bytes();
     tensor::parse(&bytes)
         .expect("parse")
@@ -161,7 +166,7 @@ fn fields_of(b: &RglBrdf) -> Vec<(String, u8, Vec<u64>, Vec<u8>)> {
         .collect()
 }
 
-fn rebuild(fields: &[(String, u8, Vec<u64>, Vec<u8>)]) -> Vec<u8> {
+fn rebuild(fields: &[RawField]) -> Vec<u8> {
     let out: Vec<FieldOut<'_>> = fields
         .iter()
         .map(|(n, d, s, v)| FieldOut {
@@ -183,7 +188,7 @@ fn malformed_fields_are_named() {
     let b = export_rgl(&glossy_table(), &small(), "g");
     let good = fields_of(&b);
     assert!(read_rgl_bytes(&rebuild(&good)).is_ok());
-    let broken = |edit: &dyn Fn(&mut Vec<(String, u8, Vec<u64>, Vec<u8>)>)| {
+    let broken = |edit: &dyn Fn(&mut Vec<RawField>)| {
         let mut f = good.clone();
         edit(&mut f);
         match read_rgl_bytes(&rebuild(&f)) {
