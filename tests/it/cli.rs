@@ -231,3 +231,101 @@ fn demo_writes_the_papers_cases_with_renders() {
         );
     }
 }
+
+#[test]
+fn export_rgl_then_import_and_lookup_pairs_agree() {
+    // A coarse reference table → RGL (RGB) → the evaluator through `lookup --pairs` and back to a
+    // MERL table through `import`: both read the file as Mitsuba 3 does, so they agree, and both
+    // stay close to the table (the format is lossy only between its nodes).
+    let dir = tempfile::tempdir().unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let table = dir.path().join("beige.binary");
+    let bsdf = dir.path().join("beige.bsdf");
+    let back = dir.path().join("back.binary");
+    let scene = dir.path().join("scene.xml");
+    run(&[
+        "tabulate",
+        "--material",
+        "beige-fabric",
+        "--grid",
+        "coarse",
+        "-o",
+        &s(&table),
+    ]);
+    run(&[
+        "export",
+        &s(&table),
+        "--rgl",
+        "--colour",
+        "rgb",
+        "--sample-res",
+        "24",
+        "-o",
+        &s(&bsdf),
+        "--mitsuba-scene",
+        &s(&scene),
+    ]);
+    let xml = std::fs::read_to_string(&scene).unwrap();
+    assert!(
+        xml.contains("type=\"measured\"") && xml.contains("beige.bsdf"),
+        "{xml}"
+    );
+    run(&["import", &s(&bsdf), "--grid", "coarse", "-o", &s(&back)]);
+    let original = read_independently(&table);
+    let imported = read_independently(&back);
+    assert_eq!(original.valid_count(), imported.valid_count());
+    // Direction pairs at the cells' own angles (θ < 70°): import and --pairs give the same values.
+    let g = original.grid();
+    let mut pairs = String::new();
+    let mut cells = Vec::new();
+    for flat in (0..g.cell_count()).step_by(97) {
+        let (wi, wo) = brdf_core::coords::dirs_from_angles(g.cell_angles(g.cell(flat)));
+        if wi.z > 0.35 && wo.z > 0.35 {
+            pairs += &format!("{} {} {} {} {} {}\n", wi.x, wi.y, wi.z, wo.x, wo.y, wo.z);
+            cells.push(flat);
+        }
+    }
+    let pairs_file = dir.path().join("pairs.txt");
+    std::fs::write(&pairs_file, pairs).unwrap();
+    let out = run(&["lookup", &s(&bsdf), "--pairs", &s(&pairs_file)]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut rel = Vec::new();
+    for (line, &flat) in text.lines().zip(&cells) {
+        let v: Vec<f32> = line
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
+        let im = imported.cell_rgb(flat).unwrap();
+        let or = original.cell_rgb(flat).unwrap();
+        for c in 0..3 {
+            assert!(
+                (v[c] - im[c]).abs() <= 1e-5 * im[c].max(1e-3),
+                "{v:?} vs {im:?}"
+            );
+        }
+        rel.push(((im[1] - or[1]) / or[1]).abs());
+    }
+    assert_eq!(text.lines().count(), cells.len());
+    rel.sort_by(f32::total_cmp);
+    let median = rel[rel.len() / 2];
+    assert!(median < 0.03, "median relative error {median}");
+}
+
+#[test]
+fn import_of_a_malformed_file_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.bsdf");
+    std::fs::write(&bad, b"tensor_file\0\x01\x00\x05\x00\x00\x00").unwrap();
+    let out = Command::new(softpca_bin())
+        .args(["import", bad.to_str().unwrap(), "-o"])
+        .arg(dir.path().join("x.binary"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("broken.bsdf") && err.contains("field table truncated"),
+        "{err}"
+    );
+    assert!(!dir.path().join("x.binary").exists());
+}
