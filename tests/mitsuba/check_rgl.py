@@ -121,7 +121,9 @@ def check_eval(name, softpca, table, rgb_file, spec_file, n, work, rng):
     mi.set_variant("scalar_rgb")
     theirs = mitsuba_eval(mi.load_dict({"type": "measured", "filename": rgb_file}), wi, wo)
     yo, ym = lum(ours), lum(theirs)
-    keep = yo > 1e-6 * max(yo.max(), 1e-30)
+    # Relative errors where the table is non-zero; where it is zero (invalid cells) Mitsuba's
+    # value is reported against the table's median.
+    keep = yo > 0
     rel = np.abs(ym[keep] - yo[keep]) / yo[keep]
     cosang = np.sum(ours[keep] * theirs[keep], axis=1) / (
         np.linalg.norm(ours[keep], axis=1) * np.linalg.norm(theirs[keep], axis=1) + 1e-30)
@@ -131,10 +133,13 @@ def check_eval(name, softpca, table, rgb_file, spec_file, n, work, rng):
     spec = mitsuba_eval_spectral(mi.load_dict({"type": "measured", "filename": spec_file}),
                                  wi[:m], wo[:m])
     ys, yr = lum(spec), lum(theirs[:m])
-    ok_s = yr > 1e-6 * max(yr.max(), 1e-30)
+    ok_s = yr > 0
     spec_rel = np.abs(ys[ok_s] - yr[ok_s]) / yr[ok_s]
+    zero_rel = float(ym[~keep].max() / np.median(yo[keep])) if (~keep).any() else 0.0
     res = {
         "pairs": int(keep.sum()),
+        "zero_pairs": int((~keep).sum()),
+        "zero_pairs_max_rel_to_median": zero_rel,
         "median_rel": float(np.median(rel)),
         "p95_rel": float(np.percentile(rel, 95)),
         "hue_median_deg": float(np.median(hue)),
