@@ -154,55 +154,73 @@ pub fn write_exported(
 /// A Mitsuba 3 scene: the unit sphere seen from +z (as `softpca render` shows it) under an
 /// environment map, with the material.
 fn write_scene(scene: &Path, material: &Path, env: Option<&Path>, colour: ColourArg) -> Result<()> {
+    // Paths relative to the scene's folder when inside it, else absolute.
+    let base = scene.parent().unwrap_or(Path::new(""));
     let rel = |p: &Path| -> String {
-        let base = scene.parent().unwrap_or(Path::new(""));
-        p.strip_prefix(base)
-            .unwrap_or(p)
+        let shown = match p.strip_prefix(base) {
+            Ok(r) if !base.as_os_str().is_empty() => r.to_path_buf(),
+            _ => std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf()),
+        };
+        shown
             .to_string_lossy()
             .replace('&', "&amp;")
             .replace('"', "&quot;")
             .replace('<', "&lt;")
     };
     let emitter = match env {
-        Some(e) => format!(
-            "    <emitter type=\"envmap\">\n        <string name=\"filename\" value=\"{}\"/>\n    </emitter>\n",
-            rel(e)
-        ),
-        None => "    <emitter type=\"constant\">\n        <rgb name=\"radiance\" value=\"1.0\"/>\n    </emitter>\n".to_string(),
+        // softpca's lat-long u is Mitsuba's turned by half a turn about the vertical axis.
+        Some(e) => [
+            "    <emitter type=\"envmap\">".to_string(),
+            format!("        <string name=\"filename\" value=\"{}\"/>", rel(e)),
+            "        <transform name=\"to_world\"><rotate y=\"1\" angle=\"180\"/></transform>"
+                .into(),
+            "    </emitter>".into(),
+        ],
+        None => [
+            "    <emitter type=\"constant\">".to_string(),
+            "        <rgb name=\"radiance\" value=\"1.0\"/>".into(),
+            "    </emitter>".into(),
+            String::new(),
+        ],
     };
     let variant = match colour {
         ColourArg::Spectral => "scalar_spectral",
         ColourArg::Rgb => "scalar_rgb",
     };
-    let xml = format!(
-        "<!-- Render with: mitsuba -m {variant} {name} (or mi.load_file in Python). -->\n\
-<scene version=\"3.0.0\">\n\
-    <integrator type=\"path\"/>\n\
-    <sensor type=\"orthographic\">\n\
-        <transform name=\"to_world\">\n\
-            <scale x=\"1\" y=\"1\"/>\n\
-            <lookat origin=\"0, 0, 5\" target=\"0, 0, 0\" up=\"0, 1, 0\"/>\n\
-        </transform>\n\
-        <sampler type=\"independent\"><integer name=\"sample_count\" value=\"256\"/></sampler>\n\
-        <film type=\"hdrfilm\">\n\
-            <integer name=\"width\" value=\"256\"/>\n\
-            <integer name=\"height\" value=\"256\"/>\n\
-            <rfilter type=\"box\"/>\n\
-        </film>\n\
-    </sensor>\n\
-{emitter}\
-    <shape type=\"sphere\">\n\
-        <bsdf type=\"measured\">\n\
-            <string name=\"filename\" value=\"{material}\"/>\n\
-        </bsdf>\n\
-    </shape>\n\
-</scene>\n",
-        name = scene
-            .file_name()
-            .map(|s| s.to_string_lossy())
-            .unwrap_or_default(),
-        material = rel(material),
-    );
+    let name = scene
+        .file_name()
+        .map(|s| s.to_string_lossy())
+        .unwrap_or_default();
+    let mut lines = vec![
+        format!("<!-- Render with: mitsuba -m {variant} {name} (or mi.load_file in Python). -->"),
+        "<scene version=\"3.0.0\">".into(),
+        "    <integrator type=\"path\"/>".into(),
+        "    <sensor type=\"orthographic\">".into(),
+        "        <transform name=\"to_world\">".into(),
+        "            <lookat origin=\"0, 0, 5\" target=\"0, 0, 0\" up=\"0, 1, 0\"/>".into(),
+        "        </transform>".into(),
+        "        <sampler type=\"independent\"><integer name=\"sample_count\" value=\"256\"/></sampler>".into(),
+        "        <film type=\"hdrfilm\">".into(),
+        "            <integer name=\"width\" value=\"256\"/>".into(),
+        "            <integer name=\"height\" value=\"256\"/>".into(),
+        "            <rfilter type=\"box\"/>".into(),
+        "        </film>".into(),
+        "    </sensor>".into(),
+    ];
+    lines.extend(emitter.into_iter().filter(|l| !l.is_empty()));
+    lines.extend([
+        "    <shape type=\"sphere\">".to_string(),
+        "        <bsdf type=\"measured\">".into(),
+        format!(
+            "            <string name=\"filename\" value=\"{}\"/>",
+            rel(material)
+        ),
+        "        </bsdf>".into(),
+        "    </shape>".into(),
+        "</scene>".into(),
+        String::new(),
+    ]);
+    let xml = lines.join("\n");
     brdf_core::io::write_atomic(scene, xml.as_bytes())
         .with_context(|| format!("cannot write {}", scene.display()))
 }
