@@ -649,7 +649,7 @@ impl EditorApp {
         };
         crate::export::check_not_input(&path, protected.as_deref(), self.overwrite_input)?;
         let table = self.session.edited().context("no material loaded")?;
-        crate::export::save_merl(&path, &table)
+        crate::export::save_table(&path, &table)
     }
 
     fn export_render(&mut self, exr: bool) -> anyhow::Result<PathBuf> {

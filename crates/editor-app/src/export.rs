@@ -187,9 +187,23 @@ pub fn write_exr_linear(
     })
 }
 
-/// Save a table as a MERL `.binary` (brdf-core writes a temporary file and renames it).
-pub fn save_merl(path: &Path, table: &brdf_core::BrdfTable) -> anyhow::Result<()> {
-    brdf_core::write_merl(path, table)?;
+/// Save a table as a MERL `.binary`, or, when `path` ends in `.bsdf`, as an RGL measured file
+/// that Mitsuba 3 and pbrt-v4 render (brdf-core writes a temporary file and renames it).
+pub fn save_table(path: &Path, table: &brdf_core::BrdfTable) -> anyhow::Result<()> {
+    let rgl = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("bsdf"));
+    if rgl {
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+        let brdf = brdf_core::rgl::export_rgl(
+            table,
+            &brdf_core::rgl::RglOptions::default(),
+            &format!("softpca-editor: {}", name.unwrap_or_default()),
+        );
+        brdf_core::rgl::write_rgl(path, &brdf)?;
+    } else {
+        brdf_core::write_merl(path, table)?;
+    }
     Ok(())
 }
 
@@ -205,6 +219,21 @@ mod tests {
         assert_eq!(srgb8(f32::NAN), 0);
         // Linear 0.2140 is sRGB 0.5 (127.5).
         assert!((srgb8(0.214) as i32 - 128).abs() <= 1);
+    }
+
+    #[test]
+    fn a_bsdf_name_saves_an_rgl_file_renderers_read() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let g = brdf_core::Grid::new(8, 6, 12).expect("grid");
+        let table = brdf_core::BrdfTable::constant(g, [0.05, 0.1, 0.2], None);
+        let path = dir.path().join("edited.bsdf");
+        save_table(&path, &table).expect("save");
+        // The file is what brdf-core's reader takes as an RGL measured BRDF, byte for byte.
+        let read = brdf_core::rgl::read_rgl(&path).expect("an RGL file");
+        assert_eq!(read.to_bytes(), std::fs::read(&path).expect("bytes"));
+        let merl = dir.path().join("edited.binary");
+        save_table(&merl, &table).expect("save");
+        assert_eq!(brdf_core::read_merl(&merl).expect("MERL").grid(), g);
     }
 
     #[test]

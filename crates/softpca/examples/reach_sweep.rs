@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release -p softpca --example reach_sweep -- [--coarse] [--json] [--cases FILE.json]
 //! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N]
-//! [--paths N] [--continuity D] [--body] [--judge] [--drags] [--attributes KEY,KEY] [-v]`; `--paths 8` also reaches every target in 8 steps and
+//! [--paths N] [--continuity D] [--body] [--judge] [--drags] [--drags-only] [--attributes KEY,KEY] [-v]`; `--paths 8` also reaches every target in 8 steps and
 //! compares the end with the one jump (issue 10, item 4); `--continuity 0.002` also reaches every
 //! target moved 0.002 back toward the start and compares the two ends.
 use brdf_core::sources::SourceKind;
@@ -94,6 +94,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             EditOptions {
                 hold_others: 0.0,
                 hold_body: false,
+                hold_class: false,
                 ..base
             },
         ));
@@ -125,7 +126,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             attributes: attributes.clone(),
             ..SweepParams::default()
         };
-        let cases = run_sweep(&ready.edit, &tables, &params)?;
+        let cases = if flag("--drags-only") {
+            Vec::new()
+        } else {
+            run_sweep(&ready.edit, &tables, &params)?
+        };
         let sum = summarise(&cases);
         eprintln!(
             "{label}: {} edits in {:.1} s: median reach {:.3}, p10 {:.3}, ≥0.9 {:.1} %, MaxIters {:.1} %, \

@@ -51,13 +51,17 @@ pub fn toolbar(
         ui.separator();
         let l = ui
             .label("Save MERL")
-            .on_hover_text("Where \"Save\" writes the edited material (a MERL .binary file)");
+            .on_hover_text(
+                "Where \"Save\" writes the edited material: a MERL .binary file, or an RGL \
+                 .bsdf file for Mitsuba 3 and pbrt-v4 when the name ends in .bsdf",
+            );
         let r = ui
             .add(egui::TextEdit::singleline(save_path).desired_width(230.0))
             .labelled_by(l.id);
         r.on_hover_text(
-            "The file \"Save\" writes: a MERL .binary table. A relative path is taken from \
-             the working folder.",
+            "The file \"Save\" writes: a MERL .binary table, or an RGL .bsdf file (Mitsuba 3, \
+             pbrt-v4) when the name ends in .bsdf. A relative path is taken from the working \
+             folder.",
         );
         ui.checkbox(overwrite_input, "overwrite input")
             .on_hover_text(
