@@ -49,12 +49,10 @@ pub fn toolbar(
             actions.push(Action::ResetAll);
         }
         ui.separator();
-        let l = ui
-            .label("Save MERL")
-            .on_hover_text(
-                "Where \"Save\" writes the edited material: a MERL .binary file, or an RGL \
+        let l = ui.label("Save MERL").on_hover_text(
+            "Where \"Save\" writes the edited material: a MERL .binary file, or an RGL \
                  .bsdf file for Mitsuba 3 and pbrt-v4 when the name ends in .bsdf",
-            );
+        );
         let r = ui
             .add(egui::TextEdit::singleline(save_path).desired_width(230.0))
             .labelled_by(l.id);
