@@ -12,16 +12,13 @@
 
 use super::error::EditError;
 use super::leg::Leg;
-use super::options::EditOptions;
 use super::outcome::{
-    EditOutcome, EditRun, EditState, PathPoint, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
+    EditOutcome, EditRun, EditState, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
 };
+use super::path_cache::{PathKey, PathState};
 use super::session::EditSession;
 use super::solver::{Control, NoMonitor, Polytope, StopReason, Vec5};
-use super::switching::CarriedOffset;
-use softpca_basis::basis::{BasisKind, Coefficients};
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
-use std::sync::Mutex;
 use std::time::Instant;
 
 /// A point within this of a facet (pcL/100) lies on the hull's boundary.
@@ -30,50 +27,6 @@ const ON_FACET: f64 = 1e-4;
 const LOOK_BISECTIONS: usize = 8;
 /// A material reading at least this *metallic* is of the metals' class.
 const METAL: f64 = 0.5;
-/// How many paths the cache keeps (the latest drags).
-const CACHED_PATHS: usize = 8;
-
-/// Where a path stands after a step (everything the outcome reports, accumulated).
-#[derive(Clone, Debug)]
-struct PathState {
-    basis: BasisKind,
-    coefficients: Coefficients,
-    carry: CarriedOffset,
-    /// The level the last step reached (the targets' values, in the order of the request).
-    level: Vec<f64>,
-    /// Why the path can go no further: every later step ends here.
-    stopped: Option<ReachLimit>,
-    /// How the last step's solve ended.
-    stop: StopReason,
-    path: Vec<PathPoint>,
-    switches: Vec<SwitchEvent>,
-    basis_path: Vec<BasisKind>,
-    tried: Vec<BasisKind>,
-    stall_tried: bool,
-    /// Whether the path has tried the other basis from the run's start
-    /// ([`EditSession::restart_in_other_basis`]).
-    restarted: bool,
-    /// The hold phase's multipliers at the last step (the next step's warm start).
-    multipliers: Vec<f64>,
-    iterations: u64,
-    evaluations: usize,
-    svm_disagreements: usize,
-}
-
-impl PathState {
-    /// Take a basis switch: the path continues from `after`.
-    fn switch(&mut self, ev: SwitchEvent, after: EditState) {
-        self.switches.push(ev);
-        self.basis = after.basis;
-        self.coefficients = after.coefficients;
-        self.carry = after.carry;
-        self.basis_path.push(after.basis);
-        self.multipliers.clear();
-        if !self.tried.contains(&after.basis) {
-            self.tried.push(after.basis);
-        }
-    }
-}
 
 /// What every step of a run holds besides its targets.
 struct RunHold {
@@ -86,81 +39,6 @@ struct RunHold {
     /// How far each attribute may move down and up from its held value before the run stops
     /// (pins and set attributes both ways; the class away from the start's class).
     bands: [Option<(f64, f64)>; ATTRIBUTE_COUNT],
-}
-
-/// The continuation paths of the latest single-attribute runs.
-#[derive(Debug, Default)]
-pub(crate) struct PathCache {
-    entries: Mutex<Vec<CachedPath>>,
-}
-
-#[derive(Debug)]
-struct CachedPath {
-    start: EditState,
-    attribute: usize,
-    upward: bool,
-    options: EditOptions,
-    /// The path at the grid's levels 1, 2, … from the start.
-    steps: Vec<PathState>,
-}
-
-impl PathCache {
-    fn lookup(&self, key: &PathKey<'_>, upto: usize) -> Vec<PathState> {
-        let Ok(entries) = self.entries.lock() else {
-            return Vec::new();
-        };
-        entries
-            .iter()
-            .find(|e| key.matches(e))
-            .map(|e| e.steps[..e.steps.len().min(upto)].to_vec())
-            .unwrap_or_default()
-    }
-
-    fn store(&self, key: &PathKey<'_>, steps: &[PathState]) {
-        let Ok(mut entries) = self.entries.lock() else {
-            return;
-        };
-        if let Some(i) = entries.iter().position(|e| key.matches(e)) {
-            let e = entries.remove(i);
-            if e.steps.len() > steps.len() {
-                entries.push(e);
-                return;
-            }
-        }
-        if entries.len() >= CACHED_PATHS {
-            entries.remove(0);
-        }
-        entries.push(CachedPath {
-            start: key.start.clone(),
-            attribute: key.attribute,
-            upward: key.upward,
-            options: *key.options,
-            steps: steps.to_vec(),
-        });
-    }
-
-    /// Forget every path (the options changed).
-    pub(crate) fn clear(&self) {
-        if let Ok(mut e) = self.entries.lock() {
-            e.clear();
-        }
-    }
-}
-
-struct PathKey<'a> {
-    start: &'a EditState,
-    attribute: usize,
-    upward: bool,
-    options: &'a EditOptions,
-}
-
-impl PathKey<'_> {
-    fn matches(&self, e: &CachedPath) -> bool {
-        e.attribute == self.attribute
-            && e.upward == self.upward
-            && e.options == *self.options
-            && e.start == *self.start
-    }
 }
 
 /// The levels of a continuation from `starts` to the targets `tg`, and how many of them lie on

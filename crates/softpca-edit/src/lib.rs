@@ -53,6 +53,7 @@ pub mod models;
 pub mod nets;
 pub mod options;
 pub mod outcome;
+mod path_cache;
 pub mod polytope;
 mod reach;
 pub mod request;

@@ -31,7 +31,6 @@
 
 use super::body::body_cells;
 use super::context::{Anchor, EditContext};
-use super::continuation::PathCache;
 use super::energy::{EnergyFix, energy_fix, enforce_energy};
 use super::error::{EditError, SessionMismatch};
 use super::history::History;
@@ -40,6 +39,7 @@ use super::linear_nav::LinearNav;
 use super::models::EditModels;
 use super::options::{EditOptions, StartBasis};
 use super::outcome::{EditOutcome, EditState, StartInfo, StateEvaluation};
+use super::path_cache::PathCache;
 use super::request::EditRequest;
 use super::switching::CarriedOffset;
 use brdf_core::BrdfTable;
