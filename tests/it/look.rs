@@ -3,6 +3,7 @@
 //! (its lightness and chromaticity, measured on the table over every body cell, independently of
 //! the edit's own estimate) and the class; a drag moves the material smoothly; a second edit
 //! keeps the first; asking for more never reaches less; pins hold.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use crate::common::{edit_models, reference_table};
 use brdf_core::{BrdfTable, Grid};

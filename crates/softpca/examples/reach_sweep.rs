@@ -210,7 +210,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
             if flag("-v") {
                 let mut worst: Vec<_> = drags.iter().filter(|c| c.jumps > 0).collect();
-                worst.sort_by(|a, b| b.jumps.cmp(&a.jumps));
+                worst.sort_by_key(|c| std::cmp::Reverse(c.jumps));
                 for c in worst.iter().take(20) {
                     eprintln!(
                         "  drag {:24} {:10} {} jumps of {}, other {:.3}, body {:.3}, switches {}/{}",
