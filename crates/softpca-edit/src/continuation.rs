@@ -312,11 +312,7 @@ impl EditSession {
             let hull = self.ctx.models.data[st.basis]
                 .hull
                 .relaxed_to_contain(&leg.x0);
-            // At most one switch into each basis along a path (and `max_switches` in all): a
-            // monotone drag crosses the frontier once each way.
-            let other = st.basis.other();
-            let can_switch =
-                st.switches.len() < o.max_switches && !st.switches.iter().any(|e| e.to == other);
+            let can_switch = st.switches.len() < o.max_switches;
             let eff = st.carry.effective(&o.hysteresis, st.basis);
             let basis = st.basis;
             let mut monitor = |p: &_, c: &_| {

@@ -53,10 +53,10 @@ pub struct EditOptions {
     /// The offset carried across a switch is gone once the specularity has moved this factor
     /// away from the switch.
     pub offset_fade_factor: f64,
-    /// Most basis switches in one edit.
+    /// Most basis switches along one edit's path.
     pub max_switches: usize,
-    /// Reach switching: when the reach phase ends farther than this (RMS over the targets) from
-    /// the targets in the active basis, the end point navigated to the other basis is tried
+    /// Reach switching: when a step of the edit ends farther than this (RMS over the targets)
+    /// from its level in the active basis, the end point navigated to the other basis is tried
     /// there, whatever the specularity did. 0 disables it.
     #[serde(default = "default_stall_gap")]
     pub stall_gap: f64,
@@ -64,9 +64,8 @@ pub struct EditOptions {
     /// the targets) than the stalled leg, so that noise between the two networks does not switch.
     #[serde(default = "default_stall_gain")]
     pub stall_gain: f64,
-    /// A target counts as reached within this distance (attribute units). The reach phase
-    /// minimises the targets' error alone; the hold phase then keeps the reached targets within
-    /// this of their values (or stays at the reach phase's point).
+    /// A target counts as reached within this distance (attribute units); a step of the edit
+    /// that ends farther than this from its level stops the path there.
     #[serde(default = "default_reach_tolerance")]
     pub reach_tolerance: f64,
     /// Initial penalty weight ρ of the hold phase's augmented Lagrangian (raised tenfold when a

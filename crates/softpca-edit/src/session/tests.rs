@@ -490,7 +490,11 @@ fn continuation_is_continuous_monotone_and_cached_exactly() {
             let o = s.preview_from(&start, &[(a, tk)]).unwrap();
             if let Some(l) = &last {
                 let moved = (o.after[a] - l.after[a]) * (target - v0).signum();
-                assert!(moved >= -1e-6, "material {m}: {a} went back by {moved}");
+                // Within the reach tolerance (a target counts as reached within it).
+                assert!(
+                    moved >= -EditOptions::default().reach_tolerance,
+                    "material {m}: {a} went back by {moved}"
+                );
                 if o.state.basis == l.state.basis {
                     let jumpy = (0..ATTRIBUTE_COUNT)
                         .map(|b| (o.after.0[b] - l.after.0[b]).abs())
