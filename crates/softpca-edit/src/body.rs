@@ -1,6 +1,6 @@
 //! The body colour of a material: the mean RGB of its table over the cells away from the
 //! specular peak (θh ≥ [`BODY_THETA_H_MIN_DEG`], θd ≤ [`BODY_THETA_D_MAX_DEG`]), its lightness
-//! and its rg-chromaticity; and the few basis rows an edit evaluates it on ([`BodyRows`]), so the
+//! and its rg-chromaticity; and the few basis rows an edit evaluates it on (`BodyRows`), so the
 //! objective can hold the body of the reconstructed table without building it.
 //!
 //! An artist judges an edit by its look: a fabric made glossy should gain a highlight and keep its
