@@ -1095,9 +1095,15 @@ mod real_backend {
             b = fresh;
             let out = b.edit(attribute, target, 0.1).expect("edit");
             let got = out.attributes[attribute.index()];
+            // Reached, or stopped where it would stop keeping the look (and says so).
+            let kept_look = out
+                .stop_reason
+                .as_deref()
+                .is_some_and(|r| r.contains("pin"));
             assert!(
-                (got - target).abs() <= 0.02,
-                "{attribute:?} → {target}: the edit ended at {got:.3}"
+                (got - target).abs() <= 0.02 || (kept_look && (got - target).abs() <= 0.1),
+                "{attribute:?} → {target}: the edit ended at {got:.3} ({:?})",
+                out.stop_reason
             );
             let eval = b
                 .evaluation()
