@@ -18,6 +18,8 @@ use super::outcome::{
 use super::path_cache::{PathKey, PathState};
 use super::session::EditSession;
 use super::solver::{Control, NoMonitor, Polytope, StopReason, Vec5};
+use super::switching::CarriedOffset;
+use softpca_basis::basis::{BasisKind, Coefficients};
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use std::time::Instant;
 
@@ -43,7 +45,11 @@ struct RunHold {
 
 /// The levels of a continuation from `starts` to the targets `tg`, and how many of them lie on
 /// the fixed grid from the start (a single target: `start ± k·step`; those can be cached).
-fn step_levels(starts: &[f64], tg: &[(usize, f64)], step: f64) -> (Vec<Vec<f64>>, usize) {
+pub(crate) fn step_levels(
+    starts: &[f64],
+    tg: &[(usize, f64)],
+    step: f64,
+) -> (Vec<Vec<f64>>, usize) {
     let step = step.max(1e-3);
     if let ([s0], [(_, t)]) = (starts, tg) {
         let delta = t - s0;
@@ -70,15 +76,6 @@ fn step_levels(starts: &[f64], tg: &[(usize, f64)], step: f64) -> (Vec<Vec<f64>>
         })
         .collect();
     (levels, 0)
-}
-
-#[cfg(test)]
-pub(crate) fn step_levels_for_tests(
-    starts: &[f64],
-    tg: &[(usize, f64)],
-    step: f64,
-) -> (Vec<Vec<f64>>, usize) {
-    step_levels(starts, tg, step)
 }
 
 impl EditSession {
@@ -272,18 +269,19 @@ impl EditSession {
         st
     }
 
-    /// The leg of a run's step from where the path stands.
+    /// The leg of a run's step to `level` from the state `at` (where the path stands).
     fn step_leg<'a>(
         &'a self,
-        st: &PathState,
+        at: (BasisKind, &Coefficients, CarriedOffset),
         level: &'a [(usize, f64)],
         hold: &'a RunHold,
     ) -> Leg<'a> {
         let held = hold.weights.iter().any(|w| *w > 0.0);
+        let (basis, coefficients, carry) = at;
         let mut leg = self.leg(
-            st.basis,
-            &st.coefficients,
-            st.carry,
+            basis,
+            coefficients,
+            carry,
             level,
             held.then_some(&hold.reference),
         );
@@ -308,7 +306,7 @@ impl EditSession {
         }
         let o = &self.ctx.options;
         for _ in 0..=o.max_switches + 1 {
-            let leg = self.step_leg(&st, level, hold);
+            let leg = self.step_leg((st.basis, &st.coefficients, st.carry), level, hold);
             let hull = self.ctx.models.data[st.basis]
                 .hull
                 .relaxed_to_contain(&leg.x0);
@@ -464,25 +462,7 @@ impl EditSession {
             return None;
         }
         let (ev, after) = self.switch_at(leg, x, SwitchReason::Stall, path_index);
-        let trial_state = PathState {
-            basis: after.basis,
-            coefficients: after.coefficients,
-            carry: after.carry,
-            level: Vec::new(),
-            stopped: None,
-            stop: StopReason::Converged,
-            path: Vec::new(),
-            switches: Vec::new(),
-            basis_path: Vec::new(),
-            tried: Vec::new(),
-            stall_tried: true,
-            restarted: true,
-            multipliers: Vec::new(),
-            iterations: 0,
-            evaluations: 0,
-            svm_disagreements: 0,
-        };
-        let trial = self.step_leg(&trial_state, level, hold);
+        let trial = self.step_leg((after.basis, &after.coefficients, after.carry), level, hold);
         let hull = self.ctx.models.data[after.basis]
             .hull
             .relaxed_to_contain(&trial.x0);

@@ -556,19 +556,18 @@ fn pins_and_set_attributes_are_held() {
 
 #[test]
 fn step_levels_lie_on_a_grid_from_the_start() {
-    let (levels, on_grid) =
-        super::super::continuation::step_levels_for_tests(&[0.12], &[(8, 0.4)], 0.05);
+    let (levels, on_grid) = super::super::continuation::step_levels(&[0.12], &[(8, 0.4)], 0.05);
     assert_eq!(on_grid, 5);
     assert_eq!(levels.len(), 6);
     for (k, l) in levels.iter().take(5).enumerate() {
         assert!((l[0] - (0.12 + 0.05 * (k + 1) as f64)).abs() < 1e-12);
     }
     assert_eq!(levels[5], vec![0.4]);
-    let (down, _) = super::super::continuation::step_levels_for_tests(&[0.5], &[(8, 0.3)], 0.05);
+    let (down, _) = super::super::continuation::step_levels(&[0.5], &[(8, 0.3)], 0.05);
     assert!((down[0][0] - 0.45).abs() < 1e-12 && down.last() == Some(&vec![0.3]));
     // Several targets move together in equal fractions.
     let (multi, on_grid) =
-        super::super::continuation::step_levels_for_tests(&[0.2, 0.8], &[(8, 0.5), (2, 0.6)], 0.1);
+        super::super::continuation::step_levels(&[0.2, 0.8], &[(8, 0.5), (2, 0.6)], 0.1);
     assert_eq!(on_grid, 0);
     assert_eq!(multi.len(), 3);
     assert!((multi[0][0] - 0.3).abs() < 1e-12 && (multi[0][1] - 0.7333333333333334).abs() < 1e-9);
