@@ -122,3 +122,25 @@ pub fn reference_table(name: &str, grid: Grid) -> Arc<BrdfTable> {
         .insert(key, t.clone());
     t
 }
+
+/// The property tests' configuration: `cases` cases from a fixed seed, so that CI and every
+/// machine draw the same cases (`PROPTEST_RNG_SEED` and `PROPTEST_CASES` draw others, to search
+/// wider), no persisted failures and a short shrink budget (a shrink step re-runs edits).
+pub fn proptest_config(cases: u32) -> proptest::test_runner::Config {
+    use proptest::test_runner::{Config, RngSeed};
+    let env = Config::default();
+    Config {
+        cases: if std::env::var_os("PROPTEST_CASES").is_some() {
+            env.cases
+        } else {
+            cases
+        },
+        rng_seed: match env.rng_seed {
+            RngSeed::Random => RngSeed::Fixed(0x5eed_50f7_bca0),
+            fixed => fixed,
+        },
+        failure_persistence: None,
+        max_shrink_iters: 64,
+        ..env
+    }
+}

@@ -5,7 +5,7 @@
 //! keeps the first; asking for more never reaches less; pins hold.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use crate::common::{edit_models, reference_table};
+use crate::common::{edit_models, proptest_config, reference_table};
 use brdf_core::{BrdfTable, Grid};
 use proptest::prelude::*;
 use softpca::edit::body::{BODY_LIGHTNESS_FLOOR, body_change, body_colour, lightness};
@@ -77,6 +77,50 @@ fn highlight_edits_of_diffuse_materials_keep_the_body_and_the_class() {
                     );
                 }
                 Some(other) => assert!(made >= 0.5, "{name} {a}: stopped at {made:.2} ({other:?})"),
+            }
+        }
+    }
+}
+
+/// Every attribute that does not mean a change of body, to either end of its range, on
+/// materials of every kind: the body keeps its lightness (the table's, 0.67–1.5× with the floor
+/// it is held with), whichever bases the path went through, and asking for the end of the range
+/// never reaches less than asking for a value short of it.
+#[test]
+fn edits_that_do_not_mean_a_change_of_body_keep_it_and_are_monotone() {
+    let names = [
+        "beige-fabric",
+        "white-fabric",
+        "pink-felt",
+        "white-paint",
+        "violet-rubber",
+        "blue-acrylic",
+        "gold-metallic-paint",
+    ];
+    for name in names {
+        let Some((s, t)) = session(name, EditOptions::default()) else {
+            return;
+        };
+        let start = s.current().clone();
+        let f = BODY_LIGHTNESS_FLOOR / lightness(&body_colour(&t).expect("body"));
+        for a in Attribute::ALL.into_iter().filter(|a| !a.changes_body()) {
+            for (short, end) in [(0.85, 0.95), (0.15, 0.05)] {
+                let dir = end - short;
+                let o = s.preview_from(&start, &[(a, end)]).expect("edit");
+                let (ratio, _) = body_of(&s, &t, &o.state);
+                let held = (ratio + f) / (1.0 + f);
+                assert!(
+                    (0.67..=1.5).contains(&held),
+                    "{name} {a} → {end}: body ×{ratio:.3} (×{held:.3} with the floor), {:?}",
+                    o.basis_path
+                );
+                let less = s.preview_from(&start, &[(a, short)]).expect("edit");
+                assert!(
+                    (o.after[a] - less.after[a]) * dir.signum() >= -0.01,
+                    "{name} {a}: {end} reached {:.3}, {short} reached {:.3}",
+                    o.after[a],
+                    less.after[a]
+                );
             }
         }
     }
@@ -207,7 +251,7 @@ fn a_second_edit_keeps_the_first_and_a_reset_resets_only_its_attribute() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 12, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(proptest_config(12))]
 
     /// Over material × attribute × target: asking for more never ends nearer the start than
     /// asking for less, a value a hair away lands on a neighbouring material, and an edit of an

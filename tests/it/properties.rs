@@ -23,16 +23,7 @@ use softpca::models::ModelSet;
 use std::path::Path;
 use std::sync::Arc;
 
-use crate::common::data_dir;
-
-fn config(cases: u32) -> ProptestConfig {
-    ProptestConfig {
-        cases,
-        // Shrinking an edit case re-runs edits; a short budget keeps a failure report quick.
-        max_shrink_iters: 64,
-        ..ProptestConfig::default()
-    }
-}
+use crate::common::{data_dir, proptest_config};
 
 /// A cell value: zero, the extremes an f32 table can hold, or an ordinary positive number.
 fn channel_value() -> impl Strategy<Value = f32> {
@@ -65,7 +56,7 @@ fn table_strategy() -> impl Strategy<Value = BrdfTable> {
 }
 
 proptest! {
-    #![proptest_config(config(64))]
+    #![proptest_config(proptest_config(64))]
 
     #[test]
     fn merl_encode_decode_is_the_identity(t in table_strategy()) {
@@ -105,7 +96,7 @@ fn dir(u: f64, v: f64) -> DVec3 {
 }
 
 proptest! {
-    #![proptest_config(config(64))]
+    #![proptest_config(proptest_config(64))]
 
     #[test]
     fn lookups_are_reciprocal_on_isotropic_tables(
@@ -158,7 +149,7 @@ fn edit_case() -> impl Strategy<Value = (usize, Vec<(usize, f64)>, f64)> {
 }
 
 proptest! {
-    #![proptest_config(config(10))]
+    #![proptest_config(proptest_config(10))]
 
     #[test]
     fn random_edits_are_valid_and_undo_is_exact((m, edits, hold) in edit_case()) {
@@ -218,7 +209,7 @@ fn tiny_set(names: &[&str], components: usize) -> ModelSet {
 }
 
 proptest! {
-    #![proptest_config(config(6))]
+    #![proptest_config(proptest_config(6))]
 
     #[test]
     fn model_sets_read_back_identical(
@@ -287,7 +278,7 @@ const PROJECTION_CASES: [(&str, BasisKind); 5] = [
 ];
 
 proptest! {
-    #![proptest_config(config(16))]
+    #![proptest_config(proptest_config(16))]
 
     #[test]
     fn projecting_a_reconstruction_returns_its_coefficients(

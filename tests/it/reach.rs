@@ -13,7 +13,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use crate::common::{edit_models as models, reference_table as table};
+use crate::common::{edit_models as models, proptest_config, reference_table as table};
 use brdf_core::{BrdfTable, Grid};
 use proptest::prelude::*;
 use softpca::attributes::Attribute;
@@ -63,7 +63,7 @@ fn assert_inside(m: &Models, start: &softpca::edit::EditState, out: &EditOutcome
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(proptest_config(48))]
 
     #[test]
     fn every_edit_lands_on_its_target_or_says_why(

@@ -1152,6 +1152,82 @@ mod real_backend {
         );
     }
 
+    /// The app's session on beige fabric, as a slider and a Ctrl+click use it: glossy set to
+    /// 0.38, then rough dragged to 0.27, keeps glossy where it was set (within the band a set
+    /// attribute is held in); resetting rough then moves rough back toward its loaded value
+    /// and leaves glossy's edit in place.
+    #[test]
+    fn a_second_edit_keeps_the_first_and_a_reset_resets_only_its_attribute() {
+        let Some(b) = open("beige-fabric") else {
+            return;
+        };
+        let (g, r) = (Attribute::Glossy, Attribute::Rough);
+        let band = softpca::edit::EditOptions::default().pin_band + 0.01;
+        let loaded = b.original_attributes();
+        let mut s = softpca_editor::session::Session::default();
+        s.original = Some(b.table());
+        s.backend = Some(b);
+        let hold = f64::from(softpca_editor::state::UiState::default().hold_weight);
+        let set = s.edit(g, 0.38, hold).expect("glossy").attributes[g.index()];
+        let second = s.edit(r, 0.27, hold).expect("rough").attributes;
+        assert!(
+            (second[g.index()] - set).abs() <= band,
+            "glossy {set:.3} → {:.3} when rough was edited",
+            second[g.index()]
+        );
+        assert!(
+            (second[r.index()] - loaded[r.index()]).abs() > 0.02,
+            "the rough edit moved rough"
+        );
+        s.reset_attribute(r, hold).expect("reset rough");
+        let after = s.attributes().expect("attributes");
+        assert!(
+            (after[g.index()] - set).abs() <= band,
+            "glossy {set:.3} → {:.3} when rough was reset",
+            after[g.index()]
+        );
+        let back = (after[r.index()] - second[r.index()]) / (loaded[r.index()] - second[r.index()]);
+        assert!(
+            back > 0.5,
+            "the reset took rough {:.3} → {:.3} (loaded {:.3})",
+            second[r.index()],
+            after[r.index()],
+            loaded[r.index()]
+        );
+    }
+
+    /// Blue acrylic made more matte through the app's session, each request from the loaded
+    /// material (undone in between): asking for more never reaches less than asking for less.
+    #[test]
+    fn a_bigger_request_never_reaches_less_than_a_smaller_one() {
+        let Some(b) = open("blue-acrylic") else {
+            return;
+        };
+        let a = Attribute::Matte;
+        let mut s = softpca_editor::session::Session::default();
+        s.original = Some(b.table());
+        s.backend = Some(b);
+        let hold = f64::from(softpca_editor::state::UiState::default().hold_weight);
+        let mut reached = Vec::new();
+        for k in 0..8 {
+            let target = 0.76 + 0.03 * f64::from(k);
+            let out = s.edit(a, target, hold).expect("edit");
+            reached.push((target, out.attributes[a.index()]));
+            eprintln!("matte {target:.2} → {:.3}", out.attributes[a.index()]);
+            assert!(s.undo(), "undo back to the loaded material");
+        }
+        for w in reached.windows(2) {
+            assert!(
+                w[1].1 >= w[0].1 - 0.01,
+                "matte {:.2} reached {:.3}, {:.2} reached {:.3}",
+                w[1].0,
+                w[1].1,
+                w[0].0,
+                w[0].1
+            );
+        }
+    }
+
     /// Beige fabric through the UI's trait: starts soft, "more glossy" raises glossy step by step
     /// and switches to the full basis (a recorded switch event), every table is valid, the slice
     /// views show the current point inside the active basis' exact hull section, and undoing

@@ -16,9 +16,10 @@ use super::outcome::{
     EditOutcome, EditRun, EditState, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
 };
 use super::path_cache::{PathKey, PathState};
+use super::reach::HoldEnd;
 use super::session::EditSession;
 use super::solver::{Control, NoMonitor, Polytope, StopReason, Vec5};
-use super::switching::CarriedOffset;
+use super::switching::{CarriedOffset, Hysteresis};
 use softpca_basis::basis::{BasisKind, Coefficients};
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use std::time::Instant;
@@ -176,6 +177,9 @@ impl EditSession {
             .map(|a| (after.attributes[a] - ev.attributes_before[a]).abs())
             .fold(0.0, f64::max);
         ev.attributes_after = after.attributes;
+        if self.state_breaks_look(&after, &[], hold).is_some() {
+            return Ok(None);
+        }
         alt.switch(ev, after);
         alt.stall_tried = true;
         alt.restarted = true;
@@ -290,20 +294,67 @@ impl EditSession {
         leg
     }
 
-    /// One step of the path to `level`: the hold phase from where the path stands, switching
-    /// basis at a specularity crossing (paper §5) or where the active basis cannot reach the
-    /// level and the other can (the reach switch); a path that cannot reach the level, or could
-    /// only by leaving the body colour's band, stops.
+    /// One step of the path to `level` ([`EditSession::step_once`]); a step that would not keep
+    /// the look stops at the farthest level in between whose step keeps it (bisected, the same
+    /// step taken to a nearer level), so that a request of that level lands where the stop does.
     fn step(
         &self,
         prev: &PathState,
         level: &[(usize, f64)],
         hold: &RunHold,
     ) -> Result<PathState, EditError> {
-        let mut st = prev.clone();
-        if st.stopped.is_some() {
-            return Ok(st);
+        if prev.stopped.is_some() {
+            return Ok(prev.clone());
         }
+        let (st, broken) = self.step_once(prev, level, hold)?;
+        let Some(mut limit) = broken else {
+            return Ok(st);
+        };
+        let at = |s: f64| -> Vec<(usize, f64)> {
+            level
+                .iter()
+                .zip(&prev.level)
+                .map(|(&(a, t), f)| (a, f + s * (t - f)))
+                .collect()
+        };
+        let (mut iterations, mut evaluations) = (st.iterations, st.evaluations);
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let mut best = None;
+        for _ in 0..LOOK_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            let (tried, broken) = self.step_once(prev, &at(mid), hold)?;
+            iterations += tried.iterations - prev.iterations;
+            evaluations += tried.evaluations - prev.evaluations;
+            match broken {
+                Some(l) => {
+                    hi = mid;
+                    limit = l;
+                }
+                None => {
+                    lo = mid;
+                    best = Some(tried);
+                }
+            }
+        }
+        let mut end = best.unwrap_or_else(|| prev.clone());
+        end.stopped = Some(limit);
+        end.iterations = iterations;
+        end.evaluations = evaluations;
+        Ok(end)
+    }
+
+    /// One step of the path to `level`: the hold phase from where the path stands, switching
+    /// basis at a specularity crossing (paper §5) or where the active basis cannot reach the
+    /// level and the other can (the reach switch); a path that cannot reach the level stops.
+    /// With what the step's end, or the switch it would need, does not keep of the look
+    /// ([`EditSession::look_broken`]).
+    fn step_once(
+        &self,
+        prev: &PathState,
+        level: &[(usize, f64)],
+        hold: &RunHold,
+    ) -> Result<(PathState, Option<ReachLimit>), EditError> {
+        let mut st = prev.clone();
         let o = &self.ctx.options;
         for _ in 0..=o.max_switches + 1 {
             let leg = self.step_leg((st.basis, &st.coefficients, st.carry), level, hold);
@@ -327,56 +378,106 @@ impl EditSession {
             let end = self.hold_phase(&leg, &hull, leg.x0, level, &st.multipliers, &mut monitor)?;
             st.iterations += end.iterations;
             st.evaluations += end.evaluations;
-            if let Some((p, c)) = end.crossed {
-                let (ev, after) = self.threshold_switch(
-                    &leg,
-                    &eff,
-                    &p,
-                    &c,
-                    &mut st.path,
-                    &mut st.svm_disagreements,
-                );
-                st.switch(ev, after);
-                continue;
-            }
-            let mut x = end.x;
-            let gap = Self::target_gap(&leg, &x, level);
-            if gap > o.reach_tolerance {
-                if can_switch && !st.stall_tried {
-                    st.stall_tried = true;
-                    if !st.tried.contains(&st.basis.other()) {
-                        st.tried.push(st.basis.other());
-                    }
-                    if let Some((ev, after)) =
-                        self.stall_switch(&leg, &x, gap, level, hold, st.path.len())
-                    {
-                        self.record(&leg, &x, &mut st.path, &mut st.svm_disagreements);
-                        st.switch(ev, after);
-                        continue;
+            let (x, broken) = match end.crossed {
+                Some((p, c)) => {
+                    match self.at_crossing(&mut st, &leg, &eff, (&p, &c), level, hold) {
+                        None => continue,
+                        Some(limit) => (leg.x0, Some(limit)),
                     }
                 }
-                st.stopped = Some(if end.stop == Some(StopReason::MaxIters) {
-                    ReachLimit::Iterations
-                } else if hull.max_violation(&x) > -ON_FACET {
-                    ReachLimit::HullBoundary
-                } else {
-                    ReachLimit::NetworkRange
-                });
-            }
-            if let Some((xb, limit)) =
-                self.look_limit(&leg, &hull, hold, &st.level, level, &st.multipliers, &x)?
-            {
-                x = xb;
-                st.stopped = Some(limit);
-            }
+                None => match self.at_step_end(&mut st, &leg, &hull, &end, level, hold) {
+                    None => continue,
+                    Some(x) => (x, self.look_broken(&leg, hold, &x)),
+                },
+            };
             st.stop = end.stop.unwrap_or(StopReason::Converged);
             st.multipliers = end.multipliers;
             st.coefficients = leg.coefficients(&x);
             st.level = level.iter().map(|&(_, v)| v).collect();
             self.record(&leg, &x, &mut st.path, &mut st.svm_disagreements);
-            return Ok(st);
+            return Ok((st, broken));
         }
-        Ok(st)
+        Ok((st, None))
+    }
+
+    /// The hold phase of `leg` crossed the frontier between the iterates `pc`: switch basis at
+    /// the crossing (`None`: the path goes on in the other basis) when the material there, in
+    /// both bases, keeps the look; otherwise what it breaks.
+    fn at_crossing(
+        &self,
+        st: &mut PathState,
+        leg: &Leg<'_>,
+        eff: &Hysteresis,
+        pc: (&Vec5, &Vec5),
+        level: &[(usize, f64)],
+        hold: &RunHold,
+    ) -> Option<ReachLimit> {
+        let xc = Self::crossing_point(leg, eff, pc.0, pc.1);
+        let (ev, after) = self.switch_at(leg, &xc, SwitchReason::Threshold, st.path.len());
+        let broken = self
+            .look_broken(leg, hold, &xc)
+            .or_else(|| self.state_breaks_look(&after, level, hold));
+        if broken.is_none() {
+            self.record(leg, &xc, &mut st.path, &mut st.svm_disagreements);
+            st.switch(ev, after);
+        }
+        broken
+    }
+
+    /// The hold phase of `leg` ended at `end` without crossing the frontier: where it falls
+    /// short of the level, the reach switch (`None`: the path goes on in the other basis) or a
+    /// stop saying why, never behind where the step started. `Some(x)`: the step ends at `x`.
+    fn at_step_end(
+        &self,
+        st: &mut PathState,
+        leg: &Leg<'_>,
+        hull: &Polytope,
+        end: &HoldEnd,
+        level: &[(usize, f64)],
+        hold: &RunHold,
+    ) -> Option<Vec5> {
+        let o = &self.ctx.options;
+        let gap = Self::target_gap(leg, &end.x, level);
+        if gap <= o.reach_tolerance {
+            return Some(end.x);
+        }
+        if st.switches.len() < o.max_switches && !st.stall_tried {
+            st.stall_tried = true;
+            if !st.tried.contains(&st.basis.other()) {
+                st.tried.push(st.basis.other());
+            }
+            if let Some((ev, after)) =
+                self.stall_switch(leg, &end.x, gap, level, hold, st.path.len())
+            {
+                self.record(leg, &end.x, &mut st.path, &mut st.svm_disagreements);
+                st.switch(ev, after);
+                return None;
+            }
+        }
+        st.stopped = Some(if end.stop == Some(StopReason::MaxIters) {
+            ReachLimit::Iterations
+        } else if hull.max_violation(&end.x) > -ON_FACET {
+            ReachLimit::HullBoundary
+        } else {
+            ReachLimit::NetworkRange
+        });
+        Some(if gap > Self::target_gap(leg, &leg.x0, level) {
+            leg.x0
+        } else {
+            end.x
+        })
+    }
+
+    /// What the run keeps that the state `after` (where a switch would land) does not, at the
+    /// start of its step to `level` ([`EditSession::look_broken`]).
+    fn state_breaks_look(
+        &self,
+        after: &EditState,
+        level: &[(usize, f64)],
+        hold: &RunHold,
+    ) -> Option<ReachLimit> {
+        let leg = self.step_leg((after.basis, &after.coefficients, after.carry), level, hold);
+        self.look_broken(&leg, hold, &leg.x0)
     }
 
     /// What the run keeps that `x` of `leg` does not: the body colour outside its band, or a
@@ -402,49 +503,6 @@ impl EditSession {
             .map(|a| ReachLimit::Pinned(Attribute::ALL[a]))
     }
 
-    /// Where the step of `leg` from the level `from` to `level` ended at `x` without keeping
-    /// the look ([`EditSession::look_broken`]): the end of the step to the farthest level in
-    /// between that keeps it (bisected) and what it keeps; `None` when `x` keeps it.
-    #[allow(clippy::too_many_arguments)]
-    fn look_limit(
-        &self,
-        leg: &Leg<'_>,
-        hull: &Polytope,
-        hold: &RunHold,
-        from: &[f64],
-        level: &[(usize, f64)],
-        warm: &[f64],
-        x: &Vec5,
-    ) -> Result<Option<(Vec5, ReachLimit)>, EditError> {
-        let Some(mut limit) = self.look_broken(leg, hold, x) else {
-            return Ok(None);
-        };
-        let at = |s: f64| -> Vec<(usize, f64)> {
-            level
-                .iter()
-                .zip(from)
-                .map(|(&(a, t), f)| (a, f + s * (t - f)))
-                .collect()
-        };
-        let (mut lo, mut hi) = (0.0, 1.0);
-        let mut best = leg.x0;
-        for _ in 0..LOOK_BISECTIONS {
-            let mid = 0.5 * (lo + hi);
-            let end = self.hold_phase(leg, hull, leg.x0, &at(mid), warm, &mut NoMonitor)?;
-            match self.look_broken(leg, hold, &end.x) {
-                Some(l) => {
-                    hi = mid;
-                    limit = l;
-                }
-                None => {
-                    lo = mid;
-                    best = end.x;
-                }
-            }
-        }
-        Ok(Some((best, limit)))
-    }
-
     /// The reach switch (see [`SwitchReason::Stall`]): the step of `leg` ended at `x`, `gap`
     /// short of its level. Navigate that point to the other basis and take the same step there;
     /// switch when it reaches the level, or ends at least `stall_gain` closer.
@@ -462,6 +520,9 @@ impl EditSession {
             return None;
         }
         let (ev, after) = self.switch_at(leg, x, SwitchReason::Stall, path_index);
+        if self.state_breaks_look(&after, level, hold).is_some() {
+            return None;
+        }
         let trial = self.step_leg((after.basis, &after.coefficients, after.carry), level, hold);
         let hull = self.ctx.models.data[after.basis]
             .hull

@@ -34,23 +34,13 @@ pub(super) struct HoldEnd {
 }
 
 impl EditSession {
-    /// The specularity crossed the effective threshold between `prev` and `cur` of `leg`:
-    /// bisect the crossing on the segment, record it and switch there.
-    pub(super) fn threshold_switch(
-        &self,
-        leg: &Leg<'_>,
-        eff: &Hysteresis,
-        prev: &Vec5,
-        cur: &Vec5,
-        path: &mut Vec<PathPoint>,
-        svm_disagreements: &mut usize,
-    ) -> (SwitchEvent, EditState) {
+    /// The point where the specularity crosses the effective threshold between `prev` and `cur`
+    /// of `leg` (bisected on the segment).
+    pub(super) fn crossing_point(leg: &Leg<'_>, eff: &Hysteresis, prev: &Vec5, cur: &Vec5) -> Vec5 {
         let level = eff.threshold(leg.basis);
         let lerp = |t: f64| -> Vec5 { std::array::from_fn(|i| prev[i] + t * (cur[i] - prev[i])) };
         let t = bisect(|t| leg.point(&lerp(t)).spec, level, 1e-9, 60);
-        let xc = lerp(t);
-        self.record(leg, &xc, path, svm_disagreements);
-        self.switch_at(leg, &xc, SwitchReason::Threshold, path.len() - 1)
+        lerp(t)
     }
 
     /// Record an accepted iterate of `leg` (both spaces, specularity, SVM verdict).
