@@ -12,6 +12,22 @@ use softpca_basis::mapping::LOG_EPS;
 use softpca_basis::specularity::most_significant_direction;
 use softpca_basis::testutil::{as_refs, synthetic_set};
 
+/// `grad` agrees with the central differences of `f` at `x` (step 1e-6, relative 1e-4).
+fn assert_gradient(f: impl Fn(&Vec5) -> f64, x: &Vec5, grad: &Vec5, what: &str) {
+    let h = 1e-6;
+    for j in 0..NUM_COORDS {
+        let (mut xp, mut xm) = (*x, *x);
+        xp[j] += h;
+        xm[j] -= h;
+        let fd = (f(&xp) - f(&xm)) / (2.0 * h);
+        assert!(
+            (fd - grad[j]).abs() < 1e-4 * (1.0 + fd.abs()),
+            "{what} d{j}: fd {fd} vs {}",
+            grad[j]
+        );
+    }
+}
+
 fn box_hull(points: &[Vec5], margin: f64) -> Polytope {
     let mut a = Vec::new();
     let mut b = Vec::new();
@@ -197,54 +213,16 @@ fn objective_gradient_matches_finite_differences_including_the_carried_offset() 
             ] {
                 let mut g = [0.0; NUM_COORDS];
                 let _ = leg.eval(&x, &mut g);
-                for j in 0..NUM_COORDS {
-                    let h = 1e-6;
-                    let mut xp = x;
-                    let mut xm = x;
-                    xp[j] += h;
-                    xm[j] -= h;
-                    let mut tmp = [0.0; NUM_COORDS];
-                    let fd = (leg.eval(&xp, &mut tmp) - leg.eval(&xm, &mut tmp)) / (2.0 * h);
-                    assert!(
-                        (fd - g[j]).abs() < 1e-4 * (1.0 + fd.abs()),
-                        "material {i} {basis} {:?} d{j}: fd {fd} vs {}",
-                        leg.goal,
-                        g[j]
-                    );
-                }
+                let f = |x: &Vec5| leg.eval(x, &mut [0.0; NUM_COORDS]);
+                assert_gradient(f, &x, &g, &format!("material {i} {basis} {:?}", leg.goal));
             }
             let leg = reach_leg;
             // Body lightness gradient too.
             let body = |x: &Vec5| leg.body_lightness(&leg.point(x)).unwrap();
-            let b = body(&x);
-            for j in 0..NUM_COORDS {
-                let h = 1e-6;
-                let mut xp = x;
-                let mut xm = x;
-                xp[j] += h;
-                xm[j] -= h;
-                let fd = (body(&xp).log_y - body(&xm).log_y) / (2.0 * h);
-                assert!(
-                    (fd - b.grad[j]).abs() < 1e-4 * (1.0 + fd.abs()),
-                    "body d{j}: {fd} vs {}",
-                    b.grad[j]
-                );
-            }
+            assert_gradient(|x| body(x).log_y, &x, &body(&x).grad, "body");
             // Specularity gradient too.
-            let p = leg.point(&x);
-            for j in 0..NUM_COORDS {
-                let h = 1e-6;
-                let mut xp = x;
-                let mut xm = x;
-                xp[j] += h;
-                xm[j] -= h;
-                let fd = (leg.point(&xp).spec - leg.point(&xm).spec) / (2.0 * h);
-                assert!(
-                    (fd - p.dspec[j]).abs() < 1e-4 * (1.0 + fd.abs()),
-                    "spec d{j}: {fd} vs {}",
-                    p.dspec[j]
-                );
-            }
+            let spec = |x: &Vec5| leg.point(x).spec;
+            assert_gradient(spec, &x, &leg.point(&x).dspec, "spec");
         }
     }
 }
