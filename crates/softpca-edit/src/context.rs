@@ -4,13 +4,16 @@
 //! [`crate::session`] both import this file; it imports neither.
 
 use crate::body::BodyRows;
+use crate::energy::{AlbedoQuadrature, AlbedoReport};
 use crate::error::EditError;
 use crate::linear_nav::LinearNav;
 use crate::models::EditModels;
 use crate::options::EditOptions;
 use brdf_core::BrdfTable;
 use rayon::prelude::*;
-use softpca_basis::basis::{Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS, PerBasis};
+use softpca_basis::basis::{
+    Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS, PerBasis, ResidualSpan,
+};
 use std::sync::Arc;
 
 /// The parts of a session an edit's legs read.
@@ -71,13 +74,12 @@ impl Anchor {
     }
 }
 
-/// A basis' per-row arrays and one material's residual at the quadrature cells the original
-/// holds valid and the basis stores (structure of arrays, so the check streams like the
-/// reconstruction does).
+/// A basis' per-row arrays and one material's residual at every cell of the albedo
+/// quadrature, in the quadrature's order (structure of arrays, so the check streams like the
+/// reconstruction does). A cell the basis does not store or the original holds invalid has all
+/// arrays 0 there, so its value is exactly 0 and it adds nothing, as an invalid cell does.
 #[derive(Clone, Debug)]
 pub(crate) struct QuadSubset {
-    /// Index into the quadrature's cells.
-    pub(crate) at: Vec<u32>,
     pub(crate) off: Vec<f32>,
     pub(crate) inv_cos: Vec<f32>,
     pub(crate) pcs: [Vec<f32>; NUM_COORDS],
@@ -94,63 +96,58 @@ impl QuadSubset {
     ) -> Self {
         let arrays = basis.row_arrays();
         let n = basis.row_count();
+        let len = rows.len();
         let mut q = QuadSubset {
-            at: Vec::new(),
-            off: Vec::new(),
-            inv_cos: Vec::new(),
-            pcs: std::array::from_fn(|_| Vec::new()),
-            res: std::array::from_fn(|_| Vec::new()),
+            off: vec![0.0; len],
+            inv_cos: vec![0.0; len],
+            pcs: std::array::from_fn(|_| vec![0.0; len]),
+            res: std::array::from_fn(|_| vec![0.0; len]),
         };
         for (i, (&r, &f)) in rows.iter().zip(cells).enumerate() {
             if r == softpca_basis::basis::ROW_NONE || original.cell_rgb(f as usize).is_none() {
                 continue;
             }
             let r = r as usize;
-            q.at.push(i as u32);
-            q.off.push(arrays.offset[r]);
-            q.inv_cos.push(arrays.inv_cos[r]);
+            q.off[i] = arrays.offset[r];
+            q.inv_cos[i] = arrays.inv_cos[r];
             for k in 0..NUM_COORDS {
-                q.pcs[k].push(arrays.pcs[k][r]);
+                q.pcs[k][i] = arrays.pcs[k][r];
             }
             for c in 0..3 {
-                q.res[c].push(residual.values[c * n + r]);
+                q.res[c][i] = residual.values[c * n + r];
             }
         }
         q
     }
 
-    /// Values at every quadrature cell (−1 where invalid), with the arithmetic of
-    /// [`Basis::value_with_residual_at_row`] (the same bits).
-    pub(crate) fn values(&self, a: &[[f32; 3]; NUM_COORDS], w: f32, cells: usize) -> Vec<[f32; 3]> {
+    /// The albedo of the reconstruction with coefficients `a` and residual weight `w` at the
+    /// quadrature's incident angles: the values at every quadrature cell with the arithmetic of
+    /// [`Basis::value_with_residual_at_row`] (the same bits), summed by `quadrature`.
+    pub(crate) fn albedo(
+        &self,
+        a: &[[f32; 3]; NUM_COORDS],
+        w: f32,
+        quadrature: &AlbedoQuadrature,
+    ) -> AlbedoReport {
         const CHUNK: usize = 16 * 1024;
-        let n = self.at.len();
-        let mut per_channel = [vec![0f32; n], vec![0f32; n], vec![0f32; n]];
-        // (channel, chunk) tasks; each is a straight loop the compiler vectorises.
-        let mut tasks = Vec::new();
-        for (ch, v) in per_channel.iter_mut().enumerate() {
-            for (c, out) in v.chunks_mut(CHUNK).enumerate() {
-                tasks.push((ch, c * CHUNK, out));
-            }
-        }
-        tasks.into_par_iter().for_each(|(ch, lo, out)| {
-            let len = out.len();
-            let off = &self.off[lo..lo + len];
-            let ic = &self.inv_cos[lo..lo + len];
-            let res = &self.res[ch][lo..lo + len];
-            let [q0, q1, q2, q3, q4] = std::array::from_fn(|k| &self.pcs[k][lo..lo + len]);
-            let a_ch = a.map(|ak| ak[ch]);
-            for j in 0..len {
-                let q = [q0[j], q1[j], q2[j], q3[j], q4[j]];
-                out[j] = softpca_basis::basis::residual_channel_value(
-                    off[j], w, res[j], &a_ch, &q, ic[j],
-                );
-            }
-        });
-        let mut out = vec![[-1.0f32; 3]; cells];
-        let vals = (0..n).map(|j| [per_channel[0][j], per_channel[1][j], per_channel[2][j]]);
-        for (&i, v) in self.at.iter().zip(vals) {
-            out[i as usize] = v;
-        }
-        out
+        let n = self.off.len();
+        let [mut r, mut g, mut b] = [vec![0f32; n], vec![0f32; n], vec![0f32; n]];
+        r.par_chunks_mut(CHUNK)
+            .zip(g.par_chunks_mut(CHUNK))
+            .zip(b.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, ((r, g), b))| {
+                let (lo, hi) = (c * CHUNK, c * CHUNK + r.len());
+                ResidualSpan {
+                    off: &self.off[lo..hi],
+                    weight: w,
+                    res: std::array::from_fn(|ch| &self.res[ch][lo..hi]),
+                    a,
+                    q: std::array::from_fn(|k| &self.pcs[k][lo..hi]),
+                    inv_c: &self.inv_cos[lo..hi],
+                }
+                .write([r, g, b]);
+            });
+        quadrature.albedo_of_channels([&r, &g, &b])
     }
 }

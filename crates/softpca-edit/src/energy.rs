@@ -181,24 +181,50 @@ impl AlbedoQuadrature {
         let albedo = self
             .samples
             .iter()
-            .map(|s| {
-                let mut a = [0.0f64; 3];
-                for &(i, w) in s {
-                    let v = values[i as usize];
-                    for c in 0..3 {
-                        if v[c] > 0.0 {
-                            a[c] += w * v[c] as f64;
-                        }
-                    }
-                }
-                a
-            })
+            .map(|s| angle_sum(s, |i| values[i]))
             .collect();
         AlbedoReport {
             incident_deg: self.incident_deg.clone(),
             albedo,
         }
     }
+
+    /// As [`AlbedoQuadrature::albedo_of_cells`] with the values one slice per channel (the same
+    /// sums, the same bits), the angles summed in parallel.
+    ///
+    /// # Panics
+    /// If a channel is not as long as [`AlbedoQuadrature::cells`].
+    pub fn albedo_of_channels(&self, channels: [&[f32]; 3]) -> AlbedoReport {
+        use rayon::prelude::*;
+        assert!(
+            channels.iter().all(|c| c.len() == self.cells.len()),
+            "one value per quadrature cell"
+        );
+        let albedo = self
+            .samples
+            .par_iter()
+            .map(|s| angle_sum(s, |i| [channels[0][i], channels[1][i], channels[2][i]]))
+            .collect();
+        AlbedoReport {
+            incident_deg: self.incident_deg.clone(),
+            albedo,
+        }
+    }
+}
+
+/// `Σ w·v(i)` per channel over one angle's samples, positive values only (invalid cells are
+/// negative).
+fn angle_sum(samples: &[(u32, f64)], value: impl Fn(usize) -> [f32; 3]) -> [f64; 3] {
+    let mut a = [0.0f64; 3];
+    for &(i, w) in samples {
+        let v = value(i as usize);
+        for c in 0..3 {
+            if v[c] > 0.0 {
+                a[c] += w * v[c] as f64;
+            }
+        }
+    }
+    a
 }
 
 /// What [`enforce_energy`] did.
@@ -261,6 +287,24 @@ pub fn scale_table(table: &mut BrdfTable, s: f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The per-channel sums are the interleaved ones, bit for bit (invalid cells skipped).
+    #[test]
+    fn channel_sums_are_the_cell_sums() {
+        let q = AlbedoQuadrature::for_grid(Grid::COARSE);
+        let n = q.cells().len();
+        let values: Vec<[f32; 3]> = (0..n)
+            .map(|i| {
+                let v = ((i * 2654435761) % 1000) as f32 / 500.0 - 0.2;
+                [v, 0.5 * v, if i % 7 == 0 { -1.0 } else { v * v }]
+            })
+            .collect();
+        let ch: [Vec<f32>; 3] = std::array::from_fn(|c| values.iter().map(|v| v[c]).collect());
+        let a = q.albedo_of_cells(&values);
+        let b = q.albedo_of_channels([&ch[0], &ch[1], &ch[2]]);
+        assert_eq!(a, b);
+        assert!(a.max() > 0.0);
+    }
 
     #[test]
     fn lambertian_albedo_is_its_rho() {

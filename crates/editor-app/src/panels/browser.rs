@@ -45,59 +45,85 @@ pub fn browser(
     ui.add(egui::TextEdit::singleline(filter).hint_text("filter by name"))
         .on_hover_text("Show only materials whose name contains this text");
     ui.separator();
-    let f = filter.to_lowercase();
+    let rows = entries(reference, &filter.to_lowercase());
+    // Only the rows in view are laid out (a hundred buttons a frame were a tenth of the UI's
+    // time while a slider is dragged).
+    let row_h = ui.spacing().interact_size.y;
     egui::ScrollArea::vertical()
         .auto_shrink([false, false])
-        .show(ui, |ui| {
-            ui.label(egui::RichText::new("built-in analytic").small().weak());
-            for (name, _) in analytic_materials() {
-                if !f.is_empty() && !name.contains(&f) {
-                    continue;
-                }
-                let src = MaterialSource::Analytic(name.to_string());
-                let sel = current == Some(&src);
-                let (label, tip) = entry_label(name, has_edits(&src), true);
-                if ui
-                    .add_enabled(!busy, egui::Button::selectable(sel, label))
-                    .on_hover_text(format!("A simple built-in material (Blinn-Phong). {tip}"))
-                    .clicked()
-                {
-                    actions.push(Action::Load(src));
-                }
-            }
-            ui.label(
-                egui::RichText::new("MERL reference (neural BRDF)")
-                    .small()
-                    .weak(),
-            );
-            match reference {
-                Ok(names) => {
-                    for name in names {
-                        if !f.is_empty() && !name.to_lowercase().contains(&f) {
-                            continue;
-                        }
-                        let src = MaterialSource::Reference(name.clone());
-                        let sel = current == Some(&src);
-                        let (label, tip) = entry_label(name, has_edits(&src), is_cached(&src));
+        .show_rows(ui, row_h, rows.len(), |ui, range| {
+            for row in &rows[range] {
+                match row {
+                    Row::Heading(text) => {
+                        ui.allocate_ui_with_layout(
+                            egui::vec2(ui.available_width(), row_h),
+                            egui::Layout::left_to_right(egui::Align::Center),
+                            |ui| ui.label(egui::RichText::new(*text).small().weak()),
+                        );
+                    }
+                    Row::Material { src, name } => {
+                        let sel = current == Some(src);
+                        let analytic = matches!(src, MaterialSource::Analytic(_));
+                        let ready = analytic || is_cached(src);
+                        let (label, tip) = entry_label(name, has_edits(src), ready);
+                        let kind = if analytic {
+                            "A simple built-in material (Blinn-Phong)."
+                        } else {
+                            "A measured MERL material."
+                        };
                         if ui
                             .add_enabled(!busy, egui::Button::selectable(sel, label))
-                            .on_hover_text(format!("A measured MERL material. {tip}"))
+                            .on_hover_text(format!("{kind} {tip}"))
                             .clicked()
                         {
-                            actions.push(Action::Load(src));
+                            actions.push(Action::Load(src.clone()));
                         }
                     }
-                }
-                Err(why) => {
-                    ui.label(
-                        egui::RichText::new(why)
-                            .small()
-                            .color(egui::Color32::from_rgb(230, 160, 60)),
-                    );
+                    Row::Note(why) => {
+                        ui.label(
+                            egui::RichText::new(*why)
+                                .small()
+                                .color(egui::Color32::from_rgb(230, 160, 60)),
+                        );
+                    }
                 }
             }
         });
     actions
+}
+
+/// One row of the browser's list.
+enum Row<'a> {
+    /// A group's title.
+    Heading(&'static str),
+    /// A material to open.
+    Material { src: MaterialSource, name: &'a str },
+    /// Why a group is empty.
+    Note(&'a str),
+}
+
+/// The list's rows: the analytic materials, then the reference ones, those whose name contains
+/// `filter` (lower case).
+fn entries<'a>(reference: &'a Result<Vec<String>, String>, filter: &str) -> Vec<Row<'a>> {
+    let keep = |name: &str| filter.is_empty() || name.to_lowercase().contains(filter);
+    let mut rows = vec![Row::Heading("built-in analytic")];
+    for (name, _) in analytic_materials() {
+        if keep(name) {
+            rows.push(Row::Material {
+                src: MaterialSource::Analytic(name.to_string()),
+                name,
+            });
+        }
+    }
+    rows.push(Row::Heading("MERL reference (neural BRDF)"));
+    match reference {
+        Ok(names) => rows.extend(names.iter().filter(|n| keep(n)).map(|name| Row::Material {
+            src: MaterialSource::Reference(name.clone()),
+            name,
+        })),
+        Err(why) => rows.push(Row::Note(why)),
+    }
+    rows
 }
 
 /// A browser entry's label and tooltip: edited materials are marked; the tooltip says whether

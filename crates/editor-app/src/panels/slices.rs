@@ -225,6 +225,20 @@ pub struct SliceViews {
     slices: PerBasis<Option<Slice>>,
     textures: PerBasis<Option<egui::TextureHandle>>,
     dimmed: PerBasis<bool>,
+    /// The slice was recomputed since its texture was last drawn.
+    image_stale: PerBasis<bool>,
+}
+
+/// What [`SliceViews::refresh`] did with one view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refresh {
+    /// The slice already showed what was asked.
+    Current,
+    /// The slice was recomputed.
+    Computed,
+    /// Only the point moved and recomputing was not allowed this frame: the slice through the
+    /// point before stays on screen (the current point is drawn where it is now).
+    Deferred,
 }
 
 impl SliceViews {
@@ -233,7 +247,71 @@ impl SliceViews {
         self.slices[basis].as_ref()
     }
 
-    /// Draw one view of `side` points; returns a pick action on click.
+    /// Bring both slices up to date for `attribute` over `axes`. The slice of the basis in use
+    /// is always recomputed when stale; the other one, when only its point moved (a drag), is
+    /// recomputed on a frame where the first one did not need it, so a dragged slider pays for
+    /// one slice a frame and the other catches up when the drag pauses. Returns what happened
+    /// to each (a deferred one asks for another frame).
+    pub fn refresh(
+        &mut self,
+        ctx: &egui::Context,
+        backend: &dyn EditBackend,
+        attribute: Attribute,
+        axes: [usize; 2],
+    ) -> PerBasis<Refresh> {
+        let active = backend.active_basis();
+        let mut out = PerBasis::new(Refresh::Current, Refresh::Current);
+        out[active] = self.refresh_one(backend, active, attribute, axes, true);
+        let other = active.other();
+        out[other] = self.refresh_one(
+            backend,
+            other,
+            attribute,
+            axes,
+            out[active] != Refresh::Computed,
+        );
+        if out[other] == Refresh::Deferred {
+            ctx.request_repaint();
+        }
+        out
+    }
+
+    fn refresh_one(
+        &mut self,
+        backend: &dyn EditBackend,
+        basis: BasisKind,
+        attribute: Attribute,
+        axes: [usize; 2],
+        may_compute: bool,
+    ) -> Refresh {
+        let through = backend.point(basis);
+        let Some(old) = &self.slices[basis] else {
+            return self.compute(backend, basis, attribute, axes);
+        };
+        if old.matches(basis, attribute, axes, &through) {
+            return Refresh::Current;
+        }
+        let only_moved = old.basis == basis && old.attribute == attribute && old.axes == axes;
+        if only_moved && !may_compute {
+            return Refresh::Deferred;
+        }
+        self.compute(backend, basis, attribute, axes)
+    }
+
+    fn compute(
+        &mut self,
+        backend: &dyn EditBackend,
+        basis: BasisKind,
+        attribute: Attribute,
+        axes: [usize; 2],
+    ) -> Refresh {
+        self.slices[basis] = Some(Slice::compute(backend, basis, attribute, axes));
+        self.image_stale[basis] = true;
+        Refresh::Computed
+    }
+
+    /// Draw one view of `side` points (as [`SliceViews::refresh`] left it); returns a pick
+    /// action on click.
     pub fn view(
         &mut self,
         ui: &mut egui::Ui,
@@ -245,14 +323,9 @@ impl SliceViews {
     ) -> Option<Action> {
         let through = backend.point(basis);
         let dimmed = backend.active_basis() != basis;
-        let stale = !self.slices[basis]
-            .as_ref()
-            .is_some_and(|s| s.matches(basis, attribute, axes, &through));
-        if stale {
-            self.slices[basis] = Some(Slice::compute(backend, basis, attribute, axes));
-        }
         let slice = self.slices[basis].as_ref()?;
-        if stale || self.dimmed[basis] != dimmed || self.textures[basis].is_none() {
+        if self.image_stale[basis] || self.dimmed[basis] != dimmed || self.textures[basis].is_none()
+        {
             let img = slice.image(dimmed);
             match &mut self.textures[basis] {
                 Some(t) => t.set(img, egui::TextureOptions::NEAREST),
@@ -265,6 +338,7 @@ impl SliceViews {
                 }
             }
             self.dimmed[basis] = dimmed;
+            self.image_stale[basis] = false;
         }
         // Caption above, tick labels left and below: all outside the clickable image.
         let title = format!(
@@ -545,6 +619,7 @@ pub fn slice_section(
         return actions;
     };
     let axes = s.slice_axes;
+    views.refresh(ui.ctx(), backend, attribute, axes);
     ui.horizontal_top(|ui| {
         for basis in BasisKind::BOTH {
             ui.vertical(|ui| {
@@ -599,6 +674,56 @@ mod tests {
         assert!(!s.inside[0]);
         let img = s.image(false);
         assert!(img.pixels.contains(&Color32::WHITE), "hull outline drawn");
+    }
+
+    /// While the point moves every frame, the slice in use follows it and the other one waits
+    /// for a frame without a move (asking for that frame); a new attribute recomputes both.
+    #[test]
+    fn the_unused_slice_catches_up_when_the_point_stops() {
+        let t = Arc::new(BrdfTable::constant(
+            Grid::new(4, 4, 8).expect("grid"),
+            [0.1; 3],
+            None,
+        ));
+        let mut b = FakeBackend::new(t);
+        let ctx = egui::Context::default();
+        let mut views = SliceViews::default();
+        let (attr, axes) = (Attribute::Glossy, [0, 1]);
+        let both = |r: PerBasis<Refresh>| [r[BasisKind::Full], r[BasisKind::Soft]];
+        let got = views.refresh(&ctx, &b, attr, axes);
+        assert_eq!(both(got), [Refresh::Computed; 2], "first frame: both drawn");
+        assert_eq!(
+            both(views.refresh(&ctx, &b, attr, axes)),
+            [Refresh::Current; 2]
+        );
+        for _ in 0..3 {
+            let _ = ctx.run_ui(egui::RawInput::default(), |_| {});
+        }
+        assert!(!ctx.has_requested_repaint(), "nothing deferred yet");
+        let before = b.point(BasisKind::Full);
+        b.edit(Attribute::Glossy, 0.9, 0.0).expect("edit");
+        let active = b.active_basis();
+        let other = active.other();
+        assert_ne!(b.point(active), before, "the edit moves the point");
+        let got = views.refresh(&ctx, &b, attr, axes);
+        assert_eq!(got[active], Refresh::Computed);
+        assert_eq!(got[other], Refresh::Deferred);
+        assert_eq!(views.slice(other).map(|s| s.through), Some(before));
+        assert!(
+            ctx.has_requested_repaint(),
+            "a deferred slice asks for a frame"
+        );
+        let got = views.refresh(&ctx, &b, attr, axes);
+        assert_eq!(got[active], Refresh::Current);
+        assert_eq!(got[other], Refresh::Computed);
+        assert_eq!(views.slice(other).map(|s| s.through), Some(b.point(other)));
+        b.edit(Attribute::Glossy, 0.2, 0.0).expect("edit");
+        let got = views.refresh(&ctx, &b, Attribute::Metallic, axes);
+        assert_eq!(
+            both(got),
+            [Refresh::Computed; 2],
+            "a new attribute: both at once"
+        );
     }
 
     #[test]

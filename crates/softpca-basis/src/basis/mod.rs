@@ -62,4 +62,4 @@ pub use model::{Basis, BasisArrays, ROW_NONE, RowArrays};
 #[cfg(feature = "train")]
 pub use params::ParamGuard;
 pub use params::{BasisParams, BasisValidParams};
-pub use reconstruct::{LogResidual, residual_channel_value};
+pub use reconstruct::{LogResidual, ResidualSpan, residual_channel_value};

@@ -357,15 +357,105 @@ fn reconstruct_span_residual(
     weight: f32,
     out: [&mut [MaybeUninit<f32>]; 3],
 ) {
-    for (ch, o) in out.into_iter().enumerate() {
-        let a_ch = a.map(|ak| ak[ch]);
-        for i in 0..off.len() {
-            let qi = [q[0][i], q[1][i], q[2][i], q[3][i], q[4][i]];
-            o[i] = MaybeUninit::new(residual_channel_value(
-                off[i], weight, res[ch][i], &a_ch, &qi, inv_c[i],
-            ));
+    let span = ResidualSpan {
+        off,
+        weight,
+        res,
+        a,
+        q,
+        inv_c,
+    };
+    span.write_with(Isa::detect(), out);
+}
+
+/// The reconstruction with residual over a run of rows, in structure-of-arrays form (every
+/// slice as long as `off`): what [`residual_channel_value`] gives row by row and channel by
+/// channel, the same bits, computed as wide as the CPU allows.
+#[derive(Clone, Copy, Debug)]
+pub struct ResidualSpan<'a> {
+    /// The basis offset per row.
+    pub off: &'a [f32],
+    /// Weight of the residual.
+    pub weight: f32,
+    /// The residual per channel and row.
+    pub res: [&'a [f32]; 3],
+    /// The coefficients (`a[k][channel]`).
+    pub a: &'a [[f32; 3]; NUM_COORDS],
+    /// The basis' first five components per row.
+    pub q: [&'a [f32]; NUM_COORDS],
+    /// `1/c` (the inverse cosine weight) per row.
+    pub inv_c: &'a [f32],
+}
+
+impl ResidualSpan<'_> {
+    /// The values, one slice per channel (each as long as `off`).
+    ///
+    /// # Panics
+    /// If a slice is shorter than `off` or an output is not as long as it.
+    pub fn write(&self, out: [&mut [f32]; 3]) {
+        // SAFETY: `f32` and `MaybeUninit<f32>` have the same layout; every element is written.
+        let out = out.map(|o| unsafe { &mut *(o as *mut [f32] as *mut [MaybeUninit<f32>]) });
+        self.write_with(Isa::detect(), out)
+    }
+
+    fn write_with(&self, isa: Isa, out: [&mut [MaybeUninit<f32>]; 3]) {
+        let n = self.off.len();
+        assert!(
+            out.iter().all(|o| o.len() == n)
+                && self.res.iter().all(|r| r.len() >= n)
+                && self.inv_c.len() >= n
+                && self.q.iter().all(|q| q.len() >= n),
+            "a residual span's slices must be as long as its offsets"
+        );
+        match isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX-512F, AVX2 and FMA are available (detected at run time).
+            Isa::Avx512 => unsafe { residual_span_avx512(self, out) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX2 and FMA are available (detected at run time).
+            Isa::Avx2 => unsafe { residual_span_avx2(self, out) },
+            _ => residual_span(self, out),
         }
     }
+}
+
+#[inline(always)]
+fn residual_span(s: &ResidualSpan<'_>, out: [&mut [MaybeUninit<f32>]; 3]) {
+    let [o0, o1, o2] = out;
+    let n = o0.len();
+    let (o1, o2) = (&mut o1[..n], &mut o2[..n]);
+    let (off, inv_c) = (&s.off[..n], &s.inv_c[..n]);
+    let (r0, r1, r2) = (&s.res[0][..n], &s.res[1][..n], &s.res[2][..n]);
+    let (q0, q1, q2, q3, q4) = (
+        &s.q[0][..n],
+        &s.q[1][..n],
+        &s.q[2][..n],
+        &s.q[3][..n],
+        &s.q[4][..n],
+    );
+    let w = s.weight;
+    let a: [[f32; NUM_COORDS]; 3] = std::array::from_fn(|ch| s.a.map(|ak| ak[ch]));
+    // One pass reads each row's components once for the three channels. No closures here:
+    // inside a `#[target_feature]` function a closure is compiled without the feature.
+    for i in 0..n {
+        let qi = [q0[i], q1[i], q2[i], q3[i], q4[i]];
+        let (b, ic) = (off[i], inv_c[i]);
+        o0[i] = MaybeUninit::new(residual_channel_value(b, w, r0[i], &a[0], &qi, ic));
+        o1[i] = MaybeUninit::new(residual_channel_value(b, w, r1[i], &a[1], &qi, ic));
+        o2[i] = MaybeUninit::new(residual_channel_value(b, w, r2[i], &a[2], &qi, ic));
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn residual_span_avx2(s: &ResidualSpan<'_>, out: [&mut [MaybeUninit<f32>]; 3]) {
+    residual_span(s, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn residual_span_avx512(s: &ResidualSpan<'_>, out: [&mut [MaybeUninit<f32>]; 3]) {
+    residual_span(s, out)
 }
 
 /// One channel of one row of the reconstruction with residual:
@@ -400,6 +490,60 @@ mod tests {
 
     /// The renderer-facing layout (`row_of_flat`, `row_arrays`, `value_with_residual_at_row`)
     /// describes the same reconstruction as the table path, cell for cell.
+    /// The wide span kernel gives the row formula's bits on every instruction set this CPU
+    /// runs, for lengths that are not a multiple of any vector width.
+    #[test]
+    fn residual_span_matches_the_row_formula_on_every_isa() {
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        for n in [1usize, 7, 8, 17, 67] {
+            let col = |rnd: &mut dyn FnMut() -> f32, s: f32| -> Vec<f32> {
+                (0..n).map(|_| s * rnd()).collect()
+            };
+            let off = col(&mut rnd, 3.0);
+            let inv_c: Vec<f32> = col(&mut rnd, 1.0).iter().map(|v| 1.0 + v.abs()).collect();
+            let q: [Vec<f32>; NUM_COORDS] = std::array::from_fn(|_| col(&mut rnd, 0.5));
+            let res: [Vec<f32>; 3] = std::array::from_fn(|_| col(&mut rnd, 0.3));
+            let a: [[f32; 3]; NUM_COORDS] = std::array::from_fn(|_| [rnd(), rnd(), rnd()]);
+            let span = ResidualSpan {
+                off: &off,
+                weight: 0.7,
+                res: std::array::from_fn(|c| res[c].as_slice()),
+                a: &a,
+                q: std::array::from_fn(|k| q[k].as_slice()),
+                inv_c: &inv_c,
+            };
+            for isa in Isa::all_supported() {
+                let mut out = [
+                    vec![MaybeUninit::new(f32::NAN); n],
+                    vec![MaybeUninit::new(f32::NAN); n],
+                    vec![MaybeUninit::new(f32::NAN); n],
+                ];
+                let [o0, o1, o2] = &mut out;
+                span.write_with(
+                    isa,
+                    [o0.as_mut_slice(), o1.as_mut_slice(), o2.as_mut_slice()],
+                );
+                for (ch, o) in out.iter().enumerate() {
+                    let a_ch = a.map(|ak| ak[ch]);
+                    for i in 0..n {
+                        let qi = std::array::from_fn(|k| q[k][i]);
+                        let want =
+                            residual_channel_value(off[i], 0.7, res[ch][i], &a_ch, &qi, inv_c[i]);
+                        // SAFETY: written by the kernel (NaN-filled before; compared by bits).
+                        let got = unsafe { o[i].assume_init() };
+                        assert_eq!(got.to_bits(), want.to_bits(), "{isa:?} n={n} ch={ch} i={i}");
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn row_layout_reproduces_the_reconstruction_with_residual() {
         let set = synthetic_set(12, Grid::COARSE, 5);

@@ -375,12 +375,11 @@ impl EditSession {
         let b = state.basis;
         let coefficients = state.coefficients.rgb_f32();
         let residual_weight = self.residual_weight(state) as f32;
-        let values = self.ctx.anchors[b].quad.values(
+        let report = self.ctx.anchors[b].quad.albedo(
             &coefficients,
             residual_weight,
-            self.ctx.models.quad_cells.len(),
+            &self.ctx.models.quadrature,
         );
-        let report = self.ctx.models.quadrature.albedo_of_cells(&values);
         let fix = energy_fix(Some(&report), self.ctx.options.energy_limit);
         StateEvaluation::Reconstruction {
             basis: state.basis,
