@@ -486,11 +486,18 @@ impl EditorApp {
         }
     }
 
-    fn hold_weight(&self) -> f64 {
-        if self.ui_state.hold_others {
-            f64::from(self.ui_state.hold_weight)
-        } else {
-            0.0
+    /// What the next edit holds: the others' weight, the pinned sliders, body and class.
+    fn holds(&self) -> backend::Holds {
+        let s = &self.ui_state;
+        backend::Holds {
+            others: if s.hold_others {
+                f64::from(s.hold_weight)
+            } else {
+                0.0
+            },
+            pins: s.pinned,
+            body: s.keep_body,
+            class: s.keep_class,
         }
     }
 
@@ -544,8 +551,8 @@ impl EditorApp {
         match action {
             Action::Load(src) => self.request_load(src),
             Action::Edit { attribute, target } => {
-                let hold = self.hold_weight();
-                match self.session.edit(attribute, target, hold) {
+                let holds = self.holds();
+                match self.session.edit(attribute, target, &holds) {
                     Ok(out) => self.note_outcome(attribute, &out),
                     Err(e) => self.error(format!("edit {}: {e}", attribute.label())),
                 }
@@ -553,8 +560,8 @@ impl EditorApp {
             Action::BeginGesture => self.session.begin_gesture(),
             Action::EndGesture => self.session.end_gesture(),
             Action::Reset(attr) => {
-                let hold = self.hold_weight();
-                match self.session.reset_attribute(attr, hold) {
+                let holds = self.holds();
+                match self.session.reset_attribute(attr, &holds) {
                     Ok(Some(out)) => self.note_outcome(attr, &out),
                     Ok(None) => self.shortfall = None,
                     Err(e) => self.error(format!("reset {}: {e}", attr.label())),

@@ -1,6 +1,6 @@
 //! What the editor's panels need from the editing method, as a small trait: the sliders, gauge,
 //! badge and PCA slice views are written against [`EditBackend`], so they can be driven by the real
-//! softpca `EditSession` (once it exists, issue 5) or by [`fake::FakeBackend`] in tests.
+//! softpca `EditSession` ([`real::SoftpcaBackend`]) or by [`fake::FakeBackend`] in tests.
 //!
 //! Coordinates are 5-D points of one basis' space (pcL/100, the input scale of the attribute
 //! networks); attribute values are in [0, 1].
@@ -50,6 +50,35 @@ pub struct EditOutcome {
     pub stop_reason: Option<String>,
 }
 
+/// What an edit holds besides the attribute it moves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Holds {
+    /// Weight pulling the other attributes back to their values at the edit's start
+    /// (0 = free).
+    pub others: f64,
+    /// Attributes held firmly (the pin, a lock, beside each slider): an edit moves a pinned
+    /// attribute by little, and stops and says so where it could only go on by moving it more.
+    pub pins: [bool; ATTRIBUTE_COUNT],
+    /// Keep the body colour (lightness and chromaticity of the diffuse part) on edits of
+    /// attributes that do not mean a change of it.
+    pub body: bool,
+    /// Keep the class on highlight edits: a non-metal does not become a metal, nor a metal
+    /// stop being one.
+    pub class: bool,
+}
+
+impl Holds {
+    /// The others held with `weight`, nothing pinned, body and class kept (the defaults).
+    pub fn others(weight: f64) -> Holds {
+        Holds {
+            others: weight,
+            pins: [false; ATTRIBUTE_COUNT],
+            body: true,
+            class: true,
+        }
+    }
+}
+
 /// How far (attribute units) an edit may land from the requested value and still count as
 /// reached: the slider shows no ghost mark and no reason within it.
 pub const REACHED_TOLERANCE: f64 = 0.01;
@@ -89,13 +118,13 @@ pub trait EditBackend: Send {
     fn attributes(&self) -> [f64; ATTRIBUTE_COUNT];
     /// Attribute values of the material as loaded.
     fn original_attributes(&self) -> [f64; ATTRIBUTE_COUNT];
-    /// Move `attribute` to `target` (in [0, 1]), holding the others with weight `hold_others`
-    /// (0 = free). Pushes one undo step.
+    /// Move `attribute` to `target` (in [0, 1]), holding what `holds` says. Pushes one undo
+    /// step.
     fn edit(
         &mut self,
         attribute: Attribute,
         target: f64,
-        hold_others: f64,
+        holds: &Holds,
     ) -> Result<EditOutcome, String>;
     /// Undo the last step; false when there is none.
     fn undo(&mut self) -> bool;

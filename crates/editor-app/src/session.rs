@@ -4,7 +4,7 @@
 //! when another one is opened (each keeps its undo history). No UI state and no GPU handles
 //! live here.
 
-use crate::backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, EditBackend, EditOutcome};
+use crate::backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, EditBackend, EditOutcome, Holds};
 use crate::material::LoadedMaterial;
 use crate::state::MaterialSource;
 use brdf_core::BrdfTable;
@@ -160,12 +160,12 @@ impl Session {
 
     /// Return `attribute` to the loaded material's value. When every step so far moved only
     /// this attribute, that is the loaded material itself (exact, by undoing to the start);
-    /// otherwise an edit towards the original value (`hold_others` as for a slider edit).
+    /// otherwise an edit towards the original value (`holds` as for a slider edit).
     /// `Ok(None)`: exact.
     pub fn reset_attribute(
         &mut self,
         attribute: Attribute,
-        hold_others: f64,
+        holds: &Holds,
     ) -> Result<Option<EditOutcome>, String> {
         let only_this = self.steps().iter().all(|s| *s == Some(attribute));
         if only_this {
@@ -174,7 +174,7 @@ impl Session {
         }
         let b = self.backend.as_ref().ok_or("no editing backend")?;
         let target = b.original_attributes()[attribute.index()];
-        self.edit(attribute, target, hold_others).map(Some)
+        self.edit(attribute, target, holds).map(Some)
     }
 
     /// Open a backend for the current material (models became ready after loading).
@@ -211,7 +211,7 @@ impl Session {
         &mut self,
         attribute: Attribute,
         target: f64,
-        hold_others: f64,
+        holds: &Holds,
     ) -> Result<EditOutcome, String> {
         let b = self.backend.as_mut().ok_or("no editing backend")?;
         let t0 = Instant::now();
@@ -221,7 +221,7 @@ impl Session {
         if regesture && b.undo() {
             self.cursor = self.cursor.saturating_sub(1);
         }
-        let out = b.edit(attribute, target, hold_others)?;
+        let out = b.edit(attribute, target, holds)?;
         self.push_step(Some(attribute));
         self.last_edit_time = Some(t0.elapsed());
         self.last_edit_at = Some(Instant::now());

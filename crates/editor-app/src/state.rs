@@ -110,6 +110,12 @@ pub struct UiState {
     pub hold_others: bool,
     /// Weight of the hold.
     pub hold_weight: f32,
+    /// The sliders pinned (their lock button): edits of the others hold them firmly.
+    pub pinned: [bool; crate::backend::ATTRIBUTE_COUNT],
+    /// Edits keep the body colour (unless they ask for bright, metallic or tint).
+    pub keep_body: bool,
+    /// Highlight edits keep the class (metal or not).
+    pub keep_class: bool,
     /// Attribute shown in the slice views (index in Table 1 order).
     pub slice_attribute: usize,
     /// The two axes of the slice views (PC indices 0..5).
@@ -148,6 +154,9 @@ impl Default for UiState {
             polar_theta_in_deg: 30.0,
             hold_others: true,
             hold_weight: 0.1,
+            pinned: [false; crate::backend::ATTRIBUTE_COUNT],
+            keep_body: true,
+            keep_class: true,
             slice_attribute: 8,
             slice_axes: [0, 1],
             open_path: String::new(),

@@ -338,9 +338,11 @@ fn help_names_every_control() {
         help.push('\n');
     }
     let help = help.to_lowercase();
+    // Attribute sliders and their pins are explained as groups ("pin" once).
+    assert!(help.contains("pin (the padlock beside each slider)"));
     let skip: Vec<String> = Attribute::ALL
         .iter()
-        .map(|a| a.label().to_string())
+        .flat_map(|a| [a.label().to_string(), format!("pin {}", a.label())])
         .collect();
     let mut missing = Vec::new();
     for role in [

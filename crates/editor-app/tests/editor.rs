@@ -351,7 +351,7 @@ mod ui {
     use super::*;
     use egui::accesskit::Role;
     use egui_kittest::Harness;
-    use egui_kittest::kittest::Queryable;
+    use egui_kittest::kittest::{NodeT, Queryable};
     use softpca_editor::backend::Attribute;
     use softpca_editor::state::MaterialSource;
     use softpca_editor::{AppOptions, EditorApp, Level};
@@ -734,6 +734,71 @@ mod ui {
     /// beside the fake-backend tests above: a slider edit lands where it is set (glossy within
     /// 0.02 of the slider, no shortfall shown), Ctrl+Z gives the loaded table back bit for bit and
     /// Ctrl+Shift+Z the edited one (value and table), and a snapshot records the real edit.
+    /// The padlock beside a slider pins it through the app: on beige fabric with the class
+    /// free (its box unticked), glossy 0.85 moves metallic far when nothing is pinned; after a
+    /// click on metallic's padlock (which reads as ticked), the same request keeps metallic
+    /// within the pin's band.
+    #[test]
+    fn the_padlock_pins_an_attribute_through_the_app() {
+        if brdf_core::skip::data_or_skip().is_none() {
+            return;
+        }
+        let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../target/softpca-test-cache");
+        let Some(mut h) = harness_with("the_padlock_pins_an_attribute_through_the_app", |o| {
+            o.demo_backend = false;
+            o.grid = Some(Grid::COARSE);
+            o.start_material = Some(MaterialSource::Reference("beige-fabric".into()));
+            o.cache_dir = Some(cache);
+        }) else {
+            return;
+        };
+        let m = Attribute::Metallic.index();
+        let metallic =
+            |h: &Harness<'_, EditorApp>| h.state().session.attributes().expect("a backend")[m];
+        h.get_by_role_and_label(Role::CheckBox, "keep class")
+            .click();
+        h.run_steps(2);
+        assert!(!h.state().ui_state.keep_class, "keep class unticked");
+        let m0 = metallic(&h);
+        let mut moved = [0.0; 2];
+        for (k, moved) in moved.iter_mut().enumerate() {
+            if k == 1 {
+                h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+                h.run_steps(2);
+                assert_eq!(metallic(&h), m0, "undone to the loaded material");
+                let pin = h.get_by_role_and_label(Role::CheckBox, "pin metallic");
+                assert_eq!(
+                    pin.accesskit_node().toggled(),
+                    Some(egui::accesskit::Toggled::False)
+                );
+                pin.click();
+                h.run_steps(2);
+                assert!(h.state().ui_state.pinned[m], "the click pinned metallic");
+                let pin = h.get_by_role_and_label(Role::CheckBox, "pin metallic");
+                assert_eq!(
+                    pin.accesskit_node().toggled(),
+                    Some(egui::accesskit::Toggled::True)
+                );
+            }
+            h.get_by_role_and_label(Role::Slider, "glossy")
+                .set_value_accesskit(0.85);
+            h.run_steps(3);
+            *moved = (metallic(&h) - m0).abs();
+        }
+        let band = softpca::edit::EditOptions::default().pin_band;
+        assert!(
+            moved[0] > band + 0.05,
+            "free: metallic moved {:.3}",
+            moved[0]
+        );
+        assert!(
+            moved[1] <= band + 0.01,
+            "pinned: metallic moved {:.3}",
+            moved[1]
+        );
+    }
+
     #[test]
     fn real_backend_edit_lands_undoes_redoes_and_looks_right() {
         if brdf_core::skip::data_or_skip().is_none() {
@@ -811,6 +876,8 @@ mod ui {
             ) else {
                 return;
             };
+            h.get_by_role_and_label(Role::CheckBox, "pin metallic")
+                .click();
             h.get_by_role_and_label(Role::Slider, "glossy")
                 .set_value_accesskit(0.8);
             h.run_steps(3);
@@ -822,6 +889,9 @@ mod ui {
                     "{w}×{hgt}: slider {} at {r:?}",
                     a.label()
                 );
+                let pin = format!("pin {}", a.label());
+                let r = h.get_by_role_and_label(Role::CheckBox, &pin).rect();
+                assert!(screen.contains_rect(r), "{w}×{hgt}: {pin} at {r:?}");
             }
             for label in ["x axis", "y axis", "Save", "PNG", "Help", "reset light"] {
                 let r = h.get_by_label(label).rect();
@@ -978,7 +1048,7 @@ mod ui {
 /// (`target/softpca-test-cache`, trained once). No GPU needed.
 mod real_backend {
     use super::*;
-    use softpca_editor::backend::{Attribute, BackendFactory, BasisKind, EditBackend};
+    use softpca_editor::backend::{Attribute, BackendFactory, BasisKind, EditBackend, Holds};
     use softpca_editor::jobs::Progress;
     use softpca_editor::panels::slices::{SLICE_RES, Slice};
     use std::sync::{Arc, OnceLock};
@@ -1093,13 +1163,15 @@ mod real_backend {
                 return;
             };
             b = fresh;
-            let out = b.edit(attribute, target, 0.1).expect("edit");
+            let out = b
+                .edit(attribute, target, &Holds::others(0.1))
+                .expect("edit");
             let got = out.attributes[attribute.index()];
             // Reached, or stopped where it would stop keeping the look (and says so).
             let kept_look = out
                 .stop_reason
                 .as_deref()
-                .is_some_and(|r| r.contains("pin"));
+                .is_some_and(|r| r.contains("keep class") || r.contains("keep body colour"));
             assert!(
                 (got - target).abs() <= 0.02 || (kept_look && (got - target).abs() <= 0.1),
                 "{attribute:?} → {target}: the edit ended at {got:.3} ({:?})",
@@ -1167,9 +1239,11 @@ mod real_backend {
         let mut s = softpca_editor::session::Session::default();
         s.original = Some(b.table());
         s.backend = Some(b);
-        let hold = f64::from(softpca_editor::state::UiState::default().hold_weight);
-        let set = s.edit(g, 0.38, hold).expect("glossy").attributes[g.index()];
-        let second = s.edit(r, 0.27, hold).expect("rough").attributes;
+        let hold = Holds::others(f64::from(
+            softpca_editor::state::UiState::default().hold_weight,
+        ));
+        let set = s.edit(g, 0.38, &hold).expect("glossy").attributes[g.index()];
+        let second = s.edit(r, 0.27, &hold).expect("rough").attributes;
         assert!(
             (second[g.index()] - set).abs() <= band,
             "glossy {set:.3} → {:.3} when rough was edited",
@@ -1179,7 +1253,7 @@ mod real_backend {
             (second[r.index()] - loaded[r.index()]).abs() > 0.02,
             "the rough edit moved rough"
         );
-        s.reset_attribute(r, hold).expect("reset rough");
+        s.reset_attribute(r, &hold).expect("reset rough");
         let after = s.attributes().expect("attributes");
         assert!(
             (after[g.index()] - set).abs() <= band,
@@ -1196,6 +1270,49 @@ mod real_backend {
         );
     }
 
+    /// A pinned slider stays where it is while another one moves: beige fabric asked for
+    /// glossy 0.85 with the class free moves metallic well beyond the pin's band when free;
+    /// with metallic pinned it stays within the band (and the edit says so when it stops).
+    #[test]
+    fn a_pinned_slider_holds_while_another_moves() {
+        let (g, m) = (Attribute::Glossy, Attribute::Metallic);
+        let band = softpca::edit::EditOptions::default().pin_band;
+        let mut free = Holds::others(0.1);
+        free.class = false;
+        let mut pinned = free;
+        pinned.pins[m.index()] = true;
+        let mut moved = [0.0; 2];
+        for (k, holds) in [free, pinned].iter().enumerate() {
+            let Some(mut b) = open("beige-fabric") else {
+                return;
+            };
+            let m0 = b.original_attributes()[m.index()];
+            let out = b.edit(g, 0.85, holds).expect("edit");
+            moved[k] = (out.attributes[m.index()] - m0).abs();
+            eprintln!(
+                "pinned {}: glossy {:.3}, metallic {m0:.3} → {:.3} ({:?})",
+                k == 1,
+                out.attributes[g.index()],
+                out.attributes[m.index()],
+                out.stop_reason
+            );
+            if k == 1 && out.stopped_short() {
+                let why = out.stop_reason.as_deref().unwrap_or("");
+                assert!(why.contains("metallic"), "stopped short, says: {why}");
+            }
+        }
+        assert!(
+            moved[0] > band + 0.05,
+            "free, metallic moved {:.3}",
+            moved[0]
+        );
+        assert!(
+            moved[1] <= band + 0.01,
+            "pinned, metallic moved {:.3}",
+            moved[1]
+        );
+    }
+
     /// Blue acrylic made more matte through the app's session, each request from the loaded
     /// material (undone in between): asking for more never reaches less than asking for less.
     #[test]
@@ -1207,11 +1324,13 @@ mod real_backend {
         let mut s = softpca_editor::session::Session::default();
         s.original = Some(b.table());
         s.backend = Some(b);
-        let hold = f64::from(softpca_editor::state::UiState::default().hold_weight);
+        let hold = Holds::others(f64::from(
+            softpca_editor::state::UiState::default().hold_weight,
+        ));
         let mut reached = Vec::new();
         for k in 0..8 {
             let target = 0.76 + 0.03 * f64::from(k);
-            let out = s.edit(a, target, hold).expect("edit");
+            let out = s.edit(a, target, &hold).expect("edit");
             reached.push((target, out.attributes[a.index()]));
             eprintln!("matte {target:.2} → {:.3}", out.attributes[a.index()]);
             assert!(s.undo(), "undo back to the loaded material");
@@ -1250,7 +1369,9 @@ mod real_backend {
                 .max_violation(&b.point(basis))
         };
         for target in [0.4, 0.55, 0.7, 0.85] {
-            let out = b.edit(Attribute::Glossy, target, 0.1).expect("edit");
+            let out = b
+                .edit(Attribute::Glossy, target, &Holds::others(0.1))
+                .expect("edit");
             steps += 1;
             let g = out.attributes[Attribute::Glossy.index()];
             assert!(g >= last - 0.02, "glossy went down: {last:.3} → {g:.3}");

@@ -7,8 +7,8 @@
 //! the app offers it only behind `--demo-backend`, labelled as a fake.
 
 use super::{
-    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, NUM_COORDS,
-    Point, SwitchEvent,
+    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, Holds,
+    NUM_COORDS, Point, SwitchEvent,
 };
 use brdf_core::BrdfTable;
 use std::sync::Arc;
@@ -155,8 +155,10 @@ impl EditBackend for FakeBackend {
         &mut self,
         attribute: Attribute,
         target: f64,
-        hold_others: f64,
+        holds: &Holds,
     ) -> Result<EditOutcome, String> {
+        // The fake holds only the others' weight (locks, body and class are softpca's).
+        let hold_others = holds.others;
         if !(0.0..=1.0).contains(&target) {
             return Err(format!("target {target} outside [0, 1]"));
         }
@@ -306,7 +308,9 @@ mod tests {
         ));
         let mut b = FakeBackend::new(t);
         let g0 = b.attributes()[Attribute::Glossy.index()];
-        let out = b.edit(Attribute::Glossy, 0.8, 0.0).expect("edit");
+        let out = b
+            .edit(Attribute::Glossy, 0.8, &Holds::others(0.0))
+            .expect("edit");
         assert!(
             (out.attributes[Attribute::Glossy.index()] - 0.8).abs() < 0.05,
             "{out:?}"
@@ -315,6 +319,6 @@ mod tests {
         assert!((b.attributes()[Attribute::Glossy.index()] - g0).abs() < 1e-12);
         assert!(b.redo());
         assert!(!b.redo());
-        assert!(b.edit(Attribute::Glossy, 1.5, 0.0).is_err());
+        assert!(b.edit(Attribute::Glossy, 1.5, &Holds::others(0.0)).is_err());
     }
 }

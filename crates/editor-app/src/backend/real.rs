@@ -4,7 +4,7 @@
 
 use super::{
     ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisEvaluation, BasisKind, EditBackend,
-    EditOutcome, GpuBasis, HalfSpaces, Point, SwitchEvent,
+    EditOutcome, GpuBasis, HalfSpaces, Holds, Point, SwitchEvent,
 };
 use crate::jobs::Progress;
 use brdf_core::{BrdfTable, Grid};
@@ -166,16 +166,41 @@ impl BackendFactory for SoftpcaFactory {
 /// Within this distance (pcL/100) of a hull facet an edit counts as stopped by the hull.
 const HULL_EDGE_PCL: f64 = 1e-3;
 
-/// Why an edit stopped, in words a user can act on.
-/// Why a target stopped short, without the values (the slider's sentence gives those):
-/// "the edge of the space of rated real materials (tried both bases)".
-fn limit_reason(limit: softpca::edit::ReachLimit, r: &softpca::edit::TargetReach) -> String {
+/// Why a target stopped short, without the values (the slider's sentence gives those), naming
+/// the editor's control that lets it go on: "going further would change the body colour; untick
+/// “keep body colour” to go on (tried the soft basis)".
+fn limit_reason(
+    limit: softpca::edit::ReachLimit,
+    r: &softpca::edit::TargetReach,
+    holds: &Holds,
+) -> String {
+    use softpca::edit::ReachLimit;
     let bases = match r.bases_tried.as_slice() {
         [_, _, ..] => "both bases",
         [BasisKind::Full] => "the full basis",
         _ => "the soft basis",
     };
-    format!("{} (tried {bases})", limit.describe())
+    let why = match limit {
+        ReachLimit::BodyColour => {
+            "going further would change the body colour; untick “keep body colour” to go on".into()
+        }
+        ReachLimit::Pinned(a) if holds.pins[a.index()] => format!(
+            "going further would move {}, which is pinned; unpin it (its lock) to go on",
+            a.label()
+        ),
+        ReachLimit::Pinned(Attribute::Metallic) if holds.class => {
+            "going further would turn it into a metal (or stop it being one); untick “keep \
+             class” to go on"
+                .into()
+        }
+        ReachLimit::Pinned(a) => format!(
+            "going further would move {}, which an earlier edit set and which is held where \
+             you put it",
+            a.label()
+        ),
+        other => other.describe(),
+    };
+    format!("{why} (tried {bases})")
 }
 
 fn stop_sentence(stop: softpca::edit::solver::StopReason, on_boundary: bool, hold: f64) -> String {
@@ -261,11 +286,18 @@ impl EditBackend for SoftpcaBackend {
         &mut self,
         attribute: Attribute,
         target: f64,
-        hold_others: f64,
+        holds: &Holds,
     ) -> Result<EditOutcome, String> {
+        let hold_others = holds.others;
         let mut o = *self.session.options();
-        if o.hold_others != hold_others {
-            o.hold_others = hold_others;
+        o.hold_others = holds.others;
+        o.pins = Attribute::ALL
+            .into_iter()
+            .filter(|a| holds.pins[a.index()])
+            .collect();
+        o.hold_body = holds.body;
+        o.hold_class = holds.class;
+        if o != *self.session.options() {
             self.session.set_options(o);
         }
         let before = self.session.basis();
@@ -281,7 +313,11 @@ impl EditBackend for SoftpcaBackend {
         // it get a reason from the solver's stop and the hull.
         let (requested, reached, stop_reason) =
             match out.reach.iter().find(|r| r.attribute == attribute) {
-                Some(r) => (r.requested, r.reached, r.limit.map(|l| limit_reason(l, r))),
+                Some(r) => (
+                    r.requested,
+                    r.reached,
+                    r.limit.map(|l| limit_reason(l, r, holds)),
+                ),
                 None => {
                     let on_boundary =
                         self.views.hulls[basis].max_violation(&out.state.x()) > -HULL_EDGE_PCL;
@@ -516,7 +552,7 @@ mod tests {
             attribute: Attribute::Glossy,
             requested: r.requested,
             reached: r.reached,
-            reason: limit_reason(ReachLimit::HullBoundary, &r),
+            reason: limit_reason(ReachLimit::HullBoundary, &r, &Holds::others(0.1)),
         }
         .sentence();
         assert_eq!(s.matches("0.88").count(), 1, "{s}");

@@ -64,6 +64,19 @@ pub fn edit_panel(ui: &mut egui::Ui, inputs: &EditInputs<'_>, s: &mut UiState) -
             .on_hover_text("Hold weight, 0 to 1 (drag or type)");
         }
     });
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut s.keep_body, "keep body colour")
+            .on_hover_text(
+                "Edits keep the material's colour away from the highlight (its lightness and hue), \
+             so glossier fabric stays the same fabric with a highlight. Where the slider could \
+             only go on by changing it, the edit stops and says so: untick to go on. Bright, \
+             metallic and tint of reflections always may change it.",
+            );
+        ui.checkbox(&mut s.keep_class, "keep class").on_hover_text(
+            "Glossy, strength and sharpness of reflections keep a non-metal from becoming a metal \
+             (and a metal from stopping being one). Untick to let them.",
+        );
+    });
     let (values, original, enabled) = match inputs.backend {
         Some(b) => (b.attributes(), b.original_attributes(), true),
         None => (zeros, zeros, false),
@@ -77,6 +90,7 @@ pub fn edit_panel(ui: &mut egui::Ui, inputs: &EditInputs<'_>, s: &mut UiState) -
             shortfall: inputs.shortfall,
         },
         &mut s.slice_attribute,
+        &mut s.pinned,
     );
     let needed = (learnt + ui.min_rect().right() - right).max(0.0);
     if (needed - learnt).abs() > 0.5 {

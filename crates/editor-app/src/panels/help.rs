@@ -68,7 +68,7 @@ pub const VIEWS: [(&str, &str); 5] = [
 ];
 
 /// Every control of the preview, the toolbar and the panels, `(control, what it does)`.
-pub const CONTROLS: [(&str, &str); 17] = [
+pub const CONTROLS: [(&str, &str); 19] = [
     (
         "A original, B edited",
         "The material as loaded (A) and after your edits (B), rendered the same way under the \
@@ -118,6 +118,20 @@ pub const CONTROLS: [(&str, &str); 17] = [
         "While you drag one slider the others are pulled back towards their values at the \
          start of the drag; the weight sets how strongly (0 = free, 1 = strongly). A strong \
          hold can stop the dragged attribute short.",
+    ),
+    (
+        "pin (the padlock beside each slider)",
+        "Holds that attribute firmly while you edit the others (\"glossier, not metallic\"): \
+         it moves by little, and an edit that could only go on by moving it stops and says \
+         so. Dragging a pinned slider still moves it.",
+    ),
+    (
+        "keep body colour, keep class",
+        "On by default. Keep body colour: edits keep the colour away from the highlight \
+         (lightness and hue), so a glossier fabric is the same fabric with a highlight; bright, \
+         metallic and tint of reflections may always change it. Keep class: glossy, strength \
+         and sharpness of reflections do not turn a non-metal into a metal. An edit that stops \
+         for either says so; untick to go on.",
     ),
     (
         "Undo, Redo, Reset all",

@@ -701,7 +701,8 @@ mod tests {
         }
         assert!(!ctx.has_requested_repaint(), "nothing deferred yet");
         let before = b.point(BasisKind::Full);
-        b.edit(Attribute::Glossy, 0.9, 0.0).expect("edit");
+        b.edit(Attribute::Glossy, 0.9, &crate::backend::Holds::others(0.0))
+            .expect("edit");
         let active = b.active_basis();
         let other = active.other();
         assert_ne!(b.point(active), before, "the edit moves the point");
@@ -717,7 +718,8 @@ mod tests {
         assert_eq!(got[active], Refresh::Current);
         assert_eq!(got[other], Refresh::Computed);
         assert_eq!(views.slice(other).map(|s| s.through), Some(b.point(other)));
-        b.edit(Attribute::Glossy, 0.2, 0.0).expect("edit");
+        b.edit(Attribute::Glossy, 0.2, &crate::backend::Holds::others(0.0))
+            .expect("edit");
         let got = views.refresh(&ctx, &b, Attribute::Metallic, axes);
         assert_eq!(
             both(got),

@@ -56,11 +56,72 @@ pub fn describe(a: Attribute) -> &'static str {
     }
 }
 
+/// Side of the pin toggle (a drawn padlock), points.
+const PIN_SIDE: f32 = 18.0;
+
+/// The pin toggle of a slider: a padlock, closed and highlighted when pinned, open and faint
+/// when free. Drawn, so it needs no emoji font; named "pin {attribute}" for screen readers.
+fn pin_toggle(ui: &mut egui::Ui, pinned: bool, enabled: bool, attr: Attribute) -> egui::Response {
+    let sense = if enabled {
+        egui::Sense::click()
+    } else {
+        egui::Sense::hover()
+    };
+    let (rect, resp) = ui.allocate_exact_size(egui::vec2(PIN_SIDE, PIN_SIDE), sense);
+    resp.widget_info(|| {
+        egui::WidgetInfo::selected(
+            egui::Role::CheckBox,
+            enabled,
+            pinned,
+            format!("pin {}", attr.label()),
+        )
+    });
+    if ui.is_rect_visible(rect) {
+        let v = ui.visuals();
+        let colour = if !enabled {
+            v.weak_text_color().gamma_multiply(0.5)
+        } else if pinned {
+            v.selection.stroke.color
+        } else if resp.hovered() {
+            v.text_color()
+        } else {
+            v.weak_text_color()
+        };
+        if pinned && enabled {
+            ui.painter()
+                .rect_filled(rect, 3.0, v.selection.bg_fill.gamma_multiply(0.6));
+        }
+        paint_padlock(ui.painter(), rect.shrink(3.0), pinned, colour);
+    }
+    resp
+}
+
+/// A padlock in `r`: the body in the lower half, the shackle above; open, the shackle is
+/// lifted and only its left leg reaches the body.
+fn paint_padlock(p: &egui::Painter, r: egui::Rect, closed: bool, colour: egui::Color32) {
+    let body = egui::Rect::from_min_max(egui::pos2(r.left(), r.center().y - 1.0), r.max);
+    p.rect_filled(body, 1.5, colour);
+    let (x0, x1) = (r.left() + 2.0, r.right() - 2.0);
+    let lift = if closed { 0.0 } else { 3.0 };
+    let (cx, rad) = ((x0 + x1) / 2.0, (x1 - x0) / 2.0);
+    let arc_y = r.top() + 1.0 - lift + rad;
+    let mut pts = vec![egui::pos2(x0, body.top())];
+    for k in 0..=8 {
+        let a = std::f32::consts::PI * (1.0 - k as f32 / 8.0);
+        pts.push(egui::pos2(cx + rad * a.cos(), arc_y - rad * a.sin()));
+    }
+    if closed {
+        pts.push(egui::pos2(x1, body.top()));
+    }
+    p.add(egui::Shape::line(pts, egui::Stroke::new(1.5, colour)));
+}
+
 /// Spacing of the slider grid's columns, points.
 const GRID_SPACING: [f32; 2] = [6.0, 3.0];
 
-/// The width a slider row needs besides its rail, points: the round button, the value box, the
-/// longest attribute label, the change column and their spacings, measured in `ui`'s fonts.
+/// The width a slider row needs besides its rail, points: the round button, the pin, the value
+/// box, the longest attribute label, the change column and their spacings, measured in `ui`'s
+/// fonts.
 pub fn row_reserve(ui: &egui::Ui) -> f32 {
     let body = egui::TextStyle::Body.resolve(ui.style());
     let width = |text: &str, font: egui::FontId| {
@@ -75,10 +136,11 @@ pub fn row_reserve(ui: &egui::Ui) -> f32 {
         .fold(0.0, f32::max);
     let drift = width("+0.00", egui::FontId::monospace(DRIFT_TEXT_SIZE));
     let sp = ui.spacing();
+    let pin = PIN_SIDE + GRID_SPACING[0];
     let radio = sp.icon_width + sp.icon_spacing;
     // Inside the slider widget: rail, spacing, value box, spacing, label.
     let value = sp.interact_size.x + 2.0 * sp.item_spacing.x;
-    radio + value + label + drift + 2.0 * GRID_SPACING[0]
+    radio + pin + value + label + drift + 2.0 * GRID_SPACING[0]
 }
 
 /// What the sliders show.
@@ -93,13 +155,21 @@ pub struct SliderInputs<'a> {
     pub shortfall: Option<&'a Shortfall>,
 }
 
-/// Draw the sliders. `selected` is the attribute shown in the slice views.
-pub fn sliders(ui: &mut egui::Ui, inputs: &SliderInputs<'_>, selected: &mut usize) -> Vec<Action> {
+/// Draw the sliders. `selected` is the attribute shown in the slice views; `pinned` the sliders
+/// whose pin (lock) is on: edits of the others hold them firmly.
+pub fn sliders(
+    ui: &mut egui::Ui,
+    inputs: &SliderInputs<'_>,
+    selected: &mut usize,
+    pinned: &mut [bool; ATTRIBUTE_COUNT],
+) -> Vec<Action> {
     let mut actions = Vec::new();
     let ctrl = ui.input(|i| i.modifiers.ctrl || i.modifiers.command);
     let (values, original) = (inputs.values, inputs.original);
     egui::Grid::new("attribute_sliders")
-        .num_columns(3)
+        .num_columns(4)
+        // Columns as wide as their widgets (egui's default minimum is a button's width).
+        .min_col_width(0.0)
         .spacing(GRID_SPACING)
         .show(ui, |ui| {
             for attr in Attribute::ALL {
@@ -110,6 +180,25 @@ pub fn sliders(ui: &mut egui::Ui, inputs: &SliderInputs<'_>, selected: &mut usiz
                     .clicked()
                 {
                     *selected = i;
+                }
+                let pin_tip = if pinned[i] {
+                    format!(
+                        "{} is pinned: edits of the other sliders keep it where it is, and stop \
+                         (saying so) where they could only go on by moving it. Click to unpin.",
+                        attr.label()
+                    )
+                } else {
+                    format!(
+                        "Pin {}: edits of the other sliders keep it where it is (\"glossier, \
+                         not metallic\"). Dragging it still moves it.",
+                        attr.label()
+                    )
+                };
+                if pin_toggle(ui, pinned[i], inputs.enabled, attr)
+                    .on_hover_text(pin_tip)
+                    .clicked()
+                {
+                    pinned[i] = !pinned[i];
                 }
                 let mut v = values[i];
                 let resp = ui.add_enabled(
