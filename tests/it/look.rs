@@ -152,8 +152,8 @@ fn unpinning_the_look_lets_a_stopped_edit_go_on() {
 
 /// A slider dragged over its range in frames 0.025 apart: no frame moves another attribute by
 /// more than 0.1 or the body lightness (of the table) by more than 25 % in all but a few frames
-/// (where a drag its start basis cannot continue is taken over by the other basis' path), and
-/// each monotone drag switches basis at most once.
+/// (where a drag its start basis cannot continue is taken over by the other basis' path), no
+/// frame reaches less than an earlier one, and each monotone drag switches basis at most once.
 #[test]
 fn a_drag_moves_the_material_smoothly() {
     let (mut frames, mut all_jumps) = (0usize, 0usize);
@@ -173,9 +173,21 @@ fn a_drag_moves_the_material_smoothly() {
             let (mut prev, mut prev_body, mut basis) = (start.attributes, body0, start.basis);
             let (mut switches, mut jumps) = (0, 0);
             let n = ((end - v0).abs() / 0.025) as usize;
+            let dir = (end - v0).signum();
+            let mut farthest = v0;
             for k in 1..=n {
-                let target = v0 + (end - v0).signum() * 0.025 * k as f64;
+                let target = v0 + dir * 0.025 * k as f64;
                 let o = s.preview_from(&start, &[(a, target)]).expect("edit");
+                // Frames on and between grid levels alike: a frame never reaches less than an
+                // earlier one.
+                let reached = o.state.attributes[a.index()];
+                assert!(
+                    (reached - farthest) * dir >= -0.01,
+                    "{name} {a}: {target:.3} reached {reached:.3}, an earlier frame {farthest:.3}"
+                );
+                if (reached - farthest) * dir > 0.0 {
+                    farthest = reached;
+                }
                 // Lightness plus the floor the edit holds it with: a metal's near-black body
                 // does not count noise as a jump.
                 let (ratio, _) = body_of(&s, &t, &o.state);

@@ -44,6 +44,25 @@ struct RunHold {
     bands: [Option<(f64, f64)>; ATTRIBUTE_COUNT],
 }
 
+/// For a single target between two levels of the grid from its start (see [`step_levels`]),
+/// the grid level beyond it (or the end of the range it lies past); `None` for a target on the
+/// grid or several targets.
+fn next_grid_level(
+    starts: &[f64],
+    tg: &[(usize, f64)],
+    on_grid: usize,
+    step: f64,
+) -> Option<Vec<f64>> {
+    let ([s0], [(_, t)]) = (starts, tg) else {
+        return None;
+    };
+    let step = step.max(1e-3);
+    let dir = (t - s0).signum();
+    // Past an end of the slider's range, the end itself (what a request of it takes last).
+    let b = (s0 + dir * (on_grid + 1) as f64 * step).clamp(0.0, 1.0);
+    ((b - t).abs() > 1e-9).then(|| vec![b])
+}
+
 /// The levels of a continuation from `starts` to the targets `tg`, and how many of them lie on
 /// the fixed grid from the start (a single target: `start ± k·step`; those can be cached).
 pub(crate) fn step_levels(
@@ -103,7 +122,11 @@ impl EditSession {
         Ok(self.outcome(targets, &tg, before, run, &hold, end, t0))
     }
 
-    /// The path from `start` to the targets, through the cached part of a drag's path.
+    /// The path from `start` to the targets, through the cached part of a drag's path. A single
+    /// target between two grid levels lands where the step to the next grid level stops when
+    /// that stop is short of it, so asking for more never ends nearer the start than asking for
+    /// less (a stop is bisected on the grid step, and a partial step short of it might otherwise
+    /// find a way through the look's band that the bisection did not see).
     fn follow(
         &self,
         start: &EditState,
@@ -111,36 +134,49 @@ impl EditSession {
         starts: &[f64],
         hold: &RunHold,
     ) -> Result<PathState, EditError> {
-        let (levels, on_grid) = step_levels(starts, tg, self.ctx.options.step);
-        let key = (on_grid > 0).then(|| PathKey {
+        let (mut levels, on_grid) = step_levels(starts, tg, self.ctx.options.step);
+        let beyond = next_grid_level(starts, tg, on_grid, self.ctx.options.step);
+        let key = (on_grid > 0 || beyond.is_some()).then(|| PathKey {
             start,
             attribute: tg[0].0,
             upward: tg[0].1 > starts[0],
             options: &self.ctx.options,
         });
+        let cacheable = on_grid + usize::from(beyond.is_some());
         let mut grid_states = key
             .as_ref()
-            .map(|k| self.paths.lookup(k, on_grid))
+            .map(|k| self.paths.lookup(k, cacheable))
             .unwrap_or_default();
-        let cached = grid_states.len();
-        let mut st = match grid_states.last() {
+        let cached = grid_states.len().min(on_grid);
+        let mut st = match grid_states[..cached].last() {
             Some(s) => s.clone(),
             None => self.path_start(start, starts),
         };
-        for (k, level) in levels.iter().enumerate().skip(cached) {
-            let lv: Vec<(usize, f64)> = tg.iter().zip(level).map(|(&(a, _), &v)| (a, v)).collect();
-            let mut next = self.step(&st, &lv, hold)?;
-            if next.stopped.is_some() && st.stopped.is_none() && !next.restarted {
-                next.restarted = true;
-                if let Some(alt) =
-                    self.restart_in_other_basis(start, starts, tg, &levels[..=k], hold)?
-                {
-                    next = alt;
-                }
-            }
-            st = next;
+        for k in cached..levels.len() {
+            st = self.advance(start, starts, tg, &levels, k, &st, hold)?;
             if k < on_grid {
                 grid_states.push(st.clone());
+            }
+        }
+        if let Some(b) = beyond {
+            // The step from the last grid level to the next one, as a longer request takes it.
+            let from = match grid_states[..on_grid].last() {
+                Some(s) => s.clone(),
+                None => self.path_start(start, starts),
+            };
+            let full = match grid_states.get(on_grid) {
+                Some(f) => f.clone(),
+                None => {
+                    levels[on_grid] = b;
+                    let f = self.advance(start, starts, tg, &levels, on_grid, &from, hold)?;
+                    grid_states.truncate(on_grid);
+                    grid_states.push(f.clone());
+                    f
+                }
+            };
+            let dir = (tg[0].1 - starts[0]).signum();
+            if full.stopped.is_some() && (full.level[0] - tg[0].1) * dir <= 0.0 {
+                st = full;
             }
         }
         if let Some(k) = &key
@@ -149,6 +185,36 @@ impl EditSession {
             self.paths.store(k, &grid_states);
         }
         Ok(st)
+    }
+
+    /// The path's step from `st` to `levels[k]`, and where it stops short, the same run in the
+    /// other basis up to that level when that one does not stop.
+    #[allow(clippy::too_many_arguments)]
+    fn advance(
+        &self,
+        start: &EditState,
+        starts: &[f64],
+        tg: &[(usize, f64)],
+        levels: &[Vec<f64>],
+        k: usize,
+        st: &PathState,
+        hold: &RunHold,
+    ) -> Result<PathState, EditError> {
+        let lv: Vec<(usize, f64)> = tg
+            .iter()
+            .zip(&levels[k])
+            .map(|(&(a, _), &v)| (a, v))
+            .collect();
+        let mut next = self.step(st, &lv, hold)?;
+        if next.stopped.is_some() && st.stopped.is_none() && !next.restarted {
+            next.restarted = true;
+            if let Some(alt) =
+                self.restart_in_other_basis(start, starts, tg, &levels[..=k], hold)?
+            {
+                next = alt;
+            }
+        }
+        Ok(next)
     }
 
     /// Where a path stops short, the same run followed in the other basis from the run's start
