@@ -22,6 +22,22 @@ const GPU_CPU_BOUND: f64 = 1e-6;
 mod common;
 use common::device_or_skip;
 
+/// How far metallic moved in the same edit free and pinned: well beyond the pin's band free,
+/// within it pinned.
+fn assert_the_pin_held(moved: [f64; 2]) {
+    let band = softpca::edit::EditOptions::default().pin_band;
+    assert!(
+        moved[0] > band + 0.05,
+        "free: metallic moved {:.3}",
+        moved[0]
+    );
+    assert!(
+        moved[1] <= band + 0.01,
+        "pinned: metallic moved {:.3}",
+        moved[1]
+    );
+}
+
 mod shader {
     use super::*;
 
@@ -362,6 +378,19 @@ mod ui {
         harness_with(test, |_| {})
     }
 
+    /// The app on softpca's models for `grid` (the tests' cache), opening the reference
+    /// material `name`.
+    fn real_app(test: &str, grid: Grid, name: &str) -> Option<Harness<'static, EditorApp>> {
+        let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../target/softpca-test-cache");
+        harness_with(test, |o| {
+            o.demo_backend = false;
+            o.grid = Some(grid);
+            o.start_material = Some(MaterialSource::Reference(name.into()));
+            o.cache_dir = Some(cache);
+        })
+    }
+
     fn harness_with(
         test: &str,
         adjust: impl FnOnce(&mut AppOptions),
@@ -675,16 +704,10 @@ mod ui {
         if super::real_backend::factory().is_none() {
             return;
         }
-        let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../target/softpca-test-cache");
-        let Some(mut h) = harness_with(
+        let Some(mut h) = real_app(
             "the_app_previews_a_real_edit_from_the_basis_like_its_table",
-            |o| {
-                o.demo_backend = false;
-                o.grid = Some(Grid::MERL);
-                o.start_material = Some(MaterialSource::Reference("beige-fabric".into()));
-                o.cache_dir = Some(cache);
-            },
+            Grid::MERL,
+            "beige-fabric",
         ) else {
             return;
         };
@@ -730,10 +753,6 @@ mod ui {
         assert!(change > 1e-2, "the edit did not show: {change:.3e}");
     }
 
-    /// The app on the real backend (softpca's models on the coarse grid, from the tests' cache),
-    /// beside the fake-backend tests above: a slider edit lands where it is set (glossy within
-    /// 0.02 of the slider, no shortfall shown), Ctrl+Z gives the loaded table back bit for bit and
-    /// Ctrl+Shift+Z the edited one (value and table), and a snapshot records the real edit.
     /// The padlock beside a slider pins it through the app: on beige fabric with the class
     /// free (its box unticked), glossy 0.85 moves metallic far when nothing is pinned; after a
     /// click on metallic's padlock (which reads as ticked), the same request keeps metallic
@@ -743,14 +762,11 @@ mod ui {
         if brdf_core::skip::data_or_skip().is_none() {
             return;
         }
-        let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../target/softpca-test-cache");
-        let Some(mut h) = harness_with("the_padlock_pins_an_attribute_through_the_app", |o| {
-            o.demo_backend = false;
-            o.grid = Some(Grid::COARSE);
-            o.start_material = Some(MaterialSource::Reference("beige-fabric".into()));
-            o.cache_dir = Some(cache);
-        }) else {
+        let Some(mut h) = real_app(
+            "the_padlock_pins_an_attribute_through_the_app",
+            Grid::COARSE,
+            "beige-fabric",
+        ) else {
             return;
         };
         let m = Attribute::Metallic.index();
@@ -786,34 +802,22 @@ mod ui {
             h.run_steps(3);
             *moved = (metallic(&h) - m0).abs();
         }
-        let band = softpca::edit::EditOptions::default().pin_band;
-        assert!(
-            moved[0] > band + 0.05,
-            "free: metallic moved {:.3}",
-            moved[0]
-        );
-        assert!(
-            moved[1] <= band + 0.01,
-            "pinned: metallic moved {:.3}",
-            moved[1]
-        );
+        assert_the_pin_held(moved);
     }
 
+    /// The app on the real backend (softpca's models on the coarse grid, from the tests' cache),
+    /// beside the fake-backend tests above: a slider edit lands where it is set (glossy within
+    /// 0.02 of the slider, no shortfall shown), Ctrl+Z gives the loaded table back bit for bit and
+    /// Ctrl+Shift+Z the edited one (value and table), and a snapshot records the real edit.
     #[test]
     fn real_backend_edit_lands_undoes_redoes_and_looks_right() {
         if brdf_core::skip::data_or_skip().is_none() {
             return;
         }
-        let cache = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../target/softpca-test-cache");
-        let Some(mut h) = harness_with(
+        let Some(mut h) = real_app(
             "real_backend_edit_lands_undoes_redoes_and_looks_right",
-            |o| {
-                o.demo_backend = false;
-                o.grid = Some(Grid::COARSE);
-                o.start_material = Some(MaterialSource::Reference("beige-fabric".into()));
-                o.cache_dir = Some(cache);
-            },
+            Grid::COARSE,
+            "beige-fabric",
         ) else {
             return;
         };
@@ -1276,7 +1280,6 @@ mod real_backend {
     #[test]
     fn a_pinned_slider_holds_while_another_moves() {
         let (g, m) = (Attribute::Glossy, Attribute::Metallic);
-        let band = softpca::edit::EditOptions::default().pin_band;
         let mut free = Holds::others(0.1);
         free.class = false;
         let mut pinned = free;
@@ -1301,16 +1304,7 @@ mod real_backend {
                 assert!(why.contains("metallic"), "stopped short, says: {why}");
             }
         }
-        assert!(
-            moved[0] > band + 0.05,
-            "free, metallic moved {:.3}",
-            moved[0]
-        );
-        assert!(
-            moved[1] <= band + 0.01,
-            "pinned, metallic moved {:.3}",
-            moved[1]
-        );
+        assert_the_pin_held(moved);
     }
 
     /// Blue acrylic made more matte through the app's session, each request from the loaded

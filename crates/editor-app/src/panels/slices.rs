@@ -650,14 +650,18 @@ mod tests {
         assert!((x - 0.5).abs() < 1e-5 && (y - 3.0).abs() < 1e-5);
     }
 
-    #[test]
-    fn slice_matches_backend_predictions_and_hull() {
-        let t = Arc::new(BrdfTable::constant(
+    /// The fake backend on a small constant table.
+    fn fake() -> FakeBackend {
+        FakeBackend::new(Arc::new(BrdfTable::constant(
             Grid::new(4, 4, 8).expect("grid"),
             [0.1; 3],
             None,
-        ));
-        let b = FakeBackend::new(t);
+        )))
+    }
+
+    #[test]
+    fn slice_matches_backend_predictions_and_hull() {
+        let b = fake();
         let s = Slice::compute(&b, BasisKind::Full, Attribute::Glossy, [0, 2]);
         assert_eq!(s.values.len(), SLICE_RES * SLICE_RES);
         let (row, col) = (10, 50);
@@ -680,12 +684,7 @@ mod tests {
     /// for a frame without a move (asking for that frame); a new attribute recomputes both.
     #[test]
     fn the_unused_slice_catches_up_when_the_point_stops() {
-        let t = Arc::new(BrdfTable::constant(
-            Grid::new(4, 4, 8).expect("grid"),
-            [0.1; 3],
-            None,
-        ));
-        let mut b = FakeBackend::new(t);
+        let mut b = fake();
         let ctx = egui::Context::default();
         let mut views = SliceViews::default();
         let (attr, axes) = (Attribute::Glossy, [0, 1]);
