@@ -89,6 +89,79 @@ pub fn fast_exp(x: f32) -> f32 {
     p * scale
 }
 
+/// Fast `exp` for `f64` (range reduction by `ln 2` in two parts plus a degree-13 Taylor
+/// polynomial on |g| ≤ ln 2 / 2; relative error below 1e-15 against `f64::exp` where the result
+/// is normal). Inputs below −708 give 0 and above 709 are clamped there. Branch-free, so loops
+/// over it vectorize ([`exp_in_place`]).
+#[inline(always)]
+pub fn fast_exp_f64(x: f64) -> f64 {
+    const LOG2_E: f64 = std::f64::consts::LOG2_E;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52: adding it rounds to an integer
+    const C: [f64; 14] = [
+        1.0,
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let xc = x.clamp(-708.0, 709.0);
+    let r = xc * LOG2_E + MAGIC;
+    let n = r - MAGIC;
+    let g = (xc - n * LN2_HI) - n * LN2_LO;
+    let mut p = C[13];
+    for c in C[..13].iter().rev() {
+        p = p * g + c;
+    }
+    let ni = (r.to_bits() as i64).wrapping_sub(MAGIC.to_bits() as i64);
+    let scale = f64::from_bits((ni.wrapping_add(1023) << 52) as u64);
+    if x < -708.0 { 0.0 } else { p * scale }
+}
+
+/// [`fast_exp_f64`] of every element of `v`, in place, as wide as the CPU allows (the same
+/// bits on every instruction set: the arithmetic is the same, only the lanes differ).
+pub fn exp_in_place(v: &mut [f64]) {
+    use crate::basis::isa::Isa;
+    match Isa::detect() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX-512F, AVX2 and FMA are available (detected at run time).
+        Isa::Avx512 => unsafe { exp_in_place_avx512(v) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 and FMA are available (detected at run time).
+        Isa::Avx2 => unsafe { exp_in_place_avx2(v) },
+        _ => exp_in_place_portable(v),
+    }
+}
+
+#[inline(always)]
+fn exp_in_place_portable(v: &mut [f64]) {
+    for x in v.iter_mut() {
+        *x = fast_exp_f64(*x);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn exp_in_place_avx2(v: &mut [f64]) {
+    exp_in_place_portable(v)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn exp_in_place_avx512(v: &mut [f64]) {
+    exp_in_place_portable(v)
+}
+
 /// Fast natural logarithm for positive normal `f32` (mantissa reduction to [√½, √2) and an
 /// atanh series; absolute error ≤ 1e-7). Inputs ≤ 0 or subnormal give garbage: callers add ε first.
 #[inline(always)]
@@ -123,6 +196,37 @@ mod tests {
             x += 0.001_37;
         }
         assert!(worst < 3e-7, "worst relative error {worst}");
+    }
+
+    #[test]
+    fn fast_exp_f64_matches_std() {
+        let mut worst = 0.0f64;
+        let mut x = -707.0f64;
+        while x < 708.0 {
+            let want = x.exp();
+            let got = fast_exp_f64(x);
+            worst = worst.max(((got - want) / want).abs());
+            x += 0.013_7;
+        }
+        assert!(worst < 1e-15, "worst relative error {worst}");
+        for x in [-1e-300, 0.0, 1e-300, 1e-9, -0.3466, 0.3466] {
+            assert!(((fast_exp_f64(x) - x.exp()) / x.exp()).abs() < 1e-15, "{x}");
+        }
+        assert_eq!(fast_exp_f64(-709.0), 0.0);
+        assert_eq!(fast_exp_f64(f64::NEG_INFINITY), 0.0);
+        assert!(fast_exp_f64(1e6).is_finite());
+        assert!(fast_exp_f64(f64::NAN).is_nan());
+    }
+
+    /// The slice form gives the scalar form's bits, whatever width the CPU runs it at.
+    #[test]
+    fn exp_in_place_is_the_scalar_exp() {
+        let xs: Vec<f64> = (0..37).map(|i| -40.0 + 2.3 * i as f64).collect();
+        let mut v = xs.clone();
+        exp_in_place(&mut v);
+        for (x, e) in xs.iter().zip(&v) {
+            assert_eq!(e.to_bits(), fast_exp_f64(*x).to_bits(), "{x}");
+        }
     }
 
     #[test]

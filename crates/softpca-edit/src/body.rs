@@ -13,7 +13,7 @@
 use brdf_core::BrdfTable;
 use softpca_basis::basis::{Basis, LogResidual, NUM_COORDS, ROW_NONE};
 use softpca_basis::lab;
-use softpca_basis::mapping::LOG_EPS;
+use softpca_basis::mapping::{LOG_EPS, exp_in_place};
 
 /// Cells at or above this half angle are away from the specular peak (degrees).
 pub const BODY_THETA_H_MIN_DEG: f64 = 25.0;
@@ -24,6 +24,8 @@ pub const BODY_THETA_D_MAX_DEG: f64 = 45.0;
 pub const BODY_LIGHTNESS_FLOOR: f64 = 0.01;
 /// About how many body cells the edit's objective evaluates (an even spread over them).
 const BODY_ROWS_TARGET: usize = 128;
+/// Rows whose exponentials the body term takes in one batch (a stack buffer).
+const BODY_ROWS_BATCH: usize = 64;
 
 /// Whether a cell of `table`'s grid is a body cell.
 fn is_body_cell(table: &BrdfTable, flat: usize) -> bool {
@@ -78,13 +80,14 @@ pub fn body_change(before: &[f64; 3], after: &[f64; 3]) -> (f64, f64) {
 }
 
 /// A basis' rows at an even spread of the original's valid body cells, with the original's
-/// residual there: what the edit's body term evaluates.
+/// residual there: what the edit's body term evaluates (structure of arrays, so its
+/// exponentials run over the rows as wide as the CPU allows).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct BodyRows {
     off: Vec<f64>,
     inv_cos: Vec<f64>,
-    pcs: Vec<[f64; NUM_COORDS]>,
-    res: Vec<[f64; 3]>,
+    pcs: [Vec<f64>; NUM_COORDS],
+    res: [Vec<f64>; 3],
 }
 
 /// The body lightness at a point and its gradient in the leg's coordinates.
@@ -119,10 +122,12 @@ impl BodyRows {
         for r in cells.iter().filter_map(|&f| basis.row_of_cell(f)) {
             rows.off.push(arrays.offset[r] as f64);
             rows.inv_cos.push(arrays.inv_cos[r] as f64);
-            rows.pcs
-                .push(std::array::from_fn(|k| arrays.pcs[k][r] as f64));
-            rows.res
-                .push(std::array::from_fn(|ch| residual.values[ch * n + r] as f64));
+            for k in 0..NUM_COORDS {
+                rows.pcs[k].push(arrays.pcs[k][r] as f64);
+            }
+            for ch in 0..3 {
+                rows.res[ch].push(residual.values[ch * n + r] as f64);
+            }
         }
         rows
     }
@@ -142,29 +147,43 @@ impl BodyRows {
         dw: &[f64; NUM_COORDS],
     ) -> BodyLightness {
         let yrow = lab::RGB_TO_XYZ[1];
+        let n = self.off.len();
+        // Y = Σ yrow·v over rows and channels; ∂Y/∂x_k = g_k·Σ s·q_k + dw_k·Σ s·res with
+        // s = yrow·e/c the derivative of v in the exponent m (where v > 0).
         let mut y = 0.0;
-        let mut dy = [0.0; NUM_COORDS];
-        for i in 0..self.off.len() {
-            let q = &self.pcs[i];
+        let mut sq = [0.0; NUM_COORDS];
+        let mut sr = 0.0;
+        let mut e = [0.0f64; BODY_ROWS_BATCH];
+        for lo in (0..n).step_by(BODY_ROWS_BATCH) {
+            let rows = lo..(lo + BODY_ROWS_BATCH).min(n);
+            let e = &mut e[..rows.len()];
             for ch in 0..3 {
-                let mut m = self.off[i] + w * self.res[i][ch];
-                for k in 0..NUM_COORDS {
-                    m += alpha[k][ch] * q[k];
+                let a: [f64; NUM_COORDS] = std::array::from_fn(|k| alpha[k][ch]);
+                for (j, i) in rows.clone().enumerate() {
+                    let mut m = self.off[i] + w * self.res[ch][i];
+                    for k in 0..NUM_COORDS {
+                        m += a[k] * self.pcs[k][i];
+                    }
+                    e[j] = m.min(80.0);
                 }
-                let e = m.min(80.0).exp();
-                let v = (e - LOG_EPS) * self.inv_cos[i];
-                if v <= 0.0 {
-                    continue;
-                }
-                let s = yrow[ch] * self.inv_cos[i] * e;
-                y += yrow[ch] * v;
-                for k in 0..NUM_COORDS {
-                    dy[k] += s * (q[k] * g[k] + self.res[i][ch] * dw[k]);
+                exp_in_place(e);
+                for (j, i) in rows.clone().enumerate() {
+                    let v = (e[j] - LOG_EPS) * self.inv_cos[i];
+                    if v <= 0.0 {
+                        continue;
+                    }
+                    let s = yrow[ch] * self.inv_cos[i] * e[j];
+                    y += yrow[ch] * v;
+                    sr += s * self.res[ch][i];
+                    for k in 0..NUM_COORDS {
+                        sq[k] += s * self.pcs[k][i];
+                    }
                 }
             }
         }
-        let y = y / self.off.len().max(1) as f64 + BODY_LIGHTNESS_FLOOR;
-        let dy = dy.map(|d| d / self.off.len().max(1) as f64);
+        let count = n.max(1) as f64;
+        let y = y / count + BODY_LIGHTNESS_FLOOR;
+        let dy: [f64; NUM_COORDS] = std::array::from_fn(|k| (g[k] * sq[k] + dw[k] * sr) / count);
         BodyLightness {
             log_y: y.ln(),
             grad: dy.map(|d| d / y),

@@ -27,7 +27,7 @@ use std::time::Instant;
 /// A point within this of a facet (pcL/100) lies on the hull's boundary.
 const ON_FACET: f64 = 1e-4;
 /// Bisection steps that find where a step would stop keeping the look.
-const LOOK_BISECTIONS: usize = 8;
+const LOOK_BISECTIONS: usize = 6;
 /// A material reading at least this *metallic* is of the metals' class.
 const METAL: f64 = 0.5;
 

@@ -19,6 +19,7 @@
 
 use super::solver::Vec5;
 use softpca_basis::basis::NUM_COORDS;
+use softpca_basis::mapping::exp_in_place;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
 
 #[derive(Clone, Debug)]
@@ -67,7 +68,10 @@ fn activations(centres: &[Vec5], betas: &[f64], x: &Vec5, e: &mut [f64]) -> f64 
     }
     let mut s = 0.0;
     for v in e.iter_mut() {
-        *v = (*v - max_e).exp();
+        *v -= max_e;
+    }
+    exp_in_place(e);
+    for v in e.iter() {
         s += *v;
     }
     s

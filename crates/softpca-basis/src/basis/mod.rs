@@ -41,7 +41,7 @@ mod coefficients;
 mod error;
 mod error_vs_k;
 mod fit;
-mod isa;
+pub(crate) mod isa;
 mod kernels;
 mod kind;
 mod meta;
