@@ -150,10 +150,54 @@ fn unpinning_the_look_lets_a_stopped_edit_go_on() {
     );
 }
 
+/// What the frames of a monotone drag reach, frames on and between grid levels alike: no frame
+/// reaches less than an earlier one, and a frame that says it stopped is where the drag stops (no
+/// later frame goes on past it).
+struct DragReach<'a> {
+    name: &'a str,
+    attribute: Attribute,
+    dir: f64,
+    farthest: f64,
+    stopped: Option<(f64, f64)>,
+}
+
+impl<'a> DragReach<'a> {
+    fn new(name: &'a str, attribute: Attribute, v0: f64, dir: f64) -> Self {
+        DragReach {
+            name,
+            attribute,
+            dir,
+            farthest: v0,
+            stopped: None,
+        }
+    }
+
+    fn frame(&mut self, target: f64, o: &softpca::EditOutcome) {
+        let (name, a, dir) = (self.name, self.attribute, self.dir);
+        let reached = o.after[a];
+        assert!(
+            (reached - self.farthest) * dir >= -0.01,
+            "{name} {a}: {target:.3} reached {reached:.3}, an earlier frame {:.3}",
+            self.farthest
+        );
+        if (reached - self.farthest) * dir > 0.0 {
+            self.farthest = reached;
+        }
+        if let Some((at, value)) = self.stopped {
+            assert!(
+                (reached - value) * dir <= 0.01,
+                "{name} {a}: {at:.3} stopped at {value:.3}, {target:.3} reached {reached:.3}"
+            );
+        } else if o.reach[0].limit.is_some() {
+            self.stopped = Some((target, reached));
+        }
+    }
+}
+
 /// A slider dragged over its range in frames 0.025 apart: no frame moves another attribute by
 /// more than 0.1 or the body lightness (of the table) by more than 25 % in all but a few frames
-/// (where a drag its start basis cannot continue is taken over by the other basis' path), no
-/// frame reaches less than an earlier one, and each monotone drag switches basis at most once.
+/// (where a drag its start basis cannot continue is taken over by the other basis' path), the
+/// frames reach as [`DragReach`] says, and each monotone drag switches basis at most once.
 #[test]
 fn a_drag_moves_the_material_smoothly() {
     let (mut frames, mut all_jumps) = (0usize, 0usize);
@@ -174,20 +218,11 @@ fn a_drag_moves_the_material_smoothly() {
             let (mut switches, mut jumps) = (0, 0);
             let n = ((end - v0).abs() / 0.025) as usize;
             let dir = (end - v0).signum();
-            let mut farthest = v0;
+            let mut reach = DragReach::new(name, a, v0, dir);
             for k in 1..=n {
                 let target = v0 + dir * 0.025 * k as f64;
                 let o = s.preview_from(&start, &[(a, target)]).expect("edit");
-                // Frames on and between grid levels alike: a frame never reaches less than an
-                // earlier one.
-                let reached = o.state.attributes[a.index()];
-                assert!(
-                    (reached - farthest) * dir >= -0.01,
-                    "{name} {a}: {target:.3} reached {reached:.3}, an earlier frame {farthest:.3}"
-                );
-                if (reached - farthest) * dir > 0.0 {
-                    farthest = reached;
-                }
+                reach.frame(target, &o);
                 // Lightness plus the floor the edit holds it with: a metal's near-black body
                 // does not count noise as a jump.
                 let (ratio, _) = body_of(&s, &t, &o.state);
@@ -220,6 +255,89 @@ fn a_drag_moves_the_material_smoothly() {
         all_jumps * 20 <= frames,
         "{all_jumps} of {frames} frames jump (more than 5 %)"
     );
+}
+
+/// A run changes basis at most once, so a monotone drag does too, frames between grid levels
+/// included: drags whose path sits on the frontier (the specularity wanders about 0.35–0.4 as
+/// they go), where the end's basis used to flip back and forth. And a frame that says it stopped
+/// is where the drag stops: no later frame goes on past it (a value between grid levels whose
+/// step stops where the next level's step goes on is taken back from that level).
+#[test]
+fn a_monotone_drag_changes_basis_at_most_once_each_way() {
+    for (name, a) in [
+        ("beige-fabric", Attribute::Rough),
+        ("red-fabric", Attribute::Hard),
+        ("white-fabric", Attribute::ReflectionTint),
+        ("red-fabric", Attribute::Plastic),
+        ("beige-fabric", Attribute::Plastic),
+    ] {
+        let Some((s, _)) = session(name, EditOptions::default()) else {
+            return;
+        };
+        let start = s.current().clone();
+        let v0 = start.attributes[a.index()];
+        for end in [0.9, 0.1] {
+            let dir = (end - v0).signum();
+            let n = ((end - v0).abs() / 0.025) as usize;
+            let mut bases = vec![start.basis];
+            let mut reach = DragReach::new(name, a, v0, dir);
+            for k in 1..=n {
+                let target = v0 + dir * 0.025 * k as f64;
+                let o = s.preview_from(&start, &[(a, target)]).expect("edit");
+                assert!(o.switches.len() <= 1, "{name} {a}: {:?}", o.basis_path);
+                bases.push(o.state.basis);
+                reach.frame(target, &o);
+            }
+            let changes = bases.windows(2).filter(|w| w[0] != w[1]).count();
+            assert!(changes <= 1, "{name} {a} toward {end}: {bases:?}");
+        }
+    }
+}
+
+/// Metallic and tint of reflections mean a change of body, and the edit changes it no more than
+/// the value asked needs: with the body's light hold the lightness moves less than with the body
+/// free, and the edit gets as far.
+#[test]
+fn a_change_of_body_is_no_larger_than_the_value_asked_needs() {
+    for (name, a, target) in [
+        ("white-fabric", Attribute::ReflectionTint, 0.7),
+        ("beige-fabric", Attribute::Metallic, 0.6),
+    ] {
+        let Some((held, t)) = session(name, EditOptions::default()) else {
+            return;
+        };
+        let (free, _) = session(
+            name,
+            EditOptions {
+                hold_body: false,
+                ..EditOptions::default()
+            },
+        )
+        .expect("session");
+        let oh = held
+            .preview_from(held.current(), &[(a, target)])
+            .expect("edit");
+        let of = free
+            .preview_from(free.current(), &[(a, target)])
+            .expect("edit");
+        let (rh, _) = body_of(&held, &t, &oh.state);
+        let (rf, _) = body_of(&free, &t, &of.state);
+        eprintln!(
+            "{name} {a} → {target}: reached {:.3}, body ×{rh:.3} held lightly; reached {:.3}, ×{rf:.3} free",
+            oh.after[a], of.after[a]
+        );
+        let dir = (target - held.current().attributes[a.index()]).signum();
+        assert!(
+            (oh.after[a] - of.after[a]) * dir >= -0.02,
+            "{name} {a}: reached {:.3} held lightly vs {:.3} free",
+            oh.after[a],
+            of.after[a]
+        );
+        assert!(
+            rh.ln().abs() < rf.ln().abs(),
+            "{name} {a}: body ×{rh:.3} held lightly vs ×{rf:.3} free"
+        );
+    }
 }
 
 /// A second edit keeps the first: glossy set, then rough dragged, keeps glossy within the pin

@@ -10,7 +10,7 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use brdf_core::BrdfTable;
+use brdf_core::{BrdfTable, Cell, Grid};
 use softpca_basis::basis::{Basis, LogResidual, NUM_COORDS, ROW_NONE};
 use softpca_basis::lab;
 use softpca_basis::mapping::{LOG_EPS, exp_in_place};
@@ -27,20 +27,48 @@ const BODY_ROWS_TARGET: usize = 128;
 /// Rows whose exponentials the body term takes in one batch (a stack buffer).
 const BODY_ROWS_BATCH: usize = 64;
 
-/// Whether a cell of `table`'s grid is a body cell.
-fn is_body_cell(table: &BrdfTable, flat: usize) -> bool {
-    let grid = table.grid();
-    let a = grid.cell_angles(grid.cell(flat));
-    a.theta_h_rad >= BODY_THETA_H_MIN_DEG.to_radians()
-        && a.theta_d_rad <= BODY_THETA_D_MAX_DEG.to_radians()
+/// Which cells of `grid` are body cells, by their (θh, θd) bin: a cell's φd does not enter its
+/// θh or θd, so the flat cell `f` is a body cell iff `bins.is_body(f)`.
+struct BodyBins {
+    /// Per `θh_idx·nθd + θd_idx`.
+    body: Vec<bool>,
+    phi_d_res: usize,
+}
+
+impl BodyBins {
+    fn of(grid: Grid) -> BodyBins {
+        let body = (0..grid.theta_h_res * grid.theta_d_res)
+            .map(|b| {
+                let a = grid.cell_angles(Cell {
+                    theta_h_idx: b / grid.theta_d_res,
+                    theta_d_idx: b % grid.theta_d_res,
+                    phi_d_idx: 0,
+                });
+                a.theta_h_rad >= BODY_THETA_H_MIN_DEG.to_radians()
+                    && a.theta_d_rad <= BODY_THETA_D_MAX_DEG.to_radians()
+            })
+            .collect();
+        BodyBins {
+            body,
+            phi_d_res: grid.phi_d_res.max(1),
+        }
+    }
+
+    fn is_body(&self, flat: usize) -> bool {
+        self.body
+            .get(flat / self.phi_d_res)
+            .copied()
+            .unwrap_or(false)
+    }
 }
 
 /// The body colour of a table: mean RGB over its valid body cells (`None`: no valid body cell).
 pub fn body_colour(table: &BrdfTable) -> Option<[f64; 3]> {
     let mut sum = [0.0f64; 3];
     let mut n = 0usize;
+    let bins = BodyBins::of(table.grid());
     for flat in 0..table.cell_count() {
-        if !is_body_cell(table, flat) {
+        if !bins.is_body(flat) {
             continue;
         }
         if let Some(rgb) = table.cell_rgb(flat) {
@@ -106,8 +134,9 @@ pub(crate) fn body_cells(original: &BrdfTable, bases: &[&Basis]) -> Vec<usize> {
             .iter()
             .all(|b| b.row_of_cell(f).is_some_and(|r| r != ROW_NONE as usize))
     };
+    let bins = BodyBins::of(original.grid());
     let cells: Vec<usize> = (0..original.cell_count())
-        .filter(|&f| is_body_cell(original, f) && original.cell_rgb(f).is_some() && stored(f))
+        .filter(|&f| bins.is_body(f) && original.cell_rgb(f).is_some() && stored(f))
         .collect();
     let stride = (cells.len() / BODY_ROWS_TARGET).max(1);
     cells.into_iter().step_by(stride).collect()
@@ -187,6 +216,29 @@ impl BodyRows {
         BodyLightness {
             log_y: y.ln(),
             grad: dy.map(|d| d / y),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bins' verdict is the per-cell definition (θh ≥ 25°, θd ≤ 45° of the cell's angles)
+    /// for every cell, on grids whose bins do and do not line up with the bounds.
+    #[test]
+    fn body_bins_are_the_cell_definition_cell_by_cell() {
+        for grid in [Grid::MERL, Grid::COARSE, Grid::new(7, 5, 3).expect("grid")] {
+            let bins = BodyBins::of(grid);
+            let mut body = 0;
+            for flat in 0..grid.cell_count() {
+                let a = grid.cell_angles(grid.cell(flat));
+                let by_cell = a.theta_h_rad >= BODY_THETA_H_MIN_DEG.to_radians()
+                    && a.theta_d_rad <= BODY_THETA_D_MAX_DEG.to_radians();
+                assert_eq!(bins.is_body(flat), by_cell, "{grid:?} cell {flat}");
+                body += usize::from(by_cell);
+            }
+            assert!(body > 0 && body < grid.cell_count(), "{grid:?}: {body}");
         }
     }
 }

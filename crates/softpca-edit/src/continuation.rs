@@ -3,15 +3,16 @@
 //! augmented Lagrangian on that step's level set (the other attributes, the pins and the body
 //! colour held) warm-started from the last step's end. Neighbouring values asked therefore land
 //! on neighbouring materials, a monotone drag switches basis where the path crosses the
-//! frontier (paper §5, with hysteresis), and asking for more never ends nearer the start than
-//! asking for less: a path that cannot go further stops, and every later step ends there.
+//! frontier (paper §5, with hysteresis) and at most once, and asking for more never ends nearer
+//! the start than asking for less: a path that cannot go further stops, and every later step
+//! ends there.
 //!
 //! The steps of a single-attribute run lie on a fixed grid from the run's start value, so the
 //! material depends only on the value asked (eight steps and one jump end at the same material,
 //! bit for bit), and the latest paths are cached: a slider drag costs one step a frame.
 
 use super::error::EditError;
-use super::leg::Leg;
+use super::leg::{BodyLinear, Leg};
 use super::outcome::{
     EditOutcome, EditRun, EditState, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
 };
@@ -28,6 +29,9 @@ use std::time::Instant;
 const ON_FACET: f64 = 1e-4;
 /// Bisection steps that find where a step would stop keeping the look.
 const LOOK_BISECTIONS: usize = 6;
+/// The body term's weight in a run whose target means a change of body, as a fraction of the
+/// weight where the run keeps it.
+const BODY_CHANGE_WEIGHT: f64 = 0.3;
 /// A material reading at least this *metallic* is of the metals' class.
 const METAL: f64 = 0.5;
 
@@ -39,6 +43,11 @@ struct RunHold {
     weights: [f64; ATTRIBUTE_COUNT],
     /// `ln Y` of the start's body colour, when the run holds it.
     body: Option<f64>,
+    /// The body term's weight: the options' where the run keeps the body, a light one where a
+    /// target means a change of body (it changes no more than the value asked needs).
+    body_weight: f64,
+    /// Whether the body's band stops the run ([`crate::EditOptions::body_band`]).
+    body_banded: bool,
     /// How far each attribute may move down and up from its held value before the run stops
     /// (pins and set attributes both ways; the class away from the start's class).
     bands: [Option<(f64, f64)>; ATTRIBUTE_COUNT],
@@ -122,11 +131,9 @@ impl EditSession {
         Ok(self.outcome(targets, &tg, before, run, &hold, end, t0))
     }
 
-    /// The path from `start` to the targets, through the cached part of a drag's path. A single
-    /// target between two grid levels lands where the step to the next grid level stops when
-    /// that stop is short of it, so asking for more never ends nearer the start than asking for
-    /// less (a stop is bisected on the grid step, and a partial step short of it might otherwise
-    /// find a way through the look's band that the bisection did not see).
+    /// The path from `start` to the targets, through the cached part of a drag's path: the grid
+    /// levels short of the target, the step to the next grid level when the target lies between
+    /// two ([`EditSession::between_grid_levels`]), then the target's own step.
     fn follow(
         &self,
         start: &EditState,
@@ -134,7 +141,7 @@ impl EditSession {
         starts: &[f64],
         hold: &RunHold,
     ) -> Result<PathState, EditError> {
-        let (mut levels, on_grid) = step_levels(starts, tg, self.ctx.options.step);
+        let (levels, on_grid) = step_levels(starts, tg, self.ctx.options.step);
         let beyond = next_grid_level(starts, tg, on_grid, self.ctx.options.step);
         let key = (on_grid > 0 || beyond.is_some()).then(|| PathKey {
             start,
@@ -152,39 +159,77 @@ impl EditSession {
             Some(s) => s.clone(),
             None => self.path_start(start, starts),
         };
-        for k in cached..levels.len() {
+        let last = levels.len() - 1;
+        for k in cached..last {
             st = self.advance(start, starts, tg, &levels, k, &st, hold)?;
             if k < on_grid {
                 grid_states.push(st.clone());
             }
         }
-        if let Some(b) = beyond {
-            // The step from the last grid level to the next one, as a longer request takes it.
-            let from = match grid_states[..on_grid].last() {
-                Some(s) => s.clone(),
-                None => self.path_start(start, starts),
-            };
-            let full = match grid_states.get(on_grid) {
-                Some(f) => f.clone(),
-                None => {
-                    levels[on_grid] = b;
-                    let f = self.advance(start, starts, tg, &levels, on_grid, &from, hold)?;
-                    grid_states.truncate(on_grid);
-                    grid_states.push(f.clone());
-                    f
-                }
-            };
-            let dir = (tg[0].1 - starts[0]).signum();
-            if full.stopped.is_some() && (full.level[0] - tg[0].1) * dir <= 0.0 {
-                st = full;
+        // The step from the last grid level to the next one, as a longer request takes it.
+        let next = match (&beyond, grid_states.get(on_grid)) {
+            (None, _) => None,
+            (Some(_), Some(f)) => Some(f.clone()),
+            (Some(b), None) => {
+                let mut to_next = levels.clone();
+                to_next[on_grid] = b.clone();
+                let f = self.advance(start, starts, tg, &to_next, on_grid, &st, hold)?;
+                grid_states.truncate(on_grid);
+                grid_states.push(f.clone());
+                Some(f)
             }
-        }
+        };
+        let end = match next {
+            Some(next) => self.between_grid_levels(start, starts, tg, &levels, st, next, hold)?,
+            None => self.advance(start, starts, tg, &levels, last, &st, hold)?,
+        };
         if let Some(k) = &key
             && grid_states.len() > cached
         {
             self.paths.store(k, &grid_states);
         }
-        Ok(st)
+        Ok(end)
+    }
+
+    /// The step to a single target between two grid levels (the last of `levels`), from the last
+    /// grid level (`at`), given the step to the next one (`next`), so that a drag's frames between grid levels agree with the
+    /// frames on them:
+    /// - it keeps the basis when the step to the next level does;
+    /// - it ends where that step stops when the stop is short of it, so asking for more never
+    ///   ends nearer the start than asking for less (a stop is bisected on the grid step, and a
+    ///   partial step might find a way through the look's band that the bisection did not see);
+    /// - where it stops but that step goes on, it is taken back from the next level, on that
+    ///   level's way, so a frame that stops is where the drag stops.
+    #[allow(clippy::too_many_arguments)]
+    fn between_grid_levels(
+        &self,
+        start: &EditState,
+        starts: &[f64],
+        tg: &[(usize, f64)],
+        levels: &[Vec<f64>],
+        mut at: PathState,
+        mut next: PathState,
+        hold: &RunHold,
+    ) -> Result<PathState, EditError> {
+        let dir = (tg[0].1 - starts[0]).signum();
+        if next.stopped.is_some() && (next.level[0] - tg[0].1) * dir <= 0.0 {
+            return Ok(next);
+        }
+        at.basis_fixed = next.basis == at.basis && next.switches.len() == at.switches.len();
+        let last = levels.len() - 1;
+        let mut end = self.advance(start, starts, tg, levels, last, &at, hold)?;
+        end.basis_fixed = false;
+        if end.stopped.is_some() && next.stopped.is_none() {
+            next.basis_fixed = true;
+            let back = self.step(&next, &lv_of(tg, &levels[last]), hold)?;
+            if back.stopped.is_none() {
+                end = PathState {
+                    basis_fixed: false,
+                    ..back
+                };
+            }
+        }
+        Ok(end)
     }
 
     /// The path's step from `st` to `levels[k]`, and where it stops short, the same run in the
@@ -200,13 +245,9 @@ impl EditSession {
         st: &PathState,
         hold: &RunHold,
     ) -> Result<PathState, EditError> {
-        let lv: Vec<(usize, f64)> = tg
-            .iter()
-            .zip(&levels[k])
-            .map(|(&(a, _), &v)| (a, v))
-            .collect();
+        let lv = lv_of(tg, &levels[k]);
         let mut next = self.step(st, &lv, hold)?;
-        if next.stopped.is_some() && st.stopped.is_none() && !next.restarted {
+        if next.stopped.is_some() && st.stopped.is_none() && !next.restarted && !next.basis_fixed {
             next.restarted = true;
             if let Some(alt) =
                 self.restart_in_other_basis(start, starts, tg, &levels[..=k], hold)?
@@ -250,7 +291,7 @@ impl EditSession {
         alt.stall_tried = true;
         alt.restarted = true;
         for level in levels {
-            let lv: Vec<(usize, f64)> = tg.iter().zip(level).map(|(&(a, _), &v)| (a, v)).collect();
+            let lv = lv_of(tg, level);
             alt = self.step(&alt, &lv, hold)?;
             if alt.stopped.is_some() {
                 return Ok(None);
@@ -287,13 +328,23 @@ impl EditSession {
             weights[a] = 0.0;
             bands[a] = None;
         }
-        let body = (o.hold_body && keeps_look)
+        // *Bright* names the body's lightness itself: nothing holds it.
+        let bright = tg
+            .iter()
+            .any(|&(a, _)| Attribute::ALL[a] == Attribute::Bright);
+        let body = (o.hold_body && !bright)
             .then(|| self.body_log_y(start))
             .flatten();
         RunHold {
             reference: start.hold_values(),
             weights,
             body,
+            body_weight: if keeps_look {
+                o.body_weight
+            } else {
+                o.body_weight * BODY_CHANGE_WEIGHT
+            },
+            body_banded: keeps_look,
             bands,
         }
     }
@@ -329,6 +380,7 @@ impl EditSession {
             tried: vec![start.basis],
             stall_tried: false,
             restarted: false,
+            basis_fixed: false,
             multipliers: Vec::new(),
             iterations: 0,
             evaluations: 0,
@@ -357,6 +409,14 @@ impl EditSession {
         );
         leg.weights = hold.weights;
         leg.body = hold.body;
+        leg.body_weight = hold.body_weight;
+        if !hold.body_banded {
+            leg.body_linear = leg.body_lightness(&leg.point(&leg.x0)).map(|b| BodyLinear {
+                at: leg.x0,
+                log_y: b.log_y,
+                grad: b.grad,
+            });
+        }
         leg
     }
 
@@ -427,7 +487,7 @@ impl EditSession {
             let hull = self.ctx.models.data[st.basis]
                 .hull
                 .relaxed_to_contain(&leg.x0);
-            let can_switch = st.switches.len() < o.max_switches;
+            let can_switch = !st.basis_fixed && st.switches.len() < o.max_switches;
             let eff = st.carry.effective(&o.hysteresis, st.basis);
             let basis = st.basis;
             let mut monitor = |p: &_, c: &_| {
@@ -507,7 +567,7 @@ impl EditSession {
         if gap <= o.reach_tolerance {
             return Some(end.x);
         }
-        if st.switches.len() < o.max_switches && !st.stall_tried {
+        if !st.basis_fixed && st.switches.len() < o.max_switches && !st.stall_tried {
             st.stall_tried = true;
             if !st.tried.contains(&st.basis.other()) {
                 st.tried.push(st.basis.other());
@@ -550,7 +610,8 @@ impl EditSession {
     /// banded attribute (a pin, a set attribute, the class) beyond its band. `None`: all kept.
     fn look_broken(&self, leg: &Leg<'_>, hold: &RunHold, x: &Vec5) -> Option<ReachLimit> {
         let p = leg.point(x);
-        if let (Some(reference), Some(b)) = (hold.body, leg.body_lightness(&p))
+        if let (true, Some(reference), Some(b)) =
+            (hold.body_banded, hold.body, leg.body_lightness(&p))
             && (b.log_y - reference).abs() > self.ctx.options.body_band.max(1.0).ln()
         {
             return Some(ReachLimit::BodyColour);
@@ -678,6 +739,11 @@ impl EditSession {
             state,
         }
     }
+}
+
+/// The level `values` of the targets `tg` as (index, value).
+fn lv_of(tg: &[(usize, f64)], values: &[f64]) -> Vec<(usize, f64)> {
+    tg.iter().zip(values).map(|(&(a, _), &v)| (a, v)).collect()
 }
 
 /// The targets as (index, value), each in [0, 1] and named once.

@@ -44,6 +44,11 @@ pub(super) struct Leg<'a> {
     pub(super) weights: [f64; ATTRIBUTE_COUNT],
     /// `ln Y` of the body colour the hold keeps (`None`: the body is not held).
     pub(super) body: Option<f64>,
+    /// The body term's weight `w_b`.
+    pub(super) body_weight: f64,
+    /// A light hold of the body ([`BodyLinear`]): `ln Y` taken to first order about the leg's
+    /// start instead of evaluated at every point.
+    pub(super) body_linear: Option<BodyLinear>,
     pub(super) is_target: [bool; ATTRIBUTE_COUNT],
     pub(super) x0: Vec5,
     /// Where the hold phase's pull draws (the tie-breaker among equally held points): the
@@ -52,6 +57,16 @@ pub(super) struct Leg<'a> {
     pub(super) pull_to: Vec5,
     pub(super) carry: CarriedOffset,
     pub(super) goal: Goal,
+}
+
+/// `ln Y` of the body colour to first order about a point `at`: `log_y + grad·(x − at)`. A
+/// light hold of the body (an edit whose target means a change of body) needs only its trend
+/// along a step, and its cost is then that of a dot product.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct BodyLinear {
+    pub(super) at: Vec5,
+    pub(super) log_y: f64,
+    pub(super) grad: Vec5,
 }
 
 /// What a leg minimises: first the targets alone (reach), then, on the targets' level set, the
@@ -189,11 +204,20 @@ impl Leg<'_> {
             .then(|| rows.log_lightness(&p.alpha, &p.g, p.w, &p.dw))
     }
 
-    /// The body term `w_b·(ln Y − ln Y_ref)²` at `p` and its gradient (zero when not held).
-    fn body_term(&self, p: &Point) -> (f64, Vec5) {
+    /// The body term `w_b·(ln Y − ln Y_ref)²` at `x` (`p`) and its gradient (zero when not
+    /// held; `ln Y` to first order about the leg's start for a light hold).
+    fn body_term(&self, x: &Vec5, p: &Point) -> (f64, Vec5) {
+        if let (Some(reference), Some(l)) = (self.body, &self.body_linear) {
+            let wb = self.body_weight;
+            let e = l.log_y - reference
+                + (0..NUM_COORDS)
+                    .map(|k| l.grad[k] * (x[k] - l.at[k]))
+                    .sum::<f64>();
+            return (wb * e * e, l.grad.map(|g| 2.0 * wb * e * g));
+        }
         match (self.body, self.body_lightness(p)) {
             (Some(reference), Some(b)) => {
-                let wb = self.s.options.body_weight;
+                let wb = self.body_weight;
                 let e = b.log_y - reference;
                 (wb * e * e, b.grad.map(|g| 2.0 * wb * e * g))
             }
@@ -220,6 +244,8 @@ impl Leg<'_> {
             hold: self.hold,
             weights: self.weights,
             body: self.body,
+            body_weight: self.body_weight,
+            body_linear: self.body_linear,
             is_target: self.is_target,
             x0: self.x0,
             pull_to: self.pull_to,
@@ -295,7 +321,7 @@ impl Objective for Leg<'_> {
         let (lam, to) = match self.goal {
             Goal::Reach => (REACH_PULL, &self.x0),
             Goal::Hold { .. } => {
-                let (fb, gb) = self.body_term(&p);
+                let (fb, gb) = self.body_term(x, &p);
                 f += fb;
                 for j in 0..NUM_COORDS {
                     grad[j] += gb[j];

@@ -53,7 +53,8 @@ pub struct EditOptions {
     /// The offset carried across a switch is gone once the specularity has moved this factor
     /// away from the switch.
     pub offset_fade_factor: f64,
-    /// Most basis switches along one edit's path.
+    /// Most basis switches along one run's path (threshold, reach and restart switches alike):
+    /// with 1, a monotone drag changes basis at most once.
     pub max_switches: usize,
     /// Reach switching: when a step of the edit ends farther than this (RMS over the targets)
     /// from its level in the active basis, the end point navigated to the other basis is tried
@@ -81,8 +82,9 @@ pub struct EditOptions {
     /// Hold the material's body colour (the lightness of the table away from the specular peak,
     /// [`crate::body`]) as well as the attributes: on by default, so a fabric asked to be glossy
     /// gains a highlight and keeps its colour instead of turning into a dark metal. Edits of an
-    /// attribute that means a change of body ([`Attribute::changes_body`]: bright, metallic,
-    /// tint of reflections) never hold it.
+    /// attribute that means a change of body ([`Attribute::changes_body`]: metallic, tint of
+    /// reflections) hold it lightly, without a band, so the body changes no more than the value
+    /// asked needs; edits of *bright*, the body's lightness, do not hold it.
     #[serde(default = "default_true")]
     pub hold_body: bool,
     /// Weight of the body term `w_b·(ln Y_body − ln Y_body,start)²` (log units: a 20 % change of
@@ -198,7 +200,7 @@ impl Default for EditOptions {
             hysteresis: Hysteresis::default(),
             residual_fade: 1.0,
             offset_fade_factor: 4.0,
-            max_switches: 3,
+            max_switches: 1,
             stall_gap: default_stall_gap(),
             stall_gain: default_stall_gain(),
             reach_tolerance: default_reach_tolerance(),

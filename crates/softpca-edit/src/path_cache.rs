@@ -32,6 +32,8 @@ pub(crate) struct PathState {
     /// Whether the path has tried the other basis from the run's start
     /// ([`EditSession::restart_in_other_basis`]).
     pub(crate) restarted: bool,
+    /// The step from here keeps the basis: no switch of any kind.
+    pub(crate) basis_fixed: bool,
     /// The hold phase's multipliers at the last step (the next step's warm start).
     pub(crate) multipliers: Vec<f64>,
     pub(crate) iterations: u64,

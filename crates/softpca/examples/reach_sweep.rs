@@ -209,6 +209,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 d.median_frame_ms
             );
             if flag("-v") {
+                for &attr in &attributes {
+                    let of: Vec<_> = drags.iter().filter(|c| c.attribute == attr).collect();
+                    let steps: usize = of.iter().map(|c| c.steps).sum();
+                    let jumps: usize = of.iter().map(|c| c.jumps).sum();
+                    let attr_jumps: usize = of.iter().map(|c| c.attribute_jumps).sum();
+                    eprintln!(
+                        "  drags of {:10} {:5} steps: {:5.2} % jump ({:5.2} % another attribute)",
+                        attr.key(),
+                        steps,
+                        100.0 * jumps as f64 / steps.max(1) as f64,
+                        100.0 * attr_jumps as f64 / steps.max(1) as f64
+                    );
+                }
                 let mut worst: Vec<_> = drags.iter().filter(|c| c.jumps > 0).collect();
                 worst.sort_by_key(|c| std::cmp::Reverse(c.jumps));
                 for c in worst.iter().take(20) {

@@ -254,6 +254,8 @@ impl EditSession {
             hold,
             weights,
             body: None,
+            body_weight: self.ctx.options.body_weight,
+            body_linear: None,
             is_target,
             x0: c.pcl().map(|l| l / 100.0),
             // Toward the original in the basis it starts in; after a switch toward the leg's
