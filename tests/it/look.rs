@@ -340,6 +340,30 @@ fn a_change_of_body_is_no_larger_than_the_value_asked_needs() {
     }
 }
 
+/// Less tint of reflections does not mean a darker body: where white fabric could only go on
+/// by turning dark (the rated materials with less tint there are dark), the edit stops, keeping
+/// the body within its band, and says so.
+#[test]
+fn a_change_of_body_goes_only_the_way_the_attribute_means() {
+    let Some((s, t)) = session("white-fabric", EditOptions::default()) else {
+        return;
+    };
+    let a = Attribute::ReflectionTint;
+    let o = s.preview_from(s.current(), &[(a, 0.2)]).expect("edit");
+    let (ratio, _) = body_of(&s, &t, &o.state);
+    eprintln!(
+        "white-fabric tint → 0.2: reached {:.3}, body ×{ratio:.3}, {:?}",
+        o.after[a], o.reach[0].limit
+    );
+    assert!(ratio > 0.75, "body ×{ratio:.3}");
+    assert!(
+        o.after[a] < s.current().attributes[a.index()] - 0.02,
+        "{:.3}",
+        o.after[a]
+    );
+    assert_eq!(o.reach[0].limit, Some(ReachLimit::BodyColour));
+}
+
 /// A second edit keeps the first: glossy set, then rough dragged, keeps glossy within the pin
 /// band; resetting rough (an edit back to its loaded value) resets only rough.
 #[test]

@@ -46,8 +46,13 @@ struct RunHold {
     /// The body term's weight: the options' where the run keeps the body, a light one where a
     /// target means a change of body (it changes no more than the value asked needs).
     body_weight: f64,
-    /// Whether the body's band stops the run ([`crate::EditOptions::body_band`]).
-    body_banded: bool,
+    /// How far `ln Y` of the body may fall and rise before the run stops (the options'
+    /// [`crate::EditOptions::body_band`] both ways where the run keeps the body; where a target
+    /// means a change of body, only the way opposite to what it means: metallic and tint up may
+    /// darken the body, not lighten it, and down the reverse).
+    body_band: (f64, f64),
+    /// Whether `ln Y` is held to first order about each step's start ([`BodyLinear`]).
+    body_light: bool,
     /// How far each attribute may move down and up from its held value before the run stops
     /// (pins and set attributes both ways; the class away from the start's class).
     bands: [Option<(f64, f64)>; ATTRIBUTE_COUNT],
@@ -344,8 +349,24 @@ impl EditSession {
             } else {
                 o.body_weight * BODY_CHANGE_WEIGHT
             },
-            body_banded: keeps_look,
+            body_band: self.body_band_of(start, tg, keeps_look),
+            body_light: !keeps_look,
             bands,
+        }
+    }
+
+    /// How far `ln Y` of the body may fall and rise in a run to `tg` from `start`
+    /// ([`RunHold::body_band`]).
+    fn body_band_of(&self, start: &EditState, tg: &[(usize, f64)], keeps_look: bool) -> (f64, f64) {
+        let band = self.ctx.options.body_band.max(1.0).ln();
+        if keeps_look {
+            return (band, band);
+        }
+        let changes = tg.iter().find(|&&(a, _)| Attribute::ALL[a].changes_body());
+        match changes {
+            Some(&(a, t)) if t > start.attributes[a] => (f64::INFINITY, band),
+            Some(_) => (band, f64::INFINITY),
+            None => (band, band),
         }
     }
 
@@ -410,7 +431,7 @@ impl EditSession {
         leg.weights = hold.weights;
         leg.body = hold.body;
         leg.body_weight = hold.body_weight;
-        if !hold.body_banded {
+        if hold.body_light {
             leg.body_linear = leg.body_lightness(&leg.point(&leg.x0)).map(|b| BodyLinear {
                 at: leg.x0,
                 log_y: b.log_y,
@@ -610,9 +631,8 @@ impl EditSession {
     /// banded attribute (a pin, a set attribute, the class) beyond its band. `None`: all kept.
     fn look_broken(&self, leg: &Leg<'_>, hold: &RunHold, x: &Vec5) -> Option<ReachLimit> {
         let p = leg.point(x);
-        if let (true, Some(reference), Some(b)) =
-            (hold.body_banded, hold.body, leg.body_lightness(&p))
-            && (b.log_y - reference).abs() > self.ctx.options.body_band.max(1.0).ln()
+        if let (Some(reference), Some(b)) = (hold.body, leg.body_lightness(&p))
+            && (reference - b.log_y > hold.body_band.0 || b.log_y - reference > hold.body_band.1)
         {
             return Some(ReachLimit::BodyColour);
         }

@@ -83,8 +83,9 @@ pub struct EditOptions {
     /// [`crate::body`]) as well as the attributes: on by default, so a fabric asked to be glossy
     /// gains a highlight and keeps its colour instead of turning into a dark metal. Edits of an
     /// attribute that means a change of body ([`Attribute::changes_body`]: metallic, tint of
-    /// reflections) hold it lightly, without a band, so the body changes no more than the value
-    /// asked needs; edits of *bright*, the body's lightness, do not hold it.
+    /// reflections) hold it lightly, so the body changes no more than the value asked needs, and
+    /// its band only the other way (up may darken, not lighten; down the reverse); edits of
+    /// *bright*, the body's lightness, do not hold it.
     #[serde(default = "default_true")]
     pub hold_body: bool,
     /// Weight of the body term `w_b·(ln Y_body − ln Y_body,start)²` (log units: a 20 % change of
