@@ -197,8 +197,8 @@ impl EditSession {
     }
 
     /// The step to a single target between two grid levels (the last of `levels`), from the last
-    /// grid level (`at`), given the step to the next one (`next`), so that a drag's frames between grid levels agree with the
-    /// frames on them:
+    /// grid level (`at`), given the step to the next one (`next`), so that a drag's frames
+    /// between grid levels agree with the frames on them:
     /// - it keeps the basis when the step to the next level does;
     /// - it ends where that step stops when the stop is short of it, so asking for more never
     ///   ends nearer the start than asking for less (a stop is bisected on the grid step, and a
