@@ -238,7 +238,8 @@ impl EditSession {
     }
 
     /// The path's step from `st` to `levels[k]`, and where it stops short, the same run in the
-    /// other basis up to that level when that one does not stop.
+    /// other basis up to that level when that one does not stop (tried before the stop is
+    /// located: it does not depend on where in the step the stop lies).
     #[allow(clippy::too_many_arguments)]
     fn advance(
         &self,
@@ -250,16 +251,24 @@ impl EditSession {
         st: &PathState,
         hold: &RunHold,
     ) -> Result<PathState, EditError> {
+        if st.stopped.is_some() {
+            return Ok(st.clone());
+        }
         let lv = lv_of(tg, &levels[k]);
-        let mut next = self.step(st, &lv, hold)?;
-        if next.stopped.is_some() && st.stopped.is_none() && !next.restarted && !next.basis_fixed {
-            next.restarted = true;
-            if let Some(alt) =
-                self.restart_in_other_basis(start, starts, tg, &levels[..=k], hold)?
-            {
-                next = alt;
+        let (next, broken) = self.step_once(st, &lv, hold)?;
+        let stops = broken.is_some() || next.stopped.is_some();
+        let restart = stops && !next.restarted && !next.basis_fixed;
+        if restart {
+            let alt = self.restart_in_other_basis(start, starts, tg, &levels[..=k], hold)?;
+            if let Some(alt) = alt {
+                return Ok(alt);
             }
         }
+        let mut next = match broken {
+            None => next,
+            Some(limit) => self.stop_within(st, &lv, hold, next, limit)?,
+        };
+        next.restarted |= restart;
         Ok(next)
     }
 
@@ -297,10 +306,11 @@ impl EditSession {
         alt.restarted = true;
         for level in levels {
             let lv = lv_of(tg, level);
-            alt = self.step(&alt, &lv, hold)?;
-            if alt.stopped.is_some() {
+            let (next, broken) = self.step_once(&alt, &lv, hold)?;
+            if broken.is_some() || next.stopped.is_some() {
                 return Ok(None);
             }
+            alt = next;
         }
         Ok(Some(alt))
     }
@@ -441,9 +451,8 @@ impl EditSession {
         leg
     }
 
-    /// One step of the path to `level` ([`EditSession::step_once`]); a step that would not keep
-    /// the look stops at the farthest level in between whose step keeps it (bisected, the same
-    /// step taken to a nearer level), so that a request of that level lands where the stop does.
+    /// One step of the path to `level` ([`EditSession::step_once`]), stopping short where it
+    /// would not keep the look ([`EditSession::stop_within`]).
     fn step(
         &self,
         prev: &PathState,
@@ -453,10 +462,23 @@ impl EditSession {
         if prev.stopped.is_some() {
             return Ok(prev.clone());
         }
-        let (st, broken) = self.step_once(prev, level, hold)?;
-        let Some(mut limit) = broken else {
-            return Ok(st);
-        };
+        match self.step_once(prev, level, hold)? {
+            (st, None) => Ok(st),
+            (st, Some(limit)) => self.stop_within(prev, level, hold, st, limit),
+        }
+    }
+
+    /// The step from `prev` to `level` ended at `st` not keeping the look (`limit`): the path
+    /// stops at the farthest level in between whose step keeps it (bisected, the same step taken
+    /// to a nearer level), so that a request of that level lands where the stop does.
+    fn stop_within(
+        &self,
+        prev: &PathState,
+        level: &[(usize, f64)],
+        hold: &RunHold,
+        st: PathState,
+        mut limit: ReachLimit,
+    ) -> Result<PathState, EditError> {
         let at = |s: f64| -> Vec<(usize, f64)> {
             level
                 .iter()
