@@ -529,7 +529,7 @@ impl EditSession {
             let leg = self.step_leg((st.basis, &st.coefficients, st.carry), level, hold);
             let hull = self.ctx.models.data[st.basis]
                 .hull
-                .relaxed_to_contain(&leg.x0);
+                .containing(&leg.x0);
             let can_switch = !st.basis_fixed && st.switches.len() < o.max_switches;
             let eff = st.carry.effective(&o.hysteresis, st.basis);
             let basis = st.basis;
@@ -695,7 +695,7 @@ impl EditSession {
         let trial = self.step_leg((after.basis, &after.coefficients, after.carry), level, hold);
         let hull = self.ctx.models.data[after.basis]
             .hull
-            .relaxed_to_contain(&trial.x0);
+            .containing(&trial.x0);
         let end = self
             .hold_phase(&trial, &hull, trial.x0, level, &[], &mut NoMonitor)
             .ok()?;

@@ -158,6 +158,21 @@ impl Polytope {
         }
     }
 
+    /// This polytope where it contains `x`, else [`Polytope::relaxed_to_contain`] (no copy in
+    /// the common case of a point inside).
+    pub(crate) fn containing(&self, x: &Vec5) -> std::borrow::Cow<'_, Polytope> {
+        let inside = self
+            .normals
+            .iter()
+            .zip(&self.offsets)
+            .all(|(n, &d)| dot(n, x) <= d);
+        if inside {
+            std::borrow::Cow::Borrowed(self)
+        } else {
+            std::borrow::Cow::Owned(self.relaxed_to_contain(x))
+        }
+    }
+
     /// Ratio test: the largest `t ∈ [0, 1]` with `from + t·(to − from)` inside (`from` is assumed
     /// inside; if it is not, 0 is returned for any step that increases a violated constraint).
     pub fn max_step(&self, from: &Vec5, to: &Vec5) -> f64 {

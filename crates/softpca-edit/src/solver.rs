@@ -742,6 +742,23 @@ mod tests {
         assert_eq!(r.path.first(), Some(&[0.0; NUM_COORDS]));
     }
 
+    /// `containing` is the polytope itself for a point inside (facets on it included) and the
+    /// relaxation for a point outside.
+    #[test]
+    fn containing_borrows_inside_and_relaxes_outside() {
+        let p = cube(1.0);
+        for x in [[0.2, -0.3, 0.0, 0.5, 0.9], [1.0, 0.0, 0.0, 0.0, -1.0]] {
+            let c = p.containing(&x);
+            assert!(matches!(c, std::borrow::Cow::Borrowed(_)), "{x:?}");
+            assert_eq!(*c, p.relaxed_to_contain(&x));
+        }
+        let out = [1.5, 0.0, -2.0, 0.0, 0.0];
+        let c = p.containing(&out);
+        assert!(matches!(c, std::borrow::Cow::Owned(_)));
+        assert_eq!(*c, p.relaxed_to_contain(&out));
+        assert!(c.contains(&out, 1e-12) && *c != p);
+    }
+
     #[test]
     fn relaxation_contains_an_outside_start_and_edits_move_inwards_only() {
         let p = cube(1.0);
