@@ -527,9 +527,7 @@ impl EditSession {
         let o = &self.ctx.options;
         for _ in 0..=o.max_switches + 1 {
             let leg = self.step_leg((st.basis, &st.coefficients, st.carry), level, hold);
-            let hull = self.ctx.models.data[st.basis]
-                .hull
-                .containing(&leg.x0);
+            let hull = self.ctx.models.data[st.basis].hull.containing(&leg.x0);
             let can_switch = !st.basis_fixed && st.switches.len() < o.max_switches;
             let eff = st.carry.effective(&o.hysteresis, st.basis);
             let basis = st.basis;
@@ -693,9 +691,7 @@ impl EditSession {
             return None;
         }
         let trial = self.step_leg((after.basis, &after.coefficients, after.carry), level, hold);
-        let hull = self.ctx.models.data[after.basis]
-            .hull
-            .containing(&trial.x0);
+        let hull = self.ctx.models.data[after.basis].hull.containing(&trial.x0);
         let end = self
             .hold_phase(&trial, &hull, trial.x0, level, &[], &mut NoMonitor)
             .ok()?;
