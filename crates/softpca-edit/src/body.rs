@@ -183,6 +183,7 @@ impl BodyRows {
         let mut sq = [0.0; NUM_COORDS];
         let mut sr = 0.0;
         let mut e = [0.0f64; BODY_ROWS_BATCH];
+        let mut terms = [[0.0f64; BODY_ROWS_BATCH]; 2 + NUM_COORDS];
         for lo in (0..n).step_by(BODY_ROWS_BATCH) {
             let rows = lo..(lo + BODY_ROWS_BATCH).min(n);
             let e = &mut e[..rows.len()];
@@ -196,16 +197,29 @@ impl BodyRows {
                     e[j] = m.min(80.0);
                 }
                 exp_in_place(e);
-                for (j, i) in rows.clone().enumerate() {
-                    let v = (e[j] - LOG_EPS) * self.inv_cos[i];
-                    if v <= 0.0 {
-                        continue;
+                // The products a batch at a time (rows where v ≤ 0 add nothing), then the sums in
+                // row order.
+                let inv_cos = &self.inv_cos[rows.clone()];
+                let res = &self.res[ch][rows.clone()];
+                for (j, (&c, &r)) in inv_cos.iter().zip(res).enumerate() {
+                    let v = (e[j] - LOG_EPS) * c;
+                    let s = yrow[ch] * c * e[j];
+                    let on = v > 0.0;
+                    terms[0][j] = if on { yrow[ch] * v } else { 0.0 };
+                    terms[1][j] = if on { s * r } else { 0.0 };
+                    e[j] = if on { s } else { 0.0 };
+                }
+                for k in 0..NUM_COORDS {
+                    let pk = &self.pcs[k][rows.clone()];
+                    for (j, &q) in pk.iter().enumerate() {
+                        terms[2 + k][j] = e[j] * q;
                     }
-                    let s = yrow[ch] * self.inv_cos[i] * e[j];
-                    y += yrow[ch] * v;
-                    sr += s * self.res[ch][i];
+                }
+                for j in 0..e.len() {
+                    y += terms[0][j];
+                    sr += terms[1][j];
                     for k in 0..NUM_COORDS {
-                        sq[k] += s * self.pcs[k][i];
+                        sq[k] += terms[2 + k][j];
                     }
                 }
             }
