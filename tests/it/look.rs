@@ -150,6 +150,13 @@ fn unpinning_the_look_lets_a_stopped_edit_go_on() {
     );
 }
 
+/// A slider's frames from `v0` toward `end`, 0.025 apart (`v0` itself excluded).
+fn drag_frames(v0: f64, end: f64) -> Vec<f64> {
+    let n = ((end - v0).abs() / 0.025) as usize;
+    let dir = (end - v0).signum();
+    (1..=n).map(|k| v0 + dir * 0.025 * k as f64).collect()
+}
+
 /// What the frames of a monotone drag reach, frames on and between grid levels alike: no frame
 /// reaches less than an earlier one, and a frame that says it stopped is where the drag stops (no
 /// later frame goes on past it).
@@ -216,11 +223,9 @@ fn a_drag_moves_the_material_smoothly() {
             let body0 = 1.0 + BODY_LIGHTNESS_FLOOR / lightness(&body_colour(&t).expect("body"));
             let (mut prev, mut prev_body, mut basis) = (start.attributes, body0, start.basis);
             let (mut switches, mut jumps) = (0, 0);
-            let n = ((end - v0).abs() / 0.025) as usize;
-            let dir = (end - v0).signum();
-            let mut reach = DragReach::new(name, a, v0, dir);
-            for k in 1..=n {
-                let target = v0 + dir * 0.025 * k as f64;
+            let targets = drag_frames(v0, end);
+            let mut reach = DragReach::new(name, a, v0, (end - v0).signum());
+            for &target in &targets {
                 let o = s.preview_from(&start, &[(a, target)]).expect("edit");
                 reach.frame(target, &o);
                 // Lightness plus the floor the edit holds it with: a metal's near-black body
@@ -247,7 +252,7 @@ fn a_drag_moves_the_material_smoothly() {
                 switches <= 1,
                 "{name} {a} toward {end}: {switches} switches"
             );
-            frames += n;
+            frames += targets.len();
             all_jumps += jumps;
         }
     }
@@ -277,12 +282,9 @@ fn a_monotone_drag_changes_basis_at_most_once_each_way() {
         let start = s.current().clone();
         let v0 = start.attributes[a.index()];
         for end in [0.9, 0.1] {
-            let dir = (end - v0).signum();
-            let n = ((end - v0).abs() / 0.025) as usize;
             let mut bases = vec![start.basis];
-            let mut reach = DragReach::new(name, a, v0, dir);
-            for k in 1..=n {
-                let target = v0 + dir * 0.025 * k as f64;
+            let mut reach = DragReach::new(name, a, v0, (end - v0).signum());
+            for target in drag_frames(v0, end) {
                 let o = s.preview_from(&start, &[(a, target)]).expect("edit");
                 assert!(o.switches.len() <= 1, "{name} {a}: {:?}", o.basis_path);
                 bases.push(o.state.basis);
