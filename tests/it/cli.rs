@@ -153,6 +153,76 @@ fn edit_writes_a_file_that_reads_back_at_the_requested_attribute() {
     }
 }
 
+/// An edit that stops to keep the look names the option of this command that releases it: the
+/// pin the user set, or the class the edit keeps by default.
+#[test]
+fn edit_that_stops_to_keep_the_look_names_the_option_that_goes_on() {
+    if edit_models(Grid::COARSE).is_none() {
+        return;
+    }
+    let cache = test_cache_dir();
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("beige-fabric.binary");
+    let output = dir.path().join("edited.binary");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    run(&[
+        "tabulate",
+        "--material",
+        "beige-fabric",
+        "--grid",
+        "coarse",
+        "-o",
+        &s(&input),
+    ]);
+    let (input, output, cache) = (s(&input), s(&output), s(&cache));
+    let edit = |extra: &[&str], json: bool| {
+        let mut args = vec![
+            "edit",
+            &input,
+            "--set",
+            "glossy=0.95",
+            "-o",
+            &output,
+            "--cache-dir",
+            &cache,
+        ];
+        args.extend_from_slice(extra);
+        if json {
+            args.push("--json");
+        }
+        run(&args).stdout
+    };
+    for (extra, pinned) in [(&["--pin", "metallic"][..], true), (&[][..], false)] {
+        let v: Value = serde_json::from_slice(&edit(extra, true)).unwrap();
+        let limit = &v["outcome"]["reach"][0]["limit"];
+        let text = String::from_utf8(edit(extra, false)).unwrap();
+        let expected = if *limit == serde_json::json!({ "Pinned": "metallic" }) {
+            Some("leave metallic out of --pin")
+        } else if *limit == serde_json::json!("Class") {
+            Some("--free-class")
+        } else if *limit == serde_json::json!("BodyColour") {
+            Some("--free-body")
+        } else {
+            None
+        };
+        eprintln!("edit glossy=0.95 {extra:?}: {limit}");
+        if pinned {
+            assert!(
+                expected.is_some(),
+                "pinned metallic did not stop it: {limit}"
+            );
+        }
+        if let Some(flag) = expected {
+            assert!(
+                text.contains(&format!("to go on: {flag}")),
+                "{extra:?}: {text}"
+            );
+        } else {
+            assert!(!text.contains("to go on:"), "{extra:?}: {text}");
+        }
+    }
+}
+
 /// The PNG's width and height from its IHDR chunk.
 fn png_size(path: &Path) -> (u32, u32) {
     let b = std::fs::read(path).unwrap();

@@ -222,10 +222,10 @@ fn assert_arrival(
                 active.len()
             );
         }
-        Some(ReachLimit::BodyColour | ReachLimit::Pinned(_)) => {
+        Some(l) if l.keeps_look() => {
             // Stopped to keep the look: it says so, and it made the change up to there.
             let sentence = r.sentence();
-            assert!(sentence.contains("pin"), "{what}: {sentence}");
+            assert!(sentence.contains("to go on"), "{what}: {sentence}");
             assert!(
                 (after - r.requested).abs() > 0.005,
                 "{what}: said short, at {after:.3} of {:.3}",
@@ -487,10 +487,7 @@ fn merl_grid_stall_case(name: &str, a: Attribute, target: f64, reach: f64) {
     // it, from the reach rule; either way every step lands on its target.
     eprintln!("{name}: {stall_switches} reach switches");
     assert!(last > reach, "{name}: {a} reached only {last:.3}");
-    let kept_look = matches!(
-        last_limit,
-        Some(ReachLimit::BodyColour | ReachLimit::Pinned(_))
-    );
+    let kept_look = last_limit.is_some_and(|l| l.keeps_look());
     assert!(
         (last - target).abs() <= 0.02 || kept_look,
         "{name}: {a} ended at {last:.3}, asked {target:.3}"

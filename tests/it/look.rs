@@ -70,10 +70,11 @@ fn highlight_edits_of_diffuse_materials_keep_the_body_and_the_class() {
             assert!(metallic < 0.3, "{name} {a}: metallic rose {metallic:.3}");
             match o.reach[0].limit {
                 None => assert!((o.after[a] - 0.85).abs() <= 0.01),
-                Some(ReachLimit::BodyColour | ReachLimit::Pinned(_)) => {
+                Some(l) if l.keeps_look() => {
+                    let said = o.reach[0].sentence();
                     assert!(
-                        o.reach[0].sentence().contains("unpin")
-                            || o.reach[0].sentence().contains("pin")
+                        said.contains("to go on"),
+                        "{name} {a}: a stop to keep the look says what to release: {said}"
                     );
                 }
                 Some(other) => assert!(made >= 0.5, "{name} {a}: stopped at {made:.2} ({other:?})"),
@@ -148,6 +149,51 @@ fn unpinning_the_look_lets_a_stopped_edit_go_on() {
         freed.after[a],
         kept.after[a]
     );
+}
+
+/// A highlight edit that stops to keep the class says so (not a pin the user never set), and
+/// letting the class change goes on; pinning metallic instead stops it for the pin.
+#[test]
+fn a_stop_for_the_class_names_the_class() {
+    let mut class_stops = 0;
+    for name in DIFFUSE.iter().chain(&["green-fabric", "red-fabric"]) {
+        let Some((s, _)) = session(name, EditOptions::default()) else {
+            return;
+        };
+        let start = s.current().clone();
+        for a in HIGHLIGHT {
+            let kept = s.preview_from(&start, &[(a, 0.85)]).expect("edit");
+            if kept.reach[0].limit != Some(ReachLimit::Class) {
+                continue;
+            }
+            class_stops += 1;
+            let said = kept.reach[0].sentence();
+            assert!(said.contains("class"), "{name} {a}: {said}");
+            let free = EditOptions {
+                hold_class: false,
+                ..EditOptions::default()
+            };
+            let (f, _) = session(name, free).expect("session");
+            let freed = f.preview_from(&start, &[(a, 0.85)]).expect("edit");
+            assert_ne!(freed.reach[0].limit, Some(ReachLimit::Class), "{name} {a}");
+            assert!(
+                freed.after[a] > kept.after[a] + 0.01,
+                "{name} {a}: class free {:.3}, kept {:.3}",
+                freed.after[a],
+                kept.after[a]
+            );
+            let mut pinned = EditOptions::default();
+            pinned.pins.insert(Attribute::Metallic);
+            let (p, _) = session(name, pinned).expect("session");
+            let o = p.preview_from(&start, &[(a, 0.85)]).expect("edit");
+            assert_ne!(
+                o.reach[0].limit,
+                Some(ReachLimit::Class),
+                "{name} {a}: pinned"
+            );
+        }
+    }
+    assert!(class_stops > 0, "no highlight edit stopped for the class");
 }
 
 /// A slider's frames from `v0` toward `end`, 0.025 apart (`v0` itself excluded).

@@ -56,6 +56,8 @@ struct RunHold {
     /// How far each attribute may move down and up from its held value before the run stops
     /// (pins and set attributes both ways; the class away from the start's class).
     bands: [Option<(f64, f64)>; ATTRIBUTE_COUNT],
+    /// The attribute whose band is the class's (*metallic*, unless pinned, set or a target).
+    class: Option<usize>,
 }
 
 /// For a single target between two levels of the grid from its start (see [`step_levels`]),
@@ -321,6 +323,7 @@ impl EditSession {
         let o = &self.ctx.options;
         let mut weights = [o.hold_others; ATTRIBUTE_COUNT];
         let mut bands = [None; ATTRIBUTE_COUNT];
+        let mut class = None;
         let keeps_look = !tg.iter().any(|&(a, _)| Attribute::ALL[a].changes_body());
         let m = Attribute::Metallic.index();
         let highlight = tg
@@ -334,14 +337,17 @@ impl EditSession {
                 (o.class_band, f64::INFINITY)
             });
             weights[m] = weights[m].max(o.class_weight);
+            class = Some(m);
         }
         for a in o.pins.iter().chain(start.set_attributes.iter().copied()) {
             weights[a.index()] = o.pin_weight;
             bands[a.index()] = Some((o.pin_band, o.pin_band));
+            class = class.filter(|&c| c != a.index());
         }
         for &(a, _) in tg {
             weights[a] = 0.0;
             bands[a] = None;
+            class = class.filter(|&c| c != a);
         }
         // *Bright* names the body's lightness itself: nothing holds it.
         let bright = tg
@@ -362,6 +368,7 @@ impl EditSession {
             body_band: self.body_band_of(start, tg, keeps_look),
             body_light: !keeps_look,
             bands,
+            class,
         }
     }
 
@@ -667,7 +674,13 @@ impl EditSession {
                     d > up || -d > down
                 })
             })
-            .map(|a| ReachLimit::Pinned(Attribute::ALL[a]))
+            .map(|a| {
+                if hold.class == Some(a) {
+                    ReachLimit::Class
+                } else {
+                    ReachLimit::Pinned(Attribute::ALL[a])
+                }
+            })
     }
 
     /// The reach switch (see [`SwitchReason::Stall`]): the step of `leg` ended at `x`, `gap`

@@ -170,12 +170,25 @@ pub enum ReachLimit {
     /// ([`crate::EditOptions::body_band`]): the only materials reading further here are darker
     /// (or lighter) ones. Unpinning the body colour goes on.
     BodyColour,
-    /// Going further would move an attribute the edit keeps (pinned, set earlier, or the
-    /// material's class: *metallic*) beyond its band.
+    /// Going further would move an attribute the edit keeps (pinned, or set by an earlier edit)
+    /// beyond its band.
     Pinned(Attribute),
+    /// Going further would change the material's class (a non-metal would read as a metal, or a
+    /// metal stop reading as one; [`crate::EditOptions::hold_class`]). Letting the class change
+    /// goes on.
+    Class,
 }
 
 impl ReachLimit {
+    /// Whether the edit stopped to keep the look (the body colour, the class or a held
+    /// attribute) rather than at the edge of what the models reach: releasing that hold goes on.
+    pub fn keeps_look(&self) -> bool {
+        matches!(
+            self,
+            ReachLimit::BodyColour | ReachLimit::Class | ReachLimit::Pinned(_)
+        )
+    }
+
     /// A plain-words reason.
     pub fn describe(&self) -> String {
         match self {
@@ -185,9 +198,9 @@ impl ReachLimit {
             ReachLimit::BodyColour => {
                 "going further would change the body colour; unpin it to go on".into()
             }
-            ReachLimit::Pinned(Attribute::Metallic) => {
-                "going further would turn it into a metal; pin metallic off to go on".into()
-            }
+            ReachLimit::Class => "going further would turn it into a metal (or stop it being \
+                                  one); let the class change to go on"
+                .into(),
             ReachLimit::Pinned(a) => {
                 format!(
                     "going further would move {}, which is held; unpin it to go on",

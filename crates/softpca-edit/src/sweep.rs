@@ -551,12 +551,7 @@ fn highlight_summary(cases: &[SweepCase]) -> Option<HighlightSummary> {
         short: short.len(),
         short_for_look: short
             .iter()
-            .filter(|c| {
-                matches!(
-                    c.limit,
-                    Some(ReachLimit::BodyColour | ReachLimit::Pinned(_))
-                )
-            })
+            .filter(|c| c.limit.is_some_and(|l| l.keeps_look()))
             .count(),
     })
 }

@@ -8,7 +8,7 @@ use softpca::attributes::Attribute;
 use softpca::edit::body::{body_change, body_colour};
 use softpca::edit::request::EditRequest;
 use softpca::edit::setup::{ModelRequest, Models};
-use softpca::edit::{EditOptions, EditSession, StartBasis};
+use softpca::edit::{EditOptions, EditSession, ReachLimit, StartBasis};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -110,6 +110,16 @@ fn fmt_attrs(v: &[f64; 14]) -> String {
         .map(|a| format!("{}={:.3}", a.key(), v[a.index()]))
         .collect::<Vec<_>>()
         .join(" ")
+}
+
+/// The option of this command that releases what an edit stopped to keep.
+fn release_flag(limit: ReachLimit) -> Option<String> {
+    match limit {
+        ReachLimit::BodyColour => Some("--free-body".into()),
+        ReachLimit::Class => Some("--free-class".into()),
+        ReachLimit::Pinned(a) => Some(format!("leave {} out of --pin", a.key())),
+        ReachLimit::HullBoundary | ReachLimit::NetworkRange | ReachLimit::Iterations => None,
+    }
 }
 
 /// Run the command.
@@ -223,6 +233,9 @@ pub fn run(args: Args) -> Result<()> {
         }
         for r in outcome.reach.iter().filter(|r| !r.is_reached()) {
             println!("  {}", r.sentence());
+            if let Some(flag) = r.limit.and_then(release_flag) {
+                println!("    (to go on: {flag})");
+            }
         }
         println!("  before: {}", fmt_attrs(&outcome.before));
         println!("  after:  {}", fmt_attrs(&outcome.after));

@@ -188,11 +188,9 @@ fn limit_reason(
             "going further would move {}, which is pinned; unpin it (its lock) to go on",
             a.label()
         ),
-        ReachLimit::Pinned(Attribute::Metallic) if holds.class => {
-            "going further would turn it into a metal (or stop it being one); untick “keep \
-             class” to go on"
-                .into()
-        }
+        ReachLimit::Class => "going further would turn it into a metal (or stop it being one); \
+                              untick “keep class” to go on"
+            .into(),
         ReachLimit::Pinned(a) => format!(
             "going further would move {}, which an earlier edit set and which is held where \
              you put it",
@@ -559,5 +557,33 @@ mod tests {
         assert_eq!(s.matches("0.86").count(), 1, "{s}");
         assert!(s.contains(&ReachLimit::HullBoundary.describe()), "{s}");
         assert!(s.contains("both bases"), "{s}");
+    }
+
+    /// A stop to keep the look names the control that releases it: the body's and the class's
+    /// boxes, a pin's lock; a value an earlier edit set says it is held there.
+    #[test]
+    fn a_stop_to_keep_the_look_names_the_control_that_goes_on() {
+        let r = TargetReach {
+            attribute: Attribute::Glossy,
+            requested: 0.85,
+            reached: 0.6,
+            limit: None,
+            bases_tried: vec![BasisKind::Soft],
+        };
+        let mut holds = Holds::others(0.1);
+        holds.pins[Attribute::Fabric.index()] = true;
+        for (limit, says) in [
+            (ReachLimit::BodyColour, "untick “keep body colour”"),
+            (ReachLimit::Class, "untick “keep class”"),
+            (ReachLimit::Pinned(Attribute::Fabric), "unpin it (its lock)"),
+            (
+                ReachLimit::Pinned(Attribute::Metallic),
+                "an earlier edit set",
+            ),
+        ] {
+            let s = limit_reason(limit, &r, &holds);
+            assert!(s.contains(says), "{limit:?}: {s}");
+            assert!(s.ends_with("(tried the soft basis)"), "{limit:?}: {s}");
+        }
     }
 }
