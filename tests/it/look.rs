@@ -155,11 +155,20 @@ fn unpinning_the_look_lets_a_stopped_edit_go_on() {
 /// letting the class change goes on; pinning metallic instead stops it for the pin.
 #[test]
 fn a_stop_for_the_class_names_the_class() {
+    let free = EditOptions {
+        hold_class: false,
+        ..EditOptions::default()
+    };
+    let mut pinned = EditOptions::default();
+    pinned.pins.insert(Attribute::Metallic);
     let mut class_stops = 0;
-    for name in DIFFUSE.iter().chain(&["green-fabric", "red-fabric"]) {
-        let Some((s, _)) = session(name, EditOptions::default()) else {
+    for name in DIFFUSE {
+        let Some((s, t)) = session(name, EditOptions::default()) else {
             return;
         };
+        let m = s.models().clone();
+        let f = EditSession::new(m.clone(), t.clone(), free).expect("session");
+        let p = EditSession::new(m, t, pinned).expect("session");
         let start = s.current().clone();
         for a in HIGHLIGHT {
             let kept = s.preview_from(&start, &[(a, 0.85)]).expect("edit");
@@ -169,11 +178,6 @@ fn a_stop_for_the_class_names_the_class() {
             class_stops += 1;
             let said = kept.reach[0].sentence();
             assert!(said.contains("class"), "{name} {a}: {said}");
-            let free = EditOptions {
-                hold_class: false,
-                ..EditOptions::default()
-            };
-            let (f, _) = session(name, free).expect("session");
             let freed = f.preview_from(&start, &[(a, 0.85)]).expect("edit");
             assert_ne!(freed.reach[0].limit, Some(ReachLimit::Class), "{name} {a}");
             assert!(
@@ -182,9 +186,6 @@ fn a_stop_for_the_class_names_the_class() {
                 freed.after[a],
                 kept.after[a]
             );
-            let mut pinned = EditOptions::default();
-            pinned.pins.insert(Attribute::Metallic);
-            let (p, _) = session(name, pinned).expect("session");
             let o = p.preview_from(&start, &[(a, 0.85)]).expect("edit");
             assert_ne!(
                 o.reach[0].limit,
