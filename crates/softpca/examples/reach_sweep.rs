@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release -p softpca --example reach_sweep -- [--coarse] [--json] [--cases FILE.json]
 //! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N]
-//! [--paths N] [--continuity D] [--body] [--judge] [--drags] [--drags-only] [--attributes KEY,KEY] [--step S] [-v]`; `--paths 8` also reaches every target in 8 steps and
+//! [--paths N] [--continuity D] [--body] [--judge] [--drags] [--drags-only] [--attributes KEY,KEY] [--step S] [--free-body] [--free-class] [-v]`; `--paths 8` also reaches every target in 8 steps and
 //! compares the end with the one jump (issue 10, item 4); `--continuity 0.002` also reaches every
 //! target moved 0.002 back toward the start and compares the two ends.
 use brdf_core::sources::SourceKind;
@@ -90,6 +90,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(w) = value("--step").and_then(|v| v.parse().ok()) {
         base.step = w;
     }
+    base.hold_body &= !flag("--free-body");
+    base.hold_class &= !flag("--free-class");
     let mut runs = vec![("hold", base)];
     if !flag("--no-hold-off") {
         runs.push((
