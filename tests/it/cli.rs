@@ -16,7 +16,7 @@ use brdf_core::{BrdfTable, Grid};
 use serde_json::Value;
 use softpca::attributes::Attribute;
 use softpca::basis::BasisKind;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
@@ -68,6 +68,21 @@ fn basis_of(v: &Value) -> BasisKind {
     }
 }
 
+/// `softpca tabulate` of the reference material `name` on the coarse grid, into `dir`.
+fn tabulated_coarse(dir: &Path, name: &str) -> PathBuf {
+    let path = dir.join(format!("{name}.binary"));
+    run(&[
+        "tabulate",
+        "--material",
+        name,
+        "--grid",
+        "coarse",
+        "-o",
+        path.to_str().unwrap(),
+    ]);
+    path
+}
+
 #[test]
 fn edit_writes_a_file_that_reads_back_at_the_requested_attribute() {
     // The coarse models in the tests' cache (trained once per cache); the CLI loads the same entry.
@@ -76,17 +91,8 @@ fn edit_writes_a_file_that_reads_back_at_the_requested_attribute() {
     }
     let cache = test_cache_dir();
     let dir = tempfile::tempdir().unwrap();
-    let input = dir.path().join("violet-rubber.binary");
+    let input = tabulated_coarse(dir.path(), "violet-rubber");
     let s = |p: &Path| p.to_str().unwrap().to_string();
-    run(&[
-        "tabulate",
-        "--material",
-        "violet-rubber",
-        "--grid",
-        "coarse",
-        "-o",
-        &s(&input),
-    ]);
     let before = read_independently(&input);
     // Absolute and relative requests, one attribute each; neither leaves the full basis.
     for (request, attr) in [
@@ -162,18 +168,9 @@ fn edit_that_stops_to_keep_the_look_names_the_option_that_goes_on() {
     }
     let cache = test_cache_dir();
     let dir = tempfile::tempdir().unwrap();
-    let input = dir.path().join("beige-fabric.binary");
+    let input = tabulated_coarse(dir.path(), "beige-fabric");
     let output = dir.path().join("edited.binary");
     let s = |p: &Path| p.to_str().unwrap().to_string();
-    run(&[
-        "tabulate",
-        "--material",
-        "beige-fabric",
-        "--grid",
-        "coarse",
-        "-o",
-        &s(&input),
-    ]);
     let (input, output, cache) = (s(&input), s(&output), s(&cache));
     let edit = |extra: &[&str], json: bool| {
         let mut args = vec![
