@@ -161,12 +161,7 @@ impl Polytope {
     /// This polytope where it contains `x`, else [`Polytope::relaxed_to_contain`] (no copy in
     /// the common case of a point inside).
     pub(crate) fn containing(&self, x: &Vec5) -> std::borrow::Cow<'_, Polytope> {
-        let inside = self
-            .normals
-            .iter()
-            .zip(&self.offsets)
-            .all(|(n, &d)| dot(n, x) <= d);
-        if inside {
+        if self.contains(x, 0.0) {
             std::borrow::Cow::Borrowed(self)
         } else {
             std::borrow::Cow::Owned(self.relaxed_to_contain(x))
