@@ -6,7 +6,8 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use softpca::edit::{EditSession, SavedSession};
+use softpca::EditSession;
+use softpca_edit::session::SavedSession;
 
 fuzz_target!(
     // Load (or train) the models once, before libFuzzer starts timing units.

@@ -4,8 +4,8 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use softpca::attributes::ATTRIBUTE_COUNT;
-use softpca::edit::request::{EditRequest, Target};
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
+use softpca_edit::{request::EditRequest, request::Target};
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {

@@ -12,8 +12,8 @@
 #[allow(dead_code)]
 mod common;
 
-use brdf_core::Grid;
 use brdf_core::hdr_image::RgbImage;
+use brdf_core::merl::Grid;
 use std::path::{Path, PathBuf};
 
 const MAX_SEED_BYTES: usize = 64 * 1024;
@@ -69,7 +69,7 @@ fn run() -> Result<(), String> {
         let g = Grid::new(dims.0, dims.1, dims.2).ok_or("grid")?;
         let t = common::tabulate(&data, name, g)?;
         let p = tmp.join("t.binary");
-        brdf_core::write_merl(&p, &t).map_err(|e| e.to_string())?;
+        brdf_core::io::write_merl(&p, &t).map_err(|e| e.to_string())?;
         let bytes = std::fs::read(&p).map_err(|e| e.to_string())?;
         put(
             &dir,

@@ -7,14 +7,18 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use softpca::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeNetworks};
-use softpca::basis::{BasisKind, Coefficients, PerBasis};
-use softpca::hull::ConvexHull;
+use softpca::Attribute;
+use softpca::BasisKind;
 use softpca::models::ModelSet;
-use softpca::navigation::{self, Landing, NavigationMethod, Navigator};
-use softpca::perceptual::PerceptualModels;
-use softpca::rbf::{self, ParamGuard, RbfParams};
-use softpca::serrano::{self, SerranoPaths};
+use softpca_basis::{basis::Coefficients, basis::PerBasis};
+use softpca_perceptual::hull::ConvexHull;
+use softpca_perceptual::perceptual::PerceptualModels;
+use softpca_perceptual::{attributes::ATTRIBUTE_COUNT, attributes::AttributeNetworks};
+use softpca_perceptual::{
+    navigation, navigation::Landing, navigation::NavigationMethod, navigation::Navigator,
+};
+use softpca_perceptual::{rbf, rbf::ParamGuard, rbf::RbfParams};
+use softpca_perceptual::{serrano, serrano::SerranoPaths};
 use std::process::Command;
 
 use crate::common::data_dir;
@@ -144,7 +148,7 @@ fn our_attribute_networks_generalise_in_both_bases() {
             .iter()
             .map(|r| r.ratings.unwrap()[Attribute::Glossy.index()])
             .collect();
-        assert!(softpca::serrano_coords::pearson(&g, &t) > 0.85);
+        assert!(softpca_basis::serrano_coords::pearson(&g, &t) > 0.85);
     }
 }
 

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
 
 use brdf_core::glam::DVec3;
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 use serde_json::Value;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::{Path, PathBuf};
@@ -336,7 +336,7 @@ fn tabulate_all_analytic_coarse_and_unknown_material() {
     assert!(o.status.success(), "{}", stderr(&o));
     let files: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
     assert_eq!(files.len(), 100);
-    let t = brdf_core::read_merl(out.join("white-fabric.binary")).unwrap();
+    let t = brdf_core::io::read_merl(out.join("white-fabric.binary")).unwrap();
     assert_eq!(t.grid(), Grid::COARSE);
     let o = softpca(&["tabulate", "--material", "blue-acrylc", "-o", "x.binary"]);
     assert_eq!(o.status.code(), Some(1));
@@ -504,10 +504,10 @@ fn lookup_matches_reference_reader_at_random_pairs() {
     let table = BrdfTable::from_channel_major(g, values).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("distinct.binary");
-    brdf_core::write_merl(&path, &table).unwrap();
+    brdf_core::io::write_merl(&path, &table).unwrap();
     let (fdims, raw) = parse_merl_bytes(&std::fs::read(&path).unwrap());
     assert_eq!(fdims, dims);
-    let t = brdf_core::read_merl(&path).unwrap();
+    let t = brdf_core::io::read_merl(&path).unwrap();
     let mut s = 99u64;
     let (mut checked, mut ties) = (0, 0);
     for _ in 0..20_000 {

@@ -12,10 +12,10 @@
 
 use crate::brdf::{merl_scale, parse_merl_bytes};
 use crate::common::{edit_models, softpca_bin, test_cache_dir};
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 use serde_json::Value;
-use softpca::attributes::Attribute;
-use softpca::basis::BasisKind;
+use softpca::Attribute;
+use softpca::BasisKind;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

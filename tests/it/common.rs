@@ -6,10 +6,10 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
 use brdf_core::sources::SourceKind;
-use brdf_core::{BrdfTable, Grid, TabulateOptions};
-use softpca::edit::setup::{ModelRequest, Models};
+use brdf_core::{merl::Grid, table::BrdfTable, table::TabulateOptions};
 use softpca::models::ModelSet;
 use softpca::train::train_cached;
+use softpca::{setup::ModelRequest, setup::Models};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -48,13 +48,13 @@ pub struct MerlModels {
 }
 
 /// The models trained on the 100 reference nets on the full MERL grid, with the editor's training
-/// parameters (so `softpca::edit::setup::ensure_models` finds the same cache entry).
+/// parameters (so `softpca::setup::ensure_models` finds the same cache entry).
 pub fn merl_models() -> Option<&'static MerlModels> {
     static M: OnceLock<Option<MerlModels>> = OnceLock::new();
     M.get_or_init(|| {
         let data = data_dir()?;
-        let source = softpca::edit::setup::editor_source(&data, Grid::MERL);
-        let params = softpca::edit::setup::editor_train_params(&data);
+        let source = softpca::setup::editor_source(&data, Grid::MERL);
+        let params = softpca::setup::editor_train_params(&data);
         let cache = test_cache_dir();
         let (set, path, hit) =
             train_cached(&source, &params, Some(&cache), &mut |_| {}).expect("training");
@@ -105,7 +105,8 @@ pub fn reference_table(name: &str, grid: Grid) -> Arc<BrdfTable> {
     {
         return t.clone();
     }
-    let src = brdf_core::ReferenceSources::load(&data_dir().expect("data")).expect("sources");
+    let src =
+        brdf_core::sources::ReferenceSources::load(&data_dir().expect("data")).expect("sources");
     let t = Arc::new(
         src.tabulate_with(
             SourceKind::Nbrdf,

@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use serde_json::Value;
-use softpca::models::{MODEL_EXTENSION, ModelSet};
+use softpca::{models::MODEL_EXTENSION, models::ModelSet};
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 

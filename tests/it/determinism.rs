@@ -10,10 +10,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use crate::common::{data_dir, edit_models, reference_table};
-use brdf_core::{BrdfTable, Grid};
-use softpca::attributes::Attribute;
-use softpca::edit::EditSession;
-use softpca::edit::setup::Models;
+use brdf_core::{merl::Grid, table::BrdfTable};
+use softpca::Attribute;
+use softpca::EditSession;
+use softpca::setup::Models;
 use std::sync::Arc;
 
 const GRID: Grid = Grid::COARSE;
@@ -170,8 +170,8 @@ fn scrub_timings(v: &mut serde_json::Value) {
 #[test]
 fn training_gives_the_same_models_at_every_thread_count() {
     let Some(data) = data_dir() else { return };
-    let source = softpca::edit::setup::editor_source(&data, GRID);
-    let params = softpca::edit::setup::editor_train_params(&data);
+    let source = softpca::setup::editor_source(&data, GRID);
+    let params = softpca::setup::editor_train_params(&data);
     let mut digests = Vec::new();
     for threads in [1, 3] {
         let dir = tempfile::tempdir().unwrap();

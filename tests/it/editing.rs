@@ -1,5 +1,5 @@
 //! The paper's editing cases (Malpica et al. §5–6, Fig. 10–12) on the real data, through
-//! `softpca::edit::EditSession`, plus `softpca edit` end to end.
+//! `softpca::EditSession`, plus `softpca edit` end to end.
 //!
 //! Models are trained once on the coarse grid (30×30×60) and cached under `target/`; every case
 //! steps its target the way a slider does (each edit from the previous result) and checks:
@@ -14,15 +14,14 @@
 
 use brdf_core::merl::Cell;
 use brdf_core::sources::SourceKind;
-use brdf_core::{BrdfTable, Grid, TabulateOptions};
-use softpca::attributes::Attribute;
-use softpca::basis::BasisKind;
-use softpca::edit::body::{body_change, body_colour};
-use softpca::edit::energy::AlbedoQuadrature;
-use softpca::edit::setup::Models;
-use softpca::edit::{
-    EditOptions, EditOutcome, EditSession, EditState, ReachLimit, SwitchReason, Vec5,
-};
+use brdf_core::{merl::Grid, table::BrdfTable, table::TabulateOptions};
+use softpca::Attribute;
+use softpca::BasisKind;
+use softpca::setup::Models;
+use softpca::{EditOptions, EditOutcome, EditSession, ReachLimit};
+use softpca_edit::energy::AlbedoQuadrature;
+use softpca_edit::{body::body_change, body::body_colour};
+use softpca_edit::{outcome::EditState, outcome::SwitchReason, polytope::Vec5};
 use std::sync::Arc;
 
 const GRID: Grid = Grid::COARSE;
@@ -33,7 +32,7 @@ use crate::common::data_dir;
 fn hue(t: &BrdfTable) -> (f64, f64) {
     let q = AlbedoQuadrature::for_grid(t.grid());
     let rgb = q.albedo(t).unwrap().mean_rgb();
-    let lab = softpca::lab::rgb_to_lab(rgb);
+    let lab = softpca_basis::lab::rgb_to_lab(rgb);
     (lab[2].atan2(lab[1]).to_degrees(), lab[1].hypot(lab[2]))
 }
 
@@ -436,7 +435,7 @@ fn beige_fabric_glossy_up_switches_to_full_and_stays_beige() {
 fn merl_grid_stall_case(name: &str, a: Attribute, target: f64, reach: f64) {
     let Some(m) = merl_models() else { return };
     let data = data_dir().expect("data");
-    let src = brdf_core::ReferenceSources::load(&data).expect("sources");
+    let src = brdf_core::sources::ReferenceSources::load(&data).expect("sources");
     let t = Arc::new(
         src.tabulate_with(
             SourceKind::Nbrdf,
@@ -606,7 +605,7 @@ fn delrin_bright_down_lowers_albedo_keeps_character() {
     };
     let a0 = mean(r.session.original());
     let a1 = mean(r.tables.last().unwrap());
-    let y = |c: [f64; 3]| softpca::lab::y_of_rgb(c);
+    let y = |c: [f64; 3]| softpca_basis::lab::y_of_rgb(c);
     assert!(y(a1) < 0.9 * y(a0), "albedo {:.3} → {:.3}", y(a0), y(a1));
     // Darker is less specular: a switch to soft may follow, but only by the paper's rule (the
     // specularity crossing below 0.35, or back above 0.4), never by a jump.
@@ -765,7 +764,7 @@ fn start_rules_on_the_training_materials() {
             m.edit.clone(),
             table(name),
             EditOptions {
-                start_basis: softpca::edit::StartBasis::Fit,
+                start_basis: softpca_edit::options::StartBasis::Fit,
                 ..Default::default()
             },
         )

@@ -6,9 +6,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use softpca::basis::BasisKind;
-use softpca::hull::ConvexHull;
-use softpca::perceptual::PerceptualModels;
+use softpca::BasisKind;
+use softpca_perceptual::hull::ConvexHull;
+use softpca_perceptual::perceptual::PerceptualModels;
 
 const D: usize = 5;
 

@@ -4,9 +4,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use crate::common::{edit_models, reference_table, test_cache_dir};
-use brdf_core::Grid;
-use softpca::models::{ModelError, ModelSet};
-use softpca::{Attribute, EditOptions, EditSession, Models, SetupError};
+use brdf_core::merl::Grid;
+use softpca::{Attribute, EditOptions, EditSession, setup::Models, setup::SetupError};
+use softpca::{models::ModelError, models::ModelSet};
 
 /// The same edit on two `Models` gives the same material, bit for bit.
 fn same_edit(a: &Models, b: &Models) {
@@ -107,7 +107,7 @@ fn from_cache_skips_sets_of_other_origins_and_names_the_folder_it_searched() {
 fn the_edited_brdf_is_the_table_of_the_state_without_building_it() {
     use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
     use brdf_core::table::CellSource;
-    use brdf_core::{Interpolation, IsotropicBrdf};
+    use brdf_core::{table::Interpolation, table::IsotropicBrdf};
     let Some(m) = edit_models(Grid::COARSE) else {
         return;
     };
@@ -139,7 +139,7 @@ fn the_edited_brdf_is_the_table_of_the_state_without_building_it() {
         let tri = f.with_interpolation(Interpolation::Trilinear);
         let mut rng = SplitMix64::new(3);
         for _ in 0..2_000 {
-            let a = brdf_core::CellAngles {
+            let a = brdf_core::merl::CellAngles {
                 theta_h_rad: rng.next_f64() * std::f64::consts::FRAC_PI_2,
                 theta_d_rad: rng.next_f64() * std::f64::consts::FRAC_PI_2,
                 phi_d_rad: rng.next_f64() * std::f64::consts::PI,

@@ -6,11 +6,14 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use crate::common::{edit_models, proptest_config, reference_table};
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 use proptest::prelude::*;
-use softpca::edit::body::{BODY_LIGHTNESS_FLOOR, body_change, body_colour, lightness};
-use softpca::edit::{EditOptions, EditSession, ReachLimit, SwitchReason};
 use softpca::{Attribute, BasisKind};
+use softpca::{EditOptions, EditSession, ReachLimit};
+use softpca_edit::outcome::SwitchReason;
+use softpca_edit::{
+    body::BODY_LIGHTNESS_FLOOR, body::body_change, body::body_colour, body::lightness,
+};
 use std::sync::Arc;
 
 fn session(name: &str, options: EditOptions) -> Option<(EditSession, Arc<BrdfTable>)> {
@@ -23,7 +26,11 @@ fn session(name: &str, options: EditOptions) -> Option<(EditSession, Arc<BrdfTab
 }
 
 /// Body lightness ratio and rg-chromaticity shift of a state's table against the original's.
-fn body_of(s: &EditSession, original: &BrdfTable, state: &softpca::edit::EditState) -> (f64, f64) {
+fn body_of(
+    s: &EditSession,
+    original: &BrdfTable,
+    state: &softpca_edit::outcome::EditState,
+) -> (f64, f64) {
     let b0 = body_colour(original).expect("body cells");
     let b1 = body_colour(&s.table_of(state).0).expect("body cells");
     body_change(&b0, &b1)

@@ -7,10 +7,13 @@
 
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
-use softpca::basis::{BasisKind, NUM_COORDS};
+use softpca::BasisKind;
 use softpca::models::ModelSet;
-use softpca::serrano_coords::{SerranoReference, agreement};
-use softpca::specularity::{SPECULARITY_THRESHOLD, specularity_from_coefficients};
+use softpca_basis::basis::NUM_COORDS;
+use softpca_basis::{serrano_coords::SerranoReference, serrano_coords::agreement};
+use softpca_basis::{
+    specularity::SPECULARITY_THRESHOLD, specularity::specularity_from_coefficients,
+};
 
 use crate::common::data_dir;
 
@@ -66,7 +69,7 @@ fn pcl_agrees_with_serrano_on_every_pc() {
     // The recorded alignment is what the basis did.
     assert!(matches!(
         set.full.meta().sign_reference,
-        softpca::basis::SignReference::SerranoPcl { materials: 94, .. }
+        softpca_basis::basis::SignReference::SerranoPcl { materials: 94, .. }
     ));
 }
 
@@ -159,7 +162,7 @@ fn specularity_separates_matte_from_glossy_materials() {
     for (name, c) in set.report.coords_full.iter().take(10) {
         let exact = specularity_from_coefficients(&set.full, c).expect("spec");
         let table = set.full.reconstruct(c);
-        let via = softpca::specularity::specularity(&table, &msd).expect("spec");
+        let via = softpca_basis::specularity::specularity(&table, &msd).expect("spec");
         assert!(
             (exact - via).abs() <= 1e-4 * (1.0 + via),
             "{name}: {exact} vs {via}"

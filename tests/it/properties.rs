@@ -13,13 +13,14 @@ use brdf_core::glam::DVec3;
 use brdf_core::io::{encode_merl, read_merl_from_bytes};
 use brdf_core::merl::INVALID_VALUE;
 use brdf_core::sources::SourceKind;
-use brdf_core::{BrdfTable, Grid, Interpolation, TabulateOptions};
+use brdf_core::{merl::Grid, table::BrdfTable, table::Interpolation, table::TabulateOptions};
 use proptest::prelude::*;
-use softpca::attributes::Attribute;
-use softpca::basis::{BasisKind, Coefficients, NUM_COORDS};
-use softpca::edit::setup::Models;
-use softpca::edit::{EditOptions, EditSession};
+use softpca::Attribute;
+use softpca::BasisKind;
 use softpca::models::ModelSet;
+use softpca::setup::Models;
+use softpca::{EditOptions, EditSession};
+use softpca_basis::{basis::Coefficients, basis::NUM_COORDS};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -183,7 +184,7 @@ proptest! {
 
 /// A model set trained on real materials tabulated on a tiny grid (fast), from a random subset.
 fn tiny_set(names: &[&str], components: usize) -> ModelSet {
-    let src = brdf_core::ReferenceSources::load(&data_dir().unwrap()).unwrap();
+    let src = brdf_core::sources::ReferenceSources::load(&data_dir().unwrap()).unwrap();
     let g = Grid::new(4, 4, 8).unwrap();
     let tables: Vec<(String, BrdfTable)> = names
         .iter()
@@ -238,7 +239,7 @@ proptest! {
 
 /// A material outside the pool, on the tiny grid, to compare two sets' projections with.
 fn tiny_probe() -> BrdfTable {
-    let src = brdf_core::ReferenceSources::load(&data_dir().unwrap()).unwrap();
+    let src = brdf_core::sources::ReferenceSources::load(&data_dir().unwrap()).unwrap();
     src.tabulate_with(
         SourceKind::Nbrdf,
         "alum-bronze",

@@ -14,12 +14,12 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use crate::common::{edit_models as models, proptest_config, reference_table as table};
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 use proptest::prelude::*;
-use softpca::attributes::Attribute;
-use softpca::basis::BasisKind;
-use softpca::edit::setup::Models;
-use softpca::edit::{EditOptions, EditOutcome, EditSession};
+use softpca::Attribute;
+use softpca::BasisKind;
+use softpca::setup::Models;
+use softpca::{EditOptions, EditOutcome, EditSession};
 use std::sync::Arc;
 
 /// Materials of every kind (fabrics, felt, paints, plastics, rubber, metals, wood, stone).
@@ -47,7 +47,7 @@ fn violation(m: &Models, basis: BasisKind, x: &[f64; 5]) -> f64 {
 
 /// The end point of `out` lies inside the hull of its basis, relaxed to contain the point the
 /// last leg started from (the start, or the navigated point after a switch).
-fn assert_inside(m: &Models, start: &softpca::edit::EditState, out: &EditOutcome) {
+fn assert_inside(m: &Models, start: &softpca_edit::outcome::EditState, out: &EditOutcome) {
     let end = out.state.x();
     let entry = match out.switches.last() {
         Some(sw) => sw.x_to,
@@ -104,7 +104,7 @@ fn stepped(
     target: f64,
     steps: usize,
     detour: Option<f64>,
-) -> (softpca::edit::EditState, bool) {
+) -> (softpca_edit::outcome::EditState, bool) {
     let mut s = EditSession::new(m.edit.clone(), t.clone(), EditOptions::default()).unwrap();
     let v0 = s.attributes()[attribute.index()];
     let mut switched = false;

@@ -8,10 +8,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use crate::common::{data_dir, edit_models, reference_table, softpca_bin, test_cache_dir};
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use scraper::{Html, Selector};
 use serde_json::Value;
-use softpca::basis::BasisKind;
+use softpca::BasisKind;
 use std::path::Path;
 use std::process::Command;
 

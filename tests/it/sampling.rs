@@ -10,10 +10,10 @@ use brdf_core::sampling::chi2::{Chi2Options, chi2_test, polar_quadrature};
 use brdf_core::sampling::rng::SplitMix64;
 use brdf_core::sampling::{LUMINANCE, SamplerOptions, TableSampler};
 use brdf_core::sources::SourceKind;
-use brdf_core::{Grid, TabulateOptions};
-use softpca::attributes::Attribute;
-use softpca::edit::setup::{ModelRequest, Models};
-use softpca::edit::{EditOptions, EditSession};
+use brdf_core::{merl::Grid, table::TabulateOptions};
+use softpca::Attribute;
+use softpca::{EditOptions, EditSession};
+use softpca::{setup::ModelRequest, setup::Models};
 use std::sync::Arc;
 
 use crate::common::{data_dir, test_cache_dir};
@@ -28,7 +28,7 @@ fn edited_table_sampler_passes_chi2_and_albedo() {
         allow_training: true,
     };
     let models = Models::ensure(&req, &mut |m| eprintln!("models: {m}")).expect("models");
-    let src = brdf_core::ReferenceSources::load(&data).expect("sources");
+    let src = brdf_core::sources::ReferenceSources::load(&data).expect("sources");
     let original = src
         .tabulate_with(
             SourceKind::Nbrdf,

@@ -2,7 +2,7 @@
 //! reading and writing a MERL file, and per-call lookup.
 
 use brdf_core::nbrdf::NbrdfSet;
-use brdf_core::{Grid, TabulateOptions, io, tabulate};
+use brdf_core::{io, merl::Grid, table::TabulateOptions, table::tabulate};
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec3;
 use std::hint::black_box;

@@ -11,7 +11,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use brdf_core::{BrdfTable, Grid, io};
+use brdf_core::{io, merl::Grid, table::BrdfTable};
 use std::io::Write;
 use std::path::Path;
 use std::time::Instant;

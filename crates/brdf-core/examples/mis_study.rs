@@ -25,7 +25,10 @@ use brdf_core::pathtrace::{
 };
 use brdf_core::render::{DirectionalLight, RenderOptions, render_table};
 use brdf_core::sampling::{SamplerOptions, TableSampler};
-use brdf_core::{Grid, Interpolation, ReferenceSources, SourceKind, TabulateOptions};
+use brdf_core::{
+    merl::Grid, sources::ReferenceSources, sources::SourceKind, table::Interpolation,
+    table::TabulateOptions,
+};
 use std::sync::Arc;
 use std::time::Instant;
 

@@ -9,7 +9,9 @@
 
 use brdf_core::glam::DVec3;
 use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64, sample_cosine};
-use brdf_core::{BrdfTable, Grid, ReferenceSources, SourceKind, read_merl};
+use brdf_core::{
+    io::read_merl, merl::Grid, sources::ReferenceSources, sources::SourceKind, table::BrdfTable,
+};
 use std::sync::Arc;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -14,7 +14,9 @@
 //! between a mode and `none` over PASSES·20,000 calls) is steadier than wall time.
 use brdf_core::glam::DVec3;
 use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
-use brdf_core::{Grid, ReferenceSources, SourceKind, TabulateOptions};
+use brdf_core::{
+    merl::Grid, sources::ReferenceSources, sources::SourceKind, table::TabulateOptions,
+};
 use std::sync::Arc;
 use std::time::Instant;
 

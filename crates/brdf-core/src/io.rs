@@ -16,7 +16,7 @@
 //! and the directory synced after the rename (a saved file survives a power cut).
 //!
 //! ```
-//! use brdf_core::{io, BrdfTable, Grid};
+//! use brdf_core::{io, table::BrdfTable, merl::Grid};
 //! let dir = tempfile::tempdir().unwrap();
 //! let path = dir.path().join("lambert.binary");
 //! let t = BrdfTable::constant(Grid::new(4, 4, 8).unwrap(), [0.1, 0.2, 0.3], Some(0.0));

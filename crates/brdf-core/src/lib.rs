@@ -4,8 +4,8 @@
 //!
 //! - [`merl`]: the MERL grid, colour scales and the cell ↔ angle mapping (the only place they live);
 //! - [`coords`]: Rusinkiewicz half/difference ↔ local-frame direction pairs;
-//! - [`table`]: [`BrdfTable`], a grid-generic 3-channel table with an invalid-cell mask, nearest and
-//!   trilinear lookup, and [`tabulate`] for any [`IsotropicBrdf`] source;
+//! - [`table`]: [`table::BrdfTable`], a grid-generic 3-channel table with an invalid-cell mask, nearest and
+//!   trilinear lookup, and [`table::tabulate`] for any [`table::IsotropicBrdf`] source;
 //! - [`io`]: MERL `.binary` read/write (validated, typed errors, atomic writes);
 //! - [`nbrdf`]: the neural BRDFs of the 100 MERL materials (SIMD tabulation kernel);
 //! - [`analytic`]: the SGD and ABC analytic fits of the same materials;
@@ -22,7 +22,7 @@
 //! - [`skip`]: visible test skips (missing data fails unless `SOFTPCA_ALLOW_SKIP=1`).
 //!
 //! ```
-//! use brdf_core::{BrdfTable, Grid};
+//! use brdf_core::{table::BrdfTable, merl::Grid};
 //! use glam::DVec3;
 //! // A Lambertian table with albedo 0.5 on a coarse grid, horizon-masked.
 //! let rho = 0.5f32;
@@ -40,7 +40,7 @@
 //!
 //! ```
 //! use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
-//! use brdf_core::{BrdfTable, Grid, read_merl, write_merl};
+//! use brdf_core::{table::BrdfTable, merl::Grid, io::read_merl, io::write_merl};
 //! use glam::DVec3;
 //! use std::sync::Arc;
 //! let dir = tempfile::tempdir()?;
@@ -84,7 +84,3 @@ pub mod table;
 
 /// Re-export of the vector library used in the API (`glam::DVec3` for local-frame directions).
 pub use glam;
-pub use io::{MerlError, read_merl, write_merl};
-pub use merl::{Cell, CellAngles, Grid};
-pub use sources::{ReferenceSources, SourceKind};
-pub use table::{BrdfTable, Interpolation, IsotropicBrdf, Lookup, TabulateOptions, tabulate};

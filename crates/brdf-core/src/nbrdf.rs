@@ -12,7 +12,7 @@
 //! (within 2 ulp of the correctly rounded value), and no work on below-horizon cells.
 //!
 //! ```no_run
-//! use brdf_core::{nbrdf::NbrdfSet, tabulate, Grid, TabulateOptions};
+//! use brdf_core::{nbrdf::NbrdfSet, table::tabulate, merl::Grid, table::TabulateOptions};
 //! let set = NbrdfSet::load_default().unwrap();
 //! let net = set.get("blue-acrylic").unwrap();
 //! let table = tabulate(net, Grid::MERL, TabulateOptions::default());
@@ -566,7 +566,7 @@ pub fn exp_fast_portable(x: f32) -> f32 {
 mod tests {
     use super::*;
     use crate::merl::Cell;
-    use crate::{TabulateOptions, tabulate};
+    use crate::{table::TabulateOptions, table::tabulate};
 
     fn set() -> Option<NbrdfSet> {
         let d = crate::skip::data_or_skip()?;

@@ -16,7 +16,7 @@
 //! use brdf_core::envmap::{EnvMap, EnvSampler};
 //! use brdf_core::pathtrace::{PathTraceOptions, render_env};
 //! use brdf_core::sampling::{SamplerOptions, TableSampler};
-//! use brdf_core::{BrdfTable, Grid};
+//! use brdf_core::{table::BrdfTable, merl::Grid};
 //! use std::sync::Arc;
 //! // White furnace: a Lambertian of albedo 0.5 under a uniform environment of radiance 1
 //! // reflects exactly 0.5 everywhere.
@@ -570,7 +570,7 @@ mod tests {
     use super::*;
     use crate::render::{DirectionalLight, RenderOptions, render_table};
     use crate::sampling::SamplerOptions;
-    use crate::{BrdfTable, Grid, Interpolation};
+    use crate::{merl::Grid, table::BrdfTable, table::Interpolation};
     use std::sync::Arc;
 
     fn glossy() -> Arc<BrdfTable> {

@@ -24,7 +24,7 @@
 //!
 //! ```
 //! use brdf_core::render::{render_table, RenderOptions};
-//! use brdf_core::{BrdfTable, Grid, Interpolation};
+//! use brdf_core::{table::BrdfTable, merl::Grid, table::Interpolation};
 //! let t = BrdfTable::constant(Grid::COARSE, [0.2; 3], Some(0.0));
 //! let img = render_table(&t, Interpolation::Nearest, &RenderOptions { size: 32, ..Default::default() });
 //! assert_eq!(img.width, 32);

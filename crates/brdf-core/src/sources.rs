@@ -4,7 +4,7 @@
 //!
 //! ```no_run
 //! use brdf_core::sources::{ReferenceSources, SourceKind};
-//! use brdf_core::Grid;
+//! use brdf_core::merl::Grid;
 //! let refs = ReferenceSources::load_default().unwrap();
 //! let t = refs.tabulate(SourceKind::Nbrdf, "blue-acrylic", Grid::COARSE).unwrap();
 //! assert_eq!(t.grid(), Grid::COARSE);

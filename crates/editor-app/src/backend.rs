@@ -8,10 +8,12 @@
 pub mod fake;
 pub mod real;
 
-use brdf_core::BrdfTable;
-pub use softpca::attributes::{ATTRIBUTE_COUNT, Attribute};
+use brdf_core::table::BrdfTable;
+pub use softpca::Attribute;
 /// The two PCA bases of the method and the dimension of both spaces (softpca's own).
-pub use softpca::basis::{BasisKind, NUM_COORDS};
+pub use softpca::BasisKind;
+pub use softpca_basis::basis::NUM_COORDS;
+pub use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use std::sync::Arc;
 
 /// A point of a 5-D PCA space.
@@ -245,7 +247,7 @@ impl GpuBasis {
     pub const NO_ROW: u32 = u32::MAX;
 
     /// Lay out a softpca basis.
-    pub fn from_basis(kind: BasisKind, basis: &softpca::basis::Basis) -> GpuBasis {
+    pub fn from_basis(kind: BasisKind, basis: &softpca_basis::basis::Basis) -> GpuBasis {
         let a = basis.row_arrays();
         let n = basis.row_count();
         let mut rows = Vec::with_capacity(Self::ROW_STRIDE * n);
@@ -266,7 +268,7 @@ impl GpuBasis {
             rows,
             row_of_flat: basis.row_of_flat(),
             row_count: n,
-            eps: softpca::mapping::LOG_EPS as f32,
+            eps: softpca_basis::mapping::LOG_EPS as f32,
         }
     }
 }

@@ -189,7 +189,7 @@ pub fn write_exr_linear(
 
 /// Save a table as a MERL `.binary`, or, when `path` ends in `.bsdf`, as an RGL measured file
 /// that Mitsuba 3 and pbrt-v4 render (brdf-core writes a temporary file and renames it).
-pub fn save_table(path: &Path, table: &brdf_core::BrdfTable) -> anyhow::Result<()> {
+pub fn save_table(path: &Path, table: &brdf_core::table::BrdfTable) -> anyhow::Result<()> {
     let rgl = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("bsdf"));
@@ -202,7 +202,7 @@ pub fn save_table(path: &Path, table: &brdf_core::BrdfTable) -> anyhow::Result<(
         );
         brdf_core::rgl::write_rgl(path, &brdf)?;
     } else {
-        brdf_core::write_merl(path, table)?;
+        brdf_core::io::write_merl(path, table)?;
     }
     Ok(())
 }
@@ -224,8 +224,8 @@ mod tests {
     #[test]
     fn a_bsdf_name_saves_an_rgl_file_renderers_read() {
         let dir = tempfile::tempdir().expect("tempdir");
-        let g = brdf_core::Grid::new(8, 6, 12).expect("grid");
-        let table = brdf_core::BrdfTable::constant(g, [0.05, 0.1, 0.2], None);
+        let g = brdf_core::merl::Grid::new(8, 6, 12).expect("grid");
+        let table = brdf_core::table::BrdfTable::constant(g, [0.05, 0.1, 0.2], None);
         let path = dir.path().join("edited.bsdf");
         save_table(&path, &table).expect("save");
         // The file is what brdf-core's reader takes as an RGL measured BRDF, byte for byte.
@@ -233,7 +233,7 @@ mod tests {
         assert_eq!(read.to_bytes(), std::fs::read(&path).expect("bytes"));
         let merl = dir.path().join("edited.binary");
         save_table(&merl, &table).expect("save");
-        assert_eq!(brdf_core::read_merl(&merl).expect("MERL").grid(), g);
+        assert_eq!(brdf_core::io::read_merl(&merl).expect("MERL").grid(), g);
     }
 
     #[test]

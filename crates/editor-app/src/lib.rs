@@ -38,7 +38,7 @@ pub mod state;
 
 pub use app::{EditorApp, Models};
 pub use bench::FrameStats;
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use state::{MaterialSource, UiState};
 use std::path::PathBuf;
 use std::sync::Arc;

@@ -32,7 +32,7 @@ fn run() -> anyhow::Result<()> {
     while let Some(a) = args.next() {
         match a.as_str() {
             "--demo-backend" => options.demo_backend = true,
-            "--coarse" => options.grid = Some(brdf_core::Grid::COARSE),
+            "--coarse" => options.grid = Some(brdf_core::merl::Grid::COARSE),
             "--fresh" => options.restore_state = false,
             "--cpu-tables" => options.gpu_reconstruction = false,
             "--environment" => options.environment = true,

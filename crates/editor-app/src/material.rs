@@ -5,7 +5,10 @@
 use crate::jobs::Progress;
 use crate::state::MaterialSource;
 use anyhow::{Context as _, anyhow};
-use brdf_core::{BrdfTable, CellAngles, Grid, IsotropicBrdf, TabulateOptions, tabulate};
+use brdf_core::{
+    merl::CellAngles, merl::Grid, table::BrdfTable, table::IsotropicBrdf, table::TabulateOptions,
+    table::tabulate,
+};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
@@ -178,12 +181,16 @@ mod reference {
             .get(name)
             .ok_or_else(|| anyhow!("no reference material named {name:?}"))?;
         progress.set(0.05);
-        Ok(brdf_core::tabulate(net, grid, TabulateOptions::default()))
+        Ok(brdf_core::table::tabulate(
+            net,
+            grid,
+            TabulateOptions::default(),
+        ))
     }
 
     /// Read a MERL file (typed errors from brdf-core name the file and the problem).
     pub fn read_merl(path: &std::path::Path) -> anyhow::Result<BrdfTable> {
-        Ok(brdf_core::read_merl(path)?)
+        Ok(brdf_core::io::read_merl(path)?)
     }
 }
 

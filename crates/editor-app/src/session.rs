@@ -7,7 +7,7 @@
 use crate::backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, EditBackend, EditOutcome, Holds};
 use crate::material::LoadedMaterial;
 use crate::state::MaterialSource;
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};

@@ -390,7 +390,7 @@ fn environment_lighting_is_smooth_from_the_first_frame() {
         ks: 0.8,
         exponent: 120.0,
     };
-    let t = softpca_editor::material::tabulate_analytic(&m, brdf_core::Grid::COARSE);
+    let t = softpca_editor::material::tabulate_analytic(&m, brdf_core::merl::Grid::COARSE);
     r.upload_table(&device, &queue, Slot::Edited, Some(&t))
         .expect("upload");
     let params = softpca_editor::preview::sphere::ShadeParams {

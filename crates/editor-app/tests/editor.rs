@@ -7,7 +7,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 use softpca_editor::material::{AnalyticMaterial, analytic_materials, tabulate_analytic};
 use softpca_editor::preview::sphere::{
     DirectionalLight, MAX_LIGHTS, SPHERE_WGSL, ShadeParams, Slot, SphereRenderer, SphereUniforms,
@@ -25,7 +25,7 @@ use common::device_or_skip;
 /// How far metallic moved in the same edit free and pinned: well beyond the pin's band free,
 /// within it pinned.
 fn assert_the_pin_held(moved: [f64; 2]) {
-    let band = softpca::edit::EditOptions::default().pin_band;
+    let band = softpca::EditOptions::default().pin_band;
     assert!(
         moved[0] > band + 0.05,
         "free: metallic moved {:.3}",
@@ -129,8 +129,8 @@ mod shader {
 
 mod gpu_vs_cpu {
     use super::*;
-    use brdf_core::Interpolation;
     use brdf_core::render::{DirectionalLight as CpuLight, RenderOptions, render_table};
+    use brdf_core::table::Interpolation;
 
     /// Bound on the mean absolute difference between the GPU preview and brdf-core's CPU
     /// renderer (linear radiance, relative to the CPU image's mean): the two use the same camera,
@@ -355,7 +355,11 @@ mod gpu_vs_cpu {
             .expect("neural BRDFs");
         for name in ["gold-metallic-paint", "beige-fabric", "chrome"] {
             let net = set.get(name).expect("material");
-            let t = brdf_core::tabulate(net, Grid::MERL, brdf_core::TabulateOptions::default());
+            let t = brdf_core::table::tabulate(
+                net,
+                Grid::MERL,
+                brdf_core::table::TabulateOptions::default(),
+            );
             if compare(&t, &key_and_fill(), name).is_none() {
                 return;
             }
@@ -1082,13 +1086,13 @@ mod real_backend {
 
     fn open(name: &str) -> Option<Box<dyn EditBackend>> {
         let f = factory()?;
-        let src = brdf_core::ReferenceSources::load(&data_dir()?).expect("sources");
+        let src = brdf_core::sources::ReferenceSources::load(&data_dir()?).expect("sources");
         let t = src
             .tabulate_with(
-                brdf_core::SourceKind::Nbrdf,
+                brdf_core::sources::SourceKind::Nbrdf,
                 name,
                 Grid::MERL,
-                brdf_core::TabulateOptions {
+                brdf_core::table::TabulateOptions {
                     horizon_tolerance: 0.01,
                 },
             )
@@ -1238,7 +1242,7 @@ mod real_backend {
             return;
         };
         let (g, r) = (Attribute::Glossy, Attribute::Rough);
-        let band = softpca::edit::EditOptions::default().pin_band + 0.01;
+        let band = softpca::EditOptions::default().pin_band + 0.01;
         let loaded = b.original_attributes();
         let mut s = softpca_editor::session::Session::default();
         s.original = Some(b.table());

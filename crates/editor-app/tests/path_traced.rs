@@ -8,7 +8,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use brdf_core::pathtrace::{PathTraceOptions, relative_rms, render_env};
 use brdf_core::render::{LinearImage, pixel_normal};
 use brdf_core::sampling::{SamplerOptions, TableSampler};

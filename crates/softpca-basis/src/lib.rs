@@ -16,7 +16,7 @@
 //! - [`ordered`]: deterministic parallel reductions.
 //!
 //! ```
-//! use brdf_core::{BrdfTable, Grid};
+//! use brdf_core::{table::BrdfTable, merl::Grid};
 //! use softpca_basis::basis::{BasisKind, BasisParams};
 //! // Six constant (Lambertian) materials of different albedo on a tiny grid.
 //! let g = Grid::new(6, 6, 12).unwrap();

@@ -8,9 +8,9 @@
 //! The basis folds `ln(median + ε)` and the per-direction mean into one offset, so in the hot loops
 //! the centred mapped value is `ln(x·c + ε) − offset` and the inverse is `(exp(a + offset) − ε)/c`.
 
-use brdf_core::Grid;
 use brdf_core::coords::dirs_from_angles;
 use brdf_core::merl::CellAngles;
+use brdf_core::merl::Grid;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};
 

@@ -14,7 +14,7 @@ pub(crate) mod direction;
 pub use direction::{MostSignificantDirection, SPECULARITY_THRESHOLD};
 
 use crate::basis::{Basis, Coefficients, NUM_COORDS};
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use serde::{Deserialize, Serialize};
 
 /// Diffuse or specular.
@@ -124,9 +124,9 @@ mod tests {
     use super::*;
     use crate::basis::{Basis, BasisKind, BasisParams};
     use crate::testutil::{Lobe, as_refs, synthetic_set};
-    use brdf_core::Grid;
+    use brdf_core::merl::Grid;
     use brdf_core::merl::{Cell, CellAngles};
-    use brdf_core::{TabulateOptions, tabulate};
+    use brdf_core::{table::TabulateOptions, table::tabulate};
 
     #[test]
     fn direction_and_measure_separate_diffuse_from_specular() {
@@ -191,7 +191,7 @@ mod tests {
     /// on 45×45×90 they do not.
     #[test]
     fn specularity_works_on_other_grids() {
-        use brdf_core::IsotropicBrdf;
+        use brdf_core::table::IsotropicBrdf;
         let lobe = Lobe {
             diffuse: [0.2, 0.25, 0.3],
             spec: [0.3; 3],

@@ -2,7 +2,9 @@
 //! θh and a Fresnel-like rise in θd, tabulated on a grid with brdf-core's `tabulate`.
 
 use brdf_core::merl::CellAngles;
-use brdf_core::{BrdfTable, Grid, IsotropicBrdf, TabulateOptions, tabulate};
+use brdf_core::{
+    merl::Grid, table::BrdfTable, table::IsotropicBrdf, table::TabulateOptions, table::tabulate,
+};
 
 /// An analytic material.
 #[derive(Clone, Copy, Debug)]

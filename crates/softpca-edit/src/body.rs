@@ -10,7 +10,7 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use brdf_core::{BrdfTable, Cell, Grid};
+use brdf_core::{merl::Cell, merl::Grid, table::BrdfTable};
 use softpca_basis::basis::{Basis, LogResidual, NUM_COORDS, ROW_NONE};
 use softpca_basis::lab;
 use softpca_basis::mapping::{LOG_EPS, exp_in_place};

@@ -8,7 +8,7 @@ use brdf_core::glam::DVec3;
 use brdf_core::merl::CellAngles;
 use brdf_core::sampling::{SamplerOptions, SourceSampler};
 use brdf_core::table::CellSource;
-use brdf_core::{Grid, Interpolation, IsotropicBrdf};
+use brdf_core::{merl::Grid, table::Interpolation, table::IsotropicBrdf};
 
 /// One state of an [`EditSession`] as a BRDF: nearest-cell (the default, what the table of the
 /// state holds at each cell, bit for bit) or trilinear lookups, importance sampling through

@@ -9,7 +9,7 @@ use crate::error::EditError;
 use crate::linear_nav::LinearNav;
 use crate::models::EditModels;
 use crate::options::EditOptions;
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 use softpca_basis::basis::{
     Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS, PerBasis, ResidualSpan,

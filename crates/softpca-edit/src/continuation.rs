@@ -1,5 +1,5 @@
 //! One edit as a continuation in the value asked: the constrained optimum is followed from the
-//! run's start to the target through targets [`crate::EditOptions::step`] apart, each step an
+//! run's start to the target through targets [`crate::options::EditOptions::step`] apart, each step an
 //! augmented Lagrangian on that step's level set (the other attributes, the pins and the body
 //! colour held) warm-started from the last step's end. Neighbouring values asked therefore land
 //! on neighbouring materials, a monotone drag switches basis where the path crosses the
@@ -17,9 +17,10 @@ use super::outcome::{
     EditOutcome, EditRun, EditState, ReachLimit, SwitchEvent, SwitchReason, TargetReach,
 };
 use super::path_cache::{PathKey, PathState};
+use super::polytope::{Polytope, Vec5};
 use super::reach::HoldEnd;
 use super::session::EditSession;
-use super::solver::{Control, NoMonitor, Polytope, StopReason, Vec5};
+use super::solver::{Control, NoMonitor, StopReason};
 use super::switching::{CarriedOffset, Hysteresis};
 use softpca_basis::basis::{BasisKind, Coefficients};
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
@@ -47,7 +48,7 @@ struct RunHold {
     /// target means a change of body (it changes no more than the value asked needs).
     body_weight: f64,
     /// How far `ln Y` of the body may fall and rise before the run stops (the options'
-    /// [`crate::EditOptions::body_band`] both ways where the run keeps the body; where a target
+    /// [`crate::options::EditOptions::body_band`] both ways where the run keeps the body; where a target
     /// means a change of body, only the way opposite to what it means: metallic and tint up may
     /// darken the body, not lighten it, and down the reverse).
     body_band: (f64, f64),

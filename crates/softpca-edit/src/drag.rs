@@ -7,9 +7,9 @@
 //! [`DragParams::body_jump`] (relative); every change of the end's basis along one direction is a
 //! switch.
 
-use super::{EditError, EditModels, EditOptions, EditSession};
+use super::{error::EditError, models::EditModels, options::EditOptions, session::EditSession};
 use crate::sweep::quantile;
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};

@@ -14,7 +14,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use brdf_core::coords::{dir_from_spherical, half_diff_from_dirs};
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};
 

@@ -1,7 +1,7 @@
 //! The errors of the editing layer: [`EditError`] and the typed reasons inside it.
 
 use crate::solver::SolverError;
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use softpca_basis::basis::BasisKind;
 use softpca_perceptual::attributes::Attribute;
 

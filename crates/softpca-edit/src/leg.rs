@@ -7,7 +7,8 @@
 
 use super::body::BodyLightness;
 use super::context::EditContext;
-use super::solver::{Objective, Vec5};
+use super::polytope::Vec5;
+use super::solver::Objective;
 use super::switching::CarriedOffset;
 use softpca_basis::basis::{BasisKind, Coefficients, NUM_COORDS};
 use softpca_basis::lab;

@@ -36,7 +36,7 @@
 //! assert!(EditRequest::parse("shiny=0.5").is_err());
 //! ```
 //!
-//! Loading the models a session needs (from the cache, or by training) is `softpca::edit::setup`,
+//! Loading the models a session needs (from the cache, or by training) is `softpca::setup`,
 //! in the crate above this one.
 
 pub mod body;
@@ -61,16 +61,3 @@ pub mod session;
 pub mod solver;
 pub mod sweep;
 pub mod switching;
-
-pub use brdf::EditedBrdf;
-pub use error::{EditError, ModelsError, SessionMismatch};
-pub use linear_nav::LinearNav;
-pub use models::{BasisExtras, EditModels, FrontierFn};
-pub use options::{EditOptions, Pins, StartBasis};
-pub use outcome::{
-    EditOutcome, EditRun, EditState, PathPoint, ReachLimit, StartInfo, StateEvaluation,
-    SwitchEvent, SwitchReason, TargetReach,
-};
-pub use session::{EditSession, SavedSession};
-pub use solver::{Polytope, Vec5};
-pub use switching::Hysteresis;

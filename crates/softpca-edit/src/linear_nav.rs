@@ -4,7 +4,7 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 use softpca_basis::basis::{Basis, LogResidual, NUM_COORDS};
 use softpca_basis::mapping::LOG_EPS;

@@ -6,7 +6,7 @@
 
 use super::energy::AlbedoQuadrature;
 use super::nets::FastNets;
-use super::solver::{Polytope, Vec5};
+use super::polytope::{Polytope, Vec5};
 use crate::error::{EditError, ModelsError};
 use softpca_basis::basis::{Basis, BasisKind, NUM_COORDS, PerBasis};
 use softpca_basis::mapping::LOG_EPS;

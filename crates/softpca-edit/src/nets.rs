@@ -17,7 +17,7 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::solver::Vec5;
+use super::polytope::Vec5;
 use softpca_basis::basis::NUM_COORDS;
 use softpca_basis::mapping::exp_in_place;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};

@@ -95,7 +95,7 @@ pub struct EditOptions {
     /// The most the body lightness may change by in an edit that holds it (a ratio ≥ 1; default
     /// 1.331, ±10 % in L*): where
     /// the asked value is only reachable beyond it, the edit stops there and says so
-    /// ([`crate::ReachLimit::BodyColour`]).
+    /// ([`crate::outcome::ReachLimit::BodyColour`]).
     #[serde(default = "default_body_band")]
     pub body_band: f64,
     /// Keep the material's class: an edit of the highlight ([`Attribute::shapes_highlight`]:
@@ -117,7 +117,7 @@ pub struct EditOptions {
     #[serde(default = "default_pin_band")]
     pub pin_band: f64,
     /// Attributes held firmly (weight [`EditOptions::pin_weight`]) besides those the user has
-    /// set ([`crate::EditState::set_attributes`]): "glossier, not metallic".
+    /// set ([`crate::outcome::EditState::set_attributes`]): "glossier, not metallic".
     #[serde(default)]
     pub pins: Pins,
     /// Weight of a pinned or set attribute's hold (the others have `hold_others`).

@@ -2,14 +2,15 @@
 //! ([`TargetReach`]) and the [`EditOutcome`]; how a state's table is evaluated.
 
 use super::options::StartBasis;
-use super::solver::{StopReason, Vec5};
+use super::polytope::Vec5;
+use super::solver::StopReason;
 use super::switching::CarriedOffset;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{BasisKind, Coefficients, NUM_COORDS};
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use softpca_perceptual::values::AttributeValues;
 
-/// How a state's table is evaluated cell by cell (see [`EditSession::evaluation_of`](crate::EditSession::evaluation_of)): what a
+/// How a state's table is evaluated cell by cell (see [`EditSession::evaluation_of`](crate::session::EditSession::evaluation_of)): what a
 /// renderer needs to show an edit without the table being built (the editor's GPU preview uploads
 /// the basis and the residual once and then only these few numbers per edit).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,7 +19,7 @@ pub enum StateEvaluation {
     Original,
     /// On the cells the original holds valid and `basis` stores (row `r`), channel `c` is
     /// `scale · max((exp(offset[r] + w·res_c[r] + Σ_k a[k][c]·pc_k[r]) − ε)·inv_cos[r], 0)` with
-    /// the basis' [`softpca_basis::basis::RowArrays`], `res` = [`EditSession::residual`](crate::EditSession::residual) and ε =
+    /// the basis' [`softpca_basis::basis::RowArrays`], `res` = [`EditSession::residual`](crate::session::EditSession::residual) and ε =
     /// [`softpca_basis::mapping::LOG_EPS`]; invalid elsewhere.
     Reconstruction {
         /// The basis the state lives in.
@@ -65,7 +66,7 @@ pub struct EditState {
     #[serde(default)]
     pub run: Option<EditRun>,
     /// The attributes the user has set since the original, sorted: each is held firmly at the
-    /// value it was set to ([`crate::EditOptions::pin_weight`]) by the edits of other attributes,
+    /// value it was set to ([`crate::options::EditOptions::pin_weight`]) by the edits of other attributes,
     /// so a second edit keeps the first.
     #[serde(default)]
     pub set_attributes: Vec<Attribute>,
@@ -167,14 +168,14 @@ pub enum ReachLimit {
     /// The optimiser ran out of iterations before it got there.
     Iterations,
     /// Going further would change the body colour by more than the edit allows
-    /// ([`crate::EditOptions::body_band`]): the only materials reading further here are darker
+    /// ([`crate::options::EditOptions::body_band`]): the only materials reading further here are darker
     /// (or lighter) ones. Unpinning the body colour goes on.
     BodyColour,
     /// Going further would move an attribute the edit keeps (pinned, or set by an earlier edit)
     /// beyond its band.
     Pinned(Attribute),
     /// Going further would change the material's class (a non-metal would read as a metal, or a
-    /// metal stop reading as one; [`crate::EditOptions::hold_class`]). Letting the class change
+    /// metal stop reading as one; [`crate::options::EditOptions::hold_class`]). Letting the class change
     /// goes on.
     Class,
 }
@@ -220,7 +221,7 @@ pub struct TargetReach {
     pub requested: f64,
     /// The displayed value reached.
     pub reached: f64,
-    /// `None` when reached (within [`EditOptions::reach_tolerance`](crate::EditOptions::reach_tolerance)), else why it stopped short.
+    /// `None` when reached (within [`EditOptions::reach_tolerance`](crate::options::EditOptions::reach_tolerance)), else why it stopped short.
     pub limit: Option<ReachLimit>,
     /// The bases the reach phase ran in (the start basis first).
     pub bases_tried: Vec<BasisKind>,

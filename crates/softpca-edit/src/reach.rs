@@ -9,8 +9,9 @@
 use super::error::EditError;
 use super::leg::{Goal, Leg};
 use super::outcome::{EditState, PathPoint, SwitchEvent, SwitchReason};
+use super::polytope::{Polytope, Vec5};
 use super::session::EditSession;
-use super::solver::{Polytope, SolverOptions, StopReason, Vec5, minimise};
+use super::solver::{SolverOptions, StopReason, minimise};
 use super::switching::{CarriedOffset, Hysteresis, bisect};
 use softpca_basis::basis::BasisKind;
 use softpca_perceptual::attributes::ATTRIBUTE_COUNT;

@@ -10,7 +10,7 @@
 //! exact ratio test along the segment from the feasible start). Why this and not a barrier or
 //! projected steps:
 //! - the start may lie *on* or *outside* the hull (extreme training materials are hull vertices;
-//!   a navigated point lands outside the other basis' hull, issue 4). A log-barrier needs a strictly
+//!   a navigated point lands outside the other basis' hull). A log-barrier needs a strictly
 //!   interior start and pushes solutions away from the boundary, which is exactly where "lowest
 //!   metallic" or "max glossy" live; the penalty works from anywhere (a start outside is handled
 //!   by relaxing the violated facets to pass through it, [`Polytope::relaxed_to_contain`]);
@@ -41,8 +41,7 @@ use std::cell::{Cell, RefCell};
 
 use softpca_basis::basis::NUM_COORDS;
 
-pub use crate::polytope::{ConstraintError, Polytope, Vec5};
-use crate::polytope::{dist, dot};
+use crate::polytope::{ConstraintError, Polytope, Vec5, dist, dot};
 type P = SVector<f64, NUM_COORDS>;
 
 /// Errors of the optimiser core.

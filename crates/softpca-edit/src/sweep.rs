@@ -12,8 +12,11 @@
 
 use super::body::{body_change, body_colour};
 use super::solver::StopReason;
-use super::{EditError, EditModels, EditOptions, EditSession, ReachLimit};
-use brdf_core::BrdfTable;
+use super::{
+    error::EditError, models::EditModels, options::EditOptions, outcome::ReachLimit,
+    session::EditSession,
+};
+use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::BasisKind;

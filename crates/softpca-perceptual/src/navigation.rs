@@ -26,7 +26,7 @@
 
 use crate::hull::ConvexHull;
 use crate::rbf::RbfNetwork;
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{Basis, BasisError, BasisKind, Coefficients, NUM_COORDS, PerBasis};
 
@@ -96,9 +96,9 @@ pub enum NavigationError {
     #[error("navigation: bases on different grids ({from} vs {to})")]
     GridMismatch {
         /// The source basis' grid.
-        from: brdf_core::Grid,
+        from: brdf_core::merl::Grid,
         /// The target basis' grid.
-        to: brdf_core::Grid,
+        to: brdf_core::merl::Grid,
     },
     /// The probe step of [`AffineMap::measure`] is not a positive finite number.
     #[error("navigation: probe step {0}")]
@@ -138,7 +138,7 @@ pub struct AffineMap {
     /// `t[k][ch]`: target coefficients of the source's zero point (its mean material), per channel.
     pub t: [[f64; 3]; NUM_COORDS],
     /// Probe step used to measure A (0 for a map computed in closed form, e.g. the editor's
-    /// `softpca_edit::LinearNav`).
+    /// `softpca_edit::linear_nav::LinearNav`).
     pub probe: f64,
 }
 

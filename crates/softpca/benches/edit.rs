@@ -7,11 +7,11 @@
 #![allow(missing_docs, clippy::expect_used, clippy::unwrap_used)]
 
 use brdf_core::sources::SourceKind;
-use brdf_core::{Grid, TabulateOptions};
+use brdf_core::{merl::Grid, table::TabulateOptions};
 use criterion::{Criterion, criterion_group, criterion_main};
-use softpca::attributes::Attribute;
-use softpca::edit::setup::{ModelRequest, Models};
-use softpca::edit::{EditOptions, EditSession};
+use softpca::Attribute;
+use softpca::{EditOptions, EditSession};
+use softpca::{setup::ModelRequest, setup::Models};
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -41,7 +41,7 @@ fn bench_edit(c: &mut Criterion) {
             return;
         }
     };
-    let Ok(sources) = brdf_core::ReferenceSources::load(&data) else {
+    let Ok(sources) = brdf_core::sources::ReferenceSources::load(&data) else {
         return;
     };
     let tab = |name: &str| {

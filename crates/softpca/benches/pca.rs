@@ -8,11 +8,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use brdf_core::sources::{ReferenceSources, SourceKind};
-use brdf_core::{BrdfTable, Grid, TabulateOptions};
+use brdf_core::{merl::Grid, table::BrdfTable, table::TabulateOptions};
 use criterion::{Criterion, criterion_group, criterion_main};
-use softpca::basis::BasisKind;
+use softpca::BasisKind;
 use softpca::models::ModelSet;
-use softpca::train::{TrainParams, train_bases};
+use softpca::{train::TrainParams, train::train_bases};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -76,7 +76,7 @@ fn benches(c: &mut Criterion) {
     }
     g.bench_function("specularity_from_coefficients", |b| {
         b.iter(|| {
-            black_box(softpca::specularity::specularity_from_coefficients(
+            black_box(softpca_basis::specularity::specularity_from_coefficients(
                 &set.full,
                 black_box(&coeffs),
             ))

@@ -8,14 +8,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use criterion::{Criterion, criterion_group, criterion_main};
-use softpca::basis::BasisKind;
-use softpca::frontier::Frontier;
-use softpca::hull::ConvexHull;
+use softpca::BasisKind;
 use softpca::models::ModelSet;
-use softpca::navigation;
-use softpca::train::{TrainParams, TrainingSource, train_cached};
+use softpca::{train::TrainParams, train::TrainingSource, train::train_cached};
+use softpca_perceptual::frontier::Frontier;
+use softpca_perceptual::hull::ConvexHull;
+use softpca_perceptual::navigation;
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -59,9 +59,7 @@ fn benches(c: &mut Criterion) {
             b.iter(|| black_box(nets.predict(black_box(&x))))
         });
         g.bench_function(format!("rbf_gradient_glossy_{kind}"), |b| {
-            b.iter(|| {
-                black_box(nets.gradient(softpca::attributes::Attribute::Glossy, black_box(&x)))
-            })
+            b.iter(|| black_box(nets.gradient(softpca::Attribute::Glossy, black_box(&x))))
         });
         let pts: Vec<[f64; 5]> = training.iter().map(|r| r.x(kind)).collect();
         g.bench_function(format!("hull_build_{kind}"), |b| {

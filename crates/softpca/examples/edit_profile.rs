@@ -5,11 +5,11 @@
 //!
 //! `cargo run --release -p softpca --example edit_profile -- [--cache DIR] [-v]`
 use brdf_core::sources::SourceKind;
-use brdf_core::{Grid, TabulateOptions};
-use softpca::attributes::Attribute;
-use softpca::edit::setup::{ModelRequest, Models};
-use softpca::edit::solver::StopReason;
-use softpca::edit::{EditOptions, EditSession};
+use brdf_core::{merl::Grid, table::TabulateOptions};
+use softpca::Attribute;
+use softpca::StopReason;
+use softpca::{EditOptions, EditSession};
+use softpca::{setup::ModelRequest, setup::Models};
 use std::sync::Arc;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -48,12 +48,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         &mut |m| eprintln!("  {m}"),
     )?;
-    let sources = brdf_core::ReferenceSources::load(&data)?;
+    let sources = brdf_core::sources::ReferenceSources::load(&data)?;
     let opts = TabulateOptions {
         horizon_tolerance: 0.01,
     };
-    let materials = softpca::edit::setup::BENCH_MATERIALS;
-    let attrs = softpca::edit::setup::BENCH_ATTRIBUTES;
+    let materials = softpca::setup::BENCH_MATERIALS;
+    let attrs = softpca::setup::BENCH_ATTRIBUTES;
     let (mut plain, mut switching) = (Vec::new(), Vec::new());
     let (mut iters, mut evals, mut gaps) = (Vec::new(), Vec::new(), Vec::new());
     let mut at_limit = 0;

@@ -7,10 +7,10 @@
 //! white-fabric:glossy, blue-acrylic:matte); writes `DIR/<material>-<attribute>-ramp.png`.
 use brdf_core::render::{LinearImage, RenderOptions, render_table};
 use brdf_core::sources::SourceKind;
-use brdf_core::{Grid, Interpolation, TabulateOptions};
-use softpca::edit::body::{body_change, body_colour};
-use softpca::edit::setup::{ModelRequest, Models};
+use brdf_core::{merl::Grid, table::Interpolation, table::TabulateOptions};
 use softpca::{Attribute, EditOptions, EditSession};
+use softpca::{setup::ModelRequest, setup::Models};
+use softpca_edit::{body::body_change, body::body_colour};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -73,7 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         &mut |m| eprintln!("  {m}"),
     )?;
-    let sources = brdf_core::ReferenceSources::load(&data)?;
+    let sources = brdf_core::sources::ReferenceSources::load(&data)?;
     let render = RenderOptions {
         size,
         ..RenderOptions::default()

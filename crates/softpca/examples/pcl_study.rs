@@ -8,10 +8,12 @@
 
 use brdf_core::merl::CellAngles;
 use brdf_core::sources::ReferenceSources;
-use brdf_core::{BrdfTable, Grid, IsotropicBrdf, TabulateOptions, tabulate};
-use softpca::basis::{GramPrecision, MedianRule};
-use softpca::mapping::{CellAngleRule, cell_angles, cosine_map};
-use softpca::train::{TrainParams, train_bases};
+use brdf_core::{
+    merl::Grid, table::BrdfTable, table::IsotropicBrdf, table::TabulateOptions, table::tabulate,
+};
+use softpca::{train::TrainParams, train::train_bases};
+use softpca_basis::{basis::GramPrecision, basis::MedianRule};
+use softpca_basis::{mapping::CellAngleRule, mapping::cell_angles, mapping::cosine_map};
 
 /// A net evaluated at cell centres instead of lower corners.
 struct Centred<'a>(&'a brdf_core::nbrdf::Nbrdf);
@@ -178,7 +180,7 @@ fn main() {
         );
         if has("--outliers") {
             // Largest PC5 deviations after a least-squares line through Serrano vs ours (Y space).
-            let reference = softpca::serrano_coords::SerranoReference::load(
+            let reference = softpca_basis::serrano_coords::SerranoReference::load(
                 params.serrano_projections.as_ref().unwrap(),
                 &names,
             )
@@ -191,7 +193,7 @@ fn main() {
                     .filter_map(|(n, c)| {
                         reference
                             .pcl(n)
-                            .map(|p| (n.clone(), c.y()[k], softpca::lab::y_from_l_star(p[k])))
+                            .map(|p| (n.clone(), c.y()[k], softpca_basis::lab::y_from_l_star(p[k])))
                     })
                     .collect();
                 let mut dev: Vec<(String, f64, f64, f64)> = pairs
@@ -210,7 +212,7 @@ fn main() {
         }
         if has("--rot") {
             // Does Serrano's PC5 live in the span of our PC5..PC10 (near-degenerate eigenvalues)?
-            let reference = softpca::serrano_coords::SerranoReference::load(
+            let reference = softpca_basis::serrano_coords::SerranoReference::load(
                 params.serrano_projections.as_ref().unwrap(),
                 &names,
             )
@@ -221,8 +223,11 @@ fn main() {
             for (n, t) in &tabs {
                 if let Some(p) = reference.pcl(n) {
                     let c = set.full.project_k(t, 10).unwrap();
-                    let y: Vec<f64> = c.iter().map(|rgb| softpca::lab::y_of_rgb(*rgb)).collect();
-                    ys.push((y, p.map(softpca::lab::y_from_l_star)));
+                    let y: Vec<f64> = c
+                        .iter()
+                        .map(|rgb| softpca_basis::lab::y_of_rgb(*rgb))
+                        .collect();
+                    ys.push((y, p.map(softpca_basis::lab::y_from_l_star)));
                 }
             }
             for target in [3usize, 4] {
@@ -238,7 +243,7 @@ fn main() {
                     println!(
                         "  Serrano Y{} ~ our Y1..Y{upto}: corr {:.4}  coeffs {:?}",
                         target + 1,
-                        softpca::serrano_coords::pearson(&fv, &bv),
+                        softpca_basis::serrano_coords::pearson(&fv, &bv),
                         sol.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>()
                     );
                 }

@@ -2,10 +2,10 @@
 //! stage (attribute networks, SVM frontiers, hulls, navigation) and prints its report as JSON.
 //!
 //! `cargo run --release -p softpca --example perceptual_report -- [--cache DIR] [--grid coarse|merl] [--out FILE]`
-use brdf_core::Grid;
-use softpca::perceptual::{PerceptualParams, train_perceptual};
-use softpca::serrano::SerranoPaths;
-use softpca::train::{TrainParams, TrainingSource, train_cached};
+use brdf_core::merl::Grid;
+use softpca::{train::TrainParams, train::TrainingSource, train::train_cached};
+use softpca_perceptual::serrano::SerranoPaths;
+use softpca_perceptual::{perceptual::PerceptualParams, perceptual::train_perceptual};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();

@@ -8,11 +8,11 @@
 //! compares the end with the one jump (issue 10, item 4); `--continuity 0.002` also reaches every
 //! target moved 0.002 back toward the start and compares the two ends.
 use brdf_core::sources::SourceKind;
-use brdf_core::{Grid, TabulateOptions};
-use softpca::edit::EditOptions;
-use softpca::edit::drag::{DragParams, run_drags, summarise_drags};
-use softpca::edit::setup::{ModelRequest, Models};
-use softpca::edit::sweep::{SweepParams, run_sweep, summarise};
+use brdf_core::{merl::Grid, table::TabulateOptions};
+use softpca::EditOptions;
+use softpca::{setup::ModelRequest, setup::Models};
+use softpca_edit::{drag::DragParams, drag::run_drags, drag::summarise_drags};
+use softpca_edit::{sweep::SweepParams, sweep::run_sweep, sweep::summarise};
 use std::sync::Arc;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -39,7 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         &mut |m| eprintln!("  {m}"),
     )?;
-    let sources = brdf_core::ReferenceSources::load(&data)?;
+    let sources = brdf_core::sources::ReferenceSources::load(&data)?;
     let only: Option<Vec<String>> =
         value("--only").map(|s| s.split(',').map(str::to_string).collect());
     let names: Vec<String> = sources
@@ -110,9 +110,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     // `--judge`: Serrano et al.'s published networks read every edit a second time.
     let judge = if flag("--judge") {
-        let paths = softpca::serrano_data::SerranoPaths::new(&data);
-        Some(softpca::edit::sweep::Judge {
-            networks: Arc::new(softpca::serrano::load_rbf_models(&paths.rbf_models())?),
+        let paths = softpca_basis::serrano_data::SerranoPaths::new(&data);
+        Some(softpca_edit::sweep::Judge {
+            networks: Arc::new(softpca_perceptual::serrano::load_rbf_models(
+                &paths.rbf_models(),
+            )?),
         })
     } else {
         None

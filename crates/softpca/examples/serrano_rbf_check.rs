@@ -2,9 +2,10 @@
 //! (validation of the RBF trainer and model selection). Needs the reference data.
 #![allow(clippy::unwrap_used)]
 use ndarray::Array2;
-use softpca::attributes::{ATTRIBUTE_COUNT, Attribute};
-use softpca::rbf::{self, ParamGuard, RbfParams, SelectionGrid};
-use softpca::serrano::{self, SerranoPaths};
+use softpca::Attribute;
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
+use softpca_perceptual::{rbf, rbf::ParamGuard, rbf::RbfParams, rbf::SelectionGrid};
+use softpca_perceptual::{serrano, serrano::SerranoPaths};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let p = SerranoPaths::new(&brdf_core::data::data_dir()?);

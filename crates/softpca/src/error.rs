@@ -1,13 +1,13 @@
 //! [`Error`]: everything the curated API of the crate root can fail with, one enum.
 
 /// Any failure of loading, training, editing or writing, for programs that use the curated root
-/// (`softpca::{Models, EditSession, …}`) and want one error type; each variant keeps its typed
+/// (`softpca::setup::Models`, `softpca::EditSession`, …) and want one error type; each variant keeps its typed
 /// source.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// Finding, loading or training the models.
     #[error(transparent)]
-    Setup(#[from] crate::edit::setup::SetupError),
+    Setup(#[from] crate::setup::SetupError),
     /// A model file.
     #[error(transparent)]
     Model(#[from] crate::models::ModelError),
@@ -16,8 +16,8 @@ pub enum Error {
     Train(#[from] crate::train::TrainError),
     /// An edit.
     #[error(transparent)]
-    Edit(#[from] softpca_edit::EditError),
+    Edit(#[from] softpca_edit::error::EditError),
     /// Reading or writing a MERL file.
     #[error(transparent)]
-    Merl(#[from] brdf_core::MerlError),
+    Merl(#[from] brdf_core::io::MerlError),
 }

@@ -8,8 +8,9 @@
 //! write it.
 //!
 //! ```no_run
-//! use softpca::brdf_core::{Grid, glam::DVec3, read_merl, write_merl};
-//! use softpca::{Attribute, EditOptions, EditSession, Models};
+//! use brdf_core::{merl::Grid, glam::DVec3, io::read_merl, io::write_merl};
+//! use softpca::setup::Models;
+//! use softpca::{Attribute, EditOptions, EditSession};
 //! use std::sync::Arc;
 //! # fn main() -> Result<(), softpca::Error> {
 //! let table = Arc::new(read_merl("beige-fabric.binary")?);
@@ -22,28 +23,31 @@
 //! # Ok(()) }
 //! ```
 //!
-//! [`Models`] come from a model file or the cache without the reference data; training is an
-//! explicit call ([`Models::ensure`] with `allow_training`, or [`train::train_cached`]).
-//! [`EditSession::brdf`] is the edited material as a [`brdf_core::IsotropicBrdf`] (nearest or
-//! trilinear) with an importance sampler ([`edit::EditedBrdf::sampler`]), read from the basis
-//! without building a table.
+//! [`setup::Models`] come from a model file or the cache without the reference data; training is
+//! an explicit call ([`setup::Models::ensure`] with `allow_training`, or
+//! [`train::train_cached`]). [`EditSession::brdf`] is the edited material as a
+//! [`brdf_core::table::IsotropicBrdf`] (nearest or trilinear) with an importance sampler
+//! ([`EditedBrdf::sampler`]), read from the basis without building a table.
 //!
-//! This crate holds the model set (its file format and cache) and the training pipeline, and
-//! re-exports the layers below it under one roof, lowest first:
+//! This crate holds the model set ([`models`]: its file format and cache), the training pipeline
+//! ([`train`]) and the loading of the models a session needs ([`setup`]). Its root re-exports the
+//! few types an editing program names; everything else is used from the layer crate that owns
+//! it, through that crate's modules, lowest first:
 //!
-//! | layer | crate | modules re-exported here |
-//! |---|---|---|
-//! | one tabulated BRDF | `brdf-core` | [`brdf_core`] |
-//! | PCA bases | `softpca-basis` | [`mapping`], [`lab`], [`basis`], [`specularity`], [`serrano_coords`], [`serrano_data`] |
-//! | perceptual models | `softpca-perceptual` | [`rbf`], [`attributes`], [`frontier`], [`hull`], [`navigation`], [`perceptual`], [`serrano`], [`values`] |
-//! | editing | `softpca-edit` | [`edit`] (plus [`edit::setup`], which lives here) |
-//! | models and training | `softpca` | [`models`], [`train`] |
+//! | layer | crate |
+//! |---|---|
+//! | one tabulated BRDF | `brdf-core` (re-exported as [`brdf_core`]) |
+//! | PCA bases, pcL, specularity | `softpca-basis` |
+//! | attribute networks, frontiers, hulls, navigation | `softpca-perceptual` |
+//! | the editing session and its solver | `softpca-edit` |
+//! | models and training | `softpca` |
 //!
 //! Fitting a basis by hand:
 //!
 //! ```
-//! use softpca::brdf_core::{BrdfTable, Grid};
-//! use softpca::basis::{BasisKind, BasisParams};
+//! use brdf_core::{table::BrdfTable, merl::Grid};
+//! use softpca::BasisKind;
+//! use softpca_basis::basis::BasisParams;
 //! // Six constant (Lambertian) materials of different albedo on a tiny grid.
 //! let g = Grid::new(6, 6, 12).unwrap();
 //! let tables: Vec<BrdfTable> = (0..6)
@@ -63,46 +67,18 @@
 //! ```
 
 pub use brdf_core;
-pub use edit::setup::{ModelRequest, Models, SetupError};
 pub use error::Error;
 pub use softpca_basis::basis::BasisKind;
-pub use softpca_basis::{basis, lab, mapping, serrano_coords, serrano_data, specularity};
+pub use softpca_edit::brdf::EditedBrdf;
+pub use softpca_edit::error::EditError;
+pub use softpca_edit::options::{EditOptions, Pins};
+pub use softpca_edit::outcome::{EditOutcome, ReachLimit};
+pub use softpca_edit::session::EditSession;
 pub use softpca_edit::solver::StopReason;
-pub use softpca_edit::{EditError, EditOptions, EditOutcome, EditSession, EditedBrdf};
 pub use softpca_perceptual::attributes::Attribute;
 pub use softpca_perceptual::values::AttributeValues;
-pub use softpca_perceptual::{
-    attributes, frontier, hull, navigation, perceptual, rbf, serrano, values,
-};
 
-pub mod edit {
-    //! Attribute editing (paper §5): everything of `softpca-edit` (the [`EditSession`] and its
-    //! solver, options, outcomes, history and sweep), plus [`setup`]: loading, or training and
-    //! caching, the models a session needs.
-    //!
-    //! ```no_run
-    //! use softpca::attributes::Attribute;
-    //! use softpca::edit::setup::{ModelRequest, Models};
-    //! use softpca::edit::{EditOptions, EditSession};
-    //! use std::sync::Arc;
-    //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-    //! let data = brdf_core::data::data_dir()?;
-    //! let models = Models::ensure(
-    //!     &ModelRequest { data_dir: data, grid: brdf_core::Grid::MERL, cache_dir: None, allow_training: true },
-    //!     &mut |m| eprintln!("{m}"),
-    //! )?;
-    //! let table = Arc::new(brdf_core::read_merl("beige-fabric.binary")?);
-    //! let mut s = EditSession::new(models.edit.clone(), table, EditOptions::default())?;
-    //! let out = s.edit(Attribute::Glossy, 0.8)?;
-    //! println!("glossy {:.2} → {:.2} via {:?}", out.before[8], out.after[8], out.basis_path);
-    //! let (edited, _energy) = s.table();
-    //! brdf_core::write_merl("glossy-beige.binary", &edited)?;
-    //! s.undo();
-    //! # Ok(()) }
-    //! ```
-    pub use softpca_edit::*;
-    pub mod setup;
-}
 mod error;
 pub mod models;
+pub mod setup;
 pub mod train;

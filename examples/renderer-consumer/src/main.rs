@@ -2,10 +2,10 @@
 //! `renderer-consumer IN.binary OUT.binary [ATTRIBUTE=VALUE]`, with the models trained once by
 //! `softpca demo` (found in the cache; the reference data folder is not needed).
 
-use softpca::brdf_core::glam::DVec3;
-use softpca::brdf_core::sampling::SamplerOptions;
-use softpca::brdf_core::{Grid, read_merl, write_merl};
-use softpca::{Attribute, EditOptions, EditSession, Models};
+use brdf_core::glam::DVec3;
+use brdf_core::sampling::SamplerOptions;
+use brdf_core::{io::read_merl, io::write_merl, merl::Grid};
+use softpca::{Attribute, EditOptions, EditSession, setup::Models};
 use std::sync::Arc;
 
 fn main() -> std::process::ExitCode {

@@ -4,10 +4,11 @@
 //! fuzzer get past a model file's checksum.
 
 use brdf_core::sources::SourceKind;
-use brdf_core::{BrdfTable, Grid, TabulateOptions};
-use softpca::edit::setup::{ModelRequest, Models};
-use softpca::edit::{EditOptions, EditSession, SavedSession};
+use brdf_core::{merl::Grid, table::BrdfTable, table::TabulateOptions};
 use softpca::models::ModelSet;
+use softpca::{EditOptions, EditSession};
+use softpca::{setup::ModelRequest, setup::Models};
+use softpca_edit::session::SavedSession;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
@@ -57,7 +58,7 @@ pub fn cache_dir() -> PathBuf {
 
 /// A reference material tabulated on `grid` (the data README's horizon tolerance).
 pub fn tabulate(data: &Path, name: &str, grid: Grid) -> Result<BrdfTable, String> {
-    let src = brdf_core::ReferenceSources::load(data).map_err(|e| e.to_string())?;
+    let src = brdf_core::sources::ReferenceSources::load(data).map_err(|e| e.to_string())?;
     src.tabulate_with(
         SourceKind::Nbrdf,
         name,
@@ -73,7 +74,7 @@ pub fn tabulate(data: &Path, name: &str, grid: Grid) -> Result<BrdfTable, String
 /// save records.
 pub struct ResumeFixture {
     /// Editing models on [`SESSION_GRID`].
-    pub models: Arc<softpca::edit::EditModels>,
+    pub models: Arc<softpca_edit::models::EditModels>,
     /// [`SESSION_MATERIAL`] on [`SESSION_GRID`].
     pub table: Arc<BrdfTable>,
     /// A real saved session on them (two edits, one undone).
@@ -112,10 +113,10 @@ pub fn resume_fixture() -> Option<&'static ResumeFixture> {
         let table = Arc::new(tabulate(&data, SESSION_MATERIAL, SESSION_GRID).ok()?);
         let mut s =
             EditSession::new(models.edit.clone(), table.clone(), EditOptions::default()).ok()?;
-        let g = s.attributes()[softpca::attributes::Attribute::Glossy.index()];
-        s.edit(softpca::attributes::Attribute::Glossy, (g + 0.1).min(1.0))
+        let g = s.attributes()[softpca::Attribute::Glossy.index()];
+        s.edit(softpca::Attribute::Glossy, (g + 0.1).min(1.0))
             .ok()?;
-        s.edit(softpca::attributes::Attribute::Metallic, 0.3).ok()?;
+        s.edit(softpca::Attribute::Metallic, 0.3).ok()?;
         s.undo();
         Some(ResumeFixture {
             models: models.edit.clone(),

@@ -30,13 +30,13 @@
 //! a renderer inverts, so readers reproduce the source exactly at the nodes. Colour is RGB (Mitsuba
 //! 3's RGB variants) or spectra upsampled from RGB ([`spectrum`]; Mitsuba 3's spectral variants and
 //! pbrt-v4). The reader ([`read_rgl`]) checks every field and turns an isotropic file back into a
-//! [`BrdfTable`](crate::BrdfTable) on any grid ([`RglBrdf::to_table`]). The format is lossy: between nodes the
+//! [`BrdfTable`](crate::table::BrdfTable) on any grid ([`RglBrdf::to_table`]). The format is lossy: between nodes the
 //! tables are interpolated in the warped domain, so a round trip keeps the BRDF at the nodes and
 //! smooths it between them (most visibly at grazing angles and in the tails of sharp highlights).
 //!
 //! ```
 //! use brdf_core::rgl::{RglColour, RglOptions, export_rgl, read_rgl, write_rgl};
-//! use brdf_core::{BrdfTable, Grid, glam::DVec3};
+//! use brdf_core::{table::BrdfTable, merl::Grid, glam::DVec3};
 //! // A grey Lambertian table (albedo 0.5) exported for Mitsuba's RGB variants and read back.
 //! let table = BrdfTable::constant(Grid::COARSE, [0.5 / std::f32::consts::PI; 3], Some(0.0));
 //! let options = RglOptions { colour: RglColour::Rgb, ..RglOptions::default() };

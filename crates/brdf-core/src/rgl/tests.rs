@@ -28,7 +28,7 @@ fn small() -> RglOptions {
         sample_res: 24,
         colour: RglColour::Rgb,
         // The smooth reading, so the comparisons below measure the format, not the cell steps.
-        interpolation: crate::Interpolation::Trilinear,
+        interpolation: crate::table::Interpolation::Trilinear,
         ..RglOptions::default()
     }
 }
@@ -99,7 +99,7 @@ fn evaluator_reproduces_the_source_and_keeps_reciprocity() {
     let mut rel = Vec::new();
     let mut recip = Vec::new();
     for (&wi, &wo) in wis.iter().zip(&wos) {
-        let want = lum(t.eval_with(wi, wo, crate::Interpolation::Trilinear));
+        let want = lum(t.eval_with(wi, wo, crate::table::Interpolation::Trilinear));
         let got = lum(eval.eval(wi, wo));
         rel.push((got - want).abs() / want);
         let swapped = lum(eval.eval(wo, wi));

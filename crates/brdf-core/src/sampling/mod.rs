@@ -62,7 +62,7 @@
 //!
 //! ```
 //! use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
-//! use brdf_core::{BrdfTable, Grid};
+//! use brdf_core::{table::BrdfTable, merl::Grid};
 //! use glam::DVec3;
 //! use std::sync::Arc;
 //! // A Lambertian table of albedo 0.5 (any MERL table read with `read_merl` works the same).

@@ -5,7 +5,7 @@ use super::rng::SplitMix64;
 use super::*;
 use crate::coords::dir_from_spherical;
 use crate::nbrdf::NbrdfSet;
-use crate::{TabulateOptions, tabulate};
+use crate::{table::TabulateOptions, table::tabulate};
 
 fn nets() -> Option<NbrdfSet> {
     let d = crate::skip::data_or_skip()?;

@@ -2,9 +2,10 @@
 
 use super::common::{parse_list, print_json};
 use anyhow::{Context, Result, bail};
-use softpca::attributes::Attribute;
-use softpca::basis::{BasisKind, Coefficients};
+use softpca::Attribute;
+use softpca::BasisKind;
 use softpca::models::ModelSet;
+use softpca_basis::basis::Coefficients;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -91,7 +92,7 @@ pub fn run(args: Args) -> Result<()> {
     let hull = &p.hull[kind];
     let violation = hull.max_violation(&x);
     let coeffs = Coefficients::from_pcl_grey(args.pcl);
-    let spec = softpca::specularity::specularity_from_coefficients(set.basis(kind), &coeffs);
+    let spec = softpca_basis::specularity::specularity_from_coefficients(set.basis(kind), &coeffs);
     if args.json {
         let attrs: serde_json::Map<String, serde_json::Value> = Attribute::ALL
             .iter()
@@ -103,7 +104,7 @@ pub fn run(args: Args) -> Result<()> {
             "pcl": args.pcl,
             "attributes": attrs,
             "svm_verdict": verdict.to_string(),
-            "inside_hull": violation <= softpca::hull::ConvexHull::TOLERANCE,
+            "inside_hull": violation <= softpca_perceptual::hull::ConvexHull::TOLERANCE,
             "hull_violation": violation,
             "specularity_grey": spec,
         }));
@@ -121,7 +122,7 @@ pub fn run(args: Args) -> Result<()> {
     writeln!(
         out,
         "SVM frontier: {verdict} (the {} basis' zone)",
-        if verdict == softpca::frontier::Verdict::Specular {
+        if verdict == softpca_perceptual::frontier::Verdict::Specular {
             "full"
         } else {
             "soft"
@@ -130,7 +131,7 @@ pub fn run(args: Args) -> Result<()> {
     writeln!(
         out,
         "hull: {} (max violation {violation:.4})",
-        if violation <= softpca::hull::ConvexHull::TOLERANCE {
+        if violation <= softpca_perceptual::hull::ConvexHull::TOLERANCE {
             "inside"
         } else {
             "outside"
@@ -161,8 +162,9 @@ pub fn inspect_summary(
     let values = p.networks(active).predict(&xa);
     let vf = p.frontier[BasisKind::Full].verdict(&xf);
     let vs = p.frontier[BasisKind::Soft].verdict(&xs);
-    let inside =
-        |k: BasisKind, x: &[f64; 5]| p.hull[k].contains(x, softpca::hull::ConvexHull::TOLERANCE);
+    let inside = |k: BasisKind, x: &[f64; 5]| {
+        p.hull[k].contains(x, softpca_perceptual::hull::ConvexHull::TOLERANCE)
+    };
     let attrs: serde_json::Map<String, serde_json::Value> = Attribute::ALL
         .iter()
         .map(|a| (a.key().to_string(), serde_json::json!(values[a.index()])))

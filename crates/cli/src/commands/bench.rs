@@ -4,13 +4,13 @@
 use super::common::GridArg;
 use anyhow::{Context, Result};
 use brdf_core::sources::SourceKind;
-use brdf_core::{BrdfTable, TabulateOptions};
-use softpca::attributes::Attribute;
-use softpca::basis::BasisKind;
-use softpca::edit::setup::editor_train_params;
-use softpca::edit::{EditOptions, EditSession};
-use softpca::frontier::{Frontier, FrontierParams};
-use softpca::hull::ConvexHull;
+use brdf_core::{table::BrdfTable, table::TabulateOptions};
+use softpca::Attribute;
+use softpca::BasisKind;
+use softpca::setup::editor_train_params;
+use softpca::{EditOptions, EditSession};
+use softpca_perceptual::hull::ConvexHull;
+use softpca_perceptual::{frontier::Frontier, frontier::FrontierParams};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -74,7 +74,7 @@ pub fn run(args: Args) -> Result<()> {
     let n = args.repeats as usize;
     let data = brdf_core::data::data_dir().context("cannot find the reference data")?;
     let ready = super::common::prepare_models(&data, grid, args.cache_dir.as_deref())?;
-    let sources = brdf_core::ReferenceSources::load(&data)?;
+    let sources = brdf_core::sources::ReferenceSources::load(&data)?;
     let opts = TabulateOptions {
         horizon_tolerance: 0.01,
     };
@@ -98,10 +98,10 @@ pub fn run(args: Args) -> Result<()> {
     let mut w = Vec::new();
     let mut r = Vec::new();
     for _ in 0..5.min(n) {
-        w.push(time_ms(|| brdf_core::write_merl(&file, &table)).0);
-        r.push(time_ms(|| brdf_core::read_merl(&file)).0);
+        w.push(time_ms(|| brdf_core::io::write_merl(&file, &table)).0);
+        r.push(time_ms(|| brdf_core::io::read_merl(&file)).0);
     }
-    brdf_core::read_merl(&file)?;
+    brdf_core::io::read_merl(&file)?;
     let rgl_file = dir.path().join("t.bsdf");
     let mut rgl = Vec::new();
     for _ in 0..5.min(n) {
@@ -197,8 +197,8 @@ pub fn run(args: Args) -> Result<()> {
     let mut switching = Vec::new();
     let mut drag_ms = Vec::new();
     let (mut eval_ms, mut table_ms) = (Vec::new(), Vec::new());
-    let materials = softpca::edit::setup::BENCH_MATERIALS;
-    let attrs = softpca::edit::setup::BENCH_ATTRIBUTES;
+    let materials = softpca::setup::BENCH_MATERIALS;
+    let attrs = softpca::setup::BENCH_ATTRIBUTES;
     for name in materials {
         let Ok(t) = tab(name) else { continue };
         let t = Arc::new(t);

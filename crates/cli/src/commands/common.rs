@@ -3,8 +3,8 @@
 
 use anyhow::{Context, Result, bail};
 use brdf_core::sources::{ReferenceSources, SourceKind};
-use brdf_core::{BrdfTable, Grid};
-use softpca::edit::setup::{ModelRequest, Models};
+use brdf_core::{merl::Grid, table::BrdfTable};
+use softpca::{setup::ModelRequest, setup::Models};
 use std::path::Path;
 
 /// Grid choice on the command line.
@@ -59,7 +59,7 @@ pub fn load_sources() -> Result<ReferenceSources> {
 
 /// Read a MERL file, with context.
 pub fn read_table(path: &Path) -> Result<BrdfTable> {
-    let t = brdf_core::read_merl(path).context("cannot read the BRDF table")?;
+    let t = brdf_core::io::read_merl(path).context("cannot read the BRDF table")?;
     tracing::info!(
         "read {} ({} grid, {} valid cells)",
         path.display(),

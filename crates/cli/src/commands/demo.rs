@@ -6,10 +6,10 @@ use super::common::GridArg;
 use anyhow::{Context, Result};
 use brdf_core::render::{RenderOptions, render_table};
 use brdf_core::sources::SourceKind;
-use brdf_core::{Interpolation, TabulateOptions};
-use softpca::attributes::Attribute;
-use softpca::edit::energy::AlbedoQuadrature;
-use softpca::edit::{EditOptions, EditSession};
+use brdf_core::{table::Interpolation, table::TabulateOptions};
+use softpca::Attribute;
+use softpca::{EditOptions, EditSession};
+use softpca_edit::energy::AlbedoQuadrature;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -114,8 +114,8 @@ pub fn run(args: Args) -> Result<()> {
             "from the cache"
         }
     );
-    let sources =
-        brdf_core::ReferenceSources::load(&data).context("cannot load the reference materials")?;
+    let sources = brdf_core::sources::ReferenceSources::load(&data)
+        .context("cannot load the reference materials")?;
     let quad = AlbedoQuadrature::for_grid(grid);
     let render_opts = RenderOptions {
         size: args.size as usize,
@@ -177,7 +177,7 @@ pub fn run(args: Args) -> Result<()> {
         render_table(&edited, Interpolation::Nearest, &render_opts)
             .write_png(&after_png)
             .with_context(|| format!("cannot write {}", after_png.display()))?;
-        let albedo = |t: &brdf_core::BrdfTable| quad.albedo(t).map(|r| r.mean_rgb());
+        let albedo = |t: &brdf_core::table::BrdfTable| quad.albedo(t).map(|r| r.mean_rgb());
         let start = s.start_info().clone();
         let last = s.current().clone();
         eprintln!(

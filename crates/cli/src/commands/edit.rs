@@ -2,13 +2,14 @@
 
 use super::common::{read_table, refuse_overwrite_input};
 use anyhow::{Context, Result, bail};
-use brdf_core::Interpolation;
 use brdf_core::render::{RenderOptions, render_table};
-use softpca::attributes::Attribute;
-use softpca::edit::body::{body_change, body_colour};
-use softpca::edit::request::EditRequest;
-use softpca::edit::setup::{ModelRequest, Models};
-use softpca::edit::{EditOptions, EditSession, ReachLimit, StartBasis};
+use brdf_core::table::Interpolation;
+use softpca::Attribute;
+use softpca::{EditOptions, EditSession, ReachLimit};
+use softpca::{setup::ModelRequest, setup::Models};
+use softpca_edit::options::StartBasis;
+use softpca_edit::request::EditRequest;
+use softpca_edit::{body::body_change, body::body_colour};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -79,7 +80,7 @@ pub struct Args {
 pub fn load_models(
     models: Option<&Path>,
     cache_dir: Option<&Path>,
-    grid: brdf_core::Grid,
+    grid: brdf_core::merl::Grid,
 ) -> Result<Models> {
     const ADVICE: &str = "run `softpca demo` (or `softpca train`) first, or pass --models FILE";
     if let Some(p) = models {
@@ -152,12 +153,12 @@ pub fn run(args: Args) -> Result<()> {
         args.cache_dir.as_deref(),
         table.grid(),
     )?;
-    if ready.edit.basis(softpca::basis::BasisKind::Full).grid() != table.grid() {
+    if ready.edit.basis(softpca::BasisKind::Full).grid() != table.grid() {
         bail!(
             "{} is on grid {}, the models on {}",
             args.input.display(),
             table.grid(),
-            ready.edit.basis(softpca::basis::BasisKind::Full).grid()
+            ready.edit.basis(softpca::BasisKind::Full).grid()
         );
     }
     let options = EditOptions {
@@ -184,7 +185,7 @@ pub fn run(args: Args) -> Result<()> {
             .unwrap_or_default();
         super::export::write_exported(&edited, &name, &output, &args.rgl)?;
     } else {
-        brdf_core::write_merl(&output, &edited)
+        brdf_core::io::write_merl(&output, &edited)
             .with_context(|| format!("cannot write {}", output.display()))?;
     }
     if let Some(png) = &args.render {

@@ -2,8 +2,8 @@
 
 use super::common::{read_table, refuse_overwrite_input};
 use anyhow::{Context, Result, bail};
-use brdf_core::BrdfTable;
 use brdf_core::rgl::{RglColour, RglOptions, export_rgl, write_rgl};
+use brdf_core::table::BrdfTable;
 use std::path::{Path, PathBuf};
 
 /// Colour table of the written file.
@@ -57,8 +57,8 @@ impl RglArgs {
                 ColourArg::Rgb => RglColour::Rgb,
             },
             interpolation: match self.interp {
-                super::render::InterpArg::Nearest => brdf_core::Interpolation::Nearest,
-                super::render::InterpArg::Trilinear => brdf_core::Interpolation::Trilinear,
+                super::render::InterpArg::Nearest => brdf_core::table::Interpolation::Nearest,
+                super::render::InterpArg::Trilinear => brdf_core::table::Interpolation::Trilinear,
             },
             ..RglOptions::default()
         }

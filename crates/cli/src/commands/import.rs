@@ -27,7 +27,7 @@ pub fn run(args: Args) -> Result<()> {
     refuse_overwrite_input(&args.file, &args.output)?;
     let brdf = read_rgl(&args.file)?;
     let table = brdf.to_table(args.grid.grid());
-    brdf_core::write_merl(&args.output, &table).context("cannot write the table")?;
+    brdf_core::io::write_merl(&args.output, &table).context("cannot write the table")?;
     eprintln!(
         "wrote {} from {} (\"{}\", {} θi nodes, {} valid cells)",
         args.output.display(),

@@ -38,7 +38,7 @@ pub fn run(args: Args) -> Result<()> {
         return print_json(&serde_json::json!({
             "file": args.file.display().to_string(),
             "dims": [g.theta_h_res, g.theta_d_res, g.phi_d_res],
-            "is_merl_grid": g == brdf_core::Grid::MERL,
+            "is_merl_grid": g == brdf_core::merl::Grid::MERL,
             "file_bytes": size,
             "cells": g.cell_count(),
             "valid_cells": valid,
@@ -59,7 +59,7 @@ pub fn run(args: Args) -> Result<()> {
             g.theta_h_res,
             g.theta_d_res,
             g.phi_d_res,
-            if g == brdf_core::Grid::MERL {
+            if g == brdf_core::merl::Grid::MERL {
                 ", MERL grid"
             } else {
                 ""

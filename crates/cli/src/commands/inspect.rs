@@ -3,8 +3,9 @@
 use super::attributes::load_models;
 use super::common::{print_json, read_table};
 use anyhow::{Context, Result};
-use softpca::basis::{Basis, BasisKind, Coefficients};
-use softpca::specularity::{classify, specularity};
+use softpca::BasisKind;
+use softpca_basis::{basis::Basis, basis::Coefficients};
+use softpca_basis::{specularity::classify, specularity::specularity};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -34,7 +35,7 @@ struct InBasis {
     error: f64,
 }
 
-fn in_basis(b: &Basis, t: &brdf_core::BrdfTable) -> Result<InBasis> {
+fn in_basis(b: &Basis, t: &brdf_core::table::BrdfTable) -> Result<InBasis> {
     let coeffs = b
         .project(t)
         .with_context(|| format!("cannot project onto the {} basis", b.kind()))?;
@@ -64,8 +65,8 @@ pub fn run(args: Args) -> Result<()> {
         BasisKind::Full
     };
     let rule_basis = match class {
-        softpca::specularity::SpecularityClass::Diffuse => BasisKind::Soft,
-        softpca::specularity::SpecularityClass::Specular => BasisKind::Full,
+        softpca_basis::specularity::SpecularityClass::Diffuse => BasisKind::Soft,
+        softpca_basis::specularity::SpecularityClass::Specular => BasisKind::Full,
     };
     let perceptual =
         super::attributes::inspect_summary(&set, &full.coeffs, &soft.coeffs, rule_basis);
@@ -90,8 +91,8 @@ pub fn run(args: Args) -> Result<()> {
             "better_basis": better.to_string(),
             "perceptual": perceptual.as_ref().map(|p| p.0.clone()),
             "rule_basis": match class {
-                softpca::specularity::SpecularityClass::Diffuse => "soft",
-                softpca::specularity::SpecularityClass::Specular => "full",
+                softpca_basis::specularity::SpecularityClass::Diffuse => "soft",
+                softpca_basis::specularity::SpecularityClass::Specular => "full",
             },
         }));
     }
@@ -115,8 +116,8 @@ pub fn run(args: Args) -> Result<()> {
         "better represented by the {better} basis (soft/full error ratio {:.2}); the 0.4 rule picks the {} basis",
         soft.error / full.error,
         match class {
-            softpca::specularity::SpecularityClass::Diffuse => "soft",
-            softpca::specularity::SpecularityClass::Specular => "full",
+            softpca_basis::specularity::SpecularityClass::Diffuse => "soft",
+            softpca_basis::specularity::SpecularityClass::Specular => "full",
         }
     )?;
     if let Some((_, text)) = &perceptual {

@@ -69,8 +69,8 @@ fn run_pairs(args: &Args, pairs_path: &std::path::Path) -> Result<()> {
     } else {
         let t = read_table(&args.file)?;
         let interp = match args.interp {
-            super::render::InterpArg::Nearest => brdf_core::Interpolation::Nearest,
-            super::render::InterpArg::Trilinear => brdf_core::Interpolation::Trilinear,
+            super::render::InterpArg::Nearest => brdf_core::table::Interpolation::Nearest,
+            super::render::InterpArg::Trilinear => brdf_core::table::Interpolation::Trilinear,
         };
         pairs
             .iter()

@@ -2,10 +2,10 @@
 
 use super::common::{parse_list, read_table, refuse_overwrite_input};
 use anyhow::{Context, Result, bail};
-use brdf_core::Interpolation;
 use brdf_core::render::{
     DEFAULT_FILL_RATIO, DEFAULT_KEY_LIGHT, DirectionalLight, RenderOptions, render_table,
 };
+use brdf_core::table::Interpolation;
 use std::path::PathBuf;
 
 /// How the table is read per pixel.
@@ -186,7 +186,7 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 /// `--path-trace`: build the sampler, load or make the environment, render with a progress bar.
-fn path_trace(args: &Args, table: brdf_core::BrdfTable) -> Result<()> {
+fn path_trace(args: &Args, table: brdf_core::table::BrdfTable) -> Result<()> {
     use brdf_core::envmap::{EnvMap, EnvSampler};
     use brdf_core::pathtrace::{PathTraceOptions, Strategy, render_env};
     use brdf_core::sampling::{SamplerOptions, TableSampler};

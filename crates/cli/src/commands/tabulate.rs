@@ -2,7 +2,7 @@
 
 use super::common::{GridArg, SourceArg, load_sources};
 use anyhow::{Context, Result, bail};
-use brdf_core::TabulateOptions;
+use brdf_core::table::TabulateOptions;
 use std::path::PathBuf;
 
 /// Tabulate reference materials on a Rusinkiewicz grid and write MERL .binary files.
@@ -66,7 +66,7 @@ pub fn run(args: Args) -> Result<()> {
             "tabulated {name} ({kind}) on {grid} in {:.1?}",
             t0.elapsed()
         );
-        brdf_core::write_merl(&args.output, &table).context("cannot write the table")?;
+        brdf_core::io::write_merl(&args.output, &table).context("cannot write the table")?;
         eprintln!(
             "wrote {} ({name}, {kind}, {grid} grid, {} valid cells)",
             args.output.display(),
@@ -95,7 +95,7 @@ pub fn run(args: Args) -> Result<()> {
         bar.set_message(name.clone());
         let table = refs.tabulate_with(kind, name, grid, options)?;
         let path = args.output.join(format!("{name}.binary"));
-        brdf_core::write_merl(&path, &table).context("cannot write the table")?;
+        brdf_core::io::write_merl(&path, &table).context("cannot write the table")?;
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -3,8 +3,10 @@
 use super::common::{GridArg, print_json};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use softpca::basis::FitStage;
-use softpca::train::{TrainParams, TrainProgress, TrainingSource, train_cached};
+use softpca::{
+    train::TrainParams, train::TrainProgress, train::TrainingSource, train::train_cached,
+};
+use softpca_basis::basis::FitStage;
 use std::path::PathBuf;
 
 /// Train the full basis (all materials) and the soft basis (diffuse materials, specularity below
@@ -31,7 +33,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = GridArg::Merl)]
     pub grid: GridArg,
     /// Components kept per basis (≥ 5).
-    #[arg(long, default_value_t = softpca::basis::DEFAULT_COMPONENTS)]
+    #[arg(long, default_value_t = softpca_basis::basis::DEFAULT_COMPONENTS)]
     pub components: usize,
     /// Retrain even if the cache holds a model for these inputs.
     #[arg(long)]
@@ -43,10 +45,10 @@ pub struct Args {
 
 /// Run the command.
 pub fn run(args: Args) -> Result<()> {
-    if args.components < softpca::basis::NUM_COORDS {
+    if args.components < softpca_basis::basis::NUM_COORDS {
         bail!(
             "--components must be at least {}, got {}",
-            softpca::basis::NUM_COORDS,
+            softpca_basis::basis::NUM_COORDS,
             args.components
         );
     }
@@ -126,7 +128,7 @@ pub fn run(args: Args) -> Result<()> {
         // A set cached before the report carried the error-vs-K table: add it (needs the tables).
         eprintln!("adding the reconstruction error vs K to the cached report…");
         let tables = softpca::train::load_training_tables(&source, &mut |_| {})?;
-        let all: Vec<(&str, &brdf_core::BrdfTable)> =
+        let all: Vec<(&str, &brdf_core::table::BrdfTable)> =
             tables.iter().map(|(n, t)| (n.as_str(), t)).collect();
         set.report.full.error_vs_k = softpca::train::error_vs_k_table(&set.full, &all)?;
         set.report.soft.error_vs_k = softpca::train::error_vs_k_table(&set.soft, &all)?;

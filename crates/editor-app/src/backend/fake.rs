@@ -10,7 +10,7 @@ use super::{
     ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, Holds,
     NUM_COORDS, Point, SwitchEvent,
 };
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use std::sync::Arc;
 
 fn sigmoid(x: f64) -> f64 {
@@ -297,7 +297,7 @@ impl BackendFactory for FakeFactory {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use brdf_core::Grid;
+    use brdf_core::merl::Grid;
 
     #[test]
     fn fake_edit_reaches_target_and_undoes() {

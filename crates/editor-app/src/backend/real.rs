@@ -7,10 +7,11 @@ use super::{
     EditOutcome, GpuBasis, HalfSpaces, Holds, Point, SwitchEvent,
 };
 use crate::jobs::Progress;
-use brdf_core::{BrdfTable, Grid};
-use softpca::attributes::AttributeNetworks;
-use softpca::basis::PerBasis;
-use softpca::edit::{EditModels, EditOptions, EditSession, StateEvaluation};
+use brdf_core::{merl::Grid, table::BrdfTable};
+use softpca::{EditOptions, EditSession};
+use softpca_basis::basis::PerBasis;
+use softpca_edit::{models::EditModels, outcome::StateEvaluation};
+use softpca_perceptual::attributes::AttributeNetworks;
 use std::sync::{Arc, OnceLock};
 
 /// Load the model set from the cache (or train it, minutes on first run) and assemble the editing
@@ -21,8 +22,8 @@ pub fn load_models(
     cache_dir: Option<&std::path::Path>,
     progress: &Progress,
 ) -> Result<Arc<dyn BackendFactory>, String> {
-    use softpca::edit::setup::{editor_source, editor_train_params};
-    use softpca::train::{TrainProgress, train_cached};
+    use softpca::{setup::editor_source, setup::editor_train_params};
+    use softpca::{train::TrainProgress, train::train_cached};
     let data_dir = brdf_core::data::data_dir().map_err(|e| e.to_string())?;
     // The same source and parameters as the CLI's `edit`/`demo` (one cache entry for both).
     let params = editor_train_params(&data_dir);
@@ -82,7 +83,7 @@ impl GpuBases {
 /// with ratings, in order), and records which of them are vertices. Empty if the recorded point
 /// count does not match (then the views show no shadow).
 fn hull_vertices(
-    perceptual: &softpca::perceptual::PerceptualModels,
+    perceptual: &softpca_perceptual::perceptual::PerceptualModels,
     kind: BasisKind,
 ) -> Vec<Point> {
     let hull = &perceptual.hull[kind];
@@ -103,7 +104,7 @@ fn hull_vertices(
 
 /// A hull's `A·x ≤ b` as [`HalfSpaces`] (rows normalised to unit length, as the editor's
 /// optimiser uses them).
-fn halfspaces(hull: &softpca::hull::ConvexHull) -> HalfSpaces {
+fn halfspaces(hull: &softpca_perceptual::hull::ConvexHull) -> HalfSpaces {
     let (a, b) = hull.constraints();
     let mut out = HalfSpaces::default();
     for (row, &off) in a.chunks_exact(super::NUM_COORDS).zip(b) {
@@ -170,11 +171,11 @@ const HULL_EDGE_PCL: f64 = 1e-3;
 /// the editor's control that lets it go on: "going further would change the body colour; untick
 /// “keep body colour” to go on (tried the soft basis)".
 fn limit_reason(
-    limit: softpca::edit::ReachLimit,
-    r: &softpca::edit::TargetReach,
+    limit: softpca::ReachLimit,
+    r: &softpca_edit::outcome::TargetReach,
     holds: &Holds,
 ) -> String {
-    use softpca::edit::ReachLimit;
+    use softpca::ReachLimit;
     let bases = match r.bases_tried.as_slice() {
         [_, _, ..] => "both bases",
         [BasisKind::Full] => "the full basis",
@@ -201,8 +202,8 @@ fn limit_reason(
     format!("{why} (tried {bases})")
 }
 
-fn stop_sentence(stop: softpca::edit::solver::StopReason, on_boundary: bool, hold: f64) -> String {
-    use softpca::edit::solver::StopReason;
+fn stop_sentence(stop: softpca::StopReason, on_boundary: bool, hold: f64) -> String {
+    use softpca::StopReason;
     if on_boundary {
         return "it reached the edge of the measured materials (the hull of the training \
                 data); going further would leave the space of real materials"
@@ -237,8 +238,8 @@ pub struct SoftpcaBackend {
     /// the albedo quadrature's cells, not a table).
     evaluation: std::cell::RefCell<Option<StateEvaluation>>,
     gpu: Arc<GpuBases>,
-    path: Vec<softpca::edit::PathPoint>,
-    switches: Vec<softpca::edit::SwitchEvent>,
+    path: Vec<softpca_edit::outcome::PathPoint>,
+    switches: Vec<softpca_edit::outcome::SwitchEvent>,
 }
 
 impl SoftpcaBackend {
@@ -533,7 +534,8 @@ impl EditBackend for SoftpcaBackend {
 mod tests {
     use super::*;
     use crate::panels::sliders::Shortfall;
-    use softpca::edit::{ReachLimit, TargetReach};
+    use softpca::ReachLimit;
+    use softpca_edit::outcome::TargetReach;
 
     /// The slider's stopped-short sentence says the values once: the reason from softpca adds
     /// why and which bases were tried, not the values again.

@@ -5,7 +5,7 @@ use super::Action;
 use super::sliders::Shortfall;
 use crate::backend::{ATTRIBUTE_COUNT, EditBackend};
 use crate::state::UiState;
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 
 /// What the edit panel draws with.
 pub struct EditInputs<'a> {

@@ -3,7 +3,7 @@
 //! edited overlaid, with a title, axis labels in units, and a log scale chosen automatically when
 //! a linear one would flatten a curve.
 
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints};
 use glam::DVec3;
 
@@ -223,7 +223,7 @@ pub fn polar_plot(
 mod tests {
     use super::*;
     use crate::material::{AnalyticMaterial, tabulate_analytic};
-    use brdf_core::Grid;
+    use brdf_core::merl::Grid;
 
     #[test]
     fn peak_is_at_the_mirror_direction_and_lambert_is_flat() {

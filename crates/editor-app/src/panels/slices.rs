@@ -11,7 +11,7 @@ use egui::{Color32, Pos2, Rect, Stroke, pos2, vec2};
 use geometry::{
     active_lines, row_interval, section_extent, section_halfplanes, section_polygon, shadow_extent,
 };
-use softpca::basis::PerBasis;
+use softpca_basis::basis::PerBasis;
 
 /// Cells per side of a slice image.
 pub const SLICE_RES: usize = 64;
@@ -635,7 +635,7 @@ pub fn slice_section(
 mod tests {
     use super::*;
     use crate::backend::fake::FakeBackend;
-    use brdf_core::{BrdfTable, Grid};
+    use brdf_core::{merl::Grid, table::BrdfTable};
     use std::sync::Arc;
 
     #[test]

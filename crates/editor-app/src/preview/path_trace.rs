@@ -15,14 +15,14 @@
 //! bright lights), so the two previews can be compared: see the editor test
 //! `gpu_environment_lighting_matches_the_path_tracer`.
 
-use brdf_core::BrdfTable;
-use brdf_core::Interpolation;
 use brdf_core::envmap::{EnvMap, EnvSampler};
 use brdf_core::glam::DVec3;
 use brdf_core::pathtrace::{PathTraceOptions, Strategy, choose_brdf_fraction, pixel_radiance};
 use brdf_core::render::{DirectionalLight, LinearImage, RenderOptions, pixel_normal, render_table};
 use brdf_core::sampling::rng::SplitMix64;
 use brdf_core::sampling::{SamplerOptions, TableSampler};
+use brdf_core::table::BrdfTable;
+use brdf_core::table::Interpolation;
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -350,7 +350,7 @@ mod tests {
     fn white_furnace_and_cancel() {
         let rho = 0.5f32;
         let table = Arc::new(BrdfTable::constant(
-            brdf_core::Grid::COARSE,
+            brdf_core::merl::Grid::COARSE,
             [rho / std::f32::consts::PI; 3],
             None,
         ));

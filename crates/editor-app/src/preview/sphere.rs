@@ -23,9 +23,9 @@ use super::uniforms::f16_to_f32;
 // The uniform mirrors and shading parameters, at the paths the tests and tools use.
 pub use super::uniforms::{DirectionalLight, GpuLight, MAX_LIGHTS, ShadeParams, SphereUniforms};
 use crate::backend::{BasisEvaluation, BasisKind, GpuBasis};
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 use bytemuck::Zeroable;
-use softpca::basis::PerBasis;
+use softpca_basis::basis::PerBasis;
 use std::collections::HashMap;
 use wgpu::util::DeviceExt;
 

@@ -4,7 +4,7 @@
 //! half-float conversion of the environment texture.
 
 use crate::backend::{BasisEvaluation, BasisKind};
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use bytemuck::{Pod, Zeroable};
 
 /// Lights the shader can take (key + fill + environment lights). Mirrors `MAX_LIGHTS` in WGSL.

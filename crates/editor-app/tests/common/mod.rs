@@ -79,7 +79,7 @@ pub fn app_harness(
         egui_kittest::wgpu::create_render_state(setup, egui_wgpu::RendererOptions::PREDICTABLE);
     let mut options = AppOptions {
         demo_backend: true,
-        grid: Some(brdf_core::Grid::COARSE),
+        grid: Some(brdf_core::merl::Grid::COARSE),
         start_material: Some(MaterialSource::Analytic("red plastic".into())),
         restore_state: false,
         show_timings: false,

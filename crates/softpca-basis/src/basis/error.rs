@@ -2,7 +2,7 @@
 //! ([`LayoutError`]).
 
 use super::kind::{BasisKind, NUM_COORDS};
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 
 /// Why a basis could not be trained, or a table not projected.
 #[derive(Debug, thiserror::Error, PartialEq)]

@@ -6,7 +6,7 @@ use super::isa::{LANES, has_avx2_fma};
 use super::kind::EPS32;
 use super::model::{Basis, Part, Run};
 use crate::mapping::{LOG_EPS, fast_ln};
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 
 /// The component counts an error-vs-K table reports: those of 1, 2, 3, 5, 8, 12, 20, 30, 50, 80,
@@ -389,7 +389,7 @@ mod tests {
     use super::super::fit::fit_for_tests as fit;
     use super::*;
     use crate::testutil::{Lcg, random_lobe, synthetic_set};
-    use brdf_core::{Grid, TabulateOptions, tabulate};
+    use brdf_core::{merl::Grid, table::TabulateOptions, table::tabulate};
 
     #[test]
     fn error_vs_k_matches_the_exact_path_and_falls_with_k() {

@@ -16,7 +16,7 @@ use super::model::{Basis, BasisArrays};
 use super::params::BasisValidParams;
 use crate::mapping::{self, LOG_EPS, fast_ln};
 use crate::specularity::direction::SPECULARITY_THRESHOLD;
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 
 /// Number of Gram accumulators of a fit (fixed groups of blocks, summed in group order).
@@ -588,7 +588,7 @@ pub(super) fn fit_for_tests(set: &[(String, BrdfTable)], k: usize) -> Basis {
 mod tests {
     use super::*;
     use crate::testutil::synthetic_set;
-    use brdf_core::Grid;
+    use brdf_core::merl::Grid;
     use fit_for_tests as fit;
 
     /// The eigenvalues behind `explained_variance_ratio` (from the Gram matrix `XᵀX`) against

@@ -4,7 +4,7 @@
 use super::kind::BasisKind;
 use crate::mapping::CellAngleRule;
 use crate::specularity::direction::MostSignificantDirection;
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use serde::{Deserialize, Serialize};
 
 /// The per-direction median of an even number of columns.

@@ -7,7 +7,7 @@ use super::kind::{BasisKind, DEFAULT_ETA, NUM_COORDS};
 use super::meta::{BasisMeta, GramPrecision, MedianRule, SignReference};
 use crate::mapping::{self, CellAngleRule, LOG_EPS};
 use crate::specularity::direction::{MostSignificantDirection, SPECULARITY_THRESHOLD};
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 
 /// Fewest parts the stored rows are split into for the parallel projections (a fixed partition:
 /// per-part sums combined in part order do not depend on the thread count).

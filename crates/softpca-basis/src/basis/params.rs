@@ -147,7 +147,7 @@ impl ParamGuard for BasisParams {
 mod tests {
     use super::*;
     use crate::testutil::{as_refs, synthetic_set};
-    use brdf_core::Grid;
+    use brdf_core::merl::Grid;
 
     #[test]
     fn params_are_checked() {

@@ -7,7 +7,7 @@ use super::isa::{LANES, has_avx2_fma};
 use super::kind::{EPS32, NUM_COORDS};
 use super::model::Basis;
 use crate::mapping::{LOG_EPS, fast_ln};
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 
 impl Basis {
@@ -250,7 +250,7 @@ mod tests {
     use super::super::fit::fit_for_tests as fit;
     use super::*;
     use crate::testutil::{Lcg, random_lobe, synthetic_set};
-    use brdf_core::{Grid, TabulateOptions, tabulate};
+    use brdf_core::{merl::Grid, table::TabulateOptions, table::tabulate};
 
     #[test]
     fn projection_of_training_column_equals_gram_coordinates() {

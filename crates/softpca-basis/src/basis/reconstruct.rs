@@ -8,7 +8,7 @@ use super::kind::{BasisKind, EPS32, NUM_COORDS};
 use super::model::Basis;
 use crate::mapping::{LOG_EPS, fast_exp};
 use brdf_core::merl::INVALID_VALUE;
-use brdf_core::{BrdfTable, Grid};
+use brdf_core::{merl::Grid, table::BrdfTable};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::mem::MaybeUninit;

@@ -1,7 +1,7 @@
 //! The most significant direction of a basis and the specularity threshold: plain data, recorded in a
 //! basis' metadata (so this file imports no basis file). Re-exported from [`crate::specularity`].
 
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use brdf_core::merl::{Cell, CellAngles};
 use serde::{Deserialize, Serialize};
 

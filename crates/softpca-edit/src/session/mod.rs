@@ -42,7 +42,7 @@ use super::outcome::{EditOutcome, EditState, StartInfo, StateEvaluation};
 use super::path_cache::PathCache;
 use super::request::EditRequest;
 use super::switching::CarriedOffset;
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{BasisKind, Coefficients, LogResidual, NUM_COORDS, PerBasis};
 use softpca_basis::specularity;

@@ -1,11 +1,12 @@
 //! Unit tests of the editing session on synthetic materials and networks.
 
 use super::*;
-use crate::ReachLimit;
 use crate::models::BasisExtras;
 use crate::nets::tests::{synthetic_networks, synthetic_shared_networks};
-use crate::solver::{Objective, Polytope, Vec5};
-use brdf_core::Grid;
+use crate::outcome::ReachLimit;
+use crate::polytope::{Polytope, Vec5};
+use crate::solver::Objective;
+use brdf_core::merl::Grid;
 use softpca_basis::basis::Basis;
 use softpca_basis::basis::BasisParams;
 use softpca_basis::mapping::LOG_EPS;
@@ -295,7 +296,7 @@ fn edit_reaches_reachable_targets_and_keeps_hue() {
             (after - target).abs() <= 0.02,
             "{v0} -> {after} (target {target}) said reached"
         ),
-        Some(crate::ReachLimit::HullBoundary) => {
+        Some(crate::outcome::ReachLimit::HullBoundary) => {
             let basis = o.state.basis;
             let entry = o.switches.last().map_or(x0, |e| e.x_to);
             let hull = s.models().hull(basis).relaxed_to_contain(&entry);

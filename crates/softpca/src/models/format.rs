@@ -2,7 +2,7 @@
 //! length, offset), the JSON header, and the little-endian arrays with their padding. See the
 //! format description in [`super`].
 
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::BasisMeta;
 

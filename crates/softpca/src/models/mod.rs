@@ -52,7 +52,7 @@ pub use format::{FORMAT_VERSION, MAGIC};
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelSummary {
     /// The grid both bases live on.
-    pub grid: brdf_core::Grid,
+    pub grid: brdf_core::merl::Grid,
     /// What training found, including where the set came from
     /// ([`TrainingReport::origin`]).
     pub report: TrainingReport,

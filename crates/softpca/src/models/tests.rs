@@ -1,7 +1,7 @@
 //! Round trips and corruption checks of the model file and the cache.
 use super::*;
 use crate::train::{TrainParams, train_bases};
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use softpca_basis::testutil::synthetic_set;
 
 fn small_set() -> ModelSet {

@@ -20,7 +20,7 @@ use crate::models::ModelSet;
 use crate::models::cache::CacheKey;
 #[cfg(feature = "train")]
 use crate::models::cache::{CacheLock, cached_model_path};
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 use softpca_basis::basis::{Basis, BasisKind, Coefficients};
 use softpca_basis::serrano_coords::{self, SerranoReference};
@@ -208,7 +208,7 @@ pub fn cache_key(source: &TrainingSource, params: &TrainParams) -> Result<CacheK
 pub fn model_origin(
     source: &TrainingSource,
     params: &TrainParams,
-    grid: brdf_core::Grid,
+    grid: brdf_core::merl::Grid,
 ) -> ModelOrigin {
     let kind = match source {
         TrainingSource::ReferenceNets {

@@ -1,7 +1,7 @@
 //! The training pipeline's parameters, sources, progress and errors.
 
 use crate::models::error::ModelError;
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{
     BasisError, BasisKind, BasisParams, FitStage, GramPrecision, MedianRule, NUM_COORDS,
@@ -161,7 +161,7 @@ pub enum TrainError {
     NoTables(NoTables),
     /// A MERL file of the source could not be read.
     #[error(transparent)]
-    Merl(#[from] brdf_core::MerlError),
+    Merl(#[from] brdf_core::io::MerlError),
     /// The reference sources of the data folder could not be loaded or tabulated.
     #[error(transparent)]
     Sources(#[from] brdf_core::sources::SourceError),

@@ -2,7 +2,7 @@
 //! per-basis summaries, error vs K, agreement with Serrano's coordinates, and its text form.
 
 use crate::models::cache::CacheKey;
-use brdf_core::BrdfTable;
+use brdf_core::table::BrdfTable;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{Basis, BasisError, Coefficients, NUM_COORDS};
 use softpca_basis::serrano_coords::Agreement;
@@ -118,7 +118,7 @@ pub struct TrainingReport {
     /// Seconds spent fitting the two bases (excluding loading and evaluation).
     pub fit_seconds: f64,
     /// What the set was trained from, in terms that need no input files to compare
-    /// (`softpca::Models::from_cache` finds a set by it). `None` in files written before it
+    /// (`softpca::setup::Models::from_cache` finds a set by it). `None` in files written before it
     /// was stored; the cache adds it the next time the set is asked for with its inputs.
     #[serde(default)]
     pub origin: Option<ModelOrigin>,
@@ -133,7 +133,7 @@ pub struct ModelOrigin {
     /// `reference-nets` (the data folder's neural BRDFs tabulated on a grid) or `merl-files`.
     pub source: String,
     /// The grid of the tables (for `merl-files`, the grid of the files).
-    pub grid: brdf_core::Grid,
+    pub grid: brdf_core::merl::Grid,
     /// Hash of the training parameters with paths replaced by whether they are given.
     pub params: CacheKey,
     /// [`super::TRAINING_REVISION`] of the build that trained the set.

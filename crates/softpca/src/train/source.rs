@@ -4,12 +4,12 @@
 use super::params::{NoTables, TrainError, TrainProgress, TrainingSource};
 use crate::models::cache::checksum;
 use brdf_core::sources::{ReferenceSources, SourceKind};
-use brdf_core::{BrdfTable, Grid, TabulateOptions};
+use brdf_core::{merl::Grid, table::BrdfTable, table::TabulateOptions};
 use std::path::{Path, PathBuf};
 
 /// Read one MERL `.binary` file.
 fn read_merl_table(path: &Path) -> Result<BrdfTable, TrainError> {
-    Ok(brdf_core::read_merl(path)?)
+    Ok(brdf_core::io::read_merl(path)?)
 }
 
 /// Tabulate the reference nets of a data folder on `grid`.

@@ -15,8 +15,11 @@ use super::common::GridArg;
 use anyhow::{Context, Result, bail};
 use brdf_core::render::{RenderOptions, render_table};
 use brdf_core::sources::SourceKind;
-use brdf_core::{BrdfTable, Grid, Interpolation, ReferenceSources, TabulateOptions};
-use softpca::edit::setup::Models;
+use brdf_core::{
+    merl::Grid, sources::ReferenceSources, table::BrdfTable, table::Interpolation,
+    table::TabulateOptions,
+};
+use softpca::setup::Models;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

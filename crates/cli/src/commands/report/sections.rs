@@ -7,11 +7,12 @@ use super::html::{Figure, Section, Table};
 use super::{Ctx, fmt, num};
 use anyhow::{Context, Result};
 use serde_json::{Value, json};
-use softpca::attributes::Attribute;
-use softpca::basis::BasisKind;
-use softpca::edit::sweep::quantile;
-use softpca::edit::{EditOptions, EditOutcome, EditSession, Vec5};
-use softpca::specularity::MostSignificantDirection;
+use softpca::Attribute;
+use softpca::BasisKind;
+use softpca::{EditOptions, EditOutcome, EditSession};
+use softpca_basis::specularity::MostSignificantDirection;
+use softpca_edit::polytope::Vec5;
+use softpca_edit::sweep::quantile;
 
 const BASES: [BasisKind; 2] = [BasisKind::Full, BasisKind::Soft];
 
@@ -178,7 +179,7 @@ pub fn significant_direction(ctx: &mut Ctx) -> Result<(Section, Value)> {
         for (c, ch) in ["R", "G", "B"].iter().enumerate() {
             let mut pts = Vec::new();
             for h in 0..grid.theta_h_res {
-                let cell = brdf_core::Cell {
+                let cell = brdf_core::merl::Cell {
                     theta_h_idx: h,
                     ..d.cell
                 };

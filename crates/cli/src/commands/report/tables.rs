@@ -1,17 +1,19 @@
 //! The tables: pcL correlation with Serrano's coordinates, RBF RMSE, SVM accuracy, reconstruction
 //! errors (per diffuse material and vs K), edit reach over a sweep, and timings beside the
 //! paper's statements. Numbers come from the training reports stored in the model set, the
-//! sweep (`softpca::edit::sweep`) and timings measured here.
+//! sweep (`softpca_edit::sweep`) and timings measured here.
 
 use super::figures::{self, Series};
 use super::html::{Figure, Section, Table};
 use super::{Ctx, fmt, num};
 use anyhow::{Context, Result};
 use serde_json::{Value, json};
-use softpca::attributes::Attribute;
-use softpca::basis::BasisKind;
-use softpca::edit::sweep::{SweepCase, SweepParams, quantile, run_sweep, summarise};
-use softpca::edit::{EditOptions, EditSession};
+use softpca::Attribute;
+use softpca::BasisKind;
+use softpca::{EditOptions, EditSession};
+use softpca_edit::{
+    sweep::SweepCase, sweep::SweepParams, sweep::quantile, sweep::run_sweep, sweep::summarise,
+};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -129,7 +131,7 @@ fn rbf_rmse(ctx: &Ctx) -> (Section, Value) {
             "serrano_recipe_kfold": num(vals[4]), "serrano_nets_in_sample": num(vals[5]),
         }));
     }
-    let mean = |r: Option<&softpca::perceptual::AttributeReport>| {
+    let mean = |r: Option<&softpca_perceptual::perceptual::AttributeReport>| {
         [
             r.map_or(f64::NAN, |r| r.kfold.mean_rmse),
             r.map_or(f64::NAN, |r| r.holdout.mean_rmse),
@@ -150,7 +152,7 @@ fn rbf_rmse(ctx: &Ctx) -> (Section, Value) {
         .map(|v| fmt(*v, 4)),
     );
     rows.push(m);
-    let chosen = |r: Option<&softpca::perceptual::AttributeReport>| {
+    let chosen = |r: Option<&softpca_perceptual::perceptual::AttributeReport>| {
         r.map_or("n/a".to_string(), |r| {
             format!(
                 "{} centres, σ {}, ridge {:e}",
@@ -500,7 +502,7 @@ fn reach(ctx: &mut Ctx, choice: &SweepChoice) -> Result<(Section, Value)> {
         ours: format!(
             "Every material × 14 attributes × targets 0.15 / 0.85 (clipped to each attribute's \
              2nd–98th percentile, cases with less than 0.1 to go skipped), one edit each from \
-             the start (softpca::edit::sweep). Source: {how}."
+             the start (softpca_edit::sweep). Source: {how}."
         ),
         differ: "Within the report's 60 s budget the sweep runs on a subset by default \
                  (--sweep-materials 100 runs all, minutes on the MERL grid; --sweep-cases \

@@ -128,7 +128,7 @@ pub fn section_extent(
 /// shifted by the largest `−βR` so nothing overflows; a point where every activation underflows
 /// falls back to the network's own evaluation. `None` for a network of another input size.
 pub fn rbf_plane_grid(
-    net: &softpca::rbf::RbfNetwork,
+    net: &softpca_perceptual::rbf::RbfNetwork,
     through: &Point,
     axes: [usize; 2],
     xs: &[f64],
@@ -415,7 +415,8 @@ mod tests {
         let betas: Vec<f64> = (0..n).map(|_| 2.0 + 3.0 * rnd().abs()).collect();
         let theta: Vec<f64> = (0..=n).map(|_| rnd()).collect();
         let net =
-            softpca::rbf::RbfNetwork::from_parts(NUM_COORDS, 1, centres, betas, theta).unwrap();
+            softpca_perceptual::rbf::RbfNetwork::from_parts(NUM_COORDS, 1, centres, betas, theta)
+                .unwrap();
         let through: Point = [0.2, -0.4, 0.1, 0.3, -0.2];
         let axes = [3, 0];
         // Includes points far from every centre, where all activations underflow.

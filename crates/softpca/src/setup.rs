@@ -6,14 +6,15 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use super::{EditError, EditModels};
 use crate::models::ModelSet;
 #[cfg(feature = "train")]
 use crate::models::cached_model_path;
 use crate::train::{ModelOrigin, TrainParams, TrainingReport, TrainingSource, model_origin};
 #[cfg(feature = "train")]
 use crate::train::{TrainProgress, cache_key, train_cached};
-use brdf_core::Grid;
+use brdf_core::merl::Grid;
+use softpca_edit::error::EditError;
+use softpca_edit::models::EditModels;
 use softpca_perceptual::perceptual::PerceptualModels;
 use softpca_perceptual::serrano::SerranoPaths;
 use std::path::{Path, PathBuf};
@@ -114,7 +115,7 @@ pub fn editor_source(data_dir: &Path, grid: Grid) -> TrainingSource {
 /// - [`Models::ensure`]: from the cache by the exact key of the inputs, training what is missing
 ///   when [`ModelRequest::allow_training`] says so (needs the data folder).
 pub struct Models {
-    /// For [`super::EditSession`].
+    /// For [`softpca_edit::session::EditSession`].
     pub edit: Arc<EditModels>,
     /// What training found (specularities, soft members, agreement with Serrano, errors, origin).
     pub report: Arc<TrainingReport>,
