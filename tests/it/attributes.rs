@@ -10,15 +10,17 @@
 use softpca::Attribute;
 use softpca::BasisKind;
 use softpca::models::ModelSet;
+use softpca_basis::serrano_data::SerranoPaths;
 use softpca_basis::{basis::Coefficients, basis::PerBasis};
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use softpca_perceptual::hull::ConvexHull;
+use softpca_perceptual::networks::AttributeNetworks;
 use softpca_perceptual::perceptual::PerceptualModels;
-use softpca_perceptual::{attributes::ATTRIBUTE_COUNT, attributes::AttributeNetworks};
+use softpca_perceptual::serrano;
 use softpca_perceptual::{
     navigation, navigation::Landing, navigation::NavigationMethod, navigation::Navigator,
 };
 use softpca_perceptual::{rbf, rbf::ParamGuard, rbf::RbfParams};
-use softpca_perceptual::{serrano, serrano::SerranoPaths};
 use std::process::Command;
 
 use crate::common::data_dir;

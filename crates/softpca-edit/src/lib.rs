@@ -1,24 +1,24 @@
 //! # softpca-edit
 //!
-//! The editing layer of softpca. Attribute editing (paper §5): an [`EditSession`] moves a material's
+//! The editing layer of softpca. Attribute editing (paper §5): an [`EditSession`](session::EditSession) moves a material's
 //! coordinates so that a perceptual attribute reaches a target, with argmin inside the active
 //! basis' convex hull, switching between the full and soft bases with hysteresis.
 //!
-//! - [`brdf`] — [`EditedBrdf`]: a state as a BRDF a renderer evaluates and samples, no table built;
+//! - [`brdf`] — [`EditedBrdf`](brdf::EditedBrdf): a state as a BRDF a renderer evaluates and samples, no table built;
 //! - [`solver`] — the optimiser core (L-BFGS + quadratic penalty + ratio test over `A·x ≤ b`);
 //! - [`switching`] — hysteresis thresholds, the offset carried across a switch (continuity);
 //! - [`history`] — undo/redo;
 //! - [`request`] — `NAME=VALUE` / `NAME=±D` parsing;
 //! - [`energy`] — directional albedo and the no-energy-gain fix;
 //! - [`nets`] — the 14 networks flattened for the inner loop;
-//! - [`session`] — [`EditSession`]: the original, history, tables of states, save/resume;
+//! - [`session`] — [`EditSession`](session::EditSession): the original, history, tables of states, save/resume;
 //! - `continuation` — one edit: the constrained optimum followed from the run's start to the
 //!   target in small steps (each an augmented Lagrangian on that step's level set, warm-started
 //!   from the last), switching basis on the way, with the path cached for a slider drag;
 //!   `reach` — one step's solve and the basis switches; `leg` — the objective in one basis;
 //! - [`body`] — the body colour of a table and the rows the edit holds it on;
-//! - [`models`] — [`EditModels`]: bases, networks, hulls, frontiers, rated materials;
-//! - [`options`] — [`EditOptions`]; [`outcome`] — states, [`EditOutcome`], [`TargetReach`];
+//! - [`models`] — [`EditModels`](models::EditModels): bases, networks, hulls, frontiers, rated materials;
+//! - [`options`] — [`EditOptions`](options::EditOptions); [`outcome`] — states, [`EditOutcome`](outcome::EditOutcome), [`TargetReach`](outcome::TargetReach);
 //! - [`linear_nav`] — closed-form navigation between the bases;
 //! - [`sweep`] — the reach sweep (material × attribute × target; does a slider land, and does
 //!   the material keep its look?); [`drag`] — the drag sweep (does it move smoothly?).

@@ -10,7 +10,8 @@ use super::polytope::{Polytope, Vec5};
 use crate::error::{EditError, ModelsError};
 use softpca_basis::basis::{Basis, BasisKind, NUM_COORDS, PerBasis};
 use softpca_basis::mapping::LOG_EPS;
-use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
+use softpca_perceptual::networks::AttributeNetworks;
 use std::sync::Arc;
 
 /// An SVM verdict function of a basis: `true` when the point is predicted specular (≥ 0.4).

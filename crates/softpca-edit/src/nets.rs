@@ -1,6 +1,6 @@
 //! A flat, allocation-free copy of the 14 attribute networks of one basis for the optimiser's inner
 //! loop: value and gradient of every network in one pass (the crate's
-//! [`softpca_perceptual::attributes::AttributeNetworks`] API evaluates them one call at a
+//! [`softpca_perceptual::networks::AttributeNetworks`] API evaluates them one call at a
 //! time, allocating for gradients). Same formula as [`softpca_perceptual::rbf`]: normalised Gaussian RBF with
 //! bias, `z = Θ0 + Σ Θk ψk`, `ψk = φk/Σφ`, `φk = exp(−βk‖x − ck‖²)`.
 //!
@@ -20,7 +20,8 @@
 use super::polytope::Vec5;
 use softpca_basis::basis::NUM_COORDS;
 use softpca_basis::mapping::exp_in_place;
-use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, AttributeNetworks};
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
+use softpca_perceptual::networks::AttributeNetworks;
 
 #[derive(Clone, Debug)]
 struct Net {

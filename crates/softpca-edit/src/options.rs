@@ -38,13 +38,13 @@ impl std::str::FromStr for StartBasis {
 pub struct EditOptions {
     /// Weight of keeping the other attributes at their held values (sum of squared changes): the
     /// original material's values, or the value each was last set to
-    /// ([`super::EditState::hold_reference`]). 0 = Serrano's pure objective.
+    /// ([`crate::outcome::EditState::hold_reference`]). 0 = Serrano's pure objective.
     pub hold_others: f64,
     /// Weight of the hold phase's pull toward the original material's point in the active basis,
     /// `λ‖x − x_o‖²` (pcL/100 units): the tie-breaker among points that hold the others equally
     /// well. Toward the original rather than each edit's start, so that edits of different
     /// attributes in turn do not drift (a run of edits of the same attribute is path-independent
-    /// by construction: [`super::EditState::run`]).
+    /// by construction: [`crate::outcome::EditState::run`]).
     pub pull: f64,
     /// Switching thresholds.
     pub hysteresis: Hysteresis,

@@ -7,8 +7,8 @@ use super::solver::StopReason;
 use super::switching::CarriedOffset;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{BasisKind, Coefficients, NUM_COORDS};
+use softpca_perceptual::attributes::AttributeValues;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
-use softpca_perceptual::values::AttributeValues;
 
 /// How a state's table is evaluated cell by cell (see [`EditSession::evaluation_of`](crate::session::EditSession::evaluation_of)): what a
 /// renderer needs to show an edit without the table being built (the editor's GPU preview uploads

@@ -6,13 +6,14 @@
 //!
 //! - [`rbf`]: normalised Gaussian RBF networks, k-means centres, model selection (linfa's
 //!   parameter → checked → fit shape);
-//! - [`attributes`]: the 14 attributes and one basis' 14 networks;
+//! - [`attributes`]: the 14 attributes ([`attributes::Attribute`]) and a material's 14 values
+//!   ([`attributes::AttributeValues`]);
+//! - [`networks`]: one basis' 14 attribute networks;
 //! - [`frontier`]: the SVM frontier between the bases;
 //! - [`hull`]: convex hulls as `A·x ≤ b` and the general-dimension Quickhull;
 //! - [`navigation`]: moving a material between the bases;
 //! - [`perceptual`]: training all of the above on Serrano's ratings ([`perceptual::train_perceptual`]);
 //! - [`serrano`]: the loaders of Serrano's ratings and networks;
-//! - [`values`]: [`values::AttributeValues`], a material's 14 values indexed by attribute.
 //!
 //! ```
 //! use softpca_perceptual::attributes::Attribute;
@@ -22,12 +23,11 @@
 //! assert_eq!(Attribute::ALL[glossy.index()], glossy);
 //! ```
 
-mod attribute;
 pub mod attributes;
 pub mod frontier;
 pub mod hull;
 pub mod navigation;
+pub mod networks;
 pub mod perceptual;
 pub mod rbf;
 pub mod serrano;
-pub mod values;

@@ -4,23 +4,19 @@
 //! - [`load_rbf_reference`]: their networks' outputs on some training inputs (`rbf_reference_values.json`);
 //! - [`load_training_matrix`]: the 346 rated BRDFs × (14 attribute means in \[0,1\], pcL/100)
 //!   (`serrano2016_training_matrix.csv`);
-//! - [`load_projections`]: pcL of all 400 rated BRDFs (`serrano2016_projections_Lab_L.csv`);
 //! - [`load_raw_surveys`]: the raw crowd answers (`serrano2016_raw_surveys.json`).
 //!
-//! MERL materials are named differently in each file (`i_yellowplastic_5PCs`, `yellow-plastic _5PCs`,
-//! `yellow-plastic`): [`normalise_name`] maps all of them to one key (lower case, letters and digits
-//! only, `i_` prefix and `_5PCs` suffix removed) and [`MaterialId`] tells MERL materials from the
-//! synthesised ones (`i_001`, `001`).
+//! The file paths ([`softpca_basis::serrano_data::SerranoPaths`]), pcL of the 400 rated BRDFs
+//! ([`softpca_basis::serrano_data::load_projections`]) and the one key for the differently spelt
+//! material names ([`softpca_basis::serrano_data::normalise_name`],
+//! [`softpca_basis::serrano_data::MaterialId`]) live in the basis layer, which reads the
+//! coordinates too.
 //!
 //! Every loader returns a typed [`SerranoError`] naming the file and the problem.
 
-use crate::attribute::{ATTRIBUTE_COUNT, Attribute};
+use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
 use crate::rbf::RbfNetwork;
-pub use softpca_basis::serrano_data::{
-    MAX_FILE_BYTES, MaterialId, PROJECTIONS_CSV, ProjectionRow, RAW_SURVEYS_JSON, RBF_MODELS_JSON,
-    RBF_REFERENCE_JSON, SERRANO_DIR, SerranoError, SerranoPaths, TRAINING_MATRIX_CSV,
-    load_projections, normalise_name,
-};
+use softpca_basis::serrano_data::{MaterialId, SerranoError};
 use softpca_basis::serrano_data::{invalid, parse_f64, read_text, split_csv_line};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -310,6 +306,7 @@ pub fn load_raw_surveys(path: &Path) -> Result<Vec<SurveyAnswer>, SerranoError> 
 #[cfg(test)]
 mod data_tests {
     use super::*;
+    use softpca_basis::serrano_data::{SerranoPaths, load_projections};
 
     fn serrano_dir() -> Option<SerranoPaths> {
         brdf_core::skip::data_or_skip().map(|d| SerranoPaths::new(&d))

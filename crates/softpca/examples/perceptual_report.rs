@@ -4,7 +4,7 @@
 //! `cargo run --release -p softpca --example perceptual_report -- [--cache DIR] [--grid coarse|merl] [--out FILE]`
 use brdf_core::merl::Grid;
 use softpca::{train::TrainParams, train::TrainingSource, train::train_cached};
-use softpca_perceptual::serrano::SerranoPaths;
+use softpca_basis::serrano_data::SerranoPaths;
 use softpca_perceptual::{perceptual::PerceptualParams, perceptual::train_perceptual};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -3,9 +3,10 @@
 #![allow(clippy::unwrap_used)]
 use ndarray::Array2;
 use softpca::Attribute;
+use softpca_basis::serrano_data::SerranoPaths;
 use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
+use softpca_perceptual::serrano;
 use softpca_perceptual::{rbf, rbf::ParamGuard, rbf::RbfParams, rbf::SelectionGrid};
-use softpca_perceptual::{serrano, serrano::SerranoPaths};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let p = SerranoPaths::new(&brdf_core::data::data_dir()?);

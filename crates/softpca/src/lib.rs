@@ -76,7 +76,7 @@ pub use softpca_edit::outcome::{EditOutcome, ReachLimit};
 pub use softpca_edit::session::EditSession;
 pub use softpca_edit::solver::StopReason;
 pub use softpca_perceptual::attributes::Attribute;
-pub use softpca_perceptual::values::AttributeValues;
+pub use softpca_perceptual::attributes::AttributeValues;
 
 mod error;
 pub mod models;

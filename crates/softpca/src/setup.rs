@@ -13,10 +13,10 @@ use crate::train::{ModelOrigin, TrainParams, TrainingReport, TrainingSource, mod
 #[cfg(feature = "train")]
 use crate::train::{TrainProgress, cache_key, train_cached};
 use brdf_core::merl::Grid;
+use softpca_basis::serrano_data::SerranoPaths;
 use softpca_edit::error::EditError;
 use softpca_edit::models::EditModels;
 use softpca_perceptual::perceptual::PerceptualModels;
-use softpca_perceptual::serrano::SerranoPaths;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 

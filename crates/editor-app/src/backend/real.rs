@@ -11,7 +11,7 @@ use brdf_core::{merl::Grid, table::BrdfTable};
 use softpca::{EditOptions, EditSession};
 use softpca_basis::basis::PerBasis;
 use softpca_edit::{models::EditModels, outcome::StateEvaluation};
-use softpca_perceptual::attributes::AttributeNetworks;
+use softpca_perceptual::networks::AttributeNetworks;
 use std::sync::{Arc, OnceLock};
 
 /// Load the model set from the cache (or train it, minutes on first run) and assemble the editing

@@ -46,8 +46,8 @@ use brdf_core::table::BrdfTable;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{BasisKind, Coefficients, LogResidual, NUM_COORDS, PerBasis};
 use softpca_basis::specularity;
+use softpca_perceptual::attributes::AttributeValues;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
-use softpca_perceptual::values::AttributeValues;
 use std::sync::Arc;
 
 /// Format version of a saved session.

@@ -5,12 +5,14 @@ use super::error::PerceptualError;
 use super::params::PerceptualParams;
 use super::rated::RatedBrdf;
 use super::report::AttributeReport;
-use crate::attributes::{ATTRIBUTE_COUNT, Attribute, AttributeNetworks};
+use crate::attributes::{ATTRIBUTE_COUNT, Attribute};
+use crate::networks::AttributeNetworks;
 use crate::rbf::{self, Fit, ParamGuard, RbfNetwork, RbfParams};
-use crate::serrano::{self, SerranoPaths};
+use crate::serrano;
 use linfa::DatasetBase;
 use ndarray::Array2;
 use softpca_basis::basis::{BasisKind, NUM_COORDS};
+use softpca_basis::serrano_data::SerranoPaths;
 use std::time::Instant;
 
 /// In-sample RMSE per attribute of Serrano's released networks on the training rows.

@@ -4,8 +4,8 @@ use crate::frontier::FrontierError;
 use crate::hull::HullError;
 use crate::navigation::NavigationError;
 use crate::rbf::RbfError;
-use crate::serrano::SerranoError;
 use softpca_basis::basis::BasisError;
+use softpca_basis::serrano_data::SerranoError;
 use softpca_basis::specularity::SpecularityError;
 
 /// Why the perceptual stage failed.

@@ -51,15 +51,15 @@ pub use report::{
     NavigationReport, PerceptualReport,
 };
 
-use crate::attributes::AttributeNetworks;
 use crate::frontier::Frontier;
 use crate::hull::ConvexHull;
 use crate::navigation::NavigationModels;
-#[cfg(feature = "train")]
-use crate::serrano::SerranoPaths;
+use crate::networks::AttributeNetworks;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::BasisKind;
 use softpca_basis::basis::PerBasis;
+#[cfg(feature = "train")]
+use softpca_basis::serrano_data::SerranoPaths;
 #[cfg(feature = "train")]
 use std::time::Instant;
 

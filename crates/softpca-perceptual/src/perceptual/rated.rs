@@ -3,11 +3,12 @@
 
 use super::error::PerceptualError;
 use crate::attributes::ATTRIBUTE_COUNT;
-use crate::serrano::{self, MaterialId, SerranoPaths};
+use crate::serrano;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{Basis, BasisKind, Coefficients, NUM_COORDS, PerBasis};
 use softpca_basis::lab;
+use softpca_basis::serrano_data::{self, MaterialId, SerranoPaths};
 use softpca_basis::specularity;
 
 /// What the perceptual stage is trained on: both fitted bases and every training material's
@@ -162,7 +163,7 @@ pub fn build_rated_set(
         .most_significant
         .ok_or(PerceptualError::NoMostSignificantDirection)?;
     let training = serrano::load_training_matrix(&paths.training_matrix())?;
-    let projections = serrano::load_projections(&paths.projections())?;
+    let projections = serrano_data::load_projections(&paths.projections())?;
     let names: Vec<String> = set.coords.full.iter().map(|(n, _)| n.clone()).collect();
     let rating_of = |id: &MaterialId| training.iter().find(|r| &r.id == id).map(|r| r.attributes);
     let serrano_of = |name: &str| {
@@ -183,7 +184,7 @@ pub fn build_rated_set(
             .ok_or_else(|| PerceptualError::NoSpecularity {
                 material: name.clone(),
             })?;
-        let id = MaterialId::Merl(serrano::normalise_name(name));
+        let id = MaterialId::Merl(serrano_data::normalise_name(name));
         let sp = serrano_of(name);
         if let Some(p) = sp {
             pairs.push((p, *full));
@@ -200,7 +201,7 @@ pub fn build_rated_set(
         });
     }
     let map = fit_y_affine(&pairs)?;
-    let synth: Vec<&serrano::ProjectionRow> =
+    let synth: Vec<&serrano_data::ProjectionRow> =
         projections.iter().filter(|p| !p.id.is_merl()).collect();
     let synth_rated: Vec<Result<RatedBrdf, PerceptualError>> = synth
         .par_iter()

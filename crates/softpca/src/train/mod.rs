@@ -292,7 +292,7 @@ pub fn attach_perceptual(
     else {
         return Ok(false);
     };
-    let paths = softpca_perceptual::serrano::SerranoPaths { dir };
+    let paths = softpca_basis::serrano_data::SerranoPaths { dir };
     if !(paths.rbf_models().is_file() && paths.training_matrix().is_file()) {
         tracing::warn!(
             "Serrano's networks or training matrix not found in {}: no attribute networks trained",

@@ -175,7 +175,7 @@ pub enum TrainError {
     },
     /// Serrano's file could not be read.
     #[error(transparent)]
-    Serrano(#[from] softpca_perceptual::serrano::SerranoError),
+    Serrano(#[from] softpca_basis::serrano_data::SerranoError),
     /// Model file / cache.
     #[error(transparent)]
     Model(#[from] ModelError),
