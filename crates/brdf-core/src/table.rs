@@ -78,9 +78,10 @@ pub trait CellSource: Sync {
     /// RGB of cell `flat` (1/sr), `None` where the cell is invalid.
     fn cell_value(&self, flat: usize) -> Option<[f32; 3]>;
 
-    /// A 64-bit digest of the grid and the cell values (see
-    /// [`crate::sampling::cell_digest`], the default); a cached sampling distribution is checked
-    /// against it.
+    /// The table digest: 64 bits (FNV-1a) over the grid and the cell values as a table holds them
+    /// (channel-major, invalid cells as [`INVALID_VALUE`] in every channel), so a source and the
+    /// table of its values have the same digest. A cached sampling distribution and a saved
+    /// editing session are checked against it.
     fn digest(&self) -> u64 {
         cells_digest(self)
     }
@@ -122,9 +123,8 @@ impl CellSource for BrdfTable {
     }
 }
 
-/// The digest of a [`CellSource`]'s cells as a table would hold them (channel-major, invalid
-/// cells as [`INVALID_VALUE`] in every channel): [`CellSource::digest`]'s default.
-pub fn cells_digest<S: CellSource + ?Sized>(source: &S) -> u64 {
+/// [`CellSource::digest`]'s default: the digest of the cells as a table would hold them.
+fn cells_digest<S: CellSource + ?Sized>(source: &S) -> u64 {
     let g = source.grid();
     let n = g.cell_count();
     let values = (0..3).flat_map(|c| {

@@ -13,7 +13,7 @@ impl SamplingDistribution {
 
     /// Build the distribution of any [`CellSource`] (an edit evaluated from its basis, say): the
     /// same distribution, bit for bit, as [`SamplingDistribution::build`] of the table with the
-    /// source's cell values, and its digest is that table's [`table_digest`].
+    /// source's cell values, and its digest is that table's [`CellSource::digest`].
     pub fn build_from<S: CellSource + ?Sized>(
         table: &S,
         options: &SamplerOptions,

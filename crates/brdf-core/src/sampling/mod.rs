@@ -434,19 +434,6 @@ fn unitize(v: DVec3) -> Option<DVec3> {
     Some(v / l2.sqrt())
 }
 
-/// A 64-bit digest of a table's grid and values (FNV-1a over the value bits), used to check that a
-/// cached distribution belongs to a table ([`CellSource::digest`] of the table).
-pub fn table_digest(table: &BrdfTable) -> u64 {
-    table.digest()
-}
-
-/// [`table_digest`] of a [`CellSource`]: the digest of the table holding its cell values
-/// (channel-major, invalid cells as the table's invalid marker in every channel, as
-/// [`BrdfTable::set_cell`] stores them).
-pub fn cell_digest<S: CellSource + ?Sized>(source: &S) -> u64 {
-    crate::table::cells_digest(source)
-}
-
 /// (sin, cos) of `j·π/n` for `j = 0..=n`.
 fn phi_edges(n: usize) -> Vec<(f64, f64)> {
     (0..=n)
@@ -601,7 +588,7 @@ impl SamplingDistribution {
         self.grid
     }
 
-    /// The digest of the table it was built from ([`table_digest`]).
+    /// The digest of the table it was built from ([`CellSource::digest`]).
     pub fn digest(&self) -> u64 {
         self.table_digest
     }

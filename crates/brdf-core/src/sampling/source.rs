@@ -29,7 +29,7 @@ impl<S: CellSource> SourceSampler<S> {
     }
 
     /// The distribution (serialise it to cache it; its digest is the source's
-    /// [`super::cell_digest`]).
+    /// [`CellSource::digest`](crate::table::CellSource::digest)).
     pub fn distribution(&self) -> &SamplingDistribution {
         &self.dist
     }

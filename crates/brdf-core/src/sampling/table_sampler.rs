@@ -36,7 +36,7 @@ impl TableSampler {
         dist: SamplingDistribution,
     ) -> Result<TableSampler, SamplingError> {
         dist.validate()?;
-        let got = table_digest(&table);
+        let got = table.digest();
         if got != dist.table_digest {
             return Err(SamplingError::TableMismatch {
                 expected: dist.table_digest,

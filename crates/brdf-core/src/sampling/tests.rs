@@ -320,7 +320,7 @@ fn a_cell_source_samples_exactly_like_the_table_of_its_values() {
     let from_table = SamplingDistribution::build(&t, &opts);
     let source = Computed(t.clone());
     let from_source = SamplingDistribution::build_from(&source, &opts);
-    assert_eq!(cell_digest(&source), table_digest(&t));
+    assert_eq!(source.digest(), t.digest());
     assert_eq!(
         serde_json::to_string(&from_source).unwrap(),
         serde_json::to_string(&from_table).unwrap()

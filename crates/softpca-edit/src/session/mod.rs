@@ -42,7 +42,7 @@ use super::outcome::{EditOutcome, EditState, StartInfo, StateEvaluation};
 use super::path_cache::PathCache;
 use super::request::EditRequest;
 use super::switching::CarriedOffset;
-use brdf_core::table::BrdfTable;
+use brdf_core::table::{BrdfTable, CellSource};
 use serde::{Deserialize, Serialize};
 use softpca_basis::basis::{BasisKind, Coefficients, LogResidual, NUM_COORDS, PerBasis};
 use softpca_basis::specularity;
@@ -50,15 +50,16 @@ use softpca_perceptual::attributes::AttributeValues;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
 use std::sync::Arc;
 
-/// Format version of a saved session.
-pub const SESSION_FORMAT_VERSION: u32 = 1;
+/// Format version of a saved session written now. Version 1 files (the same fields, the table
+/// checked by a byte-wise digest of its values) still resume.
+pub const SESSION_FORMAT_VERSION: u32 = 2;
 
 /// A saved session: everything but the table and the models, which are checked by digest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SavedSession {
     /// [`SESSION_FORMAT_VERSION`].
     pub version: u32,
-    /// Digest of the original table's values.
+    /// The original table's digest ([`CellSource::digest`]).
     pub table_digest: u64,
     /// Digest of the models (both bases' eigenvalues and materials).
     pub models_digest: u64,
@@ -100,8 +101,9 @@ impl std::fmt::Debug for EditSession {
     }
 }
 
+/// FNV-1a over the bytes of the values: the models' digest, and the table digest of version-1
+/// session files.
 fn digest_f32(values: &[f32]) -> u64 {
-    // FNV-1a over the bits.
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for v in values {
         for b in v.to_bits().to_le_bytes() {
@@ -463,7 +465,7 @@ impl EditSession {
     pub fn save(&self) -> SavedSession {
         SavedSession {
             version: SESSION_FORMAT_VERSION,
-            table_digest: digest_f32(self.original.values()),
+            table_digest: self.original.digest(),
             models_digest: self.models_digest(),
             options: self.ctx.options,
             history: self.history.clone(),
@@ -485,7 +487,7 @@ impl EditSession {
         original: Arc<BrdfTable>,
         saved: SavedSession,
     ) -> Result<EditSession, EditError> {
-        if saved.version != SESSION_FORMAT_VERSION {
+        if !(1..=SESSION_FORMAT_VERSION).contains(&saved.version) {
             return Err(SessionMismatch::Format {
                 found: saved.version,
                 expected: SESSION_FORMAT_VERSION,
@@ -495,7 +497,11 @@ impl EditSession {
         if !saved.history.is_consistent() {
             return Err(SessionMismatch::HistoryCursor.into());
         }
-        if digest_f32(original.values()) != saved.table_digest {
+        let table_digest = match saved.version {
+            1 => digest_f32(original.values()),
+            _ => original.digest(),
+        };
+        if table_digest != saved.table_digest {
             return Err(SessionMismatch::Table.into());
         }
         let mut s = EditSession::new(models, original, saved.options)?;

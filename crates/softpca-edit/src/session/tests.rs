@@ -372,6 +372,30 @@ fn session_save_resume_round_trip_and_mismatch() {
     assert!(EditSession::resume(models, Arc::new(set[3].1.clone()), back).is_err());
 }
 
+/// A version-1 file (its table checked by the byte-wise digest of the values) still resumes on its
+/// table, and only on it; a version this build does not know is refused by name.
+#[test]
+fn a_version_one_session_resumes_and_an_unknown_version_is_refused() {
+    let (models, set) = synthetic_models();
+    let t = Arc::new(set[2].1.clone());
+    let mut s = EditSession::new(models.clone(), t.clone(), EditOptions::default()).unwrap();
+    s.edit(Attribute::Glossy, 0.3).unwrap();
+    let mut v1 = s.save();
+    assert_eq!(v1.table_digest, t.digest());
+    v1.version = 1;
+    assert!(EditSession::resume(models.clone(), t.clone(), v1.clone()).is_err());
+    v1.table_digest = digest_f32(t.values());
+    let r = EditSession::resume(models.clone(), t.clone(), v1.clone()).unwrap();
+    assert_eq!(r.current(), s.current());
+    assert!(EditSession::resume(models.clone(), Arc::new(set[3].1.clone()), v1).is_err());
+    let mut future = s.save();
+    future.version = SESSION_FORMAT_VERSION + 1;
+    assert!(matches!(
+        EditSession::resume(models, t, future),
+        Err(EditError::Mismatch(SessionMismatch::Format { found, .. })) if found == SESSION_FORMAT_VERSION + 1
+    ));
+}
+
 #[test]
 fn bad_targets_are_errors() {
     let (models, set) = synthetic_models();
