@@ -193,15 +193,26 @@ impl EnvMap {
     /// Read the first RGB(A) layer of an OpenEXR file ([`crate::hdr_image::read_rgb_exr`]:
     /// size-checked before allocation, negative and non-finite values become 0).
     pub fn load_exr(path: &Path) -> Result<EnvMap, EnvMapError> {
+        EnvMap::load_exr_max_side(path, MAX_ENV_SIDE)
+    }
+
+    /// [`EnvMap::load_exr`] with a smaller bound on the side (a GPU's texture limit, say): a
+    /// layer with a side above `max_side` (at most [`MAX_ENV_SIDE`]) is refused before any pixels
+    /// are allocated.
+    pub fn load_exr_max_side(path: &Path, max_side: usize) -> Result<EnvMap, EnvMapError> {
         let file = std::fs::File::open(path).map_err(|source| EnvMapError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        let img = crate::hdr_image::read_rgb_exr(std::io::BufReader::new(file), MAX_ENV_SIDE, true)
-            .map_err(|source| EnvMapError::Read {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        let img = crate::hdr_image::read_rgb_exr(
+            std::io::BufReader::new(file),
+            max_side.min(MAX_ENV_SIDE),
+            true,
+        )
+        .map_err(|source| EnvMapError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Ok(EnvMap {
             width: img.width,
             height: img.height,

@@ -11,13 +11,13 @@ use crate::layout::LayoutSizes;
 use crate::material::{LoadedMaterial, MaterialLibrary};
 use crate::panels::sliders::Shortfall;
 use crate::panels::{self, Action};
-use crate::preview::envmap::EnvMap;
 use crate::preview::sphere::Slot;
 use crate::preview::uniforms::{DirectionalLight, ShadeParams};
 use crate::session::Session;
 use crate::state::{CompareMode, MaterialSource, UiState};
 use crate::{AppOptions, Level, Message, backend, state};
 use anyhow::Context as _;
+use brdf_core::envmap::EnvMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -175,7 +175,7 @@ impl EditorApp {
                 move |p| backend::real::load_models(grid, cache.as_deref(), p),
             ))
         };
-        let sky = EnvMap::procedural_sky(256);
+        let sky = crate::preview::envmap::procedural_sky(256);
         let mut app = EditorApp {
             ui_state,
             session: Session::default(),
@@ -429,7 +429,7 @@ impl EditorApp {
     }
 
     fn load_env(&mut self, path: &Path) {
-        match EnvMap::load_exr(path) {
+        match crate::preview::envmap::load_exr(path) {
             Ok(m) => {
                 self.env.lighting = crate::preview::env_light::split_environment(&m);
                 self.env.map = Arc::new(m);
@@ -741,7 +741,7 @@ impl EditorApp {
         };
         let env = s.env_enabled.then(|| {
             let m = &self.env.map;
-            Arc::new(brdf_core::envmap::EnvMap {
+            Arc::new(EnvMap {
                 width: m.width,
                 height: m.height,
                 rgb: scaled(m),

@@ -3,6 +3,7 @@
 
 use crate::app::EditorApp;
 use crate::backend::BasisEvaluation;
+use crate::preview::envmap::PreviewEnv;
 use crate::preview::sphere::{Slot, SphereRenderer};
 use crate::preview::uniforms::ShadeParams;
 use anyhow::Context as _;

@@ -212,7 +212,8 @@ mod gpu_vs_cpu {
     /// median-cut lights is measured the same way for comparison.
     #[test]
     fn environment_lighting_matches_a_sum_over_the_map() {
-        use softpca_editor::preview::envmap::dir_of_uv;
+        use brdf_core::envmap::dir_of_uv;
+        use softpca_editor::preview::envmap::PreviewEnv;
         let Some((_adapter, device, queue)) =
             device_or_skip("environment_lighting_matches_a_sum_over_the_map")
         else {
@@ -289,8 +290,7 @@ mod gpu_vs_cpu {
                             * theta.sin();
                         for tx in 0..env.width {
                             let u = (tx as f64 + 0.5) / env.width as f64;
-                            let d = dir_of_uv(u as f32, v as f32);
-                            let d = glam::DVec3::new(d[0] as f64, d[1] as f64, d[2] as f64);
+                            let d = dir_of_uv(u, v);
                             let c = d.dot(nrm);
                             if c <= 0.0 {
                                 continue;

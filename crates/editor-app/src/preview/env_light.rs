@@ -4,8 +4,9 @@
 //! integrates against the table by jittered half-vector quadrature over a mip chain (smooth for
 //! a glossy material, no blotches). Their sum is the whole map: no energy is added or lost.
 
-use super::envmap::EnvMap;
+use super::envmap::PreviewEnv;
 use super::uniforms::DirectionalLight;
+use brdf_core::envmap::EnvMap;
 use std::f32::consts::PI;
 
 /// Texels brighter than this multiple of the map's mean luminance (over the sphere) go to the
@@ -94,7 +95,7 @@ mod tests {
     /// direction, and the smooth part is capped.
     #[test]
     fn split_conserves_power_and_extracts_the_sun() {
-        let env = EnvMap::procedural_sky(128);
+        let env = crate::preview::envmap::procedural_sky(128);
         let s = split_environment(&env);
         let (w, h) = (env.width, env.height);
         let power = |m: &EnvMap| {

@@ -1,112 +1,93 @@
-//! HDR lat-long environment maps: a procedural default (sky gradient, ground, sun), EXR load/save
-//! through the `exr` crate, and a median-cut reduction to a few directional lights that the sphere
-//! shader sums (Debevec 2005), so an environment costs a fixed number of table lookups per pixel.
+//! The preview's side of an HDR lat-long environment ([`brdf_core::envmap::EnvMap`]): the
+//! procedural default (sky gradient, ground, sun), loading within the GPU's texture limit, the
+//! bilinear lookup and backdrop the shader draws, and a median-cut reduction to a few directional
+//! lights that the sphere shader sums (Debevec 2005), so an environment costs a fixed number of
+//! table lookups per pixel.
 //!
-//! Convention (shared with `sphere.wgsl`): view space, y up, viewer on +z; texel (x, y) of a
-//! `w × h` map covers `u = (x + ½)/w`, `v = (y + ½)/h`, direction
-//! `φ = (u − ½)·2π`, `θ = v·π`, `dir = (sin θ sin φ, cos θ, −sin θ cos φ)`.
+//! Convention (shared with `sphere.wgsl` and [`brdf_core::envmap::dir_of_uv`]): view space, y up,
+//! viewer on +z; texel (x, y) of a `w × h` map covers `u = (x + ½)/w`, `v = (y + ½)/h`,
+//! direction `φ = (u − ½)·2π`, `θ = v·π`, `dir = (sin θ sin φ, cos θ, −sin θ cos φ)`.
 
 use anyhow::Context as _;
+use brdf_core::envmap::{EnvMap, dir_of_uv, uv_of_dir};
 use std::f32::consts::PI;
 use std::path::Path;
 
 use super::uniforms::DirectionalLight;
 
-/// Largest environment accepted from a file (texels per side), bounding allocations.
-pub const MAX_ENV_SIDE: usize = 8192;
+/// Largest environment side the preview accepts from a file (texels): the 2-D texture limit of
+/// wgpu's default device limits; a larger layer is refused before any pixels are allocated.
+pub const GPU_MAX_ENV_SIDE: usize = 8192;
 
-/// A linear-RGB lat-long environment map.
-#[derive(Clone, Debug, PartialEq)]
-pub struct EnvMap {
-    /// Width in texels (φ).
-    pub width: usize,
-    /// Height in texels (θ, row 0 = up).
-    pub height: usize,
-    /// Row-major linear RGB radiance.
-    pub rgb: Vec<[f32; 3]>,
+/// Direction of lat-long coordinates as the shader's `vec3<f32>`.
+fn dir_f32(u: f64, v: f64) -> [f32; 3] {
+    dir_of_uv(u, v).as_vec3().to_array()
 }
 
-/// Direction of a lat-long position (u, v in [0, 1]).
-pub fn dir_of_uv(u: f32, v: f32) -> [f32; 3] {
-    let phi = (u - 0.5) * 2.0 * PI;
-    let theta = v * PI;
-    [
-        theta.sin() * phi.sin(),
-        theta.cos(),
-        -theta.sin() * phi.cos(),
-    ]
-}
-
-/// Lat-long position (u, v) of a unit direction.
-pub fn uv_of_dir(d: [f32; 3]) -> (f32, f32) {
-    let u = d[0].atan2(-d[2]) / (2.0 * PI) + 0.5;
-    let v = d[1].clamp(-1.0, 1.0).acos() / PI;
-    (u, v)
-}
-
-impl EnvMap {
-    /// The project's default environment: a blue-to-white sky, a dim warm ground and a sun
-    /// (3° radius) up and to the front-right of the viewer. `width` ≥ 8, `height = width / 2`.
-    pub fn procedural_sky(width: usize) -> EnvMap {
-        let width = width.max(8);
-        let height = width / 2;
-        let sun = normalize([0.55, 0.6, 0.58]);
-        let sun_cos = (3.0f32).to_radians().cos();
-        let mut rgb = Vec::with_capacity(width * height);
-        for y in 0..height {
-            for x in 0..width {
-                let d = dir_of_uv(
-                    (x as f32 + 0.5) / width as f32,
-                    (y as f32 + 0.5) / height as f32,
-                );
-                let up = d[1];
-                let mut c = if up >= 0.0 {
-                    let t = up.powf(0.6);
-                    lerp3([0.95, 0.95, 1.0], [0.25, 0.45, 0.9], t)
-                } else {
-                    let t = (-up).powf(0.5);
-                    lerp3([0.35, 0.32, 0.28], [0.12, 0.1, 0.08], t)
-                };
-                if dot(d, sun) >= sun_cos {
-                    c = [400.0, 380.0, 340.0];
-                }
-                rgb.push(c);
+/// The project's default environment: a blue-to-white sky, a dim warm ground and a sun (3°
+/// radius) up and to the front-right of the viewer. `width` ≥ 8, `height = width / 2`.
+pub fn procedural_sky(width: usize) -> EnvMap {
+    let width = width.max(8);
+    let height = width / 2;
+    let sun = normalize([0.55, 0.6, 0.58]);
+    let sun_cos = (3.0f32).to_radians().cos();
+    let mut rgb = Vec::with_capacity(width * height);
+    for y in 0..height {
+        for x in 0..width {
+            let d = dir_f32(
+                (x as f64 + 0.5) / width as f64,
+                (y as f64 + 0.5) / height as f64,
+            );
+            let up = d[1];
+            let mut c = if up >= 0.0 {
+                let t = up.powf(0.6);
+                lerp3([0.95, 0.95, 1.0], [0.25, 0.45, 0.9], t)
+            } else {
+                let t = (-up).powf(0.5);
+                lerp3([0.35, 0.32, 0.28], [0.12, 0.1, 0.08], t)
+            };
+            if dot(d, sun) >= sun_cos {
+                c = [400.0, 380.0, 340.0];
             }
+            rgb.push(c);
         }
-        EnvMap { width, height, rgb }
     }
+    EnvMap { width, height, rgb }
+}
 
-    /// Read the first RGB(A) layer of an OpenEXR file (through
-    /// [`brdf_core::hdr_image::read_rgb_exr`], which the fuzz target `envmap_exr` exercises). A
-    /// layer with a side above [`MAX_ENV_SIDE`] is refused before any pixels are allocated.
-    pub fn load_exr(path: &Path) -> anyhow::Result<EnvMap> {
-        let file = std::fs::File::open(path)
-            .with_context(|| format!("{}: cannot open", path.display()))?;
-        let img =
-            brdf_core::hdr_image::read_rgb_exr(std::io::BufReader::new(file), MAX_ENV_SIDE, true)
-                .with_context(|| format!("{}: cannot load the environment map", path.display()))?;
-        Ok(EnvMap {
-            width: img.width,
-            height: img.height,
-            rgb: img.rgb,
-        })
-    }
+/// Read the first RGB(A) layer of an OpenEXR file ([`EnvMap::load_exr_max_side`], which the fuzz
+/// target `envmap_exr` exercises through the same reader), at most [`GPU_MAX_ENV_SIDE`] a side.
+pub fn load_exr(path: &Path) -> anyhow::Result<EnvMap> {
+    EnvMap::load_exr_max_side(path, GPU_MAX_ENV_SIDE)
+        .with_context(|| format!("{}: cannot load the environment map", path.display()))
+}
 
-    /// Write as an RGB OpenEXR file (32-bit float), atomically (temp file + rename).
-    pub fn save_exr(&self, path: &Path) -> anyhow::Result<()> {
-        crate::export::write_exr_rgb(path, self.width, self.height, |x, y| {
-            self.rgb[y * self.width + x]
-        })
-    }
-
+/// What the preview reads of an environment map.
+pub trait PreviewEnv {
     /// Radiance towards `dir` (unit, y up), bilinear between texel centres, wrapping in φ and
     /// clamped at the poles: what the preview's sampler reads at mip level 0.
-    pub fn radiance_bilinear(&self, dir: [f32; 3]) -> [f32; 3] {
+    fn radiance_bilinear(&self, dir: [f32; 3]) -> [f32; 3];
+    /// What the preview shows behind the sphere at `ndc` (x right, y up, −1…1 over the view): a
+    /// narrow perspective look into the map, as `fs_display` in `sphere.wgsl` draws it.
+    fn backdrop(&self, ndc: [f32; 2]) -> [f32; 3];
+    /// RGBA f32 texels for the GPU (alpha 1).
+    fn to_rgba(&self) -> Vec<f32>;
+    /// Reduce the map to `2^levels` directional lights by median cut on energy (luminance × solid
+    /// angle). Each light carries the summed irradiance `Σ L·dω` of its region in the
+    /// energy-weighted mean direction; `scale` multiplies all of them.
+    fn median_cut_lights(&self, levels: u32, scale: f32) -> Vec<DirectionalLight>;
+    /// Total irradiance `∫ L dω` over the whole sphere (median cut preserves it).
+    fn total_power(&self) -> [f64; 3];
+}
+
+impl PreviewEnv for EnvMap {
+    fn radiance_bilinear(&self, dir: [f32; 3]) -> [f32; 3] {
         let (w, h) = (self.width, self.height);
         if w == 0 || h == 0 || self.rgb.len() != w * h {
             return [0.0; 3];
         }
-        let (u, v) = uv_of_dir(dir);
+        let (u, v) = uv_of_dir(glam::Vec3::from(dir).as_dvec3());
+        let (u, v) = (u as f32, v as f32);
         let x = u * w as f32 - 0.5;
         let y = (v * h as f32 - 0.5).clamp(0.0, (h - 1) as f32);
         let (x0, y0) = (x.floor(), y.floor());
@@ -125,30 +106,19 @@ impl EnvMap {
         out
     }
 
-    /// What the preview shows behind the sphere at `ndc` (x right, y up, −1…1 over the view): a
-    /// narrow perspective look into the map, as `fs_display` in `sphere.wgsl` draws it.
-    pub fn backdrop(&self, ndc: [f32; 2]) -> [f32; 3] {
+    fn backdrop(&self, ndc: [f32; 2]) -> [f32; 3] {
         let d = glam::Vec3::new(ndc[0] * 0.5, ndc[1] * 0.5, -1.0).normalize();
         self.radiance_bilinear([d.x, d.y, d.z])
     }
 
-    /// RGBA f32 texels for the GPU (alpha 1).
-    pub fn to_rgba(&self) -> Vec<f32> {
+    fn to_rgba(&self) -> Vec<f32> {
         self.rgb
             .iter()
             .flat_map(|c| [c[0], c[1], c[2], 1.0])
             .collect()
     }
 
-    fn texel_solid_angle(&self, y: usize) -> f32 {
-        let theta = (y as f32 + 0.5) / self.height as f32 * PI;
-        (2.0 * PI / self.width as f32) * (PI / self.height as f32) * theta.sin()
-    }
-
-    /// Reduce the map to `2^levels` directional lights by median cut on energy
-    /// (luminance × solid angle). Each light carries the summed irradiance `Σ L·dω` of its region
-    /// in the energy-weighted mean direction; `scale` multiplies all of them.
-    pub fn median_cut_lights(&self, levels: u32, scale: f32) -> Vec<DirectionalLight> {
+    fn median_cut_lights(&self, levels: u32, scale: f32) -> Vec<DirectionalLight> {
         let w = self.width;
         let h = self.height;
         if w == 0 || h == 0 || self.rgb.len() != w * h {
@@ -157,7 +127,7 @@ impl EnvMap {
         // Energy per texel, and a summed-area table for O(1) region sums.
         let energy: Vec<f64> = (0..h)
             .flat_map(|y| {
-                let sa = self.texel_solid_angle(y) as f64;
+                let sa = self.texel_solid_angle(y);
                 (0..w).map(move |x| (y, x, sa))
             })
             .map(|(y, x, sa)| luminance(self.rgb[y * w + x]) as f64 * sa)
@@ -212,14 +182,14 @@ impl EnvMap {
             let mut irr = [0.0f64; 3];
             let mut dir = [0.0f64; 3];
             for y in y0..y1 {
-                let sa = self.texel_solid_angle(y) as f64;
+                let sa = self.texel_solid_angle(y);
                 for x in x0..x1 {
                     let c = self.rgb[y * w + x];
                     for k in 0..3 {
                         irr[k] += c[k] as f64 * sa;
                     }
                     let e = energy[y * w + x].max(1e-12);
-                    let d = dir_of_uv((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+                    let d = dir_f32((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
                     for k in 0..3 {
                         dir[k] += d[k] as f64 * e;
                     }
@@ -238,11 +208,10 @@ impl EnvMap {
         lights
     }
 
-    /// Total irradiance `∫ L dω` over the whole sphere (for tests: median cut preserves it).
-    pub fn total_power(&self) -> [f64; 3] {
+    fn total_power(&self) -> [f64; 3] {
         let mut s = [0.0f64; 3];
         for y in 0..self.height {
-            let sa = self.texel_solid_angle(y) as f64;
+            let sa = self.texel_solid_angle(y);
             for x in 0..self.width {
                 let c = self.rgb[y * self.width + x];
                 for k in 0..3 {
@@ -284,24 +253,28 @@ mod tests {
     use super::*;
 
     #[test]
-    fn uv_direction_round_trip() {
-        for &(u, v) in &[(0.1f32, 0.2f32), (0.5, 0.5), (0.9, 0.8), (0.3, 0.05)] {
-            let d = dir_of_uv(u, v);
-            let (u2, v2) = uv_of_dir(d);
-            assert!(
-                (u - u2).abs() < 1e-5 && (v - v2).abs() < 1e-5,
-                "{u},{v} -> {u2},{v2}"
-            );
-        }
+    fn the_preview_reads_the_convention_of_the_shader() {
         // u = ½ looks down −z (behind the sphere, away from the viewer), v = 0 is up.
-        let d = dir_of_uv(0.5, 0.5);
-        assert!((d[2] + 1.0).abs() < 1e-6);
-        assert!((dir_of_uv(0.3, 0.0)[1] - 1.0).abs() < 1e-6);
+        assert!((dir_f32(0.5, 0.5)[2] + 1.0).abs() < 1e-6);
+        assert!((dir_f32(0.3, 0.0)[1] - 1.0).abs() < 1e-6);
+        // The bilinear lookup at a texel centre reads that texel.
+        let env = procedural_sky(64);
+        for (x, y) in [(3usize, 2usize), (40, 20), (63, 31)] {
+            let d = dir_f32((x as f64 + 0.5) / 64.0, (y as f64 + 0.5) / 32.0);
+            let got = env.radiance_bilinear(d);
+            let want = env.rgb[y * 64 + x];
+            for k in 0..3 {
+                assert!(
+                    (got[k] - want[k]).abs() <= 1e-3 * want[k].max(1.0),
+                    "{x},{y}: {got:?} vs {want:?}"
+                );
+            }
+        }
     }
 
     #[test]
     fn median_cut_preserves_power_and_finds_the_sun() {
-        let env = EnvMap::procedural_sky(128);
+        let env = procedural_sky(128);
         let total = env.total_power();
         let lights = env.median_cut_lights(4, 1.0);
         assert_eq!(lights.len(), 16);
@@ -326,9 +299,9 @@ mod tests {
     fn exr_round_trip() {
         let dir = tempfile::tempdir().expect("tempdir");
         let p = dir.path().join("env.exr");
-        let env = EnvMap::procedural_sky(32);
+        let env = procedural_sky(32);
         env.save_exr(&p).expect("save");
-        let back = EnvMap::load_exr(&p).expect("load");
+        let back = load_exr(&p).expect("load");
         assert_eq!((back.width, back.height), (32, 16));
         for (a, b) in env.rgb.iter().zip(&back.rgb) {
             for k in 0..3 {
@@ -337,7 +310,7 @@ mod tests {
         }
         let bad = dir.path().join("bad.exr");
         std::fs::write(&bad, b"not an exr").expect("write");
-        let err = EnvMap::load_exr(&bad).expect_err("must fail");
+        let err = load_exr(&bad).expect_err("must fail");
         assert!(err.to_string().contains("bad.exr"), "{err}");
     }
 }

@@ -15,6 +15,7 @@
 //! bright lights), so the two previews can be compared: see the editor test
 //! `gpu_environment_lighting_matches_the_path_tracer`.
 
+use super::envmap::PreviewEnv;
 use brdf_core::envmap::{EnvMap, EnvSampler};
 use brdf_core::glam::DVec3;
 use brdf_core::pathtrace::{PathTraceOptions, Strategy, choose_brdf_fraction, pixel_radiance};
@@ -44,7 +45,7 @@ pub struct Scene {
     pub lights: Vec<([f32; 3], [f32; 3])>,
     /// What is drawn behind the sphere (the map the GPU preview shows there, radiance scaled
     /// by the strength), or `None` for the flat background.
-    pub backdrop: Option<Arc<super::envmap::EnvMap>>,
+    pub backdrop: Option<Arc<EnvMap>>,
     /// Image side in pixels.
     pub size: usize,
 }
@@ -183,8 +184,8 @@ pub fn refine(scene: &Scene, cancel: &AtomicBool, send: &mut dyn FnMut(Estimate)
     }
 }
 
-/// Put `map`'s backdrop ([`super::envmap::EnvMap::backdrop`]) in the pixels off the sphere.
-fn paint_backdrop(image: &mut LinearImage, map: &super::envmap::EnvMap) {
+/// Put `map`'s backdrop ([`PreviewEnv::backdrop`]) in the pixels off the sphere.
+fn paint_backdrop(image: &mut LinearImage, map: &EnvMap) {
     let n = image.width.max(1);
     for (i, (px, on)) in image.rgb.iter_mut().zip(&image.mask).enumerate() {
         if *on {

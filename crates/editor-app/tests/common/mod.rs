@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use egui_kittest::{Harness, wgpu::WgpuTestRenderer};
+use softpca_editor::preview::envmap::PreviewEnv;
 use softpca_editor::state::MaterialSource;
 use softpca_editor::{AppOptions, EditorApp};
 use std::sync::Arc;
@@ -41,11 +42,11 @@ pub fn sky_renderer(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
 ) -> (
-    softpca_editor::preview::envmap::EnvMap,
+    brdf_core::envmap::EnvMap,
     softpca_editor::preview::env_light::EnvLighting,
     softpca_editor::preview::sphere::SphereRenderer,
 ) {
-    let env = softpca_editor::preview::envmap::EnvMap::procedural_sky(256);
+    let env = softpca_editor::preview::envmap::procedural_sky(256);
     let split = softpca_editor::preview::env_light::split_environment(&env);
     let mut r = softpca_editor::preview::sphere::SphereRenderer::new(
         device,
