@@ -4,6 +4,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
 
+use brdf_core::bxdf::Bxdf;
 use brdf_core::glam::DVec3;
 use brdf_core::{merl::Grid, table::BrdfTable};
 use serde_json::Value;
@@ -531,7 +532,7 @@ fn lookup_matches_reference_reader_at_random_pairs() {
                 "{got:?} {want:?}"
             );
         }
-        let e = t.eval(DVec3::from_array(wi), DVec3::from_array(wo));
+        let e = t.eval(DVec3::from_array(wo), DVec3::from_array(wi));
         assert_eq!(e, got);
         checked += 1;
     }

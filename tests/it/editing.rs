@@ -12,6 +12,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use brdf_core::bxdf::Bxdf;
 use brdf_core::merl::Cell;
 use brdf_core::sources::SourceKind;
 use brdf_core::{merl::Grid, table::BrdfTable, table::TabulateOptions};
@@ -127,7 +128,7 @@ fn albedo_independent(t: &BrdfTable) -> Vec<[f64; 3]> {
                         * v
                         * (1.0 / NV as f64)
                         * (std::f64::consts::TAU / NPHI as f64);
-                    let f = t.eval(wi, wo);
+                    let f = t.eval(wo, wi);
                     for ch in 0..3 {
                         sum[ch] += f[ch] as f64 * w;
                     }

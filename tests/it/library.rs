@@ -4,6 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use crate::common::{edit_models, reference_table, test_cache_dir};
+use brdf_core::bxdf::Bxdf;
 use brdf_core::merl::Grid;
 use softpca::{Attribute, EditOptions, EditSession, setup::Models, setup::SetupError};
 use softpca::{models::ModelError, models::ModelSet};

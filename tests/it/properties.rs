@@ -9,6 +9,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
 
+use brdf_core::bxdf::Bxdf;
 use brdf_core::glam::DVec3;
 use brdf_core::io::{encode_merl, read_merl_from_bytes};
 use brdf_core::merl::INVALID_VALUE;
@@ -118,11 +119,11 @@ proptest! {
         // …so the same cell and the same value (a pair within 1e-9 rad of a cell border may
         // land on either side; that has probability ~1e-8 per case).
         if f.flat_index == r.flat_index {
-            prop_assert_eq!(t.eval(wi, wo), t.eval(wo, wi));
+            prop_assert_eq!(t.eval(wo, wi), t.eval(wi, wo));
         }
         let (x, y) = (
-            t.eval_with(wi, wo, Interpolation::Trilinear),
             t.eval_with(wo, wi, Interpolation::Trilinear),
+            t.eval_with(wi, wo, Interpolation::Trilinear),
         );
         for k in 0..3 {
             prop_assert!((x[k] - y[k]).abs() <= 1e-5 * x[k].abs().max(y[k].abs()).max(1e-30), "{x:?} {y:?}");

@@ -5,6 +5,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use brdf_core::bxdf::Bxdf;
 use brdf_core::glam::DVec3;
 use brdf_core::sampling::chi2::{Chi2Options, chi2_test, polar_quadrature};
 use brdf_core::sampling::rng::SplitMix64;
@@ -77,7 +78,7 @@ fn edited_table_sampler_passes_chi2_and_albedo() {
                 if wi.z <= 0.0 {
                     0.0
                 } else {
-                    lum(table.eval(wi, wo)) * wi.z
+                    lum(table.eval(wo, wi)) * wi.z
                 }
             },
             mirror,

@@ -1,6 +1,7 @@
 //! Criterion benchmarks of brdf-core: tabulating one NBRDF material on the full MERL grid,
 //! reading and writing a MERL file, and per-call lookup.
 
+use brdf_core::bxdf::Bxdf;
 use brdf_core::nbrdf::NbrdfSet;
 use brdf_core::{io, merl::Grid, table::TabulateOptions, table::tabulate};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -69,7 +70,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             k = (k + 1) & 1023;
             let (wi, wo) = pairs[k];
-            table.eval(black_box(wi), black_box(wo))
+            table.eval(black_box(wo), black_box(wi))
         })
     });
     g.finish();

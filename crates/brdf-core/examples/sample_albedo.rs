@@ -7,8 +7,10 @@
 //! cargo run --release -p brdf-core --example sample_albedo            # tabulates chrome (needs the data)
 //! ```
 
+use brdf_core::bxdf::Bxdf;
+use brdf_core::bxdf::sample_cosine;
 use brdf_core::glam::DVec3;
-use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64, sample_cosine};
+use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
 use brdf_core::{
     io::read_merl, merl::Grid, sources::ReferenceSources, sources::SourceKind, table::BrdfTable,
 };
@@ -46,7 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ours += w;
             ours2 += w * w;
             let (wi, pdf) = sample_cosine(rng.next_2d());
-            let w = sampler.eval(wi, wo)[1] as f64 * wi.z / pdf;
+            let w = sampler.eval(wo, wi)[1] as f64 * wi.z / pdf;
             cos += w;
             cos2 += w * w;
         }

@@ -12,6 +12,7 @@
 //!
 //! On a machine shared with other work, CPU time (`perf stat -e task-clock`, the difference
 //! between a mode and `none` over PASSES·20,000 calls) is steadier than wall time.
+use brdf_core::bxdf::Bxdf;
 use brdf_core::glam::DVec3;
 use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
 use brdf_core::{
@@ -91,8 +92,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         .sample_direction(wo, *u)
                         .map_or(0.0, |s| s.1),
                     "pdf" => sampler.pdf(wo, wis[k]),
-                    "eval" => shared.eval(wis[k], wo)[0] as f64,
-                    "fasteval" => sampler.eval(wis[k], wo)[0] as f64,
+                    "eval" => shared.eval(wo, wis[k])[0] as f64,
+                    "fasteval" => sampler.eval(wo, wis[k])[0] as f64,
                     "acos" => wo.z.acos(),
                     "atan2" => wo.y.atan2(wo.x),
                     "sqrt" => wo.z.sqrt(),
@@ -133,14 +134,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = Instant::now();
         let mut acc = 0.0f32;
         for (wo, wi) in wos.iter().zip(&wis) {
-            acc += shared.eval(*wi, std::hint::black_box(*wo))[0];
+            acc += shared.eval(std::hint::black_box(*wo), *wi)[0];
         }
         std::hint::black_box(acc);
         e_ns.push(t.elapsed().as_secs_f64() * 1e9 / CALLS as f64);
         let t = Instant::now();
         let mut acc = 0.0f32;
         for (wo, wi) in wos.iter().zip(&wis) {
-            acc += sampler.eval(*wi, std::hint::black_box(*wo))[0];
+            acc += sampler.eval(std::hint::black_box(*wo), *wi)[0];
         }
         std::hint::black_box(acc);
         f_ns.push(t.elapsed().as_secs_f64() * 1e9 / CALLS as f64);

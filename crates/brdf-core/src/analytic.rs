@@ -19,6 +19,7 @@
 //! Both are evaluated in f64 from the cell's canonical local-frame pair (φh = 0). The cosines in
 //! the `1/(wi.z·wo.z)` factor are clamped below at [`MIN_COS`] so that grazing cells stay finite.
 
+use crate::bxdf::Bxdf;
 use crate::coords::dirs_from_angles;
 use crate::grid_trig::grid_trig;
 use crate::merl::{CellAngles, Grid};
@@ -246,9 +247,9 @@ fn finite_or_zero(v: f64) -> f64 {
     if v.is_finite() { v.max(0.0) } else { 0.0 }
 }
 
-impl Sgd {
-    /// BRDF (1/sr) of a local-frame pair; 0 below the horizon.
-    pub fn eval_dirs(&self, wi: DVec3, wo: DVec3) -> [f32; 3] {
+impl Bxdf for Sgd {
+    /// `f(wo, wi)` (1/sr) of a local-frame pair; 0 below the horizon.
+    fn eval(&self, wo: DVec3, wi: DVec3) -> [f32; 3] {
         let Some(h) = (wi + wo).try_normalize() else {
             return [0.0; 3];
         };
@@ -281,9 +282,9 @@ impl Sgd {
     }
 }
 
-impl Abc {
-    /// BRDF (1/sr) of a local-frame pair; 0 below the horizon.
-    pub fn eval_dirs(&self, wi: DVec3, wo: DVec3) -> [f32; 3] {
+impl Bxdf for Abc {
+    /// `f(wo, wi)` (1/sr) of a local-frame pair; 0 below the horizon.
+    fn eval(&self, wo: DVec3, wi: DVec3) -> [f32; 3] {
         let Some(h) = (wi + wo).try_normalize() else {
             return [0.0; 3];
         };
@@ -316,14 +317,14 @@ macro_rules! impl_isotropic {
         impl IsotropicBrdf for $t {
             fn eval_angles(&self, angles: CellAngles) -> [f32; 3] {
                 let (wi, wo) = dirs_from_angles(angles);
-                self.eval_dirs(wi, wo)
+                self.eval(wo, wi)
             }
 
             fn eval_cells(&self, grid: Grid, cells: std::ops::Range<usize>, out: &mut [[f32; 3]]) {
                 let trig = grid_trig(grid);
                 for (o, flat) in out.iter_mut().zip(cells) {
                     let (wi, wo) = trig.canonical_dirs(grid.cell(flat));
-                    *o = self.eval_dirs(wi, wo);
+                    *o = self.eval(wo, wi);
                 }
             }
 
@@ -338,7 +339,7 @@ macro_rules! impl_isotropic {
                 for ((o, flat), v) in out.iter_mut().zip(cells).zip(valid) {
                     if *v {
                         let (wi, wo) = trig.canonical_dirs(grid.cell(flat));
-                        *o = self.eval_dirs(wi, wo);
+                        *o = self.eval(wo, wi);
                     }
                 }
             }
@@ -399,8 +400,8 @@ mod tests {
                 let wi = dir_from_spherical(rnd() * 1.5, rnd() * std::f64::consts::TAU);
                 let wo = dir_from_spherical(rnd() * 1.5, rnd() * std::f64::consts::TAU);
                 for (a, b) in [
-                    (sgd.eval_dirs(wi, wo), sgd.eval_dirs(wo, wi)),
-                    (abc.eval_dirs(wi, wo), abc.eval_dirs(wo, wi)),
+                    (sgd.eval(wo, wi), sgd.eval(wi, wo)),
+                    (abc.eval(wo, wi), abc.eval(wi, wo)),
                 ] {
                     for c in 0..3 {
                         assert!(a[c] >= 0.0 && a[c].is_finite());
@@ -410,7 +411,7 @@ mod tests {
                 // Isotropic: depends only on the half/difference angles.
                 let hd = half_diff_from_dirs(wi, wo).unwrap();
                 let v = sgd.eval_angles(hd.isotropic());
-                let d = sgd.eval_dirs(wi, wo);
+                let d = sgd.eval(wo, wi);
                 for c in 0..3 {
                     assert!((v[c] - d[c]).abs() <= 1e-4 * d[c].abs().max(1e-3), "{name}");
                 }
@@ -473,8 +474,8 @@ mod tests {
                 let cd = wi.dot(h);
                 let th = h.z.acos();
                 let (ti, to) = (wi.z.acos(), wo.z.acos());
-                let got_s = sgd.eval_dirs(wi, wo);
-                let got_a = abc.eval_dirs(wi, wo);
+                let got_s = sgd.eval(wo, wi);
+                let got_a = abc.eval(wo, wi);
                 for c in 0..3 {
                     // SGD, term by term from the header.
                     let fr = rgb(ms, "f0", c) - cd * rgb(ms, "f1", c)
@@ -515,8 +516,8 @@ mod tests {
         eprintln!("{checked} channel values of both models; worst relative error {worst:.2e}");
         // f ≥ ρD/π everywhere and → ρD/π far from the peak, for the diffuse-dominated fit.
         let w = f.sgd("white-fabric").unwrap();
-        let far = w.eval_dirs(dir_from_spherical(0.2, 0.0), dir_from_spherical(1.2, 0.3));
-        let near = w.eval_dirs(dir_from_spherical(0.3, 0.0), dir_from_spherical(0.3, PI));
+        let far = w.eval(dir_from_spherical(1.2, 0.3), dir_from_spherical(0.2, 0.0));
+        let near = w.eval(dir_from_spherical(0.3, PI), dir_from_spherical(0.3, 0.0));
         for c in 0..3 {
             let diffuse = w.params.rho_d[c] / PI;
             assert!(far[c] as f64 >= diffuse * (1.0 - 1e-6) && near[c] as f64 >= far[c] as f64);

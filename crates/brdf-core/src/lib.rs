@@ -3,6 +3,8 @@
 //! Everything about one tabulated isotropic BRDF, with no machine learning and no GUI:
 //!
 //! - [`merl`]: the MERL grid, colour scales and the cell ↔ angle mapping (the only place they live);
+//! - [`bxdf`]: [`bxdf::Bxdf`], what a renderer calls (`eval`, `sample`, `pdf`, outgoing direction
+//!   first, as pbrt-v4's `BxDF`), implemented by every BRDF here;
 //! - [`coords`]: Rusinkiewicz half/difference ↔ local-frame direction pairs;
 //! - [`table`]: [`table::BrdfTable`], a grid-generic 3-channel table with an invalid-cell mask, nearest and
 //!   trilinear lookup, and [`table::tabulate`] for any [`table::IsotropicBrdf`] source;
@@ -22,6 +24,7 @@
 //! - [`skip`]: visible test skips (missing data fails unless `SOFTPCA_ALLOW_SKIP=1`).
 //!
 //! ```
+//! use brdf_core::bxdf::Bxdf;
 //! use brdf_core::{table::BrdfTable, merl::Grid};
 //! use glam::DVec3;
 //! // A Lambertian table with albedo 0.5 on a coarse grid, horizon-masked.
@@ -39,6 +42,7 @@
 //! own quadrature:
 //!
 //! ```
+//! use brdf_core::bxdf::Bxdf;
 //! use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
 //! use brdf_core::{table::BrdfTable, merl::Grid, io::read_merl, io::write_merl};
 //! use glam::DVec3;
@@ -66,6 +70,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod analytic;
+pub mod bxdf;
 pub mod coords;
 pub mod data;
 pub mod envmap;

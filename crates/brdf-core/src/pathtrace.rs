@@ -29,6 +29,7 @@
 //! assert!((centre - 0.5).abs() < 0.02, "{centre}");
 //! ```
 
+use crate::bxdf::Bxdf;
 use crate::envmap::{EnvDensity, EnvMap, EnvSampler};
 use crate::render::{LinearImage, pixel_normal, shading_frame};
 use crate::sampling::TableSampler;
@@ -204,7 +205,7 @@ fn pilot_second_moments(
                     if let Some(l) = env_sampler.sample_from(MIXTURE_ENV, env, u) {
                         let wi = to_local(l.dir_world);
                         if wi.z > 0.0 {
-                            let f = sampler.eval(wi, wo);
+                            let f = sampler.eval(wo, wi);
                             let g = luminance3(std::array::from_fn(|c| {
                                 f[c] as f64 * l.radiance_rgb[c] as f64 * wi.z
                             }));
@@ -413,7 +414,7 @@ pub fn pixel_radiance(
                 if let Some(l) = env_sampler.sample_from(MIXTURE_ENV, env, u) {
                     let wi = to_local(l.dir_world);
                     if wi.z > 0.0 {
-                        let f = sampler.eval(wi, wo);
+                        let f = sampler.eval(wo, wi);
                         let p = c * sampler.pdf(wo, wi) + (1.0 - c) * l.pdf;
                         let k = wi.z / p;
                         for c in 0..3 {
@@ -452,7 +453,7 @@ pub fn pixel_radiance(
             if let Some(l) = env_sampler.sample(env, rng.next_2d()) {
                 let wi = to_local(l.dir_world);
                 if wi.z > 0.0 {
-                    let f = sampler.eval(wi, wo);
+                    let f = sampler.eval(wo, wi);
                     let w = if use_brdf {
                         mis_weight(strategy, l.pdf, sampler.pdf(wo, wi))
                     } else {

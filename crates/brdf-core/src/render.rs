@@ -220,7 +220,7 @@ pub fn render_table(
     interp: Interpolation,
     options: &RenderOptions,
 ) -> LinearImage {
-    render_with(&|wi, wo| table.eval_with(wi, wo, interp), options)
+    render_with(&|wi, wo| table.eval_with(wo, wi, interp), options)
 }
 
 /// The sRGB OETF of a linear value in [0, 1].

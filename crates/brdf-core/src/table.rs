@@ -5,6 +5,7 @@
 //! in MERL's flat cell order, so one channel of one material is one contiguous column — the layout
 //! the PCA pipeline works on.
 
+use crate::bxdf::Bxdf;
 use crate::coords::{half_diff_from_dirs, lookup_angles};
 use crate::grid_trig::grid_trig;
 use crate::merl::{Cell, CellAngles, Grid, INVALID_VALUE};
@@ -100,7 +101,7 @@ pub trait CellSource: Sync {
 
     /// Value of a local-frame direction pair with nearest-cell lookup; 0 below either horizon,
     /// for degenerate pairs and invalid cells (what [`BrdfTable::eval`] gives).
-    fn eval_nearest(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
+    fn eval_nearest(&self, wo_local: DVec3, wi_local: DVec3) -> [f32; 3] {
         match lookup_angles(wi_local, wo_local) {
             Some(a) => self.nearest_at(a),
             None => [0.0; 3],
@@ -314,6 +315,15 @@ pub fn tabulate(source: &dyn IsotropicBrdf, grid: Grid, options: TabulateOptions
     BrdfTable { grid, values }
 }
 
+/// The table as a renderer's BRDF: nearest-cell values (the reference reader's), sampled by the
+/// cosine-weighted hemisphere (a [`crate::sampling::TableSampler`] samples it by importance).
+impl Bxdf for BrdfTable {
+    #[inline]
+    fn eval(&self, wo_local: DVec3, wi_local: DVec3) -> [f32; 3] {
+        self.eval_with(wo_local, wi_local, Interpolation::Nearest)
+    }
+}
+
 impl BrdfTable {
     /// Build from channel-major values already normalised (finite; invalid cells −1 in all
     /// channels), without the validation pass of [`BrdfTable::from_channel_major`]. For producers
@@ -481,15 +491,9 @@ impl BrdfTable {
         })
     }
 
-    /// BRDF value (1/sr) of a local-frame direction pair with nearest-cell lookup. Directions below
-    /// the horizon, degenerate pairs and invalid cells give 0.
-    #[inline]
-    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        self.eval_with(wi_local, wo_local, Interpolation::Nearest)
-    }
-
-    /// BRDF value with the chosen interpolation (see [`BrdfTable::eval`]).
-    pub fn eval_with(&self, wi_local: DVec3, wo_local: DVec3, interp: Interpolation) -> [f32; 3] {
+    /// `f(wo, wi)` (1/sr) with the chosen interpolation; [`Bxdf::eval`] is the nearest cell.
+    /// Directions below the horizon, degenerate pairs and invalid cells give 0.
+    pub fn eval_with(&self, wo_local: DVec3, wi_local: DVec3, interp: Interpolation) -> [f32; 3] {
         match lookup_angles(wi_local, wo_local) {
             Some(angles) => self.eval_angles_with(angles, interp),
             None => [0.0; 3],
@@ -554,7 +558,7 @@ impl BrdfTable {
         Some(out)
     }
 
-    /// Directional albedo `∫ f(wi, wo) cos θi dωi` over the upper hemisphere for a fixed
+    /// Directional albedo `∫ f(wo, wi) cos θi dωi` over the upper hemisphere for a fixed
     /// `wo_local`, by stratified cosine-weighted quadrature with `strata × strata` cells
     /// (midpoints; `wi = (√u·cos 2πv, √u·sin 2πv, √(1−u))`, estimate `π·mean f`), nearest lookup.
     /// For a Lambertian table `ρ/π` this gives `ρ`.
@@ -570,7 +574,7 @@ impl BrdfTable {
                     let r = u.sqrt();
                     let (sp, cp) = (std::f64::consts::TAU * v).sin_cos();
                     let wi = DVec3::new(r * cp, r * sp, (1.0 - u).sqrt());
-                    let f = self.eval(wi, wo_local);
+                    let f = self.eval(wo_local, wi);
                     for c in 0..3 {
                         acc[c] += f[c] as f64;
                     }
@@ -603,12 +607,12 @@ mod tests {
         let t = BrdfTable::constant(Grid::COARSE, [0.1, 0.2, 0.3], Some(0.0));
         let wi = DVec3::new(0.3, 0.1, 0.9);
         let wo = DVec3::new(-0.2, 0.4, 0.8);
-        assert_eq!(t.eval(wi, wo), [0.1, 0.2, 0.3]);
-        let tri = t.eval_with(wi, wo, Interpolation::Trilinear);
+        assert_eq!(t.eval(wo, wi), [0.1, 0.2, 0.3]);
+        let tri = t.eval_with(wo, wi, Interpolation::Trilinear);
         for c in 0..3 {
             assert!((tri[c] - [0.1, 0.2, 0.3][c]).abs() < 1e-6);
         }
-        assert_eq!(t.eval(wi, DVec3::new(0.0, 0.0, -1.0)), [0.0; 3]);
+        assert_eq!(t.eval(DVec3::new(0.0, 0.0, -1.0), wi), [0.0; 3]);
     }
 
     #[test]

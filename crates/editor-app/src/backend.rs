@@ -8,6 +8,7 @@
 pub mod fake;
 pub mod real;
 
+use brdf_core::bxdf::Bxdf;
 use brdf_core::table::BrdfTable;
 pub use softpca::Attribute;
 /// The two PCA bases of the method and the dimension of both spaces (softpca's own).
@@ -202,8 +203,8 @@ pub trait EditBackend: Send {
     /// The current state's BRDF (1/sr, RGB) for a local-frame direction pair, as
     /// [`BrdfTable::eval`] of [`EditBackend::table`] gives it (nearest cell, 0 where invalid).
     /// Backends with [`EditBackend::evaluation`] answer without building the table.
-    fn eval(&self, wi_local: glam::DVec3, wo_local: glam::DVec3) -> [f32; 3] {
-        self.table().eval(wi_local, wo_local)
+    fn eval(&self, wo_local: glam::DVec3, wi_local: glam::DVec3) -> [f32; 3] {
+        self.table().eval(wo_local, wi_local)
     }
 }
 

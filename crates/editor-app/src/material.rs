@@ -197,6 +197,7 @@ mod reference {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use brdf_core::bxdf::Bxdf;
     use glam::DVec3;
 
     #[test]
@@ -205,8 +206,8 @@ mod tests {
         let t = tabulate_analytic(&m, Grid::COARSE);
         let wi = DVec3::new(0.3, 0.1, 0.95).normalize();
         let wo = DVec3::new(-0.2, -0.3, 0.9).normalize();
-        let a = t.eval(wi, wo);
-        let b = t.eval(wo, wi);
+        let a = t.eval(wo, wi);
+        let b = t.eval(wi, wo);
         for c in 0..3 {
             assert!((a[c] - b[c]).abs() <= 1e-6 * a[c].max(1.0), "{a:?} {b:?}");
         }

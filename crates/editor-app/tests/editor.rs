@@ -7,6 +7,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use brdf_core::bxdf::Bxdf;
 use brdf_core::{merl::Grid, table::BrdfTable};
 use softpca_editor::material::{AnalyticMaterial, analytic_materials, tabulate_analytic};
 use softpca_editor::preview::sphere::{
@@ -207,7 +208,7 @@ mod gpu_vs_cpu {
     }
 
     /// Environment lighting (all batches accumulated, as an idle preview converges) against a
-    /// brute-force sum over every texel of the same map, `Σ f(wi, wo) cos θi L dω`, at pixels
+    /// brute-force sum over every texel of the same map, `Σ f(wo, wi) cos θi L dω`, at pixels
     /// across the sphere, for a diffuse and a glossy material. The old reduction to 16
     /// median-cut lights is measured the same way for comparison.
     #[test]
@@ -296,7 +297,7 @@ mod gpu_vs_cpu {
                                 continue;
                             }
                             let wi = glam::DVec3::new(d.dot(tg), d.dot(bt), c);
-                            let f = t.eval(wi, wo);
+                            let f = t.eval(wo, wi);
                             let l = env.rgb[ty * env.width + tx];
                             for k in 0..3 {
                                 acc[k] += f[k] as f64 * c * l[k] as f64 * dw;

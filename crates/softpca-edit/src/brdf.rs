@@ -4,6 +4,7 @@
 
 use crate::outcome::{EditState, StateEvaluation};
 use crate::session::EditSession;
+use brdf_core::bxdf::Bxdf;
 use brdf_core::glam::DVec3;
 use brdf_core::merl::CellAngles;
 use brdf_core::sampling::{SamplerOptions, SourceSampler};
@@ -30,6 +31,19 @@ impl std::fmt::Debug for EditedBrdf<'_> {
     }
 }
 
+/// The edited material as a renderer's BRDF (sampled by the cosine-weighted hemisphere; its
+/// [`EditedBrdf::sampler`] samples it by importance).
+impl Bxdf for EditedBrdf<'_> {
+    /// `f(wo, wi)` (RGB, 1/sr) of a local-frame direction pair with this BRDF's interpolation;
+    /// 0 below either horizon, for degenerate pairs and where the material is invalid.
+    fn eval(&self, wo_local: DVec3, wi_local: DVec3) -> [f32; 3] {
+        match brdf_core::coords::lookup_angles(wi_local, wo_local) {
+            Some(angles) => self.eval_angles(angles),
+            None => [0.0; 3],
+        }
+    }
+}
+
 impl<'a> EditedBrdf<'a> {
     /// The same material read with `interpolation`.
     pub fn with_interpolation(mut self, interpolation: Interpolation) -> Self {
@@ -40,15 +54,6 @@ impl<'a> EditedBrdf<'a> {
     /// How the values are computed (basis, coefficients, residual weight, energy scale).
     pub fn evaluation(&self) -> &StateEvaluation {
         &self.evaluation
-    }
-
-    /// `f(wi, wo)` (RGB, 1/sr) of a local-frame direction pair with this BRDF's interpolation;
-    /// 0 below either horizon, for degenerate pairs and where the material is invalid.
-    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        match brdf_core::coords::lookup_angles(wi_local, wo_local) {
-            Some(angles) => self.eval_angles(angles),
-            None => [0.0; 3],
-        }
     }
 
     /// An importance sampler of this material (the distribution a table of its values would get;

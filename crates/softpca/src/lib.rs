@@ -8,6 +8,7 @@
 //! write it.
 //!
 //! ```no_run
+//! use brdf_core::bxdf::Bxdf;
 //! use brdf_core::{merl::Grid, glam::DVec3, io::read_merl, io::write_merl};
 //! use softpca::setup::Models;
 //! use softpca::{Attribute, EditOptions, EditSession};

@@ -2,9 +2,10 @@
 //! `renderer-consumer IN.binary OUT.binary [ATTRIBUTE=VALUE]`, with the models trained once by
 //! `softpca demo` (found in the cache; the reference data folder is not needed).
 
-use brdf_core::glam::DVec3;
-use brdf_core::sampling::SamplerOptions;
-use brdf_core::{io::read_merl, io::write_merl, merl::Grid};
+use softpca::brdf_core::bxdf::Bxdf;
+use softpca::brdf_core::glam::DVec3;
+use softpca::brdf_core::sampling::SamplerOptions;
+use softpca::brdf_core::{io::read_merl, io::write_merl, merl::Grid};
 use softpca::{Attribute, EditOptions, EditSession, setup::Models};
 use std::sync::Arc;
 
@@ -46,7 +47,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let brdf = session.brdf();
     let wo = DVec3::new(0.3, 0.0, 0.954).normalize();
     let wi = DVec3::new(-0.3, 0.05, 0.952).normalize();
-    println!("f(wi, wo) = {:?}", brdf.eval(wi, wo));
+    println!("f(wo, wi) = {:?}", brdf.eval(wo, wi));
     let sampler = brdf.sampler(&SamplerOptions::default());
     if let Some(s) = sampler.sample(wo, [0.25, 0.75]) {
         println!(

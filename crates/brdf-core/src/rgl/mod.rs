@@ -35,6 +35,7 @@
 //! smooths it between them (most visibly at grazing angles and in the tails of sharp highlights).
 //!
 //! ```
+//! use brdf_core::bxdf::Bxdf;
 //! use brdf_core::rgl::{RglColour, RglOptions, export_rgl, read_rgl, write_rgl};
 //! use brdf_core::{table::BrdfTable, merl::Grid, glam::DVec3};
 //! // A grey Lambertian table (albedo 0.5) exported for Mitsuba's RGB variants and read back.

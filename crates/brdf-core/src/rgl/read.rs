@@ -5,6 +5,7 @@ use super::spectrum::spectrum_to_rgb_weights;
 use super::tensor::{self, DTYPE_F32, DTYPE_U8, FieldOut, FieldRef};
 use super::warp::Warp2D;
 use super::{ColourTable, Grid2, RglBrdf, RglFormatError};
+use crate::bxdf::Bxdf;
 use crate::coords::dirs_from_angles;
 use crate::merl::Grid;
 use crate::table::{BrdfTable, cell_above_horizon};
@@ -281,10 +282,13 @@ pub(crate) fn elevation(d: [f32; 3]) -> f32 {
 }
 
 impl RglEvaluator {
-    /// `f(ωi, ωo)·cos θo` in linear sRGB, as Mitsuba 3's `measured` BSDF `eval` (0 below either
-    /// horizon). `wi_local` is the direction the tables are parameterised by.
-    pub fn eval_cos(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        let (Some(wi), Some(wo)) = (wi_local.try_normalize(), wo_local.try_normalize()) else {
+    /// `f(wo, wi)·cos θi` in linear sRGB, as Mitsuba 3's `measured` BSDF `eval` (0 below either
+    /// horizon). `wo_local` (towards the viewer) is the direction the tables are parameterised
+    /// by: Mitsuba's `si.wi`; `wi_local` (towards the light) is Mitsuba's `wo`. The body keeps
+    /// Mitsuba's names.
+    pub fn eval_cos(&self, wo_local: DVec3, wi_local: DVec3) -> [f32; 3] {
+        let (mitsuba_wi, mitsuba_wo) = (wo_local, wi_local);
+        let (Some(wi), Some(wo)) = (mitsuba_wi.try_normalize(), mitsuba_wo.try_normalize()) else {
             return [0.0; 3];
         };
         if wi.z <= 0.0 || wo.z <= 0.0 {
@@ -315,14 +319,17 @@ impl RglEvaluator {
         }
         rgb.map(|v| if v.is_finite() { v.max(0.0) } else { 0.0 })
     }
+}
 
-    /// The BRDF `f(ωi, ωo)` (1/sr): [`RglEvaluator::eval_cos`] divided by `cos θo`.
-    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        let cos_o = wo_local.normalize_or_zero().z as f32;
-        if cos_o <= 0.0 {
+/// The RGL material as a renderer's BRDF (sampled by the cosine-weighted hemisphere).
+impl Bxdf for RglEvaluator {
+    /// `f(wo, wi)` (1/sr): [`RglEvaluator::eval_cos`] divided by `cos θi`.
+    fn eval(&self, wo_local: DVec3, wi_local: DVec3) -> [f32; 3] {
+        let cos_i = wi_local.normalize_or_zero().z as f32;
+        if cos_i <= 0.0 {
             return [0.0; 3];
         }
-        self.eval_cos(wi_local, wo_local).map(|v| v / cos_o)
+        self.eval_cos(wo_local, wi_local).map(|v| v / cos_i)
     }
 }
 

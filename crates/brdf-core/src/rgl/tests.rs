@@ -2,6 +2,7 @@
 
 use super::tensor::{self, FieldOut};
 use super::*;
+use crate::bxdf::Bxdf;
 use crate::merl::{CellAngles, Grid};
 use crate::table::{BrdfTable, IsotropicBrdf, TabulateOptions, tabulate};
 use glam::DVec3;
@@ -99,7 +100,7 @@ fn evaluator_reproduces_the_source_and_keeps_reciprocity() {
     let mut rel = Vec::new();
     let mut recip = Vec::new();
     for (&wi, &wo) in wis.iter().zip(&wos) {
-        let want = lum(t.eval_with(wi, wo, crate::table::Interpolation::Trilinear));
+        let want = lum(t.eval_with(wo, wi, crate::table::Interpolation::Trilinear));
         let got = lum(eval.eval(wi, wo));
         rel.push((got - want).abs() / want);
         let swapped = lum(eval.eval(wo, wi));

@@ -9,7 +9,7 @@
 //!
 //! ```
 //! use brdf_core::sampling::chi2::{Chi2Options, chi2_test};
-//! use brdf_core::sampling::sample_cosine;
+//! use brdf_core::bxdf::sample_cosine;
 //! let r = chi2_test(
 //!     &|u| Some(sample_cosine(u).0),
 //!     &|wi| wi.z.max(0.0) / std::f64::consts::PI,

@@ -181,7 +181,7 @@ pub(crate) fn eval_nearest_in<S: CellSource + ?Sized>(
     match fast_cell(table.grid(), wi_local, wo_local) {
         FastCell::Cell(flat) => read_cell(table, rgb, flat),
         FastCell::Zero => [0.0; 3],
-        FastCell::Ambiguous => table.eval_nearest(wi_local, wo_local),
+        FastCell::Ambiguous => table.eval_nearest(wo_local, wi_local),
     }
 }
 

@@ -1,5 +1,5 @@
 //! Importance sampling of a tabulated isotropic BRDF, for renderers: draw an incident direction
-//! `wi` for a given outgoing `wo` with a density close to `luminance(f(wi, wo))·cos θi`, and
+//! `wi` for a given outgoing `wo` with a density close to `luminance(f(wo, wi))·cos θi`, and
 //! evaluate that density exactly.
 //!
 //! # The scheme, and why
@@ -31,8 +31,8 @@
 //!   direction and still could not follow a lobe much narrower than its cells.
 //! - **Why per-θo bins are enough**: in half-vector space the specular peak sits at θh = 0 for
 //!   every `wo`, so the shape of the distribution changes slowly with θo (Fresnel, shadowing,
-//!   the horizon); the bin of `wo` is used as is, never interpolated, so [`TableSampler::pdf`] is
-//!   the exact density [`TableSampler::sample`] draws from.
+//!   the horizon); the bin of `wo` is used as is, never interpolated, so [`TableSampler::pdf`](crate::bxdf::Bxdf::pdf) is
+//!   the exact density [`TableSampler::sample`](crate::bxdf::Bxdf::sample) draws from.
 //! - **Isotropy**: φh is measured from `wo`'s azimuth, and the distribution is symmetric under
 //!   φh → −φh, so only φh ∈ [0, π] is stored and the sign is drawn from the remapped sample.
 //! - **Inside a cell** h is uniform in solid angle (uniform in cos θh and φh), so the density of
@@ -52,7 +52,7 @@
 //! is rejected (`None`): only cells next to the horizon, whose weight goes to 0 with cos θi, can
 //! do that, so the lost mass is tiny; `pdf` integrates to 1 minus that mass over the hemisphere.
 //!
-//! Building reads the table only through [`BrdfTable::eval`]; the distribution
+//! Building reads the table only through [`BrdfTable::eval`](crate::bxdf::Bxdf::eval); the distribution
 //! ([`SamplingDistribution`], serde-serializable) holds no table values, only the table's
 //! digest, so a renderer can cache it beside the table and re-attach it with
 //! [`TableSampler::with_distribution`]. [`TableSampler`] keeps a copy of the table's values
@@ -61,6 +61,7 @@
 //! cost of a sample when the table does not fit the caches.
 //!
 //! ```
+//! use brdf_core::bxdf::Bxdf;
 //! use brdf_core::sampling::{SamplerOptions, TableSampler, rng::SplitMix64};
 //! use brdf_core::{table::BrdfTable, merl::Grid};
 //! use glam::DVec3;
@@ -91,6 +92,7 @@ pub use source::SourceSampler;
 pub use table_sampler::TableSampler;
 pub mod rng;
 
+use crate::bxdf::{BrdfSample, sample_cosine};
 use crate::merl::Grid;
 use crate::table::{BrdfTable, CellSource};
 use glam::DVec3;
@@ -162,27 +164,6 @@ pub enum SamplingError {
     /// The serialized layout is from another version or its arrays are inconsistent.
     #[error("invalid sampling distribution: {0}")]
     Invalid(String),
-}
-
-/// One sampled incident direction.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BrdfSample {
-    /// Unit incident direction in the local frame (z = normal), above the horizon.
-    pub wi_local: DVec3,
-    /// `f(wi, wo)` (RGB, 1/sr) by [`BrdfTable::eval`].
-    pub value_rgb: [f32; 3],
-    /// Density of `wi_local` in solid angle (1/sr), equal to [`TableSampler::pdf`].
-    pub pdf: f64,
-}
-
-impl BrdfSample {
-    /// The estimator weight `f·cos θi / pdf` per channel (the sample's contribution to the
-    /// directional albedo, or the factor on incident radiance in a path tracer).
-    #[inline]
-    pub fn weight(&self) -> [f64; 3] {
-        let k = self.wi_local.z / self.pdf;
-        self.value_rgb.map(|v| v as f64 * k)
-    }
 }
 
 /// Where a tabulated sample's half vector lies, in `wo`'s azimuthal frame (`wo = (so, 0, co)`,
@@ -861,17 +842,6 @@ impl SamplingDistribution {
         // 1/(4 wo·h) = |s|/(4 wo·s).
         mp * cp * self.accel.inv_4omega[i] * r / ws
     }
-}
-
-/// Cosine-weighted hemisphere sampling (the baseline a sampler is compared with): `wi` and its
-/// density `cos θi/π`.
-#[inline]
-pub fn sample_cosine(u: [f64; 2]) -> (DVec3, f64) {
-    let r2 = u[0].clamp(0.0, 1.0 - f64::EPSILON);
-    let r = r2.sqrt();
-    let (sp, cp) = (std::f64::consts::TAU * u[1]).sin_cos();
-    let z = (1.0 - r2).sqrt();
-    (DVec3::new(r * cp, r * sp, z), z / PI)
 }
 
 #[cfg(test)]

@@ -2,7 +2,8 @@
 //! from its basis, say) with the same distribution a table of its values would get, reading the
 //! source's cells only where samples land: no table and no interleaved copy are held.
 
-use super::{BrdfSample, SamplerOptions, SamplingDistribution, lookup};
+use super::{SamplerOptions, SamplingDistribution, lookup};
+use crate::bxdf::{BrdfSample, Bxdf};
 use crate::table::CellSource;
 use glam::DVec3;
 
@@ -14,6 +15,27 @@ use glam::DVec3;
 pub struct SourceSampler<S> {
     source: S,
     dist: SamplingDistribution,
+}
+
+impl<S: CellSource> Bxdf for SourceSampler<S> {
+    /// Sample an incident direction for `wo_local` from `u ∈ [0,1)²`, with the source's value
+    /// there (see [`super::TableSampler::sample`]).
+    #[inline]
+    fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
+        self.dist.sample_cells(&self.source, None, wo_local, u)
+    }
+
+    /// The density (1/sr) [`Bxdf::sample`] draws `wi_local` with.
+    #[inline]
+    fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
+        self.dist.pdf(wo_local, wi_local)
+    }
+
+    /// `f(wo, wi)` (RGB, 1/sr) with nearest-cell lookup ([`CellSource::eval_nearest`]).
+    #[inline]
+    fn eval(&self, wo_local: DVec3, wi_local: DVec3) -> [f32; 3] {
+        lookup::eval_nearest_in(&self.source, None, wi_local, wo_local)
+    }
 }
 
 impl<S: CellSource> SourceSampler<S> {
@@ -32,24 +54,5 @@ impl<S: CellSource> SourceSampler<S> {
     /// [`CellSource::digest`](crate::table::CellSource::digest)).
     pub fn distribution(&self) -> &SamplingDistribution {
         &self.dist
-    }
-
-    /// Sample an incident direction for `wo_local` from `u ∈ [0,1)²`, with the source's value
-    /// there (see [`super::TableSampler::sample`]).
-    #[inline]
-    pub fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
-        self.dist.sample_cells(&self.source, None, wo_local, u)
-    }
-
-    /// The density (1/sr) [`SourceSampler::sample`] draws `wi_local` with.
-    #[inline]
-    pub fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
-        self.dist.pdf(wo_local, wi_local)
-    }
-
-    /// `f(wi, wo)` (RGB, 1/sr) with nearest-cell lookup ([`CellSource::eval_nearest`]).
-    #[inline]
-    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        lookup::eval_nearest_in(&self.source, None, wi_local, wo_local)
     }
 }

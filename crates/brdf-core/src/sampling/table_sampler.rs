@@ -1,6 +1,7 @@
 //! [`TableSampler`]: a table with its sampling distribution and its values interleaved per cell.
 
 use super::*;
+use crate::bxdf::{BrdfSample, Bxdf};
 
 /// A table with its sampling distribution: what a renderer holds per material.
 #[derive(Clone, Debug)]
@@ -19,6 +20,28 @@ struct Interleaved(Arc<[[f32; 3]]>);
 impl std::fmt::Debug for Interleaved {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "Interleaved({} cells)", self.0.len())
+    }
+}
+
+impl Bxdf for TableSampler {
+    /// Sample an incident direction for `wo_local` from `u ∈ [0,1)²` (see
+    /// [`SamplingDistribution::sample_direction`]), with the table's value there.
+    #[inline]
+    fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
+        self.dist
+            .sample_cells(self.table.as_ref(), Some(&self.rgb.0), wo_local, u)
+    }
+
+    /// The density (1/sr) [`Bxdf::sample`] draws `wi_local` with.
+    #[inline]
+    fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
+        self.dist.pdf(wo_local, wi_local)
+    }
+
+    /// `f(wo, wi)` (RGB, 1/sr), exactly the table's [`Bxdf::eval`].
+    #[inline]
+    fn eval(&self, wo_local: DVec3, wi_local: DVec3) -> [f32; 3] {
+        lookup::eval_nearest_in(self.table.as_ref(), Some(&self.rgb.0), wi_local, wo_local)
     }
 }
 
@@ -55,26 +78,6 @@ impl TableSampler {
     /// The distribution (serialize it to cache it).
     pub fn distribution(&self) -> &SamplingDistribution {
         &self.dist
-    }
-
-    /// Sample an incident direction for `wo_local` from `u ∈ [0,1)²` (see
-    /// [`SamplingDistribution::sample_direction`]), with the table's value there.
-    #[inline]
-    pub fn sample(&self, wo_local: DVec3, u: [f64; 2]) -> Option<BrdfSample> {
-        self.dist
-            .sample_cells(self.table.as_ref(), Some(&self.rgb.0), wo_local, u)
-    }
-
-    /// The density (1/sr) [`TableSampler::sample`] draws `wi_local` with.
-    #[inline]
-    pub fn pdf(&self, wo_local: DVec3, wi_local: DVec3) -> f64 {
-        self.dist.pdf(wo_local, wi_local)
-    }
-
-    /// `f(wi, wo)` (RGB, 1/sr), exactly [`BrdfTable::eval`].
-    #[inline]
-    pub fn eval(&self, wi_local: DVec3, wo_local: DVec3) -> [f32; 3] {
-        lookup::eval_nearest_in(self.table.as_ref(), Some(&self.rgb.0), wi_local, wo_local)
     }
 
     /// Bytes held by the sampler: the distribution and the interleaved copy of the table's values

@@ -3,6 +3,7 @@
 use super::chi2::{Chi2Options, chi2_test, polar_quadrature};
 use super::rng::SplitMix64;
 use super::*;
+use crate::bxdf::Bxdf;
 use crate::coords::dir_from_spherical;
 use crate::nbrdf::NbrdfSet;
 use crate::{table::TabulateOptions, table::tabulate};
@@ -148,14 +149,14 @@ fn eval_is_the_tables_and_reciprocal() {
     for _ in 0..2000 {
         let wi = dir_from_spherical(rng.next_f64() * 1.5, rng.next_f64() * std::f64::consts::TAU);
         let wo = dir_from_spherical(rng.next_f64() * 1.5, rng.next_f64() * std::f64::consts::TAU);
-        assert_eq!(s.eval(wi, wo), t.eval(wi, wo));
+        assert_eq!(s.eval(wo, wi), t.eval(wo, wi));
         // Reciprocity up to the nearest-cell boundary (φd ↔ φd ± π folds into the same bin
         // except within rounding of a bin edge).
         let look = t.lookup(wi, wo).unwrap();
         let x = t.grid().continuous_coords(look.angles);
         let near_edge = x.iter().any(|v| (v - v.round()).abs() < 1e-6);
         if !near_edge {
-            assert_eq!(s.eval(wi, wo), s.eval(wo, wi));
+            assert_eq!(s.eval(wo, wi), s.eval(wi, wo));
             checked += 1;
         }
     }
@@ -227,7 +228,7 @@ fn reference_materials_chi2_albedo_and_variance() {
             let (ours, var_ours) = albedo_stats(n, 11, &|u| s.sample(wo, u).map(|x| x.weight()));
             let (_, var_cos) = albedo_stats(n, 11, &|u| {
                 let (wi, p) = sample_cosine(u);
-                let f = t.eval(wi, wo);
+                let f = t.eval(wo, wi);
                 Some(f.map(|v| v as f64 * wi.z / p))
             });
             // Independent reference: the table's f·cos θi integrated on a polar grid about the
@@ -240,7 +241,7 @@ fn reference_materials_chi2_albedo_and_variance() {
                         if wi.z <= 0.0 {
                             0.0
                         } else {
-                            t.eval(wi, wo)[c] as f64 * wi.z
+                            t.eval(wo, wi)[c] as f64 * wi.z
                         }
                     },
                     mirror,
@@ -288,11 +289,11 @@ fn sampled_value_is_the_tables_eval_bit_for_bit() {
         for _ in 0..400_000 {
             let wo = dir_from_spherical(rng.next_f64() * 1.55, rng.next_f64() * 6.3);
             if let Some(x) = s.sample(wo, rng.next_2d()) {
-                assert_eq!(x.value_rgb, t.eval(x.wi_local, wo), "{wo} {:?}", x.wi_local);
+                assert_eq!(x.value_rgb, t.eval(wo, x.wi_local), "{wo} {:?}", x.wi_local);
                 n += 1;
             }
             let wi = dir_from_spherical(rng.next_f64() * 1.55, rng.next_f64() * 6.3);
-            assert_eq!(s.eval(wi, wo), t.eval(wi, wo), "{wi} {wo}");
+            assert_eq!(s.eval(wo, wi), t.eval(wo, wi), "{wi} {wo}");
         }
         assert!(n > 390_000, "{n}");
     }
@@ -337,7 +338,7 @@ fn a_cell_source_samples_exactly_like_the_table_of_its_values() {
         if let Some(s) = a {
             drawn += 1;
             assert_eq!(ts.pdf(wo, s.wi_local), ss.pdf(wo, s.wi_local));
-            assert_eq!(ts.eval(s.wi_local, wo), ss.eval(s.wi_local, wo));
+            assert_eq!(ts.eval(wo, s.wi_local), ss.eval(wo, s.wi_local));
         }
     }
     assert!(drawn > 15_000, "{drawn}");

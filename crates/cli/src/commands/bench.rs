@@ -3,6 +3,7 @@
 
 use super::common::GridArg;
 use anyhow::{Context, Result};
+use brdf_core::bxdf::Bxdf;
 use brdf_core::sources::SourceKind;
 use brdf_core::{table::BrdfTable, table::TabulateOptions};
 use softpca::Attribute;

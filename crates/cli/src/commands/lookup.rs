@@ -2,6 +2,7 @@
 
 use super::common::{parse_vec3, print_json, read_table};
 use anyhow::{Context, Result, bail};
+use brdf_core::bxdf::Bxdf;
 use brdf_core::merl::CHANNEL_SCALE;
 use glam::DVec3;
 use std::io::Write;
@@ -74,7 +75,7 @@ fn run_pairs(args: &Args, pairs_path: &std::path::Path) -> Result<()> {
         };
         pairs
             .iter()
-            .map(|&(wi, wo)| t.eval_with(wi, wo, interp))
+            .map(|&(wi, wo)| t.eval_with(wo, wi, interp))
             .collect()
     };
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());

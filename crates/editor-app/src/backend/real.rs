@@ -7,6 +7,7 @@ use super::{
     EditOutcome, GpuBasis, HalfSpaces, Holds, Point, SwitchEvent,
 };
 use crate::jobs::Progress;
+use brdf_core::bxdf::Bxdf;
 use brdf_core::{merl::Grid, table::BrdfTable};
 use softpca::{EditOptions, EditSession};
 use softpca_basis::basis::PerBasis;
@@ -514,9 +515,9 @@ impl EditBackend for SoftpcaBackend {
         Some(&self.session.residual(basis).values)
     }
 
-    fn eval(&self, wi_local: glam::DVec3, wo_local: glam::DVec3) -> [f32; 3] {
+    fn eval(&self, wo_local: glam::DVec3, wi_local: glam::DVec3) -> [f32; 3] {
         if let Some(t) = &*self.table.borrow() {
-            return t.eval(wi_local, wo_local);
+            return t.eval(wo_local, wi_local);
         }
         // The cell `BrdfTable::eval` reads, without building the table.
         let Some(angles) = brdf_core::coords::lookup_angles(wi_local, wo_local) else {

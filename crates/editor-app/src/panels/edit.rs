@@ -5,6 +5,7 @@ use super::Action;
 use super::sliders::Shortfall;
 use crate::backend::{ATTRIBUTE_COUNT, EditBackend};
 use crate::state::UiState;
+use brdf_core::bxdf::Bxdf;
 use brdf_core::table::BrdfTable;
 
 /// What the edit panel draws with.
@@ -100,9 +101,9 @@ pub fn edit_panel(ui: &mut egui::Ui, inputs: &EditInputs<'_>, s: &mut UiState) -
     ui.separator();
     let orig_eval = inputs
         .original
-        .map(|t| move |wi, wo| BrdfTable::eval(t, wi, wo));
+        .map(|t| move |wi, wo| <BrdfTable as Bxdf>::eval(t, wo, wi));
     // The edit through the backend: no table is built for the plot.
-    let edit_eval = inputs.backend.map(|b| move |wi, wo| b.eval(wi, wo));
+    let edit_eval = inputs.backend.map(|b| move |wi, wo| b.eval(wo, wi));
     // The plot takes the panel's remaining height (no taller than it is wide).
     let height = (ui.available_height() - 70.0).clamp(140.0, ui.available_width().max(140.0));
     super::polar::polar_plot(

@@ -3,6 +3,7 @@
 //! edited overlaid, with a title, axis labels in units, and a log scale chosen automatically when
 //! a linear one would flatten a curve.
 
+use brdf_core::bxdf::Bxdf;
 use brdf_core::table::BrdfTable;
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints};
 use glam::DVec3;
@@ -16,7 +17,7 @@ pub const SAMPLES: usize = 181;
 /// `(θo in degrees, luminance of f)` for θo from −90° to 90°. Positive θo is on the side of the
 /// incident direction's mirror (the specular peak sits at θo = +θi).
 pub fn incidence_plane_curve(table: &BrdfTable, theta_in_deg: f64) -> Vec<(f64, f64)> {
-    incidence_plane_curve_with(&|wi, wo| table.eval(wi, wo), theta_in_deg)
+    incidence_plane_curve_with(&|wi, wo| table.eval(wo, wi), theta_in_deg)
 }
 
 /// A local-frame BRDF evaluator `f(wi_local, wo_local)` → RGB (1/sr).
