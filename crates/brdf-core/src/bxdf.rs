@@ -90,3 +90,46 @@ pub fn sample_cosine(u: [f64; 2]) -> (DVec3, f64) {
     let z = (1.0 - r2).sqrt();
     (DVec3::new(r * cp, r * sp, z), z / PI)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Lambertian BRDF that gives only `eval`: the defaults sample and weigh it.
+    struct Lambert(f32);
+
+    impl Bxdf for Lambert {
+        fn eval(&self, wo_local: DVec3, wi_local: DVec3) -> [f32; 3] {
+            if wo_local.z <= 0.0 || wi_local.z <= 0.0 {
+                [0.0; 3]
+            } else {
+                [self.0 / std::f32::consts::PI; 3]
+            }
+        }
+    }
+
+    #[test]
+    fn the_default_sampler_is_the_cosine_hemisphere_and_its_pdf_matches() {
+        let b = Lambert(0.6);
+        let wo = DVec3::new(0.4, -0.2, 0.89).normalize();
+        let n = 4096;
+        let mut albedo = 0.0;
+        for i in 0..n {
+            let u = [
+                (i as f64 + 0.5) / n as f64,
+                ((i * 2654435761usize) % n) as f64 / n as f64,
+            ];
+            let s = b.sample(wo, u).expect("a sample above the horizon");
+            assert!(s.wi_local.z > 0.0 && (s.wi_local.length() - 1.0).abs() < 1e-12);
+            assert!((s.pdf - b.pdf(wo, s.wi_local)).abs() < 1e-12 * s.pdf.max(1.0));
+            assert_eq!(s.value_rgb, b.eval(wo, s.wi_local));
+            albedo += s.weight()[0] / n as f64;
+        }
+        // f·cos θi / pdf = ρ exactly for every cosine sample of a Lambertian.
+        assert!((albedo - 0.6).abs() < 1e-6, "{albedo}");
+        let below = DVec3::new(0.3, 0.0, -0.95);
+        assert!(b.sample(below, [0.5, 0.5]).is_none());
+        assert_eq!(b.pdf(below, DVec3::Z), 0.0);
+        assert_eq!(b.pdf(wo, below), 0.0);
+    }
+}
