@@ -1,8 +1,8 @@
-//! The perceptual stage on the real data (issue 4): Serrano's networks and reference values, our
+//! The perceptual stage on the real data: Serrano's networks and reference values, our
 //! attribute networks in both bases, the SVM frontiers, the convex hulls, navigation between the
 //! bases, the model-file round trip and `softpca attributes`.
 //!
-//! Uses the full-grid model set of `pca.rs` (trained once by `train_cached`, which now also trains
+//! Uses the full-grid model set of `pca.rs` (trained once by `train_cached`, which also trains
 //! the perceptual models, and kept under `target/softpca-test-cache`).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]

@@ -1,4 +1,4 @@
-//! Same input, same output (issue 17): an edit — its outcome and every byte of its table — is a
+//! Same input, same output: an edit — its outcome and every byte of its table — is a
 //! deterministic function of the table, the models and the options, whatever the number of
 //! threads and however rayon schedules the work; so is training.
 //!

@@ -1,4 +1,4 @@
-//! The pure-Rust convex hulls on the real training sets (issue 11): the hulls of the 346
+//! The pure-Rust convex hulls on the real training sets: the hulls of the 346
 //! attribute-training rows in both bases, as the trained model set stores them. Every point
 //! satisfies every facet, every facet is a genuine facet (d affinely independent points on it),
 //! normals are unit, and membership agrees with a linear program on 10^5 random points. With the

@@ -318,7 +318,7 @@ fn a_drag_moves_the_material_smoothly() {
 
 /// A run changes basis at most once, so a monotone drag does too, frames between grid levels
 /// included: drags whose path sits on the frontier (the specularity wanders about 0.35–0.4 as
-/// they go), where the end's basis used to flip back and forth. And a frame that says it stopped
+/// they go), where the end's basis could flip back and forth. And a frame that says it stopped
 /// is where the drag stops: no later frame goes on past it (a value between grid levels whose
 /// step stops where the next level's step goes on is taken back from that level).
 #[test]

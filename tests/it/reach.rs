@@ -1,4 +1,4 @@
-//! Does a slider land where it is dragged (issue 10)? On the real models:
+//! Does a slider land where it is dragged? On the real models:
 //! - random material × attribute × target: the displayed value ends within 0.02 of the target,
 //!   or the outcome says why not (and then the end point is on the hull's boundary or at an
 //!   extremum, and no basis switch reaches further); the end point lies inside the (relaxed)
@@ -146,7 +146,7 @@ fn eight_steps_and_one_jump_reach_the_same_material() {
         let overshoot = if target > 0.5 { 0.1 } else { 0.95 };
         let (detour, _) = stepped(m, &t, attribute, target, 8, Some(overshoot));
         switched_any += usize::from(switched_jump || switched_steps);
-        // Issue 10, item 4 asks for 0.05 on the edited attribute and 0.1 on the others. Each
+        // Within 0.05 on the edited attribute and 0.1 on the others, at least. Each
         // step of a run of edits of the same attribute is solved from the run's start, so the
         // paths end at the same material exactly: basis, coefficients and carried offset.
         for (label, other) in [
@@ -177,7 +177,7 @@ fn eight_steps_and_one_jump_reach_the_same_material() {
             switched_jump || switched_steps
         );
     }
-    // The cases include paths that switch basis (where the carried offset used to depend on
+    // The cases include paths that switch basis (where the carried offset must not depend on
     // where the path switched).
     assert!(switched_any >= 1, "no case switches basis");
 }

@@ -708,7 +708,7 @@ mod tests {
 
     #[test]
     fn finite_values_too_large_for_f32_are_refused() {
-        // 1e300 is a finite double, but 1e300/1500 does not fit an f32: it used to become +inf.
+        // 1e300 is a finite double, but 1e300/1500 does not fit an f32: it must not become +inf.
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("big.binary");
         let mut v = vec![1.0f64; 24];

@@ -99,7 +99,7 @@ pub struct EditorApp {
     working_dir: PathBuf,
     /// The path-traced previews of A and B (refined in the background when
     /// [`UiState::path_traced`]), indexed by [`Slot`].
-    pub path_traced: [crate::preview::path_trace::PathTracedPreview; 2],
+    pub path_traced: [crate::preview::pathtrace::PathTracedPreview; 2],
     /// Pixels of the path-traced image's side (the sphere's, capped).
     pub(crate) path_traced_px: usize,
     /// A changed scene and since when it has not changed again (the path-traced preview
@@ -722,7 +722,7 @@ impl EditorApp {
     }
 
     /// The scene of `slot` for the path tracer (`None`: no table yet).
-    fn path_trace_scene(&self, slot: Slot) -> Option<crate::preview::path_trace::Scene> {
+    fn path_trace_scene(&self, slot: Slot) -> Option<crate::preview::pathtrace::Scene> {
         let table = match slot {
             Slot::Original => self.session.original.clone(),
             Slot::Edited => self.session.edited(),
@@ -756,7 +756,7 @@ impl EditorApp {
                 rgb: scaled(m),
             })
         });
-        Some(crate::preview::path_trace::Scene {
+        Some(crate::preview::pathtrace::Scene {
             table,
             env,
             lights,
@@ -803,7 +803,7 @@ impl EditorApp {
             } else if let Some(scene) = self.path_trace_scene(slot) {
                 self.path_traced_pending[k] = None;
                 self.path_traced[k].refinement = Some(
-                    crate::preview::path_trace::Refinement::start(key, scene, self.ctx.clone()),
+                    crate::preview::pathtrace::Refinement::start(key, scene, self.ctx.clone()),
                 );
             }
         }

@@ -1,5 +1,4 @@
-//! The editor's two environment previews against each other (issue 18's "compare against the
-//! path tracer"): the GPU preview's environment lighting (the map's bright sources as lights plus
+//! The editor's two environment previews against each other: the GPU preview's environment lighting (the map's bright sources as lights plus
 //! jittered half-vector quadrature of the rest, every batch accumulated as an idle preview
 //! converges) and brdf-core's path tracer (one-sample MIS of the table's importance sampler and
 //! the whole map's), on the same map, camera and table. The path tracer's own noise is measured

@@ -2,7 +2,7 @@
 //!
 //! rayon's `reduce`/`fold` group partial results as the scheduler splits the work, so a float
 //! sum can change in its last bits from run to run, and an optimiser started from it can then
-//! take another path (issue 17). Every parallel float reduction of the crate instead computes
+//! take another path. Every parallel float reduction of the crate instead computes
 //! one partial per *fixed* chunk (chunking that depends only on the data's size), collects
 //! the partials in index order and combines them sequentially, left to right.
 

@@ -16,7 +16,7 @@ pub enum EditError {
     Solver(#[from] SolverError),
     /// The models lack something the editor needs.
     #[error("models unusable for editing: {0}")]
-    Models(#[from] ModelsError),
+    Models(#[from] EditModelsError),
     /// A target outside [0, 1] or not finite.
     #[error("target {value} for {attribute} is outside [0, 1]")]
     BadTarget {
@@ -33,9 +33,9 @@ pub enum EditError {
     Mismatch(#[from] SessionMismatch),
 }
 
-/// Why models cannot be edited with.
+/// Why a set of models cannot make [`crate::models::EditModels`] (the models an edit runs on).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ModelsError {
+pub enum EditModelsError {
     /// A convex hull not in the 5-D space of the coordinates.
     #[error("hull of dimension {dim}")]
     HullDimension {

@@ -7,7 +7,7 @@
 use super::energy::AlbedoQuadrature;
 use super::nets::FastNets;
 use super::polytope::{Polytope, Vec5};
-use crate::error::{EditError, ModelsError};
+use crate::error::{EditError, EditModelsError};
 use softpca_basis::basis::{Basis, BasisKind, NUM_COORDS, PerBasis};
 use softpca_basis::mapping::LOG_EPS;
 use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
@@ -52,7 +52,7 @@ impl BasisExtras {
         frontier: Option<softpca_perceptual::frontier::Frontier>,
     ) -> Result<BasisExtras, EditError> {
         if hull.dim() != NUM_COORDS {
-            return Err(ModelsError::HullDimension { dim: hull.dim() }.into());
+            return Err(EditModelsError::HullDimension { dim: hull.dim() }.into());
         }
         let (a, b) = hull.constraints();
         let rows: Vec<Vec5> = a
@@ -103,7 +103,7 @@ pub struct EditModels {
 
 pub(super) fn basis_data(basis: &Basis, extras: &BasisExtras) -> Result<BasisData, EditError> {
     if basis.components() < NUM_COORDS {
-        return Err(ModelsError::TooFewComponents {
+        return Err(EditModelsError::TooFewComponents {
             kind: basis.kind(),
             components: basis.components(),
         }
@@ -112,10 +112,10 @@ pub(super) fn basis_data(basis: &Basis, extras: &BasisExtras) -> Result<BasisDat
     let msd = basis
         .meta()
         .most_significant
-        .ok_or_else(|| ModelsError::NoMostSignificantDirection { kind: basis.kind() })?;
+        .ok_or_else(|| EditModelsError::NoMostSignificantDirection { kind: basis.kind() })?;
     let row = basis
         .row_of_cell(msd.flat)
-        .ok_or_else(|| ModelsError::MostSignificantCellMissing { kind: basis.kind() })?;
+        .ok_or_else(|| EditModelsError::MostSignificantCellMissing { kind: basis.kind() })?;
     let (cos, mean, median) = basis.row_mapping(row);
     let rows = basis.row_count().max(1) as f64;
     let ev = &basis.meta().eigenvalues;
@@ -170,7 +170,7 @@ impl EditModels {
         soft_extras: &BasisExtras,
     ) -> Result<EditModels, EditError> {
         if full.grid() != soft.grid() {
-            return Err(ModelsError::GridsDiffer {
+            return Err(EditModelsError::GridsDiffer {
                 full: full.grid(),
                 soft: soft.grid(),
             }
@@ -201,8 +201,8 @@ impl EditModels {
         })
     }
 
-    /// From both bases and the perceptual models of the model set (issue 4: networks, SVM
-    /// frontiers, hulls).
+    /// From both bases and the perceptual models of the model set (networks, SVM frontiers,
+    /// hulls).
     pub fn from_perceptual(
         full: Arc<Basis>,
         soft: Arc<Basis>,

@@ -42,7 +42,7 @@ pub struct SweepParams {
     pub compare_full: bool,
     /// Also reach every target in this many equal steps (each step an edit from the previous
     /// step's state, as a user dragging in short moves does) and compare the end with the one
-    /// jump (issue 10, item 4). 0: skip (the sweep then runs one edit per case).
+    /// jump. 0: skip (the sweep then runs one edit per case).
     #[serde(default)]
     pub path_steps: usize,
     /// Also reach every target moved this much back toward the start (a slider released a hair
@@ -216,7 +216,7 @@ impl StepsVsJump {
         }
     }
 
-    /// Within 0.05 on the edited attribute and 0.1 on each of the others (issue 10, item 4).
+    /// Within 0.05 on the edited attribute and 0.1 on each of the others.
     fn agrees(&self) -> bool {
         self.edited <= 0.05 && self.others <= 0.1
     }

@@ -1,5 +1,5 @@
-//! Criterion benches of the editor (issue 5 targets: an edit ≤ 0.5 ms median without
-//! reconstruction, edit + full reconstruction ≤ 6 ms, a switching edit ≤ 30 ms).
+//! Criterion benches of the editor: an edit without reconstruction, an edit with the full
+//! reconstruction of its table, and an edit that switches basis.
 //!
 //! Models come from the same cache as the integration tests (trained on first use).
 //! `SOFTPCA_BENCH_GRID=merl` benches on the 90×90×180 grid (the targets' grid; models trained and

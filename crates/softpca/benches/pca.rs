@@ -1,4 +1,4 @@
-//! Benchmarks of the bases (issue 3): training both bases from tabulated tables, projecting one
+//! Benchmarks of the bases: training both bases from tabulated tables, projecting one
 //! table, reconstructing one table from 5 × 3 coefficients, and loading a model file — on the full
 //! MERL grid, from the 100 reference nets (tabulated once, outside the timings).
 //!

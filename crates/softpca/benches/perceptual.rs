@@ -1,4 +1,4 @@
-//! Benchmarks of the perceptual stage (issue 4): all 14 attribute networks at one point, convex
+//! Benchmarks of the perceptual stage: all 14 attribute networks at one point, convex
 //! hull build, hull membership and projection, SVM frontier training and prediction, and the three
 //! navigation paths — on the model set trained from the reference nets (full MERL grid by default,
 //! cached under `target/softpca-test-cache` like the integration tests).

@@ -1,11 +1,11 @@
-//! The reach sweep (issue 10): every reference material × 14 attributes × targets 0.15 and 0.85
+//! The reach sweep: every reference material × 14 attributes × targets 0.15 and 0.85
 //! (clipped to each attribute's 2nd–98th percentile over the materials; cases with less than 0.1
 //! to go skipped), one edit each from the start, with the hold on (default) and off.
 //!
 //! `cargo run --release -p softpca --example reach_sweep -- [--coarse] [--json] [--cases FILE.json]
 //! [--only NAME,NAME] [--no-hold-off] [--cache DIR] [--hold W] [--pull W] [--max-iters N]
 //! [--paths N] [--continuity D] [--body] [--judge] [--drags] [--drags-only] [--attributes KEY,KEY] [--step S] [--free-body] [--free-class] [-v]`; `--paths 8` also reaches every target in 8 steps and
-//! compares the end with the one jump (issue 10, item 4); `--continuity 0.002` also reaches every
+//! compares the end with the one jump; `--continuity 0.002` also reaches every
 //! target moved 0.002 back toward the start and compares the two ends.
 use brdf_core::sources::SourceKind;
 use brdf_core::{merl::Grid, table::TabulateOptions};

@@ -5,7 +5,7 @@
 mod bindings;
 pub mod env_light;
 pub mod envmap;
-pub mod path_trace;
+pub mod pathtrace;
 pub mod sphere;
 pub mod uniforms;
 
@@ -31,7 +31,7 @@ pub fn light_dir_for_highlight_at(ndc: [f32; 2]) -> [f32; 3] {
 pub enum SphereImage {
     /// The GPU preview with these uniforms (boxed: they are 1.2 kB, a texture id 16 bytes).
     Gpu(Box<SphereUniforms>),
-    /// A path-traced image (the texture of [`path_trace::PathTracedPreview`]).
+    /// A path-traced image (the texture of [`pathtrace::PathTracedPreview`]).
     Traced(egui::TextureId),
 }
 

@@ -113,7 +113,7 @@ impl BasisValidParams {
         let stride = shape.stride();
         // One Gram accumulator per fixed group of blocks (not per thread): each group adds its
         // blocks in row order, and the groups are summed in group order, so the Gram matrix —
-        // and everything fitted from it — is the same whatever the thread count (issue 17).
+        // and everything fitted from it — is the same whatever the thread count.
         let workers: Vec<std::sync::Mutex<FitWorker>> = (0..FIT_GROUPS)
             .map(|_| std::sync::Mutex::new(FitWorker::new(shape, true)))
             .collect();

@@ -371,10 +371,10 @@ fn facet_hash(h: &ConvexHull) -> u64 {
     x
 }
 
-/// The faster Quickhull (issue 11: the d-specialised code, ridge keys hashed as sums, blocked
-/// distance kernels) gives the previous implementation's facets bit for bit — the model files
+/// Quickhull (the d-specialised code, ridge keys hashed as sums, blocked distance kernels) gives
+/// the facets recorded below bit for bit — the model files
 /// store them (format version 2), so they must not change without a version bump. The hashes
-/// were recorded with the implementation of commit 8c1f97f on sets larger than the brute-force
+/// are of sets larger than the brute-force
 /// ones (so Quickhull's cone, linking and reassignment run many times), in 2–8 D (7 and 8 take
 /// the run-time-dimension path), with duplicates and with points on facets (merged facets).
 #[test]
