@@ -197,13 +197,13 @@ fn an_edit_of_another_attribute_starts_a_new_run() {
     s.edit(Attribute::Glossy, 0.4).unwrap();
     let after_glossy = s.current().clone();
     let run = after_glossy.run.as_ref().expect("an edit ends a run");
-    assert_eq!(run.attributes, vec![Attribute::Glossy]);
+    assert_eq!(run.edited, vec![Attribute::Glossy]);
     assert_eq!(run.start.coefficients, original.coefficients);
     // Another attribute: a new run from the glossy result, which keeps glossy where it was set.
     s.edit(Attribute::Bright, 0.6).unwrap();
     let after_bright = s.current().clone();
     let run = after_bright.run.as_ref().expect("an edit ends a run");
-    assert_eq!(run.attributes, vec![Attribute::Bright]);
+    assert_eq!(run.edited, vec![Attribute::Bright]);
     assert_eq!(run.start.coefficients, after_glossy.coefficients);
     assert!(
         run.start.run.is_none(),
@@ -223,7 +223,7 @@ fn an_edit_of_another_attribute_starts_a_new_run() {
         )
         .unwrap();
     let run = both.state.run.as_ref().expect("an edit ends a run");
-    assert_eq!(run.attributes, vec![Attribute::Glossy, Attribute::Bright]);
+    assert_eq!(run.edited, vec![Attribute::Glossy, Attribute::Bright]);
     // Undo returns the glossy state bit for bit, run included.
     s.undo();
     assert_eq!(s.current(), &after_glossy);

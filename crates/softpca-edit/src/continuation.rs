@@ -820,12 +820,12 @@ fn validated_targets(targets: &[(Attribute, f64)]) -> Result<Vec<(usize, f64)>, 
 /// the same attributes (solved from that run's start, so the result depends only on the values
 /// asked), else a new run starting at `from`.
 fn run_of(from: &EditState, targets: &[(Attribute, f64)]) -> EditRun {
-    let mut attributes: Vec<Attribute> = targets.iter().map(|(a, _)| *a).collect();
-    attributes.sort();
+    let mut edited: Vec<Attribute> = targets.iter().map(|(a, _)| *a).collect();
+    edited.sort();
     match &from.run {
-        Some(r) if r.attributes == attributes => r.clone(),
+        Some(r) if r.edited == edited => r.clone(),
         _ => EditRun {
-            attributes,
+            edited,
             start: Box::new(EditState {
                 run: None,
                 ..from.clone()

@@ -75,8 +75,9 @@ pub struct EditState {
 /// Where a run of edits of the same attributes began ([`EditState::run`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EditRun {
-    /// The attributes the run edits, sorted.
-    pub attributes: Vec<Attribute>,
+    /// The attributes the run edits, sorted (stored as `attributes`).
+    #[serde(rename = "attributes")]
+    pub edited: Vec<Attribute>,
     /// The state the run's first edit started from (its own `run` is `None`).
     pub start: Box<EditState>,
 }
