@@ -14,6 +14,7 @@ pub use softpca::Attribute;
 /// The two PCA bases of the method and the dimension of both spaces (softpca's own).
 pub use softpca::BasisKind;
 pub use softpca_basis::basis::NUM_COORDS;
+use softpca_edit::polytope::Polytope;
 pub use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use std::sync::Arc;
 
@@ -93,26 +94,6 @@ impl EditOutcome {
     }
 }
 
-/// A convex polytope `{x : normals[i]·x ≤ offsets[i] ∀i}` (a basis' hull as half-spaces).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct HalfSpaces {
-    /// Outward facet normals.
-    pub normals: Vec<Point>,
-    /// Offsets `b` of `a·x ≤ b`.
-    pub offsets: Vec<f64>,
-}
-
-impl HalfSpaces {
-    /// `max_i (a_i·x − b_i)`: ≤ 0 inside.
-    pub fn max_violation(&self, x: &Point) -> f64 {
-        self.normals
-            .iter()
-            .zip(&self.offsets)
-            .map(|(n, b)| n.iter().zip(x).map(|(a, x)| a * x).sum::<f64>() - b)
-            .fold(f64::NEG_INFINITY, f64::max)
-    }
-}
-
 /// The editing method as the UI sees it. One instance edits one loaded material.
 pub trait EditBackend: Send {
     /// Human-readable name of the implementation (shown in the status bar).
@@ -165,9 +146,9 @@ pub trait EditBackend: Send {
     ) -> Option<Vec<f64>> {
         None
     }
-    /// The same hull as half-spaces, when the backend's hull is a polytope (slice views then
+    /// The same hull as its `A·x ≤ b`, when the backend's hull is a polytope (slice views then
     /// cut it exactly instead of testing every cell). `None` by default.
-    fn hull_halfspaces(&self, _basis: BasisKind) -> Option<Arc<HalfSpaces>> {
+    fn hull_polytope(&self, _basis: BasisKind) -> Option<Arc<Polytope>> {
         None
     }
     /// The hull's shadow on the plane of `axes`: its projection along the other axes (the 2-D

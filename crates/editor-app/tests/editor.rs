@@ -1363,7 +1363,7 @@ mod real_backend {
         let mut steps = 0;
         let mut prev_violation = {
             let basis = b.active_basis();
-            b.hull_halfspaces(basis)
+            b.hull_polytope(basis)
                 .expect("the real hull is a polytope")
                 .max_violation(&b.point(basis))
         };
@@ -1389,9 +1389,7 @@ mod real_backend {
             // The active basis' current point lies in its hull, and the slice view agrees.
             let basis = b.active_basis();
             let p = b.point(basis);
-            let h = b
-                .hull_halfspaces(basis)
-                .expect("the real hull is a polytope");
+            let h = b.hull_polytope(basis).expect("the real hull is a polytope");
             // A material may start outside the hull of the rated training points (beige fabric
             // does, by 0.18 in pcL/100): an edit then never moves further out on any facet.
             let viol = h.max_violation(&p);
@@ -1483,7 +1481,7 @@ mod real_backend {
         };
         let basis = b.active_basis();
         let p0 = b.point(basis);
-        let h = b.hull_halfspaces(basis).expect("polytope");
+        let h = b.hull_polytope(basis).expect("polytope");
         // A point a little way toward the hull's inside along PC2 (still inside).
         let mut p = p0;
         p[1] += 0.05;

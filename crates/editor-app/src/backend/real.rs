@@ -4,13 +4,14 @@
 
 use super::{
     ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisEvaluation, BasisKind, EditBackend,
-    EditOutcome, GpuBasis, HalfSpaces, Holds, Point, SwitchEvent,
+    EditOutcome, GpuBasis, Holds, Point, SwitchEvent,
 };
 use crate::jobs::Progress;
 use brdf_core::bxdf::Bxdf;
 use brdf_core::{merl::Grid, table::BrdfTable};
 use softpca::{EditOptions, EditSession};
 use softpca_basis::basis::PerBasis;
+use softpca_edit::polytope::Polytope;
 use softpca_edit::{models::EditModels, outcome::StateEvaluation};
 use softpca_perceptual::networks::AttributeNetworks;
 use std::sync::{Arc, OnceLock};
@@ -56,7 +57,7 @@ pub fn load_models(
     .map_err(|e| format!("assembling the editing models: {e}"))?;
     let views = ViewModels {
         nets: PerBasis::from_fn(|kind| perceptual.networks(kind).clone()),
-        hulls: PerBasis::from_fn(|kind| Arc::new(halfspaces(&perceptual.hull[kind]))),
+        hulls: PerBasis::from_fn(|kind| Arc::new(models.hull(kind).clone())),
         vertices: PerBasis::from_fn(|kind| hull_vertices(perceptual, kind)),
     };
     Ok(Arc::new(SoftpcaFactory {
@@ -103,26 +104,11 @@ fn hull_vertices(
         .collect()
 }
 
-/// A hull's `A·x ≤ b` as [`HalfSpaces`] (rows normalised to unit length, as the editor's
-/// optimiser uses them).
-fn halfspaces(hull: &softpca_perceptual::hull::ConvexHull) -> HalfSpaces {
-    let (a, b) = hull.constraints();
-    let mut out = HalfSpaces::default();
-    for (row, &off) in a.chunks_exact(super::NUM_COORDS).zip(b) {
-        let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm > 0.0 && norm.is_finite() && off.is_finite() {
-            out.normals.push(std::array::from_fn(|i| row[i] / norm));
-            out.offsets.push(off / norm);
-        }
-    }
-    out
-}
-
 /// What the slice views evaluate many times per frame: each basis' networks one attribute at a
 /// time, and its hull as half-spaces.
 struct ViewModels {
     nets: PerBasis<AttributeNetworks>,
-    hulls: PerBasis<Arc<HalfSpaces>>,
+    hulls: PerBasis<Arc<Polytope>>,
     /// The hulls' vertices (for their shadows on a slice plane).
     vertices: PerBasis<Vec<Point>>,
 }
@@ -420,7 +406,7 @@ impl EditBackend for SoftpcaBackend {
         crate::panels::slices::geometry::rbf_plane_grid(net, through, axes, xs, ys)
     }
 
-    fn hull_halfspaces(&self, basis: BasisKind) -> Option<Arc<HalfSpaces>> {
+    fn hull_polytope(&self, basis: BasisKind) -> Option<Arc<Polytope>> {
         Some(self.views.hulls[basis].clone())
     }
 

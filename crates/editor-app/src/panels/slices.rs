@@ -53,7 +53,7 @@ impl Slice {
     ) -> Slice {
         let through = backend.point(basis);
         let lines = backend
-            .hull_halfspaces(basis)
+            .hull_polytope(basis)
             .map(|h| section_halfplanes(&h, &through, axes));
         let shadow = backend.hull_shadow(basis, axes);
         let (x_range, y_range) = shadow

@@ -3,7 +3,8 @@
 //! attribute networks evaluated on a grid of the plane. Pure functions, no drawing; the real
 //! backend uses them too.
 
-use crate::backend::{HalfSpaces, NUM_COORDS, Point};
+use crate::backend::{NUM_COORDS, Point};
+use softpca_edit::polytope::Polytope;
 
 /// The 2-D convex hull of `points`, counter-clockwise, without collinear points (Andrew's
 /// monotone chain). Fewer than three distinct points come back as they are (deduplicated).
@@ -70,10 +71,10 @@ pub fn shadow_extent(
 
 /// The 2-D half-planes `a·x + b·y ≤ c` that the half-spaces of `hull` cut in the plane through
 /// `through` spanned by `axes` (x along `axes[0]`, y along `axes[1]`).
-pub fn section_halfplanes(hull: &HalfSpaces, through: &Point, axes: [usize; 2]) -> Vec<[f64; 3]> {
-    hull.normals
+pub fn section_halfplanes(hull: &Polytope, through: &Point, axes: [usize; 2]) -> Vec<[f64; 3]> {
+    hull.normals()
         .iter()
-        .zip(&hull.offsets)
+        .zip(hull.offsets())
         .map(|(n, &o)| {
             let rest: f64 = (0..NUM_COORDS)
                 .filter(|&d| d != axes[0] && d != axes[1])
@@ -333,13 +334,14 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
-        let mut hull = HalfSpaces::default();
+        let (mut normals, mut offsets) = (Vec::new(), Vec::new());
         for _ in 0..60 {
             let n: Point = std::array::from_fn(|_| rnd());
             let len = n.iter().map(|v| v * v).sum::<f64>().sqrt();
-            hull.normals.push(n.map(|v| v / len));
-            hull.offsets.push(0.5 + 0.5 * rnd().abs());
+            normals.push(n.map(|v| v / len));
+            offsets.push(0.5 + 0.5 * rnd().abs());
         }
+        let hull = Polytope::new(&normals, &offsets).expect("finite rows");
         let through: Point = [0.1, -0.05, 0.2, 0.0, -0.1];
         let axes = [1, 3];
         let (xr, yr) = ((-1.5, 1.5), (-1.2, 1.4));
