@@ -16,6 +16,7 @@ use super::model::{Basis, BasisArrays};
 use super::params::BasisValidParams;
 use crate::mapping::{self, LOG_EPS, fast_ln};
 use crate::specularity::direction::SPECULARITY_THRESHOLD;
+use brdf_core::merl::Grid;
 use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 
@@ -58,7 +59,9 @@ impl BasisValidParams {
         self.fit_with_progress(materials, &mut |_| {})
     }
 
-    /// Train, reporting the stages through `progress`.
+    /// Train, reporting the stages through `progress`: the rows valid in every table, pass 1
+    /// (medians, means, Gram matrix), the leading eigenvectors, pass 2 (the components), the
+    /// basis with its sign convention.
     pub fn fit_with_progress(
         &self,
         materials: &[(&str, &BrdfTable)],
@@ -66,27 +69,8 @@ impl BasisValidParams {
     ) -> Result<Basis, BasisError> {
         let p = self;
         let k = p.components;
+        let grid = check_inputs(materials, k)?;
         let ncols = 3 * materials.len();
-        if ncols < k + 1 {
-            return Err(BasisError::TooFewMaterials {
-                components: k,
-                needed: k + 1,
-                got: ncols,
-            });
-        }
-        let grid = materials[0].1.grid();
-        for (name, t) in materials {
-            if t.grid() != grid {
-                return Err(BasisError::GridMismatch {
-                    name: name.to_string(),
-                    expected: grid,
-                    got: t.grid(),
-                });
-            }
-        }
-        if grid.cell_count() >= u32::MAX as usize {
-            return Err(BasisError::GridTooLarge(grid));
-        }
         progress(FitStage::Mapping);
         let t_start = std::time::Instant::now();
         let tables: Vec<&BrdfTable> = materials.iter().map(|m| m.1).collect();
@@ -105,118 +89,31 @@ impl BasisValidParams {
             .collect();
         let t_mask = t_start.elapsed().as_secs_f64();
 
-        // Pass 1, streamed over blocks of rows: gather the cosine-weighted columns, take the
-        // per-direction medians, log-map and centre each row, add the block's Gram contribution
-        // into the worker's accumulator. X is never stored whole.
         let isa = Isa::detect();
         let shape = BlockShape::new(ncols);
-        let stride = shape.stride();
         // One Gram accumulator per fixed group of blocks (not per thread): each group adds its
         // blocks in row order, and the groups are summed in group order, so the Gram matrix —
         // and everything fitted from it — is the same whatever the thread count.
         let workers: Vec<std::sync::Mutex<FitWorker>> = (0..FIT_GROUPS)
             .map(|_| std::sync::Mutex::new(FitWorker::new(shape, true)))
             .collect();
-        let worker_at = |i: usize| {
-            workers[i % FIT_GROUPS]
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner)
-        };
         let ctx = BlockContext {
             tables: &tables,
             flats: &valid_flat,
             cos: &cos,
             shape,
         };
-        let mut median = vec![0f32; rows];
-        let mut mean = vec![0f32; rows];
-        let nblocks = rows.div_ceil(BLOCK);
-        let chunk_rows = nblocks.div_ceil(16).max(1) * BLOCK;
-        for (ci, (med_c, mean_c)) in median
-            .chunks_mut(chunk_rows)
-            .zip(mean.chunks_mut(chunk_rows))
-            .enumerate()
-        {
-            let base = ci * chunk_rows;
-            let group_rows = med_c.len().div_ceil(BLOCK).div_ceil(FIT_GROUPS).max(1) * BLOCK;
-            med_c
-                .par_chunks_mut(group_rows)
-                .zip(mean_c.par_chunks_mut(group_rows))
-                .enumerate()
-                .for_each(|(gi, (medg, meang))| {
-                    let mut w = worker_at(gi);
-                    let w = &mut *w;
-                    for (b, (medb, meanb)) in medg
-                        .chunks_mut(BLOCK)
-                        .zip(meang.chunks_mut(BLOCK))
-                        .enumerate()
-                    {
-                        let r0 = base + gi * group_rows + b * BLOCK;
-                        ctx.pass1(isa, w, r0, medb, meanb, p.median, p.gram);
-                    }
-                });
-            progress(FitStage::Gram(
-                ((base + med_c.len()) as f64 / rows as f64) as f32,
-            ));
-        }
-        let mut g = vec![0f64; stride * stride];
-        for w in &workers {
-            let mut w = w.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            for (a, b) in g.iter_mut().zip(&w.g) {
-                *a += b;
-            }
-            w.g = Vec::new();
-        }
+        let (median, mean, g) = p.gram_pass(&ctx, isa, &workers, progress);
         let t_pass1 = t_start.elapsed().as_secs_f64();
 
         progress(FitStage::Eigen);
-        // The kernels fill the upper triangle (and the diagonal tiles): mirror it.
-        let gm = nalgebra::DMatrix::from_fn(ncols, ncols, |i, j| {
-            let (a, b) = if i <= j { (i, j) } else { (j, i) };
-            g[a * stride + b]
-        });
+        let (eigenvalues, v) = leading_eigenvectors(&g, shape.stride(), ncols, k);
         drop(g);
-        let eig = nalgebra::SymmetricEigen::new(gm);
-        let mut order: Vec<usize> = (0..ncols).collect();
-        order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-        let eigenvalues: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].max(0.0)).collect();
-        // V_K, ncols × K row-major.
-        let mut v = vec![0f64; ncols * k];
-        for (kk, &i) in order.iter().take(k).enumerate() {
-            for r in 0..ncols {
-                v[r * k + kk] = eig.eigenvectors[(r, i)];
-            }
-        }
         let t_eig = t_start.elapsed().as_secs_f64();
 
-        // Pass 2: rebuild each block of X (same arithmetic as pass 1, medians and means known)
-        // and multiply it by V_K.
         progress(FitStage::Components);
-        let mut vt = vec![0f32; k * stride];
-        for kk in 0..k {
-            for s in 0..ncols {
-                vt[kk * stride + s] = v[s * k + kk] as f32;
-            }
-        }
-        let mut pcs_rm = vec![0f32; rows * k];
-        pcs_rm
-            .par_chunks_mut(BLOCK * k)
-            .zip(median.par_chunks(BLOCK).zip(mean.par_chunks(BLOCK)))
-            .enumerate()
-            .for_each(|(b, (out, (medb, meanb)))| {
-                // Scratch buffers only (pass 2 accumulates nothing across blocks).
-                let mut w = worker_at(rayon::current_thread_index().unwrap_or(0));
-                let w = &mut *w;
-                ctx.pass2(isa, w, b * BLOCK, medb, meanb, &vt, k, out);
-            });
+        let pcs = components_pass(&ctx, isa, &workers, &median, &mean, &v, k);
         drop(workers);
-        let mut pcs = vec![0f32; k * rows];
-        pcs.par_chunks_mut(rows).enumerate().for_each(|(kk, q)| {
-            for (r, d) in q.iter_mut().enumerate() {
-                *d = pcs_rm[r * k + kk];
-            }
-        });
-        drop(pcs_rm);
         drop(valid_flat);
         let t_pcs = t_start.elapsed().as_secs_f64();
         tracing::debug!(
@@ -256,26 +153,183 @@ impl BasisValidParams {
         };
         let mut basis =
             Basis::from_parts(meta, arrays).map_err(|_| BasisError::NoCommonValidCells(rows))?;
-        // Deterministic sign convention: each PC's largest entry positive.
-        let flips: Vec<bool> = (0..k)
-            .map(|kk| {
-                let q = basis.pc(kk);
-                let (mut best, mut val) = (0f32, 0f32);
-                for &a in q {
-                    if a.abs() > best {
-                        best = a.abs();
-                        val = a;
-                    }
-                }
-                val < 0.0
-            })
-            .collect();
-        for (kk, f) in flips.into_iter().enumerate() {
-            if f {
-                basis.flip_pc(kk);
-            }
-        }
+        largest_entry_positive(&mut basis, k);
         Ok(basis)
+    }
+
+    /// Pass 1, streamed over blocks of rows: gather the cosine-weighted columns, take the
+    /// per-direction medians, log-map and centre each row, add the block's Gram contribution
+    /// into its group's accumulator. X is never stored whole. Returns the medians, the means
+    /// and the Gram matrix (upper triangle and diagonal tiles, `stride × stride`).
+    fn gram_pass(
+        &self,
+        ctx: &BlockContext<'_>,
+        isa: Isa,
+        workers: &[std::sync::Mutex<FitWorker>],
+        progress: &mut dyn FnMut(FitStage),
+    ) -> (Vec<f32>, Vec<f32>, Vec<f64>) {
+        let rows = ctx.flats.len();
+        let stride = ctx.shape.stride();
+        let mut median = vec![0f32; rows];
+        let mut mean = vec![0f32; rows];
+        let nblocks = rows.div_ceil(BLOCK);
+        let chunk_rows = nblocks.div_ceil(16).max(1) * BLOCK;
+        for (ci, (med_c, mean_c)) in median
+            .chunks_mut(chunk_rows)
+            .zip(mean.chunks_mut(chunk_rows))
+            .enumerate()
+        {
+            let base = ci * chunk_rows;
+            let group_rows = med_c.len().div_ceil(BLOCK).div_ceil(FIT_GROUPS).max(1) * BLOCK;
+            med_c
+                .par_chunks_mut(group_rows)
+                .zip(mean_c.par_chunks_mut(group_rows))
+                .enumerate()
+                .for_each(|(gi, (medg, meang))| {
+                    let mut w = lock_worker(workers, gi);
+                    let w = &mut *w;
+                    for (b, (medb, meanb)) in medg
+                        .chunks_mut(BLOCK)
+                        .zip(meang.chunks_mut(BLOCK))
+                        .enumerate()
+                    {
+                        let r0 = base + gi * group_rows + b * BLOCK;
+                        ctx.pass1(isa, w, r0, medb, meanb, self.median, self.gram);
+                    }
+                });
+            progress(FitStage::Gram(
+                ((base + med_c.len()) as f64 / rows as f64) as f32,
+            ));
+        }
+        let mut g = vec![0f64; stride * stride];
+        for w in workers {
+            let mut w = w.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            for (a, b) in g.iter_mut().zip(&w.g) {
+                *a += b;
+            }
+            w.g = Vec::new();
+        }
+        (median, mean, g)
+    }
+}
+
+/// The checks before anything is allocated: enough columns for `k` components, one grid, a grid
+/// whose cells fit `u32`. Returns the grid.
+fn check_inputs(materials: &[(&str, &BrdfTable)], k: usize) -> Result<Grid, BasisError> {
+    let ncols = 3 * materials.len();
+    if ncols < k + 1 {
+        return Err(BasisError::TooFewMaterials {
+            components: k,
+            needed: k + 1,
+            got: ncols,
+        });
+    }
+    let grid = materials[0].1.grid();
+    for (name, t) in materials {
+        if t.grid() != grid {
+            return Err(BasisError::GridMismatch {
+                name: name.to_string(),
+                expected: grid,
+                got: t.grid(),
+            });
+        }
+    }
+    if grid.cell_count() >= u32::MAX as usize {
+        return Err(BasisError::GridTooLarge(grid));
+    }
+    Ok(grid)
+}
+
+/// Worker `i` of the fixed groups (a poisoned lock is still usable: the worker holds buffers).
+fn lock_worker(
+    workers: &[std::sync::Mutex<FitWorker>],
+    i: usize,
+) -> std::sync::MutexGuard<'_, FitWorker> {
+    workers[i % FIT_GROUPS]
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The eigenvalues of the Gram matrix, largest first (clamped at 0), and its `k` leading
+/// eigenvectors as `V_K`, `ncols × k` row-major.
+fn leading_eigenvectors(g: &[f64], stride: usize, ncols: usize, k: usize) -> (Vec<f64>, Vec<f64>) {
+    // The kernels fill the upper triangle (and the diagonal tiles): mirror it.
+    let gm = nalgebra::DMatrix::from_fn(ncols, ncols, |i, j| {
+        let (a, b) = if i <= j { (i, j) } else { (j, i) };
+        g[a * stride + b]
+    });
+    let eig = nalgebra::SymmetricEigen::new(gm);
+    let mut order: Vec<usize> = (0..ncols).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let eigenvalues: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i].max(0.0)).collect();
+    let mut v = vec![0f64; ncols * k];
+    for (kk, &i) in order.iter().take(k).enumerate() {
+        for r in 0..ncols {
+            v[r * k + kk] = eig.eigenvectors[(r, i)];
+        }
+    }
+    (eigenvalues, v)
+}
+
+/// Pass 2: rebuild each block of X (same arithmetic as pass 1, medians and means known) and
+/// multiply it by `V_K`. Returns the components, component-major (`k × rows`).
+fn components_pass(
+    ctx: &BlockContext<'_>,
+    isa: Isa,
+    workers: &[std::sync::Mutex<FitWorker>],
+    median: &[f32],
+    mean: &[f32],
+    v: &[f64],
+    k: usize,
+) -> Vec<f32> {
+    let rows = ctx.flats.len();
+    let ncols = ctx.shape.ncols;
+    let stride = ctx.shape.stride();
+    let mut vt = vec![0f32; k * stride];
+    for kk in 0..k {
+        for s in 0..ncols {
+            vt[kk * stride + s] = v[s * k + kk] as f32;
+        }
+    }
+    let mut pcs_rm = vec![0f32; rows * k];
+    pcs_rm
+        .par_chunks_mut(BLOCK * k)
+        .zip(median.par_chunks(BLOCK).zip(mean.par_chunks(BLOCK)))
+        .enumerate()
+        .for_each(|(b, (out, (medb, meanb)))| {
+            // Scratch buffers only (pass 2 accumulates nothing across blocks).
+            let mut w = lock_worker(workers, rayon::current_thread_index().unwrap_or(0));
+            let w = &mut *w;
+            ctx.pass2(isa, w, b * BLOCK, medb, meanb, &vt, k, out);
+        });
+    let mut pcs = vec![0f32; k * rows];
+    pcs.par_chunks_mut(rows).enumerate().for_each(|(kk, q)| {
+        for (r, d) in q.iter_mut().enumerate() {
+            *d = pcs_rm[r * k + kk];
+        }
+    });
+    pcs
+}
+
+/// The deterministic sign convention: each PC's largest entry positive.
+fn largest_entry_positive(basis: &mut Basis, k: usize) {
+    let flips: Vec<bool> = (0..k)
+        .map(|kk| {
+            let q = basis.pc(kk);
+            let (mut best, mut val) = (0f32, 0f32);
+            for &a in q {
+                if a.abs() > best {
+                    best = a.abs();
+                    val = a;
+                }
+            }
+            val < 0.0
+        })
+        .collect();
+    for (kk, f) in flips.into_iter().enumerate() {
+        if f {
+            basis.flip_pc(kk);
+        }
     }
 }
 
