@@ -69,7 +69,7 @@ fn time_ms<T>(f: impl FnOnce() -> T) -> (f64, T) {
     (t.elapsed().as_secs_f64() * 1e3, r)
 }
 
-/// Run the command.
+/// Run the command: each stage of the pipeline timed in turn, one JSON object of medians.
 pub fn run(args: Args) -> Result<()> {
     let grid = args.grid.grid();
     let n = args.repeats as usize;
@@ -92,14 +92,75 @@ pub fn run(args: Args) -> Result<()> {
 
     eprintln!("BRDF sampler…");
     let (sampler_build_ms, sample_ns, pdf_ns, sampler_bytes) = bench_sampler(&table, n);
-
     eprintln!("MERL read/write…");
+    let files = bench_files(&table, n)?;
+    let pca_train_s = if args.skip_train {
+        None
+    } else {
+        eprintln!("training both bases from tabulated tables (tabulation not timed)…");
+        Some(bench_training(&sources, &tab, &data)?)
+    };
+    eprintln!("project/reconstruct…");
+    let full = ready.edit.basis(BasisKind::Full);
+    let c = full.project(&table)?;
+    let (mut p, mut rc) = (Vec::new(), Vec::new());
+    for _ in 0..n {
+        p.push(time_ms(|| full.project(&table)).0);
+        rc.push(time_ms(|| full.reconstruct(&c)).0);
+    }
+    eprintln!("networks, hull, SVM…");
+    let perceptual = bench_perceptual(&ready.perceptual, c.pcl().map(|l| l / 100.0), n);
+    eprintln!("edits…");
+    let edits = bench_edits(&ready, &tab)?;
+    let v = serde_json::json!({
+        "tabulate_one_ms": tabulate_one_ms,
+        "merl_read_ms": files.merl_read_ms,
+        "merl_write_ms": files.merl_write_ms,
+        "pca_train_s": pca_train_s,
+        "project_ms": median(p),
+        "reconstruct_ms": median(rc),
+        "rbf_eval_us": perceptual.rbf_eval_us,
+        "hull_build_ms": perceptual.hull_build_ms,
+        "edit_ms": median(edits.plain.clone()),
+        "edit_switch_ms": if edits.switching.is_empty() { None } else { Some(median(edits.switching.clone())) },
+        "edit_drag_step_ms": median(edits.drag_ms),
+        "edit_table_ms": median(edits.table_ms),
+        "edit_evaluation_ms": median(edits.eval_ms),
+        "svm_train_ms": perceptual.svm_train_ms,
+        "svm_predict_us": perceptual.svm_predict_us,
+        "sampler_build_ms": sampler_build_ms,
+        "sample_ns": sample_ns,
+        "pdf_ns": pdf_ns,
+        "sampler_bytes": sampler_bytes,
+        "rgl_export_ms": files.rgl_export_ms,
+    });
+    eprintln!(
+        "({} plain edits, {} switching edits timed; grid {grid})",
+        edits.plain.len(),
+        edits.switching.len()
+    );
+    if args.json {
+        println!("{}", serde_json::to_string(&v)?);
+    } else {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    }
+    Ok(())
+}
+
+/// Medians (ms) of writing and reading a MERL file and of exporting and writing an RGL one.
+struct FileTimes {
+    merl_read_ms: f64,
+    merl_write_ms: f64,
+    rgl_export_ms: f64,
+}
+
+fn bench_files(table: &BrdfTable, n: usize) -> Result<FileTimes> {
     let dir = tempfile::tempdir()?;
     let file = dir.path().join("t.binary");
     let mut w = Vec::new();
     let mut r = Vec::new();
     for _ in 0..5.min(n) {
-        w.push(time_ms(|| brdf_core::io::write_merl(&file, &table)).0);
+        w.push(time_ms(|| brdf_core::io::write_merl(&file, table)).0);
         r.push(time_ms(|| brdf_core::io::read_merl(&file)).0);
     }
     brdf_core::io::read_merl(&file)?;
@@ -108,45 +169,55 @@ pub fn run(args: Args) -> Result<()> {
     for _ in 0..5.min(n) {
         rgl.push(
             time_ms(|| {
-                let b = brdf_core::rgl::export_rgl(&table, &Default::default(), "bench");
+                let b = brdf_core::rgl::export_rgl(table, &Default::default(), "bench");
                 brdf_core::rgl::write_rgl(&rgl_file, &b)
             })
             .0,
         );
     }
     brdf_core::rgl::read_rgl(&rgl_file)?;
+    Ok(FileTimes {
+        merl_read_ms: median(r),
+        merl_write_ms: median(w),
+        rgl_export_ms: median(rgl),
+    })
+}
 
-    let pca_train_s = if args.skip_train {
-        None
-    } else {
-        eprintln!("training both bases from tabulated tables (tabulation not timed)…");
-        let names: Vec<String> = sources.names().iter().map(|s| s.to_string()).collect();
-        let mut tables = Vec::with_capacity(names.len());
-        for name in &names {
-            tables.push((name.clone(), tab(name)?));
-        }
-        let params = softpca::train::TrainParams {
-            evaluate: false,
-            ..editor_train_params(&data)
-        };
-        let (ms, res) = time_ms(|| softpca::train::train_bases(&tables, &params, &mut |_| {}));
-        res?;
-        Some(ms / 1e3)
-    };
-
-    eprintln!("project/reconstruct…");
-    let full = ready.edit.basis(BasisKind::Full);
-    let mut p = Vec::new();
-    let mut rc = Vec::new();
-    let c = full.project(&table)?;
-    for _ in 0..n {
-        p.push(time_ms(|| full.project(&table)).0);
-        rc.push(time_ms(|| full.reconstruct(&c)).0);
+/// Seconds to train both bases on all reference materials (tabulation not timed).
+fn bench_training(
+    sources: &brdf_core::sources::ReferenceSources,
+    tab: &dyn Fn(&str) -> Result<BrdfTable>,
+    data: &std::path::Path,
+) -> Result<f64> {
+    let names: Vec<String> = sources.names().iter().map(|s| s.to_string()).collect();
+    let mut tables = Vec::with_capacity(names.len());
+    for name in &names {
+        tables.push((name.clone(), tab(name)?));
     }
+    let params = softpca::train::TrainParams {
+        evaluate: false,
+        ..editor_train_params(data)
+    };
+    let (ms, res) = time_ms(|| softpca::train::train_bases(&tables, &params, &mut |_| {}));
+    res?;
+    Ok(ms / 1e3)
+}
 
-    eprintln!("networks, hull, SVM…");
-    let nets = &ready.perceptual.attributes.full;
-    let x = c.pcl().map(|l| l / 100.0);
+/// Medians of the perceptual stage: the 14 networks at one point (µs), a model hull's build
+/// (ms; the slower basis), training the SVM frontier (ms) and one verdict (µs).
+struct PerceptualTimes {
+    rbf_eval_us: f64,
+    hull_build_ms: f64,
+    svm_train_ms: f64,
+    svm_predict_us: f64,
+}
+
+fn bench_perceptual(
+    models: &softpca_perceptual::perceptual::PerceptualModels,
+    x: [f64; 5],
+    n: usize,
+) -> PerceptualTimes {
+    let nets = &models.attributes.full;
     let mut e = Vec::new();
     for _ in 0..n {
         let t = Instant::now();
@@ -157,7 +228,7 @@ pub fn run(args: Args) -> Result<()> {
         std::hint::black_box(acc);
         e.push(t.elapsed().as_secs_f64() * 1e6 / 100.0);
     }
-    let rated = &ready.perceptual.rated;
+    let rated = &models.rated;
     let pts: Vec<[f64; 5]> = rated.iter().map(|r| r.x(BasisKind::Full)).collect();
     let spec: Vec<f64> = rated.iter().map(|r| r.specularity).collect();
     // The model hulls: the attribute-training rows in each basis; the slower basis' median.
@@ -174,13 +245,12 @@ pub fn run(args: Args) -> Result<()> {
         }
         h_by_basis.push(median(h));
     }
-    let hull_build_ms = h_by_basis.iter().copied().fold(0.0, f64::max);
-    let fparams: FrontierParams = ready.perceptual.frontier.full.params().clone();
+    let fparams: FrontierParams = models.frontier.full.params().clone();
     let mut st = Vec::new();
     for _ in 0..3 {
         st.push(time_ms(|| Frontier::fit(&pts, &spec, &fparams)).0);
     }
-    let fr = &ready.perceptual.frontier.full;
+    let fr = &models.frontier.full;
     let mut sp = Vec::new();
     for _ in 0..n {
         let t = Instant::now();
@@ -191,16 +261,39 @@ pub fn run(args: Args) -> Result<()> {
         std::hint::black_box(k);
         sp.push(t.elapsed().as_secs_f64() * 1e6 / pts.len().min(100) as f64);
     }
+    PerceptualTimes {
+        rbf_eval_us: median(e),
+        hull_build_ms: h_by_basis.iter().copied().fold(0.0, f64::max),
+        svm_train_ms: median(st),
+        svm_predict_us: median(sp),
+    }
+}
 
-    eprintln!("edits…");
-    // ≥ 20 (material, attribute, ±0.1) edits that do not switch, and edits that do.
-    let mut plain = Vec::new();
-    let mut switching = Vec::new();
-    let mut drag_ms = Vec::new();
-    let (mut eval_ms, mut table_ms) = (Vec::new(), Vec::new());
-    let materials = softpca::setup::BENCH_MATERIALS;
+/// Edit times (ms): plain edits, edits that switch basis, drag frames, and what a preview needs
+/// of an edit (its evaluation, its table).
+struct EditTimes {
+    plain: Vec<f64>,
+    switching: Vec<f64>,
+    drag_ms: Vec<f64>,
+    eval_ms: Vec<f64>,
+    table_ms: Vec<f64>,
+}
+
+/// The bench set: ≥ 20 (material, attribute, ±0.1) edits that do not switch, drag frames a
+/// few pixels on along a cached path, and large moves that cross the frontier.
+fn bench_edits(
+    ready: &softpca::setup::Models,
+    tab: &dyn Fn(&str) -> Result<BrdfTable>,
+) -> Result<EditTimes> {
+    let mut out = EditTimes {
+        plain: Vec::new(),
+        switching: Vec::new(),
+        drag_ms: Vec::new(),
+        eval_ms: Vec::new(),
+        table_ms: Vec::new(),
+    };
     let attrs = softpca::setup::BENCH_ATTRIBUTES;
-    for name in materials {
+    for name in softpca::setup::BENCH_MATERIALS {
         let Ok(t) = tab(name) else { continue };
         let t = Arc::new(t);
         let s = EditSession::new(ready.edit.clone(), t.clone(), EditOptions::default())?;
@@ -210,12 +303,12 @@ pub fn run(args: Args) -> Result<()> {
                 let target = (start.attributes[a.index()] + d).clamp(0.0, 1.0);
                 let o = s.preview_from(&start, &[(a, target)])?;
                 if o.switches.is_empty() {
-                    plain.push(o.elapsed_ms);
+                    out.plain.push(o.elapsed_ms);
                 }
                 // What a preview needs of the edit: its table, or (GPU preview) its evaluation.
                 if d > 0.0 {
-                    eval_ms.push(time_ms(|| s.evaluation_of(&o.state)).0);
-                    table_ms.push(time_ms(|| s.table_of(&o.state)).0);
+                    out.eval_ms.push(time_ms(|| s.evaluation_of(&o.state)).0);
+                    out.table_ms.push(time_ms(|| s.table_of(&o.state)).0);
                 }
             }
         }
@@ -226,7 +319,8 @@ pub fn run(args: Args) -> Result<()> {
             s.preview_from(&start, &[(a, v0 + dir * 0.2)])?;
             for k in 1..=4 {
                 let t = v0 + dir * (0.2 + 0.004 * k as f64);
-                drag_ms.push(s.preview_from(&start, &[(a, t)])?.elapsed_ms);
+                out.drag_ms
+                    .push(s.preview_from(&start, &[(a, t)])?.elapsed_ms);
             }
         }
         // Large moves of glossy/metallic from diffuse materials cross the frontier.
@@ -234,44 +328,12 @@ pub fn run(args: Args) -> Result<()> {
             for target in [1.0, 0.0] {
                 let o = s.preview_from(&start, &[(a, target)])?;
                 if !o.switches.is_empty() {
-                    switching.push(o.elapsed_ms);
+                    out.switching.push(o.elapsed_ms);
                 }
             }
         }
     }
-    let v = serde_json::json!({
-        "tabulate_one_ms": tabulate_one_ms,
-        "merl_read_ms": median(r),
-        "merl_write_ms": median(w),
-        "pca_train_s": pca_train_s,
-        "project_ms": median(p),
-        "reconstruct_ms": median(rc),
-        "rbf_eval_us": median(e),
-        "hull_build_ms": hull_build_ms,
-        "edit_ms": median(plain.clone()),
-        "edit_switch_ms": if switching.is_empty() { None } else { Some(median(switching.clone())) },
-        "edit_drag_step_ms": median(drag_ms),
-        "edit_table_ms": median(table_ms),
-        "edit_evaluation_ms": median(eval_ms),
-        "svm_train_ms": median(st),
-        "svm_predict_us": median(sp),
-        "sampler_build_ms": sampler_build_ms,
-        "sample_ns": sample_ns,
-        "pdf_ns": pdf_ns,
-        "sampler_bytes": sampler_bytes,
-        "rgl_export_ms": median(rgl),
-    });
-    eprintln!(
-        "({} plain edits, {} switching edits timed; grid {grid})",
-        plain.len(),
-        switching.len()
-    );
-    if args.json {
-        println!("{}", serde_json::to_string(&v)?);
-    } else {
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    }
-    Ok(())
+    Ok(out)
 }
 
 /// Median build time (ms) of one table's importance sampler, per-call sample and pdf times (ns)
