@@ -121,103 +121,165 @@ pub fn run(args: Args) -> Result<()> {
         size: args.size as usize,
         ..RenderOptions::default()
     };
+    let ctx = DemoContext {
+        ready: &ready,
+        sources: &sources,
+        quad: &quad,
+        render_opts: &render_opts,
+        out: &args.out,
+        steps: args.steps,
+    };
     let mut cases = Vec::new();
     for case in &CASES {
-        let table = sources
-            .tabulate_with(
-                SourceKind::Nbrdf,
-                case.material,
-                grid,
-                TabulateOptions {
-                    horizon_tolerance: 0.01,
-                },
-            )
-            .with_context(|| format!("cannot tabulate {}", case.material))?;
-        let before_png = args.out.join(format!("{}-before.png", case.id));
-        render_table(&table, Interpolation::Nearest, &render_opts)
-            .write_png(&before_png)
-            .with_context(|| format!("cannot write {}", before_png.display()))?;
-        let mut s = EditSession::new(ready.edit.clone(), Arc::new(table), EditOptions::default())?;
-        let a = case.attribute;
-        let v0 = s.attributes()[a.index()];
-        let target = if case.relative {
-            (v0 + case.target).clamp(0.0, 1.0)
+        cases.push(run_case(case, grid, &ctx)?);
+    }
+    let differ = start_rule_differences(&ready.report);
+    let summary = serde_json::json!({
+        "start_rule_differences": differ,
+        "grid": grid.to_string(),
+        "models": ready.path,
+        "trained_now": ready.trained,
+        "cases": cases,
+    });
+    let path = args.out.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary)?;
+    brdf_core::io::write_atomic(&path, text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!("{}", path.display());
+    Ok(())
+}
+
+/// What every case of the demo reads.
+struct DemoContext<'a> {
+    ready: &'a softpca::setup::Models,
+    sources: &'a brdf_core::sources::ReferenceSources,
+    quad: &'a AlbedoQuadrature,
+    render_opts: &'a RenderOptions,
+    out: &'a std::path::Path,
+    steps: u32,
+}
+
+/// One of the paper's cases: the material tabulated and rendered, edited in steps to the
+/// target, rendered again; its JSON record.
+fn run_case(
+    case: &Case,
+    grid: brdf_core::merl::Grid,
+    ctx: &DemoContext<'_>,
+) -> Result<serde_json::Value> {
+    let table = ctx
+        .sources
+        .tabulate_with(
+            SourceKind::Nbrdf,
+            case.material,
+            grid,
+            TabulateOptions {
+                horizon_tolerance: 0.01,
+            },
+        )
+        .with_context(|| format!("cannot tabulate {}", case.material))?;
+    let before_png = ctx.out.join(format!("{}-before.png", case.id));
+    render_table(&table, Interpolation::Nearest, ctx.render_opts)
+        .write_png(&before_png)
+        .with_context(|| format!("cannot write {}", before_png.display()))?;
+    let mut s = EditSession::new(
+        ctx.ready.edit.clone(),
+        Arc::new(table),
+        EditOptions::default(),
+    )?;
+    let a = case.attribute;
+    let v0 = s.attributes()[a.index()];
+    let target = if case.relative {
+        (v0 + case.target).clamp(0.0, 1.0)
+    } else {
+        case.target
+    };
+    let (steps, total_ms) = edit_in_steps(&mut s, a, v0, target, ctx.steps)?;
+    let (edited, energy) = s.table();
+    let after_png = ctx.out.join(format!("{}-after.png", case.id));
+    render_table(&edited, Interpolation::Nearest, ctx.render_opts)
+        .write_png(&after_png)
+        .with_context(|| format!("cannot write {}", after_png.display()))?;
+    let albedo = |t: &brdf_core::table::BrdfTable| ctx.quad.albedo(t).map(|r| r.mean_rgb());
+    let start = s.start_info().clone();
+    let last = s.current().clone();
+    eprintln!(
+        "{}: {} {:.3} → {:.3} (target {:.3}), {} → {}, specularity {:.3} → {:.3}, {:.1} ms",
+        case.id,
+        a.key(),
+        v0,
+        last.attributes[a.index()],
+        target,
+        start.basis,
+        last.basis,
+        start.specularity,
+        last.specularity,
+        total_ms
+    );
+    Ok(serde_json::json!({
+        "id": case.id,
+        "material": case.material,
+        "attribute": a,
+        "paper": case.paper,
+        "start": start,
+        "value_before": v0,
+        "target": target,
+        "value_after": last.attributes[a.index()],
+        "attributes_before": s.history().initial().attributes,
+        "attributes_after": last.attributes,
+        "final_basis": last.basis,
+        "final_specularity": last.specularity,
+        "albedo_before": albedo(s.original()),
+        "albedo_after": albedo(&edited),
+        "energy": energy,
+        "steps": steps,
+        "before_png": before_png,
+        "after_png": after_png,
+    }))
+}
+
+/// The edit of `a` from `v0` to `target` in `n` equal steps (the last exactly the target): each
+/// step's JSON record, and the steps' total time (ms).
+fn edit_in_steps(
+    s: &mut EditSession,
+    a: Attribute,
+    v0: f64,
+    target: f64,
+    n: u32,
+) -> Result<(Vec<serde_json::Value>, f64)> {
+    let mut steps = Vec::new();
+    let mut total_ms = 0.0;
+    for i in 1..=n {
+        // The last step is the target itself (v0 + (target − v0)·i/n can round outside
+        // [0, 1], e.g. to −1e−16 for a target of 0 in 3 steps).
+        let t = if i == n {
+            target
         } else {
-            case.target
+            (v0 + (target - v0) * i as f64 / n as f64).clamp(0.0, 1.0)
         };
-        let mut steps = Vec::new();
-        let mut total_ms = 0.0;
-        for i in 1..=args.steps {
-            // The last step is the target itself (v0 + (target − v0)·i/n can round outside
-            // [0, 1], e.g. to −1e−16 for a target of 0 in 3 steps).
-            let t = if i == args.steps {
-                target
-            } else {
-                (v0 + (target - v0) * i as f64 / args.steps as f64).clamp(0.0, 1.0)
-            };
-            let o = s.edit(a, t)?;
-            total_ms += o.elapsed_ms;
-            steps.push(serde_json::json!({
-                "target": t,
-                "value": o.after[a.index()],
-                "basis_path": o.basis_path,
-                "specularity": o.state.specularity,
-                "switches": o.switches.iter().map(|e| serde_json::json!({
-                    "reason": e.reason, "from": e.from, "to": e.to, "specularity": e.specularity,
-                    "specularity_after": e.specularity_after, "max_jump": e.max_jump,
-                    "svm_from": e.svm_from, "svm_to": e.svm_to,
-                })).collect::<Vec<_>>(),
-                "max_drift_others": o.max_drift_others,
-                "iterations": o.iterations,
-                "ms": o.elapsed_ms,
-            }));
-        }
-        let (edited, energy) = s.table();
-        let after_png = args.out.join(format!("{}-after.png", case.id));
-        render_table(&edited, Interpolation::Nearest, &render_opts)
-            .write_png(&after_png)
-            .with_context(|| format!("cannot write {}", after_png.display()))?;
-        let albedo = |t: &brdf_core::table::BrdfTable| quad.albedo(t).map(|r| r.mean_rgb());
-        let start = s.start_info().clone();
-        let last = s.current().clone();
-        eprintln!(
-            "{}: {} {:.3} → {:.3} (target {:.3}), {} → {}, specularity {:.3} → {:.3}, {:.1} ms",
-            case.id,
-            a.key(),
-            v0,
-            last.attributes[a.index()],
-            target,
-            start.basis,
-            last.basis,
-            start.specularity,
-            last.specularity,
-            total_ms
-        );
-        cases.push(serde_json::json!({
-            "id": case.id,
-            "material": case.material,
-            "attribute": a,
-            "paper": case.paper,
-            "start": start,
-            "value_before": v0,
-            "target": target,
-            "value_after": last.attributes[a.index()],
-            "attributes_before": s.history().initial().attributes,
-            "attributes_after": last.attributes,
-            "final_basis": last.basis,
-            "final_specularity": last.specularity,
-            "albedo_before": albedo(s.original()),
-            "albedo_after": albedo(&edited),
-            "energy": energy,
-            "steps": steps,
-            "before_png": before_png,
-            "after_png": after_png,
+        let o = s.edit(a, t)?;
+        total_ms += o.elapsed_ms;
+        steps.push(serde_json::json!({
+            "target": t,
+            "value": o.after[a.index()],
+            "basis_path": o.basis_path,
+            "specularity": o.state.specularity,
+            "switches": o.switches.iter().map(|e| serde_json::json!({
+                "reason": e.reason, "from": e.from, "to": e.to, "specularity": e.specularity,
+                "specularity_after": e.specularity_after, "max_jump": e.max_jump,
+                "svm_from": e.svm_from, "svm_to": e.svm_to,
+            })).collect::<Vec<_>>(),
+            "max_drift_others": o.max_drift_others,
+            "iterations": o.iterations,
+            "ms": o.elapsed_ms,
         }));
     }
-    // Where the paper's start rule (specularity ≥ 0.4 → full) and the reconstruction-error rule
-    // disagree, over the training materials.
-    let differ: Vec<serde_json::Value> = ready
-        .report
+    Ok((steps, total_ms))
+}
+
+/// Where the paper's start rule (specularity ≥ 0.4 → full) and the reconstruction-error rule
+/// disagree, over the training materials.
+fn start_rule_differences(report: &softpca::train::TrainingReport) -> Vec<serde_json::Value> {
+    let differ: Vec<serde_json::Value> = report
         .errors
         .iter()
         .filter(|e| (e.specularity >= 0.4) != (e.full <= e.soft))
@@ -233,19 +295,7 @@ pub fn run(args: Args) -> Result<()> {
     eprintln!(
         "start rules differ on {} of {} materials",
         differ.len(),
-        ready.report.errors.len()
+        report.errors.len()
     );
-    let summary = serde_json::json!({
-        "start_rule_differences": differ,
-        "grid": grid.to_string(),
-        "models": ready.path,
-        "trained_now": ready.trained,
-        "cases": cases,
-    });
-    let path = args.out.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary)?;
-    brdf_core::io::write_atomic(&path, text.as_bytes())
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    println!("{}", path.display());
-    Ok(())
+    differ
 }
