@@ -378,7 +378,7 @@ fn facet_hash(h: &ConvexHull) -> u64 {
 /// ones (so Quickhull's cone, linking and reassignment run many times), in 2–8 D (7 and 8 take
 /// the run-time-dimension path), with duplicates and with points on facets (merged facets).
 #[test]
-fn facets_are_those_of_the_previous_implementation_bit_for_bit() {
+fn facets_match_the_recorded_hashes_bit_for_bit() {
     let mut rng = Xoshiro256Plus::seed_from_u64(20_261_218);
     let mut sets: Vec<(String, Vec<Vec<f64>>)> = Vec::new();
     for (d, n) in [

@@ -302,186 +302,228 @@ impl<'a, Dm: Dim> Qh<'a, Dm> {
         }
     }
 
+    /// Add the furthest outside point of each facet that has any, until none has: its visible
+    /// facets and their horizon, the cone from the point over the horizon, the cone's facets
+    /// linked to each other, the visible facets' outside points reassigned to the cone.
     fn run(&mut self) -> Result<(), AttemptError> {
-        let d = self.dm.get();
         // Facets with outside points, with their `seq` (a slot reused since is another facet).
         let mut pending: Vec<(usize, u32)> = (0..self.alive.len())
             .filter(|&f| !self.outside[f].is_empty())
             .map(|f| (f, self.seq[f]))
             .collect();
-        let mut visible = Vec::new();
-        let mut horizon: Vec<(usize, usize)> = Vec::new();
-        let mut new_facets = Vec::new();
-        let mut hashes: Vec<u64> = Vec::new();
-        let mut entries: Vec<(u32, u32)> = Vec::new();
-        let mut table: Vec<u32> = Vec::new();
-        let mut vs_buf = [0u32; MAX_DIM];
-        let mut apex_slot: Vec<usize> = Vec::new();
-        let mut orphans: Vec<u32> = Vec::new();
-        let (mut cone_n, mut cone_b, mut dist) = (Vec::new(), Vec::new(), Vec::new());
+        let mut cone = ConeScratch::default();
         while let Some((start, seq)) = pending.pop() {
             if !self.alive[start] || self.seq[start] != seq || self.outside[start].is_empty() {
                 continue;
             }
             let p = self.furthest[start].0;
-            self.epoch += 1;
-            let epoch = self.epoch;
-            // Visible set (breadth-first from `start`) and its horizon ridges.
-            visible.clear();
-            horizon.clear();
-            visible.push(start);
-            self.visible_mark[start] = epoch;
-            self.apex_dist[start] = self.dist(start, p);
-            let mut i = 0;
-            while i < visible.len() {
-                let v = visible[i];
-                i += 1;
-                for k in 0..d {
-                    let nb = self.neigh[v * d + k] as usize;
-                    if self.visible_mark[nb] == epoch {
-                        continue;
-                    }
-                    let seen = self.horizon_mark[nb] == epoch;
-                    if !seen && {
-                        let dist = self.dist(nb, p);
-                        self.apex_dist[nb] = dist;
-                        dist > VISIBLE_EPS
-                    } {
-                        self.visible_mark[nb] = epoch;
-                        visible.push(nb);
-                    } else {
-                        self.horizon_mark[nb] = epoch;
-                        horizon.push((v, k));
-                    }
-                }
-            }
-            // The cone from p over the horizon.
-            new_facets.clear();
-            apex_slot.clear();
-            for &(v, k) in &horizon {
-                // The ridge (v's vertices but the k-th) with p inserted in order, without branches
-                // on the data (they would be mispredicted): p goes after the `at` ridge vertices
-                // below it.
-                let fv = &self.verts[v * d..(v + 1) * d];
-                let at = (0..d)
-                    .map(|i| usize::from((i != k) & (fv[i] < p)))
-                    .sum::<usize>();
-                let ridge = |i: usize| fv[i + usize::from(i >= k)];
-                let vs = &mut vs_buf[..d];
-                for (i, slot) in vs.iter_mut().enumerate() {
-                    let below = ridge(i.min(d - 2));
-                    let above = ridge(i.saturating_sub(1));
-                    *slot = if i < at {
-                        below
-                    } else if i == at {
-                        p
-                    } else {
-                        above
-                    };
-                }
-                let nb = self.neigh[v * d + k] as usize;
-                let f = self.add_facet(vs, Some((v, nb, p)))?;
-                self.neigh[f * d + at] = nb as u32;
-                // The slot of nb pointing back to v (exactly one).
-                let back = (0..d).rev().fold(d, |b, s| {
-                    if self.neigh[nb * d + s] as usize == v {
-                        s
-                    } else {
-                        b
-                    }
-                });
-                if back == d {
-                    return Err(AttemptError::HorizonFacet);
-                }
-                self.neigh[nb * d + back] = f as u32;
-                new_facets.push(f);
-                apex_slot.push(at);
-            }
-            // Link the new facets to each other across the ridges through p. A ridge's key is its
-            // vertices other than p; its hash is the sum of the vertices' hashes (the facet's sum
-            // minus the two left out), equal keys are then compared vertex by vertex.
-            let ridges = new_facets.len() * (d - 1);
-            if !ridges.is_multiple_of(2) {
-                return Err(AttemptError::OddConeRidges);
-            }
-            entries.clear();
-            hashes.clear();
-            let cap = (2 * ridges).next_power_of_two().max(4);
-            let shift = 64 - cap.trailing_zeros();
-            table.clear();
-            table.resize(cap, NONE);
-            let mix_p = self.mix[p as usize];
-            let mut paired = 0;
-            for (&f, &at) in new_facets.iter().zip(&apex_slot) {
-                let fv = &self.verts[f * d..(f + 1) * d];
-                let sum = fv
-                    .iter()
-                    .fold(0u64, |h, &u| h.wrapping_add(self.mix[u as usize]));
-                for i in 0..d - 1 {
-                    // The slots other than the apex's.
-                    let k = i + usize::from(i >= at);
-                    let h = sum
-                        .wrapping_sub(self.mix[fv[k] as usize])
-                        .wrapping_sub(mix_p);
-                    let e = entries.len() as u32;
-                    entries.push((f as u32, k as u32));
-                    hashes.push(h);
-                    let mut slot = (h >> shift) as usize;
-                    loop {
-                        let t = table[slot];
-                        if t == NONE {
-                            table[slot] = e;
-                            break;
-                        }
-                        let other = t & !PAIRED;
-                        let (fo, ko) = entries[other as usize];
-                        let (fo, ko) = (fo as usize, ko as usize);
-                        // Both facets hold p: the ridges are equal when the facets' sorted vertices
-                        // without the left-out one are.
-                        let same = hashes[other as usize] == h && {
-                            let ov = &self.verts[fo * d..(fo + 1) * d];
-                            (0..d - 1).fold(0u32, |acc, i| {
-                                acc | (fv[i + usize::from(i >= k)] ^ ov[i + usize::from(i >= ko)])
-                            }) == 0
-                        };
-                        if same {
-                            if t & PAIRED != 0 {
-                                return Err(AttemptError::RidgeSharedByMore);
-                            }
-                            table[slot] = t | PAIRED;
-                            self.neigh[fo * d + ko] = f as u32;
-                            self.neigh[f * d + k] = fo as u32;
-                            paired += 2;
-                            break;
-                        }
-                        slot = (slot + 1) & (cap - 1);
-                    }
-                }
-            }
-            if paired != entries.len() {
-                return Err(AttemptError::RidgeUnpaired);
-            }
-            // Reassign the outside points of the visible facets.
-            orphans.clear();
-            for &v in &visible {
-                self.alive[v] = false;
-                orphans.append(&mut self.outside[v]);
-            }
-            self.gather(&new_facets, &mut cone_n, &mut cone_b);
-            for &q in &orphans {
-                if q != p {
-                    self.assign(q, &new_facets, &cone_n, &cone_b, &mut dist);
-                }
-            }
-            for &f in &new_facets {
+            self.visible_from(start, p, &mut cone);
+            self.build_cone(p, &mut cone)?;
+            self.link_cone(p, &mut cone)?;
+            self.reassign_outside(p, &mut cone);
+            for &f in &cone.new_facets {
                 if !self.outside[f].is_empty() {
                     pending.push((f, self.seq[f]));
                 }
             }
             // The visible facets' slots are free for the next cone (in reverse, so that the
             // first visible slot is reused first).
-            self.free.extend(visible.iter().rev().map(|&v| v as u32));
+            self.free
+                .extend(cone.visible.iter().rev().map(|&v| v as u32));
         }
         Ok(())
     }
+
+    /// The facets `p` sees (breadth-first from `start`) and their horizon ridges (a visible
+    /// facet and the slot of its neighbour that `p` does not see).
+    fn visible_from(&mut self, start: usize, p: u32, cone: &mut ConeScratch) {
+        let d = self.dm.get();
+        self.epoch += 1;
+        let epoch = self.epoch;
+        let (visible, horizon) = (&mut cone.visible, &mut cone.horizon);
+        visible.clear();
+        horizon.clear();
+        visible.push(start);
+        self.visible_mark[start] = epoch;
+        self.apex_dist[start] = self.dist(start, p);
+        let mut i = 0;
+        while i < visible.len() {
+            let v = visible[i];
+            i += 1;
+            for k in 0..d {
+                let nb = self.neigh[v * d + k] as usize;
+                if self.visible_mark[nb] == epoch {
+                    continue;
+                }
+                let seen = self.horizon_mark[nb] == epoch;
+                if !seen && {
+                    let dist = self.dist(nb, p);
+                    self.apex_dist[nb] = dist;
+                    dist > VISIBLE_EPS
+                } {
+                    self.visible_mark[nb] = epoch;
+                    visible.push(nb);
+                } else {
+                    self.horizon_mark[nb] = epoch;
+                    horizon.push((v, k));
+                }
+            }
+        }
+    }
+
+    /// The cone from `p` over the horizon: one new facet per horizon ridge, linked to the facet
+    /// across the ridge.
+    fn build_cone(&mut self, p: u32, cone: &mut ConeScratch) -> Result<(), AttemptError> {
+        let d = self.dm.get();
+        cone.new_facets.clear();
+        cone.apex_slot.clear();
+        for &(v, k) in &cone.horizon {
+            // The ridge (v's vertices but the k-th) with p inserted in order, without branches
+            // on the data (they would be mispredicted): p goes after the `at` ridge vertices
+            // below it.
+            let fv = &self.verts[v * d..(v + 1) * d];
+            let at = (0..d)
+                .map(|i| usize::from((i != k) & (fv[i] < p)))
+                .sum::<usize>();
+            let ridge = |i: usize| fv[i + usize::from(i >= k)];
+            let vs = &mut cone.vs_buf[..d];
+            for (i, slot) in vs.iter_mut().enumerate() {
+                let below = ridge(i.min(d - 2));
+                let above = ridge(i.saturating_sub(1));
+                *slot = if i < at {
+                    below
+                } else if i == at {
+                    p
+                } else {
+                    above
+                };
+            }
+            let nb = self.neigh[v * d + k] as usize;
+            let f = self.add_facet(vs, Some((v, nb, p)))?;
+            self.neigh[f * d + at] = nb as u32;
+            // The slot of nb pointing back to v (exactly one).
+            let back = (0..d).rev().fold(d, |b, s| {
+                if self.neigh[nb * d + s] as usize == v {
+                    s
+                } else {
+                    b
+                }
+            });
+            if back == d {
+                return Err(AttemptError::HorizonFacet);
+            }
+            self.neigh[nb * d + back] = f as u32;
+            cone.new_facets.push(f);
+            cone.apex_slot.push(at);
+        }
+        Ok(())
+    }
+
+    /// Link the new facets to each other across the ridges through `p`. A ridge's key is its
+    /// vertices other than `p`; its hash is the sum of the vertices' hashes (the facet's sum
+    /// minus the two left out), equal keys are then compared vertex by vertex.
+    fn link_cone(&mut self, p: u32, cone: &mut ConeScratch) -> Result<(), AttemptError> {
+        let d = self.dm.get();
+        let ridges = cone.new_facets.len() * (d - 1);
+        if !ridges.is_multiple_of(2) {
+            return Err(AttemptError::OddConeRidges);
+        }
+        let (entries, hashes, table) = (&mut cone.entries, &mut cone.hashes, &mut cone.table);
+        entries.clear();
+        hashes.clear();
+        let cap = (2 * ridges).next_power_of_two().max(4);
+        let shift = 64 - cap.trailing_zeros();
+        table.clear();
+        table.resize(cap, NONE);
+        let mix_p = self.mix[p as usize];
+        let mut paired = 0;
+        for (&f, &at) in cone.new_facets.iter().zip(&cone.apex_slot) {
+            let fv = &self.verts[f * d..(f + 1) * d];
+            let sum = fv
+                .iter()
+                .fold(0u64, |h, &u| h.wrapping_add(self.mix[u as usize]));
+            for i in 0..d - 1 {
+                // The slots other than the apex's.
+                let k = i + usize::from(i >= at);
+                let h = sum
+                    .wrapping_sub(self.mix[fv[k] as usize])
+                    .wrapping_sub(mix_p);
+                let e = entries.len() as u32;
+                entries.push((f as u32, k as u32));
+                hashes.push(h);
+                let mut slot = (h >> shift) as usize;
+                loop {
+                    let t = table[slot];
+                    if t == NONE {
+                        table[slot] = e;
+                        break;
+                    }
+                    let other = t & !PAIRED;
+                    let (fo, ko) = entries[other as usize];
+                    let (fo, ko) = (fo as usize, ko as usize);
+                    // Both facets hold p: the ridges are equal when the facets' sorted vertices
+                    // without the left-out one are.
+                    let same = hashes[other as usize] == h && {
+                        let ov = &self.verts[fo * d..(fo + 1) * d];
+                        (0..d - 1).fold(0u32, |acc, i| {
+                            acc | (fv[i + usize::from(i >= k)] ^ ov[i + usize::from(i >= ko)])
+                        }) == 0
+                    };
+                    if same {
+                        if t & PAIRED != 0 {
+                            return Err(AttemptError::RidgeSharedByMore);
+                        }
+                        table[slot] = t | PAIRED;
+                        self.neigh[fo * d + ko] = f as u32;
+                        self.neigh[f * d + k] = fo as u32;
+                        paired += 2;
+                        break;
+                    }
+                    slot = (slot + 1) & (cap - 1);
+                }
+            }
+        }
+        if paired != entries.len() {
+            return Err(AttemptError::RidgeUnpaired);
+        }
+        Ok(())
+    }
+
+    /// The visible facets die; their outside points (but `p`) go to the cone's facets.
+    fn reassign_outside(&mut self, p: u32, cone: &mut ConeScratch) {
+        cone.orphans.clear();
+        for &v in &cone.visible {
+            self.alive[v] = false;
+            cone.orphans.append(&mut self.outside[v]);
+        }
+        self.gather(&cone.new_facets, &mut cone.cone_n, &mut cone.cone_b);
+        for &q in &cone.orphans {
+            if q != p {
+                self.assign(
+                    q,
+                    &cone.new_facets,
+                    &cone.cone_n,
+                    &cone.cone_b,
+                    &mut cone.dist,
+                );
+            }
+        }
+    }
+}
+
+/// The buffers one cone of [`Qh::run`] works in, kept across cones.
+#[derive(Default)]
+struct ConeScratch {
+    visible: Vec<usize>,
+    horizon: Vec<(usize, usize)>,
+    new_facets: Vec<usize>,
+    apex_slot: Vec<usize>,
+    vs_buf: [u32; MAX_DIM],
+    hashes: Vec<u64>,
+    entries: Vec<(u32, u32)>,
+    table: Vec<u32>,
+    orphans: Vec<u32>,
+    cone_n: Vec<f64>,
+    cone_b: Vec<f64>,
+    dist: Vec<f64>,
 }

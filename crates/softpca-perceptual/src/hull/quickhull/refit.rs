@@ -8,7 +8,9 @@ use super::tolerances::{FACET_TOL, MIN_WIDTH, NORMAL_MERGE, SLIVER_WIDTH, VERTEX
 
 pub(super) type Refit = (Vec<f64>, Vec<f64>, Vec<usize>);
 
-/// Step 3–5 of the module docs on the unperturbed normalised points `y`.
+/// Step 3–5 of the module docs on the unperturbed normalised points `y`: the joggled facets'
+/// hyperplanes refitted, checked against the points (slivers dropped, a wide facet with a point
+/// outside fails the attempt), coplanar ones merged, the vertices found.
 pub(super) fn refit<Dm: Dim>(
     y: &[f64],
     n: usize,
@@ -18,17 +20,39 @@ pub(super) fn refit<Dm: Dim>(
     joggle: f64,
 ) -> Result<Refit, AttemptError> {
     let d = dm.get();
+    let cand = candidates(y, dm, simplex, raw);
+    let (check, tol) = points_to_check(raw, n, d, joggle);
+    let (worst, near) = slacks(y, d, &check, &cand);
+    let kept = keep_facets(&cand, &worst, &near, tol, d)?;
+    let (out_n, out_b, group_of) = merge_coplanar(&kept, d);
+    let vertices = vertices(y, n, d, &kept, &out_n, &group_of);
+    Ok((out_n, out_b, vertices))
+}
+
+/// Candidate facets: the hyperplanes of the joggled facets' vertices on the unperturbed
+/// points, oriented outward (away from the simplex's centroid), degenerate ones dropped.
+struct Candidates {
+    /// `m × d` normals.
+    normals: Vec<f64>,
+    offsets: Vec<f64>,
+    /// Each hyperplane's width (how well its vertices span it).
+    widths: Vec<f64>,
+}
+
+fn candidates<Dm: Dim>(y: &[f64], dm: Dm, simplex: &[usize], raw: &RawFacets) -> Candidates {
+    let d = dm.get();
     let mut interior = vec![0.0; d];
     for &s in simplex {
         for k in 0..d {
             interior[k] += y[s * d + k] / simplex.len() as f64;
         }
     }
-    // Hyperplanes of the unperturbed vertices, oriented outward; degenerate ones dropped.
     let mut q = Vec::with_capacity(d * d);
-    let mut cand_n: Vec<f64> = Vec::new();
-    let mut cand_b: Vec<f64> = Vec::new();
-    let mut cand_w: Vec<f64> = Vec::new();
+    let mut cand = Candidates {
+        normals: Vec::new(),
+        offsets: Vec::new(),
+        widths: Vec::new(),
+    };
     let mut nrm = vec![0.0; d];
     for vs in raw.verts.chunks_exact(d) {
         let (mut b, width) = hyperplane(y, dm, vs, &mut nrm, &mut q);
@@ -39,19 +63,28 @@ pub(super) fn refit<Dm: Dim>(
             nrm.iter_mut().for_each(|a| *a = -*a);
             b = -b;
         }
-        cand_n.extend_from_slice(&nrm);
-        cand_b.push(b);
-        cand_w.push(width);
+        cand.normals.extend_from_slice(&nrm);
+        cand.offsets.push(b);
+        cand.widths.push(width);
     }
-    // The points to check: all of them, or (when the joggle is small enough for the bound in the
-    // module docs) only the joggled hull's vertices, with half the tolerance.
-    let (check, tol): (Vec<usize>, f64) = if 2.0 * (d as f64).sqrt() * joggle <= 0.25 * FACET_TOL {
+    cand
+}
+
+/// The points to check: all of them, or (when the joggle is small enough for the bound in the
+/// module docs) only the joggled hull's vertices, with half the tolerance.
+fn points_to_check(raw: &RawFacets, n: usize, d: usize, joggle: f64) -> (Vec<usize>, f64) {
+    if 2.0 * (d as f64).sqrt() * joggle <= 0.25 * FACET_TOL {
         let mut is_vertex = vec![false; n];
         raw.verts.iter().for_each(|&v| is_vertex[v as usize] = true);
         ((0..n).filter(|&i| is_vertex[i]).collect(), 0.5 * FACET_TOL)
     } else {
         ((0..n).collect(), FACET_TOL)
-    };
+    }
+}
+
+/// Per candidate, the largest slack of the checked points, and every (candidate, point) pair
+/// with the point on the facet (slack ≥ −FACET_TOL), in candidate order.
+fn slacks(y: &[f64], d: usize, check: &[usize], cand: &Candidates) -> (Vec<f64>, Vec<(u32, u32)>) {
     // The points in blocks of LANES, each block `d` rows of LANES coordinates (padding NaN: its
     // slack is never the largest nor near).
     let nc = check.len();
@@ -62,14 +95,14 @@ pub(super) fn refit<Dm: Dim>(
             cols[(block * d + k) * LANES + lane] = y[i * d + k];
         }
     }
-    let mc = cand_b.len();
+    let mc = cand.offsets.len();
     let mut worst = vec![f64::NEG_INFINITY; mc];
     let mut near: Vec<(u32, u32)> = Vec::new();
     let mut slack = vec![0.0; cols.len() / d];
     let mut hits = vec![0u32; nc];
     for f in 0..mc {
-        let b = cand_b[f];
-        let nf = &cand_n[f * d..(f + 1) * d];
+        let b = cand.offsets[f];
+        let nf = &cand.normals[f * d..(f + 1) * d];
         // slack = ((−b + n_0·x_0) + n_1·x_1) + …, LANES points at a time in registers, and the
         // largest.
         let mut top = [f64::NEG_INFINITY; LANES];
@@ -93,52 +126,86 @@ pub(super) fn refit<Dm: Dim>(
         // The points on the facet: written unconditionally and counted (a branch would be
         // mispredicted at each of them).
         let mut on = 0;
-        for (&s, &i) in slack.iter().zip(&check) {
+        for (&s, &i) in slack.iter().zip(check) {
             hits[on] = i as u32;
             on += usize::from(s >= -FACET_TOL);
         }
         near.extend(hits[..on].iter().map(|&i| (f as u32, i)));
     }
-    let mut normals: Vec<f64> = Vec::new();
-    let mut offsets: Vec<f64> = Vec::new();
-    let mut widths: Vec<f64> = Vec::new();
-    let mut support: Vec<u32> = Vec::new();
-    let mut support_end: Vec<usize> = Vec::new();
+    (worst, near)
+}
+
+/// The candidates every checked point satisfies within `tol`, with the points on each
+/// (`support[support_end[f − 1]..support_end[f]]`).
+struct Kept {
+    normals: Vec<f64>,
+    offsets: Vec<f64>,
+    widths: Vec<f64>,
+    support: Vec<u32>,
+    support_end: Vec<usize>,
+}
+
+/// Keep the candidates no point lies outside of; a sliver with a point outside is dropped, a
+/// wide facet with one fails the attempt. Fewer than `d + 1` facets fail it too.
+fn keep_facets(
+    cand: &Candidates,
+    worst: &[f64],
+    near: &[(u32, u32)],
+    tol: f64,
+    d: usize,
+) -> Result<Kept, AttemptError> {
+    let mut kept = Kept {
+        normals: Vec::new(),
+        offsets: Vec::new(),
+        widths: Vec::new(),
+        support: Vec::new(),
+        support_end: Vec::new(),
+    };
     let mut cursor = 0;
-    for f in 0..mc {
+    for f in 0..cand.offsets.len() {
         let start = cursor;
         while cursor < near.len() && near[cursor].0 as usize == f {
             cursor += 1;
         }
         if worst[f] > tol {
-            if cand_w[f] >= SLIVER_WIDTH {
+            if cand.widths[f] >= SLIVER_WIDTH {
                 return Err(AttemptError::PointOutside {
                     violation: worst[f],
-                    width: cand_w[f],
+                    width: cand.widths[f],
                 });
             }
             continue;
         }
-        normals.extend_from_slice(&cand_n[f * d..(f + 1) * d]);
-        offsets.push(cand_b[f]);
-        widths.push(cand_w[f]);
-        support.extend(near[start..cursor].iter().map(|&(_, i)| i));
-        support_end.push(support.len());
+        kept.normals
+            .extend_from_slice(&cand.normals[f * d..(f + 1) * d]);
+        kept.offsets.push(cand.offsets[f]);
+        kept.widths.push(cand.widths[f]);
+        kept.support
+            .extend(near[start..cursor].iter().map(|&(_, i)| i));
+        kept.support_end.push(kept.support.len());
     }
-    let m = offsets.len();
+    let m = kept.offsets.len();
     if m <= d {
         return Err(AttemptError::TooFewFacets(m));
     }
-    // Merge facets with the same hyperplane (union-find over a sweep sorted by the first normal
-    // component).
-    let mut parent: Vec<usize> = (0..m).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
+    Ok(kept)
+}
+
+fn root(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
     }
+    i
+}
+
+/// Merge facets with the same hyperplane (union-find over a sweep sorted by the first normal
+/// component); one facet per group, the widest member's hyperplane, groups in order of their
+/// first member. Returns the merged normals and offsets and each kept facet's group.
+fn merge_coplanar(kept: &Kept, d: usize) -> (Vec<f64>, Vec<f64>, Vec<usize>) {
+    let (normals, offsets, widths) = (&kept.normals, &kept.offsets, &kept.widths);
+    let m = offsets.len();
+    let mut parent: Vec<usize> = (0..m).collect();
     let mut by_n0: Vec<usize> = (0..m).collect();
     by_n0.sort_unstable_by(|&a, &b| normals[a * d].total_cmp(&normals[b * d]));
     for (ii, &a) in by_n0.iter().enumerate() {
@@ -157,7 +224,6 @@ pub(super) fn refit<Dm: Dim>(
             }
         }
     }
-    // One facet per group: the widest member's hyperplane; groups in order of their first member.
     let mut best: Vec<usize> = (0..m).collect();
     for f in 0..m {
         let r = root(&mut parent, f);
@@ -167,20 +233,35 @@ pub(super) fn refit<Dm: Dim>(
     }
     let mut out_n = Vec::new();
     let mut out_b = Vec::new();
-    let mut group_of = vec![usize::MAX; m];
+    let mut group_of_root = vec![usize::MAX; m];
     for f in 0..m {
         let r = root(&mut parent, f);
-        if group_of[r] == usize::MAX {
-            group_of[r] = out_b.len();
+        if group_of_root[r] == usize::MAX {
+            group_of_root[r] = out_b.len();
             let w = best[r];
             out_n.extend_from_slice(&normals[w * d..(w + 1) * d]);
             out_b.push(offsets[w]);
         }
     }
-    // Vertices: points whose facets (unique hyperplanes) have normals of full rank.
+    let group_of = (0..m)
+        .map(|f| group_of_root[root(&mut parent, f)])
+        .collect();
+    (out_n, out_b, group_of)
+}
+
+/// The vertices: points whose facets (unique hyperplanes) have normals of full rank; of
+/// coincident points the first (joggling may have made a later copy the vertex). Ascending.
+fn vertices(
+    y: &[f64],
+    n: usize,
+    d: usize,
+    kept: &Kept,
+    out_n: &[f64],
+    group_of: &[usize],
+) -> Vec<usize> {
+    let (support, support_end) = (&kept.support, &kept.support_end);
     let mut facets_at: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for f in 0..m {
-        let g = group_of[root(&mut parent, f)];
+    for (f, &g) in group_of.iter().enumerate() {
         let from = if f == 0 { 0 } else { support_end[f - 1] };
         for &i in &support[from..support_end[f]] {
             let list = &mut facets_at[i as usize];
@@ -189,6 +270,8 @@ pub(super) fn refit<Dm: Dim>(
             }
         }
     }
+    let mut q = Vec::with_capacity(d * d);
+    let mut nrm = vec![0.0; d];
     let mut vertices: Vec<usize> = Vec::new();
     for (i, gs) in facets_at.iter().enumerate() {
         if gs.len() < d {
@@ -209,7 +292,6 @@ pub(super) fn refit<Dm: Dim>(
         if q.len() < d * d {
             continue;
         }
-        // Of coincident points the first (joggling may have made a later copy the vertex).
         let p = &y[i * d..(i + 1) * d];
         let first = (0..n)
             .find(|&j| {
@@ -223,5 +305,5 @@ pub(super) fn refit<Dm: Dim>(
     }
     vertices.sort_unstable();
     vertices.dedup();
-    Ok((out_n, out_b, vertices))
+    vertices
 }
