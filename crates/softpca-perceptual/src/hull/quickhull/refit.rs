@@ -1,6 +1,9 @@
 //! Steps 3–5 of the module docs: the joggled facets refitted on the unperturbed points, slivers
 //! dropped, coplanar facets merged, vertices found.
 
+// The per-facet arrays are read side by side by index.
+#![allow(clippy::needless_range_loop)]
+
 use super::error::AttemptError;
 use super::geometry::{Dim, LANES, dot, hyperplane, orthogonalise};
 use super::graph::RawFacets;
