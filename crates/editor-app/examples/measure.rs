@@ -11,8 +11,9 @@
 use egui::accesskit::Role;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, wgpu::WgpuTestRenderer};
+use softpca_editor::AppOptions;
+use softpca_editor::app::{EditorApp, ModelState};
 use softpca_editor::state::MaterialSource;
-use softpca_editor::{AppOptions, EditorApp, Models};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -67,11 +68,14 @@ fn main() {
         .with_pixels_per_point(1.0)
         .renderer(WgpuTestRenderer::from_render_state(rs))
         .build_ui_state(|ui, app: &mut EditorApp| app.ui_root(ui), app);
-    while !matches!(h.state().models, Models::Ready(_) | Models::Unavailable(_)) {
+    while !matches!(
+        h.state().models,
+        ModelState::Ready(_) | ModelState::Unavailable(_)
+    ) {
         h.step();
         std::thread::sleep(std::time::Duration::from_millis(200));
     }
-    if let Models::Unavailable(why) = &h.state().models {
+    if let ModelState::Unavailable(why) = &h.state().models {
         eprintln!("models unavailable: {why}");
         std::process::exit(3);
     }

@@ -4,7 +4,7 @@
 //! [`crate::layout`], GPU uploads in [`crate::gpu_sync`], frame timing and the benchmark in
 //! [`crate::bench`](mod@crate::bench).
 
-use crate::backend::{Attribute, BackendFactory, BasisEvaluation};
+use crate::backend::{BackendFactory, BasisEvaluation};
 use crate::bench::state::{Bench, FrameStats};
 use crate::jobs::{Job, JobPoll};
 use crate::layout::LayoutSizes;
@@ -18,12 +18,13 @@ use crate::state::{CompareMode, MaterialSource, UiState};
 use crate::{AppOptions, Level, Message, backend, state};
 use anyhow::Context as _;
 use brdf_core::envmap::EnvMap;
+use softpca::Attribute;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Where the editing models stand.
-pub enum Models {
+pub enum ModelState {
     /// Not available, with the reason.
     Unavailable(String),
     /// Being trained or loaded.
@@ -55,7 +56,7 @@ pub struct EditorApp {
     /// The material being edited.
     pub session: Session,
     /// Editing models.
-    pub models: Models,
+    pub models: ModelState,
     /// In-app messages (newest last).
     pub messages: Vec<Message>,
     /// Frame timing.
@@ -165,11 +166,11 @@ impl EditorApp {
         let library = MaterialLibrary::new(options.grid);
         let reference_names = library.reference_names().map_err(|e| one_line(&e));
         let models = if options.demo_backend {
-            Models::Ready(Arc::new(backend::fake::FakeFactory))
+            ModelState::Ready(Arc::new(backend::fake::FakeFactory))
         } else {
             let grid = library.grid();
             let cache = options.cache_dir.clone();
-            Models::Loading(Job::spawn(
+            ModelState::Loading(Job::spawn(
                 "loading the editing models (trained on first run, about 2 minutes)",
                 ctx.clone(),
                 move |p| backend::real::load_models(grid, cache.as_deref(), p),
@@ -244,18 +245,18 @@ impl EditorApp {
 
     /// Block until the models are loaded or trained (tests and tools; the UI polls instead).
     pub fn wait_for_models(&mut self) {
-        let models = std::mem::replace(&mut self.models, Models::Unavailable(String::new()));
+        let models = std::mem::replace(&mut self.models, ModelState::Unavailable(String::new()));
         self.models = match models {
-            Models::Loading(job) => match job.wait() {
+            ModelState::Loading(job) => match job.wait() {
                 Some(Ok(f)) => {
                     self.session.attach(f.as_ref());
-                    Models::Ready(f)
+                    ModelState::Ready(f)
                 }
                 Some(Err(e)) => {
                     self.error(e.clone());
-                    Models::Unavailable(e)
+                    ModelState::Unavailable(e)
                 }
-                None => Models::Unavailable("model training stopped unexpectedly".into()),
+                None => ModelState::Unavailable("model training stopped unexpectedly".into()),
             },
             other => other,
         };
@@ -361,7 +362,7 @@ impl EditorApp {
             Ok(m) => {
                 let name = m.source.display_name();
                 let factory = match &self.models {
-                    Models::Ready(f) => Some(f.clone()),
+                    ModelState::Ready(f) => Some(f.clone()),
                     _ => None,
                 };
                 let leaving = self
@@ -407,7 +408,7 @@ impl EditorApp {
             }
         }
         let mut ready = None;
-        if let Models::Loading(job) = &mut self.models {
+        if let ModelState::Loading(job) = &mut self.models {
             match job.poll() {
                 JobPoll::Running => {}
                 JobPoll::Done(Ok(f)) => ready = Some(Ok(f)),
@@ -418,11 +419,11 @@ impl EditorApp {
         match ready {
             Some(Ok(f)) => {
                 self.session.attach(f.as_ref());
-                self.models = Models::Ready(f);
+                self.models = ModelState::Ready(f);
             }
             Some(Err(e)) => {
                 self.error(e.clone());
-                self.models = Models::Unavailable(e);
+                self.models = ModelState::Unavailable(e);
             }
             None => {}
         }

@@ -10,12 +10,11 @@ pub mod real;
 
 use brdf_core::bxdf::Bxdf;
 use brdf_core::table::BrdfTable;
-pub use softpca::Attribute;
-/// The two PCA bases of the method and the dimension of both spaces (softpca's own).
-pub use softpca::BasisKind;
-pub use softpca_basis::basis::NUM_COORDS;
+use softpca::Attribute;
+use softpca::BasisKind;
+use softpca_basis::basis::NUM_COORDS;
 use softpca_edit::polytope::Polytope;
-pub use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use std::sync::Arc;
 
 /// A point of a 5-D PCA space.

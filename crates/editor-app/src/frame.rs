@@ -1,7 +1,7 @@
 //! The frame: [`EditorApp::ui_root`] lays the panels out at the sizes [`crate::layout`] gives,
 //! hands each its inputs and applies the [`panels::Action`]s they return.
 
-use crate::app::{EditorApp, Models};
+use crate::app::{EditorApp, ModelState};
 use crate::layout::{BROWSER_W, LayoutSizes, edit_panel_width, view_side};
 use crate::panels;
 use crate::preview::sphere::needs_shader_srgb;
@@ -9,11 +9,11 @@ use crate::session::Session;
 use std::time::{Duration, Instant};
 
 /// Why there is nothing to edit, for the edit panel (read when the session has no backend).
-fn unavailable_reason<'a>(models: &'a Models, session: &'a Session) -> &'a str {
+fn unavailable_reason<'a>(models: &'a ModelState, session: &'a Session) -> &'a str {
     match models {
-        Models::Unavailable(w) => w,
-        Models::Loading(_) => "the editing models are loading…",
-        Models::Ready(_) => session
+        ModelState::Unavailable(w) => w,
+        ModelState::Loading(_) => "the editing models are loading…",
+        ModelState::Ready(_) => session
             .backend_note
             .as_deref()
             .unwrap_or("no material loaded"),
@@ -163,7 +163,7 @@ impl EditorApp {
         self.sync_gpu();
         self.bench_lap("path_trace_and_uploads", &mut lap);
         self.bench_frame_end(frame_start);
-        if self.load_job.is_some() || matches!(self.models, Models::Loading(_)) {
+        if self.load_job.is_some() || matches!(self.models, ModelState::Loading(_)) {
             ctx.request_repaint_after(Duration::from_millis(100));
         }
         if self.preview_refining() {
@@ -184,18 +184,18 @@ impl EditorApp {
         }
         let mut details = Vec::new();
         let unavailable = match &self.models {
-            Models::Loading(job) => {
+            ModelState::Loading(job) => {
                 jobs.push(panels::status::JobView {
                     label: job.label.clone(),
                     progress: job.progress.get(),
                 });
                 None
             }
-            Models::Ready(f) => {
+            ModelState::Ready(f) => {
                 details.push(format!("backend: {}", f.name()));
                 self.session.backend_note.as_deref()
             }
-            Models::Unavailable(why) => Some(why.as_str()),
+            ModelState::Unavailable(why) => Some(why.as_str()),
         };
         if let Some(t) = self.session.last_edit_time {
             details.push(format!("last edit {:.1} ms", t.as_secs_f64() * 1e3));

@@ -36,8 +36,6 @@ pub mod preview;
 pub mod session;
 pub mod state;
 
-pub use app::{EditorApp, Models};
-pub use bench::FrameStats;
 use brdf_core::merl::Grid;
 use state::{MaterialSource, UiState};
 use std::path::PathBuf;
@@ -169,7 +167,7 @@ pub fn run_native(mut options: AppOptions) -> anyhow::Result<()> {
             } else {
                 None
             };
-            Ok(Box::new(EditorApp::new(
+            Ok(Box::new(app::EditorApp::new(
                 options,
                 state,
                 cc.wgpu_render_state.clone(),

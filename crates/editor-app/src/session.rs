@@ -4,10 +4,12 @@
 //! when another one is opened (each keeps its undo history). No UI state and no GPU handles
 //! live here.
 
-use crate::backend::{ATTRIBUTE_COUNT, Attribute, BackendFactory, EditBackend, EditOutcome, Holds};
+use crate::backend::{BackendFactory, EditBackend, EditOutcome, Holds};
 use crate::material::LoadedMaterial;
 use crate::state::MaterialSource;
 use brdf_core::table::BrdfTable;
+use softpca::Attribute;
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -278,7 +280,7 @@ impl Session {
     /// Jump to a picked point.
     pub fn jump_to(
         &mut self,
-        basis: crate::backend::BasisKind,
+        basis: softpca::BasisKind,
         point: crate::backend::Point,
     ) -> Result<(), String> {
         let b = self.backend.as_mut().ok_or("no editing backend")?;

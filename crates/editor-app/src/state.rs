@@ -111,7 +111,7 @@ pub struct UiState {
     /// Weight of the hold.
     pub hold_weight: f32,
     /// The sliders pinned (their lock button): edits of the others hold them firmly.
-    pub pinned: [bool; crate::backend::ATTRIBUTE_COUNT],
+    pub pinned: [bool; softpca_perceptual::attributes::ATTRIBUTE_COUNT],
     /// Edits keep the body colour (unless they ask for bright, metallic or tint).
     pub keep_body: bool,
     /// Highlight edits keep the class (metal or not).
@@ -154,7 +154,7 @@ impl Default for UiState {
             polar_theta_in_deg: 30.0,
             hold_others: true,
             hold_weight: 0.1,
-            pinned: [false; crate::backend::ATTRIBUTE_COUNT],
+            pinned: [false; softpca_perceptual::attributes::ATTRIBUTE_COUNT],
             keep_body: true,
             keep_class: true,
             slice_attribute: 8,

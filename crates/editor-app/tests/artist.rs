@@ -11,8 +11,8 @@ mod common;
 use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
-use softpca_editor::EditorApp;
-use softpca_editor::backend::Attribute;
+use softpca::Attribute;
+use softpca_editor::app::EditorApp;
 use softpca_editor::preview::sphere::Slot;
 use std::path::Path;
 
@@ -393,7 +393,7 @@ fn environment_lighting_is_smooth_from_the_first_frame() {
     let t = softpca_editor::material::tabulate_analytic(&m, brdf_core::merl::Grid::COARSE);
     r.upload_table(&device, &queue, Slot::Edited, Some(&t))
         .expect("upload");
-    let params = softpca_editor::preview::sphere::ShadeParams {
+    let params = softpca_editor::preview::uniforms::ShadeParams {
         lights: split.lights.clone(),
         env_lighting: true,
         background_rgb: [0.0; 3],

@@ -10,8 +10,9 @@
 use brdf_core::bxdf::Bxdf;
 use brdf_core::{merl::Grid, table::BrdfTable};
 use softpca_editor::material::{AnalyticMaterial, analytic_materials, tabulate_analytic};
-use softpca_editor::preview::sphere::{
-    DirectionalLight, MAX_LIGHTS, SPHERE_WGSL, ShadeParams, Slot, SphereRenderer, SphereUniforms,
+use softpca_editor::preview::sphere::{SPHERE_WGSL, Slot, SphereRenderer};
+use softpca_editor::preview::uniforms::{
+    DirectionalLight, MAX_LIGHTS, ShadeParams, SphereUniforms,
 };
 
 /// Largest mean relative difference allowed between the preview evaluated on the GPU from the
@@ -114,7 +115,7 @@ mod shader {
             naga::TypeInner::Struct { span, .. } => {
                 assert_eq!(
                     span as usize,
-                    std::mem::size_of::<softpca_editor::preview::sphere::GpuLight>()
+                    std::mem::size_of::<softpca_editor::preview::uniforms::GpuLight>()
                 )
             }
             other => panic!("Light is {other:?}"),
@@ -373,9 +374,10 @@ mod ui {
     use egui::accesskit::Role;
     use egui_kittest::Harness;
     use egui_kittest::kittest::{NodeT, Queryable};
-    use softpca_editor::backend::Attribute;
+    use softpca::Attribute;
+    use softpca_editor::app::EditorApp;
     use softpca_editor::state::MaterialSource;
-    use softpca_editor::{AppOptions, EditorApp, Level};
+    use softpca_editor::{AppOptions, Level};
 
     /// A harness around the app with the fake backend, rendering with wgpu into its own render
     /// state (so the preview's paint callbacks find their resources), or `None` (skip).
@@ -1057,7 +1059,9 @@ mod ui {
 /// (`target/softpca-test-cache`, trained once). No GPU needed.
 mod real_backend {
     use super::*;
-    use softpca_editor::backend::{Attribute, BackendFactory, BasisKind, EditBackend, Holds};
+    use softpca::Attribute;
+    use softpca::BasisKind;
+    use softpca_editor::backend::{BackendFactory, EditBackend, Holds};
     use softpca_editor::jobs::Progress;
     use softpca_editor::panels::slices::{SLICE_RES, Slice};
     use std::sync::{Arc, OnceLock};

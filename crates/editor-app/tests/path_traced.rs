@@ -12,7 +12,8 @@ use brdf_core::pathtrace::{PathTraceOptions, relative_rms, render_env};
 use brdf_core::render::{LinearImage, pixel_normal};
 use brdf_core::sampling::{SamplerOptions, TableSampler};
 use softpca_editor::material::{AnalyticMaterial, tabulate_analytic};
-use softpca_editor::preview::sphere::{ShadeParams, Slot};
+use softpca_editor::preview::sphere::Slot;
+use softpca_editor::preview::uniforms::ShadeParams;
 use std::sync::Arc;
 
 mod common;

@@ -6,11 +6,12 @@
 //! The UI tests use it to check wiring (slider → edit → table → preview, undo/redo, picking), and
 //! the app offers it only behind `--demo-backend`, labelled as a fake.
 
-use super::{
-    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisKind, EditBackend, EditOutcome, Holds,
-    NUM_COORDS, Point, SwitchEvent,
-};
+use super::{BackendFactory, EditBackend, EditOutcome, Holds, Point, SwitchEvent};
 use brdf_core::table::BrdfTable;
+use softpca::Attribute;
+use softpca::BasisKind;
+use softpca_basis::basis::NUM_COORDS;
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use std::sync::Arc;
 
 fn sigmoid(x: f64) -> f64 {

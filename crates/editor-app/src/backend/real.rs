@@ -3,16 +3,18 @@
 //! by the CLI is found by the editor and vice versa).
 
 use super::{
-    ATTRIBUTE_COUNT, Attribute, BackendFactory, BasisEvaluation, BasisKind, EditBackend,
-    EditOutcome, GpuBasis, Holds, Point, SwitchEvent,
+    BackendFactory, BasisEvaluation, EditBackend, EditOutcome, GpuBasis, Holds, Point, SwitchEvent,
 };
 use crate::jobs::Progress;
 use brdf_core::bxdf::Bxdf;
 use brdf_core::{merl::Grid, table::BrdfTable};
+use softpca::Attribute;
+use softpca::BasisKind;
 use softpca::{EditOptions, EditSession};
 use softpca_basis::basis::PerBasis;
 use softpca_edit::polytope::Polytope;
 use softpca_edit::{models::EditModels, outcome::StateEvaluation};
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use softpca_perceptual::networks::AttributeNetworks;
 use std::sync::{Arc, OnceLock};
 

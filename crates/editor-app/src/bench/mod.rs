@@ -8,8 +8,8 @@ pub(crate) mod state;
 pub use state::FrameStats;
 
 use crate::app::EditorApp;
-use crate::backend::Attribute;
 use crate::panels::Action;
+use softpca::Attribute;
 use std::time::{Duration, Instant};
 
 impl EditorApp {

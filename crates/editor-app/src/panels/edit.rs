@@ -3,10 +3,11 @@
 
 use super::Action;
 use super::sliders::Shortfall;
-use crate::backend::{ATTRIBUTE_COUNT, EditBackend};
+use crate::backend::EditBackend;
 use crate::state::UiState;
 use brdf_core::bxdf::Bxdf;
 use brdf_core::table::BrdfTable;
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 
 /// What the edit panel draws with.
 pub struct EditInputs<'a> {

@@ -1,8 +1,8 @@
 //! The specularity gauge, on a log scale with both hysteresis thresholds marked, and the
 //! active-basis badge.
 
-use crate::backend::BasisKind;
 use egui::{Color32, Stroke, vec2};
+use softpca::BasisKind;
 
 /// Badge colour of a basis.
 pub fn basis_color(b: BasisKind) -> Color32 {

@@ -12,8 +12,10 @@ pub mod sliders;
 pub mod status;
 pub mod toolbar;
 
-use crate::backend::{Attribute, BasisKind, Point};
+use crate::backend::Point;
 use crate::state::MaterialSource;
+use softpca::Attribute;
+use softpca::BasisKind;
 
 /// Something the user asked for.
 #[derive(Clone, Debug, PartialEq)]

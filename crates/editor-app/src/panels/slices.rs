@@ -6,11 +6,14 @@
 pub mod geometry;
 
 use super::Action;
-use crate::backend::{Attribute, BasisKind, EditBackend, NUM_COORDS, Point};
+use crate::backend::{EditBackend, Point};
 use egui::{Color32, Pos2, Rect, Stroke, pos2, vec2};
 use geometry::{
     active_lines, row_interval, section_extent, section_halfplanes, section_polygon, shadow_extent,
 };
+use softpca::Attribute;
+use softpca::BasisKind;
+use softpca_basis::basis::NUM_COORDS;
 use softpca_basis::basis::PerBasis;
 
 /// Cells per side of a slice image.
@@ -613,7 +616,9 @@ pub fn slice_section(
     side: f32,
 ) -> Vec<Action> {
     let mut actions = Vec::new();
-    let attribute = Attribute::ALL[s.slice_attribute.min(crate::backend::ATTRIBUTE_COUNT - 1)];
+    let attribute = Attribute::ALL[s
+        .slice_attribute
+        .min(softpca_perceptual::attributes::ATTRIBUTE_COUNT - 1)];
     slice_header(ui, attribute, &mut s.slice_axes);
     let Some(backend) = backend else {
         return actions;

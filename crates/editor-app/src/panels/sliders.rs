@@ -5,7 +5,8 @@
 //! value an edit asked for when it stopped short, and hovering says why.
 
 use super::Action;
-use crate::backend::{ATTRIBUTE_COUNT, Attribute};
+use softpca::Attribute;
+use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 
 /// An edit that stopped short of where the slider was dragged.
 #[derive(Clone, Debug, PartialEq)]

@@ -11,8 +11,7 @@ pub struct JobView {
     pub progress: f32,
 }
 
-/// Severity of a status message (mirrors [`crate::Level`]).
-pub use crate::Level;
+use crate::Level;
 
 /// What the status bar shows.
 pub struct StatusInputs<'a> {

@@ -21,10 +21,11 @@ use super::bindings::{
 };
 use super::uniforms::f16_to_f32;
 // The uniform mirrors and shading parameters, at the paths the tests and tools use.
-pub use super::uniforms::{DirectionalLight, GpuLight, MAX_LIGHTS, ShadeParams, SphereUniforms};
-use crate::backend::{BasisEvaluation, BasisKind, GpuBasis};
+use super::uniforms::{ShadeParams, SphereUniforms};
+use crate::backend::{BasisEvaluation, GpuBasis};
 use brdf_core::{merl::Grid, table::BrdfTable};
 use bytemuck::Zeroable;
+use softpca::BasisKind;
 use softpca_basis::basis::PerBasis;
 use std::collections::HashMap;
 use wgpu::util::DeviceExt;

@@ -3,9 +3,10 @@
 //! app builds them from ([`ShadeParams`]), the sampling constants the shader shares, and the
 //! half-float conversion of the environment texture.
 
-use crate::backend::{BasisEvaluation, BasisKind};
+use crate::backend::BasisEvaluation;
 use brdf_core::merl::Grid;
 use bytemuck::{Pod, Zeroable};
+use softpca::BasisKind;
 
 /// Lights the shader can take (key + fill + environment lights). Mirrors `MAX_LIGHTS` in WGSL.
 pub const MAX_LIGHTS: usize = 32;

@@ -2,9 +2,10 @@
 #![allow(dead_code)]
 
 use egui_kittest::{Harness, wgpu::WgpuTestRenderer};
+use softpca_editor::AppOptions;
+use softpca_editor::app::EditorApp;
 use softpca_editor::preview::envmap::PreviewEnv;
 use softpca_editor::state::MaterialSource;
-use softpca_editor::{AppOptions, EditorApp};
 use std::sync::Arc;
 
 /// Give wgpu a private `XDG_RUNTIME_DIR` when the environment has none (headless CI).

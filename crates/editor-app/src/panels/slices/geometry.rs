@@ -3,7 +3,8 @@
 //! attribute networks evaluated on a grid of the plane. Pure functions, no drawing; the real
 //! backend uses them too.
 
-use crate::backend::{NUM_COORDS, Point};
+use crate::backend::Point;
+use softpca_basis::basis::NUM_COORDS;
 use softpca_edit::polytope::Polytope;
 
 /// The 2-D convex hull of `points`, counter-clockwise, without collinear points (Andrew's
