@@ -93,56 +93,7 @@ fn main() {
         };
         let mut tabs = tables.clone();
         for opt in v.split('+') {
-            match opt {
-                "base" => {}
-                "f64" => params.gram = GramPrecision::F64,
-                "lower" => params.median = MedianRule::Lower,
-                "upper" => params.median = MedianRule::Upper,
-                "centre-cos" => params.cos_angles = CellAngleRule::Centre,
-                r if r.starts_with("span") => params.pc5_alignment_span = r[4..].parse().unwrap(),
-                // Cells where any material is exactly 0 are left out (a `> 0` mask).
-                "pos-mask" => {
-                    let n = grid.cell_count();
-                    let bad: Vec<bool> = (0..n)
-                        .map(|f| {
-                            tabs.iter().any(|(_, t)| {
-                                t.cell_rgb(f).is_some_and(|c| c.iter().any(|x| *x <= 0.0))
-                            })
-                        })
-                        .collect();
-                    eprintln!(
-                        "  pos-mask removes {} cells",
-                        bad.iter().filter(|b| **b).count()
-                    );
-                    for (_, t) in tabs.iter_mut() {
-                        for (f, b) in bad.iter().enumerate() {
-                            if *b {
-                                t.set_cell(f, None);
-                            }
-                        }
-                    }
-                }
-                // Cells where the cosine map is clipped at 0.01 (grazing) are left out.
-                g if g.starts_with("graze") => {
-                    let lim: f64 = g.trim_start_matches("graze").parse().unwrap_or(0.01);
-                    let n = grid.cell_count();
-                    let bad: Vec<bool> = (0..n)
-                        .map(|f| cosine_map(grid, f, CellAngleRule::LowerCorner) <= lim)
-                        .collect();
-                    eprintln!(
-                        "  graze{lim} removes {} cells",
-                        bad.iter().filter(|b| **b).count()
-                    );
-                    for (_, t) in tabs.iter_mut() {
-                        for (f, b) in bad.iter().enumerate() {
-                            if *b {
-                                t.set_cell(f, None);
-                            }
-                        }
-                    }
-                }
-                other => panic!("unknown variant {other}"),
-            }
+            apply_variant(opt, grid, &mut params, &mut tabs);
         }
         let t1 = std::time::Instant::now();
         let c0 = cpu_seconds();
@@ -179,81 +130,151 @@ fn main() {
             cpu_seconds() - c0
         );
         if has("--outliers") {
-            // Largest PC5 deviations after a least-squares line through Serrano vs ours (Y space).
-            let reference = softpca_basis::serrano_coords::SerranoReference::load(
-                params.serrano_projections.as_ref().unwrap(),
-                &names,
-            )
-            .unwrap();
-            for k in [3usize, 4] {
-                let pairs: Vec<(String, f64, f64)> = set
-                    .report
-                    .coords_full
-                    .iter()
-                    .filter_map(|(n, c)| {
-                        reference
-                            .pcl(n)
-                            .map(|p| (n.clone(), c.y()[k], softpca_basis::lab::y_from_l_star(p[k])))
-                    })
-                    .collect();
-                let mut dev: Vec<(String, f64, f64, f64)> = pairs
-                    .iter()
-                    .map(|(n, a, b)| (n.clone(), *a, *b, b - a))
-                    .collect();
-                dev.sort_by(|x, y| y.3.abs().total_cmp(&x.3.abs()));
-                println!("  PC{} largest |Y_serrano − Y_ours|:", k + 1);
-                for d in dev.iter().take(8) {
-                    println!(
-                        "    {:<26} ours {:>8.4} serrano {:>8.4} diff {:>8.4}",
-                        d.0, d.1, d.2, d.3
-                    );
-                }
-            }
+            print_outliers(&set, &params, &names);
         }
         if has("--rot") {
-            // Does Serrano's PC5 live in the span of our PC5..PC10 (near-degenerate eigenvalues)?
-            let reference = softpca_basis::serrano_coords::SerranoReference::load(
-                params.serrano_projections.as_ref().unwrap(),
-                &names,
-            )
-            .unwrap();
-            let ev = set.full.meta().eigenvalues.clone();
-            println!("  eigenvalues 4..8: {:?}", &ev[3..8]);
-            let mut ys: Vec<(Vec<f64>, [f64; 5])> = Vec::new();
-            for (n, t) in &tabs {
-                if let Some(p) = reference.pcl(n) {
-                    let c = set.full.project_k(t, 10).unwrap();
-                    let y: Vec<f64> = c
-                        .iter()
-                        .map(|rgb| softpca_basis::lab::y_of_rgb(*rgb))
-                        .collect();
-                    ys.push((y, p.map(softpca_basis::lab::y_from_l_star)));
-                }
-            }
-            for target in [3usize, 4] {
-                for upto in [target + 1, target + 2, target + 3, 10] {
-                    // Least squares of Serrano's Y_target on our Y_0..Y_{upto-1}.
-                    let n = ys.len();
-                    let a = nalgebra::DMatrix::from_fn(n, upto, |i, j| ys[i].0[j]);
-                    let b = nalgebra::DVector::from_fn(n, |i, _| ys[i].1[target]);
-                    let sol = a.clone().svd(true, true).solve(&b, 1e-12).unwrap();
-                    let fit = &a * &sol;
-                    let fv: Vec<f64> = fit.iter().cloned().collect();
-                    let bv: Vec<f64> = b.iter().cloned().collect();
-                    println!(
-                        "  Serrano Y{} ~ our Y1..Y{upto}: corr {:.4}  coeffs {:?}",
-                        target + 1,
-                        softpca_basis::serrano_coords::pearson(&fv, &bv),
-                        sol.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>()
-                    );
-                }
-            }
+            print_rotation(&set, &params, &names, &tabs);
         }
         if has("--eval") {
             println!("{}", set.report.to_text());
         }
         if let Some(out) = get("--save") {
             set.save(std::path::Path::new(&out)).unwrap();
+        }
+    }
+}
+
+/// Apply one `+`-separated part of a variant to the training parameters or the tables.
+fn apply_variant(
+    opt: &str,
+    grid: Grid,
+    params: &mut TrainParams,
+    tabs: &mut [(String, BrdfTable)],
+) {
+    match opt {
+        "base" => {}
+        "f64" => params.gram = GramPrecision::F64,
+        "lower" => params.median = MedianRule::Lower,
+        "upper" => params.median = MedianRule::Upper,
+        "centre-cos" => params.cos_angles = CellAngleRule::Centre,
+        r if r.starts_with("span") => params.pc5_alignment_span = r[4..].parse().unwrap(),
+        // Cells where any material is exactly 0 are left out (a `> 0` mask).
+        "pos-mask" => {
+            let n = grid.cell_count();
+            let bad: Vec<bool> = (0..n)
+                .map(|f| {
+                    tabs.iter()
+                        .any(|(_, t)| t.cell_rgb(f).is_some_and(|c| c.iter().any(|x| *x <= 0.0)))
+                })
+                .collect();
+            eprintln!(
+                "  pos-mask removes {} cells",
+                bad.iter().filter(|b| **b).count()
+            );
+            mask_cells(tabs, &bad);
+        }
+        // Cells where the cosine map is clipped at 0.01 (grazing) are left out.
+        g if g.starts_with("graze") => {
+            let lim: f64 = g.trim_start_matches("graze").parse().unwrap_or(0.01);
+            let n = grid.cell_count();
+            let bad: Vec<bool> = (0..n)
+                .map(|f| cosine_map(grid, f, CellAngleRule::LowerCorner) <= lim)
+                .collect();
+            eprintln!(
+                "  graze{lim} removes {} cells",
+                bad.iter().filter(|b| **b).count()
+            );
+            mask_cells(tabs, &bad);
+        }
+        other => panic!("unknown variant {other}"),
+    }
+}
+
+/// Mark the cells `bad` invalid in every table.
+fn mask_cells(tabs: &mut [(String, BrdfTable)], bad: &[bool]) {
+    for (_, t) in tabs.iter_mut() {
+        for (f, b) in bad.iter().enumerate() {
+            if *b {
+                t.set_cell(f, None);
+            }
+        }
+    }
+}
+
+/// Largest PC4/PC5 deviations after a least-squares line through Serrano vs ours (Y space).
+fn print_outliers(set: &softpca::models::ModelSet, params: &TrainParams, names: &[String]) {
+    let reference = softpca_basis::serrano_coords::SerranoReference::load(
+        params.serrano_projections.as_ref().unwrap(),
+        names,
+    )
+    .unwrap();
+    for k in [3usize, 4] {
+        let pairs: Vec<(String, f64, f64)> = set
+            .report
+            .coords_full
+            .iter()
+            .filter_map(|(n, c)| {
+                reference
+                    .pcl(n)
+                    .map(|p| (n.clone(), c.y()[k], softpca_basis::lab::y_from_l_star(p[k])))
+            })
+            .collect();
+        let mut dev: Vec<(String, f64, f64, f64)> = pairs
+            .iter()
+            .map(|(n, a, b)| (n.clone(), *a, *b, b - a))
+            .collect();
+        dev.sort_by(|x, y| y.3.abs().total_cmp(&x.3.abs()));
+        println!("  PC{} largest |Y_serrano − Y_ours|:", k + 1);
+        for d in dev.iter().take(8) {
+            println!(
+                "    {:<26} ours {:>8.4} serrano {:>8.4} diff {:>8.4}",
+                d.0, d.1, d.2, d.3
+            );
+        }
+    }
+}
+
+/// Does Serrano's PC5 live in the span of our PC5..PC10 (near-degenerate eigenvalues)?
+fn print_rotation(
+    set: &softpca::models::ModelSet,
+    params: &TrainParams,
+    names: &[String],
+    tabs: &[(String, BrdfTable)],
+) {
+    let reference = softpca_basis::serrano_coords::SerranoReference::load(
+        params.serrano_projections.as_ref().unwrap(),
+        names,
+    )
+    .unwrap();
+    let ev = set.full.meta().eigenvalues.clone();
+    println!("  eigenvalues 4..8: {:?}", &ev[3..8]);
+    let mut ys: Vec<(Vec<f64>, [f64; 5])> = Vec::new();
+    for (n, t) in tabs {
+        if let Some(p) = reference.pcl(n) {
+            let c = set.full.project_k(t, 10).unwrap();
+            let y: Vec<f64> = c
+                .iter()
+                .map(|rgb| softpca_basis::lab::y_of_rgb(*rgb))
+                .collect();
+            ys.push((y, p.map(softpca_basis::lab::y_from_l_star)));
+        }
+    }
+    for target in [3usize, 4] {
+        for upto in [target + 1, target + 2, target + 3, 10] {
+            // Least squares of Serrano's Y_target on our Y_0..Y_{upto-1}.
+            let n = ys.len();
+            let a = nalgebra::DMatrix::from_fn(n, upto, |i, j| ys[i].0[j]);
+            let b = nalgebra::DVector::from_fn(n, |i, _| ys[i].1[target]);
+            let sol = a.clone().svd(true, true).solve(&b, 1e-12).unwrap();
+            let fit = &a * &sol;
+            let fv: Vec<f64> = fit.iter().cloned().collect();
+            let bv: Vec<f64> = b.iter().cloned().collect();
+            println!(
+                "  Serrano Y{} ~ our Y1..Y{upto}: corr {:.4}  coeffs {:?}",
+                target + 1,
+                softpca_basis::serrano_coords::pearson(&fv, &bv),
+                sol.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>()
+            );
         }
     }
 }
