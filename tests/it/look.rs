@@ -57,7 +57,7 @@ fn highlight_edits_of_diffuse_materials_keep_the_body_and_the_class() {
         assert_eq!(start.basis, BasisKind::Soft, "{name} starts diffuse");
         for a in HIGHLIGHT {
             let v0 = start.attributes[a.index()];
-            let o = s.preview_from(&start, &[(a, 0.85)]).expect("edit");
+            let o = s.outcome_from(&start, &[(a, 0.85)]).expect("edit");
             let (ratio, chroma) = body_of(&s, &t, &o.state);
             let metallic =
                 o.after[Attribute::Metallic] - start.attributes[Attribute::Metallic.index()];
@@ -114,7 +114,7 @@ fn edits_that_do_not_mean_a_change_of_body_keep_it_and_are_monotone() {
         for a in Attribute::ALL.into_iter().filter(|a| !a.changes_body()) {
             for (short, end) in [(0.85, 0.95), (0.15, 0.05)] {
                 let dir = end - short;
-                let o = s.preview_from(&start, &[(a, end)]).expect("edit");
+                let o = s.outcome_from(&start, &[(a, end)]).expect("edit");
                 let (ratio, _) = body_of(&s, &t, &o.state);
                 let held = (ratio + f) / (1.0 + f);
                 assert!(
@@ -122,7 +122,7 @@ fn edits_that_do_not_mean_a_change_of_body_keep_it_and_are_monotone() {
                     "{name} {a} → {end}: body ×{ratio:.3} (×{held:.3} with the floor), {:?}",
                     o.basis_path
                 );
-                let less = s.preview_from(&start, &[(a, short)]).expect("edit");
+                let less = s.outcome_from(&start, &[(a, short)]).expect("edit");
                 assert!(
                     (o.after[a] - less.after[a]) * dir.signum() >= -0.01,
                     "{name} {a}: {end} reached {:.3}, {short} reached {:.3}",
@@ -142,14 +142,14 @@ fn unpinning_the_look_lets_a_stopped_edit_go_on() {
     };
     let start = s.current().clone();
     let a = Attribute::ReflectionStrength;
-    let kept = s.preview_from(&start, &[(a, 0.95)]).expect("edit");
+    let kept = s.outcome_from(&start, &[(a, 0.95)]).expect("edit");
     let free_options = EditOptions {
         hold_body: false,
         hold_class: false,
         ..EditOptions::default()
     };
     let (free, _) = session("pink-felt", free_options).expect("session");
-    let freed = free.preview_from(&start, &[(a, 0.95)]).expect("edit");
+    let freed = free.outcome_from(&start, &[(a, 0.95)]).expect("edit");
     assert!(
         freed.after[a] >= kept.after[a] - 0.01,
         "unpinned {:.3} vs pinned {:.3}",
@@ -178,14 +178,14 @@ fn a_stop_for_the_class_names_the_class() {
         let p = EditSession::new(m, t, pinned).expect("session");
         let start = s.current().clone();
         for a in HIGHLIGHT {
-            let kept = s.preview_from(&start, &[(a, 0.85)]).expect("edit");
+            let kept = s.outcome_from(&start, &[(a, 0.85)]).expect("edit");
             if kept.reach[0].limit != Some(ReachLimit::Class) {
                 continue;
             }
             class_stops += 1;
             let said = kept.reach[0].sentence();
             assert!(said.contains("class"), "{name} {a}: {said}");
-            let freed = f.preview_from(&start, &[(a, 0.85)]).expect("edit");
+            let freed = f.outcome_from(&start, &[(a, 0.85)]).expect("edit");
             assert_ne!(freed.reach[0].limit, Some(ReachLimit::Class), "{name} {a}");
             assert!(
                 freed.after[a] > kept.after[a] + 0.01,
@@ -193,7 +193,7 @@ fn a_stop_for_the_class_names_the_class() {
                 freed.after[a],
                 kept.after[a]
             );
-            let o = p.preview_from(&start, &[(a, 0.85)]).expect("edit");
+            let o = p.outcome_from(&start, &[(a, 0.85)]).expect("edit");
             assert_ne!(
                 o.reach[0].limit,
                 Some(ReachLimit::Class),
@@ -280,7 +280,7 @@ fn a_drag_moves_the_material_smoothly() {
             let targets = drag_frames(v0, end);
             let mut reach = DragReach::new(name, a, v0, (end - v0).signum());
             for &target in &targets {
-                let o = s.preview_from(&start, &[(a, target)]).expect("edit");
+                let o = s.outcome_from(&start, &[(a, target)]).expect("edit");
                 reach.frame(target, &o);
                 // Lightness plus the floor the edit holds it with: a metal's near-black body
                 // does not count noise as a jump.
@@ -339,7 +339,7 @@ fn a_monotone_drag_changes_basis_at_most_once_each_way() {
             let mut bases = vec![start.basis];
             let mut reach = DragReach::new(name, a, v0, (end - v0).signum());
             for target in drag_frames(v0, end) {
-                let o = s.preview_from(&start, &[(a, target)]).expect("edit");
+                let o = s.outcome_from(&start, &[(a, target)]).expect("edit");
                 assert!(o.switches.len() <= 1, "{name} {a}: {:?}", o.basis_path);
                 bases.push(o.state.basis);
                 reach.frame(target, &o);
@@ -371,10 +371,10 @@ fn a_change_of_body_is_no_larger_than_the_value_asked_needs() {
         )
         .expect("session");
         let oh = held
-            .preview_from(held.current(), &[(a, target)])
+            .outcome_from(held.current(), &[(a, target)])
             .expect("edit");
         let of = free
-            .preview_from(free.current(), &[(a, target)])
+            .outcome_from(free.current(), &[(a, target)])
             .expect("edit");
         let (rh, _) = body_of(&held, &t, &oh.state);
         let (rf, _) = body_of(&free, &t, &of.state);
@@ -405,7 +405,7 @@ fn a_change_of_body_goes_only_the_way_the_attribute_means() {
         return;
     };
     let a = Attribute::ReflectionTint;
-    let o = s.preview_from(s.current(), &[(a, 0.2)]).expect("edit");
+    let o = s.outcome_from(s.current(), &[(a, 0.2)]).expect("edit");
     let (ratio, _) = body_of(&s, &t, &o.state);
     eprintln!(
         "white-fabric tint → 0.2: reached {:.3}, body ×{ratio:.3}, {:?}",
@@ -476,10 +476,10 @@ proptest! {
         let start = s.current().clone();
         let v0 = start.attributes[a.index()];
         let dir = (target - v0).signum();
-        let o = s.preview_from(&start, &[(a, target)]).expect("edit");
-        let more = s.preview_from(&start, &[(a, (target + 0.1 * dir).clamp(0.0, 1.0))]).expect("edit");
+        let o = s.outcome_from(&start, &[(a, target)]).expect("edit");
+        let more = s.outcome_from(&start, &[(a, (target + 0.1 * dir).clamp(0.0, 1.0))]).expect("edit");
         prop_assert!((more.after[a] - o.after[a]) * dir >= -0.01, "more asked reached less: {} vs {}", more.after[a], o.after[a]);
-        let near = s.preview_from(&start, &[(a, (target - 0.002 * dir).clamp(0.0, 1.0))]).expect("edit");
+        let near = s.outcome_from(&start, &[(a, (target - 0.002 * dir).clamp(0.0, 1.0))]).expect("edit");
         let restarts = |o: &softpca::EditOutcome| {
             o.switches.iter().filter(|e| e.reason == SwitchReason::Restart).count()
         };

@@ -75,7 +75,7 @@ proptest! {
         let attribute = Attribute::ALL[a];
         let s = EditSession::new(models.edit.clone(), table(MATERIALS[m], Grid::COARSE), EditOptions::default()).unwrap();
         let start = s.current().clone();
-        let out = s.preview_from(&start, &[(attribute, target)]).unwrap();
+        let out = s.outcome_from(&start, &[(attribute, target)]).unwrap();
         let after = out.after[attribute.index()];
         let reach = &out.reach[0];
         prop_assert_eq!(reach.attribute, attribute);
@@ -217,7 +217,7 @@ fn an_edit_of_another_attribute_starts_a_new_run() {
     );
     // Both at once is a run of its own.
     let both = s
-        .preview_from(
+        .outcome_from(
             &after_bright,
             &[(Attribute::Bright, 0.6), (Attribute::Glossy, 0.4)],
         )
@@ -312,7 +312,7 @@ fn white_fabric_made_glossy_reaches_and_switches_to_full_on_the_merl_grid() {
         "white fabric starts at glossy {}",
         start.attributes[g]
     );
-    let out = s.preview_from(&start, &[(Attribute::Glossy, 0.8)]).unwrap();
+    let out = s.outcome_from(&start, &[(Attribute::Glossy, 0.8)]).unwrap();
     assert!(
         out.after[g] >= 0.75,
         "glossy {:.3} → {:.3}, path {:?}",

@@ -13,12 +13,9 @@ use brdf_core::table::BrdfTable;
 use softpca::Attribute;
 use softpca::BasisKind;
 use softpca_basis::basis::NUM_COORDS;
-use softpca_edit::polytope::Polytope;
+use softpca_edit::polytope::{Polytope, Vec5};
 use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use std::sync::Arc;
-
-/// A point of a 5-D PCA space.
-pub type Point = [f64; NUM_COORDS];
 
 /// A basis switch that happened during an edit (drawn on the slice views).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,9 +25,9 @@ pub struct SwitchEvent {
     /// Basis entered.
     pub to: BasisKind,
     /// Where the path left `from` (coordinates of `from`).
-    pub at_from: Point,
+    pub at_from: Vec5,
     /// Where it entered `to` (coordinates of `to`).
-    pub at_to: Point,
+    pub at_to: Vec5,
     /// Specularity at the switch.
     pub specularity: f64,
 }
@@ -126,11 +123,11 @@ pub trait EditBackend: Send {
     /// Hysteresis thresholds (switch up to full at `.0`, back down to soft at `.1`).
     fn thresholds(&self) -> (f64, f64);
     /// The current point in `basis`' space (the inactive one is its navigated image).
-    fn point(&self, basis: BasisKind) -> Point;
+    fn point(&self, basis: BasisKind) -> Vec5;
     /// The attribute network of `basis` at `point`.
-    fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Point) -> f64;
+    fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Vec5) -> f64;
     /// Whether `point` lies inside `basis`' convex hull of training points.
-    fn in_hull(&self, basis: BasisKind, point: &Point) -> bool;
+    fn in_hull(&self, basis: BasisKind, point: &Vec5) -> bool;
     /// `attribute` of `basis` on the grid `xs × ys` (row-major, row = `ys[i]`) of the plane through
     /// `through` spanned by `axes`: what a slice view shows. `None` (the default) makes the view
     /// call [`EditBackend::predict`] per cell.
@@ -138,7 +135,7 @@ pub trait EditBackend: Send {
         &self,
         _basis: BasisKind,
         _attribute: Attribute,
-        _through: &Point,
+        _through: &Vec5,
         _axes: [usize; 2],
         _xs: &[f64],
         _ys: &[f64],
@@ -160,11 +157,11 @@ pub trait EditBackend: Send {
     /// The range of training coordinates on `axis` of `basis` (slice extents).
     fn axis_range(&self, basis: BasisKind, axis: usize) -> (f64, f64);
     /// The edit path so far in `basis`' space (points in order, including the start).
-    fn path(&self, basis: BasisKind) -> Vec<Point>;
+    fn path(&self, basis: BasisKind) -> Vec<Vec5>;
     /// Basis switches along the path.
     fn switch_events(&self) -> Vec<SwitchEvent>;
     /// Jump to a picked point of `basis` (one undo step).
-    fn jump_to(&mut self, basis: BasisKind, point: Point) -> Result<(), String>;
+    fn jump_to(&mut self, basis: BasisKind, point: Vec5) -> Result<(), String>;
     /// The current state as the few numbers a renderer needs to evaluate it from the basis
     /// ([`GpuBasis`] + [`EditBackend::residual`]) instead of from [`EditBackend::table`]: the
     /// preview then uploads these per edit, not a table. `None` (the default, and for an

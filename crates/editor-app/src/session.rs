@@ -281,7 +281,7 @@ impl Session {
     pub fn jump_to(
         &mut self,
         basis: softpca::BasisKind,
-        point: crate::backend::Point,
+        point: softpca_edit::polytope::Vec5,
     ) -> Result<(), String> {
         let b = self.backend.as_mut().ok_or("no editing backend")?;
         b.jump_to(basis, point)?;

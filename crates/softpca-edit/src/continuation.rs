@@ -116,9 +116,9 @@ pub(crate) fn step_levels(
 }
 
 impl EditSession {
-    /// Compute an edit from any state without recording it (a slider drag previews from the state
-    /// at the start of the drag on every frame, then [`EditSession::apply`]s the last outcome).
-    pub fn preview_from(
+    /// The outcome of an edit from any state, not recorded (a slider drag asks for it from the
+    /// state at the start of the drag on every frame, then [`EditSession::apply`]s the last one).
+    pub fn outcome_from(
         &self,
         from: &EditState,
         targets: &[(Attribute, f64)],

@@ -130,7 +130,7 @@ fn drag(
             (start.attributes, body0, start.basis);
         let mut switches = 0;
         for t in frames(v0, end, p.step) {
-            let o = s.preview_from(&start, &[(attribute, t.clamp(0.0, 1.0))])?;
+            let o = s.outcome_from(&start, &[(attribute, t.clamp(0.0, 1.0))])?;
             times.push(o.elapsed_ms);
             let attrs = o.state.attributes;
             let other = (0..ATTRIBUTE_COUNT)

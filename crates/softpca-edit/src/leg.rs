@@ -22,7 +22,7 @@ pub(super) fn y_sum() -> f64 {
 }
 
 /// Everything evaluated at one point of a leg.
-pub(super) struct Point {
+pub(super) struct LegPoint {
     pub(super) alpha: [[f64; 3]; NUM_COORDS],
     /// ∂α_k,ch/∂x_k (same for all channels).
     pub(super) g: [f64; NUM_COORDS],
@@ -95,7 +95,7 @@ pub(super) enum Goal {
 pub(super) const REACH_PULL: f64 = 1e-5;
 
 impl Leg<'_> {
-    pub(super) fn point(&self, x: &Vec5) -> Point {
+    pub(super) fn point(&self, x: &Vec5) -> LegPoint {
         let ys = y_sum();
         let mut alpha = self.base;
         let mut g = [0.0; NUM_COORDS];
@@ -140,7 +140,7 @@ impl Leg<'_> {
                 }
             }
         }
-        Point {
+        LegPoint {
             alpha,
             g,
             w,
@@ -153,7 +153,7 @@ impl Leg<'_> {
     /// pcL/100 in the other basis and its Jacobian `∂y/∂x`.
     pub(super) fn other(
         &self,
-        p: &Point,
+        p: &LegPoint,
     ) -> (
         Vec5,
         [[f64; NUM_COORDS]; NUM_COORDS],
@@ -182,7 +182,7 @@ impl Leg<'_> {
     pub(super) fn displayed(
         &self,
         x: &Vec5,
-        p: &Point,
+        p: &LegPoint,
         want: &[bool; ATTRIBUTE_COUNT],
     ) -> [f64; ATTRIBUTE_COUNT] {
         let (fw, _) = self
@@ -199,7 +199,7 @@ impl Leg<'_> {
 
     /// `ln Y` of the body colour at `p` and its gradient (`None`: the leg does not hold the body,
     /// or the original has no body cell).
-    pub(super) fn body_lightness(&self, p: &Point) -> Option<BodyLightness> {
+    pub(super) fn body_lightness(&self, p: &LegPoint) -> Option<BodyLightness> {
         let rows = &self.s.anchors[self.basis].body;
         (self.body.is_some() && !rows.is_empty())
             .then(|| rows.log_lightness(&p.alpha, &p.g, p.w, &p.dw))
@@ -207,7 +207,7 @@ impl Leg<'_> {
 
     /// The body term `w_b·(ln Y − ln Y_ref)²` at `x` (`p`) and its gradient (zero when not
     /// held; `ln Y` to first order about the leg's start for a light hold).
-    fn body_term(&self, x: &Vec5, p: &Point) -> (f64, Vec5) {
+    fn body_term(&self, x: &Vec5, p: &LegPoint) -> (f64, Vec5) {
         if let (Some(reference), Some(l)) = (self.body, &self.body_linear) {
             let wb = self.body_weight;
             let e = l.log_y - reference

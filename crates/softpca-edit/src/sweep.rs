@@ -368,7 +368,7 @@ pub fn run_sweep(
                     if (target - before).abs() < params.min_change {
                         continue;
                     }
-                    let o = s.preview_from(&start, &[(attribute, target)])?;
+                    let o = s.outcome_from(&start, &[(attribute, target)])?;
                     let after = o.after[a];
                     let reach = (after - before) / (target - before);
                     let full_reach =
@@ -377,7 +377,7 @@ pub fn run_sweep(
                                 BasisKind::Full => start.clone(),
                                 BasisKind::Soft => s.navigate(&start),
                             };
-                            let f = s.preview_from(&nav, &[(attribute, target)])?;
+                            let f = s.outcome_from(&nav, &[(attribute, target)])?;
                             Some((f.after[a] - before) / (target - before))
                         } else {
                             None
@@ -393,7 +393,7 @@ pub fn run_sweep(
                             } else {
                                 (before + (target - before) * i as f64 / n as f64).clamp(0.0, 1.0)
                             };
-                            state = s.preview_from(&state, &[(attribute, t_i)])?.state;
+                            state = s.outcome_from(&state, &[(attribute, t_i)])?.state;
                         }
                         Some(StepsVsJump::between(a, &state.attributes, &o.after, 0.0))
                     } else {
@@ -402,7 +402,7 @@ pub fn run_sweep(
                     let nearby = if params.continuity_delta > 0.0 {
                         let d = params.continuity_delta * (target - before).signum();
                         let t_near = (target - d).clamp(0.0, 1.0);
-                        let near = s.preview_from(&start, &[(attribute, t_near)])?;
+                        let near = s.outcome_from(&start, &[(attribute, t_near)])?;
                         let asked_apart = (target - t_near).abs();
                         Some(StepsVsJump::between(a, &near.after, &o.after, asked_apart))
                     } else {

@@ -86,7 +86,7 @@ fn bench_edit(c: &mut Criterion) {
             let s = &sessions[i];
             let st = s.current();
             let t = (st.attributes[a.index()] + d).clamp(0.0, 1.0);
-            black_box(s.preview_from(st, &[(a, t)]).expect("edit"))
+            black_box(s.outcome_from(st, &[(a, t)]).expect("edit"))
         })
     });
     let s = &sessions[0];
@@ -94,7 +94,7 @@ fn bench_edit(c: &mut Criterion) {
         b.iter(|| {
             let st = s.current();
             let t = (st.attributes[Attribute::Glossy.index()] + 0.1).min(1.0);
-            let o = s.preview_from(st, &[(Attribute::Glossy, t)]).expect("edit");
+            let o = s.outcome_from(st, &[(Attribute::Glossy, t)]).expect("edit");
             black_box(s.table_of(&o.state))
         })
     });
@@ -111,7 +111,7 @@ fn bench_edit(c: &mut Criterion) {
     for _ in 0..40 {
         target = (target + 0.05).min(1.0);
         let o = beige
-            .preview_from(beige.current(), &[(Attribute::Glossy, target)])
+            .outcome_from(beige.current(), &[(Attribute::Glossy, target)])
             .expect("edit");
         if !o.switches.is_empty() {
             found = Some(target);
@@ -125,7 +125,7 @@ fn bench_edit(c: &mut Criterion) {
                 b.iter(|| {
                     black_box(
                         beige
-                            .preview_from(beige.current(), &[(Attribute::Glossy, t)])
+                            .outcome_from(beige.current(), &[(Attribute::Glossy, t)])
                             .expect("edit"),
                     )
                 })

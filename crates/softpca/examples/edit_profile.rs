@@ -73,10 +73,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         for (a, target, small) in jobs {
-            let o = s.preview_from(&start, &[(a, target)])?;
+            let o = s.outcome_from(&start, &[(a, target)])?;
             let mut ms = o.elapsed_ms;
             for _ in 1..reps {
-                ms = ms.min(s.preview_from(&start, &[(a, target)])?.elapsed_ms);
+                ms = ms.min(s.outcome_from(&start, &[(a, target)])?.elapsed_ms);
             }
             let switched = !o.switches.is_empty();
             if small && !switched {

@@ -100,7 +100,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             start.basis
         );
         for target in [0.2, 0.4, 0.6, 0.8] {
-            let o = s.preview_from(&start, &[(attribute, target)])?;
+            let o = s.outcome_from(&start, &[(attribute, target)])?;
             let (edited, _) = s.table_of(&o.state);
             let (ratio, chroma) = body_change(&b0, &body_colour(&edited).ok_or("no body cell")?);
             println!(

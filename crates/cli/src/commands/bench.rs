@@ -301,7 +301,7 @@ fn bench_edits(
         for a in attrs {
             for d in [0.1, -0.1] {
                 let target = (start.attributes[a.index()] + d).clamp(0.0, 1.0);
-                let o = s.preview_from(&start, &[(a, target)])?;
+                let o = s.outcome_from(&start, &[(a, target)])?;
                 if o.switches.is_empty() {
                     out.plain.push(o.elapsed_ms);
                 }
@@ -316,17 +316,17 @@ fn bench_edits(
         for a in attrs {
             let v0 = start.attributes[a.index()];
             let dir = if v0 < 0.5 { 1.0 } else { -1.0 };
-            s.preview_from(&start, &[(a, v0 + dir * 0.2)])?;
+            s.outcome_from(&start, &[(a, v0 + dir * 0.2)])?;
             for k in 1..=4 {
                 let t = v0 + dir * (0.2 + 0.004 * k as f64);
                 out.drag_ms
-                    .push(s.preview_from(&start, &[(a, t)])?.elapsed_ms);
+                    .push(s.outcome_from(&start, &[(a, t)])?.elapsed_ms);
             }
         }
         // Large moves of glossy/metallic from diffuse materials cross the frontier.
         for a in [Attribute::Glossy, Attribute::Metallic] {
             for target in [1.0, 0.0] {
-                let o = s.preview_from(&start, &[(a, target)])?;
+                let o = s.outcome_from(&start, &[(a, target)])?;
                 if !o.switches.is_empty() {
                     out.switching.push(o.elapsed_ms);
                 }

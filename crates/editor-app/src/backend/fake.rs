@@ -6,11 +6,12 @@
 //! The UI tests use it to check wiring (slider → edit → table → preview, undo/redo, picking), and
 //! the app offers it only behind `--demo-backend`, labelled as a fake.
 
-use super::{BackendFactory, EditBackend, EditOutcome, Holds, Point, SwitchEvent};
+use super::{BackendFactory, EditBackend, EditOutcome, Holds, SwitchEvent};
 use brdf_core::table::BrdfTable;
 use softpca::Attribute;
 use softpca::BasisKind;
 use softpca_basis::basis::NUM_COORDS;
+use softpca_edit::polytope::Vec5;
 use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use std::sync::Arc;
 
@@ -33,23 +34,23 @@ fn weights(a: usize) -> [f64; NUM_COORDS] {
     w
 }
 
-fn predict_at(a: usize, p: &Point) -> f64 {
+fn predict_at(a: usize, p: &Vec5) -> f64 {
     let w = weights(a);
     sigmoid(w.iter().zip(p).map(|(w, x)| w * x).sum::<f64>())
 }
 
 #[derive(Clone, Debug)]
 struct Step {
-    point: Point,
+    point: Vec5,
     basis: BasisKind,
-    path: Vec<(BasisKind, Point)>,
+    path: Vec<(BasisKind, Vec5)>,
     switches: Vec<SwitchEvent>,
 }
 
 /// The fake backend (see the module docs).
 pub struct FakeBackend {
     original: Arc<BrdfTable>,
-    start: Point,
+    start: Vec5,
     current: Step,
     table: Arc<BrdfTable>,
     undo: Vec<Step>,
@@ -99,11 +100,11 @@ impl FakeBackend {
         }
     }
 
-    fn spec(p: &Point) -> f64 {
+    fn spec(p: &Vec5) -> f64 {
         sigmoid(3.0 * p[1])
     }
 
-    fn move_to(&mut self, target_point: Point) {
+    fn move_to(&mut self, target_point: Vec5) {
         let mut step = self.current.clone();
         let from = step.point;
         // Walk in 8 steps, applying the hysteresis rule at each.
@@ -244,15 +245,15 @@ impl EditBackend for FakeBackend {
         self.thresholds
     }
 
-    fn point(&self, _basis: BasisKind) -> Point {
+    fn point(&self, _basis: BasisKind) -> Vec5 {
         self.current.point
     }
 
-    fn predict(&self, _basis: BasisKind, attribute: Attribute, point: &Point) -> f64 {
+    fn predict(&self, _basis: BasisKind, attribute: Attribute, point: &Vec5) -> f64 {
         predict_at(attribute.index(), point)
     }
 
-    fn in_hull(&self, _basis: BasisKind, point: &Point) -> bool {
+    fn in_hull(&self, _basis: BasisKind, point: &Vec5) -> bool {
         point.iter().map(|x| x * x).sum::<f64>() <= 1.0
     }
 
@@ -260,7 +261,7 @@ impl EditBackend for FakeBackend {
         (-1.2, 1.2)
     }
 
-    fn path(&self, _basis: BasisKind) -> Vec<Point> {
+    fn path(&self, _basis: BasisKind) -> Vec<Vec5> {
         self.current.path.iter().map(|(_, p)| *p).collect()
     }
 
@@ -268,7 +269,7 @@ impl EditBackend for FakeBackend {
         self.current.switches.clone()
     }
 
-    fn jump_to(&mut self, _basis: BasisKind, point: Point) -> Result<(), String> {
+    fn jump_to(&mut self, _basis: BasisKind, point: Vec5) -> Result<(), String> {
         if point.iter().any(|x| !x.is_finite()) {
             return Err("picked point is not finite".into());
         }

@@ -3,7 +3,7 @@
 //! by the CLI is found by the editor and vice versa).
 
 use super::{
-    BackendFactory, BasisEvaluation, EditBackend, EditOutcome, GpuBasis, Holds, Point, SwitchEvent,
+    BackendFactory, BasisEvaluation, EditBackend, EditOutcome, GpuBasis, Holds, SwitchEvent,
 };
 use crate::jobs::Progress;
 use brdf_core::bxdf::Bxdf;
@@ -13,6 +13,7 @@ use softpca::BasisKind;
 use softpca::{EditOptions, EditSession};
 use softpca_basis::basis::PerBasis;
 use softpca_edit::polytope::Polytope;
+use softpca_edit::polytope::Vec5;
 use softpca_edit::{models::EditModels, outcome::StateEvaluation};
 use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use softpca_perceptual::networks::AttributeNetworks;
@@ -89,9 +90,9 @@ impl GpuBases {
 fn hull_vertices(
     perceptual: &softpca_perceptual::perceptual::PerceptualModels,
     kind: BasisKind,
-) -> Vec<Point> {
+) -> Vec<Vec5> {
     let hull = &perceptual.hull[kind];
-    let pts: Vec<Point> = perceptual
+    let pts: Vec<Vec5> = perceptual
         .rated
         .iter()
         .filter(|r| r.ratings.is_some())
@@ -112,7 +113,7 @@ struct ViewModels {
     nets: PerBasis<AttributeNetworks>,
     hulls: PerBasis<Arc<Polytope>>,
     /// The hulls' vertices (for their shadows on a slice plane).
-    vertices: PerBasis<Vec<Point>>,
+    vertices: PerBasis<Vec<Vec5>>,
 }
 
 /// Opens [`SoftpcaBackend`]s on one set of editing models.
@@ -247,7 +248,7 @@ impl SoftpcaBackend {
             .get_or_insert_with(|| self.session.evaluation_of(self.session.current()))
     }
 
-    fn x_in(&self, basis: BasisKind) -> Point {
+    fn x_in(&self, basis: BasisKind) -> Vec5 {
         let cur = self.session.current();
         if cur.basis == basis {
             cur.x()
@@ -383,15 +384,15 @@ impl EditBackend for SoftpcaBackend {
         (h.up, h.down)
     }
 
-    fn point(&self, basis: BasisKind) -> Point {
+    fn point(&self, basis: BasisKind) -> Vec5 {
         self.x_in(basis)
     }
 
-    fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Point) -> f64 {
+    fn predict(&self, basis: BasisKind, attribute: Attribute, point: &Vec5) -> f64 {
         self.views.nets[basis].predict_one(attribute, point)
     }
 
-    fn in_hull(&self, basis: BasisKind, point: &Point) -> bool {
+    fn in_hull(&self, basis: BasisKind, point: &Vec5) -> bool {
         self.session.models().hull(basis).contains(point, 1e-9)
     }
 
@@ -399,7 +400,7 @@ impl EditBackend for SoftpcaBackend {
         &self,
         basis: BasisKind,
         attribute: Attribute,
-        through: &Point,
+        through: &Vec5,
         axes: [usize; 2],
         xs: &[f64],
         ys: &[f64],
@@ -441,7 +442,7 @@ impl EditBackend for SoftpcaBackend {
         (lo - m, hi + m)
     }
 
-    fn path(&self, basis: BasisKind) -> Vec<Point> {
+    fn path(&self, basis: BasisKind) -> Vec<Vec5> {
         self.path
             .iter()
             .map(|p| if p.basis == basis { p.x } else { p.x_other })
@@ -461,7 +462,7 @@ impl EditBackend for SoftpcaBackend {
             .collect()
     }
 
-    fn jump_to(&mut self, basis: BasisKind, point: Point) -> Result<(), String> {
+    fn jump_to(&mut self, basis: BasisKind, point: Vec5) -> Result<(), String> {
         // EditSession moves by attribute targets: ask for all 14 predictions at the picked point.
         let preds = self.session.models().predict(basis, &point);
         let targets: Vec<(Attribute, f64)> = Attribute::ALL

@@ -12,10 +12,10 @@ pub mod sliders;
 pub mod status;
 pub mod toolbar;
 
-use crate::backend::Point;
 use crate::state::MaterialSource;
 use softpca::Attribute;
 use softpca::BasisKind;
+use softpca_edit::polytope::Vec5;
 
 /// Something the user asked for.
 #[derive(Clone, Debug, PartialEq)]
@@ -67,6 +67,6 @@ pub enum Action {
         /// The space.
         basis: BasisKind,
         /// The point.
-        point: Point,
+        point: Vec5,
     },
 }

@@ -6,7 +6,7 @@
 pub mod geometry;
 
 use super::Action;
-use crate::backend::{EditBackend, Point};
+use crate::backend::EditBackend;
 use egui::{Color32, Pos2, Rect, Stroke, pos2, vec2};
 use geometry::{
     active_lines, row_interval, section_extent, section_halfplanes, section_polygon, shadow_extent,
@@ -15,6 +15,7 @@ use softpca::Attribute;
 use softpca::BasisKind;
 use softpca_basis::basis::NUM_COORDS;
 use softpca_basis::basis::PerBasis;
+use softpca_edit::polytope::Vec5;
 
 /// Cells per side of a slice image.
 pub const SLICE_RES: usize = 64;
@@ -29,7 +30,7 @@ pub struct Slice {
     /// Horizontal and vertical axes.
     pub axes: [usize; 2],
     /// The point the slice passes through.
-    pub through: Point,
+    pub through: Vec5,
     /// Extent of the horizontal axis.
     pub x_range: (f64, f64),
     /// Extent of the vertical axis.
@@ -126,7 +127,7 @@ impl Slice {
         basis: BasisKind,
         attribute: Attribute,
         axes: [usize; 2],
-        through: &Point,
+        through: &Vec5,
     ) -> bool {
         self.basis == basis
             && self.attribute == attribute

@@ -347,12 +347,12 @@ impl EditSession {
     /// Several attributes at once (one joint objective) from the current state; recorded.
     pub fn edit_many(&mut self, targets: &[(Attribute, f64)]) -> Result<EditOutcome, EditError> {
         let from = self.current().clone();
-        let out = self.preview_from(&from, targets)?;
+        let out = self.outcome_from(&from, targets)?;
         self.apply(&out);
         Ok(out)
     }
 
-    /// Record an outcome computed by [`EditSession::preview_from`] as the new current state.
+    /// Record an outcome computed by [`EditSession::outcome_from`] as the new current state.
     pub fn apply(&mut self, outcome: &EditOutcome) {
         self.history.push(outcome.state.clone());
     }

@@ -435,7 +435,7 @@ fn body_rows_measure_the_tables_body_colour() {
         let b0 = body_colour(&t).unwrap();
         let y0 = s.body_lightness(&start).unwrap();
         for (a, v) in [(Attribute::Glossy, 0.8), (Attribute::Bright, 0.2)] {
-            let o = s.preview_from(&start, &[(a, v)]).unwrap();
+            let o = s.outcome_from(&start, &[(a, v)]).unwrap();
             let (tab, fix) = s.table_of(&o.state);
             let b1 = body_colour(&tab).unwrap();
             let (ratio, chroma) = body_change(&b0, &b1);
@@ -464,10 +464,10 @@ fn continuation_is_continuous_monotone_and_cached_exactly() {
         let a = Attribute::Glossy;
         let v0 = start.attributes[a.index()];
         let target = if v0 < 0.5 { 0.9 } else { 0.1 };
-        let jump = s.preview_from(&start, &[(a, target)]).unwrap();
+        let jump = s.outcome_from(&start, &[(a, target)]).unwrap();
         // Cold cache: a new session gives the same state.
         let fresh = EditSession::new(models.clone(), t.clone(), EditOptions::default()).unwrap();
-        let cold = fresh.preview_from(&start, &[(a, target)]).unwrap();
+        let cold = fresh.outcome_from(&start, &[(a, target)]).unwrap();
         assert_eq!(
             jump.state, cold.state,
             "material {m}: the cache changed the result"
@@ -480,7 +480,7 @@ fn continuation_is_continuous_monotone_and_cached_exactly() {
             } else {
                 v0 + (target - v0) * i as f64 / 8.0
             };
-            st = s.preview_from(&st, &[(a, ti)]).unwrap().state;
+            st = s.outcome_from(&st, &[(a, ti)]).unwrap().state;
         }
         assert_eq!(
             st.coefficients, jump.state.coefficients,
@@ -490,7 +490,7 @@ fn continuation_is_continuous_monotone_and_cached_exactly() {
         let mut last: Option<EditOutcome> = None;
         for k in 0..=20 {
             let tk = v0 + (target - v0) * k as f64 / 20.0;
-            let o = s.preview_from(&start, &[(a, tk)]).unwrap();
+            let o = s.outcome_from(&start, &[(a, tk)]).unwrap();
             if let Some(l) = &last {
                 let moved = (o.after[a] - l.after[a]) * (target - v0).signum();
                 // Within the reach tolerance (a target counts as reached within it).
@@ -529,7 +529,7 @@ fn pins_and_set_attributes_are_held() {
         (Attribute::Rough, 0.1),
         (Attribute::Matte, 0.9),
     ] {
-        let o = s.preview_from(&start, &[(a, v)]).unwrap();
+        let o = s.outcome_from(&start, &[(a, v)]).unwrap();
         let moved = (o.after.0[mi] - start.attributes[mi]).abs();
         assert!(
             moved <= opts.pin_band + 0.01,

@@ -3,9 +3,9 @@
 //! attribute networks evaluated on a grid of the plane. Pure functions, no drawing; the real
 //! backend uses them too.
 
-use crate::backend::Point;
 use softpca_basis::basis::NUM_COORDS;
 use softpca_edit::polytope::Polytope;
+use softpca_edit::polytope::Vec5;
 
 /// The 2-D convex hull of `points`, counter-clockwise, without collinear points (Andrew's
 /// monotone chain). Fewer than three distinct points come back as they are (deduplicated).
@@ -48,7 +48,7 @@ pub fn convex_hull_2d(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// is degenerate.
 pub fn shadow_extent(
     shadow: &[[f64; 2]],
-    through: &Point,
+    through: &Vec5,
     axes: [usize; 2],
 ) -> Option<((f64, f64), (f64, f64))> {
     if shadow.len() < 3 {
@@ -72,7 +72,7 @@ pub fn shadow_extent(
 
 /// The 2-D half-planes `a·x + b·y ≤ c` that the half-spaces of `hull` cut in the plane through
 /// `through` spanned by `axes` (x along `axes[0]`, y along `axes[1]`).
-pub fn section_halfplanes(hull: &Polytope, through: &Point, axes: [usize; 2]) -> Vec<[f64; 3]> {
+pub fn section_halfplanes(hull: &Polytope, through: &Vec5, axes: [usize; 2]) -> Vec<[f64; 3]> {
     hull.normals()
         .iter()
         .zip(hull.offsets())
@@ -93,7 +93,7 @@ pub fn section_halfplanes(hull: &Polytope, through: &Point, axes: [usize; 2]) ->
 /// is empty or degenerate.
 pub fn section_extent(
     lines: &[[f64; 3]],
-    through: &Point,
+    through: &Vec5,
     axes: [usize; 2],
 ) -> Option<((f64, f64), (f64, f64))> {
     let (px, py) = (through[axes[0]], through[axes[1]]);
@@ -131,7 +131,7 @@ pub fn section_extent(
 /// falls back to the network's own evaluation. `None` for a network of another input size.
 pub fn rbf_plane_grid(
     net: &softpca_perceptual::rbf::RbfNetwork,
-    through: &Point,
+    through: &Vec5,
     axes: [usize; 2],
     xs: &[f64],
     ys: &[f64],
@@ -337,13 +337,13 @@ mod tests {
         };
         let (mut normals, mut offsets) = (Vec::new(), Vec::new());
         for _ in 0..60 {
-            let n: Point = std::array::from_fn(|_| rnd());
+            let n: Vec5 = std::array::from_fn(|_| rnd());
             let len = n.iter().map(|v| v * v).sum::<f64>().sqrt();
             normals.push(n.map(|v| v / len));
             offsets.push(0.5 + 0.5 * rnd().abs());
         }
         let hull = Polytope::new(&normals, &offsets).expect("finite rows");
-        let through: Point = [0.1, -0.05, 0.2, 0.0, -0.1];
+        let through: Vec5 = [0.1, -0.05, 0.2, 0.0, -0.1];
         let axes = [1, 3];
         let (xr, yr) = ((-1.5, 1.5), (-1.2, 1.4));
         let lines = section_halfplanes(&hull, &through, axes);
@@ -367,7 +367,7 @@ mod tests {
                 }
                 let by_interval = iv.is_some_and(|(lo, hi)| lo <= x && x <= hi);
                 assert_eq!(by_interval, v < 0.0, "cell ({row}, {col})");
-                // Point-in-convex-polygon on the clipped outline (counter-clockwise).
+                // Vec5-in-convex-polygon on the clipped outline (counter-clockwise).
                 let by_poly = (0..poly.len()).all(|i| {
                     let a = poly[i];
                     let b = poly[(i + 1) % poly.len()];
@@ -420,7 +420,7 @@ mod tests {
         let net =
             softpca_perceptual::rbf::RbfNetwork::from_parts(NUM_COORDS, 1, centres, betas, theta)
                 .unwrap();
-        let through: Point = [0.2, -0.4, 0.1, 0.3, -0.2];
+        let through: Vec5 = [0.2, -0.4, 0.1, 0.3, -0.2];
         let axes = [3, 0];
         // Includes points far from every centre, where all activations underflow.
         let xs: Vec<f64> = (0..17)
