@@ -14,8 +14,8 @@ use softpca_basis::serrano_data::SerranoPaths;
 use softpca_basis::{basis::Coefficients, basis::PerBasis};
 use softpca_perceptual::attributes::ATTRIBUTE_COUNT;
 use softpca_perceptual::hull::ConvexHull;
+use softpca_perceptual::models::PerceptualModels;
 use softpca_perceptual::networks::AttributeNetworks;
-use softpca_perceptual::perceptual::PerceptualModels;
 use softpca_perceptual::serrano;
 use softpca_perceptual::{
     navigation, navigation::Landing, navigation::NavigationMethod, navigation::Navigator,

@@ -8,7 +8,7 @@
 
 use softpca::BasisKind;
 use softpca_perceptual::hull::ConvexHull;
-use softpca_perceptual::perceptual::PerceptualModels;
+use softpca_perceptual::models::PerceptualModels;
 
 const D: usize = 5;
 

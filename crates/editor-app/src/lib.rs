@@ -11,7 +11,7 @@
 //! - GPU resources: one [`preview::sphere::SphereRenderer`] in the egui renderer's
 //!   `callback_resources`; each frame's paint callback carries plain data only.
 //!
-//! Files: [`app`] (the [`EditorApp`]: state, applying actions, jobs), [`frame`] (the frame:
+//! Files: [`app`] (the [`app::EditorApp`]: state, applying actions, jobs), [`frame`] (the frame:
 //! where each panel goes, with which inputs), [`layout`] (the sizes of the views and panels),
 //! [`gpu_sync`] (what goes to the GPU when), [`bench`](mod@bench) (frame timing and the built-in
 //! frame benchmark), [`panels`] (each draws from read-only inputs and returns

@@ -6,7 +6,6 @@
 use crate::body::BodyRows;
 use crate::energy::{AlbedoQuadrature, AlbedoReport};
 use crate::error::EditError;
-use crate::linear_nav::LinearNav;
 use crate::models::EditModels;
 use crate::options::EditOptions;
 use brdf_core::table::BrdfTable;
@@ -14,6 +13,7 @@ use rayon::prelude::*;
 use softpca_basis::basis::{
     Basis, BasisKind, Coefficients, LogResidual, NUM_COORDS, PerBasis, ResidualSpan,
 };
+use softpca_perceptual::navigation::LinearNav;
 use std::sync::Arc;
 
 /// The parts of a session an edit's legs read.

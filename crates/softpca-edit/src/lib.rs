@@ -19,7 +19,6 @@
 //! - [`body`] — the body colour of a table and the rows the edit holds it on;
 //! - [`models`] — [`EditModels`](models::EditModels): bases, networks, hulls, frontiers, rated materials;
 //! - [`options`] — [`EditOptions`](options::EditOptions); [`outcome`] — states, [`EditOutcome`](outcome::EditOutcome), [`TargetReach`](outcome::TargetReach);
-//! - [`linear_nav`] — closed-form navigation between the bases;
 //! - [`sweep`] — the reach sweep (material × attribute × target; does a slider land, and does
 //!   the material keep its look?); [`drag`] — the drag sweep (does it move smoothly?).
 //!
@@ -48,7 +47,6 @@ pub mod energy;
 pub mod error;
 pub mod history;
 mod leg;
-pub mod linear_nav;
 pub mod models;
 pub mod nets;
 pub mod options;

@@ -206,7 +206,7 @@ impl EditModels {
     pub fn from_perceptual(
         full: Arc<Basis>,
         soft: Arc<Basis>,
-        p: &softpca_perceptual::perceptual::PerceptualModels,
+        p: &softpca_perceptual::models::PerceptualModels,
     ) -> Result<EditModels, EditError> {
         let points = |kind: BasisKind| -> Vec<Vec5> {
             p.rated

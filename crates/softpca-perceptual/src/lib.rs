@@ -12,7 +12,8 @@
 //! - [`frontier`]: the SVM frontier between the bases;
 //! - [`hull`]: convex hulls as `A·x ≤ b` and the general-dimension Quickhull;
 //! - [`navigation`]: moving a material between the bases;
-//! - [`perceptual`]: training all of the above on Serrano's ratings ([`perceptual::train_perceptual`]);
+//! - [`train`]: training all of the above on Serrano's ratings ([`train::train_perceptual`]);
+//! - [`models`]: what training gives and a model set stores ([`models::PerceptualModels`]);
 //! - [`serrano`]: the loaders of Serrano's ratings and networks;
 //!
 //! ```
@@ -26,8 +27,9 @@
 pub mod attributes;
 pub mod frontier;
 pub mod hull;
+pub mod models;
 pub mod navigation;
 pub mod networks;
-pub mod perceptual;
 pub mod rbf;
 pub mod serrano;
+pub mod train;

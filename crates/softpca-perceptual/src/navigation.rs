@@ -16,13 +16,17 @@
 //!
 //! Which is better is judged at table level ([`table_level_error`]): the log-space RMS between the
 //! table before navigation (source reconstruction) and after (target reconstruction). The training
-//! report (`crate::perceptual`) measures all three on the MERL materials near the frontier;
+//! report (`crate::train`) measures all three on the MERL materials near the frontier;
 //! [`NavigationMethod::default`] is the affine path (see the report for the numbers).
 //!
 //! The landing point may lie outside the target basis' convex hull; [`Landing`] says what to do:
 //! keep it and relax the hull constraints to contain it (default: the navigated material is the
 //! projection of a valid table, so it is already as plausible as the table it came from), or move
 //! it to the closest hull point (changes the material).
+
+mod exact;
+
+pub use exact::LinearNav;
 
 use crate::hull::ConvexHull;
 use crate::rbf::RbfNetwork;
@@ -138,7 +142,7 @@ pub struct AffineMap {
     /// `t[k][ch]`: target coefficients of the source's zero point (its mean material), per channel.
     pub t: [[f64; 3]; NUM_COORDS],
     /// Probe step used to measure A (0 for a map computed in closed form, e.g. the editor's
-    /// `softpca_edit::linear_nav::LinearNav`).
+    /// [`LinearNav`]).
     pub probe: f64,
 }
 

@@ -5,7 +5,7 @@
 use brdf_core::merl::Grid;
 use softpca::{train::TrainParams, train::TrainingSource, train::train_cached};
 use softpca_basis::serrano_data::SerranoPaths;
-use softpca_perceptual::{perceptual::PerceptualParams, perceptual::train_perceptual};
+use softpca_perceptual::train::{PerceptualParams, train_perceptual};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();

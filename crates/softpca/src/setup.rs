@@ -16,7 +16,7 @@ use brdf_core::merl::Grid;
 use softpca_basis::serrano_data::SerranoPaths;
 use softpca_edit::error::EditError;
 use softpca_edit::models::EditModels;
-use softpca_perceptual::perceptual::PerceptualModels;
+use softpca_perceptual::models::PerceptualModels;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -39,7 +39,7 @@ pub enum SetupError {
     Model(#[from] crate::models::ModelError),
     /// Perceptual training failed.
     #[error(transparent)]
-    Perceptual(Box<softpca_perceptual::perceptual::PerceptualError>),
+    Perceptual(Box<softpca_perceptual::train::PerceptualError>),
     /// The model file holds the bases only (no attribute networks, frontiers or hulls).
     #[error("model file {} has no attribute networks, frontiers or hulls", .0.display())]
     NoPerceptual(PathBuf),
@@ -222,9 +222,9 @@ fn finish(mut set: ModelSet, path: PathBuf, trained: bool) -> Result<Models, Set
     })
 }
 
-impl From<softpca_perceptual::perceptual::PerceptualError> for SetupError {
+impl From<softpca_perceptual::train::PerceptualError> for SetupError {
     /// Boxed: the perceptual stage's errors carry enough detail to make every result large.
-    fn from(e: softpca_perceptual::perceptual::PerceptualError) -> Self {
+    fn from(e: softpca_perceptual::train::PerceptualError) -> Self {
         SetupError::Perceptual(Box::new(e))
     }
 }

@@ -213,7 +213,7 @@ struct PerceptualTimes {
 }
 
 fn bench_perceptual(
-    models: &softpca_perceptual::perceptual::PerceptualModels,
+    models: &softpca_perceptual::models::PerceptualModels,
     x: [f64; 5],
     n: usize,
 ) -> PerceptualTimes {

@@ -88,7 +88,7 @@ impl GpuBases {
 /// with ratings, in order), and records which of them are vertices. Empty if the recorded point
 /// count does not match (then the views show no shadow).
 fn hull_vertices(
-    perceptual: &softpca_perceptual::perceptual::PerceptualModels,
+    perceptual: &softpca_perceptual::models::PerceptualModels,
     kind: BasisKind,
 ) -> Vec<Vec5> {
     let hull = &perceptual.hull[kind];

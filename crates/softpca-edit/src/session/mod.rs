@@ -35,7 +35,6 @@ use super::energy::{EnergyFix, energy_fix, enforce_energy};
 use super::error::{EditError, SessionMismatch};
 use super::history::History;
 use super::leg::{Goal, Leg};
-use super::linear_nav::LinearNav;
 use super::models::EditModels;
 use super::options::{EditOptions, StartBasis};
 use super::outcome::{EditOutcome, EditState, StartInfo, StateEvaluation};
@@ -48,6 +47,7 @@ use softpca_basis::basis::{BasisKind, Coefficients, LogResidual, NUM_COORDS, Per
 use softpca_basis::specularity;
 use softpca_perceptual::attributes::AttributeValues;
 use softpca_perceptual::attributes::{ATTRIBUTE_COUNT, Attribute};
+use softpca_perceptual::navigation::LinearNav;
 use std::sync::Arc;
 
 /// Format version of a saved session written now. Version 1 files (the same fields, the table

@@ -111,16 +111,16 @@ pub struct ModelSet {
     #[serde(default)]
     pub report: TrainingReport,
     /// Attribute networks, SVM frontiers, convex hulls and navigation models, when trained
-    /// ([`softpca_perceptual::perceptual::train_perceptual`]).
+    /// ([`softpca_perceptual::train::train_perceptual`]).
     #[serde(default)]
-    pub perceptual: Option<softpca_perceptual::perceptual::PerceptualModels>,
+    pub perceptual: Option<softpca_perceptual::models::PerceptualModels>,
 }
 
 impl ModelSet {
     /// The two bases and the training materials' coordinates in both: what the perceptual stage
-    /// is trained on ([`softpca_perceptual::perceptual::train_perceptual`]).
-    pub fn trained_bases(&self) -> softpca_perceptual::perceptual::TrainedBases<'_> {
-        softpca_perceptual::perceptual::TrainedBases {
+    /// is trained on ([`softpca_perceptual::train::train_perceptual`]).
+    pub fn trained_bases(&self) -> softpca_perceptual::train::TrainedBases<'_> {
+        softpca_perceptual::train::TrainedBases {
             bases: softpca_basis::basis::PerBasis::new(&self.full, &self.soft),
             coords: softpca_basis::basis::PerBasis::new(
                 &self.report.coords_full,

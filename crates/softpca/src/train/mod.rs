@@ -274,13 +274,13 @@ pub fn train_cached(
 #[cfg(feature = "train")]
 /// The hook of the training pipeline ([`train_cached`]): when the set has no
 /// perceptual models yet and Serrano's files sit next to the projections file named in `params`
-/// (`serrano2016/` of the data folder), trains them with the default [`PerceptualParams`](softpca_perceptual::perceptual::PerceptualParams) and
+/// (`serrano2016/` of the data folder), trains them with the default [`PerceptualParams`](softpca_perceptual::train::PerceptualParams) and
 /// attaches them. Returns whether it did.
 pub fn attach_perceptual(
     set: &mut ModelSet,
     params: &TrainParams,
     progress: &mut dyn FnMut(TrainProgress),
-) -> Result<bool, softpca_perceptual::perceptual::PerceptualError> {
+) -> Result<bool, softpca_perceptual::train::PerceptualError> {
     if set.perceptual.is_some() {
         return Ok(false);
     }
@@ -300,10 +300,10 @@ pub fn attach_perceptual(
         );
         return Ok(false);
     }
-    let models = softpca_perceptual::perceptual::train_perceptual(
+    let models = softpca_perceptual::train::train_perceptual(
         set.trained_bases(),
         &paths,
-        &softpca_perceptual::perceptual::PerceptualParams::default(),
+        &softpca_perceptual::train::PerceptualParams::default(),
         &mut |s| progress(TrainProgress::Perceptual(s)),
     )?;
     set.perceptual = Some(models);

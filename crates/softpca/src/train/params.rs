@@ -110,7 +110,7 @@ pub enum TrainProgress {
     /// The model set was found in the cache.
     CacheHit(PathBuf),
     /// The perceptual stage (attribute networks, frontiers, hulls, navigation) advanced.
-    Perceptual(softpca_perceptual::perceptual::PerceptualStage),
+    Perceptual(softpca_perceptual::train::PerceptualStage),
 }
 
 impl std::fmt::Display for TrainProgress {
@@ -181,7 +181,7 @@ pub enum TrainError {
     Model(#[from] ModelError),
     /// The perceptual stage failed.
     #[error(transparent)]
-    Perceptual(Box<softpca_perceptual::perceptual::PerceptualError>),
+    Perceptual(Box<softpca_perceptual::train::PerceptualError>),
     /// A table's specularity could not be measured.
     #[error("{name}: {source}")]
     Specularity {
@@ -206,9 +206,9 @@ pub enum NoTables {
     },
 }
 
-impl From<softpca_perceptual::perceptual::PerceptualError> for TrainError {
+impl From<softpca_perceptual::train::PerceptualError> for TrainError {
     /// Boxed: the perceptual stage's errors carry enough detail to make every result large.
-    fn from(e: softpca_perceptual::perceptual::PerceptualError) -> Self {
+    fn from(e: softpca_perceptual::train::PerceptualError) -> Self {
         TrainError::Perceptual(Box::new(e))
     }
 }

@@ -131,7 +131,7 @@ fn rbf_rmse(ctx: &Ctx) -> (Section, Value) {
             "serrano_recipe_kfold": num(vals[4]), "serrano_nets_in_sample": num(vals[5]),
         }));
     }
-    let mean = |r: Option<&softpca_perceptual::perceptual::AttributeReport>| {
+    let mean = |r: Option<&softpca_perceptual::train::AttributeReport>| {
         [
             r.map_or(f64::NAN, |r| r.kfold.mean_rmse),
             r.map_or(f64::NAN, |r| r.holdout.mean_rmse),
@@ -152,7 +152,7 @@ fn rbf_rmse(ctx: &Ctx) -> (Section, Value) {
         .map(|v| fmt(*v, 4)),
     );
     rows.push(m);
-    let chosen = |r: Option<&softpca_perceptual::perceptual::AttributeReport>| {
+    let chosen = |r: Option<&softpca_perceptual::train::AttributeReport>| {
         r.map_or("n/a".to_string(), |r| {
             format!(
                 "{} centres, σ {}, ridge {:e}",

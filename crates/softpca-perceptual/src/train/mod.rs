@@ -1,10 +1,10 @@
-//! The perceptual stage of training (paper §3.2, §4.2, §5): everything that sits on top of the two
+//! Training the perceptual models (paper §3.2, §4.2, §5): everything that sits on top of the two
 //! bases — the rated data set in both coordinate systems, the 14 attribute networks per basis, the
 //! SVM frontiers, the convex hulls and the navigation models — with a report of every figure.
 //!
 //! [`train_perceptual`] takes the two trained bases and the 100 MERL materials' coordinates in both
 //! ([`TrainedBases`], which the model set's training report holds) plus Serrano et al.'s files, and
-//! returns [`PerceptualModels`], which the model set stores (`softpca::models::ModelSet::perceptual`).
+//! returns [`crate::models::PerceptualModels`], which the model set stores (`softpca::models::ModelSet::perceptual`).
 //!
 //! The rated set ([`build_rated_set`]) has 406 BRDFs:
 //! - the 100 MERL materials: coordinates in both bases projected from their tables, specularity
@@ -30,7 +30,7 @@
 
 #[cfg(feature = "train")]
 mod attributes;
-mod error;
+pub(crate) mod error;
 #[cfg(feature = "train")]
 mod frontier;
 #[cfg(feature = "train")]
@@ -39,8 +39,8 @@ mod hulls;
 mod navigation;
 #[cfg(feature = "train")]
 mod params;
-mod rated;
-mod report;
+pub(crate) mod rated;
+pub(crate) mod report;
 
 pub use error::PerceptualError;
 #[cfg(feature = "train")]
@@ -51,117 +51,15 @@ pub use report::{
     NavigationReport, PerceptualReport,
 };
 
-use crate::frontier::Frontier;
-use crate::hull::ConvexHull;
-use crate::navigation::NavigationModels;
-use crate::networks::AttributeNetworks;
-use serde::{Deserialize, Serialize};
+#[cfg(feature = "train")]
+use crate::models::PerceptualModels;
 use softpca_basis::basis::BasisKind;
+#[cfg(feature = "train")]
 use softpca_basis::basis::PerBasis;
 #[cfg(feature = "train")]
 use softpca_basis::serrano_data::SerranoPaths;
 #[cfg(feature = "train")]
 use std::time::Instant;
-
-/// Everything trained on top of the bases (stored in the model set). Serialised with the
-/// frontiers and hulls as `frontier_full` … `hull_soft` fields, as model files have always held
-/// them ([`PerceptualModelsFile`]).
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(from = "PerceptualModelsFile")]
-pub struct PerceptualModels {
-    /// The 14 attribute networks of each basis.
-    pub attributes: PerBasis<AttributeNetworks>,
-    /// The SVM frontier of each basis, on its coordinates.
-    pub frontier: PerBasis<Frontier>,
-    /// The hull of the attribute-training rows of each basis, in its pcL/100.
-    pub hull: PerBasis<ConvexHull>,
-    /// Navigation models.
-    pub navigation: NavigationModels,
-    /// The rated BRDFs in both bases (for plots and for retraining).
-    pub rated: Vec<RatedBrdf>,
-    /// What training measured.
-    pub report: PerceptualReport,
-}
-
-/// The serialised form of [`PerceptualModels`] (field names of the model file).
-#[derive(Deserialize)]
-#[doc(hidden)]
-pub struct PerceptualModelsFile {
-    attributes: PerBasis<AttributeNetworks>,
-    frontier_full: Frontier,
-    frontier_soft: Frontier,
-    hull_full: ConvexHull,
-    hull_soft: ConvexHull,
-    navigation: NavigationModels,
-    rated: Vec<RatedBrdf>,
-    report: PerceptualReport,
-}
-
-impl From<PerceptualModelsFile> for PerceptualModels {
-    fn from(f: PerceptualModelsFile) -> Self {
-        PerceptualModels {
-            attributes: f.attributes,
-            frontier: PerBasis::new(f.frontier_full, f.frontier_soft),
-            hull: PerBasis::new(f.hull_full, f.hull_soft),
-            navigation: f.navigation,
-            rated: f.rated,
-            report: f.report,
-        }
-    }
-}
-
-impl Serialize for PerceptualModels {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        #[derive(Serialize)]
-        struct FileRef<'a> {
-            attributes: &'a PerBasis<AttributeNetworks>,
-            frontier_full: &'a Frontier,
-            frontier_soft: &'a Frontier,
-            hull_full: &'a ConvexHull,
-            hull_soft: &'a ConvexHull,
-            navigation: &'a NavigationModels,
-            rated: &'a Vec<RatedBrdf>,
-            report: &'a PerceptualReport,
-        }
-        FileRef {
-            attributes: &self.attributes,
-            frontier_full: &self.frontier.full,
-            frontier_soft: &self.frontier.soft,
-            hull_full: &self.hull.full,
-            hull_soft: &self.hull.soft,
-            navigation: &self.navigation,
-            rated: &self.rated,
-            report: &self.report,
-        }
-        .serialize(s)
-    }
-}
-
-impl PerceptualModels {
-    /// The attribute networks of a basis.
-    pub fn networks(&self, kind: BasisKind) -> &AttributeNetworks {
-        &self.attributes[kind]
-    }
-    /// Validates what deserialisation cannot (sizes, finiteness).
-    pub fn validate(&self) -> Result<(), PerceptualError> {
-        for n in self
-            .attributes
-            .full
-            .nets
-            .iter()
-            .chain(&self.attributes.soft.nets)
-        {
-            n.validate()?;
-        }
-        self.hull.full.validate()?;
-        self.hull.soft.validate()?;
-        if let Some(r) = &self.navigation.rbf {
-            r.full_to_soft.validate()?;
-            r.soft_to_full.validate()?;
-        }
-        Ok(())
-    }
-}
 
 /// A stage of [`train_perceptual`].
 #[derive(Clone, Debug, PartialEq)]

@@ -4,11 +4,11 @@
 // Small fixed-size numeric kernels read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+use super::AffineMap;
 use brdf_core::table::BrdfTable;
 use rayon::prelude::*;
 use softpca_basis::basis::{Basis, LogResidual, NUM_COORDS};
 use softpca_basis::mapping::LOG_EPS;
-use softpca_perceptual::navigation::AffineMap;
 
 /// Reconstruct-and-reproject from basis A to B in closed form. With the log mapping shared by both
 /// bases, `ln(x·c + ε)` of A's displayed table is `off_A + Σ Q_A α + w·r_A`, and B's projection is
@@ -27,12 +27,9 @@ pub struct LinearNav {
 }
 
 impl LinearNav {
-    pub(super) fn build(
-        a: &Basis,
-        b: &Basis,
-        original: &BrdfTable,
-        res_a: &LogResidual,
-    ) -> LinearNav {
+    /// The map from `a` to `b` on the cells both bases store and `original` holds valid, with
+    /// `res_a`, the original's log residual beyond its projection on `a`.
+    pub fn build(a: &Basis, b: &Basis, original: &BrdfTable, res_a: &LogResidual) -> LinearNav {
         let n = a.grid().cell_count();
         let mut row_a = vec![u32::MAX; n];
         for (r, f) in a.row_cells().enumerate() {
