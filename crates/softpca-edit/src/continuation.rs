@@ -125,7 +125,7 @@ impl EditSession {
     ) -> Result<EditOutcome, EditError> {
         let t0 = Instant::now();
         let tg = validated_targets(targets)?;
-        let before = from.attributes;
+        let before = from.attributes.0;
         let run = run_of(from, targets);
         let start: &EditState = &run.start;
         let hold = self.run_hold(start, &tg);
@@ -300,7 +300,7 @@ impl EditSession {
         ev.max_jump = (0..ATTRIBUTE_COUNT)
             .map(|a| (after.attributes[a] - ev.attributes_before[a]).abs())
             .fold(0.0, f64::max);
-        ev.attributes_after = after.attributes;
+        ev.attributes_after = after.attributes.0;
         if self.state_breaks_look(&after, &[], hold).is_some() {
             return Ok(None);
         }

@@ -41,7 +41,7 @@ pub struct EditState {
     /// Coefficients in the active basis.
     pub coefficients: Coefficients,
     /// Displayed attribute values (blended across the frontier band), `Attribute::ALL` order.
-    pub attributes: [f64; ATTRIBUTE_COUNT],
+    pub attributes: AttributeValues,
     /// Specularity of the displayed table.
     pub specularity: f64,
     /// Offset carried across the last basis switch (see [`CarriedOffset`]).
@@ -85,7 +85,7 @@ pub struct EditRun {
 impl EditState {
     /// See [`EditState::hold_reference`].
     pub fn hold_values(&self) -> [f64; ATTRIBUTE_COUNT] {
-        self.hold_reference.unwrap_or(self.attributes)
+        self.hold_reference.unwrap_or(self.attributes.0)
     }
 
     /// pcL/100 in the active basis.

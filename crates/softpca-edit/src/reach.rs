@@ -193,7 +193,7 @@ impl EditSession {
             return_level,
         };
         let after_state = self.state_at(to, ab, new_carry, "");
-        let after_sw = after_state.attributes;
+        let after_sw = after_state.attributes.0;
         let max_jump = before_sw
             .iter()
             .zip(&after_sw)

@@ -268,7 +268,7 @@ impl EditBackend for SoftpcaBackend {
     }
 
     fn original_attributes(&self) -> [f64; ATTRIBUTE_COUNT] {
-        self.session.history().initial().attributes
+        self.session.history().initial().attributes.0
     }
 
     fn edit(

@@ -182,7 +182,7 @@ impl EditSession {
             history: History::new(EditState {
                 basis,
                 coefficients: Coefficients::from_rgb([[0.0; 3]; NUM_COORDS]),
-                attributes: [0.0; ATTRIBUTE_COUNT],
+                attributes: AttributeValues::default(),
                 specularity: spec,
                 carry: CarriedOffset::default(),
                 label: "start".into(),
@@ -218,7 +218,7 @@ impl EditSession {
         EditState {
             basis,
             coefficients: c,
-            attributes,
+            attributes: AttributeValues(attributes),
             specularity: p.spec,
             carry,
             label: label.to_string(),
@@ -311,7 +311,7 @@ impl EditSession {
 
     /// Displayed attribute values now.
     pub fn attributes(&self) -> AttributeValues {
-        AttributeValues(self.current().attributes)
+        self.current().attributes
     }
 
     /// Active basis now.
