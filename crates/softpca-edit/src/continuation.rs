@@ -773,7 +773,7 @@ impl EditSession {
             targets: targets.to_vec(),
             reach,
             before: before.into(),
-            after: after.into(),
+            after,
             max_drift_others: drifts.iter().copied().fold(0.0, f64::max),
             mean_drift_others: if drifts.is_empty() {
                 0.0
