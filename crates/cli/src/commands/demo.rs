@@ -51,6 +51,17 @@ pub struct Case {
     pub paper: &'static str,
 }
 
+impl Case {
+    /// The value asked from a start value `v0`: the target, or `v0` moved by it (in [0, 1]).
+    pub fn target_from(&self, v0: f64) -> f64 {
+        if self.relative {
+            (v0 + self.target).clamp(0.0, 1.0)
+        } else {
+            self.target
+        }
+    }
+}
+
 /// The paper's examples (Fig. 10, 11, 12).
 pub const CASES: [Case; 5] = [
     Case {
@@ -188,11 +199,7 @@ fn run_case(
     )?;
     let a = case.attribute;
     let v0 = s.attributes()[a.index()];
-    let target = if case.relative {
-        (v0 + case.target).clamp(0.0, 1.0)
-    } else {
-        case.target
-    };
+    let target = case.target_from(v0);
     let (steps, total_ms) = edit_in_steps(&mut s, a, v0, target, ctx.steps)?;
     let (edited, energy) = s.table();
     let after_png = ctx.out.join(format!("{}-after.png", case.id));

@@ -659,11 +659,7 @@ pub fn paper_edits(ctx: &mut Ctx) -> Result<(Section, Value)> {
         let mut s = EditSession::new(ctx.ready.edit.clone(), t.clone(), EditOptions::default())?;
         let a = case.attribute;
         let v0 = s.attributes()[a.index()];
-        let target = if case.relative {
-            (v0 + case.target).clamp(0.0, 1.0)
-        } else {
-            case.target
-        };
+        let target = case.target_from(v0);
         let start = (s.basis(), s.current().x());
         let stepped = case.material == "beige-fabric";
         let steps = 4;
